@@ -1,0 +1,75 @@
+cmake_minimum_required(VERSION 3.25)
+project(metabeam VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Digitally controlled mechatronic metamaterials: models, closed loops, bandgaps")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(METABEAM_BUILD_TESTS "Build the unit tests" ON)
+option(METABEAM_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
+option(METABEAM_BUILD_EXAMPLES "Build the example programs" ON)
+option(METABEAM_WERROR "Treat warnings as errors" OFF)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+
+# Warnings are set per target so that consumers of the library do not inherit them.
+function(metabeam_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                         -Wno-sign-conversion)
+  if(METABEAM_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+add_library(metabeam
+  src/lti/balance.cc
+  src/lti/frequency_grid.cc
+  src/lti/frequency_response.cc
+  src/lti/frequency_evaluation.cc
+  src/lti/modal_state_space.cc
+  src/lti/plant.cc
+  src/lti/state_space.cc
+  src/control/controller_bank.cc
+  src/control/resonant_low_pass.cc
+  src/control/stability.cc
+  src/analysis/attenuation.cc
+  src/analysis/closed_loop.cc
+  src/analysis/closed_loop_engine.cc
+  src/io/atomic_file.cc
+  src/io/plant_json.cc
+  src/io/project.cc
+)
+add_library(metabeam::metabeam ALIAS metabeam)
+target_include_directories(metabeam PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(metabeam PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json
+                      fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX)
+metabeam_warnings(metabeam)
+
+add_executable(metabeam_cli apps/metabeam/main.cc apps/metabeam/commands.cc)
+set_target_properties(metabeam_cli PROPERTIES OUTPUT_NAME metabeam)
+target_link_libraries(metabeam_cli PRIVATE metabeam CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+metabeam_warnings(metabeam_cli)
+
+if(METABEAM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(METABEAM_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()
+
+install(TARGETS metabeam metabeam_cli)
+install(DIRECTORY include/ DESTINATION include)

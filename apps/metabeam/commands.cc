@@ -1,0 +1,407 @@
+#include "commands.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "metabeam/analysis/attenuation.h"
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/io/atomic_file.h"
+#include "metabeam/io/plant_json.h"
+#include "metabeam/io/project.h"
+#include "metabeam/lti/frequency_grid.h"
+
+namespace metabeam::cli {
+namespace {
+
+using nlohmann::json;
+
+// ---- option parsing -------------------------------------------------------------------------
+
+double ParseNumber(const std::string& text, const std::string& option) {
+  size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(value)) {
+    throw std::invalid_argument(fmt::format("{} must be a finite number; got '{}'.", option, text));
+  }
+  return value;
+}
+
+// "a" or "a,b,c": one value for every cell, or one per cell.
+std::vector<double> ParseList(const std::string& text, const std::string& option) {
+  std::vector<double> values;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) values.push_back(ParseNumber(item, option));
+  if (values.empty()) throw std::invalid_argument(fmt::format("{} must not be empty.", option));
+  return values;
+}
+
+std::vector<double> PerCell(const std::vector<double>& values, int n, const std::string& option) {
+  if (values.size() == 1) return std::vector<double>(n, values[0]);
+  if (static_cast<int>(values.size()) != n) {
+    throw std::invalid_argument(fmt::format("{} must give one value or one per cell ({}); got {}.",
+                                            option, n, values.size()));
+  }
+  return values;
+}
+
+lti::FrequencyGrid ParseGridHz(const std::string& text, bool log) {
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ':')) parts.push_back(item);
+  if (parts.size() != 3) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz must be START:STOP:COUNT (e.g. 1:2000:4000); got '{}'.", text));
+  }
+  const double start = ParseNumber(parts[0], "--f-hz START");
+  const double stop = ParseNumber(parts[1], "--f-hz STOP");
+  const double count = ParseNumber(parts[2], "--f-hz COUNT");
+  if (count != std::floor(count) || count < 2 || count > 1e7) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz COUNT must be an integer in [2, 10000000]; got '{}'.", parts[2]));
+  }
+  if (!(start >= 0.0) || !(stop > start) || (log && !(start > 0.0))) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz must satisfy {} START < STOP; got START = {}, STOP = {}.",
+                    log ? "0 <" : "0 <=", start, stop));
+  }
+  return log ? lti::FrequencyGrid::LogarithmicHz(start, stop, static_cast<int>(count))
+             : lti::FrequencyGrid::LinearHz(start, stop, static_cast<int>(count));
+}
+
+// The controller options shared by `transmissibility` and `stability`.
+struct ControllerOptions {
+  std::string gain, zeta, sign = "auto";
+  double fc_hz = 0.0;
+
+  void Add(CLI::App* cmd) {
+    cmd->add_option("--gain", gain, "controller gain g (V/V): one value, or one per cell a,b,c")
+        ->required();
+    cmd->add_option("--zeta", zeta, "controller damping ζ: one value, or one per cell")->required();
+    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--sign", sign,
+                    "loop sign σ: auto (σ_i = −sign G_ii^qs), +1, −1, or one per cell")
+        ->capture_default_str();
+  }
+
+  control::ControllerBank Build(const lti::Plant& plant) const {
+    const int n = plant.num_cells();
+    if (!(fc_hz > 0.0) || !std::isfinite(fc_hz)) {
+      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    }
+    const std::vector<double> g = PerCell(ParseList(gain, "--gain"), n, "--gain");
+    const std::vector<double> z = PerCell(ParseList(zeta, "--zeta"), n, "--zeta");
+    std::vector<double> s;
+    if (sign == "auto") {
+      const Eigen::VectorXd rule = control::DefaultSigns(plant);
+      s.assign(rule.data(), rule.data() + n);
+    } else {
+      s = PerCell(ParseList(sign, "--sign"), n, "--sign");
+    }
+    std::vector<control::ResonantLowPass> laws;
+    for (int i = 0; i < n; ++i) {
+      if (g[i] < 0.0)
+        throw std::invalid_argument(fmt::format("--gain must be >= 0; got {}.", g[i]));
+      if (!(z[i] > 0.0))
+        throw std::invalid_argument(fmt::format("--zeta must be > 0; got {}.", z[i]));
+      if (s[i] != 1.0 && s[i] != -1.0) {
+        throw std::invalid_argument(fmt::format("--sign must be auto, 1 or -1; got {}.", s[i]));
+      }
+      laws.push_back({s[i], g[i], z[i], lti::kTwoPi * fc_hz});
+    }
+    return control::ControllerBank::PerCell(std::move(laws));
+  }
+};
+
+// ---- output helpers -------------------------------------------------------------------------
+
+std::string FormatPole(const std::complex<double>& p) {
+  const double wn = std::abs(p);
+  return fmt::format("{:>14.6g} {:>+14.6g}j   {:>10.4g} Hz   zeta {:>9.3g}", p.real(), p.imag(),
+                     std::abs(p.imag()) / lti::kTwoPi, wn > 0.0 ? -p.real() / wn : 0.0);
+}
+
+json PolesJson(const Eigen::VectorXcd& poles) {
+  json out = json::array();
+  for (const auto& p : poles) out.push_back({p.real(), p.imag()});
+  return out;
+}
+
+json VectorJson(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+std::string GainLimitLine(const control::GainLimit& limit) {
+  switch (limit.status) {
+    case control::GainLimitStatus::kUnstableAtZero:
+      return "gain limit: none (the open loop is unstable)";
+    case control::GainLimitStatus::kUnbounded:
+      return fmt::format("gain limit: none found up to {:.3g}× the given gains", limit.scale_limit);
+    case control::GainLimitStatus::kFound:
+      break;
+  }
+  std::string line = fmt::format("gain limit: {:.6g}× the given gains", limit.scale_limit);
+  if (limit.identical_gains) line += fmt::format(" (g = {:.6g})", limit.gain_limit);
+  line += fmt::format("; quasi-static limit 1/|G_ii^qs| = {:.6g}", limit.qs_limit.minCoeff());
+  return line;
+}
+
+void RequireStable(const control::StabilityReport& report) {
+  if (!report.stable) {
+    throw std::runtime_error(fmt::format(
+        "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower the "
+        "gain or flip --sign).",
+        report.message));
+  }
+}
+
+std::string TransmissibilityCsv(const analysis::Transmissibility& ol,
+                                const analysis::Transmissibility& cl, int k) {
+  std::string out = "f_hz,ol_re,ol_im,cl_re,cl_im\n";
+  const Eigen::VectorXd f = ol.grid.hz();
+  for (int i = 0; i < f.size(); ++i) {
+    out += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", f[i], ol.ratio(i, k).real(),
+                       ol.ratio(i, k).imag(), cl.ratio(i, k).real(), cl.ratio(i, k).imag());
+  }
+  return out;
+}
+
+// ---- transmissibility -----------------------------------------------------------------------
+
+struct TransmissibilityCommand {
+  std::string plant_path, f_hz, out, method = "full";
+  ControllerOptions controller;
+  int cell = 1, ratio = 0;
+  bool log = false;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "transmissibility", "open- and closed-loop x_K/x_J of a plant file, written as CSV");
+    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+    controller.Add(cmd);
+    cmd->add_option("--cell", cell, "excited cell J (1-based)")->capture_default_str();
+    cmd->add_option("--ratio", ratio, "sensor K of x_K/x_J (default: the last cell, x_n/x_J)");
+    cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz")->required();
+    cmd->add_flag("--log", log, "logarithmic grid (default linear)");
+    cmd->add_option("--method", method, "full (LU solve) or block (block elimination)")
+        ->capture_default_str();
+    cmd->add_option("--out", out, "CSV file to write: f_hz,ol_re,ol_im,cl_re,cl_im")->required();
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    const int n = plant.num_cells();
+    if (cell < 1 || cell > n) {
+      throw std::invalid_argument(fmt::format("--cell must be in 1…{}; got {}.", n, cell));
+    }
+    const int k = ratio == 0 ? n : ratio;
+    if (k < 1 || k > n)
+      throw std::invalid_argument(fmt::format("--ratio must be in 1…{}; got {}.", n, k));
+    const auto method_enum = analysis::ClosedLoopMethodFromString(method);
+    const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
+    const control::ControllerBank bank = controller.Build(plant);
+    const control::StabilityReport report = control::AnalyzeStability(plant, bank);
+    const control::GainLimit limit = control::FindGainLimit(plant, bank);
+    fmt::print("verdict: {}\n{}\n", report.message, GainLimitLine(limit));
+    RequireStable(report);
+    const lti::FrequencyResponse G = plant.LoopResponse(grid);
+    const auto ol = analysis::OpenLoopTransmissibility(G, cell - 1);
+    const auto cl = analysis::ClosedLoopTransmissibility(G, bank, cell - 1, method_enum);
+    io::WriteFileAtomically(out, TransmissibilityCsv(ol, cl, k - 1));
+    fmt::print("wrote {}: x{}/x{} at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k, cell,
+               grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
+  }
+};
+
+// ---- stability ------------------------------------------------------------------------------
+
+struct StabilityCommand {
+  std::string plant_path, json_path;
+  ControllerOptions controller;
+  int poles = 8;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "stability", "closed-loop poles, verdict and the largest stable gain of a plant file");
+    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+    controller.Add(cmd);
+    cmd->add_option("--poles", poles, "how many poles nearest the imaginary axis to print")
+        ->capture_default_str();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    if (poles < 0) throw std::invalid_argument(fmt::format("--poles must be >= 0; got {}.", poles));
+    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    const control::ControllerBank bank = controller.Build(plant);
+    const control::StabilityReport report = control::AnalyzeStability(plant, bank);
+    const control::GainLimit limit = control::FindGainLimit(plant, bank);
+    fmt::print("verdict: {}\n", report.message);
+    const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));
+    fmt::print("closed-loop poles nearest the imaginary axis ({} of {}):\n", shown,
+               report.poles.size());
+    fmt::print("{:>14} {:>15}    {:>13}   {:>14}\n", "Re (1/s)", "Im (rad/s)", "frequency",
+               "damping");
+    for (int i = 0; i < shown; ++i) fmt::print("{}\n", FormatPole(report.poles[i]));
+    fmt::print("{}\n", GainLimitLine(limit));
+    fmt::print("quasi-static gains G_ii^qs (V/V):");
+    for (Eigen::Index i = 0; i < limit.qs_gain.size(); ++i) fmt::print(" {:.6g}", limit.qs_gain[i]);
+    fmt::print("\n");
+    if (!json_path.empty()) {
+      json j;
+      j["stable"] = report.stable;
+      j["gain_limit_status"] = control::ToString(limit.status);
+      j["gain_scale_limit"] = limit.status == control::GainLimitStatus::kFound
+                                  ? json(limit.scale_limit)
+                                  : json(nullptr);
+      j["gain_limit"] = limit.status == control::GainLimitStatus::kFound && limit.identical_gains
+                            ? json(limit.gain_limit)
+                            : json(nullptr);
+      j["qs_gain"] = VectorJson(limit.qs_gain);
+      j["qs_limit"] = VectorJson(limit.qs_limit);
+      j["poles"] = PolesJson(report.poles);
+      j["unstable_poles"] = json::array();
+      for (const auto& p : report.unstable_poles)
+        j["unstable_poles"].push_back({p.real(), p.imag()});
+      io::WriteFileAtomically(json_path, j.dump(2) + "\n");
+    }
+  }
+};
+
+// ---- run ------------------------------------------------------------------------------------
+
+struct RunCommand {
+  std::string project_path, out_dir, json_path;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand("run", "the main job: analyse a project file end to end");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--out", out_dir,
+                    "folder for the result files (transmissibility.csv, summary.json)");
+    cmd->add_option("--json", json_path, "also write the summary as JSON to this file");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    const io::Project project = io::ReadProject(project_path);
+    const lti::Plant plant = io::ReadPlantJson(project.plant_file);
+    const int n = plant.num_cells();
+    const auto& cc = project.controller;
+    const auto& ac = project.analysis;
+    if (ac.excitation > n) {
+      throw std::invalid_argument(
+          fmt::format("{}: analysis.excitation must be a cell in 1…{}; got {}.", project_path, n,
+                      ac.excitation));
+    }
+    const Eigen::VectorXd qs = plant.QuasiStaticGains();
+    const Eigen::VectorXd rule = control::DefaultSigns(plant);
+    std::vector<control::ResonantLowPass> laws;
+    for (int i = 0; i < n; ++i) {
+      const double gain = cc.gain ? *cc.gain : cc.gain_fraction / std::abs(qs[i]);
+      laws.push_back({cc.sign ? *cc.sign : rule[i], gain, cc.zeta, lti::kTwoPi * cc.fc_hz});
+    }
+    const control::ControllerBank bank = control::ControllerBank::PerCell(laws);
+    const lti::FrequencyGrid grid =
+        ac.log_spacing ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
+                       : lti::FrequencyGrid::LinearHz(ac.f_start_hz, ac.f_stop_hz, ac.points);
+
+    fmt::print("project     {}\n", project_path);
+    fmt::print("plant       {}: {} cells, {} states\n", project.plant_file, n,
+               plant.state_space().num_states());
+    fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", cc.fc_hz,
+               cc.zeta);
+    if (cc.gain) {
+      fmt::print("g = {:.6g}", *cc.gain);
+    } else {
+      fmt::print("g_i = {:.3g}/|G_ii^qs| ({:.6g}…{:.6g})", cc.gain_fraction,
+                 cc.gain_fraction / qs.cwiseAbs().maxCoeff(),
+                 cc.gain_fraction / qs.cwiseAbs().minCoeff());
+    }
+    fmt::print(", sign {}\n",
+               cc.sign ? fmt::format("{:+g}", *cc.sign) : std::string("auto (-sign G_ii^qs)"));
+
+    const control::StabilityReport report = control::AnalyzeStability(plant, bank);
+    const control::GainLimit limit = control::FindGainLimit(plant, bank);
+    fmt::print("verdict     {}\n", report.message);
+    fmt::print("            {}\n", GainLimitLine(limit));
+
+    json summary;
+    summary["project"] = project_path;
+    summary["plant"] = project.plant_file;
+    summary["fc_hz"] = cc.fc_hz;
+    summary["zeta"] = cc.zeta;
+    summary["stable"] = report.stable;
+    summary["gain_limit_status"] = control::ToString(limit.status);
+    summary["gain_scale_limit"] = limit.scale_limit;
+    summary["qs_gain"] = VectorJson(limit.qs_gain);
+    summary["poles"] = PolesJson(report.poles);
+    std::vector<double> gains;
+    for (const auto& law : bank.laws()) gains.push_back(law.gain);
+    summary["gain"] = gains;
+
+    std::string csv;
+    if (report.stable) {
+      const lti::FrequencyResponse G = plant.LoopResponse(grid);
+      const auto ol = analysis::OpenLoopTransmissibility(G, ac.excitation - 1);
+      const auto cl = analysis::ClosedLoopTransmissibility(G, bank, ac.excitation - 1);
+      const Eigen::VectorXd att = analysis::AttenuationDb(ol.EndToEnd(), cl.EndToEnd());
+      const auto s = analysis::SummarizeAttenuation(grid, att, cc.fc_hz, ac.window_lo, ac.window_hi,
+                                                    ac.band_lo, ac.band_hi);
+      fmt::print(
+          "x{}/x{}       depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
+          "over "
+          "{:.0f}–{:.0f} Hz\n",
+          n, ac.excitation, s.depth_db, s.f_depth_hz, ac.window_lo * cc.fc_hz,
+          ac.window_hi * cc.fc_hz, s.mean_db, s.band_lo_hz, s.band_hi_hz);
+      summary["depth_db"] = s.depth_db;
+      summary["f_depth_hz"] = s.f_depth_hz;
+      summary["mean_db"] = s.mean_db;
+      summary["band_hz"] = {s.band_lo_hz, s.band_hi_hz};
+      csv = TransmissibilityCsv(ol, cl, n - 1);
+    } else {
+      fmt::print("x{}/x{}       no bandgap: the loop is unstable\n", n, ac.excitation);
+    }
+    const std::string text = summary.dump(2) + "\n";
+    if (!out_dir.empty()) {
+      std::filesystem::create_directories(out_dir);
+      if (!csv.empty())
+        io::WriteFileAtomically((std::filesystem::path(out_dir) / "transmissibility.csv").string(),
+                                csv);
+      io::WriteFileAtomically((std::filesystem::path(out_dir) / "summary.json").string(), text);
+      fmt::print("wrote       {}/\n", out_dir);
+    }
+    if (!json_path.empty()) io::WriteFileAtomically(json_path, text);
+  }
+};
+
+}  // namespace
+
+void AddCommands(CLI::App& app, std::function<void()>& run) {
+  // The command objects live as long as the program: their options are bound to their members.
+  static RunCommand run_command;
+  static TransmissibilityCommand transmissibility_command;
+  static StabilityCommand stability_command;
+  run_command.Add(app, run);
+  transmissibility_command.Add(app, run);
+  stability_command.Add(app, run);
+}
+
+}  // namespace metabeam::cli

@@ -1,0 +1,42 @@
+// metabeam: the command-line front of the library. Only this file catches exceptions, and it
+// maps them to exit codes: 2 for bad input, 3 for a computation that could not give a result.
+
+#include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+#include <functional>
+#include <stdexcept>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"metabeam: digitally controlled mechatronic metamaterials"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "metabeam 0.1.0");
+  std::function<void()> run;
+  metabeam::cli::AddCommands(app, run);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "metabeam: %s\n", e.what());
+    return 2;
+  }
+  try {
+    run();
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "metabeam: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "metabeam: %s\n", e.what());
+    return 3;
+  }
+  return 0;
+}

@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+add_executable(closed_loop_bench closed_loop_bench.cc)
+target_link_libraries(closed_loop_bench PRIVATE metabeam benchmark::benchmark fmt::fmt OpenMP::OpenMP_CXX)
+target_compile_definitions(closed_loop_bench PRIVATE METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+metabeam_warnings(closed_loop_bench)

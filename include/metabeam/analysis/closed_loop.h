@@ -1,0 +1,88 @@
+#pragma once
+/// @file
+/// Closed-loop transmissibility of the decentralized loop (paper §2.5–2.6; REFERENCE.md §5).
+///
+/// The loop is u = d − C(s) y, y = G(s) u, so with excitation at cell j only (d = d_j e_j)
+///
+///     T(jω) = (I + G C)⁻¹ G e_j,        x_k/x_j = T_k/T_j.
+///
+/// The paper writes (I + C G)⁻¹ G; the two agree when every C_i is the same (C = c I), since
+/// then (I + cG)⁻¹ G = G (I + cG)⁻¹. With different controllers only (I + G C)⁻¹ G satisfies the
+/// loop equations, and that is what metabeam computes.
+
+#include <Eigen/Dense>
+
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/lti/frequency_response.h"
+
+namespace metabeam::analysis {
+
+/// How the closed loop is computed; both agree to round-off (tested to 1e-11 relative).
+enum class ClosedLoopMethod {
+  /// LU solve of (I + G C) T = G e_j per frequency (partial pivoting): the reference.
+  kFullSolve,
+  /// Block elimination (REFERENCE.md §5) with the excited cell first:
+  /// η = (I + G22 C2)⁻¹ g21, x_1 = (G11 − g12ᵀ C2 η) u_1, x_2 = η u_1.
+  kBlockElimination,
+};
+/// "full", "block".
+const char* ToString(ClosedLoopMethod method);
+/// @throws std::invalid_argument on an unknown spelling.
+ClosedLoopMethod ClosedLoopMethodFromString(const std::string& name);
+
+/// Transmissibility of one loop on a grid, excitation at cell `excitation` (0-based).
+///
+/// | member   | shape | meaning                                      | unit |
+/// |----------|-------|----------------------------------------------|------|
+/// | response | F×n   | T_k(jω) = x_k/d_j, column k = sensor k       | V/V  |
+/// | ratio    | F×n   | x_k/x_j = T_k/T_j (column j is exactly 1)    | 1    |
+struct Transmissibility {
+  lti::FrequencyGrid grid;
+  int excitation = 0;
+  Eigen::MatrixXcd response;
+  Eigen::MatrixXcd ratio;
+
+  int num_cells() const { return static_cast<int>(response.cols()); }
+  /// The end-to-end ratio x_n/x_1 (paper eq. end-to-end): the last sensor over the excited one.
+  Eigen::VectorXcd EndToEnd() const { return ratio.col(ratio.cols() - 1); }
+};
+
+/// Open loop: T = G e_j, x_k/x_j = G_kj/G_jj.
+/// @throws std::invalid_argument if G is not square or `excitation` is out of range.
+Transmissibility OpenLoopTransmissibility(const lti::FrequencyResponse& G, int excitation = 0);
+
+/// Closed loop with the controllers' frequency response `c` (F×n, column i = C_i(jω) on G's
+/// grid). @throws std::invalid_argument if G is not n×n, c is not F×n, or `excitation` is out of
+/// range; std::runtime_error if I + G C is singular at a grid point.
+Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
+                                            const Eigen::MatrixXcd& c, int excitation = 0,
+                                            ClosedLoopMethod method = ClosedLoopMethod::kFullSolve);
+
+/// Closed loop with a controller bank evaluated on G's grid.
+Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
+                                            const control::ControllerBank& bank, int excitation = 0,
+                                            ClosedLoopMethod method = ClosedLoopMethod::kFullSolve);
+
+/// The α/β/D decomposition of REFERENCE.md §5 (paper §4), excitation at cell 1, for
+/// identical controllers c on cells 2…n (c_1 cancels from the ratios and may differ):
+///
+///     x_k/x_1 = 1/D_k,   D_k = α_k − c β_k,
+///     α_k = G11/(e_{k−1}ᵀ η),   β_k = g12ᵀ η/(e_{k−1}ᵀ η),   η = (I + c G22)⁻¹ g21.
+///
+/// | member | shape   | meaning                                   |
+/// |--------|---------|-------------------------------------------|
+/// | c      | F       | the common controller C(jω) of cells 2…n  |
+/// | alpha  | F×(n−1) | α_k, column k−2 for sensor k = 2…n        |
+/// | beta   | F×(n−1) | β_k                                       |
+/// | D      | F×(n−1) | D_k = α_k − c β_k; large |D_k| = attenuation|
+struct Decomposition {
+  lti::FrequencyGrid grid;
+  Eigen::VectorXcd c;
+  Eigen::MatrixXcd alpha, beta, D;
+};
+
+/// @throws std::invalid_argument if n < 2, G is not n×n, or cells 2…n have different
+///         controllers (the decomposition needs C2 = c I).
+Decomposition Decompose(const lti::FrequencyResponse& G, const control::ControllerBank& bank);
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,83 @@
+#pragma once
+/// @file
+/// Fast closed-loop evaluation of many controller settings on one plant response.
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/lti/frequency_response.h"
+
+namespace metabeam::analysis {
+
+/// Options of ClosedLoopEngine.
+struct ClosedLoopEngineOptions {
+  /// Largest condition number ‖V‖₁‖V⁻¹‖₁ of G(jω)'s eigenvector matrix for which the eigen route
+  /// is used at that frequency; above it the frequency is solved by LU instead. The eigen
+  /// route's error grows like cond(V)·ε, so 1e3 keeps it near 1e-13 (assumption, checked by
+  /// the tests against the full solve).
+  double max_eigenvector_condition = 1e3;
+  /// Smallest ratio |pivot|/|largest entry below it| accepted by the unpivoted elimination of
+  /// the general route; a frequency that needs more pivoting than this is redone with partial
+  /// pivoting. 0.1 bounds the growth per step to 10.
+  double min_pivot_ratio = 0.1;
+  /// @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+/// Evaluates T = (I + G C)⁻¹ G e_j and the ratios x_k/x_j (closed_loop.h) for many controller
+/// settings on one cached plant response, much faster than ClosedLoopTransmissibility:
+///
+/// - identical controllers (all cells the same C): G(jω_k) = V_k Λ_k V_k⁻¹ is diagonalized once
+///   per frequency at construction, then every setting costs O(n²) per frequency,
+///   T = V diag(λ_r/(1 + c λ_r)) V⁻¹ e_j, vectorized across frequencies;
+/// - per-cell controllers: an unpivoted Gaussian elimination of (I + G C) vectorized across
+///   frequencies (structure of arrays), with a pivot check and an LU fallback per frequency.
+///
+/// Both routes agree with kFullSolve to 1e-11 relative (tested). Evaluate() is const and
+/// thread-safe; EvaluateMany() runs settings in parallel (OpenMP).
+class ClosedLoopEngine {
+ public:
+  /// Caches G (n×n) and its per-frequency eigendecompositions.
+  /// @throws std::invalid_argument if G is not square or `excitation` is out of range.
+  explicit ClosedLoopEngine(const lti::FrequencyResponse& G, int excitation = 0,
+                            ClosedLoopEngineOptions options = {});
+
+  int num_cells() const { return n_; }
+  int num_frequencies() const { return F_; }
+  int excitation() const { return excitation_; }
+  const lti::FrequencyGrid& grid() const { return grid_; }
+  /// Frequencies at which the eigen route falls back to LU (ill-conditioned eigenvectors).
+  int num_eigen_fallbacks() const { return num_fallbacks_; }
+
+  /// Closed loop of `bank` (the route is chosen by bank.IsIdentical()). `out` is resized only
+  /// when its shape differs, so reusing one output allocates nothing.
+  /// @throws std::invalid_argument if the bank size differs from n.
+  void Evaluate(const control::ControllerBank& bank, Transmissibility* out) const;
+  /// Identical controllers given by their response c (length F).
+  void EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibility* out) const;
+  /// Per-cell controllers given by their response (F×n).
+  void EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibility* out) const;
+
+  /// Evaluates every bank, in parallel over banks with `threads` threads (0: OpenMP default).
+  std::vector<Transmissibility> EvaluateMany(const std::vector<control::ControllerBank>& banks,
+                                             int threads = 0) const;
+
+ private:
+  void PrepareOutput(Transmissibility* out) const;
+  void SolveByLu(int k, const Eigen::MatrixXcd& c_row, Transmissibility* out) const;
+
+  int n_ = 0, F_ = 0, excitation_ = 0;
+  ClosedLoopEngineOptions options_;
+  lti::FrequencyGrid grid_;
+  lti::FrequencyResponse G_;
+  // Structure of arrays over frequencies: entry (i, j) of G at frequency k is at (i*n + j)*F + k.
+  std::vector<double> g_re_, g_im_;
+  // Eigen route: λ_r at r*F + k; P_ir = V_ir (V⁻¹ e_j)_r at (i*n + r)*F + k.
+  std::vector<double> lam_re_, lam_im_, p_re_, p_im_;
+  std::vector<int> fallback_;  // frequencies solved by LU on the eigen route
+  int num_fallbacks_ = 0;
+};
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,86 @@
+#pragma once
+/// @file
+/// Stability of the closed loop of a plant and a controller bank (REFERENCE.md §4).
+
+#include <Eigen/Dense>
+#include <complex>
+#include <string>
+#include <vector>
+
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/lti/plant.h"
+
+namespace metabeam::control {
+
+/// The closed-loop state-space model of u_a = d − C(s) y_s around the plant.
+///
+/// States are the plant's then the controllers' (2 per cell). Inputs are all plant inputs,
+/// with the actuator inputs reinterpreted as the injected signals d; outputs are all plant
+/// outputs. The algebraic loop through the plant's D and the controllers' D is solved:
+/// y = (I + D E_a D_c E_sᵀ)⁻¹ (…), with E_a, E_s the actuator and sensor selectors.
+/// @throws std::invalid_argument if the bank does not have one controller per cell.
+/// @throws std::runtime_error if the loop is ill-posed (I + D E_a D_c E_sᵀ singular).
+lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank);
+
+/// The sign rule of REFERENCE.md §4: σ_i = −sign(G_ii^qs), per cell.
+/// @throws std::runtime_error if a quasi-static gain is zero or infinite.
+Eigen::VectorXd DefaultSigns(const lti::Plant& plant);
+
+/// The verdict on one closed loop.
+struct StabilityReport {
+  bool stable = false;
+  /// All closed-loop poles, sorted by real part, largest (nearest instability) first.
+  Eigen::VectorXcd poles;
+  /// The poles with Re ≥ 0.
+  std::vector<std::complex<double>> unstable_poles;
+  /// One-line verdict, e.g. "stable; slowest pole decays at -0.61 1/s".
+  std::string message;
+};
+
+/// Eigenvalues of the closed-loop A (balanced first) and the verdict: stable iff every pole has
+/// Re < 0. Throws as CloseLoop does.
+StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& bank);
+
+/// Outcome of the search for the largest stable gain scale.
+enum class GainLimitStatus {
+  kFound,           ///< the loop is stable for scales in [0, scale_limit)
+  kUnbounded,       ///< still stable at the largest scale tried (options.max_scale)
+  kUnstableAtZero,  ///< the open loop (scale 0) is already unstable
+};
+/// "found", "unbounded", "unstable_at_zero".
+const char* ToString(GainLimitStatus status);
+
+/// Options of FindGainLimit().
+struct GainLimitOptions {
+  /// Largest gain scale tried before the limit is called unbounded (assumption: 1e6 covers any
+  /// practical controller).
+  double max_scale = 1e6;
+  /// Relative width of the final bisection bracket.
+  double relative_tolerance = 1e-10;
+  /// Samples between 0 and the first unstable scale found by doubling, so a stability window
+  /// below it is not missed.
+  int scan_points = 16;
+  /// @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+/// The largest stable multiplier κ of all gains: the loop with gains κ g_i is stable for every
+/// κ in [0, scale_limit). Bracketed by doubling from 1, refined by a scan and by bisection on
+/// the eigenvalue verdict of AnalyzeStability.
+struct GainLimit {
+  GainLimitStatus status = GainLimitStatus::kFound;
+  double scale_limit = 0.0;      ///< κ* (multiplier on the given gains)
+  double gain_limit = 0.0;       ///< κ* g for identical gains; NaN-free: 0 when gains differ
+  bool identical_gains = false;  ///< whether gain_limit is meaningful
+  Eigen::VectorXd qs_gain;       ///< G_ii^qs, V/V
+  Eigen::VectorXd qs_limit;      ///< 1/|G_ii^qs|, the quasi-static gain limit per cell
+  std::string message;
+};
+
+/// Finds the gain limit of `bank` on `plant`. The bank's gains set the direction of the search
+/// (their ratios are kept); zero gains everywhere are rejected.
+/// @throws std::invalid_argument if every gain is zero or the options are invalid.
+GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
+                        const GainLimitOptions& options = {});
+
+}  // namespace metabeam::control

@@ -1,0 +1,169 @@
+#include "metabeam/analysis/closed_loop.h"
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+namespace metabeam::analysis {
+namespace {
+
+using Complex = std::complex<double>;
+
+void CheckPlant(const lti::FrequencyResponse& G, int excitation, const char* where) {
+  if (G.num_outputs() != G.num_inputs() || G.num_inputs() < 1) {
+    throw std::invalid_argument(
+        fmt::format("{}(): G must be square n×n (sensors × actuators); got {}×{}.", where,
+                    G.num_outputs(), G.num_inputs()));
+  }
+  if (excitation < 0 || excitation >= G.num_inputs()) {
+    throw std::invalid_argument(fmt::format("{}(): excitation must be a cell in 1…{}; got {}.",
+                                            where, G.num_inputs(), excitation + 1));
+  }
+}
+
+void FillRatio(Transmissibility& t) {
+  t.ratio.resize(t.response.rows(), t.response.cols());
+  for (Eigen::Index k = 0; k < t.response.rows(); ++k) {
+    const Complex inv = 1.0 / t.response(k, t.excitation);
+    t.ratio.row(k) = t.response.row(k) * inv;
+    t.ratio(k, t.excitation) = 1.0;
+  }
+}
+
+[[noreturn]] void ThrowSingular(const lti::FrequencyGrid& grid, int k) {
+  throw std::runtime_error(fmt::format(
+      "ClosedLoopTransmissibility(): I + G·C is singular at {:.6g} Hz; the closed loop has a pole "
+      "on the grid.",
+      grid[k] / lti::kTwoPi));
+}
+
+}  // namespace
+
+const char* ToString(ClosedLoopMethod method) {
+  return method == ClosedLoopMethod::kFullSolve ? "full" : "block";
+}
+
+ClosedLoopMethod ClosedLoopMethodFromString(const std::string& name) {
+  if (name == "full") return ClosedLoopMethod::kFullSolve;
+  if (name == "block") return ClosedLoopMethod::kBlockElimination;
+  throw std::invalid_argument(fmt::format(
+      "ClosedLoopMethodFromString(): method must be 'full' or 'block'; got '{}'.", name));
+}
+
+Transmissibility OpenLoopTransmissibility(const lti::FrequencyResponse& G, int excitation) {
+  CheckPlant(G, excitation, "OpenLoopTransmissibility");
+  Transmissibility t{
+      G.grid(), excitation, Eigen::MatrixXcd(G.num_frequencies(), G.num_inputs()), {}};
+  for (int k = 0; k < G.num_frequencies(); ++k)
+    t.response.row(k) = G.Matrix(k).col(excitation).transpose();
+  FillRatio(t);
+  return t;
+}
+
+Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
+                                            const Eigen::MatrixXcd& c, int excitation,
+                                            ClosedLoopMethod method) {
+  CheckPlant(G, excitation, "ClosedLoopTransmissibility");
+  const int n = G.num_inputs(), F = G.num_frequencies();
+  if (c.rows() != F || c.cols() != n) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopTransmissibility(): the controller response must be {}×{} (frequencies × "
+        "cells); got {}×{}.",
+        F, n, c.rows(), c.cols()));
+  }
+  Transmissibility t{G.grid(), excitation, Eigen::MatrixXcd(F, n), {}};
+  if (method == ClosedLoopMethod::kFullSolve) {
+    Eigen::MatrixXcd M(n, n);
+    Eigen::PartialPivLU<Eigen::MatrixXcd> lu(n);
+    for (int k = 0; k < F; ++k) {
+      const auto Gk = G.Matrix(k);
+      M = Gk * c.row(k).transpose().asDiagonal();
+      M.diagonal().array() += 1.0;
+      lu.compute(M);
+      if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
+      t.response.row(k) = lu.solve(Gk.col(excitation)).transpose();
+    }
+  } else {
+    // Reorder so the excited cell comes first; the other cells keep their order.
+    std::vector<int> order{excitation};
+    for (int i = 0; i < n; ++i)
+      if (i != excitation) order.push_back(i);
+    const int r = n - 1;
+    Eigen::MatrixXcd M(r, r);
+    Eigen::VectorXcd g21(r), g12(r), c2(r), eta(r);
+    Eigen::PartialPivLU<Eigen::MatrixXcd> lu(r);
+    for (int k = 0; k < F; ++k) {
+      const auto Gk = G.Matrix(k);
+      const Complex G11 = Gk(excitation, excitation);
+      for (int a = 0; a < r; ++a) c2[a] = c(k, order[a + 1]);
+      for (int a = 0; a < r; ++a) {
+        g21[a] = Gk(order[a + 1], excitation);
+        g12[a] = Gk(excitation, order[a + 1]);
+        for (int b = 0; b < r; ++b) M(a, b) = Gk(order[a + 1], order[b + 1]) * c2[b];
+        M(a, a) += 1.0;
+      }
+      if (r > 0) {
+        lu.compute(M);
+        if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
+        eta = lu.solve(g21);
+      }
+      // x_1 = s u_1 with s = G11 − g12ᵀ C2 η, and u_1 = d_1 − c_1 x_1 ⇒ u_1 = d_1/(1 + c_1 s).
+      const Complex s = G11 - (r > 0 ? (g12.array() * c2.array() * eta.array()).sum() : 0.0);
+      const Complex u1 = 1.0 / (1.0 + c(k, excitation) * s);
+      t.response(k, excitation) = s * u1;
+      for (int a = 0; a < r; ++a) t.response(k, order[a + 1]) = eta[a] * u1;
+    }
+  }
+  FillRatio(t);
+  return t;
+}
+
+Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
+                                            const control::ControllerBank& bank, int excitation,
+                                            ClosedLoopMethod method) {
+  if (bank.size() != G.num_inputs()) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopTransmissibility(): the bank must have one controller per cell ({}); got {}.",
+        G.num_inputs(), bank.size()));
+  }
+  return ClosedLoopTransmissibility(G, bank.Evaluate(G.grid()), excitation, method);
+}
+
+Decomposition Decompose(const lti::FrequencyResponse& G, const control::ControllerBank& bank) {
+  CheckPlant(G, 0, "Decompose");
+  const int n = G.num_inputs(), F = G.num_frequencies(), r = n - 1;
+  if (n < 2) {
+    throw std::invalid_argument("Decompose(): the decomposition needs at least 2 cells; got 1.");
+  }
+  if (bank.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "Decompose(): the bank must have one controller per cell ({}); got {}.", n, bank.size()));
+  }
+  if (!bank.IsIdenticalFrom(1)) {
+    throw std::invalid_argument(
+        "Decompose(): cells 2…n must have identical controllers (C2 = c I); they differ.");
+  }
+  Decomposition d{G.grid(), Eigen::VectorXcd(F), Eigen::MatrixXcd(F, r), Eigen::MatrixXcd(F, r),
+                  Eigen::MatrixXcd(F, r)};
+  Eigen::MatrixXcd M(r, r);
+  Eigen::PartialPivLU<Eigen::MatrixXcd> lu(r);
+  for (int k = 0; k < F; ++k) {
+    const auto Gk = G.Matrix(k);
+    const Complex c = bank[1].Evaluate(Complex(0.0, G.grid()[k]));
+    d.c[k] = c;
+    M = c * Gk.bottomRightCorner(r, r);
+    M.diagonal().array() += 1.0;
+    lu.compute(M);
+    if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
+    const Eigen::VectorXcd eta = lu.solve(Gk.col(0).tail(r));
+    const Complex coupling = (Gk.row(0).tail(r).transpose().array() * eta.array()).sum();
+    for (int a = 0; a < r; ++a) {
+      d.alpha(k, a) = Gk(0, 0) / eta[a];
+      d.beta(k, a) = coupling / eta[a];
+      d.D(k, a) = d.alpha(k, a) - c * d.beta(k, a);
+    }
+  }
+  return d;
+}
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,422 @@
+#include "metabeam/analysis/closed_loop_engine.h"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+namespace metabeam::analysis {
+namespace {
+
+using Complex = std::complex<double>;
+
+// Frequencies are processed in chunks so that the per-chunk work arrays stay in L1/L2 cache.
+constexpr int kChunk = 128;
+
+// The hot kernels are compiled twice, for AVX2+FMA and for the baseline ISA; the loader picks
+// the best one the CPU supports, so the binary stays portable.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define METABEAM_MULTIVERSION __attribute__((target_clones("arch=haswell", "default")))
+#else
+#define METABEAM_MULTIVERSION
+#endif
+
+// Identical controllers: T_i = Σ_r P_ir λ_r/(1 + c λ_r) over frequencies k0 ≤ k < k1.
+// Writes T as interleaved complex values into t (F×n column-major) and the ratios into ratio.
+METABEAM_MULTIVERSION
+void IdenticalKernel(int n, int F, int j, int k0, int k1, const double* __restrict lam_re,
+                     const double* __restrict lam_im, const double* __restrict p_re,
+                     const double* __restrict p_im, const double* __restrict c,
+                     double* __restrict mu_re, double* __restrict mu_im, double* __restrict acc_re,
+                     double* __restrict acc_im, double* __restrict t, double* __restrict ratio) {
+  const int K = k1 - k0;
+  for (int r = 0; r < n; ++r) {
+    const double* lr = lam_re + static_cast<size_t>(r) * F + k0;
+    const double* li = lam_im + static_cast<size_t>(r) * F + k0;
+    double* mr = mu_re + static_cast<size_t>(r) * kChunk;
+    double* mi = mu_im + static_cast<size_t>(r) * kChunk;
+    for (int k = 0; k < K; ++k) {
+      const double cr = c[2 * (k0 + k)], ci = c[2 * (k0 + k) + 1];
+      const double dr = 1.0 + cr * lr[k] - ci * li[k];
+      const double di = cr * li[k] + ci * lr[k];
+      const double inv = 1.0 / (dr * dr + di * di);
+      mr[k] = (lr[k] * dr + li[k] * di) * inv;
+      mi[k] = (li[k] * dr - lr[k] * di) * inv;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    double* ar = acc_re + static_cast<size_t>(i) * kChunk;
+    double* ai = acc_im + static_cast<size_t>(i) * kChunk;
+    for (int k = 0; k < K; ++k) ar[k] = ai[k] = 0.0;
+    for (int r = 0; r < n; ++r) {
+      const double* pr = p_re + (static_cast<size_t>(i) * n + r) * F + k0;
+      const double* pi = p_im + (static_cast<size_t>(i) * n + r) * F + k0;
+      const double* mr = mu_re + static_cast<size_t>(r) * kChunk;
+      const double* mi = mu_im + static_cast<size_t>(r) * kChunk;
+      for (int k = 0; k < K; ++k) {
+        ar[k] += pr[k] * mr[k] - pi[k] * mi[k];
+        ai[k] += pr[k] * mi[k] + pi[k] * mr[k];
+      }
+    }
+  }
+  const double* jr = acc_re + static_cast<size_t>(j) * kChunk;
+  const double* ji = acc_im + static_cast<size_t>(j) * kChunk;
+  for (int k = 0; k < K; ++k) {  // row 0 of mu is free now: it holds 1/T_j
+    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
+    mu_re[k] = jr[k] * inv;
+    mu_im[k] = -ji[k] * inv;
+  }
+  for (int i = 0; i < n; ++i) {
+    const double* ar = acc_re + static_cast<size_t>(i) * kChunk;
+    const double* ai = acc_im + static_cast<size_t>(i) * kChunk;
+    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
+    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
+    for (int k = 0; k < K; ++k) {
+      ti[2 * k] = ar[k];
+      ti[2 * k + 1] = ai[k];
+      qi[2 * k] = ar[k] * mu_re[k] - ai[k] * mu_im[k];
+      qi[2 * k + 1] = ar[k] * mu_im[k] + ai[k] * mu_re[k];
+    }
+  }
+}
+
+// Per-cell controllers: unpivoted elimination of (I + G C) x = G e_j over frequencies
+// k0 ≤ k < k1. Frequencies whose pivots fail the ratio check are flagged in `bad`.
+// Work arrays: m_* n·n·kChunk, x_* n·kChunk, inv_* n·kChunk.
+METABEAM_MULTIVERSION
+void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const double* __restrict g_re,
+                   const double* __restrict g_im, const double* __restrict c,
+                   double* __restrict m_re, double* __restrict m_im, double* __restrict x_re,
+                   double* __restrict x_im, double* __restrict inv_re, double* __restrict inv_im,
+                   int* __restrict bad, double* __restrict t, double* __restrict ratio) {
+  const int K = k1 - k0;
+  const size_t nn = static_cast<size_t>(n);
+  auto M = [&](double* base, int a, int b) {
+    return base + (static_cast<size_t>(a) * nn + b) * kChunk;
+  };
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) {
+      const double* gr = g_re + (a * nn + b) * F + k0;
+      const double* gi = g_im + (a * nn + b) * F + k0;
+      const double* cb = c + 2 * (static_cast<size_t>(b) * F + k0);
+      double* mr = M(m_re, a, b);
+      double* mi = M(m_im, a, b);
+      const double diag = a == b ? 1.0 : 0.0;
+      for (int k = 0; k < K; ++k) {
+        mr[k] = diag + gr[k] * cb[2 * k] - gi[k] * cb[2 * k + 1];
+        mi[k] = gr[k] * cb[2 * k + 1] + gi[k] * cb[2 * k];
+      }
+    }
+    const double* gr = g_re + (a * nn + j) * F + k0;
+    const double* gi = g_im + (a * nn + j) * F + k0;
+    for (int k = 0; k < K; ++k) {
+      x_re[a * kChunk + k] = gr[k];
+      x_im[a * kChunk + k] = gi[k];
+    }
+  }
+  for (int k = 0; k < K; ++k) bad[k] = 0;
+  for (int p = 0; p < n; ++p) {
+    const double* pr = M(m_re, p, p);
+    const double* pi = M(m_im, p, p);
+    double* ir = inv_re + p * kChunk;
+    double* ii = inv_im + p * kChunk;
+    for (int k = 0; k < K; ++k) {
+      const double piv = pr[k] * pr[k] + pi[k] * pi[k];
+      double below = 0.0;
+      for (int i = p + 1; i < n; ++i) {
+        const double* br = M(m_re, i, p);
+        const double* bi = M(m_im, i, p);
+        below = std::max(below, br[k] * br[k] + bi[k] * bi[k]);
+      }
+      bad[k] |= (!(piv > 0.0) || piv < tau2 * below) ? 1 : 0;
+      const double inv = 1.0 / piv;
+      ir[k] = pr[k] * inv;
+      ii[k] = -pi[k] * inv;
+    }
+    for (int i = p + 1; i < n; ++i) {
+      double* lr_row = M(m_re, i, p);
+      double* li_row = M(m_im, i, p);
+      for (int k = 0; k < K; ++k) {  // l = M_ip / M_pp, kept in place of M_ip
+        const double lr = lr_row[k] * ir[k] - li_row[k] * ii[k];
+        const double li = lr_row[k] * ii[k] + li_row[k] * ir[k];
+        lr_row[k] = lr;
+        li_row[k] = li;
+      }
+      for (int b = p + 1; b < n; ++b) {
+        double* mr = M(m_re, i, b);
+        double* mi = M(m_im, i, b);
+        const double* ur = M(m_re, p, b);
+        const double* ui = M(m_im, p, b);
+        for (int k = 0; k < K; ++k) {
+          mr[k] -= lr_row[k] * ur[k] - li_row[k] * ui[k];
+          mi[k] -= lr_row[k] * ui[k] + li_row[k] * ur[k];
+        }
+      }
+      double* xr = x_re + i * kChunk;
+      double* xi = x_im + i * kChunk;
+      const double* yr = x_re + p * kChunk;
+      const double* yi = x_im + p * kChunk;
+      for (int k = 0; k < K; ++k) {
+        xr[k] -= lr_row[k] * yr[k] - li_row[k] * yi[k];
+        xi[k] -= lr_row[k] * yi[k] + li_row[k] * yr[k];
+      }
+    }
+  }
+  for (int p = n - 1; p >= 0; --p) {
+    double* xr = x_re + p * kChunk;
+    double* xi = x_im + p * kChunk;
+    for (int b = p + 1; b < n; ++b) {
+      const double* ur = M(m_re, p, b);
+      const double* ui = M(m_im, p, b);
+      const double* yr = x_re + b * kChunk;
+      const double* yi = x_im + b * kChunk;
+      for (int k = 0; k < K; ++k) {
+        xr[k] -= ur[k] * yr[k] - ui[k] * yi[k];
+        xi[k] -= ur[k] * yi[k] + ui[k] * yr[k];
+      }
+    }
+    const double* ir = inv_re + p * kChunk;
+    const double* ii = inv_im + p * kChunk;
+    for (int k = 0; k < K; ++k) {
+      const double r = xr[k] * ir[k] - xi[k] * ii[k];
+      xi[k] = xr[k] * ii[k] + xi[k] * ir[k];
+      xr[k] = r;
+    }
+  }
+  // 1/T_j into inv row 0, then T and the ratios.
+  const double* jr = x_re + j * kChunk;
+  const double* ji = x_im + j * kChunk;
+  for (int k = 0; k < K; ++k) {
+    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
+    inv_re[k] = jr[k] * inv;
+    inv_im[k] = -ji[k] * inv;
+  }
+  for (int i = 0; i < n; ++i) {
+    const double* xr = x_re + i * kChunk;
+    const double* xi = x_im + i * kChunk;
+    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
+    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
+    for (int k = 0; k < K; ++k) {
+      ti[2 * k] = xr[k];
+      ti[2 * k + 1] = xi[k];
+      qi[2 * k] = xr[k] * inv_re[k] - xi[k] * inv_im[k];
+      qi[2 * k + 1] = xr[k] * inv_im[k] + xi[k] * inv_re[k];
+    }
+  }
+}
+
+// Per-thread scratch, grown once and reused so that evaluations do not allocate.
+struct Workspace {
+  std::vector<double> a, b, c, d, e, f;
+  std::vector<int> bad;
+  Eigen::MatrixXcd controller;
+  void Reserve(int n) {
+    const size_t nn = static_cast<size_t>(n) * n * kChunk, nk = static_cast<size_t>(n) * kChunk;
+    if (a.size() < nn) {
+      a.resize(nn);
+      b.resize(nn);
+    }
+    if (c.size() < nk) {
+      c.resize(nk);
+      d.resize(nk);
+      e.resize(nk);
+      f.resize(nk);
+    }
+    if (bad.size() < static_cast<size_t>(kChunk)) bad.resize(kChunk);
+  }
+};
+
+Workspace& ThreadWorkspace() {
+  thread_local Workspace ws;
+  return ws;
+}
+
+}  // namespace
+
+void ClosedLoopEngineOptions::Validate() const {
+  if (!(max_eigenvector_condition >= 1.0)) {
+    throw std::invalid_argument(
+        fmt::format("ClosedLoopEngineOptions: max_eigenvector_condition must be >= 1; got {}.",
+                    max_eigenvector_condition));
+  }
+  if (!(min_pivot_ratio > 0.0 && min_pivot_ratio <= 1.0)) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngineOptions: min_pivot_ratio must be in (0, 1]; got {}.", min_pivot_ratio));
+  }
+}
+
+ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitation,
+                                   ClosedLoopEngineOptions options)
+    : n_(G.num_inputs()),
+      F_(G.num_frequencies()),
+      excitation_(excitation),
+      options_(options),
+      grid_(G.grid()),
+      G_(G) {
+  options_.Validate();
+  if (G.num_outputs() != G.num_inputs() || n_ < 1) {
+    throw std::invalid_argument(fmt::format("ClosedLoopEngine(): G must be square n×n; got {}×{}.",
+                                            G.num_outputs(), G.num_inputs()));
+  }
+  if (excitation < 0 || excitation >= n_) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngine(): excitation must be a cell in 1…{}; got {}.", n_, excitation + 1));
+  }
+  const size_t n = n_, F = F_;
+  g_re_.resize(n * n * F);
+  g_im_.resize(n * n * F);
+  lam_re_.resize(n * F);
+  lam_im_.resize(n * F);
+  p_re_.assign(n * n * F, 0.0);
+  p_im_.assign(n * n * F, 0.0);
+  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n_);
+  for (int k = 0; k < F_; ++k) {
+    const auto Gk = G.Matrix(k);
+    for (size_t a = 0; a < n; ++a)
+      for (size_t b = 0; b < n; ++b) {
+        g_re_[(a * n + b) * F + k] = Gk(a, b).real();
+        g_im_[(a * n + b) * F + k] = Gk(a, b).imag();
+      }
+    es.compute(Gk);
+    bool ok = es.info() == Eigen::Success;
+    Eigen::MatrixXcd Vinv;
+    if (ok) {
+      const Eigen::MatrixXcd& V = es.eigenvectors();
+      Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
+      Vinv = lu.inverse();
+      const double cond =
+          V.cwiseAbs().colwise().sum().maxCoeff() * Vinv.cwiseAbs().colwise().sum().maxCoeff();
+      ok = std::isfinite(cond) && cond <= options_.max_eigenvector_condition;
+    }
+    if (!ok) {
+      fallback_.push_back(k);
+      for (size_t r = 0; r < n; ++r) lam_re_[r * F + k] = lam_im_[r * F + k] = 0.0;
+      continue;
+    }
+    const Eigen::MatrixXcd& V = es.eigenvectors();
+    const Eigen::VectorXcd w = Vinv.col(excitation_);
+    for (size_t r = 0; r < n; ++r) {
+      lam_re_[r * F + k] = es.eigenvalues()[r].real();
+      lam_im_[r * F + k] = es.eigenvalues()[r].imag();
+      for (size_t i = 0; i < n; ++i) {
+        const Complex p = V(i, r) * w[r];
+        p_re_[(i * n + r) * F + k] = p.real();
+        p_im_[(i * n + r) * F + k] = p.imag();
+      }
+    }
+  }
+  num_fallbacks_ = static_cast<int>(fallback_.size());
+}
+
+void ClosedLoopEngine::PrepareOutput(Transmissibility* out) const {
+  if (out->grid.size() != F_ || out->grid.omega() != grid_.omega()) out->grid = grid_;
+  out->excitation = excitation_;
+  if (out->response.rows() != F_ || out->response.cols() != n_) out->response.resize(F_, n_);
+  if (out->ratio.rows() != F_ || out->ratio.cols() != n_) out->ratio.resize(F_, n_);
+}
+
+void ClosedLoopEngine::SolveByLu(int k, const Eigen::MatrixXcd& c, Transmissibility* out) const {
+  const auto Gk = G_.Matrix(k);
+  Eigen::MatrixXcd M = Gk * c.row(k).transpose().asDiagonal();
+  M.diagonal().array() += 1.0;
+  Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
+  if (!(std::abs(lu.determinant()) > 0.0)) {
+    throw std::runtime_error(
+        fmt::format("ClosedLoopEngine: I + G·C is singular at {:.6g} Hz.", grid_[k] / lti::kTwoPi));
+  }
+  const Eigen::VectorXcd T = lu.solve(Gk.col(excitation_));
+  out->response.row(k) = T.transpose();
+  out->ratio.row(k) = T.transpose() / T[excitation_];
+  out->ratio(k, excitation_) = 1.0;
+}
+
+void ClosedLoopEngine::EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibility* out) const {
+  if (c.size() != F_) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngine::EvaluateIdentical(): c must have {} entries (one per frequency); got "
+        "{}.",
+        F_, c.size()));
+  }
+  PrepareOutput(out);
+  Workspace& ws = ThreadWorkspace();
+  ws.Reserve(n_);
+  const double* cptr = reinterpret_cast<const double*>(c.data());
+  double* t = reinterpret_cast<double*>(out->response.data());
+  double* q = reinterpret_cast<double*>(out->ratio.data());
+  for (int k0 = 0; k0 < F_; k0 += kChunk) {
+    IdenticalKernel(n_, F_, excitation_, k0, std::min(F_, k0 + kChunk), lam_re_.data(),
+                    lam_im_.data(), p_re_.data(), p_im_.data(), cptr, ws.c.data(), ws.d.data(),
+                    ws.e.data(), ws.f.data(), t, q);
+  }
+  if (!fallback_.empty()) {
+    ws.controller.resize(F_, n_);
+    for (int i = 0; i < n_; ++i) ws.controller.col(i) = c;
+    for (int k : fallback_) SolveByLu(k, ws.controller, out);
+  }
+  for (int k = 0; k < F_; ++k) out->ratio(k, excitation_) = 1.0;
+}
+
+void ClosedLoopEngine::EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibility* out) const {
+  if (c.rows() != F_ || c.cols() != n_) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngine::EvaluatePerCell(): c must be {}×{} (frequencies × cells); got {}×{}.",
+        F_, n_, c.rows(), c.cols()));
+  }
+  PrepareOutput(out);
+  Workspace& ws = ThreadWorkspace();
+  ws.Reserve(n_);
+  const double tau2 = options_.min_pivot_ratio * options_.min_pivot_ratio;
+  const double* cptr = reinterpret_cast<const double*>(c.data());
+  double* t = reinterpret_cast<double*>(out->response.data());
+  double* q = reinterpret_cast<double*>(out->ratio.data());
+  for (int k0 = 0; k0 < F_; k0 += kChunk) {
+    const int k1 = std::min(F_, k0 + kChunk);
+    PerCellKernel(n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), cptr, ws.a.data(),
+                  ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), ws.bad.data(), t,
+                  q);
+    for (int k = 0; k < k1 - k0; ++k)
+      if (ws.bad[k]) SolveByLu(k0 + k, c, out);
+  }
+  for (int k = 0; k < F_; ++k) out->ratio(k, excitation_) = 1.0;
+}
+
+void ClosedLoopEngine::Evaluate(const control::ControllerBank& bank, Transmissibility* out) const {
+  if (bank.size() != n_) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngine::Evaluate(): the bank must have one controller per cell ({}); got {}.",
+        n_, bank.size()));
+  }
+  Workspace& ws = ThreadWorkspace();
+  if (bank.IsIdentical()) {
+    Eigen::VectorXcd c(F_);
+    for (int k = 0; k < F_; ++k) c[k] = bank[0].Evaluate(Complex(0.0, grid_[k]));
+    EvaluateIdentical(c, out);
+  } else {
+    ws.controller = bank.Evaluate(grid_);
+    EvaluatePerCell(ws.controller, out);
+  }
+}
+
+std::vector<Transmissibility> ClosedLoopEngine::EvaluateMany(
+    const std::vector<control::ControllerBank>& banks, int threads) const {
+  std::vector<Transmissibility> out(banks.size());
+  const int count = static_cast<int>(banks.size());
+  const int use = threads > 0 ? threads : omp_get_max_threads();
+  // Exceptions must not leave an OpenMP region; the first one is kept and rethrown.
+  std::exception_ptr error;
+#pragma omp parallel for num_threads(use) schedule(dynamic, 1)
+  for (int s = 0; s < count; ++s) {
+    try {
+      Evaluate(banks[s], &out[s]);
+    } catch (...) {
+#pragma omp critical(metabeam_engine_error)
+      if (!error) error = std::current_exception();
+    }
+  }
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,177 @@
+#include "metabeam/control/stability.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "metabeam/lti/balance.h"
+
+namespace metabeam::control {
+
+lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
+  const int n = plant.num_cells();
+  if (bank.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "CloseLoop(): the controller bank must have one controller per cell ({}); got {}.", n,
+        bank.size()));
+  }
+  const lti::StateSpace& P = plant.state_space();
+  const lti::StateSpace K = bank.ToStateSpace();
+  const int np = P.num_states(), nk = K.num_states(), p = P.num_outputs(), m = P.num_inputs();
+  Eigen::MatrixXd Ea = Eigen::MatrixXd::Zero(m, n), Es = Eigen::MatrixXd::Zero(p, n);
+  for (int i = 0; i < n; ++i) {
+    Ea(plant.roles().actuators[i], i) = 1.0;
+    Es(plant.roles().sensors[i], i) = 1.0;
+  }
+  // y = C x + D w − D Ea (Ck xk + Dk Esᵀ y)  ⇒  (I + D Ea Dk Esᵀ) y = C x + D w − D Ea Ck xk.
+  const Eigen::MatrixXd loop =
+      Eigen::MatrixXd::Identity(p, p) + P.D() * Ea * K.D() * Es.transpose();
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(loop);
+  // The algebraic loop is solvable only if I + D Ea Dk Esᵀ is invertible; a reciprocal
+  // condition near round-off means the interconnection is ill-posed.
+  constexpr double kIllPosedRcond = 1e-12;
+  if (!lu.isInvertible() || lu.rcond() < kIllPosedRcond) {
+    throw std::runtime_error(fmt::format(
+        "CloseLoop(): the loop is ill-posed: I + D·Dc is singular (reciprocal condition {:.3g}).",
+        lu.rcond()));
+  }
+  Eigen::MatrixXd Cy(p, np + nk);
+  Cy << P.C(), -P.D() * Ea * K.C();
+  Cy = lu.solve(Cy);
+  const Eigen::MatrixXd Dy = lu.solve(P.D());
+  Eigen::MatrixXd Ycx(n, np + nk);
+  Ycx << Eigen::MatrixXd::Zero(n, np), K.C();
+  Ycx += K.D() * Es.transpose() * Cy;
+  const Eigen::MatrixXd Ycw = K.D() * Es.transpose() * Dy;
+
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(np + nk, np + nk);
+  A.topLeftCorner(np, np) = P.A();
+  A.bottomRightCorner(nk, nk) = K.A();
+  A.topRows(np) -= P.B() * Ea * Ycx;
+  A.bottomRows(nk) += K.B() * Es.transpose() * Cy;
+  Eigen::MatrixXd B(np + nk, m);
+  B << P.B() - P.B() * Ea * Ycw, K.B() * Es.transpose() * Dy;
+  return lti::StateSpace(std::move(A), std::move(B), std::move(Cy), Dy, P.input_names(),
+                         P.output_names());
+}
+
+Eigen::VectorXd DefaultSigns(const lti::Plant& plant) {
+  const Eigen::VectorXd qs = plant.QuasiStaticGains();
+  Eigen::VectorXd sign(qs.size());
+  for (Eigen::Index i = 0; i < qs.size(); ++i) {
+    if (!(qs[i] != 0.0) || !std::isfinite(qs[i])) {
+      throw std::runtime_error(fmt::format(
+          "DefaultSigns(): the quasi-static gain of cell {} is {}; the sign rule needs a finite, "
+          "non-zero G_ii^qs.",
+          i + 1, qs[i]));
+    }
+    sign[i] = qs[i] > 0.0 ? -1.0 : 1.0;
+  }
+  return sign;
+}
+
+StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& bank) {
+  const lti::StateSpace cl = CloseLoop(plant, bank);
+  StabilityReport report;
+  report.poles = cl.Poles();
+  std::sort(report.poles.begin(), report.poles.end(),
+            [](const auto& a, const auto& b) { return a.real() > b.real(); });
+  for (const auto& pole : report.poles)
+    if (pole.real() >= 0.0) report.unstable_poles.push_back(pole);
+  report.stable = report.unstable_poles.empty();
+  if (report.poles.size() == 0) {
+    report.message = "stable (static loop, no poles)";
+  } else if (report.stable) {
+    report.message = fmt::format("stable; slowest pole {:.6g}{:+.6g}j 1/s", report.poles[0].real(),
+                                 report.poles[0].imag());
+  } else {
+    report.message = fmt::format("unstable; {} pole(s) with Re >= 0, largest Re {:.6g} 1/s",
+                                 report.unstable_poles.size(), report.poles[0].real());
+  }
+  return report;
+}
+
+const char* ToString(GainLimitStatus status) {
+  switch (status) {
+    case GainLimitStatus::kFound:
+      return "found";
+    case GainLimitStatus::kUnbounded:
+      return "unbounded";
+    case GainLimitStatus::kUnstableAtZero:
+      return "unstable_at_zero";
+  }
+  return "unknown";
+}
+
+void GainLimitOptions::Validate() const {
+  if (!(max_scale > 1.0) || !std::isfinite(max_scale)) {
+    throw std::invalid_argument(
+        fmt::format("GainLimitOptions: max_scale must be finite and > 1; got {}.", max_scale));
+  }
+  if (!(relative_tolerance > 0.0 && relative_tolerance < 0.1)) {
+    throw std::invalid_argument(fmt::format(
+        "GainLimitOptions: relative_tolerance must be in (0, 0.1); got {}.", relative_tolerance));
+  }
+  if (scan_points < 1) {
+    throw std::invalid_argument(
+        fmt::format("GainLimitOptions: scan_points must be >= 1; got {}.", scan_points));
+  }
+}
+
+GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
+                        const GainLimitOptions& options) {
+  options.Validate();
+  bool any_gain = false;
+  for (const auto& law : bank.laws()) any_gain = any_gain || law.gain > 0.0;
+  if (!any_gain) {
+    throw std::invalid_argument(
+        "FindGainLimit(): every controller gain is 0; the gains set the search direction.");
+  }
+  GainLimit out;
+  out.qs_gain = plant.QuasiStaticGains();
+  out.qs_limit = out.qs_gain.cwiseAbs().cwiseInverse();
+  out.identical_gains = true;
+  for (const auto& law : bank.laws()) out.identical_gains &= law.gain == bank[0].gain;
+  auto stable_at = [&](double scale) {
+    return AnalyzeStability(plant, bank.WithGainScaled(scale)).stable;
+  };
+  auto finish = [&](double scale, GainLimitStatus status, std::string message) {
+    out.status = status;
+    out.scale_limit = scale;
+    out.gain_limit = out.identical_gains ? scale * bank[0].gain : 0.0;
+    out.message = std::move(message);
+    return out;
+  };
+  if (!stable_at(0.0)) {
+    return finish(0.0, GainLimitStatus::kUnstableAtZero,
+                  "the open loop (all gains 0) is already unstable");
+  }
+  double hi = 1.0;
+  while (stable_at(hi)) {
+    if (hi >= options.max_scale) {
+      return finish(hi, GainLimitStatus::kUnbounded,
+                    fmt::format("stable up to gain scale {:.3g} (the largest tried)", hi));
+    }
+    hi = std::min(2.0 * hi, options.max_scale);
+  }
+  // Scan (0, hi] for the first unstable sample, so that an instability window below hi is found.
+  double lo = 0.0;
+  for (int k = 1; k <= options.scan_points; ++k) {
+    const double s = hi * k / options.scan_points;
+    if (!stable_at(s)) {
+      hi = s;
+      break;
+    }
+    lo = s;
+  }
+  while (hi - lo > options.relative_tolerance * hi) {
+    const double mid = 0.5 * (lo + hi);
+    (stable_at(mid) ? lo : hi) = mid;
+  }
+  return finish(lo, GainLimitStatus::kFound,
+                fmt::format("stable for gain scales below {:.9g}", lo));
+}
+
+}  // namespace metabeam::control

@@ -1,0 +1,103 @@
+#include "metabeam/analysis/closed_loop_engine.h"
+
+#include <gtest/gtest.h>
+
+#include "testing/test_plants.h"
+
+namespace metabeam::analysis {
+namespace {
+
+// The fast routes must agree with the LU reference as tightly as the two reference methods.
+constexpr double kAgree = 1e-11;
+
+lti::FrequencyResponse Plant7() {
+  return testing::IdealCollocatedPlant(7, 20, 0.01, 0.107)
+      .LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
+}
+
+double WorstRowError(const Eigen::MatrixXcd& a, const Eigen::MatrixXcd& b) {
+  double worst = 0.0;
+  for (Eigen::Index k = 0; k < a.rows(); ++k)
+    worst = std::max(worst,
+                     (a.row(k) - b.row(k)).cwiseAbs().maxCoeff() / b.row(k).cwiseAbs().maxCoeff());
+  return worst;
+}
+
+std::vector<control::ControllerBank> Banks() {
+  std::vector<control::ControllerBank> banks;
+  for (double fc : {40.0, 120.0, 250.0, 500.0})
+    for (double g : {0.5, 2.0, 4.67, 9.0})
+      banks.push_back(control::ControllerBank::Identical(7, {-1.0, g, 0.1, 2.0 * M_PI * fc}));
+  std::vector<control::ResonantLowPass> laws;
+  for (int i = 0; i < 7; ++i)
+    laws.push_back({-1.0, 1.0 + i, 0.05 + 0.03 * i, 2.0 * M_PI * (300.0 + 40.0 * i)});
+  banks.push_back(control::ControllerBank::PerCell(laws));
+  return banks;
+}
+
+TEST(ClosedLoopEngineTest, BothRoutesAgreeWithTheFullSolve) {
+  const lti::FrequencyResponse G = Plant7();
+  for (int j : {0, 4}) {
+    const ClosedLoopEngine engine(G, j);
+    Transmissibility out;
+    for (const auto& bank : Banks()) {
+      engine.Evaluate(bank, &out);
+      const Transmissibility ref = ClosedLoopTransmissibility(G, bank, j);
+      EXPECT_LT(WorstRowError(out.response, ref.response), kAgree) << bank.IsIdentical();
+      EXPECT_LT(WorstRowError(out.ratio, ref.ratio), kAgree) << bank.IsIdentical();
+      EXPECT_EQ(out.excitation, j);
+    }
+  }
+}
+
+TEST(ClosedLoopEngineTest, PerCellRouteOnIdenticalControllersAgreesToo) {
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G);
+  const control::ControllerBank bank =
+      control::ControllerBank::Identical(7, {-1.0, 4.67, 0.1, 2.0 * M_PI * 500.0});
+  Transmissibility out;
+  engine.EvaluatePerCell(bank.Evaluate(G.grid()), &out);
+  EXPECT_LT(WorstRowError(out.ratio, ClosedLoopTransmissibility(G, bank).ratio), kAgree);
+}
+
+TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
+  // Forcing every frequency onto the LU fallback of each route must not change the result.
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions strict;
+  strict.max_eigenvector_condition = 1.0;  // no eigenvector matrix is that well conditioned
+  strict.min_pivot_ratio = 1.0;            // pivoting whenever a row below is larger
+  const ClosedLoopEngine engine(G, 0, strict);
+  EXPECT_EQ(engine.num_eigen_fallbacks(), G.num_frequencies());
+  Transmissibility out;
+  for (const auto& bank : Banks()) {
+    engine.Evaluate(bank, &out);
+    EXPECT_LT(WorstRowError(out.ratio, ClosedLoopTransmissibility(G, bank).ratio), kAgree);
+  }
+  EXPECT_LT(ClosedLoopEngine(G).num_eigen_fallbacks(), G.num_frequencies() / 10);
+}
+
+TEST(ClosedLoopEngineTest, ParallelEvaluationEqualsSequential) {
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G);
+  const auto banks = Banks();
+  const std::vector<Transmissibility> many = engine.EvaluateMany(banks, 2);
+  ASSERT_EQ(many.size(), banks.size());
+  for (size_t s = 0; s < banks.size(); ++s) {
+    Transmissibility one;
+    engine.Evaluate(banks[s], &one);
+    EXPECT_EQ((many[s].ratio - one.ratio).cwiseAbs().maxCoeff(), 0.0);
+  }
+}
+
+TEST(ClosedLoopEngineTest, RejectsMismatchedInput) {
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G);
+  Transmissibility out;
+  EXPECT_THROW(engine.Evaluate(control::ControllerBank::Identical(2, {}), &out),
+               std::invalid_argument);
+  EXPECT_THROW(engine.EvaluateIdentical(Eigen::VectorXcd::Zero(3), &out), std::invalid_argument);
+  EXPECT_THROW(ClosedLoopEngine(G, 9), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace metabeam::analysis

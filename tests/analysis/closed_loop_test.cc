@@ -1,0 +1,156 @@
+#include "metabeam/analysis/closed_loop.h"
+
+#include <gtest/gtest.h>
+
+#include "testing/test_plants.h"
+
+namespace metabeam::analysis {
+namespace {
+
+// Full solve and block elimination are both backward-stable solves of a 7×7 system.
+constexpr double kMethodsAgree = 1e-11;
+
+struct LoopSetup {
+  lti::FrequencyResponse G;
+  control::ControllerBank identical, mixed;
+};
+
+LoopSetup MakeSetup() {
+  const lti::Plant plant = testing::IdealCollocatedPlant(7, 20, 0.01, 0.107);
+  const double w = 2.0 * M_PI * 500.0;
+  std::vector<control::ResonantLowPass> laws;
+  for (int i = 0; i < 7; ++i)
+    laws.push_back({-1.0, 2.0 + 0.5 * i, 0.05 + 0.02 * i, w * (1.0 + 0.03 * i)});
+  return {plant.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000)),
+          control::ControllerBank::Identical(7, {-1.0, 4.67, 0.1, w}),
+          control::ControllerBank::PerCell(laws)};
+}
+
+double RowError(const Eigen::MatrixXcd& a, const Eigen::MatrixXcd& b, int k) {
+  return (a.row(k) - b.row(k)).cwiseAbs().maxCoeff() / b.row(k).cwiseAbs().maxCoeff();
+}
+
+TEST(ClosedLoopTest, FullSolveAndBlockEliminationAgreeAtEveryFrequency) {
+  const LoopSetup s = MakeSetup();
+  for (const auto* bank : {&s.identical, &s.mixed}) {
+    for (int j : {0, 3, 6}) {
+      const Transmissibility full =
+          ClosedLoopTransmissibility(s.G, *bank, j, ClosedLoopMethod::kFullSolve);
+      const Transmissibility block =
+          ClosedLoopTransmissibility(s.G, *bank, j, ClosedLoopMethod::kBlockElimination);
+      for (int k = 0; k < s.G.num_frequencies(); ++k) {
+        ASSERT_LT(RowError(block.response, full.response, k), kMethodsAgree)
+            << "k = " << k << ", j = " << j;
+        ASSERT_LT(RowError(block.ratio, full.ratio, k), kMethodsAgree)
+            << "k = " << k << ", j = " << j;
+      }
+    }
+  }
+}
+
+TEST(ClosedLoopTest, IdenticalControllersReproduceThePapersFormula) {
+  // Paper eq. trans_ratio: x_n/x_1 = e_{n−1}ᵀη/(G11 − C g12ᵀ η), η = (I + C G22)⁻¹ g21.
+  const LoopSetup s = MakeSetup();
+  const Transmissibility t = ClosedLoopTransmissibility(s.G, s.identical);
+  for (int k = 0; k < s.G.num_frequencies(); ++k) {
+    const auto G = s.G.Matrix(k);
+    const std::complex<double> c = s.identical[0].Evaluate({0.0, s.G.grid()[k]});
+    Eigen::MatrixXcd M = c * G.bottomRightCorner(6, 6);
+    M.diagonal().array() += 1.0;
+    const Eigen::VectorXcd eta = M.partialPivLu().solve(Eigen::VectorXcd(G.col(0).tail(6)));
+    const std::complex<double> paper =
+        eta[5] / (G(0, 0) - c * (G.row(0).tail(6).transpose().array() * eta.array()).sum());
+    ASSERT_LT(std::abs(t.EndToEnd()[k] - paper), kMethodsAgree * std::abs(paper)) << "k = " << k;
+  }
+}
+
+TEST(ClosedLoopTest, SatisfiesTheLoopEquationsWhereThePaperFormDoesNot) {
+  const LoopSetup s = MakeSetup();
+  const Transmissibility t = ClosedLoopTransmissibility(s.G, s.mixed);
+  const Eigen::MatrixXcd c = s.mixed.Evaluate(s.G.grid());
+  double worst_residual = 0.0, largest_gap = 0.0;
+  for (int k = 0; k < s.G.num_frequencies(); ++k) {
+    const Eigen::MatrixXcd G = s.G.Matrix(k);
+    const Eigen::MatrixXcd C = c.row(k).transpose().asDiagonal();
+    const Eigen::VectorXcd y = t.response.row(k).transpose();
+    Eigen::VectorXcd d = Eigen::VectorXcd::Zero(7);
+    d[0] = 1.0;
+    const Eigen::VectorXcd u = d - C * y;                                      // u = d − C y
+    worst_residual = std::max(worst_residual, (G * u - y).norm() / y.norm());  // y = G u
+    Eigen::MatrixXcd I_CG = C * G;
+    I_CG.diagonal().array() += 1.0;
+    const Eigen::VectorXcd paper = I_CG.partialPivLu().solve(Eigen::VectorXcd(G.col(0)));
+    largest_gap = std::max(largest_gap, (paper - y).norm() / y.norm());
+  }
+  EXPECT_LT(worst_residual, kMethodsAgree);
+  EXPECT_GT(largest_gap, 1e-3) << "(I + C G)⁻¹ G should differ when the controllers differ";
+}
+
+TEST(ClosedLoopTest, PaperFormAgreesWhenControllersAreIdentical) {
+  const LoopSetup s = MakeSetup();
+  const Transmissibility t = ClosedLoopTransmissibility(s.G, s.identical);
+  for (int k = 0; k < s.G.num_frequencies(); k += 50) {
+    const Eigen::MatrixXcd G = s.G.Matrix(k);
+    const std::complex<double> c = s.identical[0].Evaluate({0.0, s.G.grid()[k]});
+    Eigen::MatrixXcd I_CG = c * G;
+    I_CG.diagonal().array() += 1.0;
+    const Eigen::VectorXcd paper = I_CG.partialPivLu().solve(Eigen::VectorXcd(G.col(0)));
+    EXPECT_LT((paper - t.response.row(k).transpose()).norm() / paper.norm(), kMethodsAgree);
+  }
+}
+
+TEST(ClosedLoopTest, OpenLoopRatioIsGk1OverG11) {
+  const LoopSetup s = MakeSetup();
+  const Transmissibility ol = OpenLoopTransmissibility(s.G);
+  for (int k = 0; k < s.G.num_frequencies(); k += 97) {
+    const std::complex<double> expected = s.G(k, 4, 0) / s.G(k, 0, 0);
+    EXPECT_LT(std::abs(ol.ratio(k, 4) - expected), 1e-15 * std::abs(expected));
+  }
+  EXPECT_EQ(ol.ratio(5, 0), 1.0);
+}
+
+TEST(ClosedLoopTest, TheExcitedCellsControllerCancelsFromTheRatios) {
+  const LoopSetup s = MakeSetup();
+  std::vector<control::ResonantLowPass> laws = s.mixed.laws();
+  const Transmissibility a =
+      ClosedLoopTransmissibility(s.G, control::ControllerBank::PerCell(laws));
+  laws[0].gain *= 0.1;
+  laws[0].zeta = 0.7;
+  const Transmissibility b =
+      ClosedLoopTransmissibility(s.G, control::ControllerBank::PerCell(laws));
+  for (int k = 0; k < s.G.num_frequencies(); ++k)
+    ASSERT_LT(RowError(b.ratio, a.ratio, k), kMethodsAgree);
+  EXPECT_GT((b.response - a.response).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
+  const LoopSetup s = MakeSetup();
+  const Decomposition d = Decompose(s.G, s.identical);
+  const Transmissibility t = ClosedLoopTransmissibility(s.G, s.identical);
+  for (int k = 0; k < s.G.num_frequencies(); ++k)
+    for (int a = 0; a < 6; ++a) {
+      ASSERT_LT(std::abs(1.0 / d.D(k, a) - t.ratio(k, a + 1)),
+                kMethodsAgree * std::abs(t.ratio(k, a + 1)));
+      ASSERT_EQ(d.D(k, a), d.alpha(k, a) - d.c[k] * d.beta(k, a));
+    }
+  // Open loop (c → 0): D_k = α_k = G11/G_k1.
+  const Decomposition d0 =
+      Decompose(s.G, control::ControllerBank::Identical(7, {-1.0, 0.0, 0.1, 1.0}));
+  EXPECT_LT(std::abs(d0.alpha(100, 2) - s.G(100, 0, 0) / s.G(100, 3, 0)),
+            1e-12 * std::abs(d0.alpha(100, 2)));
+  EXPECT_THROW(Decompose(s.G, s.mixed), std::invalid_argument);
+}
+
+TEST(ClosedLoopTest, RejectsBadShapes) {
+  const LoopSetup s = MakeSetup();
+  EXPECT_THROW(ClosedLoopTransmissibility(s.G, control::ControllerBank::Identical(3, {})),
+               std::invalid_argument);
+  EXPECT_THROW(ClosedLoopTransmissibility(s.G, s.identical, 7), std::invalid_argument);
+  EXPECT_THROW(ClosedLoopTransmissibility(s.G, Eigen::MatrixXcd::Zero(3, 7)),
+               std::invalid_argument);
+  EXPECT_EQ(ClosedLoopMethodFromString(ToString(ClosedLoopMethod::kBlockElimination)),
+            ClosedLoopMethod::kBlockElimination);
+}
+
+}  // namespace
+}  // namespace metabeam::analysis

@@ -1,0 +1,166 @@
+// End-to-end tests of the metabeam command-line tool: exit codes, messages and output files.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("metabeam_cli_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) const {
+    const std::string cmd = std::string(METABEAM_CLI) + " " + args + " >" +
+                            (dir_ / "stdout").string() + " 2>" + (dir_ / "stderr").string();
+    const int status = std::system(cmd.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(dir_ / "stdout"),
+            Slurp(dir_ / "stderr")};
+  }
+
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+
+  static std::string Plant() { return METABEAM_SOURCE_DIR "/examples/seed_plant.json"; }
+
+  fs::path dir_;
+};
+
+TEST_F(CliTest, TransmissibilityWritesTheCsvAndPrintsTheVerdict) {
+  const Result r =
+      Run("transmissibility --plant " + Plant() +
+          " --gain 4.66 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:400 --log --out " + Path("t.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict: stable"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("gain limit: "), std::string::npos) << r.out;
+  std::ifstream csv(Path("t.csv"));
+  std::string header, line;
+  std::getline(csv, header);
+  EXPECT_EQ(header, "f_hz,ol_re,ol_im,cl_re,cl_im");
+  int rows = 0;
+  while (std::getline(csv, line)) ++rows;
+  EXPECT_EQ(rows, 400);
+}
+
+TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
+  for (const char* m : {"full", "block"}) {
+    const Result r = Run("transmissibility --plant " + Plant() +
+                         " --gain 3 --zeta 0.2 --fc-hz 250 --cell 2 "
+                         "--ratio 5 --f-hz 100:400:31 --method " +
+                         m + " --out " + Path(std::string(m) + ".csv"));
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  std::ifstream a(Path("full.csv")), b(Path("block.csv"));
+  std::string la, lb;
+  std::getline(a, la);
+  std::getline(b, lb);
+  int rows = 0;
+  while (std::getline(a, la) && std::getline(b, lb)) {
+    std::vector<double> va, vb;
+    std::stringstream sa(la), sb(lb);
+    for (std::string x; std::getline(sa, x, ',');) va.push_back(std::stod(x));
+    for (std::string x; std::getline(sb, x, ',');) vb.push_back(std::stod(x));
+    ASSERT_EQ(va.size(), 5u);
+    for (int i = 3; i < 5; ++i)
+      EXPECT_NEAR(va[i], vb[i], 1e-11 * (std::abs(va[3]) + std::abs(va[4])));
+    ++rows;
+  }
+  EXPECT_EQ(rows, 31);
+}
+
+TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
+  const Result r = Run("stability --plant " + Plant() +
+                       " --gain 4.66 --zeta 0.1 --fc-hz 500 --json " + Path("s.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("closed-loop poles nearest the imaginary axis"), std::string::npos);
+  const auto j = nlohmann::json::parse(Slurp(Path("s.json")));
+  for (const char* key : {"stable", "gain_limit", "gain_scale_limit", "qs_gain", "poles"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_EQ(j["qs_gain"].size(), 7u);
+  EXPECT_EQ(j["poles"].size(), 54u);  // 40 plant states + 2 per controller
+  // The ideal plant's limit is its quasi-static limit 1/G^qs = 9.32788 (make_seed_plant.py).
+  EXPECT_NEAR(j["gain_limit"].get<double>(), 9.32788, 1e-4);
+  EXPECT_NEAR(j["gain_scale_limit"].get<double>() * 4.66, j["gain_limit"].get<double>(), 1e-9);
+}
+
+TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {
+  const std::string common =
+      " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out " + Path("t.csv");
+  Result r = Run("transmissibility --plant /nonexistent.json" + common);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent.json"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+
+  std::ofstream(Path("bad.json")) << "{\"format\": \"metabeam.statespace/1\", \"A\": [[1e999]]}";
+  r = Run("transmissibility --plant " + Path("bad.json") + common);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+
+  r = Run("transmissibility --plant " + Plant() +
+          " --gain nan --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
+
+  r = Run("transmissibility --plant " + Plant() +
+          " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 10:1:5 --out x.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--f-hz"), std::string::npos) << r.err;
+
+  r = Run("stability --plant " + Plant());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_FALSE(fs::exists(Path("t.csv")));
+}
+
+TEST_F(CliTest, AnUnstableRequestIsANumericalFailureAndWritesNothing) {
+  const Result r = Run("transmissibility --plant " + Plant() +
+                       " --gain 20 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:50 --out " + Path("t.csv"));
+  EXPECT_EQ(r.code, 3);
+  EXPECT_NE(r.err.find("unstable"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(Path("t.csv")));
+  // Asking whether it is stable is not an error: the answer is "no".
+  const Result s = Run("stability --plant " + Plant() + " --gain 20 --zeta 0.1 --fc-hz 500");
+  EXPECT_EQ(s.code, 0) << s.err;
+  EXPECT_NE(s.out.find("verdict: unstable"), std::string::npos);
+}
+
+TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
+  const Result r =
+      Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed.toml --out " + Path("out"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("gain limit"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("x7/x1"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("out/summary.json")));
+  EXPECT_TRUE(j["stable"].get<bool>());
+  // At half the limit the seed design attenuates x7/x1 near f_c.
+  EXPECT_LT(j["mean_db"].get<double>(), -3.0);
+  EXPECT_TRUE(fs::exists(Path("out/transmissibility.csv")));
+}
+
+}  // namespace

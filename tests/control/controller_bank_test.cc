@@ -1,0 +1,57 @@
+#include "metabeam/control/controller_bank.h"
+
+#include <gtest/gtest.h>
+
+#include "metabeam/lti/frequency_evaluation.h"
+
+namespace metabeam::control {
+namespace {
+
+ControllerBank Mixed() {
+  return ControllerBank::PerCell(
+      {{-1.0, 1.0, 0.1, 100.0}, {-1.0, 2.0, 0.2, 100.0}, {1.0, 0.5, 0.1, 150.0}});
+}
+
+TEST(ControllerBankTest, IdenticalBankRepeatsOneLaw) {
+  const ControllerBank bank = ControllerBank::Identical(4, {-1.0, 2.0, 0.1, 50.0});
+  EXPECT_EQ(bank.size(), 4);
+  EXPECT_TRUE(bank.IsIdentical());
+  EXPECT_FALSE(Mixed().IsIdentical());
+  EXPECT_THROW(ControllerBank::Identical(0, {}), std::invalid_argument);
+}
+
+TEST(ControllerBankTest, PerCellValidationNamesTheCell) {
+  try {
+    ControllerBank::PerCell({{-1.0, 1.0, 0.1, 1.0}, {-1.0, 1.0, -0.1, 1.0}});
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cell 2"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ControllerBankTest, ResponseIsDiagonalAndMatchesEachLaw) {
+  const ControllerBank bank = Mixed();
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::Linear(0.0, 300.0, 31);
+  const Eigen::MatrixXcd c = bank.Evaluate(grid);
+  const lti::FrequencyResponse cube = bank.FrequencyResponse(grid);
+  for (int k = 0; k < grid.size(); ++k) {
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_EQ(c(k, i), bank[i].Evaluate({0.0, grid[k]}));
+      for (int j = 0; j < 3; ++j) EXPECT_EQ(cube(k, i, j), i == j ? c(k, i) : 0.0);
+    }
+  }
+}
+
+TEST(ControllerBankTest, StateSpaceRealizationIsTheDiagonalBank) {
+  const ControllerBank bank = Mixed();
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::Logarithmic(1.0, 1000.0, 40);
+  const lti::FrequencyResponse ss = lti::EvaluateFrequencyResponse(bank.ToStateSpace(), grid);
+  const lti::FrequencyResponse direct = bank.FrequencyResponse(grid);
+  for (int k = 0; k < grid.size(); ++k)
+    EXPECT_LT((ss.Matrix(k) - direct.Matrix(k)).cwiseAbs().maxCoeff(),
+              1e-12 * direct.Matrix(k).cwiseAbs().maxCoeff());
+  EXPECT_EQ(bank.WithGainScaled(3.0)[1].gain, 6.0);
+}
+
+}  // namespace
+}  // namespace metabeam::control
