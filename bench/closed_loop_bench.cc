@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -112,8 +113,9 @@ BENCHMARK(BM_EnginePerCell)->Unit(benchmark::kMicrosecond);
 // rate shows the scaling.
 void BM_EngineSweepIdentical(benchmark::State& state) {
   const Fixture& f = Fixture::Get();
+  std::vector<analysis::Transmissibility> all;
   for (auto _ : state) {
-    auto all = f.engine.EvaluateMany(f.identical, static_cast<int>(state.range(0)));
+    f.engine.EvaluateMany(f.identical, &all, static_cast<int>(state.range(0)));
     benchmark::DoNotOptimize(all.data());
   }
   SetRate(state, double(kFrequencies) * kSweepSettings);
@@ -122,8 +124,9 @@ BENCHMARK(BM_EngineSweepIdentical)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmar
 
 void BM_EngineSweepPerCell(benchmark::State& state) {
   const Fixture& f = Fixture::Get();
+  std::vector<analysis::Transmissibility> all;
   for (auto _ : state) {
-    auto all = f.engine.EvaluateMany(f.per_cell, static_cast<int>(state.range(0)));
+    f.engine.EvaluateMany(f.per_cell, &all, static_cast<int>(state.range(0)));
     benchmark::DoNotOptimize(all.data());
   }
   SetRate(state, double(kFrequencies) * kSweepSettings);
@@ -134,14 +137,22 @@ BENCHMARK(BM_EngineSweepPerCell)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark:
 class RecordingReporter : public benchmark::ConsoleReporter {
  public:
   void ReportRuns(const std::vector<Run>& runs) override {
+    // With --benchmark_repetitions the median is kept; otherwise the single run.
     for (const Run& run : runs) {
       auto it = run.counters.find("evals_per_s");
-      if (it != run.counters.end() && run.run_type == Run::RT_Iteration)
-        rates[run.benchmark_name()] = it->second.value;
+      if (it == run.counters.end()) continue;
+      const std::string name = run.run_name.str();
+      if (run.run_type == Run::RT_Aggregate && run.aggregate_name == "median") {
+        rates[name] = it->second.value;
+        medians.insert(name);
+      } else if (run.run_type == Run::RT_Iteration && !medians.count(name)) {
+        rates[name] = it->second.value;
+      }
     }
     ConsoleReporter::ReportRuns(runs);
   }
   std::map<std::string, double> rates;
+  std::set<std::string> medians;
 };
 
 struct PeerResult {

@@ -12,7 +12,9 @@ namespace {
 using Complex = std::complex<double>;
 
 // Frequencies are processed in chunks so that the per-chunk work arrays stay in L1/L2 cache.
-constexpr int kChunk = 128;
+constexpr int kChunk = 64;
+// EvaluateMany hands settings to threads in blocks of this many, evaluated chunk by chunk.
+constexpr int kSettingsPerBlock = 8;
 
 // The hot kernels are compiled twice, for AVX2+FMA and for the baseline ISA; the loader picks
 // the best one the CPU supports, so the binary stays portable.
@@ -122,15 +124,21 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
     const double* pi = M(m_im, p, p);
     double* ir = inv_re + p * kChunk;
     double* ii = inv_im + p * kChunk;
+    // The largest |M_ip|² below the pivot goes into ii first; ii is overwritten with Im(1/M_pp)
+    // in the same pass that reads it. Loops run over frequencies so that they vectorize.
+    double* below = ii;
+    for (int k = 0; k < K; ++k) below[k] = 0.0;
+    for (int i = p + 1; i < n; ++i) {
+      const double* br = M(m_re, i, p);
+      const double* bi = M(m_im, i, p);
+      for (int k = 0; k < K; ++k) {
+        const double e = br[k] * br[k] + bi[k] * bi[k];
+        below[k] = e > below[k] ? e : below[k];
+      }
+    }
     for (int k = 0; k < K; ++k) {
       const double piv = pr[k] * pr[k] + pi[k] * pi[k];
-      double below = 0.0;
-      for (int i = p + 1; i < n; ++i) {
-        const double* br = M(m_re, i, p);
-        const double* bi = M(m_im, i, p);
-        below = std::max(below, br[k] * br[k] + bi[k] * bi[k]);
-      }
-      bad[k] |= (!(piv > 0.0) || piv < tau2 * below) ? 1 : 0;
+      bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
       const double inv = 1.0 / piv;
       ir[k] = pr[k] * inv;
       ii[k] = -pi[k] * inv;
@@ -212,6 +220,7 @@ struct Workspace {
   std::vector<double> a, b, c, d, e, f;
   std::vector<int> bad;
   Eigen::MatrixXcd controller;
+  std::vector<Eigen::MatrixXcd> block_controllers;
   void Reserve(int n) {
     const size_t nn = static_cast<size_t>(n) * n * kChunk, nk = static_cast<size_t>(n) * kChunk;
     if (a.size() < nn) {
@@ -317,9 +326,12 @@ void ClosedLoopEngine::PrepareOutput(Transmissibility* out) const {
   if (out->ratio.rows() != F_ || out->ratio.cols() != n_) out->ratio.resize(F_, n_);
 }
 
-void ClosedLoopEngine::SolveByLu(int k, const Eigen::MatrixXcd& c, Transmissibility* out) const {
+void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
+  Transmissibility* out = setting.out;
   const auto Gk = G_.Matrix(k);
-  Eigen::MatrixXcd M = Gk * c.row(k).transpose().asDiagonal();
+  Eigen::MatrixXcd M(n_, n_);
+  for (int b = 0; b < n_; ++b)
+    M.col(b) = Gk.col(b) * setting.c[k + static_cast<size_t>(setting.identical ? 0 : b) * F_];
   M.diagonal().array() += 1.0;
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
   if (!(std::abs(lu.determinant()) > 0.0)) {
@@ -332,6 +344,40 @@ void ClosedLoopEngine::SolveByLu(int k, const Eigen::MatrixXcd& c, Transmissibil
   out->ratio(k, excitation_) = 1.0;
 }
 
+void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
+  Workspace& ws = ThreadWorkspace();
+  ws.Reserve(n_);
+  for (int s = 0; s < count; ++s) PrepareOutput(settings[s].out);
+  const double tau2 = options_.min_pivot_ratio * options_.min_pivot_ratio;
+  // Chunk-major order: one chunk of the cached plant data serves every setting of the block
+  // while it is in cache.
+  for (int k0 = 0; k0 < F_; k0 += kChunk) {
+    const int k1 = std::min(F_, k0 + kChunk);
+    for (int s = 0; s < count; ++s) {
+      const Setting& set = settings[s];
+      const double* c = reinterpret_cast<const double*>(set.c);
+      double* t = reinterpret_cast<double*>(set.out->response.data());
+      double* q = reinterpret_cast<double*>(set.out->ratio.data());
+      if (set.identical) {
+        IdenticalKernel(n_, F_, excitation_, k0, k1, lam_re_.data(), lam_im_.data(), p_re_.data(),
+                        p_im_.data(), c, ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), t, q);
+      } else {
+        PerCellKernel(n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), c, ws.a.data(),
+                      ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(),
+                      ws.bad.data(), t, q);
+        for (int k = 0; k < k1 - k0; ++k)
+          if (ws.bad[k]) SolveByLu(k0 + k, set);
+      }
+    }
+  }
+  for (int s = 0; s < count; ++s) {
+    const Setting& set = settings[s];
+    if (set.identical)
+      for (int k : fallback_) SolveByLu(k, set);
+    for (int k = 0; k < F_; ++k) set.out->ratio(k, excitation_) = 1.0;
+  }
+}
+
 void ClosedLoopEngine::EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibility* out) const {
   if (c.size() != F_) {
     throw std::invalid_argument(fmt::format(
@@ -339,23 +385,8 @@ void ClosedLoopEngine::EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibi
         "{}.",
         F_, c.size()));
   }
-  PrepareOutput(out);
-  Workspace& ws = ThreadWorkspace();
-  ws.Reserve(n_);
-  const double* cptr = reinterpret_cast<const double*>(c.data());
-  double* t = reinterpret_cast<double*>(out->response.data());
-  double* q = reinterpret_cast<double*>(out->ratio.data());
-  for (int k0 = 0; k0 < F_; k0 += kChunk) {
-    IdenticalKernel(n_, F_, excitation_, k0, std::min(F_, k0 + kChunk), lam_re_.data(),
-                    lam_im_.data(), p_re_.data(), p_im_.data(), cptr, ws.c.data(), ws.d.data(),
-                    ws.e.data(), ws.f.data(), t, q);
-  }
-  if (!fallback_.empty()) {
-    ws.controller.resize(F_, n_);
-    for (int i = 0; i < n_; ++i) ws.controller.col(i) = c;
-    for (int k : fallback_) SolveByLu(k, ws.controller, out);
-  }
-  for (int k = 0; k < F_; ++k) out->ratio(k, excitation_) = 1.0;
+  const Setting setting{true, c.data(), out};
+  EvaluateBlock(&setting, 1);
 }
 
 void ClosedLoopEngine::EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibility* out) const {
@@ -364,58 +395,66 @@ void ClosedLoopEngine::EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibili
         "ClosedLoopEngine::EvaluatePerCell(): c must be {}×{} (frequencies × cells); got {}×{}.",
         F_, n_, c.rows(), c.cols()));
   }
-  PrepareOutput(out);
-  Workspace& ws = ThreadWorkspace();
-  ws.Reserve(n_);
-  const double tau2 = options_.min_pivot_ratio * options_.min_pivot_ratio;
-  const double* cptr = reinterpret_cast<const double*>(c.data());
-  double* t = reinterpret_cast<double*>(out->response.data());
-  double* q = reinterpret_cast<double*>(out->ratio.data());
-  for (int k0 = 0; k0 < F_; k0 += kChunk) {
-    const int k1 = std::min(F_, k0 + kChunk);
-    PerCellKernel(n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), cptr, ws.a.data(),
-                  ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), ws.bad.data(), t,
-                  q);
-    for (int k = 0; k < k1 - k0; ++k)
-      if (ws.bad[k]) SolveByLu(k0 + k, c, out);
+  const Setting setting{false, c.data(), out};
+  EvaluateBlock(&setting, 1);
+}
+
+void ClosedLoopEngine::ControllerResponse(const control::ControllerBank& bank,
+                                          Eigen::MatrixXcd* c) const {
+  if (bank.size() != n_) {
+    throw std::invalid_argument(
+        fmt::format("ClosedLoopEngine: the bank must have one controller per cell ({}); got {}.",
+                    n_, bank.size()));
   }
-  for (int k = 0; k < F_; ++k) out->ratio(k, excitation_) = 1.0;
+  if (bank.IsIdentical()) {
+    c->resize(F_, 1);
+    for (int k = 0; k < F_; ++k) (*c)(k, 0) = bank[0].EvaluateAt(grid_[k]);
+  } else {
+    *c = bank.Evaluate(grid_);
+  }
 }
 
 void ClosedLoopEngine::Evaluate(const control::ControllerBank& bank, Transmissibility* out) const {
-  if (bank.size() != n_) {
-    throw std::invalid_argument(fmt::format(
-        "ClosedLoopEngine::Evaluate(): the bank must have one controller per cell ({}); got {}.",
-        n_, bank.size()));
-  }
   Workspace& ws = ThreadWorkspace();
-  if (bank.IsIdentical()) {
-    Eigen::VectorXcd c(F_);
-    for (int k = 0; k < F_; ++k) c[k] = bank[0].Evaluate(Complex(0.0, grid_[k]));
-    EvaluateIdentical(c, out);
-  } else {
-    ws.controller = bank.Evaluate(grid_);
-    EvaluatePerCell(ws.controller, out);
-  }
+  ControllerResponse(bank, &ws.controller);
+  const Setting setting{bank.IsIdentical(), ws.controller.data(), out};
+  EvaluateBlock(&setting, 1);
 }
 
-std::vector<Transmissibility> ClosedLoopEngine::EvaluateMany(
-    const std::vector<control::ControllerBank>& banks, int threads) const {
-  std::vector<Transmissibility> out(banks.size());
+void ClosedLoopEngine::EvaluateMany(const std::vector<control::ControllerBank>& banks,
+                                    std::vector<Transmissibility>* out, int threads) const {
   const int count = static_cast<int>(banks.size());
+  out->resize(banks.size());
+  const int blocks = (count + kSettingsPerBlock - 1) / kSettingsPerBlock;
   const int use = threads > 0 ? threads : omp_get_max_threads();
   // Exceptions must not leave an OpenMP region; the first one is kept and rethrown.
   std::exception_ptr error;
 #pragma omp parallel for num_threads(use) schedule(dynamic, 1)
-  for (int s = 0; s < count; ++s) {
+  for (int b = 0; b < blocks; ++b) {
     try {
-      Evaluate(banks[s], &out[s]);
+      Workspace& ws = ThreadWorkspace();
+      const int first = b * kSettingsPerBlock;
+      const int size = std::min(kSettingsPerBlock, count - first);
+      if (static_cast<int>(ws.block_controllers.size()) < size) ws.block_controllers.resize(size);
+      Setting settings[kSettingsPerBlock];
+      for (int s = 0; s < size; ++s) {
+        const control::ControllerBank& bank = banks[first + s];
+        ControllerResponse(bank, &ws.block_controllers[s]);
+        settings[s] = {bank.IsIdentical(), ws.block_controllers[s].data(), &(*out)[first + s]};
+      }
+      EvaluateBlock(settings, size);
     } catch (...) {
 #pragma omp critical(metabeam_engine_error)
       if (!error) error = std::current_exception();
     }
   }
   if (error) std::rethrow_exception(error);
+}
+
+std::vector<Transmissibility> ClosedLoopEngine::EvaluateMany(
+    const std::vector<control::ControllerBank>& banks, int threads) const {
+  std::vector<Transmissibility> out;
+  EvaluateMany(banks, &out, threads);
   return out;
 }
 

@@ -51,8 +51,7 @@ Eigen::MatrixXcd ControllerBank::Evaluate(const lti::FrequencyGrid& grid) const 
       c.col(i) = c.col(i - 1);
       continue;
     }
-    for (int k = 0; k < grid.size(); ++k)
-      c(k, i) = laws_[i].Evaluate(std::complex<double>(0.0, grid[k]));
+    for (int k = 0; k < grid.size(); ++k) c(k, i) = laws_[i].EvaluateAt(grid[k]);
   }
   return c;
 }

@@ -36,7 +36,8 @@ TEST(ControllerBankTest, ResponseIsDiagonalAndMatchesEachLaw) {
   const lti::FrequencyResponse cube = bank.FrequencyResponse(grid);
   for (int k = 0; k < grid.size(); ++k) {
     for (int i = 0; i < 3; ++i) {
-      EXPECT_EQ(c(k, i), bank[i].Evaluate({0.0, grid[k]}));
+      EXPECT_EQ(c(k, i), bank[i].EvaluateAt(grid[k]));
+      EXPECT_LT(std::abs(c(k, i) - bank[i].Evaluate({0.0, grid[k]})), 1e-15 * std::abs(c(k, i)));
       for (int j = 0; j < 3; ++j) EXPECT_EQ(cube(k, i, j), i == j ? c(k, i) : 0.0);
     }
   }

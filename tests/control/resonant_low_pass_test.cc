@@ -24,6 +24,14 @@ TEST(ResonantLowPassTest, StateSpaceRealizationHasTheSameResponse) {
   }
 }
 
+TEST(ResonantLowPassTest, FastImaginaryAxisEvaluationMatchesTheComplexOne) {
+  const ResonantLowPass c{-1.0, 4.0, 0.02, 3000.0};
+  for (double w : {0.0, 1.0, 2999.0, 3000.0, 3001.0, 1e6}) {
+    const std::complex<double> ref = c.Evaluate({0.0, w});
+    EXPECT_LT(std::abs(c.EvaluateAt(w) - ref), 1e-15 * std::abs(ref)) << "at ω = " << w;
+  }
+}
+
 TEST(ResonantLowPassTest, ValidateNamesTheBadField) {
   auto message = [](const ResonantLowPass& c) {
     try {

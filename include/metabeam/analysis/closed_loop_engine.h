@@ -60,13 +60,30 @@ class ClosedLoopEngine {
   /// Per-cell controllers given by their response (F×n).
   void EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibility* out) const;
 
-  /// Evaluates every bank, in parallel over banks with `threads` threads (0: OpenMP default).
+  /// Evaluates every bank, in parallel over blocks of banks with `threads` threads (0: the
+  /// OpenMP default). Within a block the frequency chunks are the outer loop, so the cached
+  /// plant data is reused across settings while it is in cache. `out` is resized to
+  /// banks.size(); reusing it across calls allocates nothing.
+  /// @throws std::invalid_argument if a bank's size differs from n (the first error is kept).
+  void EvaluateMany(const std::vector<control::ControllerBank>& banks,
+                    std::vector<Transmissibility>* out, int threads = 0) const;
+  /// As above, returning fresh outputs.
   std::vector<Transmissibility> EvaluateMany(const std::vector<control::ControllerBank>& banks,
                                              int threads = 0) const;
 
  private:
+  // One controller setting of a block: its response, column-major F×1 if identical, else F×n,
+  // and its output.
+  struct Setting {
+    bool identical = false;
+    const std::complex<double>* c = nullptr;
+    Transmissibility* out = nullptr;
+  };
+  void EvaluateBlock(const Setting* settings, int count) const;
+  void ControllerResponse(const control::ControllerBank& bank, Eigen::MatrixXcd* c) const;
   void PrepareOutput(Transmissibility* out) const;
-  void SolveByLu(int k, const Eigen::MatrixXcd& c_row, Transmissibility* out) const;
+  // Solves frequency k by partial-pivoting LU; c as in Setting.
+  void SolveByLu(int k, const Setting& setting) const;
 
   int n_ = 0, F_ = 0, excitation_ = 0;
   ClosedLoopEngineOptions options_;

@@ -31,6 +31,14 @@ struct ResonantLowPass {
   void Validate() const;
   /// C(s) at one complex frequency.
   std::complex<double> Evaluate(std::complex<double> s) const;
+  /// C(jω) on the imaginary axis, ω in rad/s; the same value as Evaluate({0, ω}) by a cheaper
+  /// division (the denominator's magnitude is ≥ min(1, 2ζ)² away from overflow and underflow).
+  std::complex<double> EvaluateAt(double omega_rad_s) const {
+    const double x = omega_rad_s / omega_c;
+    const double re = 1.0 - x * x, im = 2.0 * zeta * x;
+    const double scale = sign * gain / (re * re + im * im);
+    return {re * scale, -im * scale};
+  }
   /// C(0) = σ g.
   double DcGain() const { return sign * gain; }
   /// The controllable-canonical realization: states (x, ẋ) of x'' + 2ζω_c x' + ω_c² x = ω_c² y,
