@@ -407,10 +407,10 @@ void ClosedLoopEngine::ControllerResponse(const control::ControllerBank& bank,
                     n_, bank.size()));
   }
   if (bank.IsIdentical()) {
-    c->resize(F_, 1);
+    if (c->rows() != F_ || c->cols() != 1) c->resize(F_, 1);
     for (int k = 0; k < F_; ++k) (*c)(k, 0) = bank[0].EvaluateAt(grid_[k]);
   } else {
-    *c = bank.Evaluate(grid_);
+    bank.Evaluate(grid_, c);
   }
 }
 

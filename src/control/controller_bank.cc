@@ -45,7 +45,14 @@ bool ControllerBank::IsIdenticalFrom(int first) const {
 }
 
 Eigen::MatrixXcd ControllerBank::Evaluate(const lti::FrequencyGrid& grid) const {
-  Eigen::MatrixXcd c(grid.size(), size());
+  Eigen::MatrixXcd c;
+  Evaluate(grid, &c);
+  return c;
+}
+
+void ControllerBank::Evaluate(const lti::FrequencyGrid& grid, Eigen::MatrixXcd* out) const {
+  Eigen::MatrixXcd& c = *out;
+  if (c.rows() != grid.size() || c.cols() != size()) c.resize(grid.size(), size());
   for (int i = 0; i < size(); ++i) {
     if (i > 0 && Same(laws_[i], laws_[i - 1])) {
       c.col(i) = c.col(i - 1);
@@ -53,7 +60,6 @@ Eigen::MatrixXcd ControllerBank::Evaluate(const lti::FrequencyGrid& grid) const 
     }
     for (int k = 0; k < grid.size(); ++k) c(k, i) = laws_[i].EvaluateAt(grid[k]);
   }
-  return c;
 }
 
 lti::FrequencyResponse ControllerBank::FrequencyResponse(const lti::FrequencyGrid& grid) const {

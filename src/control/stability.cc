@@ -6,8 +6,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "metabeam/lti/balance.h"
-
 namespace metabeam::control {
 
 lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
@@ -76,8 +74,10 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
   const lti::StateSpace cl = CloseLoop(plant, bank);
   StabilityReport report;
   report.poles = cl.Poles();
-  std::sort(report.poles.begin(), report.poles.end(),
-            [](const auto& a, const auto& b) { return a.real() > b.real(); });
+  // Largest real part first; within a conjugate pair, the upper pole first.
+  std::sort(report.poles.begin(), report.poles.end(), [](const auto& a, const auto& b) {
+    return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
+  });
   for (const auto& pole : report.poles)
     if (pole.real() >= 0.0) report.unstable_poles.push_back(pole);
   report.stable = report.unstable_poles.empty();

@@ -34,6 +34,8 @@ class ControllerBank {
 
   /// C_i(jω_k) as an F×n matrix: column i is cell i over the grid.
   Eigen::MatrixXcd Evaluate(const lti::FrequencyGrid& grid) const;
+  /// The same into `out`, which is resized only if its shape differs (no allocation on reuse).
+  void Evaluate(const lti::FrequencyGrid& grid, Eigen::MatrixXcd* out) const;
   /// The n×n diagonal response C(jω) as a cube (off-diagonal entries zero).
   lti::FrequencyResponse FrequencyResponse(const lti::FrequencyGrid& grid) const;
   /// Block-diagonal state-space realization (2n states, n inputs y_i, n outputs C_i y_i).
