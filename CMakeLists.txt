@@ -40,14 +40,17 @@ add_library(metabeam
   src/lti/plant.cc
   src/lti/state_space.cc
   src/control/controller_bank.cc
+  src/control/resonant_bank.cc
   src/control/resonant_low_pass.cc
   src/control/stability.cc
   src/analysis/attenuation.cc
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
+  src/analysis/design_analysis.cc
   src/io/atomic_file.cc
   src/io/plant_json.cc
   src/io/project.cc
+  src/io/transmissibility_csv.cc
 )
 add_library(metabeam::metabeam ALIAS metabeam)
 target_include_directories(metabeam PUBLIC

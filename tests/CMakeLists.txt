@@ -25,18 +25,21 @@ metabeam_module_test(lti
 
 metabeam_module_test(control
   control/controller_bank_test.cc
+  control/resonant_bank_test.cc
   control/resonant_low_pass_test.cc
   control/stability_test.cc)
 
 metabeam_module_test(analysis
   analysis/attenuation_test.cc
   analysis/closed_loop_engine_test.cc
-  analysis/closed_loop_test.cc)
+  analysis/closed_loop_test.cc
+  analysis/design_analysis_test.cc)
 
 metabeam_module_test(io
   io/atomic_file_test.cc
   io/plant_json_test.cc
-  io/project_test.cc)
+  io/project_test.cc
+  io/transmissibility_csv_test.cc)
 
 metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)

@@ -11,13 +11,15 @@
 #include <string>
 #include <vector>
 
-#include "metabeam/analysis/attenuation.h"
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/analysis/design_analysis.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
+#include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/lti/frequency_grid.h"
 
 namespace metabeam::cli {
@@ -43,11 +45,14 @@ double ParseNumber(const std::string& text, const std::string& option) {
 
 // "a" or "a,b,c": one value for every cell, or one per cell.
 std::vector<double> ParseList(const std::string& text, const std::string& option) {
+  if (text.empty() || text.back() == ',') {
+    throw std::invalid_argument(fmt::format(
+        "{} must be a number or a comma-separated list of numbers; got '{}'.", option, text));
+  }
   std::vector<double> values;
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) values.push_back(ParseNumber(item, option));
-  if (values.empty()) throw std::invalid_argument(fmt::format("{} must not be empty.", option));
   return values;
 }
 
@@ -148,38 +153,34 @@ json VectorJson(const Eigen::VectorXd& v) {
 }
 
 std::string GainLimitLine(const control::GainLimit& limit) {
+  std::string line;
   switch (limit.status) {
     case control::GainLimitStatus::kUnstableAtZero:
       return "gain limit: none (the open loop is unstable)";
     case control::GainLimitStatus::kUnbounded:
-      return fmt::format("gain limit: none found up to {:.3g}× the given gains", limit.scale_limit);
+      line = fmt::format("gain limit: none found up to {:.3g}× the given gains", limit.scale_limit);
+      break;
     case control::GainLimitStatus::kFound:
+      line = fmt::format("gain limit: {:.6g}× the given gains", limit.scale_limit);
+      if (limit.identical_gains) line += fmt::format(" (g = {:.6g})", limit.gain_limit);
       break;
   }
-  std::string line = fmt::format("gain limit: {:.6g}× the given gains", limit.scale_limit);
-  if (limit.identical_gains) line += fmt::format(" (g = {:.6g})", limit.gain_limit);
-  line += fmt::format("; quasi-static limit 1/|G_ii^qs| = {:.6g}", limit.qs_limit.minCoeff());
+  if (limit.qs_limit.size() > 0) {
+    line += fmt::format("; quasi-static limit 1/|G_ii^qs| = {:.6g}", limit.qs_limit.minCoeff());
+  } else {
+    line += "; no quasi-static limit (G(0) undefined)";
+  }
   return line;
 }
 
+// An unstable design is a request the loop cannot answer with a steady state: bad input.
 void RequireStable(const control::StabilityReport& report) {
   if (!report.stable) {
-    throw std::runtime_error(fmt::format(
-        "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower the "
-        "gain or flip --sign).",
+    throw std::invalid_argument(fmt::format(
+        "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower "
+        "--gain or flip --sign).",
         report.message));
   }
-}
-
-std::string TransmissibilityCsv(const analysis::Transmissibility& ol,
-                                const analysis::Transmissibility& cl, int k) {
-  std::string out = "f_hz,ol_re,ol_im,cl_re,cl_im\n";
-  const Eigen::VectorXd f = ol.grid.hz();
-  for (int i = 0; i < f.size(); ++i) {
-    out += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", f[i], ol.ratio(i, k).real(),
-                       ol.ratio(i, k).imag(), cl.ratio(i, k).real(), cl.ratio(i, k).imag());
-  }
-  return out;
 }
 
 // ---- transmissibility -----------------------------------------------------------------------
@@ -224,7 +225,7 @@ struct TransmissibilityCommand {
     const lti::FrequencyResponse G = plant.LoopResponse(grid);
     const auto ol = analysis::OpenLoopTransmissibility(G, cell - 1);
     const auto cl = analysis::ClosedLoopTransmissibility(G, bank, cell - 1, method_enum);
-    io::WriteFileAtomically(out, TransmissibilityCsv(ol, cl, k - 1));
+    io::WriteFileAtomically(out, io::FormatTransmissibilityCsv(ol, cl, k - 1));
     fmt::print("wrote {}: x{}/x{} at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k, cell,
                grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
   }
@@ -256,7 +257,7 @@ struct StabilityCommand {
     const control::GainLimit limit = control::FindGainLimit(plant, bank);
     fmt::print("verdict: {}\n", report.message);
     const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));
-    fmt::print("closed-loop poles nearest the imaginary axis ({} of {}):\n", shown,
+    fmt::print("closed-loop poles with the largest real parts ({} of {}):\n", shown,
                report.poles.size());
     fmt::print("{:>14} {:>15}    {:>13}   {:>14}\n", "Re (1/s)", "Im (rad/s)", "frequency",
                "damping");
@@ -269,9 +270,10 @@ struct StabilityCommand {
       json j;
       j["stable"] = report.stable;
       j["gain_limit_status"] = control::ToString(limit.status);
-      j["gain_scale_limit"] = limit.status == control::GainLimitStatus::kFound
-                                  ? json(limit.scale_limit)
-                                  : json(nullptr);
+      // For kUnbounded the scale is the largest one tried (a lower bound on the limit).
+      j["gain_scale_limit"] = limit.status == control::GainLimitStatus::kUnstableAtZero
+                                  ? json(nullptr)
+                                  : json(limit.scale_limit);
       j["gain_limit"] = limit.status == control::GainLimitStatus::kFound && limit.identical_gains
                             ? json(limit.gain_limit)
                             : json(nullptr);
@@ -304,88 +306,82 @@ struct RunCommand {
     const io::Project project = io::ReadProject(project_path);
     const lti::Plant plant = io::ReadPlantJson(project.plant_file);
     const int n = plant.num_cells();
-    const auto& cc = project.controller;
+    const control::ResonantBankSpec& spec = project.controller.bank;
     const auto& ac = project.analysis;
     if (ac.excitation > n) {
       throw std::invalid_argument(
           fmt::format("{}: analysis.excitation must be a cell in 1…{}; got {}.", project_path, n,
                       ac.excitation));
     }
-    const Eigen::VectorXd qs = plant.QuasiStaticGains();
-    const Eigen::VectorXd rule = control::DefaultSigns(plant);
-    std::vector<control::ResonantLowPass> laws;
-    for (int i = 0; i < n; ++i) {
-      const double gain = cc.gain ? *cc.gain : cc.gain_fraction / std::abs(qs[i]);
-      laws.push_back({cc.sign ? *cc.sign : rule[i], gain, cc.zeta, lti::kTwoPi * cc.fc_hz});
-    }
-    const control::ControllerBank bank = control::ControllerBank::PerCell(laws);
-    const lti::FrequencyGrid grid =
-        ac.log_spacing ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
+    const control::ControllerBank bank = control::MakeResonantBank(plant, spec);
+    analysis::DesignAnalysisOptions options;
+    options.grid = ac.log_spacing
+                       ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
                        : lti::FrequencyGrid::LinearHz(ac.f_start_hz, ac.f_stop_hz, ac.points);
+    options.excitation = ac.excitation - 1;
+    options.fc_hz = spec.fc_hz;
+    options.window_lo = ac.window_lo;
+    options.window_hi = ac.window_hi;
+    options.band_lo = ac.band_lo;
+    options.band_hi = ac.band_hi;
 
+    std::vector<double> gains;
+    for (const auto& law : bank.laws()) gains.push_back(law.gain);
+    const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());
     fmt::print("project     {}\n", project_path);
     fmt::print("plant       {}: {} cells, {} states\n", project.plant_file, n,
                plant.state_space().num_states());
-    fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", cc.fc_hz,
-               cc.zeta);
-    if (cc.gain) {
-      fmt::print("g = {:.6g}", *cc.gain);
+    fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", spec.fc_hz,
+               spec.zeta);
+    if (spec.gain) {
+      fmt::print("g = {:.6g}", *spec.gain);
     } else {
-      fmt::print("g_i = {:.3g}/|G_ii^qs| ({:.6g}…{:.6g})", cc.gain_fraction,
-                 cc.gain_fraction / qs.cwiseAbs().maxCoeff(),
-                 cc.gain_fraction / qs.cwiseAbs().minCoeff());
+      fmt::print("g_i = {:.3g}/|G_ii^qs| ({:.6g}…{:.6g})", spec.gain_fraction, *g_min, *g_max);
     }
     fmt::print(", sign {}\n",
-               cc.sign ? fmt::format("{:+g}", *cc.sign) : std::string("auto (-sign G_ii^qs)"));
+               spec.sign ? fmt::format("{:+g}", *spec.sign) : std::string("auto (-sign G_ii^qs)"));
 
-    const control::StabilityReport report = control::AnalyzeStability(plant, bank);
-    const control::GainLimit limit = control::FindGainLimit(plant, bank);
-    fmt::print("verdict     {}\n", report.message);
-    fmt::print("            {}\n", GainLimitLine(limit));
+    const analysis::DesignAnalysis result = analysis::AnalyzeDesign(plant, bank, options);
+    fmt::print("verdict     {}\n", result.stability.message);
+    fmt::print("            {}\n", GainLimitLine(result.limit));
 
     json summary;
     summary["project"] = project_path;
     summary["plant"] = project.plant_file;
-    summary["fc_hz"] = cc.fc_hz;
-    summary["zeta"] = cc.zeta;
-    summary["stable"] = report.stable;
-    summary["gain_limit_status"] = control::ToString(limit.status);
-    summary["gain_scale_limit"] = limit.scale_limit;
-    summary["qs_gain"] = VectorJson(limit.qs_gain);
-    summary["poles"] = PolesJson(report.poles);
-    std::vector<double> gains;
-    for (const auto& law : bank.laws()) gains.push_back(law.gain);
+    summary["fc_hz"] = spec.fc_hz;
+    summary["zeta"] = spec.zeta;
     summary["gain"] = gains;
-
+    summary["stable"] = result.stability.stable;
+    summary["gain_limit_status"] = control::ToString(result.limit.status);
+    summary["gain_scale_limit"] = result.limit.scale_limit;
+    summary["qs_gain"] = VectorJson(result.limit.qs_gain);
+    summary["poles"] = PolesJson(result.stability.poles);
     std::string csv;
-    if (report.stable) {
-      const lti::FrequencyResponse G = plant.LoopResponse(grid);
-      const auto ol = analysis::OpenLoopTransmissibility(G, ac.excitation - 1);
-      const auto cl = analysis::ClosedLoopTransmissibility(G, bank, ac.excitation - 1);
-      const Eigen::VectorXd att = analysis::AttenuationDb(ol.EndToEnd(), cl.EndToEnd());
-      const auto s = analysis::SummarizeAttenuation(grid, att, cc.fc_hz, ac.window_lo, ac.window_hi,
-                                                    ac.band_lo, ac.band_hi);
+    if (result.has_response) {
+      const auto& s = result.summary;
       fmt::print(
           "x{}/x{}       depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
-          "over "
-          "{:.0f}–{:.0f} Hz\n",
-          n, ac.excitation, s.depth_db, s.f_depth_hz, ac.window_lo * cc.fc_hz,
-          ac.window_hi * cc.fc_hz, s.mean_db, s.band_lo_hz, s.band_hi_hz);
+          "over {:.0f}–{:.0f} Hz\n",
+          n, ac.excitation, s.depth_db, s.f_depth_hz, ac.window_lo * spec.fc_hz,
+          ac.window_hi * spec.fc_hz, s.mean_db, s.band_lo_hz, s.band_hi_hz);
       summary["depth_db"] = s.depth_db;
       summary["f_depth_hz"] = s.f_depth_hz;
       summary["mean_db"] = s.mean_db;
       summary["band_hz"] = {s.band_lo_hz, s.band_hi_hz};
-      csv = TransmissibilityCsv(ol, cl, n - 1);
+      csv = io::FormatTransmissibilityCsv(result.open_loop, result.closed_loop, n - 1);
     } else {
       fmt::print("x{}/x{}       no bandgap: the loop is unstable\n", n, ac.excitation);
     }
     const std::string text = summary.dump(2) + "\n";
     if (!out_dir.empty()) {
-      std::filesystem::create_directories(out_dir);
-      if (!csv.empty())
-        io::WriteFileAtomically((std::filesystem::path(out_dir) / "transmissibility.csv").string(),
-                                csv);
-      io::WriteFileAtomically((std::filesystem::path(out_dir) / "summary.json").string(), text);
+      std::error_code ec;
+      std::filesystem::create_directories(out_dir, ec);
+      if (ec) {
+        throw std::invalid_argument(fmt::format("cannot create '{}': {}.", out_dir, ec.message()));
+      }
+      const std::filesystem::path dir(out_dir);
+      if (!csv.empty()) io::WriteFileAtomically((dir / "transmissibility.csv").string(), csv);
+      io::WriteFileAtomically((dir / "summary.json").string(), text);
       fmt::print("wrote       {}/\n", out_dir);
     }
     if (!json_path.empty()) io::WriteFileAtomically(json_path, text);

@@ -4,6 +4,8 @@
 
 #include <stdexcept>
 
+#include "internal/lu.h"
+
 namespace metabeam::analysis {
 namespace {
 
@@ -24,7 +26,14 @@ void CheckPlant(const lti::FrequencyResponse& G, int excitation, const char* whe
 void FillRatio(Transmissibility& t) {
   t.ratio.resize(t.response.rows(), t.response.cols());
   for (Eigen::Index k = 0; k < t.response.rows(); ++k) {
-    const Complex inv = 1.0 / t.response(k, t.excitation);
+    const Complex xj = t.response(k, t.excitation);
+    if (!(std::abs(xj) > 0.0) || !std::isfinite(std::abs(xj))) {
+      throw std::runtime_error(fmt::format(
+          "Transmissibility: x_{} is {} at {:.6g} Hz, so the ratios x_k/x_{} have no value there.",
+          t.excitation + 1, std::abs(xj), t.grid[static_cast<int>(k)] / lti::kTwoPi,
+          t.excitation + 1));
+    }
+    const Complex inv = 1.0 / xj;
     t.ratio.row(k) = t.response.row(k) * inv;
     t.ratio(k, t.excitation) = 1.0;
   }
@@ -74,14 +83,17 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
   Transmissibility t{G.grid(), excitation, Eigen::MatrixXcd(F, n), {}};
   if (method == ClosedLoopMethod::kFullSolve) {
     Eigen::MatrixXcd M(n, n);
+    Eigen::VectorXcd rhs(n), x(n);
     Eigen::PartialPivLU<Eigen::MatrixXcd> lu(n);
     for (int k = 0; k < F; ++k) {
       const auto Gk = G.Matrix(k);
-      M = Gk * c.row(k).transpose().asDiagonal();
+      M.noalias() = Gk * c.row(k).transpose().asDiagonal();
       M.diagonal().array() += 1.0;
       lu.compute(M);
-      if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
-      t.response.row(k) = lu.solve(Gk.col(excitation)).transpose();
+      if (internal::HasUnusablePivot(lu)) ThrowSingular(G.grid(), k);
+      rhs = Gk.col(excitation);
+      x = lu.solve(rhs);
+      t.response.row(k) = x.transpose();
     }
   } else {
     // Reorder so the excited cell comes first; the other cells keep their order.
@@ -104,7 +116,7 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
       }
       if (r > 0) {
         lu.compute(M);
-        if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
+        if (internal::HasUnusablePivot(lu)) ThrowSingular(G.grid(), k);
         eta = lu.solve(g21);
       }
       // x_1 = s u_1 with s = G11 − g12ᵀ C2 η, and u_1 = d_1 − c_1 x_1 ⇒ u_1 = d_1/(1 + c_1 s).
@@ -146,16 +158,18 @@ Decomposition Decompose(const lti::FrequencyResponse& G, const control::Controll
   Decomposition d{G.grid(), Eigen::VectorXcd(F), Eigen::MatrixXcd(F, r), Eigen::MatrixXcd(F, r),
                   Eigen::MatrixXcd(F, r)};
   Eigen::MatrixXcd M(r, r);
+  Eigen::VectorXcd rhs(r), eta(r);
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(r);
   for (int k = 0; k < F; ++k) {
     const auto Gk = G.Matrix(k);
-    const Complex c = bank[1].Evaluate(Complex(0.0, G.grid()[k]));
+    const Complex c = bank[1].EvaluateAt(G.grid()[k]);
     d.c[k] = c;
     M = c * Gk.bottomRightCorner(r, r);
     M.diagonal().array() += 1.0;
     lu.compute(M);
-    if (!(std::abs(lu.determinant()) > 0.0)) ThrowSingular(G.grid(), k);
-    const Eigen::VectorXcd eta = lu.solve(Gk.col(0).tail(r));
+    if (internal::HasUnusablePivot(lu)) ThrowSingular(G.grid(), k);
+    rhs = Gk.col(0).tail(r);
+    eta = lu.solve(rhs);
     const Complex coupling = (Gk.row(0).tail(r).transpose().array() * eta.array()).sum();
     for (int a = 0; a < r; ++a) {
       d.alpha(k, a) = Gk(0, 0) / eta[a];

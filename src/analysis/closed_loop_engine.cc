@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "internal/lu.h"
+
 namespace metabeam::analysis {
 namespace {
 
@@ -24,6 +26,34 @@ constexpr int kSettingsPerBlock = 8;
 #else
 #define METABEAM_MULTIVERSION
 #endif
+
+// Writes T (rows of x, stride kChunk) as interleaved complex values into t (F×n column-major)
+// and T_i/T_j into ratio, for frequencies k0…k0+K−1; inv_re/inv_im receive 1/T_j. Inlined into
+// each kernel so that it is compiled for the kernel's instruction set.
+[[gnu::always_inline]] inline void StoreTransmissibility(
+    int n, int F, int j, int k0, int K, const double* __restrict x_re,
+    const double* __restrict x_im, double* __restrict inv_re, double* __restrict inv_im,
+    double* __restrict t, double* __restrict ratio) {
+  const double* jr = x_re + static_cast<size_t>(j) * kChunk;
+  const double* ji = x_im + static_cast<size_t>(j) * kChunk;
+  for (int k = 0; k < K; ++k) {
+    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
+    inv_re[k] = jr[k] * inv;
+    inv_im[k] = -ji[k] * inv;
+  }
+  for (int i = 0; i < n; ++i) {
+    const double* xr = x_re + static_cast<size_t>(i) * kChunk;
+    const double* xi = x_im + static_cast<size_t>(i) * kChunk;
+    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
+    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
+    for (int k = 0; k < K; ++k) {
+      ti[2 * k] = xr[k];
+      ti[2 * k + 1] = xi[k];
+      qi[2 * k] = xr[k] * inv_re[k] - xi[k] * inv_im[k];
+      qi[2 * k + 1] = xr[k] * inv_im[k] + xi[k] * inv_re[k];
+    }
+  }
+}
 
 // Identical controllers: T_i = Σ_r P_ir λ_r/(1 + c λ_r) over frequencies k0 ≤ k < k1.
 // Writes T as interleaved complex values into t (F×n column-major) and the ratios into ratio.
@@ -63,25 +93,8 @@ void IdenticalKernel(int n, int F, int j, int k0, int k1, const double* __restri
       }
     }
   }
-  const double* jr = acc_re + static_cast<size_t>(j) * kChunk;
-  const double* ji = acc_im + static_cast<size_t>(j) * kChunk;
-  for (int k = 0; k < K; ++k) {  // row 0 of mu is free now: it holds 1/T_j
-    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
-    mu_re[k] = jr[k] * inv;
-    mu_im[k] = -ji[k] * inv;
-  }
-  for (int i = 0; i < n; ++i) {
-    const double* ar = acc_re + static_cast<size_t>(i) * kChunk;
-    const double* ai = acc_im + static_cast<size_t>(i) * kChunk;
-    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
-    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
-    for (int k = 0; k < K; ++k) {
-      ti[2 * k] = ar[k];
-      ti[2 * k + 1] = ai[k];
-      qi[2 * k] = ar[k] * mu_re[k] - ai[k] * mu_im[k];
-      qi[2 * k + 1] = ar[k] * mu_im[k] + ai[k] * mu_re[k];
-    }
-  }
+  // Row 0 of mu is free now: it receives 1/T_j.
+  StoreTransmissibility(n, F, j, k0, K, acc_re, acc_im, mu_re, mu_im, t, ratio);
 }
 
 // Per-cell controllers: unpivoted elimination of (I + G C) x = G e_j over frequencies
@@ -193,26 +206,8 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
       xr[k] = r;
     }
   }
-  // 1/T_j into inv row 0, then T and the ratios.
-  const double* jr = x_re + j * kChunk;
-  const double* ji = x_im + j * kChunk;
-  for (int k = 0; k < K; ++k) {
-    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
-    inv_re[k] = jr[k] * inv;
-    inv_im[k] = -ji[k] * inv;
-  }
-  for (int i = 0; i < n; ++i) {
-    const double* xr = x_re + i * kChunk;
-    const double* xi = x_im + i * kChunk;
-    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
-    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
-    for (int k = 0; k < K; ++k) {
-      ti[2 * k] = xr[k];
-      ti[2 * k + 1] = xi[k];
-      qi[2 * k] = xr[k] * inv_re[k] - xi[k] * inv_im[k];
-      qi[2 * k + 1] = xr[k] * inv_im[k] + xi[k] * inv_re[k];
-    }
-  }
+  // Row 0 of inv is free now: it receives 1/T_j.
+  StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
 }
 
 // Per-thread scratch, grown once and reused so that evaluations do not allocate.
@@ -334,11 +329,16 @@ void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
     M.col(b) = Gk.col(b) * setting.c[k + static_cast<size_t>(setting.identical ? 0 : b) * F_];
   M.diagonal().array() += 1.0;
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
-  if (!(std::abs(lu.determinant()) > 0.0)) {
+  if (internal::HasUnusablePivot(lu)) {
     throw std::runtime_error(
         fmt::format("ClosedLoopEngine: I + G·C is singular at {:.6g} Hz.", grid_[k] / lti::kTwoPi));
   }
   const Eigen::VectorXcd T = lu.solve(Gk.col(excitation_));
+  if (!(std::abs(T[excitation_]) > 0.0)) {
+    throw std::runtime_error(
+        fmt::format("ClosedLoopEngine: x_{} is 0 at {:.6g} Hz; the ratios have no value there.",
+                    excitation_ + 1, grid_[k] / lti::kTwoPi));
+  }
   out->response.row(k) = T.transpose();
   out->ratio.row(k) = T.transpose() / T[excitation_];
   out->ratio(k, excitation_) = 1.0;

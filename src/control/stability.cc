@@ -6,6 +6,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "metabeam/lti/balance.h"
+
 namespace metabeam::control {
 
 lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
@@ -56,13 +58,19 @@ lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
 }
 
 Eigen::VectorXd DefaultSigns(const lti::Plant& plant) {
-  const Eigen::VectorXd qs = plant.QuasiStaticGains();
+  Eigen::VectorXd qs;
+  try {
+    qs = plant.QuasiStaticGains();
+  } catch (const std::runtime_error& e) {
+    throw std::invalid_argument(fmt::format(
+        "DefaultSigns(): {} The sign rule needs G(0), so give the sign explicitly.", e.what()));
+  }
   Eigen::VectorXd sign(qs.size());
   for (Eigen::Index i = 0; i < qs.size(); ++i) {
     if (!(qs[i] != 0.0) || !std::isfinite(qs[i])) {
-      throw std::runtime_error(fmt::format(
+      throw std::invalid_argument(fmt::format(
           "DefaultSigns(): the quasi-static gain of cell {} is {}; the sign rule needs a finite, "
-          "non-zero G_ii^qs.",
+          "non-zero G_ii^qs, so give the sign explicitly.",
           i + 1, qs[i]));
     }
     sign[i] = qs[i] > 0.0 ? -1.0 : 1.0;
@@ -74,12 +82,16 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
   const lti::StateSpace cl = CloseLoop(plant, bank);
   StabilityReport report;
   report.poles = cl.Poles();
+  // Eigenvalues carry an absolute error of about ε‖A‖ (balanced), so a real part within a few
+  // hundred ε‖A‖ of zero cannot be called negative: such a pole counts as not stable.
+  constexpr double kMarginFactor = 1e-13;
+  report.margin = cl.num_states() > 0 ? kMarginFactor * lti::Balance(cl.A()).A.lpNorm<1>() : 0.0;
   // Largest real part first; within a conjugate pair, the upper pole first.
   std::sort(report.poles.begin(), report.poles.end(), [](const auto& a, const auto& b) {
     return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
   });
   for (const auto& pole : report.poles)
-    if (pole.real() >= 0.0) report.unstable_poles.push_back(pole);
+    if (pole.real() >= -report.margin) report.unstable_poles.push_back(pole);
   report.stable = report.unstable_poles.empty();
   if (report.poles.size() == 0) {
     report.message = "stable (static loop, no poles)";
@@ -87,8 +99,9 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
     report.message = fmt::format("stable; slowest pole {:.6g}{:+.6g}j 1/s", report.poles[0].real(),
                                  report.poles[0].imag());
   } else {
-    report.message = fmt::format("unstable; {} pole(s) with Re >= 0, largest Re {:.6g} 1/s",
-                                 report.unstable_poles.size(), report.poles[0].real());
+    report.message = fmt::format(
+        "unstable; {} pole(s) with Re >= {:.3g} 1/s (marginal or unstable), largest Re {:.6g} 1/s",
+        report.unstable_poles.size(), -report.margin, report.poles[0].real());
   }
   return report;
 }
@@ -130,8 +143,12 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
         "FindGainLimit(): every controller gain is 0; the gains set the search direction.");
   }
   GainLimit out;
-  out.qs_gain = plant.QuasiStaticGains();
-  out.qs_limit = out.qs_gain.cwiseAbs().cwiseInverse();
+  try {
+    out.qs_gain = plant.QuasiStaticGains();
+    out.qs_limit = out.qs_gain.cwiseAbs().cwiseInverse();
+  } catch (const std::runtime_error&) {
+    // A pole at s = 0 leaves G(0) undefined; the true limit is still found from the poles.
+  }
   out.identical_gains = true;
   for (const auto& law : bank.laws()) out.identical_gains &= law.gain == bank[0].gain;
   auto stable_at = [&](double scale) {

@@ -17,7 +17,9 @@ void WriteFileAtomically(const std::string& path, const std::string& content) {
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) {
-      throw std::runtime_error(fmt::format("cannot write '{}': {}.", path, std::strerror(errno)));
+      // The path itself is wrong (missing folder, no permission): bad input.
+      throw std::invalid_argument(
+          fmt::format("cannot write '{}': {}.", path, std::strerror(errno)));
     }
     out.write(content.data(), static_cast<std::streamsize>(content.size()));
     out.flush();
@@ -29,7 +31,7 @@ void WriteFileAtomically(const std::string& path, const std::string& content) {
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format("cannot write '{}': rename failed: {}.", path, reason));
+    throw std::invalid_argument(fmt::format("cannot write '{}': {}.", path, reason));
   }
 }
 

@@ -105,10 +105,14 @@ Project ParseProject(const std::string& text, const std::string& source) {
     const toml::table* t = node->as_table();
     if (!t) read.Fail(node, "controller must be a table.");
     read.CheckKeys(*t, "controller.", {"law", "fc_hz", "zeta", "gain", "gain_fraction", "sign"});
-    auto& c = project.controller;
+    auto& c = project.controller.bank;
     if (const toml::node* n = t->get("law")) {
       if (!n->is_string() || n->value<std::string>().value() != "resonant_low_pass") {
-        read.Fail(n, "controller.law must be \"resonant_low_pass\" (the only law so far).");
+        read.Fail(n,
+                  fmt::format(
+                      "controller.law must be \"resonant_low_pass\" (the only law so far); got {}.",
+                      n->is_string() ? "\"" + n->value<std::string>().value() + "\""
+                                     : TomlReader::TypeOf(*n)));
       }
     }
     if (const toml::node* n = t->get("fc_hz"))
@@ -171,15 +175,22 @@ Project ParseProject(const std::string& text, const std::string& source) {
     }
     if (const toml::node* n = t->get("spacing")) {
       const auto v = n->value<std::string>();
-      if (!v || (*v != "log" && *v != "linear"))
-        read.Fail(n, "analysis.spacing must be \"log\" or \"linear\".");
+      if (!v || (*v != "log" && *v != "linear")) {
+        read.Fail(n, fmt::format("analysis.spacing must be \"log\" or \"linear\"; got {}.",
+                                 v ? "\"" + *v + "\"" : TomlReader::TypeOf(*n)));
+      }
       a.log_spacing = *v == "log";
     }
     if (const toml::node* n = t->get("excitation")) {
-      if (!n->is_integer() || n->value<int64_t>().value() < 1) {
-        read.Fail(n, "analysis.excitation must be a cell number >= 1.");
+      if (!n->is_integer()) {
+        read.Fail(n, fmt::format("analysis.excitation must be an integer cell number >= 1; got {}.",
+                                 TomlReader::TypeOf(*n)));
       }
-      a.excitation = static_cast<int>(n->value<int64_t>().value());
+      const int64_t cell = n->value<int64_t>().value();
+      if (cell < 1 || cell > 100000) {
+        read.Fail(n, fmt::format("analysis.excitation must be a cell number >= 1; got {}.", cell));
+      }
+      a.excitation = static_cast<int>(cell);
     }
     if (const toml::node* n = t->get("window"))
       std::tie(a.window_lo, a.window_hi) = read.Range(*n, "analysis.window");

@@ -15,30 +15,29 @@ Balanced Balance(const Eigen::MatrixXd& A_in) {
   for (int sweep = 0; sweep < 100 && !converged; ++sweep) {
     converged = true;
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double c = A.col(i).norm();
-      const double r = A.row(i).norm();
-      // Off-diagonal norms: remove the diagonal entry's contribution.
-      const double d = std::abs(A(i, i));
-      const double c_off = std::sqrt(std::max(c * c - d * d, 0.0));
-      const double r_off = std::sqrt(std::max(r * r - d * d, 0.0));
-      if (c_off == 0.0 || r_off == 0.0) continue;
-      double g = r_off / kRadix, f = 1.0;
-      double cc = c_off;
-      const double s = c_off + r_off;
+      // Full row and column norms, diagonal included, as LAPACK's dgebal does since 3.5: the
+      // diagonal is invariant under the scaling, so including it changes no decision of
+      // substance and avoids the cancellation of subtracting it. stableNorm() cannot overflow.
+      const double c = A.col(i).stableNorm();
+      const double r = A.row(i).stableNorm();
+      if (c == 0.0 || r == 0.0) continue;
+      double g = r / kRadix, f = 1.0;
+      double cc = c;
+      const double s = c + r;
       while (cc < g) {
         f *= kRadix;
         cc *= kRadix;
         g /= kRadix;
         if (f > 1e150) break;
       }
-      g = (r_off / f) * kRadix;
+      g = (r / f) * kRadix;
       while (cc >= g) {
         f /= kRadix;
         cc /= kRadix;
         g *= kRadix;
         if (f < 1e-150) break;
       }
-      if ((cc + r_off / f) < kImprovement * s) {
+      if ((cc + r / f) < kImprovement * s) {
         converged = false;
         out.scale(i) *= f;
         A.row(i) /= f;

@@ -13,8 +13,9 @@ namespace {
 using Complex = std::complex<double>;
 
 // The eigenvector route is used only while V is this well conditioned: its error grows like
-// cond(V)·ε, so beyond 1e8 it could no longer promise 1e-8 and the Hessenberg route takes over.
-constexpr double kMaxEigenvectorCondition = 1e8;
+// cond(V)·ε ≈ 2e-10 at the limit, inside the 1e-9 the evaluation promises; beyond it the
+// Hessenberg route takes over.
+constexpr double kMaxEigenvectorCondition = 1e6;
 
 FrequencyResponse MakeResponse(const StateSpace& ss, const FrequencyGrid& grid) {
   return FrequencyResponse(grid, ss.num_outputs(), ss.num_inputs(), ss.input_names(),

@@ -70,15 +70,14 @@ Eigen::VectorXd FrequencyResponse::PhaseRad(int i, int j, bool unwrap) const {
   Eigen::VectorXd phase(h.size());
   for (Eigen::Index k = 0; k < h.size(); ++k) phase[k] = std::arg(h[k]);
   if (unwrap) {
+    // Add the multiple of 2π that keeps each step between neighbours within (−π, π].
     constexpr double kPi = std::numbers::pi;
     double offset = 0.0;
     for (Eigen::Index k = 1; k < h.size(); ++k) {
-      const double raw = std::arg(h[k]);
-      const double prev_raw = std::arg(h[k - 1]);
-      double jump = raw - prev_raw;
-      if (jump > kPi) offset -= 2.0 * kPi;
-      if (jump < -kPi) offset += 2.0 * kPi;
-      phase[k] = raw + offset;
+      const double step = std::arg(h[k]) - std::arg(h[k - 1]);
+      if (step > kPi) offset -= 2.0 * kPi;
+      if (step < -kPi) offset += 2.0 * kPi;
+      phase[k] += offset;
     }
   }
   return phase;
@@ -88,11 +87,17 @@ FrequencyResponse FrequencyResponse::Select(const std::vector<int>& outputs,
                                             const std::vector<int>& inputs) const {
   std::vector<std::string> in_names, out_names;
   for (int j : inputs) {
-    CheckChannel(0 < p_ ? 0 : -1, j);
+    if (j < 0 || j >= m_) {
+      throw std::invalid_argument(fmt::format(
+          "FrequencyResponse::Select(): input index must be in [0, {}); got {}.", m_, j));
+    }
     in_names.push_back(input_names_[j]);
   }
   for (int i : outputs) {
-    CheckChannel(i, 0 < m_ ? 0 : -1);
+    if (i < 0 || i >= p_) {
+      throw std::invalid_argument(fmt::format(
+          "FrequencyResponse::Select(): output index must be in [0, {}); got {}.", p_, i));
+    }
     out_names.push_back(output_names_[i]);
   }
   FrequencyResponse out(grid_, static_cast<int>(outputs.size()), static_cast<int>(inputs.size()),

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "metabeam/lti/balance.h"
 
@@ -10,10 +11,12 @@ namespace metabeam::lti {
 namespace {
 
 void CheckFinite(const Eigen::MatrixXd& M, const char* name) {
-  if (!M.allFinite()) {
-    throw std::invalid_argument(
-        fmt::format("ModalStateSpace(): every entry of {} must be finite.", name));
-  }
+  for (Eigen::Index j = 0; j < M.cols(); ++j)
+    for (Eigen::Index i = 0; i < M.rows(); ++i)
+      if (!std::isfinite(M(i, j))) {
+        throw std::invalid_argument(fmt::format(
+            "ModalStateSpace(): {}({}, {}) must be finite; got {}.", name, i, j, M(i, j)));
+      }
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <set>
 
+#include "internal/lu.h"
 #include "metabeam/lti/balance.h"
 
 namespace metabeam::lti {
@@ -131,7 +132,9 @@ StateSpace StateSpace::Transformed(const Eigen::MatrixXd& T) const {
                     num_states(), T.rows(), T.cols()));
   }
   Eigen::PartialPivLU<Eigen::MatrixXd> lu(T);
-  if (!(std::abs(lu.determinant()) > 0.0) || lu.rcond() < 1e-14) {
+  // Beyond this condition the transformed model would carry more rounding than information.
+  constexpr double kMinRcond = 1e-14;
+  if (internal::HasUnusablePivot(lu) || lu.rcond() < kMinRcond) {
     throw std::invalid_argument(fmt::format(
         "StateSpace::Transformed(): T must be invertible; its reciprocal condition is {:.3g}.",
         lu.rcond()));
@@ -140,13 +143,16 @@ StateSpace StateSpace::Transformed(const Eigen::MatrixXd& T) const {
 }
 
 Eigen::MatrixXcd StateSpace::Evaluate(std::complex<double> s) const {
-  const int n = num_states();
+  if (num_states() == 0) return D_.cast<std::complex<double>>();
   Eigen::MatrixXcd M = -A_.cast<std::complex<double>>();
   M.diagonal().array() += s;
-  Eigen::MatrixXcd X =
-      Eigen::PartialPivLU<Eigen::MatrixXcd>(M).solve(B_.cast<std::complex<double>>());
-  if (n == 0) return D_.cast<std::complex<double>>();
-  return C_.cast<std::complex<double>>() * X + D_.cast<std::complex<double>>();
+  const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
+  if (internal::HasUnusablePivot(lu)) {
+    throw std::runtime_error(fmt::format(
+        "StateSpace::Evaluate(): sI − A is singular at s = {}{:+}j (a pole).", s.real(), s.imag()));
+  }
+  return C_.cast<std::complex<double>>() * lu.solve(B_.cast<std::complex<double>>()) +
+         D_.cast<std::complex<double>>();
 }
 
 Eigen::VectorXcd StateSpace::Poles() const {

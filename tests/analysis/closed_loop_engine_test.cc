@@ -7,20 +7,24 @@
 namespace metabeam::analysis {
 namespace {
 
-// The fast routes must agree with the LU reference as tightly as the two reference methods.
+// Relative to the largest entry of each frequency's row, the fast routes agree with the LU
+// reference as tightly as the two reference methods do with each other.
 constexpr double kAgree = 1e-11;
+// Entry by entry the eigen route is looser: it sums n terms of the size of the largest entry, so
+// an entry 1e3 times smaller (a cross-coupled sensor at low frequency) keeps ~n·cond(V)·ε of
+// that larger size (cond(V) ≤ 1e3 by the engine's option; measured up to 5.5e-11).
+constexpr double kAgreeEntrywise = 1e-10;
+
+double WorstRowRelative(const Eigen::MatrixXcd& a, const Eigen::MatrixXcd& b) {
+  double worst = 0.0;
+  for (Eigen::Index k = 0; k < a.rows(); ++k)
+    worst = std::max(worst, testing::RelativeToLargest(a.row(k), b.row(k)));
+  return worst;
+}
 
 lti::FrequencyResponse Plant7() {
   return testing::IdealCollocatedPlant(7, 20, 0.01, 0.107)
       .LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
-}
-
-double WorstRowError(const Eigen::MatrixXcd& a, const Eigen::MatrixXcd& b) {
-  double worst = 0.0;
-  for (Eigen::Index k = 0; k < a.rows(); ++k)
-    worst = std::max(worst,
-                     (a.row(k) - b.row(k)).cwiseAbs().maxCoeff() / b.row(k).cwiseAbs().maxCoeff());
-  return worst;
 }
 
 std::vector<control::ControllerBank> Banks() {
@@ -43,8 +47,9 @@ TEST(ClosedLoopEngineTest, BothRoutesAgreeWithTheFullSolve) {
     for (const auto& bank : Banks()) {
       engine.Evaluate(bank, &out);
       const Transmissibility ref = ClosedLoopTransmissibility(G, bank, j);
-      EXPECT_LT(WorstRowError(out.response, ref.response), kAgree) << bank.IsIdentical();
-      EXPECT_LT(WorstRowError(out.ratio, ref.ratio), kAgree) << bank.IsIdentical();
+      EXPECT_LT(WorstRowRelative(out.response, ref.response), kAgree) << bank.IsIdentical();
+      EXPECT_LT(testing::EntrywiseRelative(out.response, ref.response), kAgreeEntrywise);
+      EXPECT_LT(testing::EntrywiseRelative(out.ratio, ref.ratio), kAgreeEntrywise);
       EXPECT_EQ(out.excitation, j);
     }
   }
@@ -57,7 +62,8 @@ TEST(ClosedLoopEngineTest, PerCellRouteOnIdenticalControllersAgreesToo) {
       control::ControllerBank::Identical(7, {-1.0, 4.67, 0.1, 2.0 * M_PI * 500.0});
   Transmissibility out;
   engine.EvaluatePerCell(bank.Evaluate(G.grid()), &out);
-  EXPECT_LT(WorstRowError(out.ratio, ClosedLoopTransmissibility(G, bank).ratio), kAgree);
+  EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+            kAgree);
 }
 
 TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
@@ -71,7 +77,8 @@ TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
   Transmissibility out;
   for (const auto& bank : Banks()) {
     engine.Evaluate(bank, &out);
-    EXPECT_LT(WorstRowError(out.ratio, ClosedLoopTransmissibility(G, bank).ratio), kAgree);
+    EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+              kAgree);
   }
   EXPECT_LT(ClosedLoopEngine(G).num_eigen_fallbacks(), G.num_frequencies() / 10);
 }

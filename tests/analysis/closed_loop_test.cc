@@ -26,10 +26,6 @@ LoopSetup MakeSetup() {
           control::ControllerBank::PerCell(laws)};
 }
 
-double RowError(const Eigen::MatrixXcd& a, const Eigen::MatrixXcd& b, int k) {
-  return (a.row(k) - b.row(k)).cwiseAbs().maxCoeff() / b.row(k).cwiseAbs().maxCoeff();
-}
-
 TEST(ClosedLoopTest, FullSolveAndBlockEliminationAgreeAtEveryFrequency) {
   const LoopSetup s = MakeSetup();
   for (const auto* bank : {&s.identical, &s.mixed}) {
@@ -38,12 +34,9 @@ TEST(ClosedLoopTest, FullSolveAndBlockEliminationAgreeAtEveryFrequency) {
           ClosedLoopTransmissibility(s.G, *bank, j, ClosedLoopMethod::kFullSolve);
       const Transmissibility block =
           ClosedLoopTransmissibility(s.G, *bank, j, ClosedLoopMethod::kBlockElimination);
-      for (int k = 0; k < s.G.num_frequencies(); ++k) {
-        ASSERT_LT(RowError(block.response, full.response, k), kMethodsAgree)
-            << "k = " << k << ", j = " << j;
-        ASSERT_LT(RowError(block.ratio, full.ratio, k), kMethodsAgree)
-            << "k = " << k << ", j = " << j;
-      }
+      // Entry by entry, so that a deeply attenuated ratio is held to the same relative accuracy.
+      EXPECT_LT(testing::EntrywiseRelative(block.response, full.response), kMethodsAgree) << j;
+      EXPECT_LT(testing::EntrywiseRelative(block.ratio, full.ratio), kMethodsAgree) << j;
     }
   }
 }
@@ -119,7 +112,7 @@ TEST(ClosedLoopTest, TheExcitedCellsControllerCancelsFromTheRatios) {
   const Transmissibility b =
       ClosedLoopTransmissibility(s.G, control::ControllerBank::PerCell(laws));
   for (int k = 0; k < s.G.num_frequencies(); ++k)
-    ASSERT_LT(RowError(b.ratio, a.ratio, k), kMethodsAgree);
+    ASSERT_LT(testing::EntrywiseRelative(b.ratio.row(k), a.ratio.row(k)), kMethodsAgree);
   EXPECT_GT((b.response - a.response).cwiseAbs().maxCoeff(), 1e-6);
 }
 

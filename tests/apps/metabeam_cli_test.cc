@@ -97,7 +97,7 @@ TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
   const Result r = Run("stability --plant " + Plant() +
                        " --gain 4.66 --zeta 0.1 --fc-hz 500 --json " + Path("s.json"));
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("closed-loop poles nearest the imaginary axis"), std::string::npos);
+  EXPECT_NE(r.out.find("closed-loop poles with the largest real parts"), std::string::npos);
   const auto j = nlohmann::json::parse(Slurp(Path("s.json")));
   for (const char* key : {"stable", "gain_limit", "gain_scale_limit", "qs_gain", "poles"})
     EXPECT_TRUE(j.contains(key)) << key;
@@ -132,21 +132,53 @@ TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--f-hz"), std::string::npos) << r.err;
 
-  r = Run("stability --plant " + Plant());
+  r = Run("stability --plant " + Plant());  // --gain, --zeta, --fc-hz missing
   EXPECT_EQ(r.code, 2);
-  EXPECT_FALSE(fs::exists(Path("t.csv")));
+  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
+
+  std::ofstream(Path("short.json")) << R"({"format": "metabeam.statespace/1", "A": [[-1]],
+      "B": [], "C": [[1]], "D": [[0]], "inputs": ["u"], "outputs": ["y"],
+      "actuators": [0], "sensors": [0]})";
+  r = Run("transmissibility --plant " + Path("short.json") + common);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("field 'B' must have 1 rows"), std::string::npos) << r.err;
+
+  r = Run("transmissibility --plant " + Plant() +
+          " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out /nonexistent/dir/t.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent/dir/t.csv"), std::string::npos) << r.err;
+
+  r = Run("transmissibility --plant " + Plant() +
+          " --gain 1,2, --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
 }
 
-TEST_F(CliTest, AnUnstableRequestIsANumericalFailureAndWritesNothing) {
+TEST_F(CliTest, AnUnstableRequestIsBadInputAndWritesNothing) {
   const Result r = Run("transmissibility --plant " + Plant() +
                        " --gain 20 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:50 --out " + Path("t.csv"));
-  EXPECT_EQ(r.code, 3);
+  EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("unstable"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(Path("t.csv")));
   // Asking whether it is stable is not an error: the answer is "no".
   const Result s = Run("stability --plant " + Plant() + " --gain 20 --zeta 0.1 --fc-hz 500");
   EXPECT_EQ(s.code, 0) << s.err;
   EXPECT_NE(s.out.find("verdict: unstable"), std::string::npos);
+}
+
+TEST_F(CliTest, AComputationWithoutAResultExitsWithThree) {
+  // Sensor 1 sees nothing, so x_1 = 0 and the ratios x_k/x_1 have no value.
+  std::ofstream(Path("blind.json")) << R"({"format": "metabeam.statespace/1",
+      "A": [[0, 1], [-10000, -2]], "B": [[0, 0], [1, 1]], "C": [[0, 0], [1, 0]],
+      "D": [[0, 0], [0, 0]], "inputs": ["u1", "u2"], "outputs": ["y1", "y2"],
+      "actuators": [0, 1], "sensors": [0, 1]})";
+  const Result r =
+      Run("transmissibility --plant " + Path("blind.json") +
+          " --gain 0.1 --zeta 0.1 --sign -1 --fc-hz 5 --f-hz 1:10:5 --out " + Path("t.csv"));
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("x_1 is 0"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(Path("t.csv")));
 }
 
 TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {

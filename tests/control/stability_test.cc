@@ -30,10 +30,55 @@ TEST(StabilityTest, ClosedLoopStateSpaceHasTheFrequencyDomainClosedLoop) {
   }
 }
 
+// Cells 2 and 4 of an ideal plant with their sensors wired the other way round: G_ii^qs < 0.
+lti::Plant MixedSignPlant(int n, double g0) {
+  const lti::ModalStateSpace m = testing::IdealCollocatedModal(n, 12, 0.01, g0);
+  Eigen::VectorXd flip = Eigen::VectorXd::Ones(n);
+  flip[1] = flip[3] = -1.0;
+  return lti::Plant(lti::ModalStateSpace(m.omega(), m.zeta(), m.b(), flip.asDiagonal() * m.c(),
+                                         flip.asDiagonal() * m.D()),
+                    testing::SquareRoles(n));
+}
+
 TEST(StabilityTest, SignRuleIsMinusTheSignOfTheQuasiStaticGain) {
-  const lti::Plant plant = testing::IdealCollocatedPlant(3, 4, 0.01, 0.2);
+  const lti::Plant plant = MixedSignPlant(5, 0.2);
+  const Eigen::VectorXd qs = plant.QuasiStaticGains();
   const Eigen::VectorXd s = DefaultSigns(plant);
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(s[i], -1.0);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(s[i], qs[i] > 0.0 ? -1.0 : 1.0) << "cell " << i + 1;
+  }
+  EXPECT_EQ(s[1], 1.0);
+  EXPECT_EQ(s[0], -1.0);
+}
+
+TEST(StabilityTest, SignRuleGivesTheQuasiStaticLimitOnMixedWiring) {
+  // Flipping a sensor and its controller's sign leaves the loop unchanged, so the limit of the
+  // rule's signs is still 1/g0; a single cell with the wrong sign makes the loop unstable.
+  const double g0 = 0.2;
+  const lti::Plant plant = MixedSignPlant(5, g0);
+  const Eigen::VectorXd s = DefaultSigns(plant);
+  std::vector<ResonantLowPass> laws;
+  for (int i = 0; i < 5; ++i) laws.push_back({s[i], 1.0, 0.1, 2000.0});
+  const GainLimit limit = FindGainLimit(plant, ControllerBank::PerCell(laws));
+  ASSERT_EQ(limit.status, GainLimitStatus::kFound);
+  EXPECT_NEAR(limit.scale_limit, 1.0 / g0, kLimitTol / g0);
+  laws[3].sign = -laws[3].sign;
+  EXPECT_FALSE(
+      AnalyzeStability(plant, ControllerBank::PerCell(laws).WithGainScaled(0.5 / g0)).stable);
+}
+
+TEST(StabilityTest, AnUndampedPlantIsNotCalledStable) {
+  // Poles exactly on the imaginary axis: round-off must not decide the verdict.
+  Eigen::VectorXd w(1), z(1);
+  w << 10.0;
+  z << 0.0;
+  const lti::Plant plant(
+      lti::ModalStateSpace(w, z, Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1),
+                           Eigen::MatrixXd::Zero(1, 1)),
+      testing::SquareRoles(1));
+  const ControllerBank bank = ControllerBank::Identical(1, {-1.0, 0.001, 0.1, 100.0});
+  EXPECT_FALSE(AnalyzeStability(plant, bank.WithGainScaled(0.0)).stable);
+  EXPECT_EQ(FindGainLimit(plant, bank).status, GainLimitStatus::kUnstableAtZero);
 }
 
 TEST(StabilityTest, BisectedLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) {
@@ -41,7 +86,9 @@ TEST(StabilityTest, BisectedLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) 
   // stable exactly for g < 1/g0 (Lanzon & Petersen 2008, DC-gain condition).
   const double g0 = 0.107;
   const lti::Plant plant = testing::IdealCollocatedPlant(7, 20, 0.01, g0);
-  const ControllerBank bank = ControllerBank::Identical(7, {-1.0, 1.0, 0.1, 2.0 * M_PI * 500.0});
+  const Eigen::VectorXd sign = DefaultSigns(plant);
+  EXPECT_TRUE((sign.array() == -1.0).all());
+  const ControllerBank bank = ControllerBank::Identical(7, {sign[0], 1.0, 0.1, 2.0 * M_PI * 500.0});
   const GainLimit limit = FindGainLimit(plant, bank);
   ASSERT_EQ(limit.status, GainLimitStatus::kFound) << limit.message;
   EXPECT_TRUE(limit.identical_gains);
@@ -97,6 +144,16 @@ TEST(StabilityTest, UnstableOpenLoopIsReportedNotBisected) {
       FindGainLimit(plant, ControllerBank::Identical(1, {-1.0, 1.0, 0.1, 10.0}));
   EXPECT_EQ(limit.status, GainLimitStatus::kUnstableAtZero);
   EXPECT_EQ(std::string(ToString(limit.status)), "unstable_at_zero");
+}
+
+TEST(StabilityTest, APoleAtZeroLeavesNoQuasiStaticGainButStillAVerdict) {
+  const lti::Plant plant(lti::StateSpace(Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Ones(1, 1),
+                                         Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Zero(1, 1)),
+                         testing::SquareRoles(1));
+  EXPECT_THROW(DefaultSigns(plant), std::invalid_argument);
+  const GainLimit limit = FindGainLimit(plant, ControllerBank::Identical(1, {1.0, 1.0, 0.1, 10.0}));
+  EXPECT_EQ(limit.qs_gain.size(), 0);
+  EXPECT_EQ(limit.status, GainLimitStatus::kUnstableAtZero);  // an integrator is not stable
 }
 
 TEST(StabilityTest, RejectsAllZeroGainsAndAWrongBankSize) {

@@ -27,9 +27,10 @@ TEST(AtomicFileTest, FailureThrowsAndKeepsTheOldContent) {
   const fs::path dir = fs::temp_directory_path() / "metabeam_atomic_fail";
   fs::remove_all(dir);
   fs::create_directories(dir / "target");  // a directory cannot be replaced by a file
-  EXPECT_THROW(WriteFileAtomically((dir / "target").string(), "x"), std::runtime_error);
+  EXPECT_THROW(WriteFileAtomically((dir / "target").string(), "x"), std::invalid_argument);
   EXPECT_TRUE(fs::is_directory(dir / "target"));
-  EXPECT_THROW(WriteFileAtomically((dir / "missing" / "f.txt").string(), "x"), std::runtime_error);
+  EXPECT_THROW(WriteFileAtomically((dir / "missing" / "f.txt").string(), "x"),
+               std::invalid_argument);
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++entries;
   EXPECT_EQ(entries, 1);

@@ -17,9 +17,9 @@ std::string ErrorOf(const std::string& text) {
 TEST(ProjectTest, ReadsTheSeedProject) {
   const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/seed.toml");
   EXPECT_EQ(p.plant_file, METABEAM_SOURCE_DIR "/examples/seed_plant.json");
-  EXPECT_EQ(p.controller.fc_hz, 500.0);
-  EXPECT_EQ(p.controller.zeta, 0.1);
-  EXPECT_FALSE(p.controller.sign.has_value());
+  EXPECT_EQ(p.controller.bank.fc_hz, 500.0);
+  EXPECT_EQ(p.controller.bank.zeta, 0.1);
+  EXPECT_FALSE(p.controller.bank.sign.has_value());
   EXPECT_EQ(p.analysis.points, 4000);
   EXPECT_TRUE(p.analysis.log_spacing);
 }
@@ -27,7 +27,7 @@ TEST(ProjectTest, ReadsTheSeedProject) {
 TEST(ProjectTest, DefaultsApplyAndPathsResolveAgainstTheProjectFolder) {
   const Project p = ParseProject("[plant]\nfile = \"x.json\"\n", "dir/p.toml");
   EXPECT_EQ(p.plant_file, "dir/x.json");
-  EXPECT_EQ(p.controller.gain_fraction, 0.5);
+  EXPECT_EQ(p.controller.bank.gain_fraction, 0.5);
   EXPECT_EQ(p.analysis.f_stop_hz, 2000.0);
   EXPECT_EQ(p.analysis.window_lo, 0.85);
 }

@@ -37,32 +37,25 @@ FrequencyGrid HardGrid(const ModalStateSpace& modal) {
   return FrequencyGrid(Eigen::Map<Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size())));
 }
 
-double WorstRelativeError(const FrequencyResponse& a, const FrequencyResponse& b) {
-  double worst = 0.0;
-  for (int k = 0; k < a.num_frequencies(); ++k)
-    worst = std::max(worst, testing::RelativeToLargest(a.Matrix(k), b.Matrix(k)));
-  return worst;
-}
-
 TEST(FrequencyEvaluationTest, HessenbergMatchesTheDirectSolveOnALightlyDampedWideModel) {
   const HardModel m = MakeHardModel();
   const FrequencyGrid grid = HardGrid(m.modal);
   const FrequencyResponse direct = EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kDirect);
   const FrequencyResponse hess =
       EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kHessenberg);
-  EXPECT_LT(WorstRelativeError(hess, direct), kPromisedAccuracy);
+  EXPECT_LT(testing::WorstRelativeError(hess, direct), kPromisedAccuracy);
 }
 
 TEST(FrequencyEvaluationTest, HessenbergAndEigenMatchTheModalSum) {
   const HardModel m = MakeHardModel();
   const FrequencyGrid grid = HardGrid(m.modal);
   const FrequencyResponse exact = EvaluateFrequencyResponse(m.modal, grid);
-  EXPECT_LT(WorstRelativeError(EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kHessenberg),
-                               exact),
+  EXPECT_LT(testing::WorstRelativeError(
+                EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kHessenberg), exact),
             kPromisedAccuracy);
-  EXPECT_LT(
-      WorstRelativeError(EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kEigen), exact),
-      kPromisedAccuracy);
+  EXPECT_LT(testing::WorstRelativeError(
+                EvaluateFrequencyResponse(m.ss, grid, EvaluationMethod::kEigen), exact),
+            kPromisedAccuracy);
 }
 
 TEST(FrequencyEvaluationTest, ModalSumEqualsTheClosedFormOfOneMode) {

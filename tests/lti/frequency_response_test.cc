@@ -34,6 +34,11 @@ TEST(FrequencyResponseTest, SelectReordersChannelsAndNames) {
   EXPECT_EQ(s(1, 0, 1), std::complex<double>(110.0, -1.0));
   EXPECT_EQ(s.input_names(), (std::vector<std::string>{"u3", "u1"}));
   EXPECT_THROW(Filled().Select({3}, {0}), std::invalid_argument);
+  EXPECT_THROW(Filled().Select({0}, {3}), std::invalid_argument);
+  // No outputs at all is a valid (empty) selection.
+  const FrequencyResponse none = Filled().Select({}, {1});
+  EXPECT_EQ(none.num_outputs(), 0);
+  EXPECT_EQ(none.input_names(), std::vector<std::string>{"u2"});
 }
 
 TEST(FrequencyResponseTest, MagnitudeAndPhaseViews) {

@@ -11,20 +11,13 @@ namespace {
 // Conversions pass through an eigendecomposition of a 16-state model.
 constexpr double kConversionTol = 1e-10;
 
-double WorstError(const FrequencyResponse& a, const FrequencyResponse& b) {
-  double worst = 0.0;
-  for (int k = 0; k < a.num_frequencies(); ++k)
-    worst = std::max(worst, testing::RelativeToLargest(a.Matrix(k), b.Matrix(k)));
-  return worst;
-}
-
 TEST(ModalStateSpaceTest, StateSpaceRealizationHasTheModalResponse) {
   const ModalStateSpace modal = testing::IdealCollocatedModal(3, 8, 0.01, 1.0);
   const FrequencyGrid grid = FrequencyGrid::Logarithmic(1.0, 1e5, 300);
-  EXPECT_LT(
-      WorstError(EvaluateFrequencyResponse(modal.ToStateSpace(), grid, EvaluationMethod::kDirect),
-                 EvaluateFrequencyResponse(modal, grid)),
-      kConversionTol);
+  EXPECT_LT(testing::WorstRelativeError(
+                EvaluateFrequencyResponse(modal.ToStateSpace(), grid, EvaluationMethod::kDirect),
+                EvaluateFrequencyResponse(modal, grid)),
+            kConversionTol);
 }
 
 TEST(ModalStateSpaceTest, StaticGainIsTheResidueSumPlusFeedthrough) {
@@ -44,9 +37,9 @@ TEST(ModalStateSpaceTest, RecoversTheModalFormFromASimilarStateSpace) {
     EXPECT_NEAR(back.zeta()[r], 0.02, 1e-9);
   }
   const FrequencyGrid grid = FrequencyGrid::Logarithmic(1.0, 1e5, 300);
-  EXPECT_LT(
-      WorstError(EvaluateFrequencyResponse(back, grid), EvaluateFrequencyResponse(modal, grid)),
-      kConversionTol);
+  EXPECT_LT(testing::WorstRelativeError(EvaluateFrequencyResponse(back, grid),
+                                        EvaluateFrequencyResponse(modal, grid)),
+            kConversionTol);
 }
 
 TEST(ModalStateSpaceTest, RejectsRealPolesAndNonClassicalDamping) {

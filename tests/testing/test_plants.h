@@ -2,9 +2,11 @@
 // Plants with known properties, shared by the tests.
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
+#include "metabeam/lti/frequency_response.h"
 #include "metabeam/lti/modal_state_space.h"
 #include "metabeam/lti/plant.h"
 
@@ -79,6 +81,29 @@ template <typename A, typename B>
 double RelativeToLargest(const A& a, const B& b) {
   const double scale = b.cwiseAbs().maxCoeff();
   return (a - b).cwiseAbs().maxCoeff() / (scale > 0.0 ? scale : 1.0);
+}
+
+/// The largest entry-wise relative error max |a_ij − b_ij|/|b_ij| (entries with b_ij = 0 must
+/// match exactly). Unlike RelativeToLargest it does not let a large entry hide the error of a
+/// small one, e.g. a deeply attenuated x_n/x_1 next to the unit x_1/x_1.
+template <typename A, typename B>
+double EntrywiseRelative(const A& a, const B& b) {
+  double worst = 0.0;
+  for (Eigen::Index j = 0; j < b.cols(); ++j)
+    for (Eigen::Index i = 0; i < b.rows(); ++i) {
+      const double scale = std::abs(b(i, j));
+      const double err = std::abs(a(i, j) - b(i, j));
+      worst = std::max(worst, scale > 0.0 ? err / scale : (err > 0.0 ? HUGE_VAL : 0.0));
+    }
+  return worst;
+}
+
+/// The worst over the grid of RelativeToLargest(a(jω_k), b(jω_k)).
+inline double WorstRelativeError(const lti::FrequencyResponse& a, const lti::FrequencyResponse& b) {
+  double worst = 0.0;
+  for (int k = 0; k < a.num_frequencies(); ++k)
+    worst = std::max(worst, RelativeToLargest(a.Matrix(k), b.Matrix(k)));
+  return worst;
 }
 
 }  // namespace metabeam::testing

@@ -35,8 +35,10 @@ struct ClosedLoopEngineOptions {
 /// - per-cell controllers: an unpivoted Gaussian elimination of (I + G C) vectorized across
 ///   frequencies (structure of arrays), with a pivot check and an LU fallback per frequency.
 ///
-/// Both routes agree with kFullSolve to 1e-11 relative (tested). Evaluate() is const and
-/// thread-safe; EvaluateMany() runs settings in parallel (OpenMP).
+/// Both routes agree with kFullSolve to 1e-11 relative to the largest entry at each frequency,
+/// and entry by entry to 1e-11 (per-cell route) and 1e-10 (eigen route, whose small entries
+/// keep an error of the size of the largest); tested. Evaluate() is const and thread-safe;
+/// EvaluateMany() runs settings in parallel (OpenMP).
 class ClosedLoopEngine {
  public:
   /// Caches G (n×n) and its per-frequency eigendecompositions.

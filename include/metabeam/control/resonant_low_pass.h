@@ -41,7 +41,7 @@ struct ResonantLowPass {
   }
   /// C(0) = σ g.
   double DcGain() const { return sign * gain; }
-  /// The controllable-canonical realization: states (x, ẋ) of x'' + 2ζω_c x' + ω_c² x = ω_c² y,
+  /// The controllable-canonical realization: states (x, ẋ) of x'' + 2ζω_c x' + ω_c² x = y,
   /// A = [0 1; −ω_c² −2ζω_c], B = [0; 1], C = [σ g ω_c², 0], D = 0.
   lti::StateSpace ToStateSpace() const;
   /// A copy with the gain multiplied by `scale` (≥ 0).

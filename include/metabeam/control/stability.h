@@ -19,11 +19,14 @@ namespace metabeam::control {
 /// outputs. The algebraic loop through the plant's D and the controllers' D is solved:
 /// y = (I + D E_a D_c E_sᵀ)⁻¹ (…), with E_a, E_s the actuator and sensor selectors.
 /// @throws std::invalid_argument if the bank does not have one controller per cell.
-/// @throws std::runtime_error if the loop is ill-posed (I + D E_a D_c E_sᵀ singular).
+/// @throws std::runtime_error if the loop is ill-posed (I + D E_a D_c E_sᵀ singular). With
+///         strictly proper controllers (D_c = 0, as every law so far) the loop is always
+///         well-posed; the check guards laws with feedthrough.
 lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank);
 
 /// The sign rule of REFERENCE.md §4: σ_i = −sign(G_ii^qs), per cell.
-/// @throws std::runtime_error if a quasi-static gain is zero or infinite.
+/// @throws std::invalid_argument if a quasi-static gain is zero or not finite, or G(0) does not
+///         exist (a pole at s = 0): the sign must then be given.
 Eigen::VectorXd DefaultSigns(const lti::Plant& plant);
 
 /// The verdict on one closed loop.
@@ -31,14 +34,17 @@ struct StabilityReport {
   bool stable = false;
   /// All closed-loop poles, sorted by real part, largest (nearest instability) first.
   Eigen::VectorXcd poles;
-  /// The poles with Re ≥ 0.
+  /// The poles with Re ≥ −margin: unstable, or marginal within round-off.
   std::vector<std::complex<double>> unstable_poles;
+  /// 1e-13·‖A_cl‖₁ (balanced): real parts closer to zero than this are not trusted to be
+  /// negative, since eigenvalues carry an error of about ε‖A‖. An undamped pole is not stable.
+  double margin = 0.0;
   /// One-line verdict, e.g. "stable; slowest pole decays at -0.61 1/s".
   std::string message;
 };
 
 /// Eigenvalues of the closed-loop A (balanced first) and the verdict: stable iff every pole has
-/// Re < 0. Throws as CloseLoop does.
+/// Re < −margin (see StabilityReport::margin). Throws as CloseLoop does.
 StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& bank);
 
 /// Outcome of the search for the largest stable gain scale.

@@ -29,16 +29,15 @@
 #include <optional>
 #include <string>
 
+#include "metabeam/control/resonant_bank.h"
+
 namespace metabeam::io {
 
-/// The [controller] table.
+/// The [controller] table: the law and the bank relative to the plant (resonant_bank.h holds
+/// the defaults and their sources).
 struct ControllerConfig {
   std::string law = "resonant_low_pass";
-  double fc_hz = 500.0;        ///< REFERENCE.md §10: the first (highest) seed target
-  double zeta = 0.1;           ///< REFERENCE.md §10 (assumption A)
-  double gain_fraction = 0.5;  ///< REFERENCE.md §10: g_i = 0.5/|G_ii^qs| (assumption A)
-  std::optional<double> gain;  ///< absolute gain, overrides gain_fraction when set
-  std::optional<double> sign;  ///< ±1; empty means the sign rule of REFERENCE.md §4
+  control::ResonantBankSpec bank;
 };
 
 /// The [analysis] table.

@@ -17,7 +17,7 @@ enum class EvaluationMethod {
   kHessenberg,
   /// Balance A, diagonalize A = V Λ V⁻¹ once, then G = C V diag(1/(jω − λ)) V⁻¹ B + D per
   /// frequency (O(n·p·m)). Falls back to kHessenberg when the eigenvector matrix is
-  /// ill-conditioned (cond(V) > 1e8, A defective or nearly so).
+  /// ill-conditioned (cond(V) > 1e6, A defective or nearly so).
   kEigen,
   /// A dense LU solve of (jω I − A) X = B per frequency (O(n³)): the plain reference.
   kDirect,

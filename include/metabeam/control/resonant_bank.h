@@ -1,0 +1,36 @@
+#pragma once
+/// @file
+/// A resonant controller bank specified relative to the plant, as project files give it.
+
+#include <optional>
+
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/lti/plant.h"
+
+namespace metabeam::control {
+
+/// Identical-law resonant controllers whose gains are set from the plant's quasi-static gains.
+///
+/// | field         | meaning                                             | default (source)        |
+/// |---------------|-----------------------------------------------------|-------------------------|
+/// | fc_hz         | targeted frequency f_c, Hz                          | 500 (REFERENCE §10, A)  |
+/// | zeta          | controller damping ζ                                | 0.1 (REFERENCE §10, A)  |
+/// | gain_fraction | g_i = gain_fraction/|G_ii^qs|                       | 0.5 (REFERENCE §10, A)  |
+/// | gain          | one absolute gain g for every cell (overrides)      | unset                   |
+/// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)       | unset (REFERENCE §4)    |
+struct ResonantBankSpec {
+  double fc_hz = 500.0;
+  double zeta = 0.1;
+  double gain_fraction = 0.5;
+  std::optional<double> gain;
+  std::optional<double> sign;
+  /// @throws std::invalid_argument naming the field.
+  void Validate() const;
+};
+
+/// The bank of `spec` for `plant`: cell i gets ResonantLowPass{σ_i, g_i, ζ, 2π f_c}.
+/// @throws std::invalid_argument if the spec is invalid, or if G_ii^qs is needed (for the
+///         gain fraction or the sign rule) and is zero or undefined.
+ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec);
+
+}  // namespace metabeam::control

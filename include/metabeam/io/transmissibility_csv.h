@@ -1,0 +1,18 @@
+#pragma once
+/// @file
+/// Transmissibility as CSV.
+
+#include <string>
+
+#include "metabeam/analysis/closed_loop.h"
+
+namespace metabeam::io {
+
+/// CSV with header `f_hz,ol_re,ol_im,cl_re,cl_im` and one row per grid point: the open- and
+/// closed-loop ratio x_k/x_j (column `k` of both ratios, 0-based), printed with 17 significant
+/// digits so that the values round-trip.
+/// @throws std::invalid_argument if the two are on different grids or k is out of range.
+std::string FormatTransmissibilityCsv(const analysis::Transmissibility& open_loop,
+                                      const analysis::Transmissibility& closed_loop, int k);
+
+}  // namespace metabeam::io

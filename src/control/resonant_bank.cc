@@ -1,0 +1,63 @@
+#include "metabeam/control/resonant_bank.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "metabeam/control/stability.h"
+#include "metabeam/lti/frequency_grid.h"
+
+namespace metabeam::control {
+
+void ResonantBankSpec::Validate() const {
+  if (!std::isfinite(fc_hz) || !(fc_hz > 0.0)) {
+    throw std::invalid_argument(fmt::format("controller.fc_hz must be > 0; got {}.", fc_hz));
+  }
+  if (!std::isfinite(zeta) || !(zeta > 0.0)) {
+    throw std::invalid_argument(fmt::format("controller.zeta must be > 0; got {}.", zeta));
+  }
+  if (!std::isfinite(gain_fraction) || !(gain_fraction > 0.0)) {
+    throw std::invalid_argument(
+        fmt::format("controller.gain_fraction must be > 0; got {}.", gain_fraction));
+  }
+  if (gain && (!std::isfinite(*gain) || *gain < 0.0)) {
+    throw std::invalid_argument(fmt::format("controller.gain must be >= 0; got {}.", *gain));
+  }
+  if (sign && *sign != 1.0 && *sign != -1.0) {
+    throw std::invalid_argument(fmt::format("controller.sign must be 1 or -1; got {}.", *sign));
+  }
+}
+
+ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec) {
+  spec.Validate();
+  const int n = plant.num_cells();
+  Eigen::VectorXd qs, signs;
+  if (!spec.gain) {
+    try {
+      qs = plant.QuasiStaticGains();
+    } catch (const std::runtime_error& e) {
+      throw std::invalid_argument(fmt::format(
+          "MakeResonantBank(): {} A gain fraction needs G_ii^qs; give controller.gain instead.",
+          e.what()));
+    }
+    for (int i = 0; i < n; ++i) {
+      if (!(std::abs(qs[i]) > 0.0) || !std::isfinite(qs[i])) {
+        throw std::invalid_argument(fmt::format(
+            "MakeResonantBank(): G_ii^qs of cell {} is {}, so gain_fraction/|G_ii^qs| has no "
+            "value; give controller.gain instead.",
+            i + 1, qs[i]));
+      }
+    }
+  }
+  if (!spec.sign) signs = DefaultSigns(plant);
+  std::vector<ResonantLowPass> laws;
+  for (int i = 0; i < n; ++i) {
+    laws.push_back({spec.sign ? *spec.sign : signs[i],
+                    spec.gain ? *spec.gain : spec.gain_fraction / std::abs(qs[i]), spec.zeta,
+                    lti::kTwoPi * spec.fc_hz});
+  }
+  return ControllerBank::PerCell(std::move(laws));
+}
+
+}  // namespace metabeam::control

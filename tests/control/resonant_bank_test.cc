@@ -1,0 +1,53 @@
+#include "metabeam/control/resonant_bank.h"
+
+#include <gtest/gtest.h>
+
+#include "testing/test_plants.h"
+
+namespace metabeam::control {
+namespace {
+
+TEST(ResonantBankTest, GainsAreAFractionOfTheQuasiStaticLimitWithTheRuleSigns) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.fc_hz = 120.0;
+  spec.zeta = 0.2;
+  spec.gain_fraction = 0.4;
+  const ControllerBank bank = MakeResonantBank(plant, spec);
+  ASSERT_EQ(bank.size(), 3);
+  for (int i = 0; i < 3; ++i) {
+    // G_ii^qs = 0.25 exactly (test plant), so g = 0.4/0.25 up to the rounding of G(0).
+    EXPECT_NEAR(bank[i].gain, 1.6, 1e-12);
+    EXPECT_EQ(bank[i].sign, -1.0);
+    EXPECT_EQ(bank[i].zeta, 0.2);
+    EXPECT_DOUBLE_EQ(bank[i].omega_c, 2.0 * M_PI * 120.0);
+  }
+}
+
+TEST(ResonantBankTest, AbsoluteGainAndSignOverrideThePlant) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(2, 4, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.gain = 3.0;
+  spec.sign = 1.0;
+  const ControllerBank bank = MakeResonantBank(plant, spec);
+  EXPECT_EQ(bank[1].gain, 3.0);
+  EXPECT_EQ(bank[1].sign, 1.0);
+}
+
+TEST(ResonantBankTest, InvalidSpecsNameTheField) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(2, 4, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.zeta = -1.0;
+  try {
+    MakeResonantBank(plant, spec);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("controller.zeta must be > 0; got -1"), std::string::npos);
+  }
+  spec = {};
+  spec.sign = 0.5;
+  EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace metabeam::control
