@@ -226,7 +226,6 @@ int main(int argc, char** argv) {
       fmt::print("  metabeam {} / Octave: {:.0f}x\n", name, rate(name) / peer.rate);
   }
   // The peer must compute the same thing: compare x_n/x_1 at its check point.
-  const Fixture& f = Fixture::Get();
   const control::ControllerBank bank =
       control::ControllerBank::Identical(7, {-1.0, peer.gain, 0.1, 2.0 * M_PI * 500.0});
   const lti::Plant plant = io::ReadPlantJson(kPlantPath);
@@ -234,11 +233,17 @@ int main(int argc, char** argv) {
       plant.LoopResponse(lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, peer.f_hz)));
   const auto t = analysis::ClosedLoopTransmissibility(G1, bank);
   const std::complex<double> ours = t.EndToEnd()[0], theirs(peer.re, peer.im);
+  const double difference = std::abs(ours - theirs) / std::abs(ours);
   fmt::print(
       "  check x7/x1 at {:.6g} Hz, g = {}: metabeam {:.12g}{:+.12g}j, Octave {:.12g}{:+.12g}j, "
       "relative difference {:.2e}\n",
-      peer.f_hz, peer.gain, ours.real(), ours.imag(), theirs.real(), theirs.imag(),
-      std::abs(ours - theirs) / std::abs(ours));
-  (void)f;
+      peer.f_hz, peer.gain, ours.real(), ours.imag(), theirs.real(), theirs.imag(), difference);
+  // Two double-precision solutions of a well-conditioned 7×7 system; beyond this they differ.
+  constexpr double kPeerAgreement = 1e-8;
+  if (!(difference < kPeerAgreement)) {
+    fmt::print(stderr, "closed_loop_bench: metabeam and Octave disagree (relative {:.2e})\n",
+               difference);
+    return 1;
+  }
   return 0;
 }

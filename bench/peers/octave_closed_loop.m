@@ -14,7 +14,9 @@ args = argv();
 plant = jsondecode(fileread(args{1}));
 settings = str2double(args{2});
 nf = str2double(args{3});
-P = ss(plant.A, plant.B, plant.C, plant.D);
+% The loop block: actuator inputs to sensor outputs (0-based indices in the file).
+P = ss(plant.A, plant.B(:, plant.actuators + 1), plant.C(plant.sensors + 1, :), ...
+       plant.D(plant.sensors + 1, plant.actuators + 1));
 n = numel(plant.actuators);
 w = 2 * pi * logspace(0, log10(2000), nf);
 wc = 2 * pi * 500; zeta = 0.1; sigma = -1;

@@ -63,6 +63,14 @@ class TomlReader {
     return {lo, hi};
   }
 
+  // A string value in quotes, or the type of anything else, for "got …" in messages.
+  static std::string Describe(const toml::node& node) {
+    if (const auto v = node.value<std::string>(); v && node.is_string()) {
+      return fmt::format("\"{}\"", *v);
+    }
+    return TypeOf(node);
+  }
+
   static std::string TypeOf(const toml::node& node) {
     std::ostringstream ss;
     ss << node.type();
@@ -111,8 +119,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
         read.Fail(n,
                   fmt::format(
                       "controller.law must be \"resonant_low_pass\" (the only law so far); got {}.",
-                      n->is_string() ? "\"" + n->value<std::string>().value() + "\""
-                                     : TomlReader::TypeOf(*n)));
+                      TomlReader::Describe(*n)));
       }
     }
     if (const toml::node* n = t->get("fc_hz"))
@@ -177,7 +184,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
       const auto v = n->value<std::string>();
       if (!v || (*v != "log" && *v != "linear")) {
         read.Fail(n, fmt::format("analysis.spacing must be \"log\" or \"linear\"; got {}.",
-                                 v ? "\"" + *v + "\"" : TomlReader::TypeOf(*n)));
+                                 TomlReader::Describe(*n)));
       }
       a.log_spacing = *v == "log";
     }

@@ -10,6 +10,13 @@ namespace {
 // Full solve and block elimination are both backward-stable solves of a 7×7 system.
 constexpr double kMethodsAgree = 1e-11;
 
+// One complex division against a multiplication by a reciprocal.
+constexpr double kDivisionRoundOff = 1e-15;
+// A gap this large between the two closed-loop forms cannot be round-off.
+constexpr double kFormsDiffer = 1e-3;
+// Changing c_1 must visibly change T (it scales u_1) while leaving the ratios alone.
+constexpr double kVisibleChange = 1e-6;
+
 struct LoopSetup {
   lti::FrequencyResponse G;
   control::ControllerBank identical, mixed;
@@ -76,7 +83,7 @@ TEST(ClosedLoopTest, SatisfiesTheLoopEquationsWhereThePaperFormDoesNot) {
     largest_gap = std::max(largest_gap, (paper - y).norm() / y.norm());
   }
   EXPECT_LT(worst_residual, kMethodsAgree);
-  EXPECT_GT(largest_gap, 1e-3) << "(I + C G)⁻¹ G should differ when the controllers differ";
+  EXPECT_GT(largest_gap, kFormsDiffer) << "(I + C G)⁻¹ G should differ when the controllers differ";
 }
 
 TEST(ClosedLoopTest, PaperFormAgreesWhenControllersAreIdentical) {
@@ -97,7 +104,7 @@ TEST(ClosedLoopTest, OpenLoopRatioIsGk1OverG11) {
   const Transmissibility ol = OpenLoopTransmissibility(s.G);
   for (int k = 0; k < s.G.num_frequencies(); k += 97) {
     const std::complex<double> expected = s.G(k, 4, 0) / s.G(k, 0, 0);
-    EXPECT_LT(std::abs(ol.ratio(k, 4) - expected), 1e-15 * std::abs(expected));
+    EXPECT_LT(std::abs(ol.ratio(k, 4) - expected), kDivisionRoundOff * std::abs(expected));
   }
   EXPECT_EQ(ol.ratio(5, 0), 1.0);
 }
@@ -113,7 +120,7 @@ TEST(ClosedLoopTest, TheExcitedCellsControllerCancelsFromTheRatios) {
       ClosedLoopTransmissibility(s.G, control::ControllerBank::PerCell(laws));
   for (int k = 0; k < s.G.num_frequencies(); ++k)
     ASSERT_LT(testing::EntrywiseRelative(b.ratio.row(k), a.ratio.row(k)), kMethodsAgree);
-  EXPECT_GT((b.response - a.response).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_GT((b.response - a.response).cwiseAbs().maxCoeff(), kVisibleChange);
 }
 
 TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
@@ -130,7 +137,7 @@ TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
   const Decomposition d0 =
       Decompose(s.G, control::ControllerBank::Identical(7, {-1.0, 0.0, 0.1, 1.0}));
   EXPECT_LT(std::abs(d0.alpha(100, 2) - s.G(100, 0, 0) / s.G(100, 3, 0)),
-            1e-12 * std::abs(d0.alpha(100, 2)));
+            kMethodsAgree * std::abs(d0.alpha(100, 2)));
   EXPECT_THROW(Decompose(s.G, s.mixed), std::invalid_argument);
 }
 

@@ -7,6 +7,9 @@
 namespace metabeam::analysis {
 namespace {
 
+// The bisection stops at a 1e-10 bracket; eigenvalue round-off moves it by far less than this.
+constexpr double kLimitTol = 1e-6;
+
 TEST(DesignAnalysisTest, StableDesignGetsItsResponseAndSummary) {
   const lti::Plant plant = testing::IdealCollocatedPlant(7, 20, 0.01, 0.107);
   const control::ControllerBank bank =
@@ -17,7 +20,7 @@ TEST(DesignAnalysisTest, StableDesignGetsItsResponseAndSummary) {
   ASSERT_TRUE(d.stability.stable);
   ASSERT_TRUE(d.has_response);
   // The gains are half the limit 1/g0 (bisection bracket 1e-10, eigenvalue round-off below 1e-6).
-  EXPECT_NEAR(d.limit.scale_limit, 2.0, 1e-6);
+  EXPECT_NEAR(d.limit.scale_limit, 2.0, kLimitTol);
   // The pieces are those of the underlying functions.
   const Eigen::VectorXd att = AttenuationDb(d.open_loop.EndToEnd(), d.closed_loop.EndToEnd());
   EXPECT_EQ(att, d.attenuation_db);

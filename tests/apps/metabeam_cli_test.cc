@@ -13,6 +13,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Full solve and block elimination agree to 1e-11 (closed_loop_test); the CSV keeps 17 digits.
+constexpr double kMethodsAgree = 1e-11;
+// 1/G^qs = 9.32788 is printed by make_seed_plant.py to 6 digits.
+constexpr double kPrintedDigits = 1e-4;
+// gain_limit = gain_scale_limit × the given gain, both printed to 17 digits.
+constexpr double kProductRoundOff = 1e-9;
+
 struct Result {
   int code = -1;
   std::string out, err;
@@ -87,7 +94,7 @@ TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
     for (std::string x; std::getline(sb, x, ',');) vb.push_back(std::stod(x));
     ASSERT_EQ(va.size(), 5u);
     for (int i = 3; i < 5; ++i)
-      EXPECT_NEAR(va[i], vb[i], 1e-11 * (std::abs(va[3]) + std::abs(va[4])));
+      EXPECT_NEAR(va[i], vb[i], kMethodsAgree * (std::abs(va[3]) + std::abs(va[4])));
     ++rows;
   }
   EXPECT_EQ(rows, 31);
@@ -105,8 +112,9 @@ TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
   EXPECT_EQ(j["qs_gain"].size(), 7u);
   EXPECT_EQ(j["poles"].size(), 54u);  // 40 plant states + 2 per controller
   // The ideal plant's limit is its quasi-static limit 1/G^qs = 9.32788 (make_seed_plant.py).
-  EXPECT_NEAR(j["gain_limit"].get<double>(), 9.32788, 1e-4);
-  EXPECT_NEAR(j["gain_scale_limit"].get<double>() * 4.66, j["gain_limit"].get<double>(), 1e-9);
+  EXPECT_NEAR(j["gain_limit"].get<double>(), 9.32788, kPrintedDigits);
+  EXPECT_NEAR(j["gain_scale_limit"].get<double>() * 4.66, j["gain_limit"].get<double>(),
+              kProductRoundOff);
 }
 
 TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {

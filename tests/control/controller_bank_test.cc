@@ -7,6 +7,11 @@
 namespace metabeam::control {
 namespace {
 
+// Two ways to divide by the same second-order denominator: a few ulps.
+constexpr double kDivisionRoundOff = 1e-15;
+// The 6-state realization evaluated by a Hessenberg solve against the direct formula.
+constexpr double kRealizationTol = 1e-12;
+
 ControllerBank Mixed() {
   return ControllerBank::PerCell(
       {{-1.0, 1.0, 0.1, 100.0}, {-1.0, 2.0, 0.2, 100.0}, {1.0, 0.5, 0.1, 150.0}});
@@ -37,7 +42,8 @@ TEST(ControllerBankTest, ResponseIsDiagonalAndMatchesEachLaw) {
   for (int k = 0; k < grid.size(); ++k) {
     for (int i = 0; i < 3; ++i) {
       EXPECT_EQ(c(k, i), bank[i].EvaluateAt(grid[k]));
-      EXPECT_LT(std::abs(c(k, i) - bank[i].Evaluate({0.0, grid[k]})), 1e-15 * std::abs(c(k, i)));
+      EXPECT_LT(std::abs(c(k, i) - bank[i].Evaluate({0.0, grid[k]})),
+                kDivisionRoundOff * std::abs(c(k, i)));
       for (int j = 0; j < 3; ++j) EXPECT_EQ(cube(k, i, j), i == j ? c(k, i) : 0.0);
     }
   }
@@ -50,7 +56,7 @@ TEST(ControllerBankTest, StateSpaceRealizationIsTheDiagonalBank) {
   const lti::FrequencyResponse direct = bank.FrequencyResponse(grid);
   for (int k = 0; k < grid.size(); ++k)
     EXPECT_LT((ss.Matrix(k) - direct.Matrix(k)).cwiseAbs().maxCoeff(),
-              1e-12 * direct.Matrix(k).cwiseAbs().maxCoeff());
+              kRealizationTol * direct.Matrix(k).cwiseAbs().maxCoeff());
   EXPECT_EQ(bank.WithGainScaled(3.0)[1].gain, 6.0);
 }
 

@@ -7,6 +7,9 @@
 namespace metabeam::control {
 namespace {
 
+// 0.4/G^qs with G^qs exact to a few roundings.
+constexpr double kRoundOff = 1e-12;
+
 TEST(ResonantBankTest, GainsAreAFractionOfTheQuasiStaticLimitWithTheRuleSigns) {
   const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
   ResonantBankSpec spec;
@@ -17,7 +20,7 @@ TEST(ResonantBankTest, GainsAreAFractionOfTheQuasiStaticLimitWithTheRuleSigns) {
   ASSERT_EQ(bank.size(), 3);
   for (int i = 0; i < 3; ++i) {
     // G_ii^qs = 0.25 exactly (test plant), so g = 0.4/0.25 up to the rounding of G(0).
-    EXPECT_NEAR(bank[i].gain, 1.6, 1e-12);
+    EXPECT_NEAR(bank[i].gain, 1.6, kRoundOff);
     EXPECT_EQ(bank[i].sign, -1.0);
     EXPECT_EQ(bank[i].zeta, 0.2);
     EXPECT_DOUBLE_EQ(bank[i].omega_c, 2.0 * M_PI * 120.0);

@@ -13,6 +13,11 @@ namespace {
 // ~ε‖A‖, which moves the crossing by far less than this.
 constexpr double kLimitTol = 1e-6;
 
+// The closed-loop model's Hessenberg evaluation against an n×n LU of the cube.
+constexpr double kInterconnectionTol = 1e-10;
+// 1/|G^qs| from a static gain exact to a few roundings.
+constexpr double kStaticRoundOff = 1e-12;
+
 TEST(StabilityTest, ClosedLoopStateSpaceHasTheFrequencyDomainClosedLoop) {
   // Invariant: the closed-loop model evaluated at jω equals (I + G C)⁻¹ G from the cube.
   const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.2);
@@ -26,7 +31,8 @@ TEST(StabilityTest, ClosedLoopStateSpaceHasTheFrequencyDomainClosedLoop) {
     Eigen::MatrixXcd M = G.Matrix(k) * c.row(k).transpose().asDiagonal();
     M.diagonal().array() += 1.0;
     const Eigen::MatrixXcd expected = M.partialPivLu().solve(Eigen::MatrixXcd(G.Matrix(k)));
-    EXPECT_LT(testing::RelativeToLargest(cl.Matrix(k), expected), 1e-10) << "at ω = " << grid[k];
+    EXPECT_LT(testing::RelativeToLargest(cl.Matrix(k), expected), kInterconnectionTol)
+        << "at ω = " << grid[k];
   }
 }
 
@@ -93,7 +99,7 @@ TEST(StabilityTest, BisectedLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) 
   ASSERT_EQ(limit.status, GainLimitStatus::kFound) << limit.message;
   EXPECT_TRUE(limit.identical_gains);
   EXPECT_NEAR(limit.gain_limit, 1.0 / g0, kLimitTol / g0);
-  EXPECT_NEAR(limit.qs_limit[3], 1.0 / g0, 1e-12 / g0);
+  EXPECT_NEAR(limit.qs_limit[3], 1.0 / g0, kStaticRoundOff / g0);
   EXPECT_TRUE(AnalyzeStability(plant, bank.WithGainScaled(0.99 / g0)).stable);
   EXPECT_FALSE(AnalyzeStability(plant, bank.WithGainScaled(1.01 / g0)).stable);
 }

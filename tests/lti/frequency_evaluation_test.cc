@@ -12,6 +12,9 @@ constexpr double kPromisedAccuracy = 1e-9;
 // Modal sums are exact up to a few roundings per term.
 constexpr double kModalRoundOff = 1e-13;
 
+// A 2-state solve of order-1 numbers.
+constexpr double kSmallSolveRoundOff = 1e-14;
+
 // A 200-state model: 100 modes with ζ = 0.1 % log-spaced over three decades (1…1000 rad/s),
 // 3 inputs and 3 outputs, hidden behind an orthogonal mixing of all states and a state scaling
 // spread over four decades (HidingSimilarity), so the evaluator sees a dense, badly scaled A.
@@ -90,7 +93,8 @@ TEST(FrequencyEvaluationTest, EigenRouteFallsBackOnADefectiveMatrix) {
     for (int k = 0; k < grid.size(); ++k) {
       const std::complex<double> s(0.0, grid[k]);
       const std::complex<double> expected = 1.0 / ((s + 1.0) * (s + 1.0));
-      EXPECT_LT(std::abs(h(k, 0, 0) - expected), 1e-14) << ToString(method) << " at " << grid[k];
+      EXPECT_LT(std::abs(h(k, 0, 0) - expected), kSmallSolveRoundOff)
+          << ToString(method) << " at " << grid[k];
     }
   }
 }

@@ -7,6 +7,9 @@
 namespace metabeam::lti {
 namespace {
 
+// exp/log and the 2π conversion round a few times; relative to the value.
+constexpr double kRoundOff = 1e-14;
+
 TEST(FrequencyGridTest, LinearGridHitsBothEndsEvenly) {
   const FrequencyGrid g = FrequencyGrid::Linear(0.0, 10.0, 11);
   ASSERT_EQ(g.size(), 11);
@@ -17,8 +20,8 @@ TEST(FrequencyGridTest, LogGridHasConstantRatioAndExactEnds) {
   const FrequencyGrid g = FrequencyGrid::LogarithmicHz(1.0, 1000.0, 4);
   EXPECT_EQ(g[0], kTwoPi * 1.0);
   EXPECT_EQ(g[3], kTwoPi * 1000.0);
-  EXPECT_NEAR(g.hz()[1], 10.0, 1e-12);
-  EXPECT_NEAR(g.hz()[2], 100.0, 1e-10);
+  EXPECT_NEAR(g.hz()[1], 10.0, kRoundOff * 10.0);
+  EXPECT_NEAR(g.hz()[2], 100.0, kRoundOff * 100.0);
 }
 
 TEST(FrequencyGridTest, HzHelpersConvertWithTwoPi) {

@@ -8,6 +8,11 @@
 namespace metabeam::lti {
 namespace {
 
+// A static gain summed over 6 modes: a few roundings of numbers of order 1.
+constexpr double kSumRoundOff = 1e-14;
+// Eigenvalues of a 16-state model hidden by a similarity, relative to their size.
+constexpr double kEigenvalueTol = 1e-9;
+
 // Conversions pass through an eigendecomposition of a 16-state model.
 constexpr double kConversionTol = 1e-10;
 
@@ -24,7 +29,7 @@ TEST(ModalStateSpaceTest, StaticGainIsTheResidueSumPlusFeedthrough) {
   const ModalStateSpace modal = testing::IdealCollocatedModal(4, 6, 0.01, 2.5);
   // By construction of the test plant, G(0) = 2.5 I exactly.
   EXPECT_LT((modal.StaticGain() - 2.5 * Eigen::MatrixXd::Identity(4, 4)).cwiseAbs().maxCoeff(),
-            1e-14);
+            kSumRoundOff);
 }
 
 TEST(ModalStateSpaceTest, RecoversTheModalFormFromASimilarStateSpace) {
@@ -33,8 +38,8 @@ TEST(ModalStateSpaceTest, RecoversTheModalFormFromASimilarStateSpace) {
       modal.ToStateSpace().Transformed(testing::HidingSimilarity(modal, 9, 1.0));
   const ModalStateSpace back = ModalStateSpace::FromStateSpace(hidden);
   for (int r = 0; r < 8; ++r) {
-    EXPECT_NEAR(back.omega()[r], modal.omega()[r], 1e-9 * modal.omega()[r]);
-    EXPECT_NEAR(back.zeta()[r], 0.02, 1e-9);
+    EXPECT_NEAR(back.omega()[r], modal.omega()[r], kEigenvalueTol * modal.omega()[r]);
+    EXPECT_NEAR(back.zeta()[r], 0.02, kEigenvalueTol);
   }
   const FrequencyGrid grid = FrequencyGrid::Logarithmic(1.0, 1e5, 300);
   EXPECT_LT(testing::WorstRelativeError(EvaluateFrequencyResponse(back, grid),

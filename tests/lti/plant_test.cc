@@ -7,6 +7,11 @@
 namespace metabeam::lti {
 namespace {
 
+// Modal sum versus a Hessenberg solve of the 20-state realization.
+constexpr double kRoutesAgree = 1e-11;
+// G(0) of order 0.25 summed over 6 modes or solved from A: a few roundings.
+constexpr double kStaticRoundOff = 1e-13;
+
 TEST(PlantTest, ModalAndStateSpaceLoopResponsesAgree) {
   const ModalStateSpace modal = testing::IdealCollocatedModal(4, 10, 0.01, 1.0);
   const Plant a(modal, testing::SquareRoles(4));
@@ -14,7 +19,7 @@ TEST(PlantTest, ModalAndStateSpaceLoopResponsesAgree) {
   const FrequencyGrid grid = FrequencyGrid::LogarithmicHz(1.0, 2000.0, 200);
   const FrequencyResponse ga = a.LoopResponse(grid), gb = b.LoopResponse(grid);
   for (int k = 0; k < grid.size(); ++k)
-    EXPECT_LT(testing::RelativeToLargest(gb.Matrix(k), ga.Matrix(k)), 1e-11);
+    EXPECT_LT(testing::RelativeToLargest(gb.Matrix(k), ga.Matrix(k)), kRoutesAgree);
   EXPECT_EQ(ga.input_names()[0], "Va1");
 }
 
@@ -36,8 +41,8 @@ TEST(PlantTest, QuasiStaticGainsAreTheDiagonalOfGAtZero) {
   const Plant ss(modal.state_space(), testing::SquareRoles(3));
   for (const Plant* p : {&modal, &ss}) {
     const Eigen::VectorXd qs = p->QuasiStaticGains();
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(qs[i], 0.25, 1e-13);
-    EXPECT_NEAR(p->StaticLoopGain()(0, 1), 0.0, 1e-13);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(qs[i], 0.25, kStaticRoundOff);
+    EXPECT_NEAR(p->StaticLoopGain()(0, 1), 0.0, kStaticRoundOff);
   }
 }
 

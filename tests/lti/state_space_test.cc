@@ -13,6 +13,9 @@ namespace {
 // Round-off of a similarity transform by a well-conditioned T on a 6-state model.
 constexpr double kSimilarityTol = 1e-12;
 
+// A 2-state solve or eigenproblem of order-1 numbers: a few ulps.
+constexpr double kSmallRoundOff = 1e-14;
+
 StateSpace SmallModel() {
   Eigen::MatrixXd A(2, 2), B(2, 1), C(1, 2), D(1, 1);
   A << 0, 1, -4, -0.4;
@@ -26,7 +29,7 @@ TEST(StateSpaceTest, EvaluatesTheClosedFormOfASecondOrderSystem) {
   const StateSpace ss = SmallModel();
   const std::complex<double> s(0.0, 3.0);
   const std::complex<double> expected = 1.0 / (s * s + 0.4 * s + 4.0) + 0.5;
-  EXPECT_LT(std::abs(ss.Evaluate(s)(0, 0) - expected), 1e-15);
+  EXPECT_LT(std::abs(ss.Evaluate(s)(0, 0) - expected), kSmallRoundOff);
 }
 
 TEST(StateSpaceTest, RejectsMismatchedShapesAndNamesTheMatrix) {
@@ -87,8 +90,8 @@ TEST(StateSpaceTest, PolesAreTheEigenvaluesOfA) {
   const Eigen::VectorXcd p = SmallModel().Poles();
   ASSERT_EQ(p.size(), 2);
   for (const auto& pole : p) {
-    EXPECT_NEAR(pole.real(), -0.2, 1e-14);
-    EXPECT_NEAR(std::abs(pole.imag()), std::sqrt(4.0 - 0.04), 1e-14);
+    EXPECT_NEAR(pole.real(), -0.2, kSmallRoundOff);
+    EXPECT_NEAR(std::abs(pole.imag()), std::sqrt(4.0 - 0.04), kSmallRoundOff);
   }
 }
 

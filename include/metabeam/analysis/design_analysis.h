@@ -15,8 +15,8 @@ namespace metabeam::analysis {
 /// What AnalyzeDesign() evaluates and where (defaults: REFERENCE.md §6 and §10).
 struct DesignAnalysisOptions {
   lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 4000);
-  int excitation = 0;        ///< excited cell, 0-based (paper §2.5: actuator 1)
-  double fc_hz = 500.0;      ///< target around which the attenuation is summarized
+  int excitation = 0;                        ///< excited cell, 0-based (paper §2.5: actuator 1)
+  double fc_hz = 500.0;                      ///< target around which the attenuation is summarized
   double window_lo = 0.85, window_hi = 1.3;  ///< depth search window, × f_c
   double band_lo = 0.9, band_hi = 1.25;      ///< band of the mean attenuation, × f_c
 };
@@ -26,10 +26,10 @@ struct DesignAnalysisOptions {
 struct DesignAnalysis {
   control::StabilityReport stability;
   control::GainLimit limit;
-  bool has_response = false;          ///< true iff the loop is stable
+  bool has_response = false;  ///< true iff the loop is stable
   Transmissibility open_loop, closed_loop;
-  Eigen::VectorXd attenuation_db;     ///< A(ω) of x_n/x_j on the grid (dB)
-  AttenuationSummary summary;         ///< of attenuation_db around f_c
+  Eigen::VectorXd attenuation_db;  ///< A(ω) of x_n/x_j on the grid (dB)
+  AttenuationSummary summary;      ///< of attenuation_db around f_c
 };
 
 /// Stability verdict and gain limit of `bank` on `plant`; if stable, the open- and closed-loop
