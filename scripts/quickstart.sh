@@ -21,10 +21,10 @@ werror=OFF
 mkdir -p build
 cmake --preset release -DMETABEAM_WERROR="$werror" > build/configure.log 2>&1 || {
   cat build/configure.log >&2; exit 1; }
-cmake --build --preset release -j"$(nproc)"
-
 if [ "$mode" = run ]; then
+  cmake --build --preset release -j"$(nproc)" --target metabeam_cli
   ./build/release/metabeam run examples/seed.toml --out build/seed-results
 else
+  cmake --build --preset release -j"$(nproc)"
   ctest --preset release -j"$(nproc)"
 fi
