@@ -210,6 +210,148 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
   StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
 }
 
+// Per-cell controllers on a complex-symmetric G (reciprocal plants): since
+// I + G C = (C⁻¹ + G) C, T = C⁻¹ (C⁻¹ + G)⁻¹ G e_j, and C⁻¹ + G is complex symmetric, so an
+// unpivoted LDLᵀ over the lower triangle does the work of the LU with about half the flops.
+// Frequencies with a zero controller value or a failed pivot check are flagged in `bad`.
+// Work arrays as PerCellKernel; only the lower triangle of m_* is used.
+METABEAM_MULTIVERSION
+void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
+                     const double* __restrict g_re, const double* __restrict g_im,
+                     const double* __restrict c, double* __restrict m_re, double* __restrict m_im,
+                     double* __restrict x_re, double* __restrict x_im, double* __restrict inv_re,
+                     double* __restrict inv_im, int* __restrict bad, double* __restrict t,
+                     double* __restrict ratio) {
+  const int K = k1 - k0;
+  const size_t nn = static_cast<size_t>(n);
+  auto M = [&](double* base, int a, int b) {
+    return base + (static_cast<size_t>(a) * nn + b) * kChunk;
+  };
+  for (int k = 0; k < K; ++k) bad[k] = 0;
+  // 1/c_a into the diagonal of M, the lower triangle of G below it, and x = G e_j.
+  for (int a = 0; a < n; ++a) {
+    const double* ca = c + 2 * (static_cast<size_t>(a) * F + k0);
+    double* dr = M(m_re, a, a);
+    double* di = M(m_im, a, a);
+    const double* gr = g_re + (a * nn + a) * F + k0;
+    const double* gi = g_im + (a * nn + a) * F + k0;
+    for (int k = 0; k < K; ++k) {
+      const double cr = ca[2 * k], ci = ca[2 * k + 1];
+      const double mag = cr * cr + ci * ci;
+      bad[k] |= mag > 0.0 ? 0 : 1;
+      const double inv = 1.0 / mag;
+      dr[k] = gr[k] + cr * inv;
+      di[k] = gi[k] - ci * inv;
+    }
+    for (int b = 0; b < a; ++b) {
+      const double* sr = g_re + (a * nn + b) * F + k0;
+      const double* si = g_im + (a * nn + b) * F + k0;
+      double* mr = M(m_re, a, b);
+      double* mi = M(m_im, a, b);
+      for (int k = 0; k < K; ++k) {
+        mr[k] = sr[k];
+        mi[k] = si[k];
+      }
+    }
+    const double* xr = g_re + (a * nn + j) * F + k0;
+    const double* xi = g_im + (a * nn + j) * F + k0;
+    for (int k = 0; k < K; ++k) {
+      x_re[a * kChunk + k] = xr[k];
+      x_im[a * kChunk + k] = xi[k];
+    }
+  }
+  for (int p = 0; p < n; ++p) {
+    const double* pr = M(m_re, p, p);
+    const double* pi = M(m_im, p, p);
+    double* ir = inv_re + p * kChunk;
+    double* ii = inv_im + p * kChunk;
+    double* below = ii;  // as in PerCellKernel: the largest |M_ip|², then Im(1/M_pp)
+    for (int k = 0; k < K; ++k) below[k] = 0.0;
+    for (int i = p + 1; i < n; ++i) {
+      const double* br = M(m_re, i, p);
+      const double* bi = M(m_im, i, p);
+      for (int k = 0; k < K; ++k) {
+        const double e = br[k] * br[k] + bi[k] * bi[k];
+        below[k] = e > below[k] ? e : below[k];
+      }
+    }
+    for (int k = 0; k < K; ++k) {
+      const double piv = pr[k] * pr[k] + pi[k] * pi[k];
+      bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
+      const double inv = 1.0 / piv;
+      ir[k] = pr[k] * inv;
+      ii[k] = -pi[k] * inv;
+    }
+    // Rows from the bottom up: row i needs the unscaled u_bp = M_bp of the rows b ≤ i, which
+    // are replaced by l_bp = u_bp/d_p only once row b itself is done.
+    double l_re[kChunk], l_im[kChunk];
+    for (int i = n - 1; i > p; --i) {
+      double* ur_i = M(m_re, i, p);
+      double* ui_i = M(m_im, i, p);
+      for (int k = 0; k < K; ++k) {
+        l_re[k] = ur_i[k] * ir[k] - ui_i[k] * ii[k];
+        l_im[k] = ur_i[k] * ii[k] + ui_i[k] * ir[k];
+      }
+      for (int b = p + 1; b <= i; ++b) {
+        double* mr = M(m_re, i, b);
+        double* mi = M(m_im, i, b);
+        const double* ur = M(m_re, b, p);
+        const double* ui = M(m_im, b, p);
+        for (int k = 0; k < K; ++k) {
+          mr[k] -= l_re[k] * ur[k] - l_im[k] * ui[k];
+          mi[k] -= l_re[k] * ui[k] + l_im[k] * ur[k];
+        }
+      }
+      double* xr = x_re + i * kChunk;
+      double* xi = x_im + i * kChunk;
+      const double* yr = x_re + p * kChunk;
+      const double* yi = x_im + p * kChunk;
+      for (int k = 0; k < K; ++k) {
+        xr[k] -= l_re[k] * yr[k] - l_im[k] * yi[k];
+        xi[k] -= l_re[k] * yi[k] + l_im[k] * yr[k];
+        ur_i[k] = l_re[k];
+        ui_i[k] = l_im[k];
+      }
+    }
+  }
+  // z = L⁻ᵀ D⁻¹ y, then T = C⁻¹ z.
+  for (int p = n - 1; p >= 0; --p) {
+    double* xr = x_re + p * kChunk;
+    double* xi = x_im + p * kChunk;
+    const double* ir = inv_re + p * kChunk;
+    const double* ii = inv_im + p * kChunk;
+    for (int k = 0; k < K; ++k) {
+      const double r = xr[k] * ir[k] - xi[k] * ii[k];
+      xi[k] = xr[k] * ii[k] + xi[k] * ir[k];
+      xr[k] = r;
+    }
+    for (int i = p + 1; i < n; ++i) {
+      const double* lr = M(m_re, i, p);
+      const double* li = M(m_im, i, p);
+      const double* zr = x_re + i * kChunk;
+      const double* zi = x_im + i * kChunk;
+      for (int k = 0; k < K; ++k) {
+        xr[k] -= lr[k] * zr[k] - li[k] * zi[k];
+        xi[k] -= lr[k] * zi[k] + li[k] * zr[k];
+      }
+    }
+  }
+  for (int a = 0; a < n; ++a) {
+    const double* ca = c + 2 * (static_cast<size_t>(a) * F + k0);
+    double* xr = x_re + a * kChunk;
+    double* xi = x_im + a * kChunk;
+    for (int k = 0; k < K; ++k) {  // z_a / c_a
+      const double cr = ca[2 * k], ci = ca[2 * k + 1];
+      const double inv = 1.0 / (cr * cr + ci * ci);
+      const double r = (xr[k] * cr + xi[k] * ci) * inv;
+      xi[k] = (xi[k] * cr - xr[k] * ci) * inv;
+      xr[k] = r;
+    }
+  }
+  // Row 0 of inv is free now: it receives 1/T_j.
+  StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
+}
+
 // Per-thread scratch, grown once and reused so that evaluations do not allocate.
 struct Workspace {
   std::vector<double> a, b, c, d, e, f;
@@ -276,8 +418,17 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
   p_re_.assign(n * n * F, 0.0);
   p_im_.assign(n * n * F, 0.0);
   Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n_);
+  // G is taken as symmetric when its asymmetry is below this fraction of its largest entry at
+  // every frequency: using the lower triangle is then a backward perturbation of that size, far
+  // below the 1e-11 the engine promises (measured 5e-16 on the seed plant).
+  constexpr double kMaxAsymmetry = 1e-14;
+  symmetric_ = options_.use_symmetric_route;
   for (int k = 0; k < F_; ++k) {
     const auto Gk = G.Matrix(k);
+    if (symmetric_ && !((Gk - Gk.transpose()).cwiseAbs().maxCoeff() <=
+                        kMaxAsymmetry * Gk.cwiseAbs().maxCoeff())) {
+      symmetric_ = false;
+    }
     for (size_t a = 0; a < n; ++a)
       for (size_t b = 0; b < n; ++b) {
         g_re_[(a * n + b) * F + k] = Gk(a, b).real();
@@ -362,9 +513,9 @@ void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
         IdenticalKernel(n_, F_, excitation_, k0, k1, lam_re_.data(), lam_im_.data(), p_re_.data(),
                         p_im_.data(), c, ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), t, q);
       } else {
-        PerCellKernel(n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), c, ws.a.data(),
-                      ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(),
-                      ws.bad.data(), t, q);
+        (symmetric_ ? SymmetricKernel : PerCellKernel)(
+            n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), c, ws.a.data(),
+            ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), ws.bad.data(), t, q);
         for (int k = 0; k < k1 - k0; ++k)
           if (ws.bad[k]) SolveByLu(k0 + k, set);
       }

@@ -83,6 +83,60 @@ TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
   EXPECT_LT(ClosedLoopEngine(G).num_eigen_fallbacks(), G.num_frequencies() / 10);
 }
 
+TEST(ClosedLoopEngineTest, SymmetricAndGeneralPerCellRoutesAgree) {
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine symmetric(G);
+  ClosedLoopEngineOptions general_only;
+  general_only.use_symmetric_route = false;
+  const ClosedLoopEngine general(G, 0, general_only);
+  EXPECT_TRUE(symmetric.symmetric());
+  EXPECT_FALSE(general.symmetric());
+  const control::ControllerBank bank = Banks().back();  // per-cell
+  ASSERT_FALSE(bank.IsIdentical());
+  Transmissibility a, b;
+  symmetric.Evaluate(bank, &a);
+  general.Evaluate(bank, &b);
+  const Transmissibility ref = ClosedLoopTransmissibility(G, bank);
+  EXPECT_LT(testing::EntrywiseRelative(a.ratio, ref.ratio), kAgree);
+  EXPECT_LT(testing::EntrywiseRelative(b.ratio, ref.ratio), kAgree);
+}
+
+TEST(ClosedLoopEngineTest, AsymmetricPlantTakesTheGeneralRoute) {
+  // Different sensor amplifier gains break the symmetry of G.
+  lti::ModalStateSpace m = testing::IdealCollocatedModal(5, 12, 0.01, 0.2);
+  Eigen::VectorXd gain(5);
+  gain << 1.0, 2.0, 0.5, 1.5, 3.0;
+  const lti::Plant plant(lti::ModalStateSpace(m.omega(), m.zeta(), m.b(), gain.asDiagonal() * m.c(),
+                                              gain.asDiagonal() * m.D()),
+                         testing::SquareRoles(5));
+  const lti::FrequencyResponse G =
+      plant.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 500));
+  const ClosedLoopEngine engine(G);
+  EXPECT_FALSE(engine.symmetric());
+  std::vector<control::ResonantLowPass> laws;
+  for (int i = 0; i < 5; ++i)
+    laws.push_back({-1.0, 0.5 + 0.2 * i, 0.1, 2.0 * M_PI * (200.0 + 30.0 * i)});
+  const control::ControllerBank bank = control::ControllerBank::PerCell(laws);
+  Transmissibility out;
+  engine.Evaluate(bank, &out);
+  EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+            kAgree);
+}
+
+TEST(ClosedLoopEngineTest, ACellSwitchedOffIsSolvedByTheFallback) {
+  // C_3 = 0 everywhere: the symmetric route's C⁻¹ does not exist, the LU fallback takes over.
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G);
+  std::vector<control::ResonantLowPass> laws = Banks().back().laws();
+  laws[2].gain = 0.0;
+  const control::ControllerBank bank = control::ControllerBank::PerCell(laws);
+  Transmissibility out;
+  engine.Evaluate(bank, &out);
+  EXPECT_TRUE(out.ratio.allFinite());
+  EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+            kAgree);
+}
+
 TEST(ClosedLoopEngineTest, ParallelEvaluationEqualsSequential) {
   const lti::FrequencyResponse G = Plant7();
   const ClosedLoopEngine engine(G);

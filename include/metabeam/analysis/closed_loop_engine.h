@@ -22,6 +22,10 @@ struct ClosedLoopEngineOptions {
   /// the general route; a frequency that needs more pivoting than this is redone with partial
   /// pivoting. 0.1 bounds the growth per step to 10.
   double min_pivot_ratio = 0.1;
+  /// Use the symmetric route for per-cell controllers when G(jω) is complex symmetric (as
+  /// collocated, reciprocal plants are): T = C⁻¹ (C⁻¹ + G)⁻¹ G e_j by an LDLᵀ of about half the
+  /// cost. Off: always the general elimination (kept as the reference for the fast route).
+  bool use_symmetric_route = true;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };
@@ -33,7 +37,9 @@ struct ClosedLoopEngineOptions {
 ///   per frequency at construction, then every setting costs O(n²) per frequency,
 ///   T = V diag(λ_r/(1 + c λ_r)) V⁻¹ e_j, vectorized across frequencies;
 /// - per-cell controllers: an unpivoted Gaussian elimination of (I + G C) vectorized across
-///   frequencies (structure of arrays), with a pivot check and an LU fallback per frequency.
+///   frequencies (structure of arrays), with a pivot check and an LU fallback per frequency;
+///   when G is complex symmetric, the LDLᵀ of C⁻¹ + G instead (half the flops), with the same
+///   checks and a fallback also where some C_i(jω) = 0.
 ///
 /// Both routes agree with kFullSolve to 1e-11 relative to the largest entry at each frequency,
 /// and entry by entry to 1e-11 (per-cell route) and 1e-10 (eigen route, whose small entries
@@ -52,6 +58,8 @@ class ClosedLoopEngine {
   const lti::FrequencyGrid& grid() const { return grid_; }
   /// Frequencies at which the eigen route falls back to LU (ill-conditioned eigenvectors).
   int num_eigen_fallbacks() const { return num_fallbacks_; }
+  /// Whether per-cell settings take the symmetric route (G symmetric at every frequency).
+  bool symmetric() const { return symmetric_; }
 
   /// Closed loop of `bank` (the route is chosen by bank.IsIdentical()). `out` is resized only
   /// when its shape differs, so reusing one output allocates nothing.
@@ -97,6 +105,7 @@ class ClosedLoopEngine {
   std::vector<double> lam_re_, lam_im_, p_re_, p_im_;
   std::vector<int> fallback_;  // frequencies solved by LU on the eigen route
   int num_fallbacks_ = 0;
+  bool symmetric_ = false;
 };
 
 }  // namespace metabeam::analysis
