@@ -15,8 +15,8 @@ namespace metabeam::analysis {
 struct ClosedLoopEngineOptions {
   /// Largest condition number ‖V‖₁‖V⁻¹‖₁ of G(jω)'s eigenvector matrix for which the eigen route
   /// is used at that frequency; above it the frequency is solved by LU instead. The eigen
-  /// route's error grows like cond(V)·ε, so 1e3 keeps it near 1e-13 (assumption, checked by
-  /// the tests against the full solve).
+  /// route's error grows like cond(V)·ε relative to the largest entry, so 1e3 keeps it near
+  /// 1e-13 of that entry (assumption, checked by the tests against the full solve).
   double max_eigenvector_condition = 1e3;
   /// Smallest ratio |pivot|/|largest entry below it| accepted by the unpivoted elimination of
   /// the general route; a frequency that needs more pivoting than this is redone with partial
