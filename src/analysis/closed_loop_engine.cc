@@ -55,6 +55,47 @@ constexpr int kSettingsPerBlock = 8;
   }
 }
 
+// m[k] −= l[k]·u[k] for k < K, complex numbers in split storage.
+[[gnu::always_inline]] inline void SubtractProduct(int K, const double* __restrict lr,
+                                                   const double* __restrict li,
+                                                   const double* __restrict ur,
+                                                   const double* __restrict ui,
+                                                   double* __restrict mr, double* __restrict mi) {
+  for (int k = 0; k < K; ++k) {
+    mr[k] -= lr[k] * ur[k] - li[k] * ui[k];
+    mi[k] -= lr[k] * ui[k] + li[k] * ur[k];
+  }
+}
+
+// Step p of an unpivoted elimination of the work matrix m (entry (a, b) at (a·n + b)·kChunk):
+// writes 1/M_pp into (ir, ii) and flags in `bad` the frequencies whose pivot is zero or smaller
+// than √tau2 times the largest |M_ip| below it, which partial pivoting would have swapped.
+[[gnu::always_inline]] inline void PivotStep(int n, int p, int K, double tau2,
+                                             const double* __restrict m_re,
+                                             const double* __restrict m_im, double* __restrict ir,
+                                             double* __restrict ii, int* __restrict bad) {
+  const size_t nn = static_cast<size_t>(n);
+  const double* pr = m_re + (p * nn + p) * kChunk;
+  const double* pi = m_im + (p * nn + p) * kChunk;
+  double* below = ii;  // the largest |M_ip|² first; overwritten by Im(1/M_pp) as it is read
+  for (int k = 0; k < K; ++k) below[k] = 0.0;
+  for (int i = p + 1; i < n; ++i) {
+    const double* br = m_re + (i * nn + p) * kChunk;
+    const double* bi = m_im + (i * nn + p) * kChunk;
+    for (int k = 0; k < K; ++k) {
+      const double e = br[k] * br[k] + bi[k] * bi[k];
+      below[k] = e > below[k] ? e : below[k];
+    }
+  }
+  for (int k = 0; k < K; ++k) {
+    const double piv = pr[k] * pr[k] + pi[k] * pi[k];
+    bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
+    const double inv = 1.0 / piv;
+    ir[k] = pr[k] * inv;
+    ii[k] = -pi[k] * inv;
+  }
+}
+
 // Identical controllers: T_i = Σ_r P_ir λ_r/(1 + c λ_r) over frequencies k0 ≤ k < k1.
 // Writes T as interleaved complex values into t (F×n column-major) and the ratios into ratio.
 METABEAM_MULTIVERSION
@@ -133,29 +174,9 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
   }
   for (int k = 0; k < K; ++k) bad[k] = 0;
   for (int p = 0; p < n; ++p) {
-    const double* pr = M(m_re, p, p);
-    const double* pi = M(m_im, p, p);
     double* ir = inv_re + p * kChunk;
     double* ii = inv_im + p * kChunk;
-    // The largest |M_ip|² below the pivot goes into ii first; ii is overwritten with Im(1/M_pp)
-    // in the same pass that reads it. Loops run over frequencies so that they vectorize.
-    double* below = ii;
-    for (int k = 0; k < K; ++k) below[k] = 0.0;
-    for (int i = p + 1; i < n; ++i) {
-      const double* br = M(m_re, i, p);
-      const double* bi = M(m_im, i, p);
-      for (int k = 0; k < K; ++k) {
-        const double e = br[k] * br[k] + bi[k] * bi[k];
-        below[k] = e > below[k] ? e : below[k];
-      }
-    }
-    for (int k = 0; k < K; ++k) {
-      const double piv = pr[k] * pr[k] + pi[k] * pi[k];
-      bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
-      const double inv = 1.0 / piv;
-      ir[k] = pr[k] * inv;
-      ii[k] = -pi[k] * inv;
-    }
+    PivotStep(n, p, K, tau2, m_re, m_im, ir, ii, bad);
     for (int i = p + 1; i < n; ++i) {
       double* lr_row = M(m_re, i, p);
       double* li_row = M(m_im, i, p);
@@ -165,39 +186,19 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
         lr_row[k] = lr;
         li_row[k] = li;
       }
-      for (int b = p + 1; b < n; ++b) {
-        double* mr = M(m_re, i, b);
-        double* mi = M(m_im, i, b);
-        const double* ur = M(m_re, p, b);
-        const double* ui = M(m_im, p, b);
-        for (int k = 0; k < K; ++k) {
-          mr[k] -= lr_row[k] * ur[k] - li_row[k] * ui[k];
-          mi[k] -= lr_row[k] * ui[k] + li_row[k] * ur[k];
-        }
-      }
-      double* xr = x_re + i * kChunk;
-      double* xi = x_im + i * kChunk;
-      const double* yr = x_re + p * kChunk;
-      const double* yi = x_im + p * kChunk;
-      for (int k = 0; k < K; ++k) {
-        xr[k] -= lr_row[k] * yr[k] - li_row[k] * yi[k];
-        xi[k] -= lr_row[k] * yi[k] + li_row[k] * yr[k];
-      }
+      for (int b = p + 1; b < n; ++b)
+        SubtractProduct(K, lr_row, li_row, M(m_re, p, b), M(m_im, p, b), M(m_re, i, b),
+                        M(m_im, i, b));
+      SubtractProduct(K, lr_row, li_row, x_re + p * kChunk, x_im + p * kChunk, x_re + i * kChunk,
+                      x_im + i * kChunk);
     }
   }
   for (int p = n - 1; p >= 0; --p) {
     double* xr = x_re + p * kChunk;
     double* xi = x_im + p * kChunk;
-    for (int b = p + 1; b < n; ++b) {
-      const double* ur = M(m_re, p, b);
-      const double* ui = M(m_im, p, b);
-      const double* yr = x_re + b * kChunk;
-      const double* yi = x_im + b * kChunk;
-      for (int k = 0; k < K; ++k) {
-        xr[k] -= ur[k] * yr[k] - ui[k] * yi[k];
-        xi[k] -= ur[k] * yi[k] + ui[k] * yr[k];
-      }
-    }
+    for (int b = p + 1; b < n; ++b)
+      SubtractProduct(K, M(m_re, p, b), M(m_im, p, b), x_re + b * kChunk, x_im + b * kChunk, xr,
+                      xi);
     const double* ir = inv_re + p * kChunk;
     const double* ii = inv_im + p * kChunk;
     for (int k = 0; k < K; ++k) {
@@ -261,27 +262,9 @@ void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
     }
   }
   for (int p = 0; p < n; ++p) {
-    const double* pr = M(m_re, p, p);
-    const double* pi = M(m_im, p, p);
     double* ir = inv_re + p * kChunk;
     double* ii = inv_im + p * kChunk;
-    double* below = ii;  // as in PerCellKernel: the largest |M_ip|², then Im(1/M_pp)
-    for (int k = 0; k < K; ++k) below[k] = 0.0;
-    for (int i = p + 1; i < n; ++i) {
-      const double* br = M(m_re, i, p);
-      const double* bi = M(m_im, i, p);
-      for (int k = 0; k < K; ++k) {
-        const double e = br[k] * br[k] + bi[k] * bi[k];
-        below[k] = e > below[k] ? e : below[k];
-      }
-    }
-    for (int k = 0; k < K; ++k) {
-      const double piv = pr[k] * pr[k] + pi[k] * pi[k];
-      bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
-      const double inv = 1.0 / piv;
-      ir[k] = pr[k] * inv;
-      ii[k] = -pi[k] * inv;
-    }
+    PivotStep(n, p, K, tau2, m_re, m_im, ir, ii, bad);
     // Rows from the bottom up: row i needs the unscaled u_bp = M_bp of the rows b ≤ i, which
     // are replaced by l_bp = u_bp/d_p only once row b itself is done.
     double l_re[kChunk], l_im[kChunk];
@@ -292,23 +275,11 @@ void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
         l_re[k] = ur_i[k] * ir[k] - ui_i[k] * ii[k];
         l_im[k] = ur_i[k] * ii[k] + ui_i[k] * ir[k];
       }
-      for (int b = p + 1; b <= i; ++b) {
-        double* mr = M(m_re, i, b);
-        double* mi = M(m_im, i, b);
-        const double* ur = M(m_re, b, p);
-        const double* ui = M(m_im, b, p);
-        for (int k = 0; k < K; ++k) {
-          mr[k] -= l_re[k] * ur[k] - l_im[k] * ui[k];
-          mi[k] -= l_re[k] * ui[k] + l_im[k] * ur[k];
-        }
-      }
-      double* xr = x_re + i * kChunk;
-      double* xi = x_im + i * kChunk;
-      const double* yr = x_re + p * kChunk;
-      const double* yi = x_im + p * kChunk;
+      for (int b = p + 1; b <= i; ++b)
+        SubtractProduct(K, l_re, l_im, M(m_re, b, p), M(m_im, b, p), M(m_re, i, b), M(m_im, i, b));
+      SubtractProduct(K, l_re, l_im, x_re + p * kChunk, x_im + p * kChunk, x_re + i * kChunk,
+                      x_im + i * kChunk);
       for (int k = 0; k < K; ++k) {
-        xr[k] -= l_re[k] * yr[k] - l_im[k] * yi[k];
-        xi[k] -= l_re[k] * yi[k] + l_im[k] * yr[k];
         ur_i[k] = l_re[k];
         ui_i[k] = l_im[k];
       }
@@ -325,16 +296,9 @@ void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
       xi[k] = xr[k] * ii[k] + xi[k] * ir[k];
       xr[k] = r;
     }
-    for (int i = p + 1; i < n; ++i) {
-      const double* lr = M(m_re, i, p);
-      const double* li = M(m_im, i, p);
-      const double* zr = x_re + i * kChunk;
-      const double* zi = x_im + i * kChunk;
-      for (int k = 0; k < K; ++k) {
-        xr[k] -= lr[k] * zr[k] - li[k] * zi[k];
-        xi[k] -= lr[k] * zi[k] + li[k] * zr[k];
-      }
-    }
+    for (int i = p + 1; i < n; ++i)
+      SubtractProduct(K, M(m_re, i, p), M(m_im, i, p), x_re + i * kChunk, x_im + i * kChunk, xr,
+                      xi);
   }
   for (int a = 0; a < n; ++a) {
     const double* ca = c + 2 * (static_cast<size_t>(a) * F + k0);
