@@ -152,11 +152,22 @@ json VectorJson(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+// The gain scale limit, or null where there is none (unstable open loop, all gains 0). For
+// kUnbounded it is the largest scale tried, a lower bound on the limit.
+json GainScaleJson(const control::GainLimit& limit) {
+  const bool none = limit.status == control::GainLimitStatus::kUnstableAtZero ||
+                    limit.status == control::GainLimitStatus::kZeroGains;
+  return none ? json(nullptr) : json(limit.scale_limit);
+}
+
 std::string GainLimitLine(const control::GainLimit& limit) {
   std::string line;
   switch (limit.status) {
     case control::GainLimitStatus::kUnstableAtZero:
       return "gain limit: none (the open loop is unstable)";
+    case control::GainLimitStatus::kZeroGains:
+      line = "gain limit: not searched (every gain is 0)";
+      break;
     case control::GainLimitStatus::kUnbounded:
       line = fmt::format("gain limit: none found up to {:.3g}× the given gains", limit.scale_limit);
       break;
@@ -270,10 +281,7 @@ struct StabilityCommand {
       json j;
       j["stable"] = report.stable;
       j["gain_limit_status"] = control::ToString(limit.status);
-      // For kUnbounded the scale is the largest one tried (a lower bound on the limit).
-      j["gain_scale_limit"] = limit.status == control::GainLimitStatus::kUnstableAtZero
-                                  ? json(nullptr)
-                                  : json(limit.scale_limit);
+      j["gain_scale_limit"] = GainScaleJson(limit);
       j["gain_limit"] = limit.status == control::GainLimitStatus::kFound && limit.identical_gains
                             ? json(limit.gain_limit)
                             : json(nullptr);
@@ -353,7 +361,7 @@ struct RunCommand {
     summary["gain"] = gains;
     summary["stable"] = result.stability.stable;
     summary["gain_limit_status"] = control::ToString(result.limit.status);
-    summary["gain_scale_limit"] = result.limit.scale_limit;
+    summary["gain_scale_limit"] = GainScaleJson(result.limit);
     summary["qs_gain"] = VectorJson(result.limit.qs_gain);
     summary["poles"] = PolesJson(result.stability.poles);
     std::string csv;

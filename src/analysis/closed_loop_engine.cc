@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <limits>
 #include <stdexcept>
 
 #include "internal/lu.h"
@@ -238,9 +239,9 @@ void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
     const double* gi = g_im + (a * nn + a) * F + k0;
     for (int k = 0; k < K; ++k) {
       const double cr = ca[2 * k], ci = ca[2 * k + 1];
-      const double mag = cr * cr + ci * ci;
-      bad[k] |= mag > 0.0 ? 0 : 1;
-      const double inv = 1.0 / mag;
+      const double inv = 1.0 / (cr * cr + ci * ci);
+      // C_a = 0 (a cell switched off) or so small that 1/|C_a|² overflows: no C⁻¹ here.
+      bad[k] |= inv <= std::numeric_limits<double>::max() ? 0 : 1;
       dr[k] = gr[k] + cr * inv;
       di[k] = gi[k] - ci * inv;
     }
@@ -383,8 +384,10 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
   p_im_.assign(n * n * F, 0.0);
   Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n_);
   // G is taken as symmetric when its asymmetry is below this fraction of its largest entry at
-  // every frequency: using the lower triangle is then a backward perturbation of that size, far
-  // below the 1e-11 the engine promises (measured 5e-16 on the seed plant).
+  // every frequency: using the lower triangle is then a backward perturbation of that normwise
+  // size, the same kind and order as the backward error of the LU reference itself (measured
+  // 5e-16 on the seed plant; entry by entry, small entries near a zero differ by up to 5e-12 of
+  // themselves, which a pairwise test would wrongly call asymmetric).
   constexpr double kMaxAsymmetry = 1e-14;
   symmetric_ = options_.use_symmetric_route;
   for (int k = 0; k < F_; ++k) {
@@ -459,6 +462,13 @@ void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
   out->ratio(k, excitation_) = 1.0;
 }
 
+bool ClosedLoopEngine::HasZero(const std::complex<double>* c, int k0, int k1) const {
+  for (int a = 0; a < n_; ++a)
+    for (int k = k0; k < k1; ++k)
+      if (c[k + static_cast<size_t>(a) * F_] == std::complex<double>(0.0, 0.0)) return true;
+  return false;
+}
+
 void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
   Workspace& ws = ThreadWorkspace();
   ws.Reserve(n_);
@@ -477,7 +487,7 @@ void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
         IdenticalKernel(n_, F_, excitation_, k0, k1, lam_re_.data(), lam_im_.data(), p_re_.data(),
                         p_im_.data(), c, ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), t, q);
       } else {
-        (symmetric_ ? SymmetricKernel : PerCellKernel)(
+        (symmetric_ && !HasZero(set.c, k0, k1) ? SymmetricKernel : PerCellKernel)(
             n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), c, ws.a.data(),
             ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), ws.bad.data(), t, q);
         for (int k = 0; k < k1 - k0; ++k)

@@ -13,6 +13,12 @@ DesignAnalysis AnalyzeDesign(const lti::Plant& plant, const control::ControllerB
         fmt::format("AnalyzeDesign(): excitation must be a cell in 1…{}; got {}.",
                     plant.num_cells(), options.excitation + 1));
   }
+  if (options.excitation == plant.num_cells() - 1) {
+    throw std::invalid_argument(fmt::format(
+        "AnalyzeDesign(): the end-to-end ratio x_n/x_j needs an excited cell other than the last "
+        "({}); got {}.",
+        plant.num_cells(), options.excitation + 1));
+  }
   DesignAnalysis out;
   out.stability = control::AnalyzeStability(plant, bank);
   out.limit = control::FindGainLimit(plant, bank);

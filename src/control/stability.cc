@@ -85,7 +85,9 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
   // Eigenvalues carry an absolute error of about ε‖A‖ (balanced), so a real part within a few
   // hundred ε‖A‖ of zero cannot be called negative: such a pole counts as not stable.
   constexpr double kMarginFactor = 1e-13;
-  report.margin = cl.num_states() > 0 ? kMarginFactor * lti::Balance(cl.A()).A.lpNorm<1>() : 0.0;
+  report.margin = cl.num_states() > 0
+                      ? kMarginFactor * lti::Balance(cl.A()).A.cwiseAbs().colwise().sum().maxCoeff()
+                      : 0.0;
   // Largest real part first; within a conjugate pair, the upper pole first.
   std::sort(report.poles.begin(), report.poles.end(), [](const auto& a, const auto& b) {
     return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();
@@ -114,6 +116,8 @@ const char* ToString(GainLimitStatus status) {
       return "unbounded";
     case GainLimitStatus::kUnstableAtZero:
       return "unstable_at_zero";
+    case GainLimitStatus::kZeroGains:
+      return "zero_gains";
   }
   return "unknown";
 }
@@ -136,12 +140,6 @@ void GainLimitOptions::Validate() const {
 GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
                         const GainLimitOptions& options) {
   options.Validate();
-  bool any_gain = false;
-  for (const auto& law : bank.laws()) any_gain = any_gain || law.gain > 0.0;
-  if (!any_gain) {
-    throw std::invalid_argument(
-        "FindGainLimit(): every controller gain is 0; the gains set the search direction.");
-  }
   GainLimit out;
   try {
     out.qs_gain = plant.QuasiStaticGains();
@@ -151,6 +149,13 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
   }
   out.identical_gains = true;
   for (const auto& law : bank.laws()) out.identical_gains &= law.gain == bank[0].gain;
+  bool any_gain = false;
+  for (const auto& law : bank.laws()) any_gain = any_gain || law.gain > 0.0;
+  if (!any_gain) {
+    out.status = GainLimitStatus::kZeroGains;
+    out.message = "every controller gain is 0, so there is no gain direction to search";
+    return out;
+  }
   auto stable_at = [&](double scale) {
     return AnalyzeStability(plant, bank.WithGainScaled(scale)).stable;
   };

@@ -8,7 +8,8 @@ namespace metabeam::io {
 
 std::string FormatTransmissibilityCsv(const analysis::Transmissibility& ol,
                                       const analysis::Transmissibility& cl, int k) {
-  if (ol.grid.omega() != cl.grid.omega() || ol.ratio.rows() != cl.ratio.rows()) {
+  if (ol.grid.size() != cl.grid.size() || ol.ratio.rows() != ol.grid.size() ||
+      cl.ratio.rows() != cl.grid.size() || ol.grid.omega() != cl.grid.omega()) {
     throw std::invalid_argument(
         "FormatTransmissibilityCsv(): open and closed loop must share one frequency grid.");
   }

@@ -67,7 +67,8 @@ TEST(ClosedLoopEngineTest, PerCellRouteOnIdenticalControllersAgreesToo) {
 }
 
 TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
-  // Forcing every frequency onto the LU fallback of each route must not change the result.
+  // Every frequency of the eigen route, and every one the per-cell routes would pivot, goes to
+  // the LU fallback: the result must not change.
   const lti::FrequencyResponse G = Plant7();
   ClosedLoopEngineOptions strict;
   strict.max_eigenvector_condition = 1.0;  // no eigenvector matrix is that well conditioned
@@ -81,6 +82,27 @@ TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
               kAgree);
   }
   EXPECT_LT(ClosedLoopEngine(G).num_eigen_fallbacks(), G.num_frequencies() / 10);
+}
+
+TEST(ClosedLoopEngineTest, KernelsAloneGiveTheAnswer) {
+  // With the fallbacks switched off (no condition or pivot limit), the answer must come from the
+  // vectorized kernels themselves: a kernel that only flagged frequencies would fail here.
+  const lti::FrequencyResponse G = Plant7();
+  for (bool symmetric : {true, false}) {
+    ClosedLoopEngineOptions lax;
+    lax.max_eigenvector_condition = 1e300;
+    lax.min_pivot_ratio = 1e-300;
+    lax.use_symmetric_route = symmetric;
+    const ClosedLoopEngine engine(G, 0, lax);
+    EXPECT_EQ(engine.num_eigen_fallbacks(), 0);
+    Transmissibility out;
+    for (const auto& bank : Banks()) {
+      engine.Evaluate(bank, &out);
+      const Transmissibility ref = ClosedLoopTransmissibility(G, bank);
+      EXPECT_LT(WorstRowRelative(out.response, ref.response), kAgree) << symmetric;
+      EXPECT_LT(testing::EntrywiseRelative(out.ratio, ref.ratio), kAgreeEntrywise) << symmetric;
+    }
+  }
 }
 
 TEST(ClosedLoopEngineTest, SymmetricAndGeneralPerCellRoutesAgree) {

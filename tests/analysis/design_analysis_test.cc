@@ -46,6 +46,8 @@ TEST(DesignAnalysisTest, UnstableDesignHasNoResponse) {
   EXPECT_EQ(d.attenuation_db.size(), 0);
   options.excitation = 3;
   EXPECT_THROW(AnalyzeDesign(plant, bank, options), std::invalid_argument);
+  options.excitation = 2;  // the last cell: x_3/x_3 ≡ 1 is no end-to-end ratio
+  EXPECT_THROW(AnalyzeDesign(plant, bank, options), std::invalid_argument);
 }
 
 }  // namespace

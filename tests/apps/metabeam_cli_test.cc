@@ -117,6 +117,24 @@ TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
               kProductRoundOff);
 }
 
+TEST_F(CliTest, ZeroGainIsAnOpenLoopBaseline) {
+  const Result r = Run("transmissibility --plant " + Plant() +
+                       " --gain 0 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:20 --out " + Path("t.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("not searched (every gain is 0)"), std::string::npos) << r.out;
+  std::ifstream csv(Path("t.csv"));
+  std::string line;
+  std::getline(csv, line);
+  while (std::getline(csv, line)) {
+    std::vector<std::string> v;
+    std::stringstream ss(line);
+    for (std::string x; std::getline(ss, x, ',');) v.push_back(x);
+    ASSERT_EQ(v.size(), 5u);
+    EXPECT_EQ(v[1], v[3]);  // closed loop = open loop, digit for digit
+    EXPECT_EQ(v[2], v[4]);
+  }
+}
+
 TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {
   const std::string common =
       " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out " + Path("t.csv");

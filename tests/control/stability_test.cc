@@ -162,10 +162,11 @@ TEST(StabilityTest, APoleAtZeroLeavesNoQuasiStaticGainButStillAVerdict) {
   EXPECT_EQ(limit.status, GainLimitStatus::kUnstableAtZero);  // an integrator is not stable
 }
 
-TEST(StabilityTest, RejectsAllZeroGainsAndAWrongBankSize) {
+TEST(StabilityTest, ZeroGainsAreReportedAndAWrongBankSizeRejected) {
   const lti::Plant plant = testing::IdealCollocatedPlant(2, 4, 0.01, 0.2);
-  EXPECT_THROW(FindGainLimit(plant, ControllerBank::Identical(2, {-1.0, 0.0, 0.1, 10.0})),
-               std::invalid_argument);
+  const GainLimit zero = FindGainLimit(plant, ControllerBank::Identical(2, {-1.0, 0.0, 0.1, 10.0}));
+  EXPECT_EQ(zero.status, GainLimitStatus::kZeroGains);
+  EXPECT_EQ(zero.qs_gain.size(), 2);
   EXPECT_THROW(CloseLoop(plant, ControllerBank::Identical(3, {-1.0, 1.0, 0.1, 10.0})),
                std::invalid_argument);
 }

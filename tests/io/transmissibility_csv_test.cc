@@ -32,6 +32,10 @@ TEST(TransmissibilityCsvTest, RowsRoundTripTheRatios) {
   }
   EXPECT_EQ(row, 4);
   EXPECT_THROW(FormatTransmissibilityCsv(ol, cl, 3), std::invalid_argument);
+  const auto other = analysis::OpenLoopTransmissibility(
+      testing::IdealCollocatedPlant(3, 5, 0.01, 0.2)
+          .LoopResponse(lti::FrequencyGrid::LinearHz(10.0, 100.0, 7)));
+  EXPECT_THROW(FormatTransmissibilityCsv(other, cl, 2), std::invalid_argument);  // another grid
 }
 
 }  // namespace

@@ -90,6 +90,8 @@ class ClosedLoopEngine {
     Transmissibility* out = nullptr;
   };
   void EvaluateBlock(const Setting* settings, int count) const;
+  // Whether some C_i(jω_k) = 0 for k0 ≤ k < k1 (the symmetric route needs C⁻¹).
+  bool HasZero(const std::complex<double>* c, int k0, int k1) const;
   void ControllerResponse(const control::ControllerBank& bank, Eigen::MatrixXcd* c) const;
   void PrepareOutput(Transmissibility* out) const;
   // Solves frequency k by partial-pivoting LU; c as in Setting.

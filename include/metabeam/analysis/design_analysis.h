@@ -35,8 +35,8 @@ struct DesignAnalysis {
 /// Stability verdict and gain limit of `bank` on `plant`; if stable, the open- and closed-loop
 /// transmissibility on `options.grid` (plant response evaluated once), the attenuation of the
 /// end-to-end ratio and its summary near f_c.
-/// @throws std::invalid_argument if the excitation is out of range or the window/band hold no
-///         grid point; as the functions it calls otherwise.
+/// @throws std::invalid_argument if the excitation is out of range or is the last cell (x_n/x_n
+///         is 1), or the window/band hold no grid point; as the functions it calls otherwise.
 DesignAnalysis AnalyzeDesign(const lti::Plant& plant, const control::ControllerBank& bank,
                              const DesignAnalysisOptions& options);
 

@@ -11,13 +11,15 @@ namespace metabeam::control {
 
 /// Identical-law resonant controllers whose gains are set from the plant's quasi-static gains.
 ///
-/// | field         | meaning                                             | default (source) |
-/// |---------------|-----------------------------------------------------|-------------------------|
-/// | fc_hz         | targeted frequency f_c, Hz                          | 500 (REFERENCE §10, A) |
-/// | zeta          | controller damping ζ                                | 0.1 (REFERENCE §10, A) |
-/// | gain_fraction | g_i = gain_fraction/|G_ii^qs|                       | 0.5 (REFERENCE §10, A) |
-/// | gain          | one absolute gain g for every cell (overrides)      | unset | | sign | σ for
-/// every cell; unset: σ_i = −sign(G_ii^qs)       | unset (REFERENCE §4)    |
+// clang-format off
+/// | field         | meaning                                         | default (source)       |
+/// |---------------|-------------------------------------------------|------------------------|
+/// | fc_hz         | targeted frequency f_c, Hz                      | 500 (REFERENCE §10, A) |
+/// | zeta          | controller damping ζ                            | 0.1 (REFERENCE §10, A) |
+/// | gain_fraction | g_i = gain_fraction / abs(G_ii^qs)              | 0.5 (REFERENCE §10, A) |
+/// | gain          | one absolute gain g for every cell (overrides)  | unset                  |
+/// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)   | unset (REFERENCE §4)   |
+// clang-format on
 struct ResonantBankSpec {
   double fc_hz = 500.0;
   double zeta = 0.1;

@@ -52,8 +52,9 @@ enum class GainLimitStatus {
   kFound,           ///< the loop is stable for scales in [0, scale_limit)
   kUnbounded,       ///< still stable at the largest scale tried (options.max_scale)
   kUnstableAtZero,  ///< the open loop (scale 0) is already unstable
+  kZeroGains,       ///< every gain is 0: no direction to search (an open-loop baseline)
 };
-/// "found", "unbounded", "unstable_at_zero".
+/// "found", "unbounded", "unstable_at_zero", "zero_gains".
 const char* ToString(GainLimitStatus status);
 
 /// Options of FindGainLimit().
@@ -84,8 +85,8 @@ struct GainLimit {
 };
 
 /// Finds the gain limit of `bank` on `plant`. The bank's gains set the direction of the search
-/// (their ratios are kept); zero gains everywhere are rejected.
-/// @throws std::invalid_argument if every gain is zero or the options are invalid.
+/// (their ratios are kept); with every gain 0 the status is kZeroGains and nothing is searched.
+/// @throws std::invalid_argument if the options are invalid.
 GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
                         const GainLimitOptions& options = {});
 
