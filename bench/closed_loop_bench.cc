@@ -109,6 +109,22 @@ void BM_EnginePerCell(benchmark::State& state) {
 }
 BENCHMARK(BM_EnginePerCell)->Unit(benchmark::kMicrosecond);
 
+// The per-cell route without the symmetric shortcut, as a plant whose G is not symmetric gets.
+void BM_EnginePerCellGeneral(benchmark::State& state) {
+  const Fixture& f = Fixture::Get();
+  analysis::ClosedLoopEngineOptions options;
+  options.use_symmetric_route = false;
+  const analysis::ClosedLoopEngine engine(f.G, 0, options);
+  analysis::Transmissibility out;
+  size_t s = 0;
+  for (auto _ : state) {
+    engine.Evaluate(f.per_cell[s++ % kSweepSettings], &out);
+    benchmark::DoNotOptimize(out.ratio.data());
+  }
+  SetRate(state, kFrequencies);
+}
+BENCHMARK(BM_EnginePerCellGeneral)->Unit(benchmark::kMicrosecond);
+
 // A sweep of 64 settings, parallel over settings; Arg = threads. Wall-clock time, so that the
 // rate shows the scaling.
 void BM_EngineSweepIdentical(benchmark::State& state) {
@@ -221,7 +237,8 @@ int main(int argc, char** argv) {
   }
   fmt::print("\nOctave control feedback + freqresp ({} settings): {:.4g} evaluations/s\n",
              peer_settings, peer.rate);
-  for (const char* name : {"BM_EngineIdentical", "BM_EnginePerCell", "BM_ReferenceFullSolve"}) {
+  for (const char* name : {"BM_EngineIdentical", "BM_EnginePerCell", "BM_EnginePerCellGeneral",
+                           "BM_ReferenceFullSolve"}) {
     if (rate(name) > 0)
       fmt::print("  metabeam {} / Octave: {:.0f}x\n", name, rate(name) / peer.rate);
   }
