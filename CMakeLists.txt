@@ -12,7 +12,7 @@ endif()
 
 option(METABEAM_BUILD_TESTS "Build the unit tests" ON)
 option(METABEAM_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
-option(METABEAM_BUILD_EXAMPLES "Build the example programs" ON)
+option(METABEAM_BUILD_EXAMPLES "Run the examples as tests" ON)
 option(METABEAM_WERROR "Treat warnings as errors" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -69,6 +69,19 @@ metabeam_warnings(metabeam_cli)
 if(METABEAM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+  # The examples run as tests: the seed project end to end, and the committed example plant
+  # against the script that generates it.
+  if(METABEAM_BUILD_EXAMPLES)
+    add_test(NAME example.seed_project
+             COMMAND metabeam_cli run ${PROJECT_SOURCE_DIR}/examples/seed.toml)
+    set_tests_properties(example.seed_project PROPERTIES PASS_REGULAR_EXPRESSION "verdict +stable")
+    find_package(Python3 COMPONENTS Interpreter)
+    if(Python3_Interpreter_FOUND)
+      add_test(NAME example.seed_plant_is_generated
+               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/examples/check_seed_plant.py
+                       ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/examples)
+    endif()
+  endif()
 endif()
 if(METABEAM_BUILD_BENCHMARKS)
   add_subdirectory(bench)

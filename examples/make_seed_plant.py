@@ -15,11 +15,13 @@ the digital twin until the finite-element model exists, and idealizes it:
 
 So G(s) = S [sum_r psi_r psi_r^T / (s^2 + 2 zeta w_r s + w_r^2) + D'], S = k_a kappa^2 / C_f,
 with psi_ir the modal slope difference across ceramic i and D' the static correction.
-Only the Python standard library is used. Run: python3 examples/make_seed_plant.py
+Only the Python standard library is used. Run: python3 examples/make_seed_plant.py [OUT.json]
+(default: seed_plant.json beside this script).
 """
 import json
 import math
 import os
+import sys
 
 # REFERENCE.md section 10 (paper values and marked assumptions).
 E = 69e9            # Pa, aluminium (paper)
@@ -108,7 +110,8 @@ def main():
         "actuators": list(range(N_CELLS)),
         "sensors": list(range(N_CELLS)),
     }
-    out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "seed_plant.json")
+    out = sys.argv[1] if len(sys.argv) > 1 else os.path.join(
+        os.path.dirname(os.path.abspath(__file__)), "seed_plant.json")
     with open(out + ".tmp", "w") as f:
         json.dump(plant, f, indent=1)
         f.write("\n")
