@@ -68,6 +68,17 @@ constexpr int kSettingsPerBlock = 8;
   }
 }
 
+// x[k] ·= f[k] for k < K, complex numbers in split storage.
+[[gnu::always_inline]] inline void MultiplyInPlace(int K, const double* __restrict fr,
+                                                   const double* __restrict fi,
+                                                   double* __restrict xr, double* __restrict xi) {
+  for (int k = 0; k < K; ++k) {
+    const double r = xr[k] * fr[k] - xi[k] * fi[k];
+    xi[k] = xr[k] * fi[k] + xi[k] * fr[k];
+    xr[k] = r;
+  }
+}
+
 // Step p of an unpivoted elimination of the work matrix m (entry (a, b) at (a·n + b)·kChunk):
 // writes 1/M_pp into (ir, ii) and flags in `bad` the frequencies whose pivot is zero or smaller
 // than √tau2 times the largest |M_ip| below it, which partial pivoting would have swapped.
@@ -200,13 +211,7 @@ void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const doubl
     for (int b = p + 1; b < n; ++b)
       SubtractProduct(K, M(m_re, p, b), M(m_im, p, b), x_re + b * kChunk, x_im + b * kChunk, xr,
                       xi);
-    const double* ir = inv_re + p * kChunk;
-    const double* ii = inv_im + p * kChunk;
-    for (int k = 0; k < K; ++k) {
-      const double r = xr[k] * ir[k] - xi[k] * ii[k];
-      xi[k] = xr[k] * ii[k] + xi[k] * ir[k];
-      xr[k] = r;
-    }
+    MultiplyInPlace(K, inv_re + p * kChunk, inv_im + p * kChunk, xr, xi);
   }
   // Row 0 of inv is free now: it receives 1/T_j.
   StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
@@ -290,13 +295,7 @@ void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
   for (int p = n - 1; p >= 0; --p) {
     double* xr = x_re + p * kChunk;
     double* xi = x_im + p * kChunk;
-    const double* ir = inv_re + p * kChunk;
-    const double* ii = inv_im + p * kChunk;
-    for (int k = 0; k < K; ++k) {
-      const double r = xr[k] * ir[k] - xi[k] * ii[k];
-      xi[k] = xr[k] * ii[k] + xi[k] * ir[k];
-      xr[k] = r;
-    }
+    MultiplyInPlace(K, inv_re + p * kChunk, inv_im + p * kChunk, xr, xi);
     for (int i = p + 1; i < n; ++i)
       SubtractProduct(K, M(m_re, i, p), M(m_im, i, p), x_re + i * kChunk, x_im + i * kChunk, xr,
                       xi);
