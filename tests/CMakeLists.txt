@@ -15,6 +15,7 @@ function(metabeam_module_test name)
 endfunction()
 
 metabeam_module_test(lti
+  error_test.cc
   lti/balance_test.cc
   lti/frequency_evaluation_test.cc
   lti/frequency_grid_test.cc

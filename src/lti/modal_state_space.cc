@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "metabeam/error.h"
 #include "metabeam/lti/balance.h"
 
 namespace metabeam::lti {
@@ -137,10 +138,8 @@ ModalStateSpace ModalStateSpace::FromStateSpace(const StateSpace& ss, double pha
     if (lambda.imag() > 0.0) upper.push_back(k);
   }
   const int N = static_cast<int>(upper.size());
-  if (2 * N != n) {
-    throw std::invalid_argument(
-        "ModalStateSpace::FromStateSpace(): poles are not in conjugate pairs.");
-  }
+  // A real matrix has its complex eigenvalues in conjugate pairs, and real ones were rejected.
+  METABEAM_DEMAND(2 * N == n);
   Eigen::VectorXd omega(N), zeta(N);
   Eigen::MatrixXd b(ss.num_inputs(), N), c(ss.num_outputs(), N), v(ss.num_outputs(), N);
   for (int r = 0; r < N; ++r) {

@@ -53,6 +53,32 @@ class CliTest : public ::testing::Test {
 
   std::string Path(const std::string& name) const { return (dir_ / name).string(); }
 
+  // The header and the rows (fields as text) of a CSV file in the test folder.
+  struct Csv {
+    std::string header;
+    std::vector<std::vector<std::string>> rows;
+  };
+  Csv ReadCsv(const std::string& name) const {
+    Csv csv;
+    std::ifstream in(Path(name));
+    std::getline(in, csv.header);
+    for (std::string line; std::getline(in, line);) {
+      std::vector<std::string> fields;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) fields.push_back(x);
+      csv.rows.push_back(std::move(fields));
+    }
+    return csv;
+  }
+
+  // Runs `args` and expects exit code 2 with `needle` in the one-line message.
+  void ExpectBadInput(const std::string& args, const std::string& needle) const {
+    const Result r = Run(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  }
+
   static std::string Plant() { return METABEAM_SOURCE_DIR "/examples/seed_plant.json"; }
 
   fs::path dir_;
@@ -65,13 +91,9 @@ TEST_F(CliTest, TransmissibilityWritesTheCsvAndPrintsTheVerdict) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict: stable"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("gain limit: "), std::string::npos) << r.out;
-  std::ifstream csv(Path("t.csv"));
-  std::string header, line;
-  std::getline(csv, header);
-  EXPECT_EQ(header, "f_hz,ol_re,ol_im,cl_re,cl_im");
-  int rows = 0;
-  while (std::getline(csv, line)) ++rows;
-  EXPECT_EQ(rows, 400);
+  const Csv csv = ReadCsv("t.csv");
+  EXPECT_EQ(csv.header, "f_hz,ol_re,ol_im,cl_re,cl_im");
+  EXPECT_EQ(csv.rows.size(), 400u);
 }
 
 TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
@@ -82,22 +104,17 @@ TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
                          m + " --out " + Path(std::string(m) + ".csv"));
     ASSERT_EQ(r.code, 0) << r.err;
   }
-  std::ifstream a(Path("full.csv")), b(Path("block.csv"));
-  std::string la, lb;
-  std::getline(a, la);
-  std::getline(b, lb);
-  int rows = 0;
-  while (std::getline(a, la) && std::getline(b, lb)) {
-    std::vector<double> va, vb;
-    std::stringstream sa(la), sb(lb);
-    for (std::string x; std::getline(sa, x, ',');) va.push_back(std::stod(x));
-    for (std::string x; std::getline(sb, x, ',');) vb.push_back(std::stod(x));
-    ASSERT_EQ(va.size(), 5u);
-    for (int i = 3; i < 5; ++i)
-      EXPECT_NEAR(va[i], vb[i], kMethodsAgree * (std::abs(va[3]) + std::abs(va[4])));
-    ++rows;
+  const Csv full = ReadCsv("full.csv"), block = ReadCsv("block.csv");
+  ASSERT_EQ(full.rows.size(), 31u);
+  ASSERT_EQ(block.rows.size(), 31u);
+  for (size_t r = 0; r < full.rows.size(); ++r) {
+    ASSERT_EQ(full.rows[r].size(), 5u);
+    ASSERT_EQ(block.rows[r].size(), 5u);
+    const double re = std::stod(full.rows[r][3]), im = std::stod(full.rows[r][4]);
+    const double scale = kMethodsAgree * (std::abs(re) + std::abs(im));
+    EXPECT_NEAR(std::stod(block.rows[r][3]), re, scale);
+    EXPECT_NEAR(std::stod(block.rows[r][4]), im, scale);
   }
-  EXPECT_EQ(rows, 31);
 }
 
 TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
@@ -122,13 +139,9 @@ TEST_F(CliTest, ZeroGainIsAnOpenLoopBaseline) {
                        " --gain 0 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:20 --out " + Path("t.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("not searched (every gain is 0)"), std::string::npos) << r.out;
-  std::ifstream csv(Path("t.csv"));
-  std::string line;
-  std::getline(csv, line);
-  while (std::getline(csv, line)) {
-    std::vector<std::string> v;
-    std::stringstream ss(line);
-    for (std::string x; std::getline(ss, x, ',');) v.push_back(x);
+  const Csv csv = ReadCsv("t.csv");
+  ASSERT_EQ(csv.rows.size(), 20u);
+  for (const auto& v : csv.rows) {
     ASSERT_EQ(v.size(), 5u);
     EXPECT_EQ(v[1], v[3]);  // closed loop = open loop, digit for digit
     EXPECT_EQ(v[2], v[4]);
@@ -138,46 +151,25 @@ TEST_F(CliTest, ZeroGainIsAnOpenLoopBaseline) {
 TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {
   const std::string common =
       " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out " + Path("t.csv");
-  Result r = Run("transmissibility --plant /nonexistent.json" + common);
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("/nonexistent.json"), std::string::npos) << r.err;
-  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  const std::string plant = "transmissibility --plant " + Plant();
+  ExpectBadInput("transmissibility --plant /nonexistent.json" + common, "/nonexistent.json");
 
   std::ofstream(Path("bad.json")) << "{\"format\": \"metabeam.statespace/1\", \"A\": [[1e999]]}";
-  r = Run("transmissibility --plant " + Path("bad.json") + common);
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
-
-  r = Run("transmissibility --plant " + Plant() +
-          " --gain nan --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
-
-  r = Run("transmissibility --plant " + Plant() +
-          " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 10:1:5 --out x.csv");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--f-hz"), std::string::npos) << r.err;
-
-  r = Run("stability --plant " + Plant());  // --gain, --zeta, --fc-hz missing
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
+  ExpectBadInput("transmissibility --plant " + Path("bad.json") + common, "bad.json");
 
   std::ofstream(Path("short.json")) << R"({"format": "metabeam.statespace/1", "A": [[-1]],
       "B": [], "C": [[1]], "D": [[0]], "inputs": ["u"], "outputs": ["y"],
       "actuators": [0], "sensors": [0]})";
-  r = Run("transmissibility --plant " + Path("short.json") + common);
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("field 'B' must have 1 rows"), std::string::npos) << r.err;
+  ExpectBadInput("transmissibility --plant " + Path("short.json") + common,
+                 "field 'B' must have 1 rows");
 
-  r = Run("transmissibility --plant " + Plant() +
-          " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out /nonexistent/dir/t.csv");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("/nonexistent/dir/t.csv"), std::string::npos) << r.err;
-
-  r = Run("transmissibility --plant " + Plant() +
-          " --gain 1,2, --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
+  ExpectBadInput(plant + " --gain nan --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv", "--gain");
+  ExpectBadInput(plant + " --gain 1,2, --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out x.csv", "--gain");
+  ExpectBadInput(plant + " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 10:1:5 --out x.csv", "--f-hz");
+  ExpectBadInput(
+      plant + " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:10:5 --out /nonexistent/dir/t.csv",
+      "/nonexistent/dir/t.csv");
+  ExpectBadInput("stability --plant " + Plant(), "--gain");  // --gain, --zeta, --fc-hz missing
 }
 
 TEST_F(CliTest, AnUnstableRequestIsBadInputAndWritesNothing) {
