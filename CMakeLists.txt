@@ -21,6 +21,7 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(spectra 1.0 REQUIRED PATHS /usr/share/spectra/cmake)
 
 # Warnings are set per target so that consumers of the library do not inherit them.
 function(metabeam_warnings target)
@@ -39,6 +40,12 @@ add_library(metabeam
   src/lti/modal_state_space.cc
   src/lti/plant.cc
   src/lti/state_space.cc
+  src/beam/beam_spec.cc
+  src/beam/electrical.cc
+  src/beam/fe_model.cc
+  src/beam/mesh.cc
+  src/beam/section.cc
+  src/beam/twin.cc
   src/control/controller_bank.cc
   src/control/resonant_bank.cc
   src/control/resonant_low_pass.cc
@@ -48,6 +55,7 @@ add_library(metabeam
   src/analysis/closed_loop_engine.cc
   src/analysis/design_analysis.cc
   src/io/atomic_file.cc
+  src/io/frf_csv.cc
   src/io/plant_json.cc
   src/io/project.cc
   src/io/transmissibility_csv.cc
@@ -58,7 +66,11 @@ target_include_directories(metabeam PUBLIC
   $<INSTALL_INTERFACE:include>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(metabeam PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json
-                      fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX)
+                      fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX Spectra::Spectra)
+# metabeam parallelizes across frequencies and sweep points itself; Eigen's own OpenMP GEMM
+# threads only slow down the small dense products of the model build (about 4× for the seed
+# twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
+target_compile_definitions(metabeam PUBLIC EIGEN_DONT_PARALLELIZE)
 metabeam_warnings(metabeam)
 
 add_executable(metabeam_cli apps/metabeam/main.cc apps/metabeam/commands.cc)

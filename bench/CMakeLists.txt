@@ -3,3 +3,7 @@ add_executable(closed_loop_bench closed_loop_bench.cc)
 target_link_libraries(closed_loop_bench PRIVATE metabeam benchmark::benchmark fmt::fmt OpenMP::OpenMP_CXX)
 target_compile_definitions(closed_loop_bench PRIVATE METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 metabeam_warnings(closed_loop_bench)
+
+add_executable(twin_bench twin_bench.cc)
+target_link_libraries(twin_bench PRIVATE metabeam benchmark::benchmark fmt::fmt)
+metabeam_warnings(twin_bench)

@@ -24,6 +24,14 @@ metabeam_module_test(lti
   lti/plant_test.cc
   lti/state_space_test.cc)
 
+metabeam_module_test(beam
+  beam/beam_spec_test.cc
+  beam/electrical_test.cc
+  beam/fe_model_test.cc
+  beam/mesh_test.cc
+  beam/section_test.cc
+  beam/twin_test.cc)
+
 metabeam_module_test(control
   control/controller_bank_test.cc
   control/resonant_bank_test.cc
@@ -38,6 +46,7 @@ metabeam_module_test(analysis
 
 metabeam_module_test(io
   io/atomic_file_test.cc
+  io/frf_csv_test.cc
   io/plant_json_test.cc
   io/project_test.cc
   io/transmissibility_csv_test.cc)

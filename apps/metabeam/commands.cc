@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -13,10 +14,12 @@
 
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/design_analysis.h"
+#include "metabeam/beam/twin.h"
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/atomic_file.h"
+#include "metabeam/io/frf_csv.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
 #include "metabeam/io/transmissibility_csv.h"
@@ -133,6 +136,38 @@ struct ControllerOptions {
     return control::ControllerBank::PerCell(std::move(laws));
   }
 };
+
+// ---- plants from projects -------------------------------------------------------------------
+
+// The plant a project describes: read from its plant file, or built from its beam model.
+struct ProjectPlant {
+  lti::Plant plant;
+  std::optional<beam::Twin> twin;
+  std::string description;  // for the "plant" line of reports and the summary
+};
+
+ProjectPlant LoadPlant(const io::Project& project) {
+  if (project.beam) {
+    beam::Twin twin = beam::BuildTwin(*project.beam);
+    const std::string description =
+        fmt::format("beam model: {} cells, {} modes ({:.4g}–{:.4g} Hz), {} DOFs",
+                    twin.spec.num_cells(), twin.mechanical.num_modes(), twin.frequencies_hz(0),
+                    twin.frequencies_hz(twin.frequencies_hz.size() - 1), twin.num_dofs);
+    lti::Plant plant = twin.plant;
+    return {std::move(plant), std::move(twin), description};
+  }
+  return {io::ReadPlantJson(project.plant_file), std::nullopt, project.plant_file};
+}
+
+beam::Twin LoadTwin(const io::Project& project, const char* command) {
+  if (!project.beam) {
+    throw std::invalid_argument(fmt::format(
+        "{}: `metabeam {}` needs a beam model ([beam] and its tables); this project names the "
+        "plant file '{}'.",
+        project.path, command, project.plant_file));
+  }
+  return beam::BuildTwin(*project.beam);
+}
 
 // ---- output helpers -------------------------------------------------------------------------
 
@@ -312,7 +347,8 @@ struct RunCommand {
 
   void Run() const {
     const io::Project project = io::ReadProject(project_path);
-    const lti::Plant plant = io::ReadPlantJson(project.plant_file);
+    const ProjectPlant loaded = LoadPlant(project);
+    const lti::Plant& plant = loaded.plant;
     const int n = plant.num_cells();
     const control::ResonantBankSpec& spec = project.controller.bank;
     const auto& ac = project.analysis;
@@ -337,8 +373,13 @@ struct RunCommand {
     for (const auto& law : bank.laws()) gains.push_back(law.gain);
     const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());
     fmt::print("project     {}\n", project_path);
-    fmt::print("plant       {}: {} cells, {} states\n", project.plant_file, n,
-               plant.state_space().num_states());
+    if (loaded.twin) {
+      fmt::print("plant       {}; {} states with the electrical chain\n", loaded.description,
+                 plant.state_space().num_states());
+    } else {
+      fmt::print("plant       {}: {} cells, {} states\n", loaded.description, n,
+                 plant.state_space().num_states());
+    }
     fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", spec.fc_hz,
                spec.zeta);
     if (spec.gain) {
@@ -355,7 +396,8 @@ struct RunCommand {
 
     json summary;
     summary["project"] = project_path;
-    summary["plant"] = project.plant_file;
+    summary["plant"] = loaded.twin ? json("beam model") : json(project.plant_file);
+    if (loaded.twin) summary["frequencies_hz"] = VectorJson(loaded.twin->frequencies_hz);
     summary["fc_hz"] = spec.fc_hz;
     summary["zeta"] = spec.zeta;
     summary["gain"] = gains;
@@ -396,6 +438,146 @@ struct RunCommand {
   }
 };
 
+// ---- modes and model ------------------------------------------------------------------------
+
+json MatrixRowsJson(const Eigen::MatrixXd& m) {
+  json rows = json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    json row = json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) row.push_back(m(i, j));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// The results both `modes` and `model` write with --json.
+json ModesJson(const beam::Twin& twin) {
+  json j;
+  j["cells"] = twin.spec.num_cells();
+  std::vector<double> centers_mm;
+  for (double c : twin.spec.cell_centers) centers_mm.push_back(c * 1e3);
+  j["centers_mm"] = centers_mm;
+  j["num_dofs"] = twin.num_dofs;
+  j["frequencies_hz"] = VectorJson(twin.frequencies_hz);
+  j["damping"] = VectorJson(twin.damping);
+  j["qs_gain"] = MatrixRowsJson(twin.quasi_static_gain);
+  j["mechanical_static_gain_c_per_v"] = MatrixRowsJson(twin.mechanical_static_gain);
+  j["slope_difference"] = MatrixRowsJson(twin.slope_difference);
+  j["patch_capacitance_f"] = twin.patch_capacitance;
+  j["sensor"] = {{"passband_gain_v_per_c", twin.sensor.passband_gain()},
+                 {"high_pass_corner_hz", twin.sensor.high_pass_corner_hz()},
+                 {"low_pass_corner_hz", twin.sensor.low_pass_corner_hz()}};
+  j["actuator_gain"] = twin.actuator_gain;
+  return j;
+}
+
+void PrintModelLine(const beam::Twin& twin) {
+  const bool charge = twin.spec.electrical.sensing == beam::Sensing::kChargeAmplifier;
+  fmt::print("model       {} cells, {} nodes, {} DOFs, {} modes kept\n", twin.spec.num_cells(),
+             twin.num_nodes, twin.num_dofs, twin.mechanical.num_modes());
+  fmt::print("electrical  {}: pass-band gain {:.6g} V/C, high-pass corner {:.4g} Hz",
+             charge ? "charge amplifier" : "voltage mode", twin.sensor.passband_gain(),
+             twin.sensor.high_pass_corner_hz());
+  if (twin.sensor.low_pass_corner_hz() > 0.0)
+    fmt::print(", low-pass corner {:.4g} Hz", twin.sensor.low_pass_corner_hz());
+  fmt::print("; C_p = {:.4g} nF; actuator amplifier {:.6g} V/V\n", twin.patch_capacitance * 1e9,
+             twin.actuator_gain);
+}
+
+struct ModesCommand {
+  std::string project_path, json_path;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "modes",
+        "natural frequencies, damping, modal slope differences and quasi-static gains "
+        "of a project's beam model");
+    cmd->add_option("project", project_path, "project file (TOML) with a [beam] model")->required();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    const io::Project project = io::ReadProject(project_path);
+    const beam::Twin twin = LoadTwin(project, "modes");
+    const int n = twin.spec.num_cells();
+    fmt::print("project     {}\n", project_path);
+    PrintModelLine(twin);
+    fmt::print(
+        "\nmodes, and the slope difference each (mass-normalized) mode imposes across each "
+        "cell's ceramic (rad/kg^0.5):\n");
+    fmt::print("{:>5} {:>11} {:>8} ", "mode", "f (Hz)", "zeta");
+    for (int i = 1; i <= n; ++i) fmt::print(" {:>10}", fmt::format("cell {}", i));
+    fmt::print("\n");
+    for (int r = 0; r < twin.mechanical.num_modes(); ++r) {
+      fmt::print("{:>5} {:>11.6g} {:>8.4g} ", r + 1, twin.frequencies_hz(r), twin.damping(r));
+      for (int i = 0; i < n; ++i) fmt::print(" {:>+10.3e}", twin.slope_difference(r, i));
+      fmt::print("\n");
+    }
+    fmt::print("\nquasi-static loop gain G^qs (V/V; row = sensor i, column = actuator j):\n");
+    fmt::print("{:>7}", "");
+    for (int j = 1; j <= n; ++j) fmt::print(" {:>10}", fmt::format("Va{}", j));
+    fmt::print("\n");
+    for (int i = 0; i < n; ++i) {
+      fmt::print("{:>7}", fmt::format("Vs{}", i + 1));
+      for (int j = 0; j < n; ++j) fmt::print(" {:>+10.3e}", twin.quasi_static_gain(i, j));
+      fmt::print("\n");
+    }
+    const Eigen::VectorXd diag = twin.quasi_static_gain.diagonal();
+    double cross = 0.0;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        if (i != j) cross = std::max(cross, std::abs(twin.quasi_static_gain(i, j)));
+    fmt::print(
+        "collocated G_ii^qs {:.6g}…{:.6g} V/V; largest cross-gain |G_ij^qs| {:.3g} "
+        "({:.2g} of the collocated)\n",
+        diag.minCoeff(), diag.maxCoeff(), cross, cross / diag.cwiseAbs().maxCoeff());
+    if (!json_path.empty()) io::WriteFileAtomically(json_path, ModesJson(twin).dump(2) + "\n");
+  }
+};
+
+struct ModelCommand {
+  std::string project_path, out, f_hz, json_path;
+  bool log = false;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "model",
+        "build a project's beam model and write it as a plant file, or its frequency "
+        "response as CSV");
+    cmd->add_option("project", project_path, "project file (TOML) with a [beam] model")->required();
+    cmd->add_option("--out", out,
+                    "file to write: the plant JSON (metabeam.statespace/1), or with --f-hz the "
+                    "frequency response of all channels as CSV")
+        ->required();
+    cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz: write the response");
+    cmd->add_flag("--log", log, "logarithmic grid (default linear)");
+    cmd->add_option("--json", json_path, "also write the modes and gains as JSON");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    const io::Project project = io::ReadProject(project_path);
+    const beam::Twin twin = LoadTwin(project, "model");
+    if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    fmt::print("project     {}\n", project_path);
+    PrintModelLine(twin);
+    const lti::StateSpace& ss = twin.plant.state_space();
+    if (f_hz.empty()) {
+      io::WritePlantJson(twin.plant, out);
+      fmt::print("wrote       {}: {} states, {} inputs, {} outputs, with G^qs\n", out,
+                 ss.num_states(), ss.num_inputs(), ss.num_outputs());
+    } else {
+      const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
+      io::WriteFileAtomically(out, io::FormatFrfCsv(twin.plant.FullResponse(grid)));
+      fmt::print("wrote       {}: {} × {} channels at {} frequencies ({:.6g}–{:.6g} Hz)\n", out,
+                 ss.num_outputs(), ss.num_inputs(), grid.size(), grid[0] / lti::kTwoPi,
+                 grid[grid.size() - 1] / lti::kTwoPi);
+    }
+    if (!json_path.empty()) io::WriteFileAtomically(json_path, ModesJson(twin).dump(2) + "\n");
+  }
+};
+
 }  // namespace
 
 void AddCommands(CLI::App& app, std::function<void()>& run) {
@@ -403,7 +585,11 @@ void AddCommands(CLI::App& app, std::function<void()>& run) {
   static RunCommand run_command;
   static TransmissibilityCommand transmissibility_command;
   static StabilityCommand stability_command;
+  static ModesCommand modes_command;
+  static ModelCommand model_command;
   run_command.Add(app, run);
+  modes_command.Add(app, run);
+  model_command.Add(app, run);
   transmissibility_command.Add(app, run);
   stability_command.Add(app, run);
 }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <stdexcept>
 
@@ -166,10 +167,18 @@ lti::Plant ParsePlantJson(const std::string& text, const std::string& source) {
         "sensor i); got {} and {}.",
         roles.actuators.size(), roles.sensors.size()));
   }
+  const int cells = static_cast<int>(roles.actuators.size());
+  std::optional<Eigen::MatrixXd> qs;
+  if (root.contains("quasi_static_gain")) {
+    qs = parse.Matrix("quasi_static_gain", cells, cells,
+                      "n_cells×n_cells, n_cells = number of actuators");
+  }
   try {
-    return lti::Plant(
+    lti::Plant plant(
         lti::StateSpace(std::move(A), std::move(B), std::move(C), std::move(D), inputs, outputs),
         std::move(roles));
+    if (qs) return plant.WithQuasiStaticGain(std::move(*qs));
+    return plant;
   } catch (const std::invalid_argument& e) {
     parse.Fail(e.what());
   }
@@ -191,6 +200,8 @@ std::string FormatPlantJson(const lti::Plant& plant) {
   root["sensors"] = plant.roles().sensors;
   if (!plant.roles().disturbances.empty()) root["disturbances"] = plant.roles().disturbances;
   if (!plant.roles().performance.empty()) root["performance"] = plant.roles().performance;
+  if (plant.declared_quasi_static_gain())
+    root["quasi_static_gain"] = MatrixJson(*plant.declared_quasi_static_gain());
   return root.dump(1) + "\n";
 }
 

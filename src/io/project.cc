@@ -3,16 +3,54 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
+#include <tuple>
+#include <vector>
 
 #include "metabeam/io/atomic_file.h"
 
 namespace metabeam::io {
 namespace {
+
+// File units of the beam model as decimal exponents of their SI unit.
+constexpr int kMm = -3;   // mm → m
+constexpr int kGpa = 9;   // GPa → Pa
+constexpr int kNf = -9;   // nF → F
+constexpr int kMohm = 6;  // MΩ → Ω
+constexpr int kKohm = 3;  // kΩ → Ω
+
+// The beam model's tables other than [beam]; they are allowed only with [beam].
+const std::vector<std::string> kBeamTables = {"cells",      "patch", "damping",
+                                              "electrical", "mesh",  "modes"};
+
+// Converts a value from file units by shifting the decimal exponent of its shortest decimal
+// form, so that 0.2 mm becomes exactly the double nearest to 0.2e-3, as the literal in C++
+// would; a multiplication by 1e-3 rounds twice and can miss it by one ulp.
+double ScaleDecimal(double value, int exponent) {
+  if (exponent == 0 || value == 0.0 || !std::isfinite(value)) return value;
+  char buf[64];
+  const auto written = std::to_chars(buf, buf + sizeof buf, value, std::chars_format::scientific);
+  const std::string_view text(buf, static_cast<size_t>(written.ptr - buf));
+  const size_t e = text.find('e');
+  const std::string_view mantissa = text.substr(0, e);
+  std::string_view exp_text = text.substr(e + 1);
+  if (!exp_text.empty() && exp_text.front() == '+') exp_text.remove_prefix(1);
+  int exp = 0;
+  std::from_chars(exp_text.data(), exp_text.data() + exp_text.size(), exp);
+  const std::string shifted = fmt::format("{}e{}", mantissa, exp + exponent);
+  double result = 0.0;
+  const auto parsed = std::from_chars(shifted.data(), shifted.data() + shifted.size(), result);
+  if (parsed.ec != std::errc()) return value * std::pow(10.0, exponent);
+  return result;
+}
 
 class TomlReader {
  public:
@@ -38,12 +76,65 @@ class TomlReader {
     }
   }
 
+  // The table `name` (a full key such as "patch.ceramic") inside `parent`, checked against its
+  // known keys; nullptr if absent.
+  const toml::table* Table(const toml::table& parent, const std::string& name,
+                           const std::set<std::string>& known) const {
+    const std::string_view key = std::string_view(name).substr(name.rfind('.') + 1);
+    const toml::node* node = parent.get(key);
+    if (!node) return nullptr;
+    const toml::table* table = node->as_table();
+    if (!table) Fail(node, fmt::format("{} must be a table; got {}.", name, Describe(*node)));
+    CheckKeys(*table, name + ".", known);
+    return table;
+  }
+
   double Number(const toml::node& node, const std::string& key) const {
     if (auto v = node.value<double>(); v && (node.is_floating_point() || node.is_integer())) {
       if (!std::isfinite(*v)) Fail(&node, fmt::format("{} must be finite; got {}.", key, *v));
       return *v;
     }
-    Fail(&node, fmt::format("{} must be a number; got {}.", key, TypeOf(node)));
+    Fail(&node, fmt::format("{} must be a number; got {}.", key, Describe(node)));
+  }
+
+  // table.key in file units, converted to SI by the decimal `exponent`, into `out` if present.
+  void Read(const toml::table* table, const std::string& prefix, const char* key, double& out,
+            int exponent = 0) const {
+    if (!table) return;
+    if (const toml::node* n = table->get(key)) out = Quantity(*n, prefix + key, exponent);
+  }
+
+  double Quantity(const toml::node& node, const std::string& key, int exponent) const {
+    const double value = Number(node, key);
+    const double si = ScaleDecimal(value, exponent);
+    if (!std::isfinite(si)) Fail(&node, fmt::format("{} is out of range; got {}.", key, value));
+    return si;
+  }
+
+  int64_t Integer(const toml::node& node, const std::string& key, int64_t lo, int64_t hi) const {
+    if (!node.is_integer())
+      Fail(&node, fmt::format("{} must be an integer; got {}.", key, Describe(node)));
+    const int64_t v = node.value<int64_t>().value();
+    if (v < lo || v > hi)
+      Fail(&node, fmt::format("{} must be an integer in [{}, {}]; got {}.", key, lo, hi, v));
+    return v;
+  }
+
+  // One of `choices` (quoted in the message), as an index into them.
+  size_t Choice(const toml::node& node, const std::string& key,
+                const std::vector<std::string>& choices) const {
+    if (node.is_string()) {
+      const std::string v = node.value<std::string>().value();
+      for (size_t i = 0; i < choices.size(); ++i) {
+        if (v == choices[i]) return i;
+      }
+    }
+    std::string list;
+    for (size_t i = 0; i < choices.size(); ++i) {
+      list += fmt::format("{}\"{}\"", i == 0 ? "" : (i + 1 == choices.size() ? " or " : ", "),
+                          choices[i]);
+    }
+    Fail(&node, fmt::format("{} must be {}; got {}.", key, list, Describe(node)));
   }
 
   void Positive(const toml::node& node, const std::string& key, double value) const {
@@ -63,10 +154,16 @@ class TomlReader {
     return {lo, hi};
   }
 
-  // A string value in quotes, or the type of anything else, for "got …" in messages.
+  // A scalar as TOML spells it (strings in quotes, floats with a decimal point), or the type of
+  // an array or table, for "got …" in messages.
   static std::string Describe(const toml::node& node) {
-    if (const auto v = node.value<std::string>(); v && node.is_string()) {
-      return fmt::format("\"{}\"", *v);
+    if (node.is_string()) return fmt::format("\"{}\"", node.value<std::string>().value());
+    if (node.is_integer()) return fmt::format("{}", node.value<int64_t>().value());
+    if (node.is_boolean()) return node.value<bool>().value() ? "true" : "false";
+    if (node.is_floating_point()) {
+      std::string text = fmt::format("{}", node.value<double>().value());
+      if (text.find_first_of(".eni") == std::string::npos) text += ".0";
+      return text;
     }
     return TypeOf(node);
   }
@@ -81,6 +178,240 @@ class TomlReader {
   std::string source_;
 };
 
+// The face names of the project file.
+beam::Face ReadFace(const TomlReader& read, const toml::node& node, const std::string& key) {
+  return read.Choice(node, key, {"top", "bottom"}) == 0 ? beam::Face::kTop : beam::Face::kBottom;
+}
+
+// The beam model of a project with a [beam] table, before `modes.frequency_of_interest_hz` is
+// known and before validation. `centers_derived` tells whether the cell centres were computed
+// from count, pitch and first centre rather than listed.
+beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
+                            bool& centers_derived) {
+  beam::BeamSpec spec = beam::BeamSpec::Seed();
+
+  const toml::table* b =
+      read.Table(root, "beam",
+                 {"length_mm", "width_mm", "thickness_mm", "youngs_modulus_gpa", "density_kg_m3"});
+  read.Read(b, "beam.", "length_mm", spec.beam.length, kMm);
+  read.Read(b, "beam.", "width_mm", spec.beam.width, kMm);
+  read.Read(b, "beam.", "thickness_mm", spec.beam.thickness, kMm);
+  read.Read(b, "beam.", "youngs_modulus_gpa", spec.beam.youngs_modulus, kGpa);
+  read.Read(b, "beam.", "density_kg_m3", spec.beam.density);
+
+  // Seed defaults for the uniform layout: 7 cells at 30 + 50 (i − 1) mm.
+  centers_derived = true;
+  if (const toml::table* c =
+          read.Table(root, "cells", {"count", "pitch_mm", "first_center_mm", "centers_mm"})) {
+    if (const toml::node* list = c->get("centers_mm")) {
+      for (const char* other : {"count", "pitch_mm", "first_center_mm"}) {
+        if (c->get(other)) {
+          read.Fail(list, fmt::format("cells.centers_mm cannot be given with cells.{}: give "
+                                      "either centers_mm or count, pitch_mm and first_center_mm.",
+                                      other));
+        }
+      }
+      const toml::array* arr = list->as_array();
+      if (!arr || arr->empty()) {
+        read.Fail(list,
+                  fmt::format("cells.centers_mm must be a non-empty array of numbers; got {}.",
+                              arr ? "[]" : TomlReader::Describe(*list)));
+      }
+      spec.cell_centers.clear();
+      for (size_t i = 0; i < arr->size(); ++i) {
+        spec.cell_centers.push_back(
+            read.Quantity(*arr->get(i), fmt::format("cells.centers_mm[{}]", i), kMm));
+      }
+      centers_derived = false;
+    } else {
+      int count = 7;
+      double pitch = 0.050, first = 0.030;
+      if (const toml::node* n = c->get("count"))
+        count = static_cast<int>(read.Integer(*n, "cells.count", 1, 10000));
+      if (const toml::node* n = c->get("pitch_mm")) {
+        read.Positive(*n, "cells.pitch_mm", read.Number(*n, "cells.pitch_mm"));
+        pitch = read.Quantity(*n, "cells.pitch_mm", kMm);
+      }
+      read.Read(c, "cells.", "first_center_mm", first, kMm);
+      spec.cell_centers = beam::BeamSpec::UniformCenters(count, first, pitch);
+    }
+  }
+
+  beam::PatchSpec& patch = spec.patch;
+  if (const toml::table* p = read.Table(
+          root, "patch", {"actuator_face", "sensor_face", "laminate", "ceramic", "bond"})) {
+    if (const toml::node* n = p->get("actuator_face"))
+      patch.actuator_face = ReadFace(read, *n, "patch.actuator_face");
+    if (const toml::node* n = p->get("sensor_face"))
+      patch.sensor_face = ReadFace(read, *n, "patch.sensor_face");
+
+    const toml::table* lam = read.Table(
+        *p, "patch.laminate",
+        {"length_mm", "width_mm", "thickness_mm", "youngs_modulus_gpa", "density_kg_m3"});
+    read.Read(lam, "patch.laminate.", "length_mm", patch.laminate.length, kMm);
+    read.Read(lam, "patch.laminate.", "width_mm", patch.laminate.width, kMm);
+    read.Read(lam, "patch.laminate.", "thickness_mm", patch.laminate.thickness, kMm);
+    read.Read(lam, "patch.laminate.", "youngs_modulus_gpa", patch.laminate.youngs_modulus, kGpa);
+    read.Read(lam, "patch.laminate.", "density_kg_m3", patch.laminate.density);
+
+    const toml::table* cer =
+        read.Table(*p, "patch.ceramic",
+                   {"length_mm", "width_mm", "thickness_mm", "offset_mm", "d31_c_per_n",
+                    "s11e_m2_per_n", "relative_permittivity", "density_kg_m3"});
+    read.Read(cer, "patch.ceramic.", "length_mm", patch.ceramic.length, kMm);
+    read.Read(cer, "patch.ceramic.", "width_mm", patch.ceramic.width, kMm);
+    read.Read(cer, "patch.ceramic.", "thickness_mm", patch.ceramic.thickness, kMm);
+    read.Read(cer, "patch.ceramic.", "offset_mm", patch.ceramic.offset, kMm);
+    read.Read(cer, "patch.ceramic.", "d31_c_per_n", patch.ceramic.d31);
+    read.Read(cer, "patch.ceramic.", "s11e_m2_per_n", patch.ceramic.s11e);
+    read.Read(cer, "patch.ceramic.", "relative_permittivity", patch.ceramic.relative_permittivity);
+    read.Read(cer, "patch.ceramic.", "density_kg_m3", patch.ceramic.density);
+
+    const toml::table* bond =
+        read.Table(*p, "patch.bond", {"thickness_mm", "youngs_modulus_gpa", "density_kg_m3"});
+    read.Read(bond, "patch.bond.", "thickness_mm", patch.bond.thickness, kMm);
+    read.Read(bond, "patch.bond.", "youngs_modulus_gpa", patch.bond.youngs_modulus, kGpa);
+    read.Read(bond, "patch.bond.", "density_kg_m3", patch.bond.density);
+  }
+
+  if (const toml::table* d = read.Table(root, "damping", {"zeta", "modes"})) {
+    read.Read(d, "damping.", "zeta", spec.damping.zeta);
+    if (const toml::node* list = d->get("modes")) {
+      const toml::array* arr = list->as_array();
+      if (!arr) {
+        read.Fail(list, fmt::format("damping.modes must be an array of {{ mode = N, zeta = Z }} "
+                                    "tables; got {}.",
+                                    TomlReader::Describe(*list)));
+      }
+      std::map<int64_t, const toml::node*> seen;
+      for (size_t k = 0; k < arr->size(); ++k) {
+        const std::string name = fmt::format("damping.modes[{}]", k);
+        const toml::node& item = *arr->get(k);
+        const toml::table* t = item.as_table();
+        if (!t) {
+          read.Fail(&item, fmt::format("{} must be a table {{ mode = N, zeta = Z }}; got {}.", name,
+                                       TomlReader::Describe(item)));
+        }
+        read.CheckKeys(*t, name + ".", {"mode", "zeta"});
+        const toml::node* mode = t->get("mode");
+        const toml::node* zeta = t->get("zeta");
+        if (!mode || !zeta) read.Fail(&item, fmt::format("{} must give both mode and zeta.", name));
+        const int64_t m = read.Integer(*mode, name + ".mode", 1, 100000);
+        if (const auto [it, fresh] = seen.emplace(m, mode); !fresh) {
+          read.Fail(mode, fmt::format("{}.mode repeats mode {}, already given at line {}.", name, m,
+                                      it->second->source().begin.line));
+        }
+        spec.damping.per_mode.emplace_back(static_cast<int>(m), read.Number(*zeta, name + ".zeta"));
+      }
+    }
+  }
+
+  beam::ElectricalSpec& el = spec.electrical;
+  if (const toml::table* e = read.Table(root, "electrical",
+                                        {"sensing", "patch_capacitance_nf", "charge_amplifier",
+                                         "voltage_mode", "actuator_amplifier"})) {
+    if (const toml::node* n = e->get("sensing")) {
+      el.sensing = read.Choice(*n, "electrical.sensing", {"charge_amplifier", "voltage"}) == 0
+                       ? beam::Sensing::kChargeAmplifier
+                       : beam::Sensing::kVoltage;
+    }
+    if (const toml::node* n = e->get("patch_capacitance_nf"))
+      el.patch_capacitance = read.Quantity(*n, "electrical.patch_capacitance_nf", kNf);
+
+    const std::string ca_name = "electrical.charge_amplifier.";
+    const toml::table* ca = read.Table(*e, "electrical.charge_amplifier",
+                                       {"feedback_capacitance_nf", "feedback_resistance_mohm",
+                                        "input_resistance_kohm", "cable_capacitance_nf"});
+    read.Read(ca, ca_name, "feedback_capacitance_nf", el.charge_amplifier.feedback_capacitance,
+              kNf);
+    read.Read(ca, ca_name, "feedback_resistance_mohm", el.charge_amplifier.feedback_resistance,
+              kMohm);
+    read.Read(ca, ca_name, "input_resistance_kohm", el.charge_amplifier.input_resistance, kKohm);
+    read.Read(ca, ca_name, "cable_capacitance_nf", el.charge_amplifier.cable_capacitance, kNf);
+
+    const toml::table* vm = read.Table(*e, "electrical.voltage_mode", {"input_resistance_mohm"});
+    read.Read(vm, "electrical.voltage_mode.", "input_resistance_mohm",
+              el.voltage_mode.input_resistance, kMohm);
+
+    const std::string amp_name = "electrical.actuator_amplifier.";
+    const toml::table* amp =
+        read.Table(*e, "electrical.actuator_amplifier",
+                   {"gain", "output_min_v", "output_max_v", "patch_min_v", "patch_max_v"});
+    read.Read(amp, amp_name, "gain", el.actuator_amplifier.gain);
+    read.Read(amp, amp_name, "output_min_v", el.actuator_amplifier.output_min);
+    read.Read(amp, amp_name, "output_max_v", el.actuator_amplifier.output_max);
+    read.Read(amp, amp_name, "patch_min_v", el.actuator_amplifier.patch_min);
+    read.Read(amp, amp_name, "patch_max_v", el.actuator_amplifier.patch_max);
+  }
+
+  const toml::table* mesh = read.Table(root, "mesh", {"max_element_mm"});
+  read.Read(mesh, "mesh.", "max_element_mm", spec.mesh.max_element_length, kMm);
+
+  if (const toml::table* m =
+          read.Table(root, "modes", {"count", "cutoff_factor", "min_per_cell"})) {
+    if (const toml::node* n = m->get("count")) {
+      if (n->is_string()) {
+        read.Choice(*n, "modes.count", {"auto"});
+      } else if (n->is_integer()) {
+        spec.modes.count = static_cast<int>(read.Integer(*n, "modes.count", 1, 100000));
+      } else {
+        read.Fail(n, fmt::format("modes.count must be \"auto\" or an integer; got {}.",
+                                 TomlReader::Describe(*n)));
+      }
+    }
+    read.Read(m, "modes.", "cutoff_factor", spec.modes.cutoff_factor);
+    if (const toml::node* n = m->get("min_per_cell"))
+      spec.modes.min_per_cell = static_cast<int>(read.Integer(*n, "modes.min_per_cell", 0, 1000));
+  }
+  return spec;
+}
+
+// The keys that, when `field` itself is not in the file, most likely set the value a
+// SpecError is about, best first; the field's parent tables follow them.
+std::vector<std::string> RelatedKeys(const std::string& field, bool centers_derived) {
+  static const std::map<std::string, std::vector<std::string>> kRelated = {
+      {"patch.laminate.width_mm", {"beam.width_mm"}},
+      {"patch.ceramic.length_mm", {"patch.laminate.length_mm"}},
+      {"patch.ceramic.width_mm", {"patch.laminate.width_mm"}},
+      {"patch.ceramic.offset_mm", {"patch.ceramic.thickness_mm", "patch.laminate.thickness_mm"}},
+      {"patch.sensor_face", {"patch.actuator_face"}},
+      {"electrical.actuator_amplifier.output_max_v",
+       {"electrical.actuator_amplifier.output_min_v"}},
+      {"electrical.actuator_amplifier.patch_max_v", {"electrical.actuator_amplifier.patch_min_v"}},
+      {"mesh.max_element_mm", {"beam.length_mm"}},
+  };
+  std::vector<std::string> keys;
+  if (const auto it = kRelated.find(field); it != kRelated.end()) keys = it->second;
+  if (field.rfind("cells.centers_mm[", 0) == 0) {
+    // A uniform layout: the first centre comes from first_center_mm, the others from the pitch.
+    if (centers_derived) {
+      keys.push_back(field == "cells.centers_mm[0]" ? "cells.first_center_mm" : "cells.pitch_mm");
+      keys.insert(keys.end(), {"cells.count", "cells.first_center_mm"});
+    }
+    keys.insert(keys.end(), {"patch.laminate.length_mm", "beam.length_mm"});
+  }
+  return keys;
+}
+
+// The node a SpecError about `field` is reported at: the key itself, a related key, the nearest
+// enclosing table, or else the [beam] table. Nodes without a source line are skipped.
+const toml::node* NodeFor(const toml::table& root, const std::string& field, bool centers_derived) {
+  std::vector<std::string> candidates = {field};
+  for (const std::string& key : RelatedKeys(field, centers_derived)) candidates.push_back(key);
+  for (std::string path = field;;) {
+    const size_t cut = path.find_last_of(".[");
+    if (cut == std::string::npos || cut == 0) break;
+    path.resize(cut);
+    candidates.push_back(path);
+  }
+  candidates.push_back("beam");
+  for (const std::string& path : candidates) {
+    const toml::node* node = root.at_path(path).node();
+    if (node && node->source().begin.line > 0) return node;
+  }
+  return nullptr;
+}
+
 }  // namespace
 
 Project ParseProject(const std::string& text, const std::string& source) {
@@ -92,22 +423,51 @@ Project ParseProject(const std::string& text, const std::string& source) {
         fmt::format("{}:{}: not valid TOML: {}", source, e.source().begin.line, e.description()));
   }
   TomlReader read(source);
-  read.CheckKeys(root, "", {"plant", "controller", "analysis"});
+  read.CheckKeys(root, "",
+                 {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes",
+                  "controller", "analysis"});
   Project project;
   project.path = source;
 
-  const toml::table* plant = root["plant"].as_table();
-  if (!plant) read.Fail(root.get("plant"), "the table [plant] with key 'file' is required.");
-  read.CheckKeys(*plant, "plant.", {"file"});
-  const toml::node* file = plant->get("file");
-  if (!file || !file->is_string()) {
-    read.Fail(file ? file : root.get("plant"),
-              "plant.file must be a string naming a plant JSON file.");
+  // Exactly one of the two ways to give the plant.
+  const toml::node* plant_node = root.get("plant");
+  const toml::node* beam_node = root.get("beam");
+  if (plant_node && beam_node) {
+    read.Fail(beam_node,
+              fmt::format("[plant] (line {}) and [beam] are both given: a project takes either "
+                          "[plant] file = \"...\" (a plant file) or a [beam] table (a beam "
+                          "model), not both.",
+                          plant_node->source().begin.line));
   }
-  std::filesystem::path plant_path(file->value<std::string>().value());
-  if (plant_path.is_relative())
-    plant_path = std::filesystem::path(source).parent_path() / plant_path;
-  project.plant_file = plant_path.lexically_normal().string();
+  if (!plant_node && !beam_node) {
+    read.Fail(nullptr,
+              "a project needs either [plant] file = \"...\" (a plant file) or a [beam] table (a "
+              "beam model); found neither.");
+  }
+
+  bool centers_derived = true;
+  if (plant_node) {
+    for (const std::string& name : kBeamTables) {
+      if (const toml::node* node = root.get(name)) {
+        read.Fail(node, fmt::format("[{}] is allowed only with a [beam] table (a beam model); "
+                                    "this project names a plant file in [plant].",
+                                    name));
+      }
+    }
+    const toml::table* plant = plant_node->as_table();
+    if (!plant) read.Fail(plant_node, "the table [plant] with key 'file' is required.");
+    read.CheckKeys(*plant, "plant.", {"file"});
+    const toml::node* file = plant->get("file");
+    if (!file || !file->is_string()) {
+      read.Fail(file ? file : plant_node, "plant.file must be a string naming a plant JSON file.");
+    }
+    std::filesystem::path plant_path(file->value<std::string>().value());
+    if (plant_path.is_relative())
+      plant_path = std::filesystem::path(source).parent_path() / plant_path;
+    project.plant_file = plant_path.lexically_normal().string();
+  } else {
+    project.beam = ReadBeamSpec(read, root, centers_derived);
+  }
 
   if (const toml::node* node = root.get("controller")) {
     const toml::table* t = node->as_table();
@@ -203,6 +563,26 @@ Project ParseProject(const std::string& text, const std::string& source) {
       std::tie(a.window_lo, a.window_hi) = read.Range(*n, "analysis.window");
     if (const toml::node* n = t->get("band"))
       std::tie(a.band_lo, a.band_hi) = read.Range(*n, "analysis.band");
+  }
+
+  if (project.beam) {
+    beam::BeamSpec& spec = *project.beam;
+    spec.modes.frequency_of_interest_hz = project.analysis.f_stop_hz;
+    try {
+      spec.Validate();
+    } catch (const beam::SpecError& e) {
+      std::string message = e.what();
+      if (centers_derived && e.field().rfind("cells.centers_mm[", 0) == 0) {
+        message +=
+            " The centres are cells.first_center_mm + i × cells.pitch_mm, i = 0 … cells.count − 1.";
+      }
+      read.Fail(NodeFor(root, e.field(), centers_derived), message);
+    }
+    if (project.analysis.excitation > spec.num_cells()) {
+      const toml::node* n = root.at_path("analysis.excitation").node();
+      read.Fail(n, fmt::format("analysis.excitation must be a cell in 1…{}; got {}.",
+                               spec.num_cells(), project.analysis.excitation));
+    }
   }
   return project;
 }

@@ -211,6 +211,74 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
   // At half the limit the seed design attenuates x7/x1 near f_c.
   EXPECT_LT(j["mean_db"].get<double>(), -3.0);
   EXPECT_TRUE(fs::exists(Path("out/transmissibility.csv")));
+  // The seed project builds the beam model: the charge amplifier's high-pass and the plant's
+  // feedthrough put the true gain limit below the quasi-static one (1/0.5 = 2× the given gains).
+  EXPECT_EQ(j["plant"], "beam model");
+  EXPECT_EQ(j["frequencies_hz"].size(), 21u);
+  EXPECT_GT(j["gain_scale_limit"].get<double>(), 1.0);
+  EXPECT_LT(j["gain_scale_limit"].get<double>(), 2.0);
+}
+
+TEST_F(CliTest, RunAcceptsAPlantFileProject) {
+  const Result r = Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("seed_plant.json: 7 cells, 40 states"), std::string::npos) << r.out;
+}
+
+TEST_F(CliTest, ModesPrintsTheTableAndWritesTheDocumentedJson) {
+  const Result r = Run(std::string("modes ") + METABEAM_SOURCE_DIR "/examples/seed.toml --json " +
+                       Path("modes.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("21 modes kept"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("cell 7"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("quasi-static loop gain"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("modes.json")));
+  ASSERT_EQ(j["frequencies_hz"].size(), 21u);
+  EXPECT_EQ(j["damping"].size(), 21u);
+  ASSERT_EQ(j["qs_gain"].size(), 7u);
+  EXPECT_EQ(j["qs_gain"][0].size(), 7u);
+  ASSERT_EQ(j["slope_difference"].size(), 21u);
+  EXPECT_EQ(j["slope_difference"][0].size(), 7u);
+  // The first bending mode of the laminated seed beam, near the bare beam's 10.2 Hz.
+  EXPECT_GT(j["frequencies_hz"][0].get<double>(), 9.0);
+  EXPECT_LT(j["frequencies_hz"][0].get<double>(), 11.5);
+  const double g11 = j["qs_gain"][0][0].get<double>(), g12 = j["qs_gain"][0][1].get<double>();
+  EXPECT_GT(g11, 0.0);
+  EXPECT_LT(std::abs(g12), 1e-9 * g11);
+}
+
+TEST_F(CliTest, ModelWritesAPlantThatRunAndStabilityAccept) {
+  const std::string project = METABEAM_SOURCE_DIR "/examples/seed.toml";
+  Result r = Run("model " + project + " --out " + Path("plant.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto plant = nlohmann::json::parse(Slurp(Path("plant.json")));
+  EXPECT_EQ(plant["inputs"].back(), "a_base");
+  EXPECT_EQ(plant["outputs"].back(), "a_tip");
+  EXPECT_EQ(plant["quasi_static_gain"].size(), 7u);
+  // The written plant keeps G^qs, so the sign rule works on it although its G(0) is 0.
+  r = Run("stability --plant " + Path("plant.json") + " --gain 6 --zeta 0.1 --fc-hz 500");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("verdict: stable"), std::string::npos) << r.out;
+}
+
+TEST_F(CliTest, ModelWritesTheFrequencyResponseOfAllChannels) {
+  const Result r = Run(std::string("model ") + METABEAM_SOURCE_DIR "/examples/seed.toml --f-hz " +
+                       "1:2000:40 --log --out " + Path("frf.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const Csv csv = ReadCsv("frf.csv");
+  EXPECT_EQ(csv.header.substr(0, 32), "f_hz,re(Vs1/Va1),im(Vs1/Va1),re(");
+  ASSERT_EQ(csv.rows.size(), 40u);
+  EXPECT_EQ(csv.rows[0].size(), 1u + 2u * 9u * 8u);
+}
+
+TEST_F(CliTest, ModesAndModelNeedABeamModel) {
+  for (const char* command : {"modes --json", "model --out"}) {
+    const Result r = Run(std::string(command) + " " + Path("x.json") + " " +
+                         METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+    EXPECT_EQ(r.code, 2) << command;
+    EXPECT_NE(r.err.find("needs a beam model"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(Path("x.json")));
+  }
 }
 
 }  // namespace

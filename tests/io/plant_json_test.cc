@@ -36,6 +36,23 @@ TEST(PlantJsonTest, RoundTripsExactly) {
   EXPECT_EQ(back.state_space().input_names(), plant.state_space().input_names());
   EXPECT_EQ(back.roles().disturbances, std::vector<int>{3});
   EXPECT_EQ(back.roles().performance, std::vector<int>{3});
+  EXPECT_FALSE(back.declared_quasi_static_gain().has_value());
+}
+
+TEST(PlantJsonTest, RoundTripsADeclaredQuasiStaticGain) {
+  Eigen::Matrix2d qs;
+  qs << 0.07, 1e-12, -2e-13, 0.07;
+  const lti::Plant plant = lti::Plant(testing::IdealCollocatedModal(2, 3, 0.01, 0.3).ToStateSpace(),
+                                      testing::SquareRoles(2))
+                               .WithQuasiStaticGain(qs);
+  const lti::Plant back = ParsePlantJson(FormatPlantJson(plant));
+  ASSERT_TRUE(back.declared_quasi_static_gain().has_value());
+  EXPECT_EQ(*back.declared_quasi_static_gain(), qs);
+  EXPECT_NE(ErrorOf(R"({"format": "metabeam.statespace/1", "A": [], "B": [], "C": [[]], "D": [[1]],
+                      "inputs": ["u"], "outputs": ["y"], "actuators": [0], "sensors": [0],
+                      "quasi_static_gain": [[1, 2]]})")
+                .find("field 'quasi_static_gain' row 0 must be an array of 1 numbers"),
+            std::string::npos);
 }
 
 TEST(PlantJsonTest, ReadsTheCommittedExample) {

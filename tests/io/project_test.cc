@@ -14,9 +14,62 @@ std::string ErrorOf(const std::string& text) {
   return "";
 }
 
-TEST(ProjectTest, ReadsTheSeedProject) {
-  const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/seed.toml");
+// Field-by-field equality, exact: the parser converts file units by shifting the decimal
+// exponent, so 0.2 mm must give the same double as the literal 0.2e-3 in BeamSpec.
+void ExpectSpecEq(const beam::BeamSpec& got, const beam::BeamSpec& want) {
+  EXPECT_EQ(got.beam.length, want.beam.length);
+  EXPECT_EQ(got.beam.width, want.beam.width);
+  EXPECT_EQ(got.beam.thickness, want.beam.thickness);
+  EXPECT_EQ(got.beam.youngs_modulus, want.beam.youngs_modulus);
+  EXPECT_EQ(got.beam.density, want.beam.density);
+  EXPECT_EQ(got.cell_centers, want.cell_centers);
+  const beam::PatchSpec &p = got.patch, &q = want.patch;
+  EXPECT_EQ(p.laminate.length, q.laminate.length);
+  EXPECT_EQ(p.laminate.width, q.laminate.width);
+  EXPECT_EQ(p.laminate.thickness, q.laminate.thickness);
+  EXPECT_EQ(p.laminate.youngs_modulus, q.laminate.youngs_modulus);
+  EXPECT_EQ(p.laminate.density, q.laminate.density);
+  EXPECT_EQ(p.ceramic.length, q.ceramic.length);
+  EXPECT_EQ(p.ceramic.width, q.ceramic.width);
+  EXPECT_EQ(p.ceramic.thickness, q.ceramic.thickness);
+  EXPECT_EQ(p.ceramic.offset, q.ceramic.offset);
+  EXPECT_EQ(p.ceramic.d31, q.ceramic.d31);
+  EXPECT_EQ(p.ceramic.s11e, q.ceramic.s11e);
+  EXPECT_EQ(p.ceramic.relative_permittivity, q.ceramic.relative_permittivity);
+  EXPECT_EQ(p.ceramic.density, q.ceramic.density);
+  EXPECT_EQ(p.bond.thickness, q.bond.thickness);
+  EXPECT_EQ(p.bond.youngs_modulus, q.bond.youngs_modulus);
+  EXPECT_EQ(p.bond.density, q.bond.density);
+  EXPECT_EQ(p.actuator_face, q.actuator_face);
+  EXPECT_EQ(p.sensor_face, q.sensor_face);
+  EXPECT_EQ(got.damping.zeta, want.damping.zeta);
+  EXPECT_EQ(got.damping.per_mode, want.damping.per_mode);
+  const beam::ElectricalSpec &e = got.electrical, &f = want.electrical;
+  EXPECT_EQ(e.sensing, f.sensing);
+  EXPECT_EQ(e.charge_amplifier.feedback_capacitance, f.charge_amplifier.feedback_capacitance);
+  EXPECT_EQ(e.charge_amplifier.feedback_resistance, f.charge_amplifier.feedback_resistance);
+  EXPECT_EQ(e.charge_amplifier.input_resistance, f.charge_amplifier.input_resistance);
+  EXPECT_EQ(e.charge_amplifier.cable_capacitance, f.charge_amplifier.cable_capacitance);
+  EXPECT_EQ(e.voltage_mode.input_resistance, f.voltage_mode.input_resistance);
+  EXPECT_EQ(e.patch_capacitance, f.patch_capacitance);
+  EXPECT_EQ(e.actuator_amplifier.gain, f.actuator_amplifier.gain);
+  EXPECT_EQ(e.actuator_amplifier.output_min, f.actuator_amplifier.output_min);
+  EXPECT_EQ(e.actuator_amplifier.output_max, f.actuator_amplifier.output_max);
+  EXPECT_EQ(e.actuator_amplifier.patch_min, f.actuator_amplifier.patch_min);
+  EXPECT_EQ(e.actuator_amplifier.patch_max, f.actuator_amplifier.patch_max);
+  EXPECT_EQ(got.mesh.max_element_length, want.mesh.max_element_length);
+  EXPECT_EQ(got.modes.count, want.modes.count);
+  EXPECT_EQ(got.modes.cutoff_factor, want.modes.cutoff_factor);
+  EXPECT_EQ(got.modes.min_per_cell, want.modes.min_per_cell);
+  EXPECT_EQ(got.modes.frequency_of_interest_hz, want.modes.frequency_of_interest_hz);
+}
+
+// ---- the plant-file form ---------------------------------------------------------------------
+
+TEST(ProjectTest, ReadsThePlantFileExample) {
+  const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
   EXPECT_EQ(p.plant_file, METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  EXPECT_FALSE(p.beam.has_value());
   EXPECT_EQ(p.controller.bank.fc_hz, 500.0);
   EXPECT_EQ(p.controller.bank.zeta, 0.1);
   EXPECT_FALSE(p.controller.bank.sign.has_value());
@@ -27,6 +80,7 @@ TEST(ProjectTest, ReadsTheSeedProject) {
 TEST(ProjectTest, DefaultsApplyAndPathsResolveAgainstTheProjectFolder) {
   const Project p = ParseProject("[plant]\nfile = \"x.json\"\n", "dir/p.toml");
   EXPECT_EQ(p.plant_file, "dir/x.json");
+  EXPECT_FALSE(p.beam.has_value());
   EXPECT_EQ(p.controller.bank.gain_fraction, 0.5);
   EXPECT_EQ(p.analysis.f_stop_hz, 2000.0);
   EXPECT_EQ(p.analysis.window_lo, 0.85);
@@ -54,6 +108,192 @@ TEST(ProjectTest, ErrorsNameTheKeyTheLineAndTheValue) {
   EXPECT_NE(ErrorOf("[plant\n").find("not valid TOML"), std::string::npos);
   EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\nband = [1.2, 0.9]\n").find("analysis.band"),
             std::string::npos);
+}
+
+// ---- the beam-model form ---------------------------------------------------------------------
+
+TEST(ProjectTest, TheSeedProjectIsTheSeedBeamWrittenOut) {
+  const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/seed.toml");
+  ASSERT_TRUE(p.beam.has_value());
+  EXPECT_EQ(p.plant_file, "");
+  beam::BeamSpec seed = beam::BeamSpec::Seed();
+  seed.modes.frequency_of_interest_hz = 2000.0;
+  ExpectSpecEq(*p.beam, seed);
+  EXPECT_EQ(p.controller.bank.fc_hz, 500.0);
+  EXPECT_EQ(p.controller.bank.gain_fraction, 0.5);
+  EXPECT_EQ(p.analysis.f_stop_hz, 2000.0);
+  EXPECT_EQ(p.analysis.excitation, 1);
+}
+
+TEST(ProjectTest, ABareBeamTableGivesTheSeedAndTheFrequencyOfInterestIsTheGridTop) {
+  ExpectSpecEq(*ParseProject("[beam]\n", "p.toml").beam, beam::BeamSpec::Seed());
+  const Project p = ParseProject("[beam]\n[analysis]\nf_stop_hz = 1500.0\n", "p.toml");
+  EXPECT_EQ(p.beam->modes.frequency_of_interest_hz, 1500.0);
+}
+
+TEST(ProjectTest, FileUnitsBecomeSiUnits) {
+  const Project p = ParseProject(R"([beam]
+length_mm = 500
+youngs_modulus_gpa = 70.5
+[cells]
+centers_mm = [20.0, 60, 130.5]
+[patch]
+actuator_face = "bottom"
+sensor_face = "top"
+[patch.ceramic]
+offset_mm = 0.1
+[patch.bond]
+thickness_mm = 0.05
+youngs_modulus_gpa = 2.5
+density_kg_m3 = 1100.0
+[damping]
+zeta = 0.02
+modes = [{ mode = 1, zeta = 0.05 }, { mode = 4, zeta = 0.03 }]
+[electrical]
+sensing = "voltage"
+patch_capacitance_nf = 8.0
+[electrical.charge_amplifier]
+feedback_capacitance_nf = 100.0
+feedback_resistance_mohm = 1.5
+input_resistance_kohm = 2.0
+cable_capacitance_nf = 0.3
+[electrical.voltage_mode]
+input_resistance_mohm = 10.0
+[electrical.actuator_amplifier]
+gain = 20.0
+[mesh]
+max_element_mm = 1.25
+[modes]
+count = 40
+cutoff_factor = 4.0
+min_per_cell = 2
+)",
+                                 "p.toml");
+  const beam::BeamSpec& s = *p.beam;
+  EXPECT_EQ(s.beam.length, 0.5);
+  EXPECT_EQ(s.beam.youngs_modulus, 70.5e9);
+  EXPECT_EQ(s.cell_centers, (std::vector<double>{0.020, 0.060, 0.1305}));
+  EXPECT_EQ(s.patch.actuator_face, beam::Face::kBottom);
+  EXPECT_EQ(s.patch.sensor_face, beam::Face::kTop);
+  EXPECT_EQ(s.patch.ceramic.offset, 0.1e-3);
+  EXPECT_EQ(s.patch.bond.thickness, 0.05e-3);
+  EXPECT_EQ(s.patch.bond.youngs_modulus, 2.5e9);
+  EXPECT_EQ(s.patch.bond.density, 1100.0);
+  EXPECT_EQ(s.damping.zeta, 0.02);
+  EXPECT_EQ(s.damping.per_mode, (std::vector<std::pair<int, double>>{{1, 0.05}, {4, 0.03}}));
+  EXPECT_EQ(s.electrical.sensing, beam::Sensing::kVoltage);
+  EXPECT_EQ(s.electrical.patch_capacitance, 8e-9);
+  EXPECT_EQ(s.electrical.charge_amplifier.feedback_capacitance, 100e-9);
+  EXPECT_EQ(s.electrical.charge_amplifier.feedback_resistance, 1.5e6);
+  EXPECT_EQ(s.electrical.charge_amplifier.input_resistance, 2e3);
+  EXPECT_EQ(s.electrical.charge_amplifier.cable_capacitance, 0.3e-9);
+  EXPECT_EQ(s.electrical.voltage_mode.input_resistance, 10e6);
+  EXPECT_EQ(s.electrical.actuator_amplifier.gain, 20.0);
+  EXPECT_EQ(s.mesh.max_element_length, 1.25e-3);
+  EXPECT_EQ(s.modes.count, 40);
+  EXPECT_EQ(s.modes.cutoff_factor, 4.0);
+  EXPECT_EQ(s.modes.min_per_cell, 2);
+}
+
+TEST(ProjectTest, AUniformLayoutTakesTheSeedValuesForWhatItOmits) {
+  const Project p = ParseProject("[beam]\n[cells]\ncount = 3\npitch_mm = 40.0\n", "p.toml");
+  EXPECT_EQ(p.beam->cell_centers, beam::BeamSpec::UniformCenters(3, 0.030, 0.040));
+  const Project q = ParseProject("[beam]\n[cells]\nfirst_center_mm = 20.0\n", "p.toml");
+  EXPECT_EQ(q.beam->cell_centers, beam::BeamSpec::UniformCenters(7, 0.020, 0.050));
+}
+
+TEST(ProjectTest, ExactlyOneOfPlantFileAndBeamIsRequired) {
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x.json\"\n[beam]\nlength_mm = 400.0\n"),
+            "dir/p.toml:3: [plant] (line 1) and [beam] are both given: a project takes either "
+            "[plant] file = \"...\" (a plant file) or a [beam] table (a beam model), not both.");
+  EXPECT_EQ(ErrorOf("[analysis]\npoints = 100\n"),
+            "dir/p.toml: a project needs either [plant] file = \"...\" (a plant file) or a [beam] "
+            "table (a beam model); found neither.");
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x.json\"\n\n[mesh]\nmax_element_mm = 1.0\n"),
+            "dir/p.toml:4: [mesh] is allowed only with a [beam] table (a beam model); this "
+            "project names a plant file in [plant].");
+}
+
+TEST(ProjectTest, BeamTypeErrorsNameTheKeyTheLineTheValueAndTheType) {
+  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = \"400\"\n"),
+            "dir/p.toml:2: beam.length_mm must be a number; got \"400\".");
+  EXPECT_EQ(ErrorOf("[beam]\n[patch.ceramic]\nlength_mm = 10.0\ncolour = \"grey\"\n"),
+            "dir/p.toml:4: unknown key 'patch.ceramic.colour' (expected one of: d31_c_per_n, "
+            "density_kg_m3, length_mm, offset_mm, relative_permittivity, s11e_m2_per_n, "
+            "thickness_mm, width_mm).");
+  EXPECT_EQ(ErrorOf("[beam]\n[modes]\ncount = 12.5\n"),
+            "dir/p.toml:3: modes.count must be \"auto\" or an integer; got 12.5.");
+  EXPECT_EQ(ErrorOf("[beam]\n[modes]\ncount = \"all\"\n"),
+            "dir/p.toml:3: modes.count must be \"auto\"; got \"all\".");
+  EXPECT_EQ(ErrorOf("[beam]\n[modes]\nmin_per_cell = 3.0\n"),
+            "dir/p.toml:3: modes.min_per_cell must be an integer; got 3.0.");
+  EXPECT_EQ(ErrorOf("[beam]\n[electrical]\nsensing = \"current\"\n"),
+            "dir/p.toml:3: electrical.sensing must be \"charge_amplifier\" or \"voltage\"; got "
+            "\"current\".");
+  EXPECT_EQ(ErrorOf("[beam]\n[patch]\nsensor_face = 1\n"),
+            "dir/p.toml:3: patch.sensor_face must be \"top\" or \"bottom\"; got 1.");
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0,\n  \"80\"]\n"),
+            "dir/p.toml:4: cells.centers_mm[1] must be a number; got \"80\".");
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7.0\n"),
+            "dir/p.toml:3: cells.count must be an integer; got 7.0.");
+  EXPECT_EQ(ErrorOf("[beam]\npatch = 3\n"),
+            "dir/p.toml:2: unknown key 'beam.patch' (expected one of: density_kg_m3, length_mm, "
+            "thickness_mm, width_mm, youngs_modulus_gpa).");
+  EXPECT_EQ(ErrorOf("[beam]\n[damping]\nmodes = [{ mode = 1, zeta = 0.02 },\n"
+                    "  { mode = 1, zeta = 0.03 }]\n"),
+            "dir/p.toml:4: damping.modes[1].mode repeats mode 1, already given at line 3.");
+}
+
+TEST(ProjectTest, BeamRangeErrorsComeFromValidateAtTheLineOfTheKey) {
+  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = 400.0\nthickness_mm = -2.0\n"),
+            "dir/p.toml:3: beam.thickness_mm must be > 0; got -2.");
+  EXPECT_EQ(ErrorOf("[beam]\n[patch.laminate]\nwidth_mm = 25.0\n"),
+            "dir/p.toml:3: patch.laminate.width_mm must be <= beam.width_mm (20): a patch wider "
+            "than the beam; got 25.");
+  // The laminate is not in the file: the message points at the beam width that it exceeds.
+  EXPECT_EQ(ErrorOf("[beam]\nwidth_mm = 12.0\n"),
+            "dir/p.toml:2: patch.laminate.width_mm must be <= beam.width_mm (12): a patch wider "
+            "than the beam; got 13.");
+  EXPECT_EQ(ErrorOf("[beam]\n[patch.ceramic]\nwidth_mm = 14.0\n"),
+            "dir/p.toml:3: patch.ceramic.width_mm must be <= patch.laminate.width_mm (13); got "
+            "14.");
+  EXPECT_EQ(ErrorOf("[beam]\n[patch]\nactuator_face = \"bottom\"\n"),
+            "dir/p.toml:3: patch.sensor_face must differ from patch.actuator_face: each cell "
+            "carries its actuator on one face and its sensor on the other.");
+  EXPECT_EQ(ErrorOf("[beam]\n[damping]\nzeta = 1.5\n"),
+            "dir/p.toml:3: damping.zeta must be < 1 (an underdamped mode); got 1.5.");
+}
+
+TEST(ProjectTest, PatchPlacementErrorsNameTheCellAndItsLine) {
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 40.0, 90.0]\n"),
+            "dir/p.toml:3: cells.centers_mm[1] overlaps cell 1: laminates of cells 1 and 2 span "
+            "[22, 38] and [32, 48] mm; centres must be increasing and at least "
+            "patch.laminate.length_mm (16) apart.");
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [5.0, 40.0]\n"),
+            "dir/p.toml:3: cells.centers_mm[0] puts the laminate of cell 1 over the clamp: it "
+            "spans [-3, 13] mm and must start at x >= 0.");
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 395.0]\n"),
+            "dir/p.toml:3: cells.centers_mm[1] puts the laminate of cell 2 past the tip: it spans "
+            "[387, 403] mm and must end at x <= beam.length_mm (400).");
+  // Computed centres: reported at the key they come from, with how they were computed.
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7\npitch_mm = 10.0\n"),
+            "dir/p.toml:4: cells.centers_mm[1] overlaps cell 1: laminates of cells 1 and 2 span "
+            "[22, 38] and [32, 48] mm; centres must be increasing and at least "
+            "patch.laminate.length_mm (16) apart. The centres are cells.first_center_mm + i × "
+            "cells.pitch_mm, i = 0 … cells.count − 1.");
+  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = 80.0\n[cells]\ncount = 2\npitch_mm = 50.0\n"),
+            "dir/p.toml:5: cells.centers_mm[1] puts the laminate of cell 2 past the tip: it spans "
+            "[72, 88] mm and must end at x <= beam.length_mm (80). The centres are "
+            "cells.first_center_mm + i × cells.pitch_mm, i = 0 … cells.count − 1.");
+  // No [cells]: the seed's seven cells, reported at the beam length that no longer holds them.
+  EXPECT_NE(ErrorOf("[beam]\nlength_mm = 300.0\n")
+                .find("dir/p.toml:2: cells.centers_mm[6] puts the laminate of cell 7 past the tip"),
+            std::string::npos);
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0]\ncount = 1\n"),
+            "dir/p.toml:3: cells.centers_mm cannot be given with cells.count: give either "
+            "centers_mm or count, pitch_mm and first_center_mm.");
+  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7\n[analysis]\nexcitation = 8\n"),
+            "dir/p.toml:5: analysis.excitation must be a cell in 1…7; got 8.");
 }
 
 }  // namespace

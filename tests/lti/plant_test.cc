@@ -46,6 +46,61 @@ TEST(PlantTest, QuasiStaticGainsAreTheDiagonalOfGAtZero) {
   }
 }
 
+// A first-order high-pass k·s/(s + a) and a pure gain, as SISO models.
+StateSpace HighPass(double k, double a) {
+  return StateSpace(Eigen::MatrixXd::Constant(1, 1, -a), Eigen::MatrixXd::Constant(1, 1, k * a),
+                    Eigen::MatrixXd::Constant(1, 1, -1.0), Eigen::MatrixXd::Constant(1, 1, k));
+}
+StateSpace Gain(double k) {
+  return StateSpace(Eigen::MatrixXd(0, 0), Eigen::MatrixXd(0, 1), Eigen::MatrixXd(1, 0),
+                    Eigen::MatrixXd::Constant(1, 1, k));
+}
+
+TEST(PlantTest, ChannelFiltersRescaleTheModalSumAndMatchTheSeriesRealization) {
+  const ModalStateSpace modal = testing::IdealCollocatedModal(3, 6, 0.02, 0.5);
+  ChannelFilters filters;
+  filters.inputs = {Gain(2.0), Gain(-3.0), Gain(0.5)};
+  filters.outputs = {HighPass(4.0, 10.0), HighPass(1.0, 2.0), Gain(7.0)};
+  const Plant plant(modal, filters, testing::SquareRoles(3));
+  EXPECT_EQ(plant.state_space().num_states(), 12 + 2);
+  const FrequencyGrid grid = FrequencyGrid::LogarithmicHz(0.1, 2000.0, 300);
+  const FrequencyResponse core = EvaluateFrequencyResponse(modal, grid);
+  const FrequencyResponse fast = plant.LoopResponse(grid);
+  const FrequencyResponse full = plant.FullResponse(grid);
+  const FrequencyResponse realized =
+      EvaluateFrequencyResponse(plant.state_space(), grid, EvaluationMethod::kDirect);
+  const double in[] = {2.0, -3.0, 0.5};
+  for (int k = 0; k < grid.size(); ++k) {
+    const std::complex<double> s(0.0, grid.omega()(k));
+    const std::complex<double> out[] = {4.0 * s / (s + 10.0), s / (s + 2.0), 7.0};
+    Eigen::MatrixXcd expected(3, 3);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) expected(i, j) = out[i] * core.Matrix(k)(i, j) * in[j];
+    EXPECT_LT(testing::RelativeToLargest(fast.Matrix(k), expected), 1e-14);
+    EXPECT_LT(testing::RelativeToLargest(full.Matrix(k), expected), 1e-14);
+    EXPECT_LT(testing::RelativeToLargest(realized.Matrix(k), expected), 1e-11);
+  }
+  // The high-pass makes G(0) vanish on its rows; the declared G^qs then decides.
+  EXPECT_EQ(plant.StaticLoopGain().row(0).cwiseAbs().maxCoeff(), 0.0);
+  const Eigen::Matrix3d qs = Eigen::Matrix3d::Identity() * 0.25;
+  const Plant declared = plant.WithQuasiStaticGain(qs);
+  EXPECT_EQ(declared.QuasiStaticGains(), Eigen::Vector3d::Constant(0.25));
+  EXPECT_EQ(declared.QuasiStaticLoopGain(), qs);
+  EXPECT_FALSE(plant.declared_quasi_static_gain().has_value());
+  EXPECT_THROW(plant.WithQuasiStaticGain(Eigen::Matrix2d::Identity()), std::invalid_argument);
+}
+
+TEST(PlantTest, RejectsBadChannelFilters) {
+  const ModalStateSpace modal = testing::IdealCollocatedModal(2, 3, 0.02, 0.5);
+  ChannelFilters wrong_count;
+  wrong_count.inputs = {Gain(1.0)};
+  EXPECT_THROW(Plant(modal, wrong_count, testing::SquareRoles(2)), std::invalid_argument);
+  ChannelFilters not_siso;
+  not_siso.outputs = {Gain(1.0), StateSpace(Eigen::MatrixXd(0, 0), Eigen::MatrixXd(0, 2),
+                                            Eigen::MatrixXd(1, 0), Eigen::MatrixXd::Ones(1, 2))};
+  EXPECT_THROW(Plant(modal, not_siso, testing::SquareRoles(2)), std::invalid_argument);
+}
+
 TEST(PlantTest, RejectsBadRoles) {
   const ModalStateSpace modal = testing::IdealCollocatedModal(3, 2, 0.01, 1.0);
   ChannelRoles roles = testing::SquareRoles(3);

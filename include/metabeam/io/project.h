@@ -1,11 +1,26 @@
 #pragma once
 /// @file
-/// Project files (TOML): what `metabeam run` reads.
+/// Project files (TOML): what `metabeam run` reads. docs/project-file.md lists every key.
+///
+/// A project names its plant in one of two ways, exactly one of which must be present:
 ///
 /// ```toml
 /// [plant]
 /// file = "seed_plant.json"      # a metabeam.statespace/1 plant, relative to the project file
-///
+/// ```
+/// or describes the beam model (beam/beam_spec.h; file units in the key names, SI in the struct):
+/// ```toml
+/// [beam]                        # the host beam (REFERENCE.md §10)
+/// length_mm = 400.0
+/// [cells]                       # count + pitch_mm + first_center_mm, or centers_mm = [...]
+/// count = 7
+/// [patch.laminate]              # also [patch], [patch.ceramic], [patch.bond]
+/// width_mm = 13.0
+/// [damping]                     # also [electrical], [electrical.*], [mesh], [modes]
+/// zeta = 0.01
+/// ```
+/// followed in both forms by
+/// ```toml
 /// [controller]
 /// law = "resonant_low_pass"     # the only law so far (paper §2.5)
 /// fc_hz = 500.0                 # targeted frequency f_c, Hz
@@ -23,12 +38,15 @@
 /// window = [0.85, 1.3]          # search window for the depth, × f_c
 /// band = [0.9, 1.25]            # band of the mean attenuation, × f_c
 /// ```
-/// Every key is optional except `plant.file`; defaults are those shown, from REFERENCE.md §6 and
-/// §10. Unknown keys and tables are errors.
+/// Every other key is optional; defaults are those shown, from REFERENCE.md §6 and §10, and for
+/// the beam model those of `beam::BeamSpec::Seed()`. The tables [cells], [patch], [damping],
+/// [electrical], [mesh] and [modes] are allowed only with [beam]. Unknown keys and tables are
+/// errors. The beam's `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
 
 #include <optional>
 #include <string>
 
+#include "metabeam/beam/beam_spec.h"
 #include "metabeam/control/resonant_bank.h"
 
 namespace metabeam::io {
@@ -53,15 +71,21 @@ struct AnalysisConfig {
 
 /// A parsed project.
 struct Project {
-  std::string path;        ///< the project file as given
-  std::string plant_file;  ///< plant.file resolved against the project's folder
+  std::string path;  ///< the project file as given
+  /// plant.file resolved against the project's folder; empty when the project has a [beam].
+  std::string plant_file;
+  /// The beam model, in SI units, validated (`BeamSpec::Validate()`); unset when the project
+  /// names a plant file. `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
+  std::optional<beam::BeamSpec> beam;
   ControllerConfig controller;
   AnalysisConfig analysis;
 };
 
 /// Parses project text; `source` names the file in messages and anchors relative paths.
 /// @throws std::invalid_argument naming the key, its line, the value and what was expected,
-///         e.g. "seed.toml:12: controller.zeta must be > 0; got -0.1."
+///         e.g. "seed.toml:12: controller.zeta must be > 0; got -0.1.". A beam model that fails
+///         `BeamSpec::Validate()` is reported at the line of the offending key, or of the
+///         nearest key or table that set it (e.g. cells.pitch_mm for a centre computed from it).
 Project ParseProject(const std::string& text, const std::string& source);
 /// Reads a project file. @throws std::invalid_argument as ParseProject or if unreadable.
 Project ReadProject(const std::string& path);

@@ -1,0 +1,181 @@
+#pragma once
+/// @file
+/// The description of a piezo-laminated cantilever metabeam (REFERENCE.md §2, §3, §10).
+///
+/// Units are SI throughout (m, Pa, kg/m³, F, Ω). The defaults are the seed configuration of
+/// REFERENCE.md §10; `BeamSpec::Seed()` returns it with the seed's seven cell positions.
+/// Field names in validation messages are those of the project file (docs/project-file.md), so
+/// that a message can be traced to the key that set the value.
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace metabeam::beam {
+
+/// A face of the beam: the top face is at z = +h/2, the bottom face at z = −h/2.
+enum class Face { kTop, kBottom };
+
+/// "top" or "bottom".
+const char* ToString(Face face);
+/// @throws std::invalid_argument naming the accepted values.
+Face FaceFromString(const std::string& name);
+
+/// The host beam: a uniform rectangular aluminium strip, clamped at x = 0.
+struct HostBeam {
+  double length = 0.400;        ///< L, m (REFERENCE §10, A)
+  double width = 0.020;         ///< b, m (REFERENCE §10, A)
+  double thickness = 0.002;     ///< h, m (REFERENCE §10, A)
+  double youngs_modulus = 69e9; ///< E, Pa (seed paper: aluminium)
+  double density = 2700.0;      ///< ρ, kg/m³ (seed paper: aluminium)
+};
+
+/// The polymer laminate that carries the ceramic (PI DuraAct P-876.SP1).
+struct Laminate {
+  double length = 0.016;        ///< along the beam, m (REFERENCE §10, A: datasheet recalled)
+  double width = 0.013;         ///< across the beam, m (REFERENCE §10, A)
+  double thickness = 0.5e-3;    ///< m (REFERENCE §10, A)
+  double youngs_modulus = 3e9;  ///< Pa (REFERENCE §10, A)
+  double density = 1800.0;      ///< kg/m³ (REFERENCE §10, A)
+};
+
+/// The piezoceramic plate inside the laminate (PIC255), centred in it along and across.
+struct Ceramic {
+  double length = 0.010;                ///< along the beam, m (REFERENCE §10, A)
+  double width = 0.010;                 ///< across the beam b_p, m (REFERENCE §10, A)
+  double thickness = 0.2e-3;            ///< m (REFERENCE §10, A)
+  double offset = 0.15e-3;              ///< laminate between the bonded face and the ceramic, m (A)
+  double d31 = -180e-12;                ///< C/N (PIC255 datasheet, recalled)
+  double s11e = 16.1e-12;               ///< compliance s11^E, m²/N (PIC255 datasheet, recalled)
+  double relative_permittivity = 1750;  ///< ε33^T/ε0 (PIC255 datasheet, recalled)
+  double density = 7800.0;              ///< kg/m³ (PIC255 datasheet, recalled)
+
+  double youngs_modulus() const { return 1.0 / s11e; }  ///< 1/s11^E, Pa
+  double e31() const { return d31 / s11e; }             ///< e31 = d31/s11^E, C/m²
+  /// Free capacitance ε33^T ε0 · length · width / thickness, F.
+  double capacitance() const;
+};
+
+/// An optional bond layer between the beam surface and the laminate.
+struct Bond {
+  double thickness = 0.0;       ///< m; 0 means no bond layer (REFERENCE §10)
+  double youngs_modulus = 0.0;  ///< Pa
+  double density = 0.0;         ///< kg/m³
+};
+
+/// The patch of every cell: each cell carries one laminate on each face of the beam, one
+/// driven as the actuator and the other read as the sensor ("back to back", seed paper §2).
+struct PatchSpec {
+  Laminate laminate;
+  Ceramic ceramic;
+  Bond bond;
+  Face actuator_face = Face::kTop;
+  Face sensor_face = Face::kBottom;
+};
+
+/// Modal damping: one ratio for every mode, with per-mode overrides.
+struct DampingSpec {
+  double zeta = 0.01;                           ///< REFERENCE §10 (A)
+  std::vector<std::pair<int, double>> per_mode; ///< (1-based mode number, ζ) overrides
+};
+
+/// How the sensor patch is read.
+enum class Sensing {
+  kChargeAmplifier,  ///< paper eq. 1: V/Q = −R_f s / ((R_f C_f s + 1)(R_i (C_p + C_s) s + 1))
+  kVoltage,          ///< the patch across an input resistance R: V/Q = R s / (R C_p s + 1)
+};
+
+/// "charge_amplifier" or "voltage", as the project file spells them.
+const char* ToString(Sensing sensing);
+/// @throws std::invalid_argument naming the accepted values.
+Sensing SensingFromString(const std::string& name);
+
+/// The charge amplifier of the seed paper (§2.1, eq. 1).
+struct ChargeAmplifierSpec {
+  double feedback_capacitance = 200e-9;  ///< C_f, F (seed paper)
+  double feedback_resistance = 2e6;      ///< R_f, Ω (seed paper)
+  double input_resistance = 1e3;         ///< R_i, Ω (REFERENCE §10, A)
+  double cable_capacitance = 0.1e-9;     ///< C_s, F (REFERENCE §10, A)
+};
+
+/// Voltage-mode sensing: the DAQ's input resistance across the patch capacitance (paper §4).
+struct VoltageModeSpec {
+  double input_resistance = 1e6;  ///< R, Ω (A: a typical DAQ input resistance)
+};
+
+/// The actuator amplifier (BD300): a gain and output limits. The limits are recorded for the
+/// sampled-data experiment; the linear plant uses the gain only.
+struct ActuatorAmplifierSpec {
+  double gain = 101.0;        ///< k_a, V/V (BD300 datasheet)
+  double output_min = 0.0;    ///< V (BD300 datasheet, per channel)
+  double output_max = 300.0;  ///< V (BD300 datasheet, per channel)
+  double patch_min = -100.0;  ///< V (P-876.SP1 datasheet)
+  double patch_max = 400.0;   ///< V (P-876.SP1 datasheet)
+};
+
+/// The electrical chain around the mechanical plant (REFERENCE §3).
+struct ElectricalSpec {
+  Sensing sensing = Sensing::kChargeAmplifier;
+  ChargeAmplifierSpec charge_amplifier;
+  VoltageModeSpec voltage_mode;
+  /// The patch capacitance C_p, F; unset: the ceramic's free capacitance (≈ 7.7 nF for the seed,
+  /// REFERENCE §10 quotes C_p ≈ 8 nF).
+  std::optional<double> patch_capacitance;
+  ActuatorAmplifierSpec actuator_amplifier;
+};
+
+/// The finite-element mesh: nodes at every laminate and ceramic edge, and elements no longer
+/// than `max_element_length` (REFERENCE §2).
+struct MeshSpec {
+  double max_element_length = 2.5e-3;  ///< m (REFERENCE §2 default)
+};
+
+/// How many modes the reduced model keeps (REFERENCE §2): `count` if set; otherwise every mode
+/// below `cutoff_factor × frequency_of_interest_hz`, and at least `min_per_cell` per cell.
+struct ModeSelection {
+  std::optional<int> count;
+  double cutoff_factor = 5.0;              ///< REFERENCE §2
+  int min_per_cell = 3;                    ///< REFERENCE §2
+  double frequency_of_interest_hz = 2000;  ///< the top of the analysis grid (REFERENCE §10)
+};
+
+/// A complete metabeam.
+struct BeamSpec {
+  HostBeam beam;
+  /// Cell (patch) centres along the beam, m, strictly increasing.
+  std::vector<double> cell_centers;
+  PatchSpec patch;
+  DampingSpec damping;
+  ElectricalSpec electrical;
+  MeshSpec mesh;
+  ModeSelection modes;
+
+  int num_cells() const { return static_cast<int>(cell_centers.size()); }
+
+  /// The seed configuration (REFERENCE §10): seven cells centred at 30 + 50 (i − 1) mm.
+  static BeamSpec Seed();
+  /// Centres first, first + pitch, …: `count` cells.
+  static std::vector<double> UniformCenters(int count, double first, double pitch);
+
+  /// Checks sizes, materials and placement: positive sizes, a ceramic inside its laminate, a
+  /// laminate no wider than the beam, laminates clear of each other, of the clamp (x = 0) and of
+  /// the tip (x = L), actuator and sensor on different faces.
+  /// @throws SpecError naming the field (project-file key), the value and what was expected.
+  void Validate() const;
+};
+
+/// A specification error: `field()` is the project-file key the message is about, e.g.
+/// "patch.laminate.width_mm" or "cells.centers_mm[3]".
+class SpecError : public std::invalid_argument {
+ public:
+  SpecError(std::string field, const std::string& message)
+      : std::invalid_argument(message), field_(std::move(field)) {}
+  const std::string& field() const { return field_; }
+
+ private:
+  std::string field_;
+};
+
+}  // namespace metabeam::beam

@@ -1,0 +1,67 @@
+#include "metabeam/beam/mesh.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace metabeam::beam {
+namespace {
+
+bool HasNode(const Mesh& mesh, double x) {
+  return std::any_of(mesh.x.begin(), mesh.x.end(),
+                     [&](double node) { return std::abs(node - x) < 1e-12; });
+}
+
+TEST(MeshTest, SeedMeshHasANodeAtEveryEdgeAndShortElements) {
+  const BeamSpec spec = BeamSpec::Seed();
+  const Mesh mesh = BuildMesh(spec);
+  EXPECT_EQ(mesh.x.front(), 0.0);
+  EXPECT_EQ(mesh.x.back(), spec.beam.length);
+  for (double c : spec.cell_centers) {
+    for (double dx : {-0.008, -0.005, 0.005, 0.008}) EXPECT_TRUE(HasNode(mesh, c + dx)) << c + dx;
+  }
+  for (int e = 0; e < mesh.num_elements(); ++e) {
+    const double l = mesh.x[e + 1] - mesh.x[e];
+    EXPECT_GT(l, 0.0);
+    EXPECT_LE(l, spec.mesh.max_element_length * (1 + 1e-12));
+  }
+  ASSERT_EQ(mesh.ceramic_start.size(), 7u);
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_NEAR(mesh.x[mesh.ceramic_start[i]], spec.cell_centers[i] - 0.005, 1e-15);
+    EXPECT_NEAR(mesh.x[mesh.ceramic_end[i]], spec.cell_centers[i] + 0.005, 1e-15);
+    for (int e = mesh.ceramic_start[i]; e < mesh.ceramic_end[i]; ++e)
+      EXPECT_EQ(mesh.region[e], Region::kCeramic);
+    EXPECT_EQ(mesh.region[mesh.ceramic_start[i] - 1], Region::kLaminate);
+    EXPECT_EQ(mesh.region[mesh.ceramic_end[i]], Region::kLaminate);
+  }
+}
+
+TEST(MeshTest, RefinementFollowsTheMaximumElementLength) {
+  BeamSpec spec = BeamSpec::Seed();
+  const int coarse = BuildMesh(spec).num_elements();
+  spec.mesh.max_element_length /= 2;
+  EXPECT_GE(BuildMesh(spec).num_elements(), 2 * coarse - 30);
+}
+
+TEST(MeshTest, PatchesTouchingTheClampTheTipAndEachOtherShareNodes) {
+  BeamSpec spec = BeamSpec::Seed();
+  spec.patch.ceramic.length = spec.patch.laminate.length;  // ceramic edges = laminate edges
+  spec.cell_centers = {0.008, 0.024, 0.392};               // at the clamp, touching, at the tip
+  const Mesh mesh = BuildMesh(spec);
+  EXPECT_EQ(mesh.ceramic_start[0], 0);
+  EXPECT_EQ(mesh.ceramic_end[0], mesh.ceramic_start[1]);
+  EXPECT_EQ(mesh.ceramic_end[2], mesh.num_nodes() - 1);
+  for (int e = 0; e < mesh.num_elements(); ++e) EXPECT_GT(mesh.x[e + 1] - mesh.x[e], 1e-6);
+}
+
+TEST(MeshTest, UniformMesh) {
+  const Mesh mesh = UniformMesh(0.4, 8);
+  EXPECT_EQ(mesh.num_nodes(), 9);
+  EXPECT_NEAR(mesh.x[4], 0.2, 1e-16);
+  EXPECT_TRUE(std::all_of(mesh.region.begin(), mesh.region.end(),
+                          [](Region r) { return r == Region::kBare; }));
+}
+
+}  // namespace
+}  // namespace metabeam::beam

@@ -1,0 +1,212 @@
+#include "metabeam/beam/twin.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "metabeam/beam/fe_model.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/lti/frequency_evaluation.h"
+
+namespace metabeam::beam {
+namespace {
+
+const Twin& Seed() {
+  static const Twin twin = BuildTwin(BeamSpec::Seed());
+  return twin;
+}
+
+TEST(TwinTest, SeedPlantHasTheNamedChannelsAndRoles) {
+  const Twin& t = Seed();
+  const lti::StateSpace& ss = t.plant.state_space();
+  EXPECT_EQ(ss.input_names(),
+            (std::vector<std::string>{"Va1", "Va2", "Va3", "Va4", "Va5", "Va6", "Va7", "a_base"}));
+  EXPECT_EQ(ss.output_names(), (std::vector<std::string>{"Vs1", "Vs2", "Vs3", "Vs4", "Vs5", "Vs6",
+                                                         "Vs7", "w_tip", "a_tip"}));
+  EXPECT_EQ(t.plant.num_cells(), 7);
+  EXPECT_EQ(t.plant.roles().disturbances, std::vector<int>{7});
+  EXPECT_EQ(t.plant.roles().performance, (std::vector<int>{7, 8}));
+  // Default selection: every mode below 5 × 2 kHz, at least 3 per cell (REFERENCE §2); the
+  // seed has fewer than 21 modes below 10 kHz, so the cell count decides.
+  const int modes = t.mechanical.num_modes();
+  EXPECT_EQ(modes, 21);
+  EXPECT_GT(t.frequencies_hz(modes - 1), 10000.0);
+  EXPECT_EQ(ss.num_states(), 2 * modes + 2 * 7);
+  EXPECT_EQ(t.slope_difference.rows(), modes);
+  EXPECT_EQ(t.slope_difference.cols(), 7);
+  for (int r = 1; r < modes; ++r) EXPECT_GT(t.frequencies_hz(r), t.frequencies_hz(r - 1));
+}
+
+TEST(TwinTest, StaticCollocatedChargeGainIsTheClosedForm) {
+  // −(e31 b_p z_m)² Δx/EI_p for Θ_s = −Θ_a, the same for every cell (REFERENCE §2).
+  const Twin& t = Seed();
+  const Ceramic& c = t.spec.patch.ceramic;
+  const double coupling = c.e31() * c.width * t.sections.actuator_z;
+  EXPECT_NEAR(t.sections.sensor_z, -t.sections.actuator_z, 1e-18);
+  const double expected = -coupling * coupling * c.length / t.sections.ceramic.EI;
+  const Eigen::MatrixXd& G0 = t.mechanical_static_gain;
+  for (int i = 0; i < 7; ++i) {
+    EXPECT_NEAR(G0(i, i) / expected, 1.0, 1e-9) << "cell " << i + 1;
+    for (int j = 0; j < 7; ++j) {
+      if (j != i) {
+        EXPECT_LT(std::abs(G0(i, j)), 1e-9 * std::abs(expected)) << i << "," << j;
+      }
+    }
+  }
+  // The reduced model (kept modes plus the static correction) has the same static gain.
+  const Eigen::MatrixXd reduced = t.mechanical.StaticGain().topLeftCorner(7, 7);
+  EXPECT_LT((reduced - G0).cwiseAbs().maxCoeff(), 1e-9 * std::abs(expected));
+}
+
+TEST(TwinTest, QuasiStaticGainIsTheMechanicalGainTimesTheMidBandElectricalGains) {
+  const Twin& t = Seed();
+  const double k = t.spec.electrical.actuator_amplifier.gain /
+                   -t.spec.electrical.charge_amplifier.feedback_capacitance;
+  EXPECT_NEAR(t.quasi_static_gain(2, 2) / (k * t.mechanical_static_gain(2, 2)), 1.0, 1e-14);
+  EXPECT_NEAR(t.plant.QuasiStaticGains()(2), t.quasi_static_gain(2, 2), 0.0);
+  // Positive (charge gain < 0, charge amplifier inverts): the sign rule picks σ = −1.
+  EXPECT_GT(t.quasi_static_gain(0, 0), 0.0);
+  for (double s : control::DefaultSigns(t.plant)) EXPECT_EQ(s, -1.0);
+  // With the charge amplifier's high-pass, the true G(0) is 0.
+  EXPECT_LT(t.plant.StaticLoopGain().cwiseAbs().maxCoeff(), 1e-12 * t.quasi_static_gain(0, 0));
+}
+
+TEST(TwinTest, CollocatedPolesAndZerosAlternate) {
+  // The phase of each mechanical G_ii stays within a 180° band across all kept modes.
+  const Twin& t = Seed();
+  const auto grid = lti::FrequencyGrid::LogarithmicHz(1.0, 1.2 * t.frequencies_hz.maxCoeff(), 4000);
+  const lti::FrequencyResponse G = lti::EvaluateFrequencyResponse(t.mechanical, grid);
+  for (int i = 0; i < 7; ++i) {
+    const Eigen::VectorXd phase = G.PhaseRad(i, i, /*unwrap=*/true);
+    EXPECT_LT((phase.maxCoeff() - phase.minCoeff()) * 180 / std::numbers::pi, 180.0)
+        << "cell " << i + 1;
+  }
+}
+
+TEST(TwinTest, IdenticalPatchesMakeThePlantReciprocal) {
+  const Twin& t = Seed();
+  const auto grid = lti::FrequencyGrid::LogarithmicHz(5.0, 5000.0, 50);
+  const lti::FrequencyResponse G = t.plant.LoopResponse(grid);
+  for (int k = 0; k < grid.size(); ++k) {
+    const auto Gk = G.Matrix(k);
+    const double scale = Gk.cwiseAbs().maxCoeff();
+    EXPECT_LT((Gk - Gk.transpose()).cwiseAbs().maxCoeff(), 1e-12 * scale) << "frequency " << k;
+  }
+}
+
+TEST(TwinTest, FactoredResponseEqualsTheRealization) {
+  // The modal sum rescaled by the electrical chain equals the series state-space realization.
+  const Twin& t = Seed();
+  const auto grid = lti::FrequencyGrid::LogarithmicHz(0.1, 5000.0, 60);
+  const lti::FrequencyResponse fast = t.plant.FullResponse(grid);
+  const lti::FrequencyResponse ref =
+      lti::EvaluateFrequencyResponse(t.plant.state_space(), grid, lti::EvaluationMethod::kDirect);
+  for (int i = 0; i < 9; ++i) {
+    for (int j = 0; j < 8; ++j) {
+      const Eigen::VectorXcd a = fast.Channel(i, j), b = ref.Channel(i, j);
+      EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-8 * b.cwiseAbs().maxCoeff()) << i << " " << j;
+    }
+  }
+}
+
+TEST(TwinTest, TipAccelerationIsTheSecondDerivativeOfTheTipDisplacementPlusTheBase) {
+  const Twin& t = Seed();
+  const auto grid = lti::FrequencyGrid::FromHz(Eigen::Vector3d(20.0, 55.0, 150.0));
+  const lti::FrequencyResponse G = lti::EvaluateFrequencyResponse(t.mechanical, grid);
+  for (int k = 0; k < grid.size(); ++k) {
+    const double w = grid.omega()(k);
+    const std::complex<double> w_tip = G.Matrix(k)(7, 7), a_tip = G.Matrix(k)(8, 7);
+    // They differ by −ω² times the static correction of w_tip/a_base, small at low frequency.
+    EXPECT_LT(std::abs(a_tip - (1.0 - w * w * w_tip)), 1e-3 * std::abs(a_tip)) << grid.hz()(k);
+  }
+}
+
+TEST(TwinTest, PatchStiffnessRaisesAndPatchMassLowersTheFrequencies) {
+  BeamSpec massless = BeamSpec::Seed(), soft = BeamSpec::Seed();
+  massless.patch.laminate.density = 0.0;
+  massless.patch.ceramic.density = 0.0;
+  soft.patch.laminate.youngs_modulus = 0.0;
+  soft.patch.ceramic.s11e = 1e3;  // E = 1e-3 Pa: no stiffness
+  for (BeamSpec* s : {&massless, &soft}) s->modes.count = 10;
+  // The bare beam on the same mesh (min-max: adding stiffness raises every ω, adding mass lowers
+  // every ω).
+  const FeModel bare_fe = [] {
+    const BeamSpec seed = BeamSpec::Seed();
+    const SectionProperties bare = PatchSectionsOf(seed).bare;
+    return AssembleStructure(BuildMesh(seed), {bare, bare, bare});
+  }();
+  const Eigen::VectorXd bare = SolveModes(bare_fe, 10).omega / (2 * std::numbers::pi);
+  const Twin stiff = BuildTwin(massless), heavy = BuildTwin(soft);
+  for (int r = 0; r < 10; ++r) {
+    EXPECT_GT(stiff.frequencies_hz(r), bare(r) * (1 + 1e-6)) << "mode " << r + 1;
+    EXPECT_LT(heavy.frequencies_hz(r), bare(r) * (1 - 1e-6)) << "mode " << r + 1;
+  }
+}
+
+TEST(TwinTest, DampingDefaultsAndPerModeOverrides) {
+  BeamSpec spec = BeamSpec::Seed();
+  spec.modes.count = 6;
+  spec.damping.zeta = 0.02;
+  spec.damping.per_mode = {{2, 0.05}, {40, 0.1}};  // a mode beyond the kept ones is ignored
+  const Twin t = BuildTwin(spec);
+  EXPECT_EQ(t.damping.size(), 6);
+  EXPECT_EQ(t.damping(0), 0.02);
+  EXPECT_EQ(t.damping(1), 0.05);
+  EXPECT_EQ(t.mechanical.zeta()(1), 0.05);
+}
+
+TEST(TwinTest, ModeSelectionFollowsTheCutoffAndTheCellCount) {
+  BeamSpec spec = BeamSpec::Seed();
+  EXPECT_EQ(SelectedModeCount(spec), 21);  // 3 per cell
+  // Without the per-cell floor, the cutoff 5 × f_interest decides: every mode below it is kept
+  // and the first one dropped lies above it.
+  spec.modes.min_per_cell = 0;
+  for (double f : {2000.0, 6000.0}) {
+    spec.modes.frequency_of_interest_hz = f;
+    spec.modes.count.reset();
+    const int below = SelectedModeCount(spec);
+    spec.modes.count = below + 1;
+    const Twin t = BuildTwin(spec);
+    EXPECT_LT(t.frequencies_hz(below - 1), 5 * f);
+    EXPECT_GT(t.frequencies_hz(below), 5 * f);
+  }
+  spec.modes.count.reset();
+  spec.modes.min_per_cell = 10;
+  EXPECT_EQ(SelectedModeCount(spec), 70);
+  spec.modes.count = 100000;
+  EXPECT_EQ(SelectedModeCount(spec), AssembleFeModel(spec).num_dofs());
+}
+
+TEST(TwinTest, SlopeDifferenceIsTheModeShapeAcrossEachCeramic) {
+  // A mode's modal actuator force at cell i is e31 b_p z_a times its slope difference there.
+  const Twin& t = Seed();
+  const Ceramic& c = t.spec.patch.ceramic;
+  const double coupling = c.e31() * c.width * t.sections.actuator_z;
+  for (int i = 0; i < 7; ++i) {
+    for (int r = 0; r < t.mechanical.num_modes(); ++r) {
+      EXPECT_NEAR(t.mechanical.b()(i, r), coupling * t.slope_difference(r, i),
+                  1e-12 * std::abs(coupling) * t.slope_difference.cwiseAbs().maxCoeff());
+    }
+  }
+}
+
+TEST(TwinTest, VoltageModeHasItsOwnHighPassAndDoesNotInvert) {
+  BeamSpec spec = BeamSpec::Seed();
+  spec.electrical.sensing = Sensing::kVoltage;
+  const Twin t = BuildTwin(spec);
+  EXPECT_NEAR(t.sensor.high_pass_corner_hz(),
+              1 / (2 * std::numbers::pi * spec.electrical.voltage_mode.input_resistance *
+                   t.patch_capacitance),
+              1e-12);
+  EXPECT_LT(t.quasi_static_gain(0, 0), 0.0);
+}
+
+TEST(TwinTest, InvalidSpecsAreRejected) {
+  BeamSpec spec = BeamSpec::Seed();
+  spec.cell_centers[3] = spec.cell_centers[2] + 0.01;
+  EXPECT_THROW(BuildTwin(spec), SpecError);
+}
+
+}  // namespace
+}  // namespace metabeam::beam
