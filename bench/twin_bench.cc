@@ -7,8 +7,8 @@
 // --benchmark_repetitions) beside its target. The exit status is 1 if a time exceeds twice its
 // target: a regression, not the noise of a shared VM.
 //
-// The library is built with OpenMP, so Eigen's dense products inside it (Lanczos included) run
-// on OMP_NUM_THREADS threads; wall and CPU time are both shown, as they part when threads wait.
+// The model build is single-threaded (the library defines EIGEN_DONT_PARALLELIZE: Eigen's own
+// OpenMP products slowed these small dense products down). Wall and CPU time are both shown.
 
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
@@ -221,8 +221,13 @@ int main(int argc, char** argv) {
   const double whole = time("BM_BuildSeedTwin"), assemble = time("BM_SeedAssembleFeModel"),
                modes = time("BM_SeedSolveModes");
   if (whole > 0 && assemble > 0 && modes > 0) {
-    fmt::print("  seed rest (BuildTwin - AssembleFeModel - SolveModes, wall): {}\n",
-               Milliseconds(whole - assemble - modes));
+    const double rest = whole - assemble - modes;
+    if (rest > 0.02 * whole) {
+      fmt::print("  seed rest (BuildTwin - AssembleFeModel - SolveModes, wall): {}\n",
+                 Milliseconds(rest));
+    } else {
+      fmt::print("  seed rest (BuildTwin - AssembleFeModel - SolveModes): within timing noise\n");
+    }
     if (reporter.seed_modes != kSeedModes)
       fmt::print("  note: the seed twin keeps {} modes, BM_SeedSolveModes solves {}\n",
                  reporter.seed_modes, kSeedModes);

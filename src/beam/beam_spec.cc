@@ -37,7 +37,8 @@ const char* ToString(Face face) { return face == Face::kTop ? "top" : "bottom"; 
 Face FaceFromString(const std::string& name) {
   if (name == "top") return Face::kTop;
   if (name == "bottom") return Face::kBottom;
-  throw std::invalid_argument(fmt::format("a face must be \"top\" or \"bottom\"; got \"{}\".", name));
+  throw std::invalid_argument(
+      fmt::format("a face must be \"top\" or \"bottom\"; got \"{}\".", name));
 }
 
 const char* ToString(Sensing sensing) {
@@ -47,8 +48,8 @@ const char* ToString(Sensing sensing) {
 Sensing SensingFromString(const std::string& name) {
   if (name == "charge_amplifier") return Sensing::kChargeAmplifier;
   if (name == "voltage") return Sensing::kVoltage;
-  throw std::invalid_argument(fmt::format(
-      "a sensing mode must be \"charge_amplifier\" or \"voltage\"; got \"{}\".", name));
+  throw std::invalid_argument(
+      fmt::format("a sensing mode must be \"charge_amplifier\" or \"voltage\"; got \"{}\".", name));
 }
 
 double Ceramic::capacitance() const {
@@ -94,9 +95,10 @@ void BeamSpec::Validate() const {
   NonNegative("patch.bond.youngs_modulus_gpa", patch.bond.youngs_modulus, 1e9);
   NonNegative("patch.bond.density_kg_m3", patch.bond.density);
   if (patch.bond.thickness > 0.0 && !(patch.bond.youngs_modulus > 0.0)) {
-    Fail("patch.bond.youngs_modulus_gpa",
-         fmt::format("must be > 0 for a bond layer of patch.bond.thickness_mm = {:.6g}; got {:.6g}.",
-                     patch.bond.thickness / kMm, patch.bond.youngs_modulus / 1e9));
+    Fail(
+        "patch.bond.youngs_modulus_gpa",
+        fmt::format("must be > 0 for a bond layer of patch.bond.thickness_mm = {:.6g}; got {:.6g}.",
+                    patch.bond.thickness / kMm, patch.bond.youngs_modulus / 1e9));
   }
 
   if (lam.width > beam.width) {
@@ -105,9 +107,8 @@ void BeamSpec::Validate() const {
                      beam.width / kMm, lam.width / kMm));
   }
   if (cer.length > lam.length) {
-    Fail("patch.ceramic.length_mm",
-         fmt::format("must be <= patch.laminate.length_mm ({}); got {}.", lam.length / kMm,
-                     cer.length / kMm));
+    Fail("patch.ceramic.length_mm", fmt::format("must be <= patch.laminate.length_mm ({}); got {}.",
+                                                lam.length / kMm, cer.length / kMm));
   }
   if (cer.width > lam.width) {
     Fail("patch.ceramic.width_mm", fmt::format("must be <= patch.laminate.width_mm ({}); got {}.",
@@ -132,23 +133,25 @@ void BeamSpec::Validate() const {
     const double c = cell_centers[i];
     if (!std::isfinite(c)) Fail(field, fmt::format("must be finite; got {}.", c));
     if (c - half < 0.0) {
-      Fail(field, fmt::format("puts the laminate of cell {} over the clamp: it spans [{:.6g}, {:.6g}] mm "
-                              "and must start at x >= 0.",
-                              i + 1, (c - half) / kMm, (c + half) / kMm));
+      Fail(field,
+           fmt::format("puts the laminate of cell {} over the clamp: it spans [{:.6g}, {:.6g}] mm "
+                       "and must start at x >= 0.",
+                       i + 1, (c - half) / kMm, (c + half) / kMm));
     }
     if (c + half > beam.length) {
-      Fail(field, fmt::format("puts the laminate of cell {} past the tip: it spans [{:.6g}, {:.6g}] mm "
-                              "and must end at x <= beam.length_mm ({:.6g}).",
-                              i + 1, (c - half) / kMm, (c + half) / kMm, beam.length / kMm));
+      Fail(field,
+           fmt::format("puts the laminate of cell {} past the tip: it spans [{:.6g}, {:.6g}] mm "
+                       "and must end at x <= beam.length_mm ({:.6g}).",
+                       i + 1, (c - half) / kMm, (c + half) / kMm, beam.length / kMm));
     }
     if (i > 0 && c - half < cell_centers[i - 1] + half) {
-      Fail(field,
-           fmt::format("overlaps cell {}: laminates of cells {} and {} span [{:.6g}, {:.6g}] and [{:.6g}, {:.6g}] "
-                       "mm; centres must be increasing and at least "
-                       "patch.laminate.length_mm ({:.6g}) apart.",
-                       i, i, i + 1, (cell_centers[i - 1] - half) / kMm,
-                       (cell_centers[i - 1] + half) / kMm, (c - half) / kMm, (c + half) / kMm,
-                       lam.length / kMm));
+      Fail(field, fmt::format("overlaps cell {}: laminates of cells {} and {} span [{:.6g}, "
+                              "{:.6g}] and [{:.6g}, {:.6g}] "
+                              "mm; centres must be increasing and at least "
+                              "patch.laminate.length_mm ({:.6g}) apart.",
+                              i, i, i + 1, (cell_centers[i - 1] - half) / kMm,
+                              (cell_centers[i - 1] + half) / kMm, (c - half) / kMm,
+                              (c + half) / kMm, lam.length / kMm));
     }
   }
 
@@ -168,8 +171,8 @@ void BeamSpec::Validate() const {
   Positive("electrical.charge_amplifier.feedback_resistance_mohm", ca.feedback_resistance, 1e6);
   NonNegative("electrical.charge_amplifier.input_resistance_kohm", ca.input_resistance, 1e3);
   NonNegative("electrical.charge_amplifier.cable_capacitance_nf", ca.cable_capacitance, 1e-9);
-  Positive("electrical.voltage_mode.input_resistance_mohm", electrical.voltage_mode.input_resistance,
-           1e6);
+  Positive("electrical.voltage_mode.input_resistance_mohm",
+           electrical.voltage_mode.input_resistance, 1e6);
   if (electrical.patch_capacitance)
     Positive("electrical.patch_capacitance_nf", *electrical.patch_capacitance, 1e-9);
   const ActuatorAmplifierSpec& amp = electrical.actuator_amplifier;

@@ -50,9 +50,7 @@ std::complex<double> SensorFilter::Response(double omega) const {
   return gain_ * tau_hp_ * s / ((tau_hp_ * s + 1.0) * (tau_lp_ * s + 1.0));
 }
 
-double SensorFilter::high_pass_corner_hz() const {
-  return 1.0 / (2 * std::numbers::pi * tau_hp_);
-}
+double SensorFilter::high_pass_corner_hz() const { return 1.0 / (2 * std::numbers::pi * tau_hp_); }
 
 double SensorFilter::low_pass_corner_hz() const {
   return tau_lp_ > 0.0 ? 1.0 / (2 * std::numbers::pi * tau_lp_) : 0.0;
@@ -69,8 +67,8 @@ lti::StateSpace SensorFilter::ToStateSpace(const std::string& input,
   }
   return lti::StateSpace(Eigen::MatrixXd::Constant(1, 1, -1.0 / tau_hp_),
                          Eigen::MatrixXd::Constant(1, 1, gain_ / tau_hp_),
-                         Eigen::MatrixXd::Constant(1, 1, -1.0), Eigen::MatrixXd::Constant(1, 1, gain_),
-                         {input}, {output});
+                         Eigen::MatrixXd::Constant(1, 1, -1.0),
+                         Eigen::MatrixXd::Constant(1, 1, gain_), {input}, {output});
 }
 
 double PatchCapacitance(const BeamSpec& spec) {

@@ -1,10 +1,10 @@
 #include "metabeam/beam/fe_model.h"
 
+#include <Spectra/MatOp/SparseSymMatProd.h>
+#include <Spectra/SymGEigsShiftSolver.h>
 #include <fmt/format.h>
 
 #include <Eigen/SparseCholesky>
-#include <Spectra/MatOp/SparseSymMatProd.h>
-#include <Spectra/SymGEigsShiftSolver.h>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -22,18 +22,18 @@ using Matrix4e = Eigen::Matrix<long double, 4, 4>;
 
 Matrix4e ElementStiffness(long double EI, long double l) {
   Matrix4e k;
-  k << 12, 6 * l, -12, 6 * l,  //
+  k << 12, 6 * l, -12, 6 * l,               //
       6 * l, 4 * l * l, -6 * l, 2 * l * l,  //
-      -12, -6 * l, 12, -6 * l,  //
+      -12, -6 * l, 12, -6 * l,              //
       6 * l, 2 * l * l, -6 * l, 4 * l * l;
   return EI / (l * l * l) * k;
 }
 
 Matrix4e ElementMass(long double rhoA, long double l) {
   Matrix4e m;
-  m << 156, 22 * l, 54, -13 * l,  //
+  m << 156, 22 * l, 54, -13 * l,              //
       22 * l, 4 * l * l, 13 * l, -3 * l * l,  //
-      54, 13 * l, 156, -22 * l,  //
+      54, 13 * l, 156, -22 * l,               //
       -13 * l, -3 * l * l, -22 * l, 4 * l * l;
   return rhoA * l / 420 * m;
 }

@@ -62,9 +62,9 @@ Mesh BuildMesh(const BeamSpec& spec) {
 
 Mesh UniformMesh(double length, int elements) {
   if (!(length > 0.0) || elements < 1) {
-    throw std::invalid_argument(fmt::format(
-        "UniformMesh(): need length > 0 and at least one element; got {} and {}.", length,
-        elements));
+    throw std::invalid_argument(
+        fmt::format("UniformMesh(): need length > 0 and at least one element; got {} and {}.",
+                    length, elements));
   }
   Mesh mesh;
   for (int k = 0; k <= elements; ++k) mesh.x.push_back(length * k / elements);

@@ -54,8 +54,8 @@ std::vector<Layer> PatchLayers(const BeamSpec& spec, double sign, bool with_cera
   std::vector<Layer> layers;
   double z = spec.beam.thickness / 2;
   if (bond.thickness > 0.0) {
-    layers.push_back(FaceLayer(bond.youngs_modulus, bond.density, lam.width, sign, z,
-                               z + bond.thickness));
+    layers.push_back(
+        FaceLayer(bond.youngs_modulus, bond.density, lam.width, sign, z, z + bond.thickness));
     z += bond.thickness;
   }
   if (!with_ceramic) {
@@ -66,13 +66,13 @@ std::vector<Layer> PatchLayers(const BeamSpec& spec, double sign, bool with_cera
   const double c0 = z + cer.offset, c1 = c0 + cer.thickness, top = z + lam.thickness;
   if (cer.offset > 0.0)
     layers.push_back(FaceLayer(lam.youngs_modulus, lam.density, lam.width, sign, z, c0));
-  layers.push_back(
-      FaceLayer(cer.youngs_modulus(), cer.density, cer.width, sign, c0, c1));
+  layers.push_back(FaceLayer(cer.youngs_modulus(), cer.density, cer.width, sign, c0, c1));
   if (lam.width > cer.width) {
     layers.push_back(
         FaceLayer(lam.youngs_modulus, lam.density, lam.width - cer.width, sign, c0, c1));
   }
-  if (top > c1) layers.push_back(FaceLayer(lam.youngs_modulus, lam.density, lam.width, sign, c1, top));
+  if (top > c1)
+    layers.push_back(FaceLayer(lam.youngs_modulus, lam.density, lam.width, sign, c1, top));
   return layers;
 }
 

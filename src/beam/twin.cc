@@ -29,8 +29,8 @@ int SturmCount(const FeModel& fe, double sigma) {
 int ModeCount(const BeamSpec& spec, const FeModel& fe) {
   const int dofs = fe.num_dofs();
   if (spec.modes.count) return std::min(*spec.modes.count, dofs);
-  const double cutoff = 2 * std::numbers::pi * spec.modes.cutoff_factor *
-                        spec.modes.frequency_of_interest_hz;
+  const double cutoff =
+      2 * std::numbers::pi * spec.modes.cutoff_factor * spec.modes.frequency_of_interest_hz;
   const int below = SturmCount(fe, cutoff * cutoff);
   return std::clamp(std::max(below, spec.modes.min_per_cell * spec.num_cells()), 1, dofs);
 }
@@ -71,7 +71,7 @@ Twin BuildTwin(const BeamSpec& spec) {
   O.row(n) = Eigen::RowVectorXd::Unit(dofs, fe.tip_w);
 
   const Eigen::MatrixXd b = (Phi.transpose() * F).transpose();  // m × N
-  const Eigen::MatrixXd c_disp = O * Phi;                        // (n+1) × N
+  const Eigen::MatrixXd c_disp = O * Phi;                       // (n+1) × N
   const StaticSolver statics(fe);
   const Eigen::MatrixXd KinvF = statics.Solve(F);
   const Eigen::VectorXd inv_omega2 = basis.omega.array().square().inverse();
@@ -83,9 +83,8 @@ Twin BuildTwin(const BeamSpec& spec) {
   D.topRows(n + 1) = D_disp;
   const Eigen::RowVectorXd phi_tip = Phi.row(fe.tip_w);
   c.row(n + 1) = -(phi_tip.array() * basis.omega.transpose().array().square()).matrix();
-  v.row(n + 1) = -(2 * phi_tip.array() * zeta.transpose().array() *
-                   basis.omega.transpose().array())
-                      .matrix();
+  v.row(n + 1) =
+      -(2 * phi_tip.array() * zeta.transpose().array() * basis.omega.transpose().array()).matrix();
   D.row(n + 1) = phi_tip * b.transpose();
   D(n + 1, n) += 1.0;
 
@@ -100,7 +99,8 @@ Twin BuildTwin(const BeamSpec& spec) {
   lti::ChannelFilters filters;
   for (int j = 0; j < n; ++j) filters.inputs.push_back(Gain(ka, inputs[j], inputs[j]));
   filters.inputs.push_back(Gain(1.0, "a_base", "a_base"));
-  for (int i = 0; i < n; ++i) filters.outputs.push_back(sensor.ToStateSpace(outputs[i], outputs[i]));
+  for (int i = 0; i < n; ++i)
+    filters.outputs.push_back(sensor.ToStateSpace(outputs[i], outputs[i]));
   filters.outputs.push_back(Gain(1.0, "w_tip", "w_tip"));
   filters.outputs.push_back(Gain(1.0, "a_tip", "a_tip"));
 

@@ -38,7 +38,8 @@ TEST(ElectricalTest, ChargeAmplifierMidBandGainAndCorners) {
   EXPECT_NEAR(f.high_pass_corner_hz(), 0.3979, 1e-4);
   EXPECT_NEAR(f.low_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e3 * (kCp + 0.1e-9)), 1e-9);
   // Mid-band (geometric mean of the corners) the gain is −1/C_f to within the corner ratio.
-  const double mid = 2 * std::numbers::pi * std::sqrt(f.high_pass_corner_hz() * f.low_pass_corner_hz());
+  const double mid =
+      2 * std::numbers::pi * std::sqrt(f.high_pass_corner_hz() * f.low_pass_corner_hz());
   const std::complex<double> H = f.Response(mid);
   const double ratio = std::sqrt(f.high_pass_corner_hz() / f.low_pass_corner_hz());
   EXPECT_NEAR(std::abs(H) * 200e-9, 1.0, 2 * ratio * ratio);

@@ -39,14 +39,14 @@ TEST(SectionTest, SeedSectionsAreSymmetricAndStiffenedByTheCeramic) {
   const double face = El * I(0.013, 1.0e-3, 1.15e-3) + Ec * I(0.010, 1.15e-3, 1.35e-3) +
                       El * I(0.003, 1.15e-3, 1.35e-3) + El * I(0.013, 1.35e-3, 1.5e-3);
   EXPECT_NEAR(s.ceramic.EI / (E * 0.02 * 8e-9 / 12 + 2 * face), 1.0, 1e-12);
-  const double mass = 2700 * 0.02 * 0.002 + 2 * (1800 * 0.013 * 0.3e-3 + 7800 * 0.01 * 0.2e-3 +
-                                                 1800 * 0.003 * 0.2e-3);
+  const double mass = 2700 * 0.02 * 0.002 +
+                      2 * (1800 * 0.013 * 0.3e-3 + 7800 * 0.01 * 0.2e-3 + 1800 * 0.003 * 0.2e-3);
   EXPECT_NEAR(s.ceramic.rhoA / mass, 1.0, 1e-12);
 }
 
 TEST(SectionTest, ABareFaceMovesTheNeutralAxis) {
-  const SectionProperties s = SectionOf({Layer{69e9, 2700, 0.02, -0.001, 0.001},
-                                         Layer{69e9, 2700, 0.02, 0.001, 0.002}});
+  const SectionProperties s =
+      SectionOf({Layer{69e9, 2700, 0.02, -0.001, 0.001}, Layer{69e9, 2700, 0.02, 0.001, 0.002}});
   EXPECT_NEAR(s.neutral_axis, 0.0005, 1e-15);
   EXPECT_NEAR(s.EI / (69e9 * 0.02 * std::pow(0.003, 3) / 12), 1.0, 1e-12);
 }

@@ -25,11 +25,11 @@ Face FaceFromString(const std::string& name);
 
 /// The host beam: a uniform rectangular aluminium strip, clamped at x = 0.
 struct HostBeam {
-  double length = 0.400;        ///< L, m (REFERENCE §10, A)
-  double width = 0.020;         ///< b, m (REFERENCE §10, A)
-  double thickness = 0.002;     ///< h, m (REFERENCE §10, A)
-  double youngs_modulus = 69e9; ///< E, Pa (seed paper: aluminium)
-  double density = 2700.0;      ///< ρ, kg/m³ (seed paper: aluminium)
+  double length = 0.400;         ///< L, m (REFERENCE §10, A)
+  double width = 0.020;          ///< b, m (REFERENCE §10, A)
+  double thickness = 0.002;      ///< h, m (REFERENCE §10, A)
+  double youngs_modulus = 69e9;  ///< E, Pa (seed paper: aluminium)
+  double density = 2700.0;       ///< ρ, kg/m³ (seed paper: aluminium)
 };
 
 /// The polymer laminate that carries the ceramic (PI DuraAct P-876.SP1).
@@ -77,8 +77,8 @@ struct PatchSpec {
 
 /// Modal damping: one ratio for every mode, with per-mode overrides.
 struct DampingSpec {
-  double zeta = 0.01;                           ///< REFERENCE §10 (A)
-  std::vector<std::pair<int, double>> per_mode; ///< (1-based mode number, ζ) overrides
+  double zeta = 0.01;                            ///< REFERENCE §10 (A)
+  std::vector<std::pair<int, double>> per_mode;  ///< (1-based mode number, ζ) overrides
 };
 
 /// How the sensor patch is read.

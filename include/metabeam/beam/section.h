@@ -11,10 +11,10 @@ namespace metabeam::beam {
 /// One homogeneous layer of a cross-section, between heights z_bottom < z_top (m, from the
 /// beam's mid-plane).
 struct Layer {
-  double youngs_modulus;  ///< Pa
-  double density;         ///< kg/m³
-  double width;           ///< m
-  double z_bottom, z_top; ///< m
+  double youngs_modulus;   ///< Pa
+  double density;          ///< kg/m³
+  double width;            ///< m
+  double z_bottom, z_top;  ///< m
 };
 
 /// The properties of a cross-section for Euler–Bernoulli bending.
