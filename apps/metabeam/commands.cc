@@ -146,9 +146,21 @@ struct ProjectPlant {
   std::string description;  // for the "plant" line of reports and the summary
 };
 
+// BuildTwin with errors about the model (e.g. more modes than the mesh has DOFs) prefixed
+// with the project file, and its notes on stderr.
+beam::Twin BuildProjectTwin(const io::Project& project) {
+  try {
+    beam::Twin twin = beam::BuildTwin(*project.beam);
+    for (const auto& note : twin.notes) fmt::print(stderr, "note: {}\n", note);
+    return twin;
+  } catch (const beam::SpecError& e) {
+    throw std::invalid_argument(fmt::format("{}: {}", project.path, e.what()));
+  }
+}
+
 ProjectPlant LoadPlant(const io::Project& project) {
   if (project.beam) {
-    beam::Twin twin = beam::BuildTwin(*project.beam);
+    beam::Twin twin = BuildProjectTwin(project);
     const std::string description =
         fmt::format("beam model: {} cells, {} modes ({:.4g}–{:.4g} Hz), {} DOFs",
                     twin.spec.num_cells(), twin.mechanical.num_modes(), twin.frequencies_hz(0),
@@ -166,7 +178,7 @@ beam::Twin LoadTwin(const io::Project& project, const char* command) {
         "plant file '{}'.",
         project.path, command, project.plant_file));
   }
-  return beam::BuildTwin(*project.beam);
+  return BuildProjectTwin(project);
 }
 
 // ---- output helpers -------------------------------------------------------------------------

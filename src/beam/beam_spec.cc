@@ -128,6 +128,9 @@ void BeamSpec::Validate() const {
 
   if (cell_centers.empty()) Fail("cells.count", "must be >= 1; got 0 cells.");
   const double half = lam.length / 2;
+  // Edges closer than this coincide (the mesh merges them too), so a laminate flush with the tip
+  // or touching its neighbour is not rejected for the rounding of c ± half.
+  const double touch = 1e-9 * beam.length;
   for (size_t i = 0; i < cell_centers.size(); ++i) {
     const std::string field = fmt::format("cells.centers_mm[{}]", i);
     const double c = cell_centers[i];
@@ -138,13 +141,13 @@ void BeamSpec::Validate() const {
                        "and must start at x >= 0.",
                        i + 1, (c - half) / kMm, (c + half) / kMm));
     }
-    if (c + half > beam.length) {
+    if (c + half > beam.length + touch) {
       Fail(field,
            fmt::format("puts the laminate of cell {} past the tip: it spans [{:.6g}, {:.6g}] mm "
                        "and must end at x <= beam.length_mm ({:.6g}).",
                        i + 1, (c - half) / kMm, (c + half) / kMm, beam.length / kMm));
     }
-    if (i > 0 && c - half < cell_centers[i - 1] + half) {
+    if (i > 0 && c - half < cell_centers[i - 1] + half - touch) {
       Fail(field, fmt::format("overlaps cell {}: laminates of cells {} and {} span [{:.6g}, "
                               "{:.6g}] and [{:.6g}, {:.6g}] "
                               "mm; centres must be increasing and at least "

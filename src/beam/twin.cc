@@ -28,7 +28,15 @@ int SturmCount(const FeModel& fe, double sigma) {
 
 int ModeCount(const BeamSpec& spec, const FeModel& fe) {
   const int dofs = fe.num_dofs();
-  if (spec.modes.count) return std::min(*spec.modes.count, dofs);
+  if (spec.modes.count) {
+    if (*spec.modes.count > dofs) {
+      throw SpecError("modes.count",
+                      fmt::format("modes.count must be <= {}, the number of DOFs of the mesh "
+                                  "(refine mesh.max_element_mm for more); got {}.",
+                                  dofs, *spec.modes.count));
+    }
+    return *spec.modes.count;
+  }
   const double cutoff =
       2 * std::numbers::pi * spec.modes.cutoff_factor * spec.modes.frequency_of_interest_hz;
   const int below = SturmCount(fe, cutoff * cutoff);
@@ -59,8 +67,16 @@ Twin BuildTwin(const BeamSpec& spec) {
   const Eigen::MatrixXd& Phi = basis.shapes;
 
   Eigen::VectorXd zeta = Eigen::VectorXd::Constant(modes, spec.damping.zeta);
-  for (const auto& [mode, z] : spec.damping.per_mode)
-    if (mode <= modes) zeta(mode - 1) = z;
+  std::vector<std::string> notes;
+  for (const auto& [mode, z] : spec.damping.per_mode) {
+    if (mode <= modes) {
+      zeta(mode - 1) = z;
+    } else {
+      notes.push_back(fmt::format(
+          "damping.modes: the override for mode {} is not used; the model keeps {} modes.", mode,
+          modes));
+    }
+  }
 
   // Loads F (ndof × m) and displacement-type outputs O (p_d × ndof).
   const int m = n + 1;
@@ -142,7 +158,8 @@ Twin BuildTwin(const BeamSpec& spec) {
               zeta,
               std::move(slope),
               mech_static,
-              qs};
+              qs,
+              std::move(notes)};
 }
 
 }  // namespace metabeam::beam

@@ -271,6 +271,13 @@ TEST_F(CliTest, ModelWritesTheFrequencyResponseOfAllChannels) {
   EXPECT_EQ(csv.rows[0].size(), 1u + 2u * 9u * 8u);
 }
 
+TEST_F(CliTest, ModelErrorsNameTheProjectAndTheKey) {
+  std::ofstream(Path("p.toml")) << "[beam]\n[modes]\ncount = 100000\n";
+  const Result r = Run("modes " + Path("p.toml"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("p.toml: modes.count must be <= 348"), std::string::npos) << r.err;
+}
+
 TEST_F(CliTest, ModesAndModelNeedABeamModel) {
   for (const char* command : {"modes --json", "model --out"}) {
     const Result r = Run(std::string(command) + " " + Path("x.json") + " " +

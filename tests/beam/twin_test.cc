@@ -154,6 +154,8 @@ TEST(TwinTest, DampingDefaultsAndPerModeOverrides) {
   EXPECT_EQ(t.damping(0), 0.02);
   EXPECT_EQ(t.damping(1), 0.05);
   EXPECT_EQ(t.mechanical.zeta()(1), 0.05);
+  ASSERT_EQ(t.notes.size(), 1u);
+  EXPECT_NE(t.notes[0].find("mode 40 is not used"), std::string::npos) << t.notes[0];
 }
 
 TEST(TwinTest, ModeSelectionFollowsTheCutoffAndTheCellCount) {
@@ -174,8 +176,16 @@ TEST(TwinTest, ModeSelectionFollowsTheCutoffAndTheCellCount) {
   spec.modes.count.reset();
   spec.modes.min_per_cell = 10;
   EXPECT_EQ(SelectedModeCount(spec), 70);
-  spec.modes.count = 100000;
-  EXPECT_EQ(SelectedModeCount(spec), AssembleFeModel(spec).num_dofs());
+  spec.modes.count = AssembleFeModel(spec).num_dofs();
+  EXPECT_EQ(SelectedModeCount(spec), *spec.modes.count);
+  spec.modes.count = *spec.modes.count + 1;
+  try {
+    SelectedModeCount(spec);
+    ADD_FAILURE() << "a count above the number of DOFs must be rejected";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "modes.count");
+    EXPECT_NE(std::string(e.what()).find("the number of DOFs"), std::string::npos) << e.what();
+  }
 }
 
 TEST(TwinTest, SlopeDifferenceIsTheModeShapeAcrossEachCeramic) {
@@ -200,6 +210,18 @@ TEST(TwinTest, VoltageModeHasItsOwnHighPassAndDoesNotInvert) {
                    t.patch_capacitance),
               1e-12);
   EXPECT_LT(t.quasi_static_gain(0, 0), 0.0);
+}
+
+TEST(TwinTest, PatchesFlushWithTheTipOrTouchingEachOtherAreAccepted) {
+  // Edges that meet exactly must not be rejected for the rounding of centre ± half length.
+  BeamSpec spec = BeamSpec::Seed();
+  spec.beam.length = 0.370;
+  spec.cell_centers = BeamSpec::UniformCenters(7, 0.062, 0.050);  // the last ends at the tip
+  EXPECT_NO_THROW(spec.Validate());
+  spec.cell_centers = BeamSpec::UniformCenters(7, 0.026, 0.016);  // laminates touching
+  EXPECT_NO_THROW(spec.Validate());
+  const Twin t = BuildTwin(spec);
+  EXPECT_EQ(t.plant.num_cells(), 7);
 }
 
 TEST(TwinTest, InvalidSpecsAreRejected) {

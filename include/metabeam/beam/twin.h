@@ -48,11 +48,14 @@ struct Twin {
   Eigen::MatrixXd mechanical_static_gain;
   /// n×n quasi-static loop gain G^qs (V/V), what the plant declares.
   Eigen::MatrixXd quasi_static_gain;
+  /// Things the user may not expect, e.g. a damping override for a mode that is not kept.
+  std::vector<std::string> notes;
 };
 
 /// How many modes `spec` keeps (ModeSelection): modes.count if set, else the number of
 /// eigenvalues below (cutoff_factor · 2π f_interest)² by a Sturm count of K − σM, raised to
-/// min_per_cell · n; never more than the number of DOFs.
+/// min_per_cell · n and capped at the number of DOFs.
+/// @throws SpecError if modes.count exceeds the number of DOFs of the mesh.
 int SelectedModeCount(const BeamSpec& spec);
 
 /// Builds the twin of `spec`. @throws SpecError if the spec is invalid.
