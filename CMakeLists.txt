@@ -51,6 +51,7 @@ add_library(metabeam
   src/control/resonant_low_pass.cc
   src/control/stability.cc
   src/analysis/attenuation.cc
+  src/analysis/bandgap.cc
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
   src/analysis/design_analysis.cc

@@ -40,6 +40,7 @@ metabeam_module_test(control
 
 metabeam_module_test(analysis
   analysis/attenuation_test.cc
+  analysis/bandgap_test.cc
   analysis/closed_loop_engine_test.cc
   analysis/closed_loop_test.cc
   analysis/design_analysis_test.cc)
