@@ -55,6 +55,7 @@ add_library(metabeam
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
   src/analysis/design_analysis.cc
+  src/analysis/sweep.cc
   src/io/atomic_file.cc
   src/io/frf_csv.cc
   src/io/plant_json.cc

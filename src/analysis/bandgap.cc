@@ -22,9 +22,9 @@ void BandgapOptions::Validate() const {
   if (!(fc_hz > 0.0) || !std::isfinite(fc_hz))
     throw std::invalid_argument(fmt::format("BandgapOptions: fc_hz must be > 0; got {}.", fc_hz));
   if (!(window_lo > 0.0 && window_hi > window_lo)) {
-    throw std::invalid_argument(fmt::format(
-        "BandgapOptions: the window must satisfy 0 < lo < hi; got [{}, {}].", window_lo,
-        window_hi));
+    throw std::invalid_argument(
+        fmt::format("BandgapOptions: the window must satisfy 0 < lo < hi; got [{}, {}].", window_lo,
+                    window_hi));
   }
   for (double x : thresholds_db) {
     if (!(x > 0.0) || !std::isfinite(x)) {
@@ -33,8 +33,8 @@ void BandgapOptions::Validate() const {
     }
   }
   if (!(light_damping >= 0.0 && light_damping < 1.0)) {
-    throw std::invalid_argument(fmt::format(
-        "BandgapOptions: light_damping must be in [0, 1); got {}.", light_damping));
+    throw std::invalid_argument(
+        fmt::format("BandgapOptions: light_damping must be in [0, 1); got {}.", light_damping));
   }
 }
 
@@ -50,9 +50,9 @@ BandgapMetrics ComputeBandgapMetrics(const Eigen::VectorXd& f, const Eigen::Vect
   }
   for (Eigen::Index k = 1; k < F; ++k) {
     if (!(f[k] > f[k - 1])) {
-      throw std::invalid_argument(fmt::format(
-          "ComputeBandgapMetrics(): frequencies must increase; f[{}] = {} after {}.", k, f[k],
-          f[k - 1]));
+      throw std::invalid_argument(
+          fmt::format("ComputeBandgapMetrics(): frequencies must increase; f[{}] = {} after {}.", k,
+                      f[k], f[k - 1]));
     }
   }
   BandgapMetrics m;

@@ -25,13 +25,13 @@ struct BandgapOptions {
 /// the grid points where A crosses −X; a band that reaches an end of the grid stops there.
 struct Band {
   double threshold_db = 0.0;
-  bool found = false;          ///< false if the depth does not reach −X
+  bool found = false;  ///< false if the depth does not reach −X
   double f_lo_hz = 0.0, f_hi_hz = 0.0;
   bool open_lo = false, open_hi = false;  ///< the band reaches the grid's first / last point
-  double mean_db = 0.0;        ///< mean of A over [f_lo, f_hi] (trapezoidal, edges at −X)
-  double rel_width = 0.0;      ///< (f_hi − f_lo)/f_c
-  double spillover_db = 0.0;   ///< max A outside the band (> 0: amplification)
-  double f_spillover_hz = 0.0; ///< where it lies
+  double mean_db = 0.0;         ///< mean of A over [f_lo, f_hi] (trapezoidal, edges at −X)
+  double rel_width = 0.0;       ///< (f_hi − f_lo)/f_c
+  double spillover_db = 0.0;    ///< max A outside the band (> 0: amplification)
+  double f_spillover_hz = 0.0;  ///< where it lies
   /// Lightly damped closed-loop poles (ζ < light_damping) with |p|/2π inside the band; a band
   /// with any is not valid.
   std::vector<std::complex<double>> light_poles;

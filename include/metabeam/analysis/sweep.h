@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// Design evaluation at many controller settings: metrics per point, in parallel, reusing the
+/// plant's frequency response (REFERENCE.md §6; seed paper §3: the effect of gain and damping).
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "metabeam/analysis/bandgap.h"
+#include "metabeam/analysis/closed_loop_engine.h"
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/lti/plant.h"
+
+namespace metabeam::analysis {
+
+/// The plant data every evaluation reuses: G(jω) of the loop block, the engine, the open-loop
+/// end-to-end ratio, and, if the plant has a base input and a tip output, the tip channels.
+class DesignEvaluator {
+ public:
+  /// @param excitation the excited cell (0-based, not the last one).
+  /// @throws std::invalid_argument if the excitation is out of range or the last cell.
+  DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid grid, int excitation = 0);
+
+  /// The metrics of one design.
+  struct Result {
+    bool stable = false;
+    Eigen::VectorXcd unstable_poles;
+    /// Strain metric: A(ω) of the end-to-end sensor ratio x_n/x_j (only if stable).
+    Eigen::VectorXd attenuation_db;
+    BandgapMetrics strain;
+    /// Tip metric: A(ω) of w_tip per a_base (only if stable and the plant has those channels).
+    Eigen::VectorXd tip_attenuation_db;
+    std::optional<BandgapMetrics> tip;
+    /// The closed-loop end-to-end ratio (kept if asked).
+    Eigen::VectorXcd closed_loop_ratio;
+  };
+
+  /// Stability by the closed-loop eigenvalues, then, if stable, both metrics around
+  /// `options.fc_hz`. Thread-safe.
+  Result Evaluate(const control::ControllerBank& bank, const BandgapOptions& options,
+                  bool keep_curve = false) const;
+
+  const lti::FrequencyGrid& grid() const { return grid_; }
+  const Eigen::VectorXcd& open_loop_ratio() const { return open_loop_ratio_; }
+  bool has_tip() const { return has_tip_; }
+  int excitation() const { return excitation_; }
+  const lti::Plant& plant() const { return plant_; }
+
+ private:
+  lti::Plant plant_;
+  lti::FrequencyGrid grid_;
+  int excitation_ = 0;
+  lti::FrequencyResponse G_;
+  ClosedLoopEngine engine_;
+  Eigen::VectorXcd open_loop_ratio_;
+  bool has_tip_ = false;
+  Eigen::VectorXcd P_zw_;     // w_tip / a_base (open loop)
+  Eigen::MatrixXcd P_zu_;     // F×n: w_tip / Va_j
+  Eigen::MatrixXcd P_yw_;     // F×n: Vs_i / a_base
+};
+
+/// The settings of a sweep: every combination of gain × damping × target frequency, with one
+/// sign per cell (identical controllers, as the seed paper's sweeps).
+struct SweepSpec {
+  std::vector<double> gains;   ///< g, V/V
+  std::vector<double> zetas;   ///< ζ
+  std::vector<double> fcs_hz;  ///< f_c, Hz
+  Eigen::VectorXd signs;       ///< σ_i
+  BandgapOptions bandgap;      ///< fc_hz is taken from each point
+  bool keep_curves = false;    ///< keep each point's closed-loop x_n/x_j
+  /// @throws std::invalid_argument naming the field.
+  void Validate(int cells) const;
+};
+
+/// One sweep point.
+struct SweepPoint {
+  double gain = 0.0, zeta = 0.0, fc_hz = 0.0;
+  /// The true gain limit at this (ζ, f_c): the largest stable g (0 if unstable at 0, +inf if
+  /// unbounded), and gain/limit.
+  double gain_limit = 0.0, margin = 0.0;
+  DesignEvaluator::Result result;
+};
+
+/// Evaluates every point of `spec` (gain fastest, then ζ, then f_c), in parallel over points
+/// with `threads` threads (0: the OpenMP default). `progress(done, total)` is called from one
+/// thread at a time as points complete.
+std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSpec& spec,
+                                 int threads = 0,
+                                 const std::function<void(int, int)>& progress = {});
+
+}  // namespace metabeam::analysis

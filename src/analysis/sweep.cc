@@ -1,0 +1,180 @@
+#include "metabeam/analysis/sweep.h"
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "metabeam/analysis/attenuation.h"
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/stability.h"
+
+namespace metabeam::analysis {
+namespace {
+
+control::ControllerBank Bank(const Eigen::VectorXd& signs, double gain, double zeta, double fc_hz) {
+  const int n = static_cast<int>(signs.size());
+  bool same = true;
+  for (int i = 1; i < n; ++i) same = same && signs[i] == signs[0];
+  const double omega = 2 * M_PI * fc_hz;
+  if (same) return control::ControllerBank::Identical(n, {signs[0], gain, zeta, omega});
+  std::vector<control::ResonantLowPass> laws;
+  for (int i = 0; i < n; ++i) laws.push_back({signs[i], gain, zeta, omega});
+  return control::ControllerBank::PerCell(std::move(laws));
+}
+
+}  // namespace
+
+DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid grid, int excitation)
+    : plant_(plant),
+      grid_(std::move(grid)),
+      excitation_(excitation),
+      G_(plant.LoopResponse(grid_)),
+      engine_(G_, excitation) {
+  const int n = plant.num_cells();
+  if (excitation < 0 || excitation >= n - 1) {
+    throw std::invalid_argument(fmt::format(
+        "DesignEvaluator(): the excited cell must be in 1…{} (not the last one, whose x_n/x_n is "
+        "1); got {}.",
+        n - 1, excitation + 1));
+  }
+  open_loop_ratio_ = OpenLoopTransmissibility(G_, excitation).EndToEnd();
+  const lti::ChannelRoles& roles = plant.roles();
+  has_tip_ = !roles.disturbances.empty() && !roles.performance.empty();
+  if (has_tip_) {
+    const lti::FrequencyResponse full = plant.FullResponse(grid_);
+    const int z = roles.performance[0], w = roles.disturbances[0];
+    P_zw_ = full.Channel(z, w);
+    P_zu_.resize(grid_.size(), n);
+    P_yw_.resize(grid_.size(), n);
+    for (int i = 0; i < n; ++i) {
+      P_zu_.col(i) = full.Channel(z, roles.actuators[i]);
+      P_yw_.col(i) = full.Channel(roles.sensors[i], w);
+    }
+  }
+}
+
+DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank& bank,
+                                                  const BandgapOptions& options,
+                                                  bool keep_curve) const {
+  Result r;
+  const control::StabilityReport report = control::AnalyzeStability(plant_, bank);
+  r.stable = report.stable;
+  r.unstable_poles.resize(static_cast<Eigen::Index>(report.unstable_poles.size()));
+  for (size_t k = 0; k < report.unstable_poles.size(); ++k)
+    r.unstable_poles[static_cast<Eigen::Index>(k)] = report.unstable_poles[k];
+  if (!r.stable) return r;
+
+  thread_local Transmissibility t;
+  engine_.Evaluate(bank, &t);
+  const Eigen::VectorXcd cl = t.EndToEnd();
+  const Eigen::VectorXd hz = grid_.hz();
+  r.attenuation_db = AttenuationDb(open_loop_ratio_, cl);
+  r.strain = ComputeBandgapMetrics(hz, r.attenuation_db, options, report.poles);
+  if (keep_curve) r.closed_loop_ratio = cl;
+
+  if (has_tip_) {
+    // z/w = P_zw − P_zu C (I + G C)⁻¹ P_yw at every frequency.
+    const int n = plant_.num_cells();
+    const Eigen::MatrixXcd c = bank.Evaluate(grid_);
+    Eigen::VectorXcd closed(grid_.size());
+    Eigen::MatrixXcd M(n, n);
+    for (int k = 0; k < grid_.size(); ++k) {
+      const auto Gk = G_.Matrix(k);
+      for (int j = 0; j < n; ++j) M.col(j) = Gk.col(j) * c(k, j);
+      M.diagonal().array() += 1.0;
+      const Eigen::VectorXcd y = M.partialPivLu().solve(P_yw_.row(k).transpose());
+      std::complex<double> z = P_zw_[k];
+      for (int j = 0; j < n; ++j) z -= P_zu_(k, j) * c(k, j) * y[j];
+      closed[k] = z;
+    }
+    r.tip_attenuation_db = AttenuationDb(P_zw_, closed);
+    r.tip = ComputeBandgapMetrics(hz, r.tip_attenuation_db, options, report.poles);
+  }
+  return r;
+}
+
+void SweepSpec::Validate(int cells) const {
+  auto check = [](const std::vector<double>& values, const char* name, bool allow_zero) {
+    if (values.empty()) throw std::invalid_argument(fmt::format("SweepSpec: {} is empty.", name));
+    for (double v : values) {
+      if (!std::isfinite(v) || v < 0.0 || (!allow_zero && v == 0.0)) {
+        throw std::invalid_argument(fmt::format("SweepSpec: {} must be {} 0; got {}.", name,
+                                                allow_zero ? ">=" : ">", v));
+      }
+    }
+  };
+  check(gains, "gains", true);
+  check(zetas, "zetas", false);
+  check(fcs_hz, "fcs_hz", false);
+  if (signs.size() != cells) {
+    throw std::invalid_argument(fmt::format(
+        "SweepSpec: signs must have one entry per cell ({}); got {}.", cells, signs.size()));
+  }
+  for (Eigen::Index i = 0; i < signs.size(); ++i) {
+    if (signs[i] != 1.0 && signs[i] != -1.0) {
+      throw std::invalid_argument(
+          fmt::format("SweepSpec: signs[{}] must be +1 or -1; got {}.", i, signs[i]));
+    }
+  }
+  BandgapOptions b = bandgap;
+  b.fc_hz = 1.0;
+  b.Validate();
+}
+
+std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSpec& spec,
+                                 int threads, const std::function<void(int, int)>& progress) {
+  const int n = evaluator.plant().num_cells();
+  spec.Validate(n);
+  const int G = static_cast<int>(spec.gains.size()), Z = static_cast<int>(spec.zetas.size()),
+            C = static_cast<int>(spec.fcs_hz.size());
+  const int pairs = Z * C, total = G * pairs;
+  const int use = threads > 0 ? threads : omp_get_max_threads();
+
+  // The true gain limit of each (ζ, f_c): the largest stable identical gain.
+  std::vector<double> limits(static_cast<size_t>(pairs));
+#pragma omp parallel for schedule(dynamic) num_threads(use)
+  for (int p = 0; p < pairs; ++p) {
+    const double zeta = spec.zetas[static_cast<size_t>(p % Z)];
+    const double fc = spec.fcs_hz[static_cast<size_t>(p / Z)];
+    const control::GainLimit limit =
+        control::FindGainLimit(evaluator.plant(), Bank(spec.signs, 1.0, zeta, fc));
+    switch (limit.status) {
+      case control::GainLimitStatus::kFound:
+        limits[static_cast<size_t>(p)] = limit.scale_limit;
+        break;
+      case control::GainLimitStatus::kUnbounded:
+        limits[static_cast<size_t>(p)] = std::numeric_limits<double>::infinity();
+        break;
+      default:
+        limits[static_cast<size_t>(p)] = 0.0;
+    }
+  }
+
+  std::vector<SweepPoint> points(static_cast<size_t>(total));
+  int done = 0;
+#pragma omp parallel for schedule(dynamic) num_threads(use)
+  for (int k = 0; k < total; ++k) {
+    SweepPoint& pt = points[static_cast<size_t>(k)];
+    const int p = k / G;
+    pt.gain = spec.gains[static_cast<size_t>(k % G)];
+    pt.zeta = spec.zetas[static_cast<size_t>(p % Z)];
+    pt.fc_hz = spec.fcs_hz[static_cast<size_t>(p / Z)];
+    pt.gain_limit = limits[static_cast<size_t>(p)];
+    pt.margin = pt.gain_limit > 0.0 ? pt.gain / pt.gain_limit
+                                    : std::numeric_limits<double>::infinity();
+    BandgapOptions options = spec.bandgap;
+    options.fc_hz = pt.fc_hz;
+    pt.result =
+        evaluator.Evaluate(Bank(spec.signs, pt.gain, pt.zeta, pt.fc_hz), options, spec.keep_curves);
+    if (progress) {
+#pragma omp critical(metabeam_sweep_progress)
+      progress(++done, total);
+    }
+  }
+  return points;
+}
+
+}  // namespace metabeam::analysis
