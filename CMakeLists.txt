@@ -54,6 +54,7 @@ add_library(metabeam
   src/analysis/bandgap.cc
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
+  src/analysis/design.cc
   src/analysis/design_analysis.cc
   src/analysis/sweep.cc
   src/io/atomic_file.cc

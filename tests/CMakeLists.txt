@@ -43,7 +43,8 @@ metabeam_module_test(analysis
   analysis/bandgap_test.cc
   analysis/closed_loop_engine_test.cc
   analysis/closed_loop_test.cc
-  analysis/design_analysis_test.cc)
+  analysis/design_analysis_test.cc
+  analysis/design_test.cc)
 
 metabeam_module_test(io
   io/atomic_file_test.cc

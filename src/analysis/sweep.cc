@@ -67,15 +67,26 @@ DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank&
     r.unstable_poles[static_cast<Eigen::Index>(k)] = report.unstable_poles[k];
   if (!r.stable) return r;
 
+  // C = 0 is the open loop itself; every other bank goes through the engine.
+  bool all_off = true;
+  for (const auto& law : bank.laws()) all_off = all_off && law.gain == 0.0;
   thread_local Transmissibility t;
-  engine_.Evaluate(bank, &t);
-  const Eigen::VectorXcd cl = t.EndToEnd();
+  Eigen::VectorXcd cl;
+  if (all_off) {
+    cl = open_loop_ratio_;
+  } else {
+    engine_.Evaluate(bank, &t);
+    cl = t.EndToEnd();
+  }
   const Eigen::VectorXd hz = grid_.hz();
   r.attenuation_db = AttenuationDb(open_loop_ratio_, cl);
   r.strain = ComputeBandgapMetrics(hz, r.attenuation_db, options, report.poles);
   if (keep_curve) r.closed_loop_ratio = cl;
 
-  if (has_tip_) {
+  if (has_tip_ && all_off) {
+    r.tip_attenuation_db = Eigen::VectorXd::Zero(grid_.size());
+    r.tip = ComputeBandgapMetrics(hz, r.tip_attenuation_db, options, report.poles);
+  } else if (has_tip_) {
     // z/w = P_zw − P_zu C (I + G C)⁻¹ P_yw at every frequency.
     const int n = plant_.num_cells();
     const Eigen::MatrixXcd c = bank.Evaluate(grid_);
@@ -101,8 +112,8 @@ void SweepSpec::Validate(int cells) const {
     if (values.empty()) throw std::invalid_argument(fmt::format("SweepSpec: {} is empty.", name));
     for (double v : values) {
       if (!std::isfinite(v) || v < 0.0 || (!allow_zero && v == 0.0)) {
-        throw std::invalid_argument(fmt::format("SweepSpec: {} must be {} 0; got {}.", name,
-                                                allow_zero ? ">=" : ">", v));
+        throw std::invalid_argument(
+            fmt::format("SweepSpec: {} must be {} 0; got {}.", name, allow_zero ? ">=" : ">", v));
       }
     }
   };
@@ -163,8 +174,8 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
     pt.zeta = spec.zetas[static_cast<size_t>(p % Z)];
     pt.fc_hz = spec.fcs_hz[static_cast<size_t>(p / Z)];
     pt.gain_limit = limits[static_cast<size_t>(p)];
-    pt.margin = pt.gain_limit > 0.0 ? pt.gain / pt.gain_limit
-                                    : std::numeric_limits<double>::infinity();
+    pt.margin =
+        pt.gain_limit > 0.0 ? pt.gain / pt.gain_limit : std::numeric_limits<double>::infinity();
     BandgapOptions options = spec.bandgap;
     options.fc_hz = pt.fc_hz;
     pt.result =

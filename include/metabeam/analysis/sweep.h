@@ -56,9 +56,9 @@ class DesignEvaluator {
   ClosedLoopEngine engine_;
   Eigen::VectorXcd open_loop_ratio_;
   bool has_tip_ = false;
-  Eigen::VectorXcd P_zw_;     // w_tip / a_base (open loop)
-  Eigen::MatrixXcd P_zu_;     // F×n: w_tip / Va_j
-  Eigen::MatrixXcd P_yw_;     // F×n: Vs_i / a_base
+  Eigen::VectorXcd P_zw_;  // w_tip / a_base (open loop)
+  Eigen::MatrixXcd P_zu_;  // F×n: w_tip / Va_j
+  Eigen::MatrixXcd P_yw_;  // F×n: Vs_i / a_base
 };
 
 /// The settings of a sweep: every combination of gain × damping × target frequency, with one

@@ -1,0 +1,83 @@
+#pragma once
+/// @file
+/// Controller design for a targeted bandgap, and which cells matter (seed paper §3).
+
+#include <vector>
+
+#include "metabeam/analysis/sweep.h"
+#include "metabeam/control/resonant_low_pass.h"
+
+namespace metabeam::analysis {
+
+/// The mean of A(ω) over [lo_hz, hi_hz], trapezoidal on the grid points inside (dB).
+/// @throws std::invalid_argument if no grid point lies inside.
+double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& a_db, double lo_hz,
+                         double hi_hz);
+
+/// What the design helper aims for.
+///
+/// Objective: maximize the attenuation of the end-to-end ratio, i.e. minimize the mean of A(ω)
+/// over [band_lo_hz, band_hi_hz], subject to stability with a margin: the chosen gains times
+/// 1/margin must still be stable (the gains are `margin` × the true limit along their
+/// direction). Identical controllers: ζ is searched on a log grid in [zeta_min, zeta_max] and
+/// refined by golden section, with g = margin × the true limit at that ζ. Per cell: starting
+/// from the identical design, each g_i is moved by factors of 1.25 (coordinate search) and the
+/// whole vector rescaled back to the margin; a move is kept if it lowers the mean. A design whose
+/// bands hold a lightly damped closed-loop pole (BandgapOptions::light_damping) is not eligible.
+struct DesignGoal {
+  double fc_hz = 500.0;             ///< the controllers' f_c
+  double band_lo_hz = 0.0;          ///< 0: 0.9 f_c (REFERENCE §10 band)
+  double band_hi_hz = 0.0;          ///< 0: 1.25 f_c
+  double margin = 0.5;              ///< fraction of the true gain limit (REFERENCE §10)
+  double zeta_min = 0.02, zeta_max = 0.5;
+  int zeta_points = 9;
+  bool per_cell = false;
+  Eigen::VectorXd signs;            ///< σ_i (one per cell)
+  BandgapOptions bandgap;           ///< thresholds and window; fc_hz is set from fc_hz
+  /// @throws std::invalid_argument naming the field.
+  void Validate(int cells) const;
+};
+
+/// A design and what it achieves.
+struct DesignChoice {
+  std::vector<control::ResonantLowPass> laws;
+  double zeta = 0.0;
+  Eigen::VectorXd gains;
+  /// The true limit along the chosen gains: stable for κ·g with κ < scale_limit (= 1/margin).
+  double scale_limit = 0.0;
+  double margin = 0.0;   ///< 1/scale_limit: the gains as a fraction of the limit
+  double mean_db = 0.0;  ///< the objective: mean A over the band
+  double band_lo_hz = 0.0, band_hi_hz = 0.0;
+  int evaluations = 0;   ///< designs evaluated
+  DesignEvaluator::Result result;
+};
+
+/// Runs the design helper. @throws std::invalid_argument if the goal is invalid;
+/// std::runtime_error if no stable design exists (the loop is unstable at zero gain).
+DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal);
+
+/// The attenuation each cell's controller contributes.
+struct CellContribution {
+  int cell = 0;          ///< 1-based
+  bool stable = false;   ///< with this cell's controller off
+  double mean_db = 0.0;  ///< mean A over the band with it off
+  double lost_db = 0.0;  ///< mean with it off − mean with all on (> 0: attenuation lost)
+};
+
+struct CellImportance {
+  double mean_db = 0.0;  ///< all controllers on
+  double band_lo_hz = 0.0, band_hi_hz = 0.0;
+  std::vector<CellContribution> cells;
+};
+
+/// Switches each controller off in turn (gain 0) and measures the mean attenuation over
+/// [band_lo_hz, band_hi_hz]. @throws std::runtime_error if the full design is unstable.
+CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
+                                     const std::vector<control::ResonantLowPass>& laws,
+                                     double band_lo_hz, double band_hi_hz);
+
+/// The modes nearest to f_c: the highest below it and the lowest at or above it (0-based
+/// indices into `frequencies_hz`, ascending; one index if f_c lies outside the modes).
+std::vector<int> ModesNear(const Eigen::VectorXd& frequencies_hz, double fc_hz);
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,248 @@
+#include "metabeam/analysis/design.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "metabeam/control/stability.h"
+
+namespace metabeam::analysis {
+namespace {
+
+std::vector<control::ResonantLowPass> Laws(const Eigen::VectorXd& signs, const Eigen::VectorXd& g,
+                                           double zeta, double fc_hz) {
+  std::vector<control::ResonantLowPass> laws;
+  for (Eigen::Index i = 0; i < signs.size(); ++i)
+    laws.push_back({signs[i], g[i], zeta, 2 * M_PI * fc_hz});
+  return laws;
+}
+
+// The true limit along `g`: the largest stable multiplier (0 if unstable at zero).
+double ScaleLimit(const lti::Plant& plant, const std::vector<control::ResonantLowPass>& laws) {
+  const control::GainLimit limit =
+      control::FindGainLimit(plant, control::ControllerBank::PerCell(laws));
+  switch (limit.status) {
+    case control::GainLimitStatus::kFound:
+      return limit.scale_limit;
+    case control::GainLimitStatus::kUnbounded:
+      return std::numeric_limits<double>::infinity();
+    case control::GainLimitStatus::kUnstableAtZero:
+      throw std::runtime_error(
+          "DesignController(): the open loop is unstable; no gain gives a stable design.");
+    case control::GainLimitStatus::kZeroGains:
+      break;
+  }
+  throw std::invalid_argument("DesignController(): the gain direction is zero.");
+}
+
+struct Candidate {
+  Eigen::VectorXd gains;
+  double scale_limit = 0.0;
+  double mean_db = 0.0;
+  DesignEvaluator::Result result;
+};
+
+}  // namespace
+
+double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& a, double lo,
+                         double hi) {
+  const Eigen::VectorXd f = grid.hz();
+  double integral = 0.0, width = 0.0;
+  int previous = -1, inside = 0;
+  double single = 0.0;
+  for (int k = 0; k < grid.size(); ++k) {
+    if (f[k] < lo || f[k] > hi) continue;
+    ++inside;
+    if (previous >= 0) {
+      integral += 0.5 * (a[k] + a[previous]) * (f[k] - f[previous]);
+      width += f[k] - f[previous];
+    } else {
+      single = a[k];
+    }
+    previous = k;
+  }
+  if (inside == 0) {
+    throw std::invalid_argument(
+        fmt::format("the band [{:.6g}, {:.6g}] Hz holds no grid point.", lo, hi));
+  }
+  return width > 0.0 ? integral / width : single;
+}
+
+void DesignGoal::Validate(int cells) const {
+  if (!(fc_hz > 0.0))
+    throw std::invalid_argument(fmt::format("DesignGoal: fc_hz must be > 0; got {}.", fc_hz));
+  if (!(margin > 0.0 && margin < 1.0)) {
+    throw std::invalid_argument(
+        fmt::format("DesignGoal: margin must be in (0, 1) of the gain limit; got {}.", margin));
+  }
+  if (!(zeta_min > 0.0 && zeta_max >= zeta_min)) {
+    throw std::invalid_argument(fmt::format(
+        "DesignGoal: need 0 < zeta_min <= zeta_max; got [{}, {}].", zeta_min, zeta_max));
+  }
+  if (zeta_points < 1)
+    throw std::invalid_argument(fmt::format("DesignGoal: zeta_points must be >= 1; got {}.", zeta_points));
+  if (signs.size() != cells) {
+    throw std::invalid_argument(fmt::format(
+        "DesignGoal: signs must have one entry per cell ({}); got {}.", cells, signs.size()));
+  }
+  if (band_lo_hz != 0.0 || band_hi_hz != 0.0) {
+    if (!(band_lo_hz > 0.0 && band_hi_hz > band_lo_hz)) {
+      throw std::invalid_argument(fmt::format(
+          "DesignGoal: the band must satisfy 0 < lo < hi; got [{}, {}] Hz.", band_lo_hz,
+          band_hi_hz));
+    }
+  }
+}
+
+DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal) {
+  const lti::Plant& plant = evaluator.plant();
+  const int n = plant.num_cells();
+  goal.Validate(n);
+  const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : 0.9 * goal.fc_hz;
+  const double hi = goal.band_hi_hz > 0.0 ? goal.band_hi_hz : 1.25 * goal.fc_hz;
+  BandgapOptions options = goal.bandgap;
+  options.fc_hz = goal.fc_hz;
+  int evaluations = 0;
+
+  // The design with gains along `direction`, scaled to the margin, at damping ζ.
+  auto at_margin = [&](const Eigen::VectorXd& direction, double zeta) {
+    Candidate c;
+    const double kappa = ScaleLimit(plant, Laws(goal.signs, direction, zeta, goal.fc_hz));
+    if (!std::isfinite(kappa)) {
+      throw std::runtime_error(fmt::format(
+          "DesignController(): the gain limit at ζ = {} is unbounded; the margin has no meaning.",
+          zeta));
+    }
+    c.gains = direction * (goal.margin * kappa);
+    c.scale_limit = 1.0 / goal.margin;
+    c.result = evaluator.Evaluate(
+        control::ControllerBank::PerCell(Laws(goal.signs, c.gains, zeta, goal.fc_hz)), options);
+    ++evaluations;
+    bool valid = c.result.stable;
+    for (const Band& b : c.result.strain.bands) valid = valid && (!b.found || b.valid());
+    c.mean_db = valid ? MeanAttenuationDb(evaluator.grid(), c.result.attenuation_db, lo, hi)
+                      : std::numeric_limits<double>::infinity();
+    return c;
+  };
+
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
+  double best_zeta = goal.zeta_min;
+  Candidate best;
+  best.mean_db = std::numeric_limits<double>::infinity();
+  const double l0 = std::log(goal.zeta_min), l1 = std::log(goal.zeta_max);
+  const int points = goal.zeta_max > goal.zeta_min ? goal.zeta_points : 1;
+  for (int k = 0; k < points; ++k) {
+    const double zeta = points == 1 ? goal.zeta_min : std::exp(l0 + (l1 - l0) * k / (points - 1));
+    Candidate c = at_margin(ones, zeta);
+    if (c.mean_db < best.mean_db) {
+      best = std::move(c);
+      best_zeta = zeta;
+    }
+  }
+  // Golden section on log ζ around the best grid point.
+  if (points > 2) {
+    const double step = (l1 - l0) / (points - 1);
+    double a = std::max(l0, std::log(best_zeta) - step), b = std::min(l1, std::log(best_zeta) + step);
+    const double r = (std::sqrt(5.0) - 1) / 2;
+    for (int it = 0; it < 8; ++it) {
+      const double x1 = b - r * (b - a), x2 = a + r * (b - a);
+      Candidate c1 = at_margin(ones, std::exp(x1)), c2 = at_margin(ones, std::exp(x2));
+      if (c1.mean_db < c2.mean_db) {
+        b = x2;
+        if (c1.mean_db < best.mean_db) {
+          best = std::move(c1);
+          best_zeta = std::exp(x1);
+        }
+      } else {
+        a = x1;
+        if (c2.mean_db < best.mean_db) {
+          best = std::move(c2);
+          best_zeta = std::exp(x2);
+        }
+      }
+    }
+  }
+  if (goal.per_cell) {
+    for (int pass = 0; pass < 2; ++pass) {
+      bool improved = false;
+      for (int i = 0; i < n; ++i) {
+        for (double factor : {1.25, 0.8}) {
+          Eigen::VectorXd direction = best.gains;
+          direction[i] *= factor;
+          Candidate c = at_margin(direction, best_zeta);
+          if (c.mean_db < best.mean_db - 1e-9) {
+            best = std::move(c);
+            improved = true;
+            break;
+          }
+        }
+      }
+      if (!improved) break;
+    }
+  }
+  if (!best.result.stable) {
+    throw std::runtime_error(
+        "DesignController(): no stable design at the margin; lower the margin.");
+  }
+  DesignChoice out;
+  out.zeta = best_zeta;
+  out.gains = best.gains;
+  out.laws = Laws(goal.signs, best.gains, best_zeta, goal.fc_hz);
+  out.scale_limit = best.scale_limit;
+  out.margin = goal.margin;
+  out.mean_db = best.mean_db;
+  out.band_lo_hz = lo;
+  out.band_hi_hz = hi;
+  out.evaluations = evaluations;
+  out.result = std::move(best.result);
+  return out;
+}
+
+CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
+                                     const std::vector<control::ResonantLowPass>& laws,
+                                     double lo, double hi) {
+  BandgapOptions options;
+  options.fc_hz = laws.at(0).omega_c / (2 * M_PI);
+  options.window_lo = lo / options.fc_hz;
+  options.window_hi = hi / options.fc_hz;
+  const DesignEvaluator::Result all =
+      evaluator.Evaluate(control::ControllerBank::PerCell(laws), options);
+  if (!all.stable) {
+    throw std::runtime_error("AnalyzeCellImportance(): the design is unstable.");
+  }
+  CellImportance out;
+  out.band_lo_hz = lo;
+  out.band_hi_hz = hi;
+  out.mean_db = MeanAttenuationDb(evaluator.grid(), all.attenuation_db, lo, hi);
+  for (size_t i = 0; i < laws.size(); ++i) {
+    std::vector<control::ResonantLowPass> off = laws;
+    off[i].gain = 0.0;
+    const DesignEvaluator::Result r =
+        evaluator.Evaluate(control::ControllerBank::PerCell(off), options);
+    CellContribution c;
+    c.cell = static_cast<int>(i) + 1;
+    c.stable = r.stable;
+    if (r.stable) {
+      c.mean_db = MeanAttenuationDb(evaluator.grid(), r.attenuation_db, lo, hi);
+      c.lost_db = c.mean_db - out.mean_db;
+    }
+    out.cells.push_back(c);
+  }
+  return out;
+}
+
+std::vector<int> ModesNear(const Eigen::VectorXd& f, double fc) {
+  int above = -1;
+  for (Eigen::Index r = 0; r < f.size(); ++r) {
+    if (f[r] >= fc) {
+      above = static_cast<int>(r);
+      break;
+    }
+  }
+  if (above < 0) return f.size() > 0 ? std::vector<int>{static_cast<int>(f.size()) - 1} : std::vector<int>{};
+  if (above == 0) return {0};
+  return {above - 1, above};
+}
+
+}  // namespace metabeam::analysis

@@ -1,0 +1,197 @@
+#include "metabeam/analysis/design.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "metabeam/analysis/attenuation.h"
+#include "metabeam/beam/twin.h"
+#include "metabeam/control/stability.h"
+
+namespace metabeam::analysis {
+namespace {
+
+const beam::Twin& Seed() {
+  static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
+  return twin;
+}
+
+// The seed grid (REFERENCE §10), thinned to 2000 points to keep the debug build quick.
+const DesignEvaluator& Evaluator() {
+  static const DesignEvaluator evaluator(Seed().plant,
+                                         lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
+  return evaluator;
+}
+
+control::ControllerBank Identical(double sign, double gain, double zeta, double fc_hz) {
+  return control::ControllerBank::Identical(7, {sign, gain, zeta, 2 * M_PI * fc_hz});
+}
+
+double TrueLimit(double zeta, double fc_hz) {
+  const control::GainLimit limit = control::FindGainLimit(Seed().plant, Identical(-1, 1, zeta, fc_hz));
+  EXPECT_EQ(limit.status, control::GainLimitStatus::kFound);
+  return limit.scale_limit;
+}
+
+std::string fmt_width(double lo, double hi) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.1f–%.1f Hz", lo, hi);
+  return text;
+}
+
+double Mean(const DesignEvaluator::Result& r, double fc_hz) {
+  return MeanAttenuationDb(Evaluator().grid(), r.attenuation_db, 0.9 * fc_hz, 1.25 * fc_hz);
+}
+
+TEST(DesignTest, SeedTargetsFromHighToLowOpenBandgapsAtTheDefaultMargin) {
+  for (double fc : {500.0, 250.0, 120.0, 40.0}) {
+    const double limit = TrueLimit(0.1, fc);
+    BandgapOptions o;
+    o.fc_hz = fc;
+    const auto half = Evaluator().Evaluate(Identical(-1, 0.5 * limit, 0.1, fc), o);
+    ASSERT_TRUE(half.stable) << fc;
+    EXPECT_LE(Mean(half, fc), -3.0) << "f_c = " << fc;
+    // Toward the limit the band deepens; past it the loop is unstable, never a bandgap.
+    const auto near = Evaluator().Evaluate(Identical(-1, 0.9 * limit, 0.1, fc), o);
+    ASSERT_TRUE(near.stable) << fc;
+    EXPECT_LT(Mean(near, fc), Mean(half, fc) - 1.0) << fc;
+    const auto over = Evaluator().Evaluate(Identical(-1, 1.05 * limit, 0.1, fc), o);
+    EXPECT_FALSE(over.stable) << fc;
+    EXPECT_GT(over.unstable_poles.size(), 0) << fc;
+    EXPECT_EQ(over.attenuation_db.size(), 0) << fc;
+    // The true limit lies below the quasi-static one (charge-amplifier high-pass, feedthrough).
+    EXPECT_LT(limit, 1.0 / Seed().quasi_static_gain(0, 0)) << fc;
+  }
+}
+
+TEST(DesignTest, FlippingTheSignMakesTheSeedLoopUnstableAtTheDefaultGain) {
+  const double g = 0.5 / Seed().quasi_static_gain(0, 0);
+  EXPECT_TRUE(control::AnalyzeStability(Seed().plant, Identical(-1, g, 0.1, 500)).stable);
+  EXPECT_FALSE(control::AnalyzeStability(Seed().plant, Identical(+1, g, 0.1, 500)).stable);
+}
+
+TEST(DesignTest, SwitchingOffEveryCellRecoversTheOpenLoopExactly) {
+  std::vector<control::ResonantLowPass> off(7, {-1, 0.0, 0.1, 2 * M_PI * 500});
+  const auto r = Evaluator().Evaluate(control::ControllerBank::PerCell(off), BandgapOptions{}, true);
+  ASSERT_TRUE(r.stable);
+  EXPECT_EQ(r.closed_loop_ratio, Evaluator().open_loop_ratio());
+  EXPECT_EQ(r.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(DesignTest, CellImportanceAndTheModesNearTheTarget) {
+  const double fc = 500.0, g = 0.5 * TrueLimit(0.1, fc);
+  const std::vector<control::ResonantLowPass> laws(7, {-1, g, 0.1, 2 * M_PI * fc});
+  const CellImportance imp = AnalyzeCellImportance(Evaluator(), laws, 0.9 * fc, 1.25 * fc);
+  ASSERT_EQ(imp.cells.size(), 7u);
+  EXPECT_LT(imp.mean_db, -3.0);
+  double most = 0.0;
+  for (const CellContribution& c : imp.cells) {
+    EXPECT_TRUE(c.stable);
+    most = std::max(most, c.lost_db);
+  }
+  EXPECT_GT(most, 0.3);
+  std::printf("cell importance at %g Hz (mean %.2f dB):", fc, imp.mean_db);
+  for (const CellContribution& c : imp.cells) std::printf(" %d:%+.2f", c.cell, c.lost_db);
+  std::printf(" dB lost\n");
+  const std::vector<int> near = ModesNear(Seed().frequencies_hz, fc);
+  ASSERT_EQ(near.size(), 2u);
+  EXPECT_LT(Seed().frequencies_hz(near[0]), fc);
+  EXPECT_GE(Seed().frequencies_hz(near[1]), fc);
+  EXPECT_EQ(ModesNear(Seed().frequencies_hz, 1.0), std::vector<int>{0});
+  EXPECT_EQ(ModesNear(Seed().frequencies_hz, 1e6), std::vector<int>{20});
+}
+
+TEST(DesignTest, DesignHelperMeetsTheMarginAndBeatsTheDefaultDesign) {
+  DesignGoal goal;
+  goal.fc_hz = 500.0;
+  goal.signs = -Eigen::VectorXd::Ones(7);
+  const DesignChoice d = DesignController(Evaluator(), goal);
+  ASSERT_TRUE(d.result.stable);
+  EXPECT_GE(d.zeta, goal.zeta_min);
+  EXPECT_LE(d.zeta, goal.zeta_max);
+  // The gains sit at the margin: twice them is the true limit.
+  auto scaled = [&](double k) {
+    std::vector<control::ResonantLowPass> laws = d.laws;
+    for (auto& l : laws) l.gain *= k;
+    return control::AnalyzeStability(Seed().plant, control::ControllerBank::PerCell(laws)).stable;
+  };
+  EXPECT_TRUE(scaled(2.0 * (1 - 1e-6)));
+  EXPECT_FALSE(scaled(2.0 * (1 + 1e-6)));
+  // ζ = 0.1 is on the search grid, so the result is at least as good as the default design.
+  const double g = 0.5 * TrueLimit(0.1, 500.0);
+  const auto def = Evaluator().Evaluate(Identical(-1, g, 0.1, 500.0), BandgapOptions{});
+  EXPECT_LE(d.mean_db, Mean(def, 500.0) + 1e-12);
+  // Per-cell gains start from the identical design and only accept improvements.
+  goal.per_cell = true;
+  const DesignChoice p = DesignController(Evaluator(), goal);
+  EXPECT_LE(p.mean_db, d.mean_db + 1e-12);
+  EXPECT_TRUE(p.result.stable);
+  std::printf("design at 500 Hz: identical ζ = %.3f, g = %.3f, mean %.2f dB; per cell mean %.2f dB\n",
+              d.zeta, d.gains[0], d.mean_db, p.mean_db);
+  goal.margin = 1.5;
+  EXPECT_THROW(DesignController(Evaluator(), goal), std::invalid_argument);
+}
+
+TEST(DesignTest, SweepPointsMatchSingleEvaluationsAndTheirLimits) {
+  SweepSpec spec;
+  const double limit = TrueLimit(0.1, 250.0);
+  spec.gains = {0.0, 0.5 * limit, 1.1 * limit};
+  spec.zetas = {0.1, 0.2};
+  spec.fcs_hz = {250.0};
+  spec.signs = -Eigen::VectorXd::Ones(7);
+  int calls = 0;
+  const std::vector<SweepPoint> pts =
+      RunSweep(Evaluator(), spec, 2, [&](int done, int total) {
+        ++calls;
+        EXPECT_LE(done, total);
+      });
+  ASSERT_EQ(pts.size(), 6u);
+  EXPECT_EQ(calls, 6);
+  EXPECT_EQ(pts[1].gain, 0.5 * limit);
+  EXPECT_EQ(pts[3].zeta, 0.2);
+  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 1e-9);
+  EXPECT_NEAR(pts[1].margin, 0.5, 1e-9);
+  EXPECT_TRUE(pts[0].result.stable);
+  EXPECT_EQ(pts[0].result.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_FALSE(pts[2].result.stable);
+  BandgapOptions o;
+  o.fc_hz = 250.0;
+  const auto single = Evaluator().Evaluate(Identical(-1, 0.5 * limit, 0.1, 250.0), o);
+  EXPECT_EQ(pts[1].result.strain.depth_db, single.strain.depth_db);
+  ASSERT_TRUE(pts[1].result.tip.has_value());
+  EXPECT_EQ(pts[1].result.tip->depth_db, single.tip->depth_db);
+}
+
+TEST(DesignTest, ReportHowARaisedSensorHighPassWeakensLowFrequencyBands) {
+  // Reported, not asserted: the paper blames the electrical high-pass for weaker bands at low
+  // frequency. The charge amplifier's corner is raised by lowering R_f.
+  for (double corner_hz : {0.4, 4.0, 20.0}) {
+    beam::BeamSpec spec = beam::BeamSpec::Seed();
+    spec.electrical.charge_amplifier.feedback_resistance =
+        1 / (2 * M_PI * corner_hz * spec.electrical.charge_amplifier.feedback_capacitance);
+    const beam::Twin twin = beam::BuildTwin(spec);
+    const DesignEvaluator ev(twin.plant, lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
+    std::printf("sensor high-pass %5.1f Hz:", corner_hz);
+    for (double fc : {500.0, 120.0, 40.0}) {
+      const control::GainLimit lim =
+          control::FindGainLimit(twin.plant, Identical(-1, 1, 0.1, fc));
+      BandgapOptions o;
+      o.fc_hz = fc;
+      const auto r = ev.Evaluate(Identical(-1, 0.5 * lim.scale_limit, 0.1, fc), o);
+      if (!r.stable) {
+        std::printf("  f_c %g: unstable", fc);
+        continue;
+      }
+      const Band& b = r.strain.bands[1];
+      std::printf("  f_c %g: mean %.2f dB, 6 dB band %s", fc,
+                  MeanAttenuationDb(ev.grid(), r.attenuation_db, 0.9 * fc, 1.25 * fc),
+                  b.found ? fmt_width(b.f_lo_hz, b.f_hi_hz).c_str() : "none");
+    }
+    std::printf("\n");
+  }
+}
+
+}  // namespace
+}  // namespace metabeam::analysis
