@@ -7,3 +7,7 @@ metabeam_warnings(closed_loop_bench)
 add_executable(twin_bench twin_bench.cc)
 target_link_libraries(twin_bench PRIVATE metabeam benchmark::benchmark fmt::fmt)
 metabeam_warnings(twin_bench)
+
+add_executable(sweep_bench sweep_bench.cc)
+target_link_libraries(sweep_bench PRIVATE metabeam benchmark::benchmark fmt::fmt)
+metabeam_warnings(sweep_bench)

@@ -81,16 +81,17 @@ void DesignGoal::Validate(int cells) const {
         "DesignGoal: need 0 < zeta_min <= zeta_max; got [{}, {}].", zeta_min, zeta_max));
   }
   if (zeta_points < 1)
-    throw std::invalid_argument(fmt::format("DesignGoal: zeta_points must be >= 1; got {}.", zeta_points));
+    throw std::invalid_argument(
+        fmt::format("DesignGoal: zeta_points must be >= 1; got {}.", zeta_points));
   if (signs.size() != cells) {
     throw std::invalid_argument(fmt::format(
         "DesignGoal: signs must have one entry per cell ({}); got {}.", cells, signs.size()));
   }
   if (band_lo_hz != 0.0 || band_hi_hz != 0.0) {
     if (!(band_lo_hz > 0.0 && band_hi_hz > band_lo_hz)) {
-      throw std::invalid_argument(fmt::format(
-          "DesignGoal: the band must satisfy 0 < lo < hi; got [{}, {}] Hz.", band_lo_hz,
-          band_hi_hz));
+      throw std::invalid_argument(
+          fmt::format("DesignGoal: the band must satisfy 0 < lo < hi; got [{}, {}] Hz.", band_lo_hz,
+                      band_hi_hz));
     }
   }
 }
@@ -143,7 +144,8 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   // Golden section on log ζ around the best grid point.
   if (points > 2) {
     const double step = (l1 - l0) / (points - 1);
-    double a = std::max(l0, std::log(best_zeta) - step), b = std::min(l1, std::log(best_zeta) + step);
+    double a = std::max(l0, std::log(best_zeta) - step),
+           b = std::min(l1, std::log(best_zeta) + step);
     const double r = (std::sqrt(5.0) - 1) / 2;
     for (int it = 0; it < 8; ++it) {
       const double x1 = b - r * (b - a), x2 = a + r * (b - a);
@@ -200,8 +202,8 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
 }
 
 CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
-                                     const std::vector<control::ResonantLowPass>& laws,
-                                     double lo, double hi) {
+                                     const std::vector<control::ResonantLowPass>& laws, double lo,
+                                     double hi) {
   BandgapOptions options;
   options.fc_hz = laws.at(0).omega_c / (2 * M_PI);
   options.window_lo = lo / options.fc_hz;
@@ -240,7 +242,8 @@ std::vector<int> ModesNear(const Eigen::VectorXd& f, double fc) {
       break;
     }
   }
-  if (above < 0) return f.size() > 0 ? std::vector<int>{static_cast<int>(f.size()) - 1} : std::vector<int>{};
+  if (above < 0)
+    return f.size() > 0 ? std::vector<int>{static_cast<int>(f.size()) - 1} : std::vector<int>{};
   if (above == 0) return {0};
   return {above - 1, above};
 }

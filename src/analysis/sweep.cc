@@ -53,7 +53,52 @@ DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid gri
       P_zu_.col(i) = full.Channel(z, roles.actuators[i]);
       P_yw_.col(i) = full.Channel(roles.sensors[i], w);
     }
+    tip_lambda_.resize(grid_.size(), n);
+    tip_weight_.resize(grid_.size(), n);
+    tip_eigen_ok_.assign(static_cast<size_t>(grid_.size()), 0);
+    Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n);
+    for (int k = 0; k < grid_.size(); ++k) {
+      es.compute(G_.Matrix(k));
+      if (es.info() != Eigen::Success) continue;
+      const Eigen::MatrixXcd& V = es.eigenvectors();
+      const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
+      const Eigen::MatrixXcd Vinv = lu.inverse();
+      const double cond =
+          V.cwiseAbs().rowwise().sum().maxCoeff() * Vinv.cwiseAbs().rowwise().sum().maxCoeff();
+      if (!(cond < 1e3)) continue;  // as the engine's eigen route (ClosedLoopEngineOptions)
+      const Eigen::RowVectorXcd a = P_zu_.row(k) * V;
+      const Eigen::VectorXcd b = Vinv * P_yw_.row(k).transpose();
+      tip_lambda_.row(k) = es.eigenvalues().transpose();
+      tip_weight_.row(k) = a.cwiseProduct(b.transpose());
+      tip_eigen_ok_[static_cast<size_t>(k)] = 1;
+    }
   }
+}
+
+Eigen::VectorXcd DesignEvaluator::TipClosedLoop(const control::ControllerBank& bank,
+                                                const Eigen::MatrixXcd& c) const {
+  const int n = plant_.num_cells();
+  const bool identical = bank.IsIdentical();
+  Eigen::VectorXcd closed(grid_.size());
+  Eigen::MatrixXcd M(n, n);
+  for (int k = 0; k < grid_.size(); ++k) {
+    if (identical && tip_eigen_ok_[static_cast<size_t>(k)]) {
+      const std::complex<double> ck = c(k, 0);
+      std::complex<double> sum = 0.0;
+      for (int r = 0; r < n; ++r) sum += tip_weight_(k, r) / (1.0 + ck * tip_lambda_(k, r));
+      closed[k] = P_zw_[k] - ck * sum;
+      continue;
+    }
+    // z/w = P_zw − P_zu C (I + G C)⁻¹ P_yw.
+    const auto Gk = G_.Matrix(k);
+    for (int j = 0; j < n; ++j) M.col(j) = Gk.col(j) * c(k, j);
+    M.diagonal().array() += 1.0;
+    const Eigen::VectorXcd y = M.partialPivLu().solve(P_yw_.row(k).transpose());
+    std::complex<double> z = P_zw_[k];
+    for (int j = 0; j < n; ++j) z -= P_zu_(k, j) * c(k, j) * y[j];
+    closed[k] = z;
+  }
+  return closed;
 }
 
 DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank& bank,
@@ -87,20 +132,7 @@ DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank&
     r.tip_attenuation_db = Eigen::VectorXd::Zero(grid_.size());
     r.tip = ComputeBandgapMetrics(hz, r.tip_attenuation_db, options, report.poles);
   } else if (has_tip_) {
-    // z/w = P_zw − P_zu C (I + G C)⁻¹ P_yw at every frequency.
-    const int n = plant_.num_cells();
-    const Eigen::MatrixXcd c = bank.Evaluate(grid_);
-    Eigen::VectorXcd closed(grid_.size());
-    Eigen::MatrixXcd M(n, n);
-    for (int k = 0; k < grid_.size(); ++k) {
-      const auto Gk = G_.Matrix(k);
-      for (int j = 0; j < n; ++j) M.col(j) = Gk.col(j) * c(k, j);
-      M.diagonal().array() += 1.0;
-      const Eigen::VectorXcd y = M.partialPivLu().solve(P_yw_.row(k).transpose());
-      std::complex<double> z = P_zw_[k];
-      for (int j = 0; j < n; ++j) z -= P_zu_(k, j) * c(k, j) * y[j];
-      closed[k] = z;
-    }
+    const Eigen::VectorXcd closed = TipClosedLoop(bank, bank.Evaluate(grid_));
     r.tip_attenuation_db = AttenuationDb(P_zw_, closed);
     r.tip = ComputeBandgapMetrics(hz, r.tip_attenuation_db, options, report.poles);
   }
@@ -150,8 +182,11 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
   for (int p = 0; p < pairs; ++p) {
     const double zeta = spec.zetas[static_cast<size_t>(p % Z)];
     const double fc = spec.fcs_hz[static_cast<size_t>(p / Z)];
+    // The margin g/limit is reported to a few digits: a 1e-7 bracket is plenty.
+    control::GainLimitOptions options;
+    options.relative_tolerance = 1e-7;
     const control::GainLimit limit =
-        control::FindGainLimit(evaluator.plant(), Bank(spec.signs, 1.0, zeta, fc));
+        control::FindGainLimit(evaluator.plant(), Bank(spec.signs, 1.0, zeta, fc), options);
     switch (limit.status) {
       case control::GainLimitStatus::kFound:
         limits[static_cast<size_t>(p)] = limit.scale_limit;

@@ -81,13 +81,18 @@ Eigen::VectorXd DefaultSigns(const lti::Plant& plant) {
 StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& bank) {
   const lti::StateSpace cl = CloseLoop(plant, bank);
   StabilityReport report;
-  report.poles = cl.Poles();
   // Eigenvalues carry an absolute error of about ε‖A‖ (balanced), so a real part within a few
   // hundred ε‖A‖ of zero cannot be called negative: such a pole counts as not stable.
   constexpr double kMarginFactor = 1e-13;
-  report.margin = cl.num_states() > 0
-                      ? kMarginFactor * lti::Balance(cl.A()).A.cwiseAbs().colwise().sum().maxCoeff()
-                      : 0.0;
+  if (cl.num_states() > 0) {
+    const lti::Balanced balanced = lti::Balance(cl.A());
+    Eigen::EigenSolver<Eigen::MatrixXd> es(balanced.A, /*computeEigenvectors=*/false);
+    if (es.info() != Eigen::Success) {
+      throw std::runtime_error("AnalyzeStability(): the eigenvalue iteration did not converge.");
+    }
+    report.poles = es.eigenvalues();
+    report.margin = kMarginFactor * balanced.A.cwiseAbs().colwise().sum().maxCoeff();
+  }
   // Largest real part first; within a conjugate pair, the upper pole first.
   std::sort(report.poles.begin(), report.poles.end(), [](const auto& a, const auto& b) {
     return a.real() != b.real() ? a.real() > b.real() : a.imag() > b.imag();

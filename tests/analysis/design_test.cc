@@ -30,7 +30,8 @@ control::ControllerBank Identical(double sign, double gain, double zeta, double 
 }
 
 double TrueLimit(double zeta, double fc_hz) {
-  const control::GainLimit limit = control::FindGainLimit(Seed().plant, Identical(-1, 1, zeta, fc_hz));
+  const control::GainLimit limit =
+      control::FindGainLimit(Seed().plant, Identical(-1, 1, zeta, fc_hz));
   EXPECT_EQ(limit.status, control::GainLimitStatus::kFound);
   return limit.scale_limit;
 }
@@ -74,7 +75,8 @@ TEST(DesignTest, FlippingTheSignMakesTheSeedLoopUnstableAtTheDefaultGain) {
 
 TEST(DesignTest, SwitchingOffEveryCellRecoversTheOpenLoopExactly) {
   std::vector<control::ResonantLowPass> off(7, {-1, 0.0, 0.1, 2 * M_PI * 500});
-  const auto r = Evaluator().Evaluate(control::ControllerBank::PerCell(off), BandgapOptions{}, true);
+  const auto r =
+      Evaluator().Evaluate(control::ControllerBank::PerCell(off), BandgapOptions{}, true);
   ASSERT_TRUE(r.stable);
   EXPECT_EQ(r.closed_loop_ratio, Evaluator().open_loop_ratio());
   EXPECT_EQ(r.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
@@ -128,8 +130,9 @@ TEST(DesignTest, DesignHelperMeetsTheMarginAndBeatsTheDefaultDesign) {
   const DesignChoice p = DesignController(Evaluator(), goal);
   EXPECT_LE(p.mean_db, d.mean_db + 1e-12);
   EXPECT_TRUE(p.result.stable);
-  std::printf("design at 500 Hz: identical ζ = %.3f, g = %.3f, mean %.2f dB; per cell mean %.2f dB\n",
-              d.zeta, d.gains[0], d.mean_db, p.mean_db);
+  std::printf(
+      "design at 500 Hz: identical ζ = %.3f, g = %.3f, mean %.2f dB; per cell mean %.2f dB\n",
+      d.zeta, d.gains[0], d.mean_db, p.mean_db);
   goal.margin = 1.5;
   EXPECT_THROW(DesignController(Evaluator(), goal), std::invalid_argument);
 }
@@ -142,17 +145,16 @@ TEST(DesignTest, SweepPointsMatchSingleEvaluationsAndTheirLimits) {
   spec.fcs_hz = {250.0};
   spec.signs = -Eigen::VectorXd::Ones(7);
   int calls = 0;
-  const std::vector<SweepPoint> pts =
-      RunSweep(Evaluator(), spec, 2, [&](int done, int total) {
-        ++calls;
-        EXPECT_LE(done, total);
-      });
+  const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec, 2, [&](int done, int total) {
+    ++calls;
+    EXPECT_LE(done, total);
+  });
   ASSERT_EQ(pts.size(), 6u);
   EXPECT_EQ(calls, 6);
   EXPECT_EQ(pts[1].gain, 0.5 * limit);
   EXPECT_EQ(pts[3].zeta, 0.2);
-  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 1e-9);
-  EXPECT_NEAR(pts[1].margin, 0.5, 1e-9);
+  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 1e-6);  // the sweep brackets limits to 1e-7
+  EXPECT_NEAR(pts[1].margin, 0.5, 1e-6);
   EXPECT_TRUE(pts[0].result.stable);
   EXPECT_EQ(pts[0].result.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_FALSE(pts[2].result.stable);
@@ -175,8 +177,7 @@ TEST(DesignTest, ReportHowARaisedSensorHighPassWeakensLowFrequencyBands) {
     const DesignEvaluator ev(twin.plant, lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
     std::printf("sensor high-pass %5.1f Hz:", corner_hz);
     for (double fc : {500.0, 120.0, 40.0}) {
-      const control::GainLimit lim =
-          control::FindGainLimit(twin.plant, Identical(-1, 1, 0.1, fc));
+      const control::GainLimit lim = control::FindGainLimit(twin.plant, Identical(-1, 1, 0.1, fc));
       BandgapOptions o;
       o.fc_hz = fc;
       const auto r = ev.Evaluate(Identical(-1, 0.5 * lim.scale_limit, 0.1, fc), o);

@@ -25,15 +25,15 @@ double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& 
 /// whole vector rescaled back to the margin; a move is kept if it lowers the mean. A design whose
 /// bands hold a lightly damped closed-loop pole (BandgapOptions::light_damping) is not eligible.
 struct DesignGoal {
-  double fc_hz = 500.0;             ///< the controllers' f_c
-  double band_lo_hz = 0.0;          ///< 0: 0.9 f_c (REFERENCE §10 band)
-  double band_hi_hz = 0.0;          ///< 0: 1.25 f_c
-  double margin = 0.5;              ///< fraction of the true gain limit (REFERENCE §10)
+  double fc_hz = 500.0;     ///< the controllers' f_c
+  double band_lo_hz = 0.0;  ///< 0: 0.9 f_c (REFERENCE §10 band)
+  double band_hi_hz = 0.0;  ///< 0: 1.25 f_c
+  double margin = 0.5;      ///< fraction of the true gain limit (REFERENCE §10)
   double zeta_min = 0.02, zeta_max = 0.5;
   int zeta_points = 9;
   bool per_cell = false;
-  Eigen::VectorXd signs;            ///< σ_i (one per cell)
-  BandgapOptions bandgap;           ///< thresholds and window; fc_hz is set from fc_hz
+  Eigen::VectorXd signs;   ///< σ_i (one per cell)
+  BandgapOptions bandgap;  ///< thresholds and window; fc_hz is set from fc_hz
   /// @throws std::invalid_argument naming the field.
   void Validate(int cells) const;
 };
@@ -48,7 +48,7 @@ struct DesignChoice {
   double margin = 0.0;   ///< 1/scale_limit: the gains as a fraction of the limit
   double mean_db = 0.0;  ///< the objective: mean A over the band
   double band_lo_hz = 0.0, band_hi_hz = 0.0;
-  int evaluations = 0;   ///< designs evaluated
+  int evaluations = 0;  ///< designs evaluated
   DesignEvaluator::Result result;
 };
 

@@ -59,6 +59,14 @@ class DesignEvaluator {
   Eigen::VectorXcd P_zw_;  // w_tip / a_base (open loop)
   Eigen::MatrixXcd P_zu_;  // F×n: w_tip / Va_j
   Eigen::MatrixXcd P_yw_;  // F×n: Vs_i / a_base
+  // For identical controllers C = c I the tip response is a sum over the eigenvalues λ_r of
+  // G(jω): z/w = P_zw − c Σ_r w_r/(1 + c λ_r), w_r = (P_zu V)_r (V⁻¹ P_yw)_r. Frequencies where
+  // V is ill-conditioned (tip_eigen_ok_ = 0) are solved by LU instead.
+  Eigen::MatrixXcd tip_lambda_, tip_weight_;  // F×n
+  std::vector<char> tip_eigen_ok_;
+  // The closed-loop tip response of `bank` with controller response c (F×n).
+  Eigen::VectorXcd TipClosedLoop(const control::ControllerBank& bank,
+                                 const Eigen::MatrixXcd& c) const;
 };
 
 /// The settings of a sweep: every combination of gain × damping × target frequency, with one
