@@ -45,8 +45,8 @@ void BM_Sweep100x10(benchmark::State& state) {
   int stable = 0;
   for (auto _ : state) {
     const auto points = analysis::RunSweep(ev, spec, threads);
-    stable = static_cast<int>(std::count_if(points.begin(), points.end(),
-                                            [](const auto& p) { return p.result.stable; }));
+    stable = static_cast<int>(
+        std::count_if(points.begin(), points.end(), [](const auto& p) { return p.result.stable; }));
     benchmark::DoNotOptimize(points.data());
   }
   state.counters["points"] = 1000;

@@ -3,8 +3,10 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
@@ -13,7 +15,9 @@
 #include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/analysis/design.h"
 #include "metabeam/analysis/design_analysis.h"
+#include "metabeam/analysis/sweep.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/control/resonant_bank.h"
@@ -590,6 +594,474 @@ struct ModelCommand {
   }
 };
 
+// ---- design, sweep, cells --------------------------------------------------------------------
+
+// "A:B:N" (N points from A to B, linear) or "a,b,c".
+std::vector<double> ParseValues(const std::string& text, const std::string& option) {
+  if (text.find(':') == std::string::npos) return ParseList(text, option);
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ':')) parts.push_back(item);
+  if (parts.size() != 3) {
+    throw std::invalid_argument(
+        fmt::format("{} must be A:B:N or a comma-separated list; got '{}'.", option, text));
+  }
+  const double a = ParseNumber(parts[0], option + " A"), b = ParseNumber(parts[1], option + " B");
+  const double count = ParseNumber(parts[2], option + " N");
+  if (count != std::floor(count) || count < 1 || count > 1e6) {
+    throw std::invalid_argument(
+        fmt::format("{} N must be an integer in [1, 1000000]; got '{}'.", option, parts[2]));
+  }
+  const int N = static_cast<int>(count);
+  std::vector<double> values;
+  for (int k = 0; k < N; ++k) values.push_back(N == 1 ? a : a + (b - a) * k / (N - 1));
+  return values;
+}
+
+// The project's plant, grid, excitation, signs and metric options, shared by design/sweep/cells.
+struct DesignContext {
+  io::Project project;
+  ProjectPlant loaded;
+  std::unique_ptr<analysis::DesignEvaluator> evaluator;
+  Eigen::VectorXd signs;
+  analysis::BandgapOptions bandgap;
+
+  explicit DesignContext(const std::string& path)
+      : project(io::ReadProject(path)), loaded(LoadPlant(project)) {
+    const auto& ac = project.analysis;
+    const int n = loaded.plant.num_cells();
+    if (ac.excitation >= n) {
+      throw std::invalid_argument(
+          fmt::format("{}: analysis.excitation must be a cell in 1…{} (not the last); got {}.",
+                      path, n - 1, ac.excitation));
+    }
+    const lti::FrequencyGrid grid =
+        ac.log_spacing ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
+                       : lti::FrequencyGrid::LinearHz(ac.f_start_hz, ac.f_stop_hz, ac.points);
+    evaluator = std::make_unique<analysis::DesignEvaluator>(loaded.plant, grid, ac.excitation - 1);
+    const control::ResonantBankSpec& c = project.controller.bank;
+    if (!c.signs.empty()) {
+      if (static_cast<int>(c.signs.size()) != n) {
+        throw std::invalid_argument(
+            fmt::format("{}: controller.sign must have one entry per cell ({}); got {}.", path, n,
+                        c.signs.size()));
+      }
+      signs = Eigen::Map<const Eigen::VectorXd>(c.signs.data(), n);
+    } else if (c.sign) {
+      signs = Eigen::VectorXd::Constant(n, *c.sign);
+    } else {
+      signs = control::DefaultSigns(loaded.plant);
+    }
+    bandgap.window_lo = ac.window_lo;
+    bandgap.window_hi = ac.window_hi;
+    bandgap.thresholds_db = ac.thresholds_db;
+    bandgap.light_damping = ac.light_damping;
+  }
+};
+
+json BandgapJson(const analysis::BandgapMetrics& m) {
+  json j;
+  j["depth_db"] = m.depth_db;
+  j["f_depth_hz"] = m.f_depth_hz;
+  j["bands"] = json::array();
+  for (const analysis::Band& b : m.bands) {
+    json e;
+    e["threshold_db"] = b.threshold_db;
+    e["found"] = b.found;
+    e["valid"] = b.valid();
+    e["depth_db"] = m.depth_db;
+    e["f_depth_hz"] = m.f_depth_hz;
+    if (b.found) {
+      e["f_lo_hz"] = b.f_lo_hz;
+      e["f_hi_hz"] = b.f_hi_hz;
+      e["mean_db"] = b.mean_db;
+      e["rel_width"] = b.rel_width;
+      e["spillover_db"] = b.spillover_db;
+      e["f_spillover_hz"] = b.f_spillover_hz;
+      e["open_lo"] = b.open_lo;
+      e["open_hi"] = b.open_hi;
+      e["light_poles"] = json::array();
+      for (const auto& p : b.light_poles) e["light_poles"].push_back({p.real(), p.imag()});
+    } else {
+      for (const char* k : {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db"})
+        e[k] = nullptr;
+    }
+    j["bands"].push_back(e);
+  }
+  return j;
+}
+
+void PrintBandgap(const char* label, const analysis::BandgapMetrics& m, double fc_hz) {
+  fmt::print("{:<6} depth {:.2f} dB at {:.1f} Hz\n", label, m.depth_db, m.f_depth_hz);
+  for (const analysis::Band& b : m.bands) {
+    if (!b.found) {
+      fmt::print("       {:>4.1f} dB band: none (the depth does not reach -{:.1f} dB)\n",
+                 b.threshold_db, b.threshold_db);
+      continue;
+    }
+    fmt::print(
+        "       {:>4.1f} dB band {:.1f}{}–{:.1f}{} Hz (width {:.3f} f_c), mean {:.2f} dB, "
+        "spillover "
+        "{:+.2f} dB at {:.1f} Hz{}\n",
+        b.threshold_db, b.f_lo_hz, b.open_lo ? "(grid start)" : "", b.f_hi_hz,
+        b.open_hi ? "(grid end)" : "", b.rel_width, b.mean_db, b.spillover_db, b.f_spillover_hz,
+        b.valid()
+            ? ""
+            : fmt::format("; NOT VALID: {} lightly damped pole(s) inside", b.light_poles.size()));
+  }
+  (void)fc_hz;
+}
+
+struct DesignCommand {
+  std::string project_path, json_path, band;
+  double fc_hz = 0.0, margin = 0.5, zeta_min = 0.02, zeta_max = 0.5;
+  bool per_cell = false;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "design", "choose the controller gain (and damping) for a target at a stability margin");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--margin", margin, "fraction of the true gain limit")->capture_default_str();
+    cmd->add_option("--band", band, "band LO:HI in Hz for the objective (default 0.9–1.25 f_c)");
+    cmd->add_option("--zeta-min", zeta_min, "smallest controller damping")->capture_default_str();
+    cmd->add_option("--zeta-max", zeta_max, "largest controller damping")->capture_default_str();
+    cmd->add_flag("--per-cell", per_cell, "tune one gain per cell (default: identical gains)");
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    DesignContext ctx(project_path);
+    analysis::DesignGoal goal;
+    goal.fc_hz = fc_hz;
+    goal.margin = margin;
+    goal.zeta_min = zeta_min;
+    goal.zeta_max = zeta_max;
+    goal.per_cell = per_cell;
+    goal.signs = ctx.signs;
+    goal.bandgap = ctx.bandgap;
+    if (!band.empty()) {
+      const std::vector<double> lohi =
+          ParseList(band.find(':') != std::string::npos
+                        ? band.substr(0, band.find(':')) + "," + band.substr(band.find(':') + 1)
+                        : band,
+                    "--band");
+      if (lohi.size() != 2) throw std::invalid_argument("--band must be LO:HI in Hz.");
+      goal.band_lo_hz = lohi[0];
+      goal.band_hi_hz = lohi[1];
+    }
+    if (!(fc_hz > 0.0))
+      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    if (!(margin > 0.0 && margin < 1.0))
+      throw std::invalid_argument(fmt::format("--margin must be in (0, 1); got {}.", margin));
+    fmt::print(stderr, "designing for f_c = {:.6g} Hz ...\n", fc_hz);
+    const analysis::DesignChoice d = analysis::DesignController(*ctx.evaluator, goal);
+    const int n = ctx.loaded.plant.num_cells();
+    fmt::print("project     {}\nplant       {}\n", project_path, ctx.loaded.description);
+    fmt::print(
+        "objective   mean attenuation of x{}/x{} over {:.1f}–{:.1f} Hz at {:.2f} of the "
+        "true gain limit\n",
+        n, ctx.project.analysis.excitation, d.band_lo_hz, d.band_hi_hz, d.margin);
+    fmt::print("design      f_c = {:.6g} Hz, zeta = {:.4g}, sign", fc_hz, d.zeta);
+    for (Eigen::Index i = 0; i < ctx.signs.size(); ++i) fmt::print(" {:+g}", ctx.signs[i]);
+    fmt::print("\n            g =");
+    for (Eigen::Index i = 0; i < d.gains.size(); ++i) fmt::print(" {:.6g}", d.gains[i]);
+    fmt::print(" V/V; true limit {:.6g}× these gains\n", d.scale_limit);
+    fmt::print("achieved    mean {:.2f} dB over the band ({} designs evaluated)\n", d.mean_db,
+               d.evaluations);
+    PrintBandgap("strain", d.result.strain, fc_hz);
+    if (d.result.tip) PrintBandgap("tip", *d.result.tip, fc_hz);
+    if (!json_path.empty()) {
+      json j;
+      j["stable"] = d.result.stable;
+      j["fc_hz"] = fc_hz;
+      j["zeta"] = d.zeta;
+      j["sign"] = VectorJson(ctx.signs);
+      j["gain"] = goal.per_cell ? VectorJson(d.gains) : json(d.gains[0]);
+      j["gain_limit"] =
+          goal.per_cell ? VectorJson(d.gains * d.scale_limit) : json(d.gains[0] * d.scale_limit);
+      j["margin"] = d.margin;
+      j["band_hz"] = {d.band_lo_hz, d.band_hi_hz};
+      j["objective_mean_db"] = d.mean_db;
+      j["strain"] = BandgapJson(d.result.strain);
+      if (d.result.tip) j["tip"] = BandgapJson(*d.result.tip);
+      io::WriteFileAtomically(json_path, j.dump(2) + "\n");
+    }
+  }
+};
+
+// A progress bar on stderr, shown once the work has taken more than a second.
+class Progress {
+ public:
+  explicit Progress(std::string label)
+      : label_(std::move(label)), start_(std::chrono::steady_clock::now()) {}
+  void operator()(int done, int total) {
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    if (elapsed < 1.0 && done < total) return;
+    if (!shown_ && done == total && elapsed < 1.0) return;
+    if (done < total && elapsed - drawn_ < 0.1) return;  // redraw at most ten times a second
+    drawn_ = elapsed;
+    const int width = 30, filled = total > 0 ? width * done / total : width;
+    fmt::print(stderr, "\r{} [{}{}] {}/{} {:.1f} s", label_, std::string(filled, '#'),
+               std::string(width - filled, '.'), done, total, elapsed);
+    shown_ = true;
+    if (done == total) fmt::print(stderr, "\n");
+  }
+
+ private:
+  std::string label_;
+  std::chrono::steady_clock::time_point start_;
+  double drawn_ = -1.0;
+  bool shown_ = false;
+};
+
+struct SweepCommand {
+  std::string project_path, out_dir, json_path, gains, zetas, fcs;
+  bool curves = false;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "sweep", "bandgap metrics over every combination of gain, damping and target frequency");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--gain", gains, "gains g (V/V): A:B:N or a,b,c")->required();
+    cmd->add_option("--zeta", zetas, "controller damping: A:B:N or a,b,c")->required();
+    cmd->add_option("--fc-hz", fcs, "target frequencies (Hz): a,b,c or A:B:N")->required();
+    cmd->add_option("--out", out_dir, "folder for sweep.csv, sweep.json (and curves.csv)");
+    cmd->add_flag("--curves", curves, "also write each point's closed-loop x_n/x_j (curves.csv)");
+    cmd->add_option("--json", json_path, "also write the table as JSON to this file");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    if (curves && out_dir.empty()) throw std::invalid_argument("--curves needs --out.");
+    DesignContext ctx(project_path);
+    analysis::SweepSpec spec;
+    spec.gains = ParseValues(gains, "--gain");
+    spec.zetas = ParseValues(zetas, "--zeta");
+    spec.fcs_hz = ParseValues(fcs, "--fc-hz");
+    spec.signs = ctx.signs;
+    spec.bandgap = ctx.bandgap;
+    spec.keep_curves = curves;
+    const size_t total = spec.gains.size() * spec.zetas.size() * spec.fcs_hz.size();
+    Progress progress(fmt::format("sweep of {} points", total));
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<analysis::SweepPoint> points =
+        analysis::RunSweep(*ctx.evaluator, spec, 0, [&](int d, int t) { progress(d, t); });
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+    // The table: one row per point.
+    const auto& th = ctx.bandgap.thresholds_db;
+    std::string csv = "gain,zeta,fc_hz,stable,gain_limit,margin,depth_db,f_depth_hz";
+    auto band_columns = [&](const std::string& prefix) {
+      for (double x : th) {
+        for (const char* k :
+             {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db", "valid"})
+          csv += fmt::format(",{}{}_{:g}", prefix, k, x);
+      }
+    };
+    band_columns("");
+    const bool tip = ctx.evaluator->has_tip();
+    if (tip) {
+      csv += ",tip_depth_db,tip_f_depth_hz";
+      band_columns("tip_");
+    }
+    csv += "\n";
+    auto band_cells = [&](const analysis::BandgapMetrics* m, size_t count) {
+      std::string row;
+      for (size_t b = 0; b < count; ++b) {
+        if (m && m->bands[b].found) {
+          const analysis::Band& x = m->bands[b];
+          row += fmt::format(",{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{}", x.f_lo_hz, x.f_hi_hz,
+                             x.mean_db, x.rel_width, x.spillover_db, x.valid() ? 1 : 0);
+        } else {
+          row += ",,,,,,0";
+        }
+      }
+      return row;
+    };
+    json table = json::array();
+    int stable = 0;
+    for (const analysis::SweepPoint& p : points) {
+      const bool ok = p.result.stable;
+      stable += ok ? 1 : 0;
+      csv += fmt::format("{:.10g},{:.10g},{:.10g},{},{:.10g},{:.10g}", p.gain, p.zeta, p.fc_hz,
+                         ok ? 1 : 0, p.gain_limit, p.margin);
+      csv +=
+          ok ? fmt::format(",{:.10g},{:.10g}", p.result.strain.depth_db, p.result.strain.f_depth_hz)
+             : std::string(",,");
+      csv += band_cells(ok ? &p.result.strain : nullptr, th.size());
+      if (tip) {
+        csv += ok && p.result.tip ? fmt::format(",{:.10g},{:.10g}", p.result.tip->depth_db,
+                                                p.result.tip->f_depth_hz)
+                                  : std::string(",,");
+        csv += band_cells(ok && p.result.tip ? &*p.result.tip : nullptr, th.size());
+      }
+      csv += "\n";
+      json e;
+      e["gain"] = p.gain;
+      e["zeta"] = p.zeta;
+      e["fc_hz"] = p.fc_hz;
+      e["stable"] = ok;
+      e["gain_limit"] = std::isfinite(p.gain_limit) ? json(p.gain_limit) : json(nullptr);
+      e["margin"] = std::isfinite(p.margin) ? json(p.margin) : json(nullptr);
+      if (ok) {
+        e["strain"] = BandgapJson(p.result.strain);
+        if (p.result.tip) e["tip"] = BandgapJson(*p.result.tip);
+      } else {
+        e["unstable_poles"] = PolesJson(p.result.unstable_poles);
+      }
+      table.push_back(e);
+    }
+    json doc;
+    doc["project"] = project_path;
+    doc["sign"] = VectorJson(ctx.signs);
+    doc["thresholds_db"] = th;
+    doc["points"] = table;
+    fmt::print("project     {}\nplant       {}\n", project_path, ctx.loaded.description);
+    fmt::print(
+        "sweep       {} gains × {} dampings × {} targets = {} points, {} stable, in {:.2f} "
+        "s\n",
+        spec.gains.size(), spec.zetas.size(), spec.fcs_hz.size(), points.size(), stable, seconds);
+    // The best stable point per target by the 6 dB (or first) band's mean.
+    size_t pick = 0;
+    for (size_t b = 0; b < th.size(); ++b)
+      if (th[b] == 6.0) pick = b;
+    for (double fc : spec.fcs_hz) {
+      const analysis::SweepPoint* best = nullptr;
+      for (const analysis::SweepPoint& p : points) {
+        if (p.fc_hz != fc || !p.result.stable || !p.result.strain.bands[pick].valid()) continue;
+        if (!best || p.result.strain.bands[pick].mean_db < best->result.strain.bands[pick].mean_db)
+          best = &p;
+      }
+      if (best) {
+        const analysis::Band& b = best->result.strain.bands[pick];
+        fmt::print(
+            "f_c {:>7.6g} Hz: best {:g} dB band {:.1f}–{:.1f} Hz, mean {:.2f} dB at g = "
+            "{:.6g}, zeta = {:.4g} ({:.2f} of the limit)\n",
+            fc, th[pick], b.f_lo_hz, b.f_hi_hz, b.mean_db, best->gain, best->zeta, best->margin);
+      } else {
+        fmt::print("f_c {:>7.6g} Hz: no stable point with a valid {:g} dB band\n", fc, th[pick]);
+      }
+    }
+    if (!out_dir.empty()) {
+      std::error_code ec;
+      std::filesystem::create_directories(out_dir, ec);
+      if (ec) {
+        throw std::invalid_argument(fmt::format("cannot create '{}': {}.", out_dir, ec.message()));
+      }
+      const std::filesystem::path dir(out_dir);
+      if (curves) {
+        std::string text = "f_hz,ol_re,ol_im";
+        for (size_t k = 0; k < points.size(); ++k) text += fmt::format(",p{}_re,p{}_im", k, k);
+        text += "\n";
+        const Eigen::VectorXd hz = ctx.evaluator->grid().hz();
+        const Eigen::VectorXcd& ol = ctx.evaluator->open_loop_ratio();
+        for (Eigen::Index f = 0; f < hz.size(); ++f) {
+          text += fmt::format("{:.17g},{:.17g},{:.17g}", hz[f], ol[f].real(), ol[f].imag());
+          for (const analysis::SweepPoint& p : points) {
+            if (p.result.stable) {
+              const auto v = p.result.closed_loop_ratio[f];
+              text += fmt::format(",{:.17g},{:.17g}", v.real(), v.imag());
+            } else {
+              text += ",,";
+            }
+          }
+          text += "\n";
+        }
+        io::WriteFileAtomically((dir / "curves.csv").string(), text);
+      }
+      io::WriteFileAtomically((dir / "sweep.csv").string(), csv);
+      io::WriteFileAtomically((dir / "sweep.json").string(), doc.dump(1) + "\n");
+      fmt::print("wrote       {}/\n", out_dir);
+    }
+    if (!json_path.empty()) io::WriteFileAtomically(json_path, doc.dump(1) + "\n");
+  }
+};
+
+struct CellsCommand {
+  std::string project_path, json_path;
+  double fc_hz = 0.0;
+
+  void Add(CLI::App& app, std::function<void()>& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "cells", "which cells matter: the attenuation lost when each controller is switched off");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { Run(); }; });
+  }
+
+  void Run() const {
+    if (!(fc_hz > 0.0))
+      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    DesignContext ctx(project_path);
+    control::ResonantBankSpec spec = ctx.project.controller.bank;
+    spec.fc_hz = fc_hz;
+    const control::ControllerBank bank = control::MakeResonantBank(ctx.loaded.plant, spec);
+    const auto& ac = ctx.project.analysis;
+    const double lo = ac.band_lo * fc_hz, hi = ac.band_hi * fc_hz;
+    const analysis::CellImportance imp =
+        analysis::AnalyzeCellImportance(*ctx.evaluator, bank.laws(), lo, hi);
+    const int n = ctx.loaded.plant.num_cells();
+    fmt::print("project     {}\nplant       {}\n", project_path, ctx.loaded.description);
+    fmt::print(
+        "design      the project's controllers at f_c = {:.6g} Hz (zeta {:.3g}, g_1 = "
+        "{:.6g})\n",
+        fc_hz, spec.zeta, bank.laws()[0].gain);
+    fmt::print("all on      mean {:.2f} dB over {:.1f}–{:.1f} Hz\n\n", imp.mean_db, lo, hi);
+    std::vector<int> near;
+    if (ctx.loaded.twin) near = analysis::ModesNear(ctx.loaded.twin->frequencies_hz, fc_hz);
+    fmt::print("{:>5} {:>12} {:>12}", "cell", "lost (dB)", "mean off");
+    for (int r : near)
+      fmt::print(" {:>16}",
+                 fmt::format("dθ mode {} ({:.0f} Hz)", r + 1, ctx.loaded.twin->frequencies_hz(r)));
+    fmt::print("\n");
+    for (const analysis::CellContribution& c : imp.cells) {
+      if (c.stable) {
+        fmt::print("{:>5} {:>+12.2f} {:>12.2f}", c.cell, c.lost_db, c.mean_db);
+      } else {
+        fmt::print("{:>5} {:>12} {:>12}", c.cell, "unstable", "-");
+      }
+      for (int r : near)
+        fmt::print(" {:>+16.3e}", ctx.loaded.twin->slope_difference(r, c.cell - 1));
+      fmt::print("\n");
+    }
+    if (!json_path.empty()) {
+      json j;
+      j["fc_hz"] = fc_hz;
+      j["zeta"] = spec.zeta;
+      std::vector<double> g;
+      for (const auto& law : bank.laws()) g.push_back(law.gain);
+      j["gain"] = g;
+      j["sign"] = VectorJson(ctx.signs);
+      j["band_hz"] = {lo, hi};
+      j["mean_db"] = imp.mean_db;
+      j["cells"] = json::array();
+      for (const analysis::CellContribution& c : imp.cells) {
+        json e{{"cell", c.cell}, {"stable", c.stable}};
+        e["mean_db_off"] = c.stable ? json(c.mean_db) : json(nullptr);
+        e["lost_db"] = c.stable ? json(c.lost_db) : json(nullptr);
+        j["cells"].push_back(e);
+      }
+      if (!near.empty()) {
+        j["modes_near"] = json::array();
+        for (int r : near) {
+          std::vector<double> slope;
+          for (int i = 0; i < n; ++i) slope.push_back(ctx.loaded.twin->slope_difference(r, i));
+          j["modes_near"].push_back({{"mode", r + 1},
+                                     {"frequency_hz", ctx.loaded.twin->frequencies_hz(r)},
+                                     {"slope_difference", slope}});
+        }
+      }
+      io::WriteFileAtomically(json_path, j.dump(2) + "\n");
+    }
+  }
+};
+
 }  // namespace
 
 void AddCommands(CLI::App& app, std::function<void()>& run) {
@@ -599,7 +1071,13 @@ void AddCommands(CLI::App& app, std::function<void()>& run) {
   static StabilityCommand stability_command;
   static ModesCommand modes_command;
   static ModelCommand model_command;
+  static DesignCommand design_command;
+  static SweepCommand sweep_command;
+  static CellsCommand cells_command;
   run_command.Add(app, run);
+  design_command.Add(app, run);
+  sweep_command.Add(app, run);
+  cells_command.Add(app, run);
   modes_command.Add(app, run);
   model_command.Add(app, run);
   transmissibility_command.Add(app, run);

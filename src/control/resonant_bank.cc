@@ -27,13 +27,33 @@ void ResonantBankSpec::Validate() const {
   if (sign && *sign != 1.0 && *sign != -1.0) {
     throw std::invalid_argument(fmt::format("controller.sign must be 1 or -1; got {}.", *sign));
   }
+  for (size_t k = 0; k < gains.size(); ++k) {
+    if (!std::isfinite(gains[k]) || gains[k] < 0.0) {
+      throw std::invalid_argument(
+          fmt::format("controller.gains[{}] must be >= 0; got {}.", k, gains[k]));
+    }
+  }
+  for (size_t k = 0; k < signs.size(); ++k) {
+    if (signs[k] != 1.0 && signs[k] != -1.0) {
+      throw std::invalid_argument(
+          fmt::format("controller.sign[{}] must be 1 or -1; got {}.", k, signs[k]));
+    }
+  }
 }
 
 ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec) {
   spec.Validate();
   const int n = plant.num_cells();
+  auto check_length = [n](const std::vector<double>& v, const char* key) {
+    if (!v.empty() && static_cast<int>(v.size()) != n) {
+      throw std::invalid_argument(fmt::format(
+          "controller.{} must have one entry per cell ({}); got {}.", key, n, v.size()));
+    }
+  };
+  check_length(spec.gains, "gains");
+  check_length(spec.signs, "sign");
   Eigen::VectorXd qs, signs;
-  if (!spec.gain) {
+  if (!spec.gain && spec.gains.empty()) {
     try {
       qs = plant.QuasiStaticGains();
     } catch (const std::runtime_error& e) {
@@ -50,12 +70,14 @@ ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec&
       }
     }
   }
-  if (!spec.sign) signs = DefaultSigns(plant);
+  if (!spec.sign && spec.signs.empty()) signs = DefaultSigns(plant);
   std::vector<ResonantLowPass> laws;
   for (int i = 0; i < n; ++i) {
-    laws.push_back({spec.sign ? *spec.sign : signs[i],
-                    spec.gain ? *spec.gain : spec.gain_fraction / std::abs(qs[i]), spec.zeta,
-                    lti::kTwoPi * spec.fc_hz});
+    const double sigma = !spec.signs.empty() ? spec.signs[i] : spec.sign ? *spec.sign : signs[i];
+    const double g = !spec.gains.empty() ? spec.gains[i]
+                     : spec.gain         ? *spec.gain
+                                         : spec.gain_fraction / std::abs(qs[i]);
+    laws.push_back({sigma, g, spec.zeta, lti::kTwoPi * spec.fc_hz});
   }
   return ControllerBank::PerCell(std::move(laws));
 }

@@ -141,6 +141,21 @@ class TomlReader {
     if (!(value > 0.0)) Fail(&node, fmt::format("{} must be > 0; got {}.", key, value));
   }
 
+  // A non-empty array of numbers, or one number as a list of one when `scalar_ok`.
+  std::vector<double> NumberList(const toml::node& node, const std::string& key,
+                                 bool scalar_ok = false) const {
+    if (scalar_ok && (node.is_floating_point() || node.is_integer())) return {Number(node, key)};
+    const toml::array* arr = node.as_array();
+    if (!arr || arr->empty()) {
+      Fail(&node, fmt::format("{} must be a non-empty array of numbers; got {}.", key,
+                              arr ? std::string("an empty array") : TypeOf(node)));
+    }
+    std::vector<double> values;
+    for (size_t k = 0; k < arr->size(); ++k)
+      values.push_back(Number(*arr->get(k), fmt::format("{}[{}]", key, k)));
+    return values;
+  }
+
   std::pair<double, double> Range(const toml::node& node, const std::string& key) const {
     const toml::array* arr = node.as_array();
     if (!arr || arr->size() != 2) {
@@ -472,7 +487,8 @@ Project ParseProject(const std::string& text, const std::string& source) {
   if (const toml::node* node = root.get("controller")) {
     const toml::table* t = node->as_table();
     if (!t) read.Fail(node, "controller must be a table.");
-    read.CheckKeys(*t, "controller.", {"law", "fc_hz", "zeta", "gain", "gain_fraction", "sign"});
+    read.CheckKeys(*t, "controller.",
+                   {"law", "fc_hz", "zeta", "gain", "gain_fraction", "gains", "sign"});
     auto& c = project.controller.bank;
     if (const toml::node* n = t->get("law")) {
       if (!n->is_string() || n->value<std::string>().value() != "resonant_low_pass") {
@@ -497,7 +513,25 @@ Project ParseProject(const std::string& text, const std::string& source) {
       if (t->get("gain_fraction"))
         read.Fail(n, "give controller.gain or controller.gain_fraction, not both.");
     }
-    if (const toml::node* n = t->get("sign")) {
+    if (const toml::node* n = t->get("gains")) {
+      c.gains = read.NumberList(*n, "controller.gains");
+      for (size_t k = 0; k < c.gains.size(); ++k) {
+        if (c.gains[k] < 0.0) {
+          read.Fail(n, fmt::format("controller.gains[{}] must be >= 0; got {}.", k, c.gains[k]));
+        }
+      }
+      if (t->get("gain") || t->get("gain_fraction")) {
+        read.Fail(n, "give one of controller.gains, controller.gain and controller.gain_fraction.");
+      }
+    }
+    if (const toml::node* n = t->get("sign"); n && n->is_array()) {
+      c.signs = read.NumberList(*n, "controller.sign");
+      for (size_t k = 0; k < c.signs.size(); ++k) {
+        if (c.signs[k] != 1.0 && c.signs[k] != -1.0) {
+          read.Fail(n, fmt::format("controller.sign[{}] must be 1 or -1; got {}.", k, c.signs[k]));
+        }
+      }
+    } else if (n) {
       if (n->is_string()) {
         if (n->value<std::string>().value() != "auto") {
           read.Fail(n, fmt::format("controller.sign must be \"auto\", 1 or -1; got \"{}\".",
@@ -515,9 +549,9 @@ Project ParseProject(const std::string& text, const std::string& source) {
   if (const toml::node* node = root.get("analysis")) {
     const toml::table* t = node->as_table();
     if (!t) read.Fail(node, "analysis must be a table.");
-    read.CheckKeys(
-        *t, "analysis.",
-        {"f_start_hz", "f_stop_hz", "points", "spacing", "excitation", "window", "band"});
+    read.CheckKeys(*t, "analysis.",
+                   {"f_start_hz", "f_stop_hz", "points", "spacing", "excitation", "window", "band",
+                    "targets_hz", "thresholds_db", "light_damping"});
     auto& a = project.analysis;
     if (const toml::node* n = t->get("f_start_hz"))
       read.Positive(*n, "analysis.f_start_hz",
@@ -563,6 +597,31 @@ Project ParseProject(const std::string& text, const std::string& source) {
       std::tie(a.window_lo, a.window_hi) = read.Range(*n, "analysis.window");
     if (const toml::node* n = t->get("band"))
       std::tie(a.band_lo, a.band_hi) = read.Range(*n, "analysis.band");
+    if (const toml::node* n = t->get("targets_hz")) {
+      a.targets_hz = read.NumberList(*n, "analysis.targets_hz", true);
+      for (size_t k = 0; k < a.targets_hz.size(); ++k) {
+        if (!(a.targets_hz[k] > 0.0)) {
+          read.Fail(
+              n, fmt::format("analysis.targets_hz[{}] must be > 0; got {}.", k, a.targets_hz[k]));
+        }
+      }
+    }
+    if (const toml::node* n = t->get("thresholds_db")) {
+      a.thresholds_db = read.NumberList(*n, "analysis.thresholds_db", true);
+      for (size_t k = 0; k < a.thresholds_db.size(); ++k) {
+        if (!(a.thresholds_db[k] > 0.0)) {
+          read.Fail(n, fmt::format("analysis.thresholds_db[{}] must be > 0 dB; got {}.", k,
+                                   a.thresholds_db[k]));
+        }
+      }
+    }
+    if (const toml::node* n = t->get("light_damping")) {
+      a.light_damping = read.Number(*n, "analysis.light_damping");
+      if (!(a.light_damping >= 0.0 && a.light_damping < 1.0)) {
+        read.Fail(
+            n, fmt::format("analysis.light_damping must be in [0, 1); got {}.", a.light_damping));
+      }
+    }
   }
 
   if (project.beam) {

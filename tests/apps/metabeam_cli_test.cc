@@ -278,6 +278,66 @@ TEST_F(CliTest, ModelErrorsNameTheProjectAndTheKey) {
   EXPECT_NE(r.err.find("p.toml: modes.count must be <= 348"), std::string::npos) << r.err;
 }
 
+TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
+  const Result r = Run(std::string("design ") + METABEAM_SOURCE_DIR +
+                       "/examples/seed.toml --fc-hz 500 --json " + Path("d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("6.0 dB band"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("d.json")));
+  for (const char* key : {"stable", "gain", "zeta", "fc_hz", "sign", "gain_limit", "margin"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_NEAR(j["gain_limit"].get<double>() / j["gain"].get<double>(), 2.0, 1e-9);
+  const auto& band = j["strain"]["bands"][1];
+  for (const char* key :
+       {"f_lo_hz", "f_hi_hz", "depth_db", "f_depth_hz", "mean_db", "rel_width", "spillover_db"})
+    EXPECT_TRUE(band.contains(key)) << key;
+  EXPECT_EQ(band["threshold_db"], 6.0);
+  EXPECT_LT(band["f_lo_hz"].get<double>(), 500.0 * 1.3);
+  EXPECT_TRUE(j.contains("tip"));
+}
+
+TEST_F(CliTest, SweepWritesOneRowPerPointAndReportsUnstablePoints) {
+  const Result r = Run(std::string("sweep ") + METABEAM_SOURCE_DIR +
+                       "/examples/seed.toml --gain 2,6,20 --zeta 0.1:0.2:2 --fc-hz 500 --out " +
+                       Path("sw") + " --curves");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("6 points, 4 stable"), std::string::npos) << r.out;
+  const Csv csv = ReadCsv("sw/sweep.csv");
+  ASSERT_EQ(csv.rows.size(), 6u);
+  EXPECT_EQ(csv.header.substr(0, 40), "gain,zeta,fc_hz,stable,gain_limit,margin");
+  EXPECT_EQ(csv.rows[2][3], "0");  // g = 20 is past the limit
+  EXPECT_EQ(csv.rows[1][3], "1");
+  const auto j = nlohmann::json::parse(Slurp(Path("sw/sweep.json")));
+  ASSERT_EQ(j["points"].size(), 6u);
+  EXPECT_FALSE(j["points"][2]["stable"].get<bool>());
+  EXPECT_GT(j["points"][2]["unstable_poles"].size(), 0u);
+  EXPECT_FALSE(j["points"][2].contains("strain"));
+  const Csv curves = ReadCsv("sw/curves.csv");
+  EXPECT_EQ(std::count(curves.header.begin(), curves.header.end(), ','), 2 + 2 * 6);
+  EXPECT_EQ(curves.header.substr(0, 26), "f_hz,ol_re,ol_im,p0_re,p0_");
+}
+
+TEST_F(CliTest, CellsShowsTheAttenuationLostPerCellBesideTheModalSlopes) {
+  const Result r = Run(std::string("cells ") + METABEAM_SOURCE_DIR +
+                       "/examples/seed.toml --fc-hz 500 --json " + Path("c.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(Slurp(Path("c.json")));
+  ASSERT_EQ(j["cells"].size(), 7u);
+  ASSERT_EQ(j["modes_near"].size(), 2u);
+  EXPECT_EQ(j["modes_near"][0]["slope_difference"].size(), 7u);
+  // At 500 Hz the last cell carries most of the band.
+  double most = -1e9;
+  int which = 0;
+  for (const auto& c : j["cells"]) {
+    if (c["lost_db"].get<double>() > most) {
+      most = c["lost_db"].get<double>();
+      which = c["cell"].get<int>();
+    }
+  }
+  EXPECT_EQ(which, 7);
+}
+
 TEST_F(CliTest, ModesAndModelNeedABeamModel) {
   for (const char* command : {"modes --json", "model --out"}) {
     const Result r = Run(std::string(command) + " " + Path("x.json") + " " +

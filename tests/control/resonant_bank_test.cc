@@ -37,6 +37,20 @@ TEST(ResonantBankTest, AbsoluteGainAndSignOverrideThePlant) {
   EXPECT_EQ(bank[1].sign, 1.0);
 }
 
+TEST(ResonantBankTest, PerCellGainsAndSignsOverrideTheRest) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(2, 4, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.gains = {1.0, 2.0};
+  spec.signs = {-1.0, 1.0};
+  spec.sign = -1.0;  // the per-cell list wins
+  const ControllerBank bank = MakeResonantBank(plant, spec);
+  EXPECT_EQ(bank[0].gain, 1.0);
+  EXPECT_EQ(bank[1].gain, 2.0);
+  EXPECT_EQ(bank[1].sign, 1.0);
+  spec.gains = {1.0, 2.0, 3.0};
+  EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
+}
+
 TEST(ResonantBankTest, InvalidSpecsNameTheField) {
   const lti::Plant plant = testing::IdealCollocatedPlant(2, 4, 0.01, 0.25);
   ResonantBankSpec spec;

@@ -296,5 +296,32 @@ TEST(ProjectTest, PatchPlacementErrorsNameTheCellAndItsLine) {
             "dir/p.toml:5: analysis.excitation must be a cell in 1…7; got 8.");
 }
 
+TEST(ProjectTest, ControllerListsAndAnalysisTargets) {
+  const Project p = ParseProject(
+      "[plant]\nfile = \"x.json\"\n[controller]\ngains = [1, 2.5]\nsign = [-1, 1]\n"
+      "[analysis]\ntargets_hz = [500, 40]\nthresholds_db = 6\nlight_damping = 0.01\n",
+      "dir/p.toml");
+  EXPECT_EQ(p.controller.bank.gains, (std::vector<double>{1.0, 2.5}));
+  EXPECT_EQ(p.controller.bank.signs, (std::vector<double>{-1.0, 1.0}));
+  EXPECT_EQ(p.analysis.targets_hz, (std::vector<double>{500.0, 40.0}));
+  EXPECT_EQ(p.analysis.thresholds_db, std::vector<double>{6.0});
+  EXPECT_EQ(p.analysis.light_damping, 0.01);
+  const Project d = ParseProject("[plant]\nfile = \"x.json\"\n", "dir/p.toml");
+  EXPECT_EQ(d.analysis.targets_hz, (std::vector<double>{500.0, 250.0, 120.0, 40.0}));
+  EXPECT_EQ(d.analysis.thresholds_db, (std::vector<double>{3.0, 6.0, 10.0}));
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1, -2]\n"),
+            "dir/p.toml:4: controller.gains[1] must be >= 0; got -2.");
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\nsign = [1, 0]\n"),
+            "dir/p.toml:4: controller.sign[1] must be 1 or -1; got 0.");
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1]\ngain = 1.0\n"),
+            "dir/p.toml:4: give one of controller.gains, controller.gain and "
+            "controller.gain_fraction.");
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\ntargets_hz = []\n"),
+            "dir/p.toml:4: analysis.targets_hz must be a non-empty array of numbers; got an "
+            "empty array.");
+  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\nthresholds_db = [3, -6]\n"),
+            "dir/p.toml:4: analysis.thresholds_db[1] must be > 0 dB; got -6.");
+}
+
 }  // namespace
 }  // namespace metabeam::io

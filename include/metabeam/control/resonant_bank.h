@@ -3,6 +3,7 @@
 /// A resonant controller bank specified relative to the plant, as project files give it.
 
 #include <optional>
+#include <vector>
 
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/lti/plant.h"
@@ -18,7 +19,9 @@ namespace metabeam::control {
 /// | zeta          | controller damping ζ                            | 0.1 (REFERENCE §10, A) |
 /// | gain_fraction | g_i = gain_fraction / abs(G_ii^qs)              | 0.5 (REFERENCE §10, A) |
 /// | gain          | one absolute gain g for every cell (overrides)  | unset                  |
+/// | gains         | one absolute gain g_i per cell (overrides)      | unset                  |
 /// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)   | unset (REFERENCE §4)   |
+/// | signs         | one σ_i per cell (overrides sign)               | unset                  |
 // clang-format on
 struct ResonantBankSpec {
   double fc_hz = 500.0;
@@ -26,6 +29,8 @@ struct ResonantBankSpec {
   double gain_fraction = 0.5;
   std::optional<double> gain;
   std::optional<double> sign;
+  std::vector<double> gains;
+  std::vector<double> signs;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

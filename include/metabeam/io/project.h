@@ -45,6 +45,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "metabeam/beam/beam_spec.h"
 #include "metabeam/control/resonant_bank.h"
@@ -67,6 +68,13 @@ struct AnalysisConfig {
   int excitation = 1;                        ///< 1-based cell; the paper excites actuator 1 (§2.5)
   double window_lo = 0.85, window_hi = 1.3;  ///< REFERENCE.md §6
   double band_lo = 0.9, band_hi = 1.25;      ///< band of the mean attenuation, × f_c
+  /// Design targets f_c, high to low (REFERENCE §10: between and near modes, as the paper's
+  /// bandgap figure).
+  std::vector<double> targets_hz = {500.0, 250.0, 120.0, 40.0};
+  std::vector<double> thresholds_db = {3.0, 6.0, 10.0};  ///< band thresholds (REFERENCE §6)
+  /// Closed-loop poles inside a band with less damping invalidate it (assumption: half the
+  /// seed's 1 % modal damping).
+  double light_damping = 0.005;
 };
 
 /// A parsed project.
