@@ -771,6 +771,32 @@ struct DesignCommand {
     fmt::print(" V/V; true limit {:.6g}× these gains\n", d.scale_limit);
     fmt::print("achieved    mean {:.2f} dB over the band ({} designs evaluated)\n", d.mean_db,
                d.evaluations);
+    // How far below the quasi-static limit the true limit lies, and how much of that the
+    // sensor's high-pass causes (the same beam with R_f, or R, 1e6 times larger).
+    const Eigen::VectorXd qs = ctx.loaded.plant.QuasiStaticGains();
+    const double qs_limit = 1.0 / std::abs(qs[0]);
+    const double true_limit = d.gains[0] * d.scale_limit;
+    json limits;
+    limits["quasi_static_limit"] = qs_limit;
+    limits["true_limit"] = true_limit;
+    fmt::print(
+        "limits      cell 1: true {:.6g} V/V = {:.3f} of the quasi-static 1/|G_11^qs| = "
+        "{:.6g}",
+        true_limit, true_limit / qs_limit, qs_limit);
+    if (ctx.loaded.twin) {
+      beam::BeamSpec ideal = ctx.loaded.twin->spec;
+      ideal.electrical.charge_amplifier.feedback_resistance *= 1e6;
+      ideal.electrical.voltage_mode.input_resistance *= 1e6;
+      const beam::Twin twin = beam::BuildTwin(ideal);
+      const control::GainLimit without =
+          control::FindGainLimit(twin.plant, control::ControllerBank::PerCell(d.laws));
+      if (without.status == control::GainLimitStatus::kFound) {
+        const double g = d.gains[0] * without.scale_limit;
+        fmt::print("; without the sensor high-pass {:.6g} ({:.3f})", g, g / qs_limit);
+        limits["true_limit_without_high_pass"] = g;
+      }
+    }
+    fmt::print("\n");
     PrintBandgap("strain", d.result.strain, fc_hz);
     if (d.result.tip) PrintBandgap("tip", *d.result.tip, fc_hz);
     if (!json_path.empty()) {
@@ -785,6 +811,7 @@ struct DesignCommand {
       j["margin"] = d.margin;
       j["band_hz"] = {d.band_lo_hz, d.band_hi_hz};
       j["objective_mean_db"] = d.mean_db;
+      j["cell1_limits"] = limits;
       j["strain"] = BandgapJson(d.result.strain);
       if (d.result.tip) j["tip"] = BandgapJson(*d.result.tip);
       io::WriteFileAtomically(json_path, j.dump(2) + "\n");
