@@ -798,6 +798,7 @@ struct DesignCommand {
     }
     fmt::print("\n");
     PrintBandgap("strain", d.result.strain, fc_hz);
+    PrintBandgap("rms", d.result.rms, fc_hz);
     if (d.result.tip) PrintBandgap("tip", *d.result.tip, fc_hz);
     if (!json_path.empty()) {
       json j;
@@ -813,6 +814,7 @@ struct DesignCommand {
       j["objective_mean_db"] = d.mean_db;
       j["cell1_limits"] = limits;
       j["strain"] = BandgapJson(d.result.strain);
+      j["rms"] = BandgapJson(d.result.rms);
       if (d.result.tip) j["tip"] = BandgapJson(*d.result.tip);
       io::WriteFileAtomically(json_path, j.dump(2) + "\n");
     }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -25,6 +26,56 @@ control::ControllerBank Bank(const Eigen::VectorXd& signs, double gain, double z
   return control::ControllerBank::PerCell(std::move(laws));
 }
 
+// The margin g/limit is reported to a few digits: a 1e-5 bracket is plenty.
+constexpr double kLimitTolerance = 1e-5;
+// A sweep with at least this many stable gains below its first unstable one samples [0, g_u]
+// as densely as FindGainLimit's own scan (GainLimitOptions::scan_points).
+constexpr int kScanPoints = 16;
+
+// The gain limit of the (ζ, f_c) pair `p`. When the sweep's own verdicts already bracket it
+// densely (kScanPoints stable gains below the first unstable one, all of them stable), only the
+// bracket is bisected; otherwise FindGainLimit searches from scratch.
+double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
+                 const std::vector<SweepPoint>& points, int p, int G, double zeta, double fc) {
+  std::vector<std::pair<double, bool>> verdicts;
+  for (int k = 0; k < G; ++k) {
+    const SweepPoint& pt = points[static_cast<size_t>(p * G + k)];
+    verdicts.emplace_back(pt.gain, pt.result.stable);
+  }
+  std::sort(verdicts.begin(), verdicts.end());
+  double stable_below = 0.0, unstable = -1.0;
+  int stable_count = 0;
+  for (const auto& [g, ok] : verdicts) {
+    if (g == 0.0) continue;
+    if (!ok) {
+      unstable = g;
+      break;
+    }
+    stable_below = g;
+    ++stable_count;
+  }
+  if (unstable > 0.0 && stable_count >= kScanPoints) {
+    double lo = stable_below, hi = unstable;
+    while (hi - lo > kLimitTolerance * hi) {
+      const double mid = 0.5 * (lo + hi);
+      (control::AnalyzeStability(plant, Bank(spec.signs, mid, zeta, fc)).stable ? lo : hi) = mid;
+    }
+    return lo;
+  }
+  control::GainLimitOptions options;
+  options.relative_tolerance = kLimitTolerance;
+  const control::GainLimit limit =
+      control::FindGainLimit(plant, Bank(spec.signs, 1.0, zeta, fc), options);
+  switch (limit.status) {
+    case control::GainLimitStatus::kFound:
+      return limit.scale_limit;
+    case control::GainLimitStatus::kUnbounded:
+      return std::numeric_limits<double>::infinity();
+    default:
+      return 0.0;
+  }
+}
+
 }  // namespace
 
 DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid grid, int excitation)
@@ -40,7 +91,10 @@ DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid gri
         "1); got {}.",
         n - 1, excitation + 1));
   }
-  open_loop_ratio_ = OpenLoopTransmissibility(G_, excitation).EndToEnd();
+  const Transmissibility ol = OpenLoopTransmissibility(G_, excitation);
+  open_loop_ratio_ = ol.EndToEnd();
+  open_loop_ratios_ = ol.ratio;
+  open_loop_rms_ = ol.response.cwiseAbs2().rowwise().mean().cwiseSqrt();
   const lti::ChannelRoles& roles = plant.roles();
   has_tip_ = !roles.disturbances.empty() && !roles.performance.empty();
   if (has_tip_) {
@@ -117,16 +171,33 @@ DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank&
   for (const auto& law : bank.laws()) all_off = all_off && law.gain == 0.0;
   thread_local Transmissibility t;
   Eigen::VectorXcd cl;
+  Eigen::VectorXd rms;
   if (all_off) {
     cl = open_loop_ratio_;
+    rms = open_loop_rms_;
   } else {
     engine_.Evaluate(bank, &t);
     cl = t.EndToEnd();
+    rms = t.response.cwiseAbs2().rowwise().mean().cwiseSqrt();
   }
   const Eigen::VectorXd hz = grid_.hz();
   r.attenuation_db = AttenuationDb(open_loop_ratio_, cl);
   r.strain = ComputeBandgapMetrics(hz, r.attenuation_db, options, report.poles);
-  if (keep_curve) r.closed_loop_ratio = cl;
+  r.rms_attenuation_db = (rms.array() / open_loop_rms_.array()).log10() * 20.0;
+  r.rms = ComputeBandgapMetrics(hz, r.rms_attenuation_db, options, report.poles);
+  if (keep_curve) {
+    r.closed_loop_ratio = cl;
+    r.ratio_attenuation_db.resize(grid_.size(), plant_.num_cells());
+    for (int k = 0; k < plant_.num_cells(); ++k) {
+      if (k == excitation_) {
+        r.ratio_attenuation_db.col(k).setZero();  // x_j/x_j = 1 in both loops
+      } else {
+        r.ratio_attenuation_db.col(k) =
+            all_off ? Eigen::VectorXd::Zero(grid_.size())
+                    : Eigen::VectorXd(AttenuationDb(open_loop_ratios_.col(k), t.ratio.col(k)));
+      }
+    }
+  }
 
   if (has_tip_ && all_off) {
     r.tip_attenuation_db = Eigen::VectorXd::Zero(grid_.size());
@@ -176,29 +247,6 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
   const int pairs = Z * C, total = G * pairs;
   const int use = threads > 0 ? threads : omp_get_max_threads();
 
-  // The true gain limit of each (ζ, f_c): the largest stable identical gain.
-  std::vector<double> limits(static_cast<size_t>(pairs));
-#pragma omp parallel for schedule(dynamic) num_threads(use)
-  for (int p = 0; p < pairs; ++p) {
-    const double zeta = spec.zetas[static_cast<size_t>(p % Z)];
-    const double fc = spec.fcs_hz[static_cast<size_t>(p / Z)];
-    // The margin g/limit is reported to a few digits: a 1e-7 bracket is plenty.
-    control::GainLimitOptions options;
-    options.relative_tolerance = 1e-7;
-    const control::GainLimit limit =
-        control::FindGainLimit(evaluator.plant(), Bank(spec.signs, 1.0, zeta, fc), options);
-    switch (limit.status) {
-      case control::GainLimitStatus::kFound:
-        limits[static_cast<size_t>(p)] = limit.scale_limit;
-        break;
-      case control::GainLimitStatus::kUnbounded:
-        limits[static_cast<size_t>(p)] = std::numeric_limits<double>::infinity();
-        break;
-      default:
-        limits[static_cast<size_t>(p)] = 0.0;
-    }
-  }
-
   std::vector<SweepPoint> points(static_cast<size_t>(total));
   int done = 0;
 #pragma omp parallel for schedule(dynamic) num_threads(use)
@@ -208,9 +256,6 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
     pt.gain = spec.gains[static_cast<size_t>(k % G)];
     pt.zeta = spec.zetas[static_cast<size_t>(p % Z)];
     pt.fc_hz = spec.fcs_hz[static_cast<size_t>(p / Z)];
-    pt.gain_limit = limits[static_cast<size_t>(p)];
-    pt.margin =
-        pt.gain_limit > 0.0 ? pt.gain / pt.gain_limit : std::numeric_limits<double>::infinity();
     BandgapOptions options = spec.bandgap;
     options.fc_hz = pt.fc_hz;
     pt.result =
@@ -219,6 +264,21 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
 #pragma omp critical(metabeam_sweep_progress)
       progress(++done, total);
     }
+  }
+
+  // The true gain limit of each (ζ, f_c): the largest g with the loop stable on [0, g).
+  std::vector<double> limits(static_cast<size_t>(pairs));
+#pragma omp parallel for schedule(dynamic) num_threads(use)
+  for (int p = 0; p < pairs; ++p) {
+    const double zeta = spec.zetas[static_cast<size_t>(p % Z)];
+    const double fc = spec.fcs_hz[static_cast<size_t>(p / Z)];
+    limits[static_cast<size_t>(p)] = PairLimit(evaluator.plant(), spec, points, p, G, zeta, fc);
+  }
+  for (int k = 0; k < total; ++k) {
+    SweepPoint& pt = points[static_cast<size_t>(k)];
+    pt.gain_limit = limits[static_cast<size_t>(k / G)];
+    pt.margin =
+        pt.gain_limit > 0.0 ? pt.gain / pt.gain_limit : std::numeric_limits<double>::infinity();
   }
   return points;
 }

@@ -80,6 +80,25 @@ TEST(DesignTest, SwitchingOffEveryCellRecoversTheOpenLoopExactly) {
   ASSERT_TRUE(r.stable);
   EXPECT_EQ(r.closed_loop_ratio, Evaluator().open_loop_ratio());
   EXPECT_EQ(r.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.rms_attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.ratio_attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.tip_attenuation_db.cwiseAbs().maxCoeff(), 0.0);
+}
+
+TEST(DesignTest, EveryRatioTheRmsAndTheTipAreReported) {
+  const double fc = 500.0, g = 0.5 * TrueLimit(0.1, fc);
+  BandgapOptions o;
+  o.fc_hz = fc;
+  const auto r = Evaluator().Evaluate(Identical(-1, g, 0.1, fc), o, true);
+  ASSERT_TRUE(r.stable);
+  ASSERT_EQ(r.ratio_attenuation_db.cols(), 7);
+  // The last column is the end-to-end ratio; the excited cell's own ratio is 1 in both loops.
+  EXPECT_LT((r.ratio_attenuation_db.col(6) - r.attenuation_db).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(r.ratio_attenuation_db.col(0).cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.rms_attenuation_db.size(), Evaluator().grid().size());
+  EXPECT_LT(r.rms.depth_db, -3.0);
+  ASSERT_TRUE(r.tip.has_value());
+  EXPECT_LT(r.tip->depth_db, -3.0);
 }
 
 TEST(DesignTest, CellImportanceAndTheModesNearTheTarget) {
@@ -153,8 +172,8 @@ TEST(DesignTest, SweepPointsMatchSingleEvaluationsAndTheirLimits) {
   EXPECT_EQ(calls, 6);
   EXPECT_EQ(pts[1].gain, 0.5 * limit);
   EXPECT_EQ(pts[3].zeta, 0.2);
-  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 1e-6);  // the sweep brackets limits to 1e-7
-  EXPECT_NEAR(pts[1].margin, 0.5, 1e-6);
+  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 2e-5);  // the sweep brackets limits to 1e-5
+  EXPECT_NEAR(pts[1].margin, 0.5, 1e-5);
   EXPECT_TRUE(pts[0].result.stable);
   EXPECT_EQ(pts[0].result.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_FALSE(pts[2].result.stable);
@@ -164,6 +183,25 @@ TEST(DesignTest, SweepPointsMatchSingleEvaluationsAndTheirLimits) {
   EXPECT_EQ(pts[1].result.strain.depth_db, single.strain.depth_db);
   ASSERT_TRUE(pts[1].result.tip.has_value());
   EXPECT_EQ(pts[1].result.tip->depth_db, single.tip->depth_db);
+}
+
+TEST(DesignTest, ADenseSweepBracketsTheLimitWithItsOwnVerdicts) {
+  // 20 gains, 17 of them stable: the limit comes from bisecting the sweep's own bracket.
+  const double limit = TrueLimit(0.15, 120.0);
+  SweepSpec spec;
+  for (int k = 1; k <= 20; ++k) spec.gains.push_back(limit * 1.2 * k / 20.0);
+  spec.zetas = {0.15};
+  spec.fcs_hz = {120.0};
+  spec.signs = -Eigen::VectorXd::Ones(7);
+  const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec);
+  ASSERT_EQ(pts.size(), 20u);
+  int stable = 0;
+  for (const SweepPoint& p : pts) {
+    stable += p.result.stable ? 1 : 0;
+    EXPECT_EQ(p.result.stable, p.gain < limit) << p.gain;
+    EXPECT_NEAR(p.gain_limit / limit, 1.0, 2e-5);
+  }
+  EXPECT_EQ(stable, 16);
 }
 
 TEST(DesignTest, ReportHowARaisedSensorHighPassWeakensLowFrequencyBands) {

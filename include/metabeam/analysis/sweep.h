@@ -33,8 +33,13 @@ class DesignEvaluator {
     /// Tip metric: A(ω) of w_tip per a_base (only if stable and the plant has those channels).
     Eigen::VectorXd tip_attenuation_db;
     std::optional<BandgapMetrics> tip;
-    /// The closed-loop end-to-end ratio (kept if asked).
+    /// RMS metric: A(ω) of the RMS over all sensors, sqrt(Σ_k |x_k|²/n), per excitation.
+    Eigen::VectorXd rms_attenuation_db;
+    BandgapMetrics rms;
+    /// The closed-loop end-to-end ratio and the attenuation of every x_k/x_j (F×n), kept if
+    /// asked.
     Eigen::VectorXcd closed_loop_ratio;
+    Eigen::MatrixXd ratio_attenuation_db;
   };
 
   /// Stability by the closed-loop eigenvalues, then, if stable, both metrics around
@@ -55,6 +60,8 @@ class DesignEvaluator {
   lti::FrequencyResponse G_;
   ClosedLoopEngine engine_;
   Eigen::VectorXcd open_loop_ratio_;
+  Eigen::MatrixXcd open_loop_ratios_;  // F×n: every x_k/x_j
+  Eigen::VectorXd open_loop_rms_;      // F: RMS of the sensor responses
   bool has_tip_ = false;
   Eigen::VectorXcd P_zw_;  // w_tip / a_base (open loop)
   Eigen::MatrixXcd P_zu_;  // F×n: w_tip / Va_j
