@@ -714,15 +714,16 @@ void PrintBandgap(const char* label, const analysis::BandgapMetrics& m, double f
 }
 
 struct DesignCommand {
-  std::string project_path, json_path, band;
-  double fc_hz = 0.0, margin = 0.5, zeta_min = 0.02, zeta_max = 0.5;
+  std::string project_path, json_path, band, fcs;
+  double margin = 0.5, zeta_min = 0.02, zeta_max = 0.5;
   bool per_cell = false;
 
   void Add(CLI::App& app, std::function<void()>& run) {
     CLI::App* cmd = app.add_subcommand(
         "design", "choose the controller gain (and damping) for a target at a stability margin");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
-    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--fc-hz", fcs,
+                    "targeted frequency f_c (Hz), or a list a,b,c (default: analysis.targets_hz)");
     cmd->add_option("--margin", margin, "fraction of the true gain limit")->capture_default_str();
     cmd->add_option("--band", band, "band LO:HI in Hz for the objective (default 0.9–1.25 f_c)");
     cmd->add_option("--zeta-min", zeta_min, "smallest controller damping")->capture_default_str();
@@ -734,6 +735,22 @@ struct DesignCommand {
 
   void Run() const {
     DesignContext ctx(project_path);
+    const std::vector<double> targets =
+        fcs.empty() ? ctx.project.analysis.targets_hz : ParseList(fcs, "--fc-hz");
+    if (!(margin > 0.0 && margin < 1.0))
+      throw std::invalid_argument(fmt::format("--margin must be in (0, 1); got {}.", margin));
+    json designs = json::array();
+    for (size_t t = 0; t < targets.size(); ++t) {
+      if (t > 0) fmt::print("\n");
+      designs.push_back(RunTarget(ctx, targets[t]));
+    }
+    if (!json_path.empty()) {
+      const json doc = designs.size() == 1 ? designs[0] : json{{"designs", designs}};
+      io::WriteFileAtomically(json_path, doc.dump(2) + "\n");
+    }
+  }
+
+  json RunTarget(const DesignContext& ctx, double fc_hz) const {
     analysis::DesignGoal goal;
     goal.fc_hz = fc_hz;
     goal.margin = margin;
@@ -800,7 +817,7 @@ struct DesignCommand {
     PrintBandgap("strain", d.result.strain, fc_hz);
     PrintBandgap("rms", d.result.rms, fc_hz);
     if (d.result.tip) PrintBandgap("tip", *d.result.tip, fc_hz);
-    if (!json_path.empty()) {
+    {
       json j;
       j["stable"] = d.result.stable;
       j["fc_hz"] = fc_hz;
@@ -816,7 +833,7 @@ struct DesignCommand {
       j["strain"] = BandgapJson(d.result.strain);
       j["rms"] = BandgapJson(d.result.rms);
       if (d.result.tip) j["tip"] = BandgapJson(*d.result.tip);
-      io::WriteFileAtomically(json_path, j.dump(2) + "\n");
+      return j;
     }
   }
 };
@@ -857,7 +874,8 @@ struct SweepCommand {
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--gain", gains, "gains g (V/V): A:B:N or a,b,c")->required();
     cmd->add_option("--zeta", zetas, "controller damping: A:B:N or a,b,c")->required();
-    cmd->add_option("--fc-hz", fcs, "target frequencies (Hz): a,b,c or A:B:N")->required();
+    cmd->add_option("--fc-hz", fcs,
+                    "target frequencies (Hz): a,b,c or A:B:N (default: analysis.targets_hz)");
     cmd->add_option("--out", out_dir, "folder for sweep.csv, sweep.json (and curves.csv)");
     cmd->add_flag("--curves", curves, "also write each point's closed-loop x_n/x_j (curves.csv)");
     cmd->add_option("--json", json_path, "also write the table as JSON to this file");
@@ -870,7 +888,7 @@ struct SweepCommand {
     analysis::SweepSpec spec;
     spec.gains = ParseValues(gains, "--gain");
     spec.zetas = ParseValues(zetas, "--zeta");
-    spec.fcs_hz = ParseValues(fcs, "--fc-hz");
+    spec.fcs_hz = fcs.empty() ? ctx.project.analysis.targets_hz : ParseValues(fcs, "--fc-hz");
     spec.signs = ctx.signs;
     spec.bandgap = ctx.bandgap;
     spec.keep_curves = curves;
@@ -1041,19 +1059,23 @@ struct CellsCommand {
         "design      the project's controllers at f_c = {:.6g} Hz (zeta {:.3g}, g_1 = "
         "{:.6g})\n",
         fc_hz, spec.zeta, bank.laws()[0].gain);
-    fmt::print("all on      mean {:.2f} dB over {:.1f}–{:.1f} Hz\n\n", imp.mean_db, lo, hi);
+    fmt::print("all on      mean {:.2f} dB over {:.1f}–{:.1f} Hz (strain x{}/x{})", imp.mean_db, lo,
+               hi, n, ac.excitation);
+    if (imp.has_tip) fmt::print(", {:.2f} dB (tip w_tip/a_base)", imp.tip_mean_db);
+    fmt::print("\n\n");
     std::vector<int> near;
     if (ctx.loaded.twin) near = analysis::ModesNear(ctx.loaded.twin->frequencies_hz, fc_hz);
-    fmt::print("{:>5} {:>12} {:>12}", "cell", "lost (dB)", "mean off");
+    fmt::print("{:>5} {:>12} {:>12} {:>14}", "cell", "lost (dB)", "mean off", "tip lost (dB)");
     for (int r : near)
       fmt::print(" {:>16}",
                  fmt::format("dθ mode {} ({:.0f} Hz)", r + 1, ctx.loaded.twin->frequencies_hz(r)));
     fmt::print("\n");
     for (const analysis::CellContribution& c : imp.cells) {
       if (c.stable) {
-        fmt::print("{:>5} {:>+12.2f} {:>12.2f}", c.cell, c.lost_db, c.mean_db);
+        fmt::print("{:>5} {:>+12.2f} {:>12.2f} {:>14}", c.cell, c.lost_db, c.mean_db,
+                   imp.has_tip ? fmt::format("{:+.2f}", c.tip_lost_db) : std::string("-"));
       } else {
-        fmt::print("{:>5} {:>12} {:>12}", c.cell, "unstable", "-");
+        fmt::print("{:>5} {:>12} {:>12} {:>14}", c.cell, "unstable", "-", "-");
       }
       for (int r : near)
         fmt::print(" {:>+16.3e}", ctx.loaded.twin->slope_difference(r, c.cell - 1));
@@ -1069,11 +1091,13 @@ struct CellsCommand {
       j["sign"] = VectorJson(ctx.signs);
       j["band_hz"] = {lo, hi};
       j["mean_db"] = imp.mean_db;
+      if (imp.has_tip) j["tip_mean_db"] = imp.tip_mean_db;
       j["cells"] = json::array();
       for (const analysis::CellContribution& c : imp.cells) {
         json e{{"cell", c.cell}, {"stable", c.stable}};
         e["mean_db_off"] = c.stable ? json(c.mean_db) : json(nullptr);
         e["lost_db"] = c.stable ? json(c.lost_db) : json(nullptr);
+        if (imp.has_tip) e["tip_lost_db"] = c.stable ? json(c.tip_lost_db) : json(nullptr);
         j["cells"].push_back(e);
       }
       if (!near.empty()) {

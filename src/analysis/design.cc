@@ -217,6 +217,9 @@ CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
   out.band_lo_hz = lo;
   out.band_hi_hz = hi;
   out.mean_db = MeanAttenuationDb(evaluator.grid(), all.attenuation_db, lo, hi);
+  out.has_tip = all.tip.has_value();
+  if (out.has_tip)
+    out.tip_mean_db = MeanAttenuationDb(evaluator.grid(), all.tip_attenuation_db, lo, hi);
   for (size_t i = 0; i < laws.size(); ++i) {
     std::vector<control::ResonantLowPass> off = laws;
     off[i].gain = 0.0;
@@ -228,6 +231,10 @@ CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
     if (r.stable) {
       c.mean_db = MeanAttenuationDb(evaluator.grid(), r.attenuation_db, lo, hi);
       c.lost_db = c.mean_db - out.mean_db;
+      if (out.has_tip) {
+        c.tip_mean_db = MeanAttenuationDb(evaluator.grid(), r.tip_attenuation_db, lo, hi);
+        c.tip_lost_db = c.tip_mean_db - out.tip_mean_db;
+      }
     }
     out.cells.push_back(c);
   }

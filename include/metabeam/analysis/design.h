@@ -62,10 +62,14 @@ struct CellContribution {
   bool stable = false;   ///< with this cell's controller off
   double mean_db = 0.0;  ///< mean A over the band with it off
   double lost_db = 0.0;  ///< mean with it off − mean with all on (> 0: attenuation lost)
+  /// The same for the tip metric (w_tip/a_base), if the plant has those channels.
+  double tip_mean_db = 0.0, tip_lost_db = 0.0;
 };
 
 struct CellImportance {
   double mean_db = 0.0;  ///< all controllers on
+  bool has_tip = false;
+  double tip_mean_db = 0.0;  ///< all on, tip metric
   double band_lo_hz = 0.0, band_hi_hz = 0.0;
   std::vector<CellContribution> cells;
 };
