@@ -957,6 +957,7 @@ struct SweepCommand {
       e["margin"] = std::isfinite(p.margin) ? json(p.margin) : json(nullptr);
       if (ok) {
         e["strain"] = BandgapJson(p.result.strain);
+        e["rms"] = BandgapJson(p.result.rms);
         if (p.result.tip) e["tip"] = BandgapJson(*p.result.tip);
       } else {
         e["unstable_poles"] = PolesJson(p.result.unstable_poles);

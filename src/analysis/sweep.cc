@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <stdexcept>
 
@@ -28,13 +29,14 @@ control::ControllerBank Bank(const Eigen::VectorXd& signs, double gain, double z
 
 // The margin g/limit is reported to a few digits: a 1e-5 bracket is plenty.
 constexpr double kLimitTolerance = 1e-5;
-// A sweep with at least this many stable gains below its first unstable one samples [0, g_u]
-// as densely as FindGainLimit's own scan (GainLimitOptions::scan_points).
+// A sweep whose stable gains cover [0, g_u] with steps of at most g_u/kScanPoints samples it as
+// densely as FindGainLimit's own scan (GainLimitOptions::scan_points).
 constexpr int kScanPoints = 16;
 
-// The gain limit of the (ζ, f_c) pair `p`. When the sweep's own verdicts already bracket it
-// densely (kScanPoints stable gains below the first unstable one, all of them stable), only the
-// bracket is bisected; otherwise FindGainLimit searches from scratch.
+// The gain limit of the (ζ, f_c) pair `p`. When the sweep's own verdicts already scan [0, g_u]
+// densely (every gain below the first unstable one g_u stable, no step between 0 and g_u larger
+// than g_u/kScanPoints), only the bracket is bisected; otherwise FindGainLimit searches from
+// scratch.
 double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
                  const std::vector<SweepPoint>& points, int p, int G, double zeta, double fc) {
   std::vector<std::pair<double, bool>> verdicts;
@@ -43,18 +45,17 @@ double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
     verdicts.emplace_back(pt.gain, pt.result.stable);
   }
   std::sort(verdicts.begin(), verdicts.end());
-  double stable_below = 0.0, unstable = -1.0;
-  int stable_count = 0;
+  double stable_below = 0.0, unstable = -1.0, largest_step = 0.0;
   for (const auto& [g, ok] : verdicts) {
     if (g == 0.0) continue;
+    largest_step = std::max(largest_step, g - stable_below);
     if (!ok) {
       unstable = g;
       break;
     }
     stable_below = g;
-    ++stable_count;
   }
-  if (unstable > 0.0 && stable_count >= kScanPoints) {
+  if (unstable > 0.0 && largest_step <= unstable / kScanPoints) {
     double lo = stable_below, hi = unstable;
     while (hi - lo > kLimitTolerance * hi) {
       const double mid = 0.5 * (lo + hi);
@@ -247,24 +248,43 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
   const int pairs = Z * C, total = G * pairs;
   const int use = threads > 0 ? threads : omp_get_max_threads();
 
+  // Every target's window must hold grid points (checked here: an exception must not escape the
+  // parallel loops below, so errors there are kept and rethrown after them).
+  const Eigen::VectorXd hz = evaluator.grid().hz();
+  for (double fc : spec.fcs_hz) {
+    const double lo = spec.bandgap.window_lo * fc, hi = spec.bandgap.window_hi * fc;
+    if (!((hz.array() >= lo) && (hz.array() <= hi)).any()) {
+      throw std::invalid_argument(fmt::format(
+          "RunSweep(): for f_c = {:.6g} Hz the search window [{:.6g}, {:.6g}] Hz holds no grid "
+          "point (grid {:.6g}–{:.6g} Hz).",
+          fc, lo, hi, hz[0], hz[hz.size() - 1]));
+    }
+  }
+  std::exception_ptr error;
   std::vector<SweepPoint> points(static_cast<size_t>(total));
   int done = 0;
 #pragma omp parallel for schedule(dynamic) num_threads(use)
   for (int k = 0; k < total; ++k) {
-    SweepPoint& pt = points[static_cast<size_t>(k)];
-    const int p = k / G;
-    pt.gain = spec.gains[static_cast<size_t>(k % G)];
-    pt.zeta = spec.zetas[static_cast<size_t>(p % Z)];
-    pt.fc_hz = spec.fcs_hz[static_cast<size_t>(p / Z)];
-    BandgapOptions options = spec.bandgap;
-    options.fc_hz = pt.fc_hz;
-    pt.result =
-        evaluator.Evaluate(Bank(spec.signs, pt.gain, pt.zeta, pt.fc_hz), options, spec.keep_curves);
-    if (progress) {
+    try {
+      SweepPoint& pt = points[static_cast<size_t>(k)];
+      const int p = k / G;
+      pt.gain = spec.gains[static_cast<size_t>(k % G)];
+      pt.zeta = spec.zetas[static_cast<size_t>(p % Z)];
+      pt.fc_hz = spec.fcs_hz[static_cast<size_t>(p / Z)];
+      BandgapOptions options = spec.bandgap;
+      options.fc_hz = pt.fc_hz;
+      pt.result = evaluator.Evaluate(Bank(spec.signs, pt.gain, pt.zeta, pt.fc_hz), options,
+                                     spec.keep_curves);
+      if (progress) {
 #pragma omp critical(metabeam_sweep_progress)
-      progress(++done, total);
+        progress(++done, total);
+      }
+    } catch (...) {
+#pragma omp critical(metabeam_sweep_error)
+      if (!error) error = std::current_exception();
     }
   }
+  if (error) std::rethrow_exception(error);
 
   // The true gain limit of each (ζ, f_c): the largest g with the loop stable on [0, g).
   std::vector<double> limits(static_cast<size_t>(pairs));
@@ -272,8 +292,14 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
   for (int p = 0; p < pairs; ++p) {
     const double zeta = spec.zetas[static_cast<size_t>(p % Z)];
     const double fc = spec.fcs_hz[static_cast<size_t>(p / Z)];
-    limits[static_cast<size_t>(p)] = PairLimit(evaluator.plant(), spec, points, p, G, zeta, fc);
+    try {
+      limits[static_cast<size_t>(p)] = PairLimit(evaluator.plant(), spec, points, p, G, zeta, fc);
+    } catch (...) {
+#pragma omp critical(metabeam_sweep_error)
+      if (!error) error = std::current_exception();
+    }
   }
+  if (error) std::rethrow_exception(error);
   for (int k = 0; k < total; ++k) {
     SweepPoint& pt = points[static_cast<size_t>(k)];
     pt.gain_limit = limits[static_cast<size_t>(k / G)];

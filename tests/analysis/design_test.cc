@@ -204,6 +204,36 @@ TEST(DesignTest, ADenseSweepBracketsTheLimitWithItsOwnVerdicts) {
   EXPECT_EQ(stable, 16);
 }
 
+TEST(DesignTest, ASweepStartingAboveAnUnstableRangeDoesNotTrustItsOwnBracket) {
+  // σ = +1 at f_c = 10 Hz: stable at small gains, unstable in a middle range, stable again
+  // above it. Sweep gains that start inside the upper window must not be called below the limit.
+  SweepSpec spec;
+  for (int k = 0; k < 18; ++k) spec.gains.push_back(40.0 + 260.0 * k / 17.0);
+  spec.zetas = {0.1};
+  spec.fcs_hz = {10.0};
+  spec.signs = Eigen::VectorXd::Ones(7);
+  const control::GainLimit limit =
+      control::FindGainLimit(Seed().plant, Identical(+1, 1.0, 0.1, 10.0));
+  ASSERT_EQ(limit.status, control::GainLimitStatus::kFound);
+  const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec);
+  for (const SweepPoint& p : pts) {
+    EXPECT_NEAR(p.gain_limit / limit.scale_limit, 1.0, 2e-5);
+    EXPECT_GT(p.margin, 1.0);
+  }
+}
+
+TEST(DesignTest, SweepErrorsAreExceptionsNotAborts) {
+  SweepSpec spec;
+  spec.gains = {1.0};
+  spec.zetas = {0.1};
+  spec.fcs_hz = {1e6};  // the window lies beyond the grid
+  spec.signs = -Eigen::VectorXd::Ones(7);
+  EXPECT_THROW(RunSweep(Evaluator(), spec), std::invalid_argument);
+  spec.fcs_hz = {500.0};
+  spec.gains = {1e300};  // a non-finite closed loop, thrown inside the parallel loop
+  EXPECT_THROW(RunSweep(Evaluator(), spec, 2), std::exception);
+}
+
 TEST(DesignTest, ReportHowARaisedSensorHighPassWeakensLowFrequencyBands) {
   // Reported, not asserted: the paper blames the electrical high-pass for weaker bands at low
   // frequency. The charge amplifier's corner is raised by lowering R_f.
