@@ -17,6 +17,13 @@ Eigen::VectorXd AttenuationDb(const Eigen::VectorXcd& open_loop,
   }
   Eigen::VectorXd a(open_loop.size());
   for (Eigen::Index k = 0; k < a.size(); ++k) {
+    // 10 log10 of the squared magnitudes avoids two hypot calls; where a square under- or
+    // overflows, the magnitudes themselves are used.
+    const double ol2 = std::norm(open_loop[k]), cl2 = std::norm(closed_loop[k]);
+    if (std::isnormal(ol2) && std::isnormal(cl2)) {
+      a[k] = 10.0 * std::log10(cl2 / ol2);
+      continue;
+    }
     const double ol = std::abs(open_loop[k]), cl = std::abs(closed_loop[k]);
     if (!(ol > 0.0) || !std::isfinite(ol) || !std::isfinite(cl) || !(cl > 0.0)) {
       throw std::runtime_error(fmt::format(
