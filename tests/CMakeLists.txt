@@ -46,6 +46,9 @@ metabeam_module_test(analysis
   analysis/design_analysis_test.cc
   analysis/design_test.cc)
 
+metabeam_module_test(digital
+  digital/biquad_test.cc)
+
 metabeam_module_test(io
   io/atomic_file_test.cc
   io/frf_csv_test.cc

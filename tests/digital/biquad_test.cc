@@ -1,0 +1,145 @@
+#include "metabeam/digital/biquad.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace metabeam::digital {
+namespace {
+
+constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+
+control::ResonantLowPass Law(double fc_hz, double zeta = 0.1, double gain = 8.0) {
+  return {-1.0, gain, zeta, 2 * std::numbers::pi * fc_hz};
+}
+
+std::complex<double> Continuous(const control::ResonantLowPass& l, std::complex<double> s) {
+  return l.Evaluate(s);
+}
+
+TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
+  for (double fc : {40.0, 500.0, 2500.0}) {
+    const control::ResonantLowPass law = Law(fc);
+    const Biquad c = Discretize(law, kFs);
+    const double wc = law.omega_c;
+    const std::complex<double> at = c.Response(wc, kFs), want = Continuous(law, {0.0, wc});
+    // Exact up to the rounding of a1 and a2 relative to |A(e^{jω_cT})|, which is small when the
+    // poles crowd z = 1 (low f_c): eps (1 + |a1| + |a2|)/|A|, with a factor 16 for the few
+    // operations.
+    const std::complex<double> zi = std::exp(std::complex<double>(0.0, -wc / kFs));
+    const double A = std::abs(1.0 + c.a1 * zi + c.a2 * zi * zi);
+    const double tolerance = 16 * 2.2e-16 * (1 + std::abs(c.a1) + std::abs(c.a2)) / A;
+    EXPECT_LT(std::abs(at - want), tolerance * std::abs(want)) << fc;
+    const double K = wc / std::tan(wc / (2 * kFs));
+    for (double f : {1.0, 0.3 * fc, std::min(2.0 * fc, 0.4 * kFs), 4000.0}) {
+      const double w = 2 * std::numbers::pi * f;
+      const std::complex<double> s(0.0, K * std::tan(w / (2 * kFs)));  // the bilinear map
+      const std::complex<double> zf = std::exp(std::complex<double>(0.0, -w / kFs));
+      const double Af = std::abs(1.0 + c.a1 * zf + c.a2 * zf * zf);
+      EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
+                16 * 2.2e-16 * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af *
+                    std::abs(Continuous(law, s)))
+          << fc << " " << f;
+    }
+  }
+}
+
+TEST(BiquadTest, PlainTustinUsesTwoOverT) {
+  const control::ResonantLowPass law = Law(500.0);
+  const Biquad c = Discretize(law, kFs, Discretization::kTustin);
+  const double w = 2 * std::numbers::pi * 300.0;
+  const std::complex<double> s(0.0, 2 * kFs * std::tan(w / (2 * kFs)));
+  EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)), 1e-11 * std::abs(Continuous(law, s)));
+  // Without prewarping the response at ω_c is not exact.
+  EXPECT_GT(std::abs(c.Response(law.omega_c, kFs) - Continuous(law, {0.0, law.omega_c})), 1e-3);
+}
+
+TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
+  const control::ResonantLowPass law = Law(300.0, 0.2, 3.0);
+  BiquadDouble f(Discretize(law, kFs, Discretization::kZoh));
+  const double w = law.omega_c, z = law.zeta, wd = w * std::sqrt(1 - z * z);
+  const double k = law.sign * law.gain;
+  for (int n = 0; n < 400; ++n) {
+    const double t = n / kFs;
+    const double exact =
+        k * (1 - std::exp(-z * w * t) * (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t)));
+    EXPECT_NEAR(f.Step(1.0), exact, 1e-12 * std::abs(k)) << n;
+  }
+}
+
+TEST(BiquadTest, MatchedMapsThePolesAndKeepsTheDcGain) {
+  const control::ResonantLowPass law = Law(500.0, 0.1, 2.0);
+  const Biquad c = Discretize(law, kFs, Discretization::kMatched);
+  EXPECT_NEAR(std::abs(c.Response(0.0, kFs) - (-2.0)), 0.0, 1e-12);
+  const std::complex<double> p(-0.1 * law.omega_c, law.omega_c * std::sqrt(1 - 0.01));
+  const auto [p1, p2] = c.Poles();
+  EXPECT_LT(std::min(std::abs(p1 - std::exp(p / kFs)), std::abs(p2 - std::exp(p / kFs))), 1e-12);
+  EXPECT_EQ(DiscretizationFromString(ToString(Discretization::kMatched)), Discretization::kMatched);
+  EXPECT_THROW(DiscretizationFromString("bilinear"), std::invalid_argument);
+}
+
+// |y_fixed − y_double| over a random input with |x| <= 1, and the analysed bound.
+std::pair<double, double> FixedPointError(const Biquad& c, const FixedPointSpec& spec) {
+  BiquadDouble d(c);
+  BiquadFixed q(c, spec);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  double worst = 0.0;
+  for (int n = 0; n < 50000; ++n) {
+    const double x = u(rng);
+    worst = std::max(worst, std::abs(q.Step(x) - d.Step(x)));
+  }
+  EXPECT_EQ(q.saturations(), 0);
+  return {worst, q.report().output_error_bound};
+}
+
+TEST(BiquadTest, ThirtyTwoBitFixedPointStaysWithinTheAnalysedBound) {
+  for (double fc : {40.0, 500.0}) {
+    const Biquad c = Discretize(Law(fc, 0.1, 0.5), kFs);
+    for (Rounding r : {Rounding::kNearest, Rounding::kTruncate}) {
+      FixedPointSpec spec;
+      spec.rounding = r;
+      const auto [worst, bound] = FixedPointError(c, spec);
+      EXPECT_LE(worst, bound) << fc;
+      EXPECT_LT(bound, 1e-3) << fc;  // 32 bits: the bound itself is small
+      EXPECT_GT(worst, 0.0) << fc;
+    }
+  }
+}
+
+TEST(BiquadTest, FewerCoefficientBitsDisplaceThePolesMore) {
+  // Low f_c puts the poles near z = 1, where they are most sensitive (REFERENCE §7).
+  const Biquad c = Discretize(Law(40.0), kFs);
+  double previous = -1.0;
+  for (int fraction : {29, 22, 16, 12}) {
+    FixedPointSpec spec;
+    spec.coefficients = {fraction + 3, fraction};
+    const QuantizationReport r = AnalyzeQuantization(c, spec);
+    EXPECT_GT(r.pole_displacement, previous) << fraction;
+    EXPECT_LE(r.max_coefficient_error, std::ldexp(1.0, -fraction - 1) * (1 + 1e-12));
+    previous = r.pole_displacement;
+  }
+  FixedPointSpec coarse;
+  coarse.coefficients = {9, 6};  // steps of 1/64: the 40 Hz poles do not survive
+  EXPECT_GT(AnalyzeQuantization(c, coarse).pole_displacement, 1e-2);
+}
+
+TEST(BiquadTest, SaturationIsCountedAndErrorsNameTheProblem) {
+  const Biquad c = Discretize(Law(500.0), kFs);
+  BiquadFixed q(c, FixedPointSpec{});
+  for (int n = 0; n < 100; ++n) q.Step(100.0);  // the signal format holds ±16
+  EXPECT_GT(q.saturations(), 0);
+  EXPECT_THROW(Discretize(Law(500.0), 0.0), std::invalid_argument);
+  EXPECT_THROW(Discretize(Law(6000.0), kFs), std::invalid_argument);
+  FixedPointSpec bad;
+  bad.coefficients = {16, 16};
+  EXPECT_THROW(AnalyzeQuantization(c, bad), std::invalid_argument);
+  FixedPointSpec tight;
+  tight.coefficients = {8, 7};  // |a1| ≈ 1.9 does not fit in [-1, 1)
+  EXPECT_THROW(AnalyzeQuantization(c, tight), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace metabeam::digital
