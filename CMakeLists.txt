@@ -48,6 +48,7 @@ add_library(metabeam
   src/beam/twin.cc
   src/control/controller_bank.cc
   src/digital/biquad.cc
+  src/digital/discrete_plant.cc
   src/control/resonant_bank.cc
   src/control/resonant_low_pass.cc
   src/control/stability.cc

@@ -47,7 +47,8 @@ metabeam_module_test(analysis
   analysis/design_test.cc)
 
 metabeam_module_test(digital
-  digital/biquad_test.cc)
+  digital/biquad_test.cc
+  digital/discrete_plant_test.cc)
 
 metabeam_module_test(io
   io/atomic_file_test.cc

@@ -101,9 +101,9 @@ Biquad Discretize(const control::ResonantLowPass& law, double fs, Discretization
     throw std::invalid_argument(fmt::format("Discretize(): fs_hz must be > 0; got {}.", fs));
   const double T = 1.0 / fs, w = law.omega_c, z = law.zeta, k0 = law.sign * law.gain;
   if (!(w * T / 2 < std::numbers::pi / 2)) {
-    throw std::invalid_argument(fmt::format(
-        "Discretize(): f_c = {:.6g} Hz must lie below the Nyquist frequency {:.6g} Hz.",
-        w / (2 * std::numbers::pi), fs / 2));
+    throw std::invalid_argument(
+        fmt::format("Discretize(): f_c = {:.6g} Hz must lie below the Nyquist frequency {:.6g} Hz.",
+                    w / (2 * std::numbers::pi), fs / 2));
   }
   Biquad c;
   switch (method) {
@@ -210,11 +210,10 @@ QuantizationReport AnalyzeQuantization(const Biquad& c, const FixedPointSpec& sp
   }
   // Rounding: the input (half a step, through H_q) and the output and both states (one
   // rounding each per sample, through 1/A_q, z⁻¹/A_q and z⁻²/A_q).
-  const double e = spec.rounding == Rounding::kNearest ? spec.signals.step() / 2
-                                                        : spec.signals.step();
+  const double e =
+      spec.rounding == Rounding::kNearest ? spec.signals.step() / 2 : spec.signals.step();
   const double L = r.quantized.DenominatorL1();
-  r.output_error_bound =
-      coefficient_part + hq_l1 * spec.signals.step() / 2 + 3 * e * L;
+  r.output_error_bound = coefficient_part + hq_l1 * spec.signals.step() / 2 + 3 * e * L;
   return r;
 }
 
@@ -230,7 +229,8 @@ double BiquadFixed::Step(double x) {
   const int fc = spec_.coefficients.fraction, fs = spec_.signals.fraction;
   // The input in the signal format (nearest, saturating).
   const double scaled = std::nearbyint(std::ldexp(x, fs));
-  const double hi = std::ldexp(1.0, spec_.signals.word - 1) - 1, lo = -std::ldexp(1.0, spec_.signals.word - 1);
+  const double hi = std::ldexp(1.0, spec_.signals.word - 1) - 1,
+               lo = -std::ldexp(1.0, spec_.signals.word - 1);
   int64_t xq;
   if (!(scaled <= hi)) {
     xq = static_cast<int64_t>(hi);
@@ -245,8 +245,8 @@ double BiquadFixed::Step(double x) {
   const int64_t y =
       Quantize(q_[0] * X + (static_cast<Int128>(s1_) << fc), fc, spec_, &saturations_);
   const Int128 Y = y;
-  s1_ = Quantize(q_[1] * X - q_[3] * Y + (static_cast<Int128>(s2_) << fc), fc, spec_,
-                 &saturations_);
+  s1_ =
+      Quantize(q_[1] * X - q_[3] * Y + (static_cast<Int128>(s2_) << fc), fc, spec_, &saturations_);
   s2_ = Quantize(q_[2] * X - q_[4] * Y, fc, spec_, &saturations_);
   return std::ldexp(static_cast<double>(y), -fs);
 }

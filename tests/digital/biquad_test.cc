@@ -38,9 +38,9 @@ TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
       const std::complex<double> s(0.0, K * std::tan(w / (2 * kFs)));  // the bilinear map
       const std::complex<double> zf = std::exp(std::complex<double>(0.0, -w / kFs));
       const double Af = std::abs(1.0 + c.a1 * zf + c.a2 * zf * zf);
-      EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
-                16 * 2.2e-16 * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af *
-                    std::abs(Continuous(law, s)))
+      EXPECT_LT(
+          std::abs(c.Response(w, kFs) - Continuous(law, s)),
+          16 * 2.2e-16 * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af * std::abs(Continuous(law, s)))
           << fc << " " << f;
     }
   }
@@ -51,7 +51,8 @@ TEST(BiquadTest, PlainTustinUsesTwoOverT) {
   const Biquad c = Discretize(law, kFs, Discretization::kTustin);
   const double w = 2 * std::numbers::pi * 300.0;
   const std::complex<double> s(0.0, 2 * kFs * std::tan(w / (2 * kFs)));
-  EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)), 1e-11 * std::abs(Continuous(law, s)));
+  EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
+            1e-11 * std::abs(Continuous(law, s)));
   // Without prewarping the response at ω_c is not exact.
   EXPECT_GT(std::abs(c.Response(law.omega_c, kFs) - Continuous(law, {0.0, law.omega_c})), 1e-3);
 }
@@ -64,7 +65,8 @@ TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
   for (int n = 0; n < 400; ++n) {
     const double t = n / kFs;
     const double exact =
-        k * (1 - std::exp(-z * w * t) * (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t)));
+        k * (1 - std::exp(-z * w * t) *
+                     (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t)));
     EXPECT_NEAR(f.Step(1.0), exact, 1e-12 * std::abs(k)) << n;
   }
 }

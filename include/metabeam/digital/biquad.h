@@ -46,9 +46,9 @@ Biquad Discretize(const control::ResonantLowPass& law, double fs_hz,
 struct FixedFormat {
   int word = 32;
   int fraction = 29;
-  double step() const;     ///< 2^−fraction
-  double largest() const;  ///< (2^(word−1) − 1) 2^−fraction
-  double smallest() const; ///< −2^(word−1) 2^−fraction
+  double step() const;      ///< 2^−fraction
+  double largest() const;   ///< (2^(word−1) − 1) 2^−fraction
+  double smallest() const;  ///< −2^(word−1) 2^−fraction
   /// @throws std::invalid_argument unless 2 <= word <= 64 and 0 <= fraction < word.
   void Validate(const char* what) const;
 };
@@ -65,10 +65,10 @@ struct FixedPointSpec {
 
 /// What quantizing the coefficients does.
 struct QuantizationReport {
-  Biquad quantized;                 ///< the coefficients as the integers represent them
-  double max_coefficient_error = 0; ///< max |c − c_q|
-  double pole_displacement = 0;     ///< max |p − p_q| over the two poles (z-plane)
-  bool stable = true;               ///< both quantized poles inside the unit circle
+  Biquad quantized;                  ///< the coefficients as the integers represent them
+  double max_coefficient_error = 0;  ///< max |c − c_q|
+  double pole_displacement = 0;      ///< max |p − p_q| over the two poles (z-plane)
+  bool stable = true;                ///< both quantized poles inside the unit circle
   /// A bound on |y_fixed − y_double| for inputs with |x| ≤ 1 (in signal units): coefficient
   /// error ‖h − h_q‖₁ plus rounding at the two states and the output, amplified by the ℓ1 gains
   /// of the paths from each rounding point to the output. Infinite if the quantized filter is
