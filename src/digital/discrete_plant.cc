@@ -33,8 +33,7 @@ DiscreteStateSpace DiscretizeZoh(const lti::StateSpace& model, double fs_hz) {
   // Balanced first: the exponential of a matrix whose states have very different scales
   // (ω² next to 1 in modal blocks) loses accuracy otherwise. e^{M} = T e^{T⁻¹MT} T⁻¹.
   const lti::Balanced b = lti::Balance(M / fs_hz);
-  const Eigen::MatrixXd E =
-      b.scale.asDiagonal() * b.A.exp() * b.scale.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd E = b.scale.asDiagonal() * b.A.exp() * b.scale.cwiseInverse().asDiagonal();
   d.Phi = E.topLeftCorner(n, n);
   d.Gamma = E.topRightCorner(n, m);
   return d;

@@ -17,8 +17,8 @@ double StepResponse(const lti::ModalStateSpace& m, int i, int j, double t) {
   for (int r = 0; r < m.num_modes(); ++r) {
     const double w = m.omega()(r), z = m.zeta()(r), wd = w * std::sqrt(1 - z * z);
     const double e = std::exp(-z * w * t);
-    const double q = (1 - e * (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t))) /
-                     (w * w);
+    const double q =
+        (1 - e * (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t))) / (w * w);
     const double qd = e * std::sin(wd * t) / wd;
     y += m.b()(j, r) * (m.c()(i, r) * q + m.v()(i, r) * qd);
   }
@@ -51,7 +51,8 @@ TEST(DiscretePlantTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
       const std::vector<double> a = DiscreteStep(modal, i, j, 3000);
       const std::vector<double> b = DiscreteStep(general, i, j, 3000);
       double scale = 0.0;
-      for (int k = 0; k < 3000; ++k) scale = std::max(scale, std::abs(StepResponse(m, i, j, k / kFs)));
+      for (int k = 0; k < 3000; ++k)
+        scale = std::max(scale, std::abs(StepResponse(m, i, j, k / kFs)));
       for (int k = 0; k < 3000; ++k) {
         const double exact = StepResponse(m, i, j, k / kFs);
         EXPECT_NEAR(a[k], exact, 1e-11 * scale) << i << j << " sample " << k;
