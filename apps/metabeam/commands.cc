@@ -141,7 +141,21 @@ struct ControllerOptions {
   }
 };
 
-// ---- plants from projects -------------------------------------------------------------------
+// ---- projects -------------------------------------------------------------------------------
+
+// Creates the output folder `path` (and its parents). @throws std::invalid_argument if it cannot.
+std::filesystem::path CreateOutputDir(const std::string& path) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw std::invalid_argument(fmt::format("cannot create '{}': {}.", path, ec.message()));
+  return path;
+}
+
+// The frequency grid of a project's [analysis] table.
+lti::FrequencyGrid AnalysisGrid(const io::AnalysisConfig& a) {
+  return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)
+                       : lti::FrequencyGrid::LinearHz(a.f_start_hz, a.f_stop_hz, a.points);
+}
 
 // The plant a project describes: read from its plant file, or built from its beam model.
 struct ProjectPlant {
@@ -375,9 +389,7 @@ struct RunCommand {
     }
     const control::ControllerBank bank = control::MakeResonantBank(plant, spec);
     analysis::DesignAnalysisOptions options;
-    options.grid = ac.log_spacing
-                       ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
-                       : lti::FrequencyGrid::LinearHz(ac.f_start_hz, ac.f_stop_hz, ac.points);
+    options.grid = AnalysisGrid(ac);
     options.excitation = ac.excitation - 1;
     options.fc_hz = spec.fc_hz;
     options.window_lo = ac.window_lo;
@@ -440,12 +452,7 @@ struct RunCommand {
     }
     const std::string text = summary.dump(2) + "\n";
     if (!out_dir.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(out_dir, ec);
-      if (ec) {
-        throw std::invalid_argument(fmt::format("cannot create '{}': {}.", out_dir, ec.message()));
-      }
-      const std::filesystem::path dir(out_dir);
+      const std::filesystem::path dir = CreateOutputDir(out_dir);
       if (!csv.empty()) io::WriteFileAtomically((dir / "transmissibility.csv").string(), csv);
       io::WriteFileAtomically((dir / "summary.json").string(), text);
       fmt::print("wrote       {}/\n", out_dir);
@@ -636,10 +643,8 @@ struct DesignContext {
           fmt::format("{}: analysis.excitation must be a cell in 1…{} (not the last); got {}.",
                       path, n - 1, ac.excitation));
     }
-    const lti::FrequencyGrid grid =
-        ac.log_spacing ? lti::FrequencyGrid::LogarithmicHz(ac.f_start_hz, ac.f_stop_hz, ac.points)
-                       : lti::FrequencyGrid::LinearHz(ac.f_start_hz, ac.f_stop_hz, ac.points);
-    evaluator = std::make_unique<analysis::DesignEvaluator>(loaded.plant, grid, ac.excitation - 1);
+    evaluator = std::make_unique<analysis::DesignEvaluator>(loaded.plant, AnalysisGrid(ac),
+                                                            ac.excitation - 1);
     const control::ResonantBankSpec& c = project.controller.bank;
     if (!c.signs.empty()) {
       if (static_cast<int>(c.signs.size()) != n) {
@@ -692,7 +697,7 @@ json BandgapJson(const analysis::BandgapMetrics& m) {
   return j;
 }
 
-void PrintBandgap(const char* label, const analysis::BandgapMetrics& m, double fc_hz) {
+void PrintBandgap(const char* label, const analysis::BandgapMetrics& m) {
   fmt::print("{:<6} depth {:.2f} dB at {:.1f} Hz\n", label, m.depth_db, m.f_depth_hz);
   for (const analysis::Band& b : m.bands) {
     if (!b.found) {
@@ -710,7 +715,6 @@ void PrintBandgap(const char* label, const analysis::BandgapMetrics& m, double f
             ? ""
             : fmt::format("; NOT VALID: {} lightly damped pole(s) inside", b.light_poles.size()));
   }
-  (void)fc_hz;
 }
 
 struct DesignCommand {
@@ -760,14 +764,12 @@ struct DesignCommand {
     goal.signs = ctx.signs;
     goal.bandgap = ctx.bandgap;
     if (!band.empty()) {
-      const std::vector<double> lohi =
-          ParseList(band.find(':') != std::string::npos
-                        ? band.substr(0, band.find(':')) + "," + band.substr(band.find(':') + 1)
-                        : band,
-                    "--band");
-      if (lohi.size() != 2) throw std::invalid_argument("--band must be LO:HI in Hz.");
-      goal.band_lo_hz = lohi[0];
-      goal.band_hi_hz = lohi[1];
+      const size_t colon = band.find(':');
+      if (colon == std::string::npos || band.find(':', colon + 1) != std::string::npos) {
+        throw std::invalid_argument(fmt::format("--band must be LO:HI in Hz; got '{}'.", band));
+      }
+      goal.band_lo_hz = ParseNumber(band.substr(0, colon), "--band LO");
+      goal.band_hi_hz = ParseNumber(band.substr(colon + 1), "--band HI");
     }
     if (!(fc_hz > 0.0))
       throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
@@ -814,9 +816,9 @@ struct DesignCommand {
       }
     }
     fmt::print("\n");
-    PrintBandgap("strain", d.result.strain, fc_hz);
-    PrintBandgap("rms", d.result.rms, fc_hz);
-    if (d.result.tip) PrintBandgap("tip", *d.result.tip, fc_hz);
+    PrintBandgap("strain", d.result.strain);
+    PrintBandgap("rms", d.result.rms);
+    if (d.result.tip) PrintBandgap("tip", *d.result.tip);
     {
       json j;
       j["stable"] = d.result.stable;
@@ -996,12 +998,7 @@ struct SweepCommand {
       }
     }
     if (!out_dir.empty()) {
-      std::error_code ec;
-      std::filesystem::create_directories(out_dir, ec);
-      if (ec) {
-        throw std::invalid_argument(fmt::format("cannot create '{}': {}.", out_dir, ec.message()));
-      }
-      const std::filesystem::path dir(out_dir);
+      const std::filesystem::path dir = CreateOutputDir(out_dir);
       if (curves) {
         std::string text = "f_hz,ol_re,ol_im";
         for (size_t k = 0; k < points.size(); ++k) text += fmt::format(",p{}_re,p{}_im", k, k);

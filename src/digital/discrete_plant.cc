@@ -16,17 +16,23 @@ void CheckRate(double fs_hz) {
     throw std::invalid_argument(fmt::format("DiscretizeZoh(): fs_hz must be > 0; got {}.", fs_hz));
 }
 
-}  // namespace
-
-DiscreteStateSpace DiscretizeZoh(const lti::StateSpace& model, double fs_hz) {
+// The parts a ZOH leaves as they are: C, D, the names, and the rate.
+DiscreteStateSpace Unchanged(const lti::StateSpace& model, double fs_hz) {
   CheckRate(fs_hz);
-  const int n = model.num_states(), m = model.num_inputs();
   DiscreteStateSpace d;
   d.fs_hz = fs_hz;
   d.C = model.C();
   d.D = model.D();
   d.input_names = model.input_names();
   d.output_names = model.output_names();
+  return d;
+}
+
+}  // namespace
+
+DiscreteStateSpace DiscretizeZoh(const lti::StateSpace& model, double fs_hz) {
+  DiscreteStateSpace d = Unchanged(model, fs_hz);
+  const int n = model.num_states(), m = model.num_inputs();
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + m, n + m);
   M.topLeftCorner(n, n) = model.A();
   M.topRightCorner(n, m) = model.B();
@@ -40,16 +46,9 @@ DiscreteStateSpace DiscretizeZoh(const lti::StateSpace& model, double fs_hz) {
 }
 
 DiscreteStateSpace DiscretizeZoh(const lti::ModalStateSpace& model, double fs_hz) {
-  CheckRate(fs_hz);
-  const lti::StateSpace ss = model.ToStateSpace();
+  DiscreteStateSpace d = Unchanged(model.ToStateSpace(), fs_hz);
   const int N = model.num_modes(), m = model.num_inputs();
   const double T = 1.0 / fs_hz;
-  DiscreteStateSpace d;
-  d.fs_hz = fs_hz;
-  d.C = ss.C();
-  d.D = ss.D();
-  d.input_names = ss.input_names();
-  d.output_names = ss.output_names();
   d.Phi = Eigen::MatrixXd::Zero(2 * N, 2 * N);
   d.Gamma = Eigen::MatrixXd::Zero(2 * N, m);
   for (int r = 0; r < N; ++r) {
