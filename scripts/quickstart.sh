@@ -2,7 +2,8 @@
 # Sets metabeam up on a fresh Debian 12 machine and runs the main job or the tests.
 #
 #   scripts/quickstart.sh run    install dependencies, build (release), run the seed project
-#   scripts/quickstart.sh test   install dependencies, build (release), run the test suite
+#   scripts/quickstart.sh test   install dependencies, build (release), run the test suite, then
+#                                the file readers' tests again under the asan preset
 #
 # Re-running is cheap: installed packages and an up-to-date build are left as they are.
 # With CI=true the build treats warnings as errors.
@@ -16,6 +17,8 @@ case "$mode" in
 esac
 
 scripts/install-deps.sh
+# The test suites of the readers of files from elsewhere (measured FRFs, plants, projects).
+readers='^(Uff58Test|FrfMatTest|FrfCsvTest|FrfDataTest|FrfFileTest|PlantJsonTest|ProjectTest|TransmissibilityCsvTest)\.'
 werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 mkdir -p build
@@ -27,4 +30,11 @@ if [ "$mode" = run ]; then
 else
   cmake --build --preset release -j"$(nproc)"
   ctest --preset release -j"$(nproc)"
+  # The file readers again under AddressSanitizer and UndefinedBehaviorSanitizer: their tests
+  # feed them truncated, byte-flipped and hostile copies of valid files.
+  echo "-- the file readers under the asan preset"
+  cmake --preset asan -DMETABEAM_WERROR="$werror" > build/configure-asan.log 2>&1 || {
+    cat build/configure-asan.log >&2; exit 1; }
+  cmake --build --preset asan -j"$(nproc)" --target io_test
+  ctest --preset asan -j"$(nproc)" -R "$readers"
 fi

@@ -63,6 +63,7 @@ metabeam_module_test(io
   io/atomic_file_test.cc
   io/frf_csv_test.cc
   io/frf_data_test.cc
+  io/frf_file_test.cc
   io/frf_mat_test.cc
   io/plant_json_test.cc
   io/project_test.cc

@@ -197,16 +197,6 @@ ProjectPlant LoadPlant(const io::Project& project) {
   return {io::ReadPlantJson(project.plant_file), std::nullopt, project.plant_file};
 }
 
-beam::Twin LoadTwin(const io::Project& project, const char* command) {
-  if (!project.beam) {
-    throw std::invalid_argument(fmt::format(
-        "{}: `metabeam {}` needs a beam model ([beam] and its tables); this project names the "
-        "plant file '{}'.",
-        project.path, command, project.plant_file));
-  }
-  return BuildProjectTwin(project);
-}
-
 // ---- output helpers -------------------------------------------------------------------------
 
 std::string FormatPole(const std::complex<double>& p) {
@@ -502,6 +492,84 @@ json ModesJson(const beam::Twin& twin) {
   return j;
 }
 
+// The n×n quasi-static loop gain as a table, with its collocated range and largest cross-gain.
+void PrintQuasiStaticGain(const Eigen::MatrixXd& qs) {
+  const auto n = qs.rows();
+  fmt::print("\nquasi-static loop gain G^qs (V/V; row = sensor i, column = actuator j):\n");
+  fmt::print("{:>7}", "");
+  for (Eigen::Index j = 1; j <= n; ++j) fmt::print(" {:>10}", fmt::format("Va{}", j));
+  fmt::print("\n");
+  for (Eigen::Index i = 0; i < n; ++i) {
+    fmt::print("{:>7}", fmt::format("Vs{}", i + 1));
+    for (Eigen::Index j = 0; j < n; ++j) fmt::print(" {:>+10.3e}", qs(i, j));
+    fmt::print("\n");
+  }
+  const Eigen::VectorXd diag = qs.diagonal();
+  double cross = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j)
+      if (i != j) cross = std::max(cross, std::abs(qs(i, j)));
+  fmt::print(
+      "collocated G_ii^qs {:.6g}…{:.6g} V/V; largest cross-gain |G_ij^qs| {:.3g} "
+      "({:.2g} of the collocated)\n",
+      diag.minCoeff(), diag.maxCoeff(), cross, cross / diag.cwiseAbs().maxCoeff());
+}
+
+// The poles of a plant file as modes: one line per oscillatory pair (positive imaginary part)
+// or real pole, sorted by natural frequency.
+struct PlantMode {
+  double f_hz, zeta;
+  bool oscillatory;
+};
+
+std::vector<PlantMode> PlantModes(const lti::Plant& plant) {
+  const Eigen::VectorXcd poles = plant.state_space().Poles();
+  std::vector<PlantMode> modes;
+  for (const auto& p : poles) {
+    const double wn = std::abs(p);
+    const bool oscillatory = std::abs(p.imag()) > 1e-9 * std::max(wn, 1.0);
+    if (oscillatory && p.imag() < 0.0) continue;
+    modes.push_back({wn / lti::kTwoPi, wn > 0.0 ? -p.real() / wn : 0.0, oscillatory});
+  }
+  std::sort(modes.begin(), modes.end(),
+            [](const PlantMode& a, const PlantMode& b) { return a.f_hz < b.f_hz; });
+  return modes;
+}
+
+void PrintPlantModes(const lti::Plant& plant, const std::string& path) {
+  const lti::StateSpace& ss = plant.state_space();
+  fmt::print("plant       {}: {} states, {} inputs, {} outputs, {} cells\n", path, ss.num_states(),
+             ss.num_inputs(), ss.num_outputs(), plant.num_cells());
+  const auto modes = PlantModes(plant);
+  fmt::print("\npoles of the plant as modes (slope differences need a beam model):\n");
+  fmt::print("{:>5} {:>11} {:>10}  {}\n", "pole", "f (Hz)", "zeta", "kind");
+  for (std::size_t r = 0; r < modes.size(); ++r) {
+    fmt::print("{:>5} {:>11.6g} {:>10.4g}  {}\n", r + 1, modes[r].f_hz, modes[r].zeta,
+               modes[r].oscillatory ? "pair" : "real");
+  }
+  PrintQuasiStaticGain(plant.QuasiStaticLoopGain());
+  if (plant.declared_quasi_static_gain()) fmt::print("(G^qs as declared in the plant file)\n");
+}
+
+json PlantModesJson(const lti::Plant& plant, const std::string& path) {
+  json j;
+  j["plant_file"] = path;
+  j["cells"] = plant.num_cells();
+  j["num_states"] = plant.state_space().num_states();
+  json f = json::array(), zeta = json::array(), kind = json::array();
+  for (const auto& m : PlantModes(plant)) {
+    f.push_back(m.f_hz);
+    zeta.push_back(m.zeta);
+    kind.push_back(m.oscillatory ? "pair" : "real");
+  }
+  j["frequencies_hz"] = f;
+  j["damping"] = zeta;
+  j["kind"] = kind;
+  j["qs_gain"] = MatrixRowsJson(plant.QuasiStaticLoopGain());
+  j["qs_gain_declared"] = plant.declared_quasi_static_gain().has_value();
+  return j;
+}
+
 void PrintModelLine(const beam::Twin& twin) {
   const bool charge = twin.spec.electrical.sensing == beam::Sensing::kChargeAmplifier;
   fmt::print("model       {} cells, {} nodes, {} DOFs, {} modes kept\n", twin.spec.num_cells(),
@@ -522,15 +590,26 @@ struct ModesCommand {
     CLI::App* cmd = app.add_subcommand(
         "modes",
         "natural frequencies, damping, modal slope differences and quasi-static gains "
-        "of a project's beam model");
-    cmd->add_option("project", project_path, "project file (TOML) with a [beam] model")->required();
+        "of a project's beam model (poles and gains of a plant file)");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--json", json_path, "also write the results as JSON");
     cmd->callback([this, &run] { run = [this] { Run(); }; });
   }
 
   void Run() const {
     const io::Project project = io::ReadProject(project_path);
-    const beam::Twin twin = LoadTwin(project, "modes");
+    if (!project.beam) {
+      // A plant file (e.g. identified from measured FRFs): its poles and quasi-static gain;
+      // slope differences need the mode shapes of a beam model.
+      const lti::Plant plant = io::ReadPlantJson(project.plant_file);
+      fmt::print("project     {}\n", project_path);
+      PrintPlantModes(plant, project.plant_file);
+      if (!json_path.empty())
+        io::WriteFileAtomically(json_path,
+                                PlantModesJson(plant, project.plant_file).dump(2) + "\n");
+      return;
+    }
+    const beam::Twin twin = BuildProjectTwin(project);
     const int n = twin.spec.num_cells();
     fmt::print("project     {}\n", project_path);
     PrintModelLine(twin);
@@ -545,24 +624,7 @@ struct ModesCommand {
       for (int i = 0; i < n; ++i) fmt::print(" {:>+10.3e}", twin.slope_difference(r, i));
       fmt::print("\n");
     }
-    fmt::print("\nquasi-static loop gain G^qs (V/V; row = sensor i, column = actuator j):\n");
-    fmt::print("{:>7}", "");
-    for (int j = 1; j <= n; ++j) fmt::print(" {:>10}", fmt::format("Va{}", j));
-    fmt::print("\n");
-    for (int i = 0; i < n; ++i) {
-      fmt::print("{:>7}", fmt::format("Vs{}", i + 1));
-      for (int j = 0; j < n; ++j) fmt::print(" {:>+10.3e}", twin.quasi_static_gain(i, j));
-      fmt::print("\n");
-    }
-    const Eigen::VectorXd diag = twin.quasi_static_gain.diagonal();
-    double cross = 0.0;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j)
-        if (i != j) cross = std::max(cross, std::abs(twin.quasi_static_gain(i, j)));
-    fmt::print(
-        "collocated G_ii^qs {:.6g}…{:.6g} V/V; largest cross-gain |G_ij^qs| {:.3g} "
-        "({:.2g} of the collocated)\n",
-        diag.minCoeff(), diag.maxCoeff(), cross, cross / diag.cwiseAbs().maxCoeff());
+    PrintQuasiStaticGain(twin.quasi_static_gain);
     if (!json_path.empty()) io::WriteFileAtomically(json_path, ModesJson(twin).dump(2) + "\n");
   }
 };
@@ -574,9 +636,9 @@ struct ModelCommand {
   void Add(CLI::App& app, std::function<void()>& run) {
     CLI::App* cmd = app.add_subcommand(
         "model",
-        "build a project's beam model and write it as a plant file, or its frequency "
-        "response as CSV");
-    cmd->add_option("project", project_path, "project file (TOML) with a [beam] model")->required();
+        "build a project's beam model (or read its plant file) and write it as a plant file, "
+        "or its frequency response as CSV");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--out", out,
                     "file to write: the plant JSON (metabeam.statespace/1), or with --f-hz the "
                     "frequency response of all channels as CSV")
@@ -589,23 +651,31 @@ struct ModelCommand {
 
   void Run() const {
     const io::Project project = io::ReadProject(project_path);
-    const beam::Twin twin = LoadTwin(project, "model");
     if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    const ProjectPlant loaded = LoadPlant(project);
     fmt::print("project     {}\n", project_path);
-    PrintModelLine(twin);
-    const lti::StateSpace& ss = twin.plant.state_space();
+    if (loaded.twin)
+      PrintModelLine(*loaded.twin);
+    else
+      fmt::print("plant       {}\n", loaded.description);
+    const lti::Plant& plant = loaded.plant;
+    const lti::StateSpace& ss = plant.state_space();
     if (f_hz.empty()) {
-      io::WritePlantJson(twin.plant, out);
+      io::WritePlantJson(plant, out);
       fmt::print("wrote       {}: {} states, {} inputs, {} outputs, with G^qs\n", out,
                  ss.num_states(), ss.num_inputs(), ss.num_outputs());
     } else {
       const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
-      io::WriteFileAtomically(out, io::FormatFrfCsv(twin.plant.FullResponse(grid)));
+      io::WriteFileAtomically(out, io::FormatFrfCsv(plant.FullResponse(grid)));
       fmt::print("wrote       {}: {} × {} channels at {} frequencies ({:.6g}–{:.6g} Hz)\n", out,
                  ss.num_outputs(), ss.num_inputs(), grid.size(), grid[0] / lti::kTwoPi,
                  grid[grid.size() - 1] / lti::kTwoPi);
     }
-    if (!json_path.empty()) io::WriteFileAtomically(json_path, ModesJson(twin).dump(2) + "\n");
+    if (!json_path.empty()) {
+      const json j =
+          loaded.twin ? ModesJson(*loaded.twin) : PlantModesJson(plant, project.plant_file);
+      io::WriteFileAtomically(json_path, j.dump(2) + "\n");
+    }
   }
 };
 
@@ -1447,6 +1517,9 @@ json IdentifyJson(const sysid::VectorFitReport& r) {
   j["rms_rel_error"] = MatrixRowsJson(r.rms_rel_error);
   j["tried_orders"] = r.tried_orders;
   j["tried_errors"] = r.tried_errors;
+  j["realized_states"] = r.realized_states;
+  j["rank_tolerance"] = r.rank_tolerance;
+  j["realized_worst_rms_rel_error"] = r.realized_worst_rms_rel_error;
   j["message"] = r.message;
   return j;
 }
@@ -1463,7 +1536,7 @@ std::vector<std::string> ParseNames(const std::string& text) {
 
 struct IdentifyCommand {
   std::string measured, out_path, json_path, order = "auto", weight = "uniform", outputs, inputs;
-  bool symmetric = false, no_d = false, with_e = false;
+  bool symmetric = false, no_d = false, with_e = false, reduce = false;
   int max_order = 80;
 
   void Add(CLI::App& app, std::function<void()>& run) {
@@ -1481,6 +1554,10 @@ struct IdentifyCommand {
     cmd->add_flag("--symmetric", symmetric, "reciprocal plant: symmetric residues");
     cmd->add_flag("--no-d", no_d, "no constant term D");
     cmd->add_flag("--e", with_e, "fit a proportional term s E (judged, not kept in the plant)");
+    cmd->add_flag("--reduce", reduce,
+                  "a lower-order plant: drop the residues' singular components that move no "
+                  "entry by more than 5 % of the fit error (faster analyses; see "
+                  "docs/frf-files.md)");
     cmd->add_option("--out", out_path, "the identified plant (JSON)")->required();
     cmd->add_option("--json", json_path, "also write the fit report as JSON");
     cmd->callback([this, &run] { run = [this] { Run(); }; });
@@ -1504,6 +1581,7 @@ struct IdentifyCommand {
     o.symmetric = symmetric;
     o.fit_d = !no_d;
     o.fit_e = with_e;
+    if (reduce) o.realization_growth = 0.05;
     std::vector<std::string> notes;
     const io::FrfMatrix m = io::SelectChannels(io::ReadFrfFile(measured, &notes),
                                                ParseNames(outputs), ParseNames(inputs));
@@ -1551,6 +1629,12 @@ struct IdentifyCommand {
         if (q.needed) plant = plant.WithQuasiStaticGain(q.gain);
         fmt::print("quasi-static {}\n", q.message);
       }
+    }
+    if (rep.rank_tolerance > 0.0) {
+      fmt::print(
+          "realization {} states: residue components below {:.0e} of each pole's largest "
+          "dropped (worst entry error {:.3g})\n",
+          rep.realized_states, rep.rank_tolerance, rep.realized_worst_rms_rel_error);
     }
     io::WritePlantJson(plant, out_path);
     fmt::print("wrote       {} ({} states)\n", out_path, plant.state_space().num_states());

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -9,6 +10,7 @@
 #include <stdexcept>
 
 #include "metabeam/error.h"
+#include "metabeam/lti/frequency_evaluation.h"
 
 namespace metabeam::sysid {
 namespace {
@@ -599,7 +601,7 @@ Problem MakeProblem(const lti::FrequencyResponse& G, const VectorFitOptions& opt
 
 // Square fits are loops (actuators = inputs, sensors = outputs); otherwise the leading
 // min(p, m) channels pair up, because a Plant needs at least one cell.
-lti::Plant MakePlant(const PoleResidueModel& model) {
+lti::Plant MakePlant(const PoleResidueModel& model, lti::StateSpace realization) {
   const int p = model.num_outputs(), m = model.num_inputs(), k = std::min(p, m);
   lti::ChannelRoles roles;
   for (int i = 0; i < k; ++i) {
@@ -608,7 +610,7 @@ lti::Plant MakePlant(const PoleResidueModel& model) {
   }
   for (int j = k; j < m; ++j) roles.disturbances.push_back(j);
   for (int i = k; i < p; ++i) roles.performance.push_back(i);
-  return lti::Plant(model.ToStateSpace(), roles);
+  return lti::Plant(std::move(realization), roles);
 }
 
 std::string Message(const VectorFitReport& r, bool automatic, bool has_e) {
@@ -695,6 +697,10 @@ void VectorFitOptions::Validate(int num_frequencies, int num_outputs, int num_in
   if (iterations < 0) {
     throw std::invalid_argument(
         fmt::format("{}: iterations must be >= 0; got {}.", kWhere, iterations));
+  }
+  if (!(realization_growth >= 0.0) || !std::isfinite(realization_growth)) {
+    throw std::invalid_argument(fmt::format(
+        "{}: realization_growth must be finite and >= 0; got {}.", kWhere, realization_growth));
   }
   if (!(tolerance > 0.0) || !(tolerance < 1.0)) {
     throw std::invalid_argument(
@@ -784,6 +790,117 @@ lti::StateSpace PoleResidueModel::ToStateSpace() const {
   return lti::StateSpace(A, B, C, D, input_names, output_names);
 }
 
+lti::StateSpace PoleResidueModel::ToStateSpace(double rank_tolerance) const {
+  if (!(rank_tolerance > 0.0)) return ToStateSpace();
+  const int p = num_outputs(), m = num_inputs(), N = order();
+  // The kept components R ≈ Σ_l u_l w_lᵀ of each pole: complex for a pair, real for a real
+  // pole (whose residue is real, so its SVD is taken in real arithmetic).
+  struct Component {
+    Complex a;
+    Eigen::VectorXcd u, w;
+  };
+  std::vector<Component> kept;
+  int n = 0;
+  for (int r = 0; r < N; ++r) {
+    const Complex a = poles[r];
+    if (a.imag() < 0.0) continue;  // the conjugate of the pair realized just before
+    const bool pair = a.imag() > 0.0;
+    if (pair) {
+      const Eigen::JacobiSVD<MatrixXcd> svd(residues[r], Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Eigen::VectorXd& sv = svd.singularValues();
+      for (Eigen::Index l = 0; l < sv.size() && sv(l) > rank_tolerance * sv(0); ++l) {
+        kept.push_back({a, svd.matrixU().col(l), sv(l) * svd.matrixV().col(l).conjugate()});
+        n += 2;
+      }
+    } else {
+      const Eigen::JacobiSVD<MatrixXd> svd(residues[r].real(),
+                                           Eigen::ComputeThinU | Eigen::ComputeThinV);
+      const Eigen::VectorXd& sv = svd.singularValues();
+      for (Eigen::Index l = 0; l < sv.size() && sv(l) > rank_tolerance * sv(0); ++l) {
+        kept.push_back({a, svd.matrixU().col(l).cast<Complex>(),
+                        (sv(l) * svd.matrixV().col(l)).cast<Complex>()});
+        n += 1;
+      }
+    }
+  }
+  MatrixXd A = MatrixXd::Zero(n, n), B = MatrixXd::Zero(n, m), C = MatrixXd::Zero(p, n);
+  int at = 0;
+  for (const Component& c : kept) {
+    if (c.a.imag() > 0.0) {
+      A(at, at) = c.a.real();
+      A(at, at + 1) = -c.a.imag();
+      A(at + 1, at) = c.a.imag();
+      A(at + 1, at + 1) = c.a.real();
+      B.row(at) = c.w.real().transpose();
+      B.row(at + 1) = c.w.imag().transpose();
+      C.col(at) = 2.0 * c.u.real();
+      C.col(at + 1) = -2.0 * c.u.imag();
+      at += 2;
+    } else {
+      A(at, at) = c.a.real();
+      B.row(at) = c.w.real().transpose();
+      C.col(at) = c.u.real();
+      at += 1;
+    }
+  }
+  METABEAM_DEMAND(at == n);
+  return lti::StateSpace(A, B, C, D, input_names, output_names);
+}
+
+namespace {
+
+// Worst per-entry RMS relative difference ‖a_ij − b_ij‖₂/‖b_ij‖₂ (absolute for an all-zero
+// entry of b), as VectorFitReport::rms_rel_error.
+double WorstRelativeDifference(const lti::FrequencyResponse& a, const lti::FrequencyResponse& b) {
+  double worst = 0.0;
+  for (int i = 0; i < b.num_outputs(); ++i)
+    for (int j = 0; j < b.num_inputs(); ++j) {
+      double ref = 0.0, diff = 0.0;
+      for (int k = 0; k < b.num_frequencies(); ++k) {
+        ref += std::norm(b(k, i, j));
+        diff += std::norm(a(k, i, j) - b(k, i, j));
+      }
+      worst = std::max(worst, ref > 0.0 ? std::sqrt(diff / ref) : std::sqrt(diff));
+    }
+  return worst;
+}
+
+lti::FrequencyResponse Response(const lti::StateSpace& ss, const lti::FrequencyGrid& grid) {
+  return lti::EvaluateFrequencyResponse(ss, grid, lti::EvaluationMethod::kEigen);
+}
+
+// The realization of the plant: the largest rank tolerance (decades 1e-1 … 1e-12) whose
+// response differs from the full realization's by at most growth × the fit's worst error in
+// every entry (RMS over the grid), else the full one. The criterion is against the full model,
+// not the data: with noisy data a truncation can lower the error to the data while still
+// moving the small cross-couplings a closed loop depends on.
+lti::StateSpace ChooseRealization(const PoleResidueModel& model, const lti::FrequencyResponse& G,
+                                  double growth, VectorFitReport& report) {
+  lti::StateSpace full = model.ToStateSpace();
+  const lti::FrequencyResponse full_response = Response(full, G.grid());
+  report.rank_tolerance = 0.0;
+  report.realized_states = full.num_states();
+  report.realized_worst_rms_rel_error = WorstRelativeDifference(full_response, G);
+  if (!(growth > 0.0)) return full;
+  // A fit to round-off still allows a change at round-off.
+  const double allowed = growth * std::max(report.worst_rms_rel_error, 1e-12);
+  for (int e = 1; e <= 12; ++e) {
+    const double tol = std::pow(10.0, -e);
+    lti::StateSpace reduced = model.ToStateSpace(tol);
+    if (reduced.num_states() >= full.num_states()) break;  // no smaller tolerance helps either
+    const lti::FrequencyResponse response = Response(reduced, G.grid());
+    if (WorstRelativeDifference(response, full_response) <= allowed) {
+      report.rank_tolerance = tol;
+      report.realized_states = reduced.num_states();
+      report.realized_worst_rms_rel_error = WorstRelativeDifference(response, G);
+      return reduced;
+    }
+  }
+  return full;
+}
+
+}  // namespace
+
 VectorFitResult VectorFit(const lti::FrequencyResponse& G, const VectorFitOptions& options) {
   const Problem pb = MakeProblem(G, options);
   const int extra = pb.constant_columns();
@@ -818,7 +935,8 @@ VectorFitResult VectorFit(const lti::FrequencyResponse& G, const VectorFitOption
   }
   const bool has_e = chosen.model.E.cwiseAbs().maxCoeff() > 0.0;
   chosen.report.message = Message(chosen.report, automatic, has_e);
-  lti::Plant plant = MakePlant(chosen.model);
+  lti::Plant plant = MakePlant(
+      chosen.model, ChooseRealization(chosen.model, G, options.realization_growth, chosen.report));
   return VectorFitResult{std::move(plant), std::move(chosen.model), std::move(chosen.report)};
 }
 

@@ -1,8 +1,10 @@
 // End-to-end tests of the metabeam command-line tool: exit codes, messages and output files.
 
 #include <gtest/gtest.h>
+#include <metabeam/io/plant_json.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -12,6 +14,7 @@
 namespace {
 
 namespace fs = std::filesystem;
+using namespace metabeam;  // NOLINT(google-build-using-namespace): test file
 
 // Full solve and block elimination agree to 1e-11 (closed_loop_test); the CSV keeps 17 digits.
 constexpr double kMethodsAgree = 1e-11;
@@ -338,14 +341,35 @@ TEST_F(CliTest, CellsShowsTheAttenuationLostPerCellBesideTheModalSlopes) {
   EXPECT_EQ(which, 7);
 }
 
-TEST_F(CliTest, ModesAndModelNeedABeamModel) {
-  for (const char* command : {"modes --json", "model --out"}) {
-    const Result r = Run(std::string(command) + " " + Path("x.json") + " " +
-                         METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
-    EXPECT_EQ(r.code, 2) << command;
-    EXPECT_NE(r.err.find("needs a beam model"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(Path("x.json")));
-  }
+TEST_F(CliTest, ModesAndModelReadAPlantFile) {
+  const std::string project = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+  const Result m = Run("modes " + project + " --json " + Path("modes.json"));
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_NE(m.out.find("poles of the plant as modes"), std::string::npos) << m.out;
+  EXPECT_NE(m.out.find("quasi-static loop gain"), std::string::npos) << m.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("modes.json")));
+  const lti::Plant plant = io::ReadPlantJson(METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  // One entry per pole pair or real pole, ascending, and the plant's own G^qs.
+  const auto f = j["frequencies_hz"].get<std::vector<double>>();
+  ASSERT_FALSE(f.empty());
+  EXPECT_TRUE(std::is_sorted(f.begin(), f.end()));
+  const Eigen::MatrixXd qs = plant.QuasiStaticLoopGain();
+  ASSERT_EQ(j["qs_gain"].size(), static_cast<std::size_t>(qs.rows()));
+  for (Eigen::Index i = 0; i < qs.rows(); ++i)
+    EXPECT_DOUBLE_EQ(j["qs_gain"][i][i].get<double>(), qs(i, i));
+  int pairs = 0;
+  for (const auto& p : plant.state_space().Poles()) pairs += p.imag() > 0.0 ? 1 : 0;
+  int listed_pairs = 0;
+  for (const auto& k : j["kind"]) listed_pairs += k == "pair" ? 1 : 0;
+  EXPECT_EQ(listed_pairs, pairs);
+
+  // model writes the plant file back, and its response.
+  ASSERT_EQ(Run("model " + project + " --out " + Path("p.json")).code, 0);
+  const lti::Plant back = io::ReadPlantJson(Path("p.json"));
+  EXPECT_EQ(back.state_space().A(), plant.state_space().A());
+  const Result r = Run("model " + project + " --f-hz 10:1000:5 --out " + Path("g.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("at 5 frequencies"), std::string::npos) << r.out;
 }
 
 TEST_F(CliTest, SimulateRunsTheExperimentAndWritesTheDocumentedJson) {
@@ -471,11 +495,17 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
             0);
   const std::string loop =
       " --outputs Vs1,Vs2,Vs3,Vs4,Vs5,Vs6,Vs7 --inputs Va1,Va2,Va3,Va4,Va5,Va6,Va7";
-  const Result fit =
-      Run("identify " + Path("frf.csv") + loop +
-          " --order 30 --weight inverse_magnitude --symmetric --out " + Path("id.json"));
+  // --reduce: the modes' residues have rank one, so the plant keeps far fewer than the
+  // column realization's 30 · 7 states (the analyses below then take seconds, not minutes).
+  const Result fit = Run("identify " + Path("frf.csv") + loop +
+                         " --order 30 --weight inverse_magnitude --symmetric --reduce --out " +
+                         Path("id.json") + " --json " + Path("fit.json"));
   ASSERT_EQ(fit.code, 0) << fit.err;
   EXPECT_NE(fit.out.find("G^qs declared"), std::string::npos) << fit.out;
+  const auto report = nlohmann::json::parse(Slurp(Path("fit.json")));
+  EXPECT_LT(report["realized_states"].get<int>(), 30 * 7);
+  EXPECT_EQ(io::ReadPlantJson(Path("id.json")).state_space().num_states(),
+            report["realized_states"].get<int>());
   std::ofstream(Path("p.toml")) << "[plant]\nfile = \"id.json\"\n";
   const Result r = Run("run " + Path("p.toml") + " --out " + Path("out"));
   ASSERT_EQ(r.code, 0) << r.err;
@@ -488,6 +518,22 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   // The quasi-static gain is read from the fitted plateau (a few per cent off), and the gains
   // follow it: the mean attenuation agrees to a fraction of a dB.
   EXPECT_NEAR(identified["mean_db"].get<double>(), twin["mean_db"].get<double>(), 0.5);
+  EXPECT_NEAR(identified["depth_db"].get<double>(), twin["depth_db"].get<double>(), 0.5);
+
+  // Every other command that takes a project or a plant takes the identified one too.
+  const std::string p = Path("p.toml");
+  const std::string loop_controller = " --gain 6.8 --zeta 0.1 --fc-hz 500";
+  for (const std::string& args :
+       {"modes " + p, "model " + p + " --out " + Path("again.json"),
+        "design " + p + " --zeta-min 0.1 --zeta-max 0.1", "sweep " + p + " --gain 2,6.8 --zeta 0.1",
+        "cells " + p + " --fc-hz 500", "simulate " + p + " --duration 2",
+        "export " + p + " --format c-header --out " + Path("c.h"),
+        "stability --plant " + Path("id.json") + loop_controller,
+        "transmissibility --plant " + Path("id.json") + loop_controller +
+            " --f-hz 100:1000:50 --out " + Path("t.csv")}) {
+    const Result c = Run(args);
+    EXPECT_EQ(c.code, 0) << args << "\n" << c.err;
+  }
 }
 
 }  // namespace

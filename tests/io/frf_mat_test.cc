@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <matio.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -19,6 +18,7 @@
 #include <vector>
 
 #include "metabeam/io/atomic_file.h"
+#include "testing/temp_dir.h"
 
 namespace metabeam::io {
 namespace {
@@ -30,26 +30,9 @@ constexpr double kUnitTolerance = 1e-14;
 // numpy sums pairwise, we sum in order: the checksums of the scipy test agree to rounding.
 constexpr double kChecksumTolerance = 1e-12;
 
-// A fresh folder per test and process: the Release and ASan suites may run at the same time.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           fmt::format("metabeam_frf_mat_{}_{}", info ? info->name() : "x", ::getpid());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  ~TempDir() { fs::remove_all(dir_); }
-  std::string operator/(const std::string& name) const { return (dir_ / name).string(); }
-  int Entries() const {
-    int n = 0;
-    for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir_)) ++n;
-    return n;
-  }
-
- private:
-  fs::path dir_;
+// A fresh folder per test and process.
+struct TempDir : testing::TempDir {
+  TempDir() : testing::TempDir("metabeam_frf_mat") {}
 };
 
 void WriteBytes(const std::string& path, const std::string& bytes) {

@@ -181,6 +181,8 @@ TEST(VectorFitTest, FitsTheSeedTwinLoopResponseAtTheNoiseLevel) {
   const VectorFitReport& r = f.fit.report;
   EXPECT_TRUE(r.converged()) << r.message;
   EXPECT_EQ(f.fit.plant.state_space().num_states(), kTwinOrder * 7);
+  EXPECT_EQ(r.realized_states, kTwinOrder * 7);
+  EXPECT_EQ(r.rank_tolerance, 0.0);
   // Every entry matches the data to the noise level: the fit follows the model, not the noise.
   for (int j = 0; j < 7; ++j)
     for (int i = 0; i < 7; ++i) {
@@ -232,6 +234,47 @@ TEST(VectorFitTest, FittedTwinGivesTheTwinsClosedLoopTransmissibility) {
   for (Eigen::Index k = 0; k < a.size(); ++k)
     worst = std::max(worst, std::abs(20.0 * std::log10(std::abs(b[k]) / std::abs(a[k]))));
   EXPECT_LT(worst, kTransmissibilityDb);
+}
+
+TEST(VectorFitTest, RankRevealingRealizationKeepsOneStatePerPoleOfRankOneResidues) {
+  // Residues c bᵀ, as a structure's modes have, on a 3×3 response: a pair and a real pole.
+  PoleResidueModel model = RandomModel({{-5.0, 400.0}, {-60.0, 0.0}, {-9.0, 1500.0}}, 3, 3, 41);
+  std::mt19937 rng(7);
+  std::normal_distribution<double> normal;
+  for (Eigen::Index r = 0; r < model.poles.size(); ++r) {
+    if (model.poles[r].imag() < 0.0) continue;
+    const bool pair = model.poles[r].imag() > 0.0;
+    Eigen::VectorXcd c(3), b(3);
+    for (int i = 0; i < 3; ++i) {
+      c[i] = Complex(normal(rng), pair ? normal(rng) : 0.0);
+      b[i] = Complex(normal(rng), pair ? normal(rng) : 0.0);
+    }
+    model.residues[r] = 100.0 * c * b.transpose();
+    if (pair) model.residues[r + 1] = model.residues[r].conjugate();
+  }
+  const lti::FrequencyGrid grid = Grid(50.0, 5e3, 300);
+  const lti::FrequencyResponse exact = model.Evaluate(grid);
+  const lti::StateSpace full = model.ToStateSpace(), reduced = model.ToStateSpace(1e-10);
+  EXPECT_EQ(full.num_states(), 5 * 3);
+  EXPECT_EQ(reduced.num_states(), 5);
+  const lti::Plant plant(reduced, {{0, 1, 2}, {0, 1, 2}, {}, {}});
+  EXPECT_LT(RelativeDifference(plant.LoopResponse(grid), exact), kExactRecovery);
+  // A tolerance above 1 keeps nothing; 0 is the column realization.
+  EXPECT_EQ(model.ToStateSpace(2.0).num_states(), 0);
+  EXPECT_EQ(model.ToStateSpace(0.0).num_states(), full.num_states());
+  // A fit of these data keeps the column realization by default, and finds the rank-one
+  // realization when allowed to reduce.
+  VectorFitOptions options;
+  options.order = 5;
+  const VectorFitResult column = VectorFit(exact, options);
+  EXPECT_EQ(column.plant.state_space().num_states(), 15);
+  EXPECT_EQ(column.report.rank_tolerance, 0.0);
+  options.realization_growth = 0.05;
+  const VectorFitResult fit = VectorFit(exact, options);
+  EXPECT_EQ(fit.plant.state_space().num_states(), 5) << fit.report.message;
+  EXPECT_EQ(fit.report.realized_states, 5);
+  EXPECT_GT(fit.report.rank_tolerance, 0.0);
+  EXPECT_LT(fit.report.realized_worst_rms_rel_error, kExactRecovery);
 }
 
 TEST(VectorFitTest, FlipsTheUnstablePoleOfAnUnstableModel) {
@@ -455,6 +498,9 @@ TEST(VectorFitTest, ValidateErrorsNameTheField) {
   EXPECT_NE(message(o).find("user_weights column 2"), std::string::npos) << message(o);
   o.weight = FitWeight::kUniform;
   EXPECT_NE(message(o).find("user_weights is set"), std::string::npos) << message(o);
+  o = {};
+  o.realization_growth = -0.1;
+  EXPECT_NE(message(o).find("realization_growth"), std::string::npos) << message(o);
   o = {};
   o.symmetric = true;
   EXPECT_NE(message(o, 100, 2, 3).find("symmetric"), std::string::npos);

@@ -112,12 +112,22 @@ struct VectorFitOptions {
   bool symmetric = false;
   bool fit_d = true;
   bool fit_e = false;
+  /// 0 (the default): the plant is the full column realization. > 0: the plant may drop each
+  /// residue's smallest singular components (PoleResidueModel::ToStateSpace(double)), with
+  /// the largest rank tolerance among 1e-1, 1e-2, …, 1e-12 for which no entry's response
+  /// moves (RMS over the grid, relative) by more than realization_growth × the fit's worst
+  /// error. Far fewer states make every later analysis faster, but on noisy data even changes
+  /// below the fit error shift a closed loop's small cross-couplings: for the seed twin at 1 %
+  /// noise, 0.1 keeps 116 of 168 states and moves the closed-loop x7/x1 by up to 0.64 dB
+  /// against the full realization's 0.42 dB. Must be finite and ≥ 0.
+  double realization_growth = 0.0;
 
   /// Checks the options against a response of F ≥ 1 frequencies, p ≥ 1 outputs and m ≥ 1
   /// inputs: order ≥ 0 with no more real unknowns per entry than the 2F real equations
   /// (order + fit_d + fit_e ≤ 2F; the automatic search stops at that order too); max_order ≥ 1;
-  /// iterations ≥ 0; 0 < tolerance < 1; user_weights F × (p·m), finite, ≥ 0, every column with
-  /// a positive entry, and set only with kUser; symmetric only for p = m.
+  /// iterations ≥ 0; 0 < tolerance < 1; realization_growth finite and ≥ 0; user_weights F × (p·m),
+  /// finite, ≥ 0, every column with a positive entry, and set only with kUser; symmetric only for p
+  /// = m.
   /// @throws std::invalid_argument naming the field and its value, e.g.
   ///         "VectorFitOptions::Validate(): tolerance must lie in (0, 1); got 0."
   void Validate(int num_frequencies, int num_outputs, int num_inputs) const;
@@ -168,6 +178,13 @@ struct VectorFitReport {
   int flipped_poles = 0;
   std::vector<int> tried_orders;
   std::vector<double> tried_errors;
+  /// The realization of the plant: its number of states, the rank tolerance it was built with
+  /// (0: the full column realization) and its worst per-entry RMS relative error (E left out
+  /// on both sides, so this differs from worst_rms_rel_error only by the truncation, unless
+  /// the fit has an E term).
+  int realized_states = 0;
+  double rank_tolerance = 0.0;
+  double realized_worst_rms_rel_error = 0.0;
   std::string message;  ///< one line: status, order, iterations, errors, notes
 };
 
@@ -212,6 +229,21 @@ struct PoleResidueModel {
   /// (the transpose of the column realization of Gᵀ) is used. States: N · min(p, m), e.g.
   /// 40 poles of a 7×7 loop give 280 states.
   lti::StateSpace ToStateSpace() const;
+  /// A realization of lower order: each residue is factored by its singular value
+  /// decomposition R = U Σ Vᴴ, and only the components with σ_l > rank_tolerance · σ_1 are
+  /// kept, each with one state (a pair two):
+  ///
+  // clang-format off
+  /// | pole               | per kept component l | A              | B                  | C                       |
+  /// |--------------------|----------------------|----------------|--------------------|-------------------------|
+  /// | real a             | 1 state              | a              | σ_l v_lᵀ (real)    | u_l                     |
+  /// | pair σ ± jω, ω > 0 | 2 states             | [σ −ω; ω σ]    | [Re w; Im w]       | [2 Re u_l, −2 Im u_l]   |
+  // clang-format on
+  ///
+  /// with w = σ_l v_lᴴ, since 2 Re(u_l w/(s − a)) is the pair's contribution. The residues of
+  /// a structure's modes have rank one (R_r = c_r b_rᵀ), so a fit of a 7×7 loop needs about
+  /// one state per pole instead of seven. rank_tolerance ≤ 0 gives ToStateSpace().
+  lti::StateSpace ToStateSpace(double rank_tolerance) const;
 };
 
 /// A fit: the plant, its pole-residue form and the report.
