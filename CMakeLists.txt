@@ -76,12 +76,27 @@ add_library(metabeam
   src/io/project.cc
   src/io/transmissibility_csv.cc
   src/io/uff58.cc
+  src/report/figures.cc
+  src/report/html.cc
+  src/report/study.cc
+  src/report/write.cc
   src/sysid/experiment.cc
   src/sysid/quasi_static.cc
   src/sysid/vector_fit.cc
   src/sysid/welch.cc
 )
 add_library(metabeam::metabeam ALIAS metabeam)
+# The report inlines Plotly.js (npm's plotly.js-dist-min, installed by scripts/install-deps.sh)
+# when it is written; METABEAM_PLOTLY_JS in the environment overrides this path.
+set(METABEAM_PLOTLY_JS "${PROJECT_SOURCE_DIR}/node_modules/plotly.js-dist-min/plotly.min.js"
+    CACHE FILEPATH "Plotly.js inlined into HTML reports")
+if(NOT EXISTS "${METABEAM_PLOTLY_JS}")
+  message(WARNING "Plotly.js not found at ${METABEAM_PLOTLY_JS}: `metabeam run` cannot write "
+                  "its report until scripts/install-deps.sh has run npm (or METABEAM_PLOTLY_JS "
+                  "names the file).")
+endif()
+set_source_files_properties(src/report/html.cc PROPERTIES
+  COMPILE_DEFINITIONS "METABEAM_PLOTLY_JS_DEFAULT=\"${METABEAM_PLOTLY_JS}\"")
 target_include_directories(metabeam PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>

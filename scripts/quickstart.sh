@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets metabeam up on a fresh Debian 12 machine and runs the main job or the tests.
 #
-#   scripts/quickstart.sh run    install dependencies, build (release), run the seed project
+#   scripts/quickstart.sh run    install dependencies, build (release), run the seed project into
+#                                out/seed/ (report.html and the data behind it)
 #   scripts/quickstart.sh test   install dependencies, build (release), run the test suite, then
 #                                the file readers' tests again under the asan preset
 #
@@ -26,7 +27,8 @@ cmake --preset release -DMETABEAM_WERROR="$werror" > build/configure.log 2>&1 ||
   cat build/configure.log >&2; exit 1; }
 if [ "$mode" = run ]; then
   cmake --build --preset release -j"$(nproc)" --target metabeam_cli
-  ./build/release/metabeam run examples/seed.toml --out build/seed-results
+  ./build/release/metabeam run examples/seed.toml --out out/seed
+  echo "Open $(pwd)/out/seed/report.html in a browser (it works offline)."
 else
   cmake --build --preset release -j"$(nproc)"
   ctest --preset release -j"$(nproc)"

@@ -70,5 +70,9 @@ metabeam_module_test(io
   io/transmissibility_csv_test.cc
   io/uff58_test.cc)
 
+metabeam_module_test(report report/report_test.cc)
+
 metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)
+
+include(report/browser.cmake)

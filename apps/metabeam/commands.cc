@@ -33,6 +33,7 @@
 #include "metabeam/io/project.h"
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/lti/frequency_grid.h"
+#include "metabeam/report/report.h"
 #include "metabeam/sysid/experiment.h"
 #include "metabeam/sysid/quasi_static.h"
 #include "metabeam/sysid/vector_fit.h"
@@ -363,49 +364,67 @@ struct StabilityCommand {
 
 struct RunCommand {
   std::string project_path, out_dir, json_path;
+  bool no_experiment = false;
 
   void Add(CLI::App& app, std::function<void()>& run) {
-    CLI::App* cmd = app.add_subcommand("run", "the main job: analyse a project file end to end");
+    CLI::App* cmd = app.add_subcommand(
+        "run",
+        "the main job: a project file analysed end to end, into a report with its figures and "
+        "data");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--out", out_dir,
-                    "folder for the result files (transmissibility.csv, summary.json)");
+                    "folder for report.html, summary.json, the figures' data (CSV, data.mat), "
+                    "plant.json and the controller bank (default: out/<project name>)");
     cmd->add_option("--json", json_path, "also write the summary as JSON to this file");
+    cmd->add_flag("--no-experiment", no_experiment, "skip the sampled-data experiment");
     cmd->callback([this, &run] { run = [this] { Run(); }; });
   }
 
   void Run() const {
+    const auto start = std::chrono::steady_clock::now();
     const io::Project project = io::ReadProject(project_path);
-    const ProjectPlant loaded = LoadPlant(project);
-    const lti::Plant& plant = loaded.plant;
-    const int n = plant.num_cells();
-    const control::ResonantBankSpec& spec = project.controller.bank;
-    const auto& ac = project.analysis;
-    if (ac.excitation > n) {
-      throw std::invalid_argument(
-          fmt::format("{}: analysis.excitation must be a cell in 1…{}; got {}.", project_path, n,
-                      ac.excitation));
+    // Before any work: the report cannot be written without it.
+    const std::string plotly = report::LoadPlotlyJs();
+    report::StudyOptions options;
+    options.experiment = !no_experiment;
+    const int stages = 4 + (options.experiment ? 1 : 0);
+    int stage = 0;
+    options.progress = [&](const std::string& what) {
+      fmt::print(stderr, "[{}/{}] {} …\n", ++stage, stages + 1, what);
+    };
+    const report::Study s = report::RunStudy(project, options);
+    const std::string dir =
+        out_dir.empty()
+            ? (std::filesystem::path("out") / std::filesystem::path(project_path).stem()).string()
+            : out_dir;
+    fmt::print(stderr, "[{}/{}] report …\n", ++stage, stages + 1);
+    const report::WrittenReport written = report::WriteReport(s, dir, plotly);
+    PrintRunSummary(s);
+    if (!json_path.empty()) {
+      const report::Figures figures = report::BuildFigures(s);
+      io::WriteFileAtomically(json_path, report::SummaryJson(s, figures).dump(2) + "\n");
     }
-    const control::ControllerBank bank = control::MakeResonantBank(plant, spec);
-    analysis::DesignAnalysisOptions options;
-    options.grid = AnalysisGrid(ac);
-    options.excitation = ac.excitation - 1;
-    options.fc_hz = spec.fc_hz;
-    options.window_lo = ac.window_lo;
-    options.window_hi = ac.window_hi;
-    options.band_lo = ac.band_lo;
-    options.band_hi = ac.band_hi;
+    const double total =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    fmt::print("report      {}/report.html ({} files)\n", written.dir, written.files.size());
+    fmt::print("time        {:.2f} s:", total);
+    for (const auto& t : s.timings) fmt::print(" {} {:.2f} s;", t.stage, t.seconds);
+    fmt::print(" report {:.2f} s\n", written.seconds);
+  }
 
-    std::vector<double> gains;
-    for (const auto& law : bank.laws()) gains.push_back(law.gain);
-    const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());
+  void PrintRunSummary(const report::Study& s) const {
+    const int n = s.plant.num_cells();
+    const auto& spec = s.project.controller.bank;
+    const auto& ac = s.project.analysis;
     fmt::print("project     {}\n", project_path);
-    if (loaded.twin) {
-      fmt::print("plant       {}; {} states with the electrical chain\n", loaded.description,
-                 plant.state_space().num_states());
-    } else {
-      fmt::print("plant       {}: {} cells, {} states\n", loaded.description, n,
-                 plant.state_space().num_states());
-    }
+    fmt::print("plant       {}; {} states{}\n", s.plant_description,
+               s.plant.state_space().num_states(), s.twin ? " with the electrical chain" : "");
+    fmt::print("modes       {} from {:.4g} to {:.4g} Hz\n", s.mode_hz.size(),
+               s.mode_hz.size() ? s.mode_hz(0) : 0.0,
+               s.mode_hz.size() ? s.mode_hz(s.mode_hz.size() - 1) : 0.0);
+    std::vector<double> gains;
+    for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
+    const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());
     fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", spec.fc_hz,
                spec.zeta);
     if (spec.gain) {
@@ -415,47 +434,47 @@ struct RunCommand {
     }
     fmt::print(", sign {}\n",
                spec.sign ? fmt::format("{:+g}", *spec.sign) : std::string("auto (-sign G_ii^qs)"));
-
-    const analysis::DesignAnalysis result = analysis::AnalyzeDesign(plant, bank, options);
-    fmt::print("verdict     {}\n", result.stability.message);
-    fmt::print("            {}\n", GainLimitLine(result.limit));
-
-    json summary;
-    summary["project"] = project_path;
-    summary["plant"] = loaded.twin ? json("beam model") : json(project.plant_file);
-    if (loaded.twin) summary["frequencies_hz"] = VectorJson(loaded.twin->frequencies_hz);
-    summary["fc_hz"] = spec.fc_hz;
-    summary["zeta"] = spec.zeta;
-    summary["gain"] = gains;
-    summary["stable"] = result.stability.stable;
-    summary["gain_limit_status"] = control::ToString(result.limit.status);
-    summary["gain_scale_limit"] = GainScaleJson(result.limit);
-    summary["qs_gain"] = VectorJson(result.limit.qs_gain);
-    summary["poles"] = PolesJson(result.stability.poles);
-    std::string csv;
-    if (result.has_response) {
-      const auto& s = result.summary;
+    fmt::print("verdict     {}\n", s.baseline.stability.message);
+    fmt::print("            {}\n", GainLimitLine(s.baseline.limit));
+    if (s.baseline.has_response) {
+      const auto& m = s.baseline.summary;
       fmt::print(
           "x{}/x{}       depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
           "over {:.0f}–{:.0f} Hz\n",
-          n, ac.excitation, s.depth_db, s.f_depth_hz, ac.window_lo * spec.fc_hz,
-          ac.window_hi * spec.fc_hz, s.mean_db, s.band_lo_hz, s.band_hi_hz);
-      summary["depth_db"] = s.depth_db;
-      summary["f_depth_hz"] = s.f_depth_hz;
-      summary["mean_db"] = s.mean_db;
-      summary["band_hz"] = {s.band_lo_hz, s.band_hi_hz};
-      csv = io::FormatTransmissibilityCsv(result.open_loop, result.closed_loop, n - 1);
+          n, ac.excitation, m.depth_db, m.f_depth_hz, ac.window_lo * spec.fc_hz,
+          ac.window_hi * spec.fc_hz, m.mean_db, m.band_lo_hz, m.band_hi_hz);
     } else {
       fmt::print("x{}/x{}       no bandgap: the loop is unstable\n", n, ac.excitation);
     }
-    const std::string text = summary.dump(2) + "\n";
-    if (!out_dir.empty()) {
-      const std::filesystem::path dir = CreateOutputDir(out_dir);
-      if (!csv.empty()) io::WriteFileAtomically((dir / "transmissibility.csv").string(), csv);
-      io::WriteFileAtomically((dir / "summary.json").string(), text);
-      fmt::print("wrote       {}/\n", out_dir);
+    for (const report::TargetStudy& t : s.targets) {
+      if (!t.stable) {
+        fmt::print("target      {:g} Hz: no stable design ({})\n", t.fc_hz, t.message);
+        continue;
+      }
+      const analysis::BandgapMetrics& m = t.design.result.strain;
+      std::string band = "no band";
+      for (const analysis::Band& b : m.bands) {
+        if (!b.found) continue;
+        band = fmt::format("{:g} dB band {:.1f}–{:.1f} Hz{}", b.threshold_db, b.f_lo_hz, b.f_hi_hz,
+                           b.valid() ? "" : " (not valid)");
+      }
+      fmt::print(
+          "target      {:g} Hz: zeta {:.3g}, g {:.4g} ({:.2f} of the limit); depth {:.2f} dB at "
+          "{:.1f} Hz; {}; mean {:.2f} dB\n",
+          t.fc_hz, t.design.zeta, t.design.gains(0), t.design.margin, m.depth_db, m.f_depth_hz,
+          band, t.design.mean_db);
     }
-    if (!json_path.empty()) io::WriteFileAtomically(json_path, text);
+    if (s.experiment && s.experiment->stable()) {
+      const auto& e = *s.experiment;
+      fmt::print(
+          "experiment  estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {:.0f} % "
+          "of bins; digital depth {:.2f} dB vs continuous {:.2f} dB\n",
+          e.end_to_end.rms_db_error, e.end_to_end.max_db_error,
+          100.0 * e.end_to_end.coherent_fraction(), e.cost.digital_bandgap.depth_db,
+          e.cost.continuous_bandgap.depth_db);
+    } else {
+      fmt::print("experiment  {}\n", s.experiment_message);
+    }
   }
 };
 

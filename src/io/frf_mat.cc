@@ -5,6 +5,8 @@
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <climits>
 #include <cmath>
@@ -12,10 +14,12 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <iterator>
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -956,6 +960,8 @@ FrfMatrix ReadWith(Reader& r) {
 // as MATLAB's own does.
 constexpr const char* kHeader =
     "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam WriteFrfMat (frd layout)";
+constexpr const char* kArraysHeader =
+    "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam WriteMatArrays";
 
 class Writer {
  public:
@@ -1045,6 +1051,40 @@ void WriteVariables(const FrfMatrix& m, mat_t* mat, const std::string& path) {
   w.Put(Writer::Text("FunctionType", ToString(m.function)), "FunctionType");
 }
 
+// Writes a MAT v5 file through `write` (which puts the variables) to a temporary name and
+// renames it: a failure leaves no file behind. `who` names the caller in messages.
+void WriteMatAtomically(const std::string& path, const char* who, const char* header,
+                        const std::function<void(mat_t*)>& write) {
+  InstallMatioLog();
+  const std::string tmp = fmt::format("{}.tmp-{}", path, ::getpid());
+  errno = 0;
+  MatFile mat(Mat_CreateVer(tmp.c_str(), header, MAT_FT_MAT5));
+  if (!mat) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw std::invalid_argument(fmt::format("{}: cannot write '{}': {}{}.", who, path,
+                                            err ? std::strerror(err) : "cannot create the file",
+                                            MatioSays()));
+  }
+  try {
+    write(mat.get());
+  } catch (...) {
+    mat.reset();
+    std::remove(tmp.c_str());
+    throw;
+  }
+  if (Mat_Close(mat.release()) != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(
+        fmt::format("{}: cannot write '{}': closing the file failed{}.", who, path, MatioSays()));
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw std::invalid_argument(fmt::format("{}: cannot write '{}': {}.", who, path, reason));
+  }
+}
+
 }  // namespace
 
 FrfMatrix ReadFrfMat(const std::string& path) {
@@ -1065,34 +1105,61 @@ void WriteFrfMat(const FrfMatrix& m, const std::string& path) {
         "{}×{}×{} (file {}).",
         G.num_outputs(), G.num_inputs(), G.num_frequencies(), path));
   }
-  InstallMatioLog();
-  const std::string tmp = fmt::format("{}.tmp-{}", path, ::getpid());
-  errno = 0;
-  MatFile mat(Mat_CreateVer(tmp.c_str(), kHeader, MAT_FT_MAT5));
-  if (!mat) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    throw std::invalid_argument(fmt::format("WriteFrfMat(): cannot write '{}': {}{}.", path,
-                                            err ? std::strerror(err) : "cannot create the file",
-                                            MatioSays()));
+  WriteMatAtomically(path, "WriteFrfMat()", kHeader,
+                     [&](mat_t* mat) { WriteVariables(m, mat, path); });
+}
+
+void WriteMatArrays(const std::vector<MatArray>& arrays, const std::string& path) {
+  std::set<std::string> names;
+  for (const MatArray& a : arrays) {
+    const bool valid_name = !a.name.empty() && a.name.size() <= 63 &&
+                            std::isalpha(static_cast<unsigned char>(a.name[0])) &&
+                            std::all_of(a.name.begin(), a.name.end(), [](char c) {
+                              return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+                            });
+    if (!valid_name) {
+      throw std::invalid_argument(fmt::format(
+          "WriteMatArrays(): '{}' is not a MATLAB variable name (a letter, then letters, digits "
+          "or _, at most 63) (file {}).",
+          a.name, path));
+    }
+    if (!names.insert(a.name).second) {
+      throw std::invalid_argument(
+          fmt::format("WriteMatArrays(): variable '{}' appears twice (file {}).", a.name, path));
+    }
+    if (!a.text.empty()) continue;
+    size_t count = a.dims.empty() ? 0 : 1;
+    for (size_t d : a.dims) count *= d;
+    if (a.dims.size() < 2 || a.re.size() != count || (!a.im.empty() && a.im.size() != count)) {
+      throw std::invalid_argument(fmt::format(
+          "WriteMatArrays(): variable '{}' needs at least 2 dimensions whose product ({}) is the "
+          "number of values ({}, imaginary {}) (file {}).",
+          a.name, count, a.re.size(), a.im.size(), path));
+    }
   }
-  try {
-    WriteVariables(m, mat.get(), path);
-  } catch (...) {
-    mat.reset();
-    std::remove(tmp.c_str());
-    throw;
-  }
-  if (Mat_Close(mat.release()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(fmt::format(
-        "WriteFrfMat(): cannot write '{}': closing the file failed{}.", path, MatioSays()));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw std::invalid_argument(fmt::format("WriteFrfMat(): cannot write '{}': {}.", path, reason));
-  }
+  WriteMatAtomically(path, "WriteMatArrays()", kArraysHeader, [&](mat_t* mat) {
+    Writer w(mat, path);
+    for (const MatArray& a : arrays) {
+      if (!a.text.empty()) {
+        w.Put(Writer::Text(a.name.c_str(), a.text), a.name.c_str());
+        continue;
+      }
+      std::vector<size_t> dims = a.dims;
+      if (a.im.empty()) {
+        w.Put(MatVar(Mat_VarCreate(a.name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE,
+                                   static_cast<int>(dims.size()), dims.data(),
+                                   const_cast<double*>(a.re.data()), 0)),
+              a.name.c_str());
+      } else {
+        mat_complex_split_t split{const_cast<double*>(a.re.data()),
+                                  const_cast<double*>(a.im.data())};
+        w.Put(MatVar(Mat_VarCreate(a.name.c_str(), MAT_C_DOUBLE, MAT_T_DOUBLE,
+                                   static_cast<int>(dims.size()), dims.data(), &split,
+                                   MAT_F_COMPLEX)),
+              a.name.c_str());
+      }
+    }
+  });
 }
 
 std::string DescribeFrfMat(const std::string& path) {

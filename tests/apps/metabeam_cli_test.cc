@@ -214,6 +214,21 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
   // At half the limit the seed design attenuates x7/x1 near f_c.
   EXPECT_LT(j["mean_db"].get<double>(), -3.0);
   EXPECT_TRUE(fs::exists(Path("out/transmissibility.csv")));
+  // The report and the data behind it.
+  for (const char* name : {"report.html", "data.mat", "plant.json", "controllers.json",
+                           "controllers.h", "bandgaps.csv", "experiment.csv"})
+    EXPECT_TRUE(fs::exists(Path("out/") + name)) << name;
+  EXPECT_NE(r.out.find("report      " + Path("out") + "/report.html"), std::string::npos) << r.out;
+  // One design per target of [analysis], high to low, and the experiment's comparison.
+  ASSERT_EQ(j["targets"].size(), 4u);
+  for (const auto& t : j["targets"]) EXPECT_TRUE(t["stable"].get<bool>()) << t;
+  EXPECT_EQ(j["targets"][0]["fc_hz"], 500.0);
+  EXPECT_LT(j["experiment"]["rms_db_error"].get<double>(), 0.5);
+  EXPECT_NE(r.out.find("target      500 Hz"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("experiment  estimated vs digital prediction"), std::string::npos);
+  // Progress on stderr, one line per stage.
+  EXPECT_NE(r.err.find("[1/6] plant"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("report …"), std::string::npos) << r.err;
   // The seed project builds the beam model: the charge amplifier's high-pass and the plant's
   // feedthrough put the true gain limit below the quasi-static one (1/0.5 = 2× the given gains).
   EXPECT_EQ(j["plant"], "beam model");
@@ -222,10 +237,34 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
   EXPECT_LT(j["gain_scale_limit"].get<double>(), 2.0);
 }
 
-TEST_F(CliTest, RunAcceptsAPlantFileProject) {
-  const Result r = Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("seed_plant.json: 7 cells, 40 states"), std::string::npos) << r.out;
+TEST_F(CliTest, RunAcceptsAPlantFileProjectAndWritesToOutByDefault) {
+  // Without --out the report goes to out/<project name> under the working folder.
+  const std::string cmd = "cd " + Path("") + " && " + METABEAM_CLI + " run " +
+                          METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml >" + Path("o.txt") +
+                          " 2>" + Path("e.txt");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(Path("e.txt"));
+  EXPECT_NE(Slurp(Path("o.txt")).find("seed_plant.json; 40 states"), std::string::npos)
+      << Slurp(Path("o.txt"));
+  EXPECT_TRUE(fs::exists(Path("out/seed_plant_file/report.html")));
+}
+
+TEST_F(CliTest, AFailedRunLeavesTheEarlierReportAsItWas) {
+  ASSERT_EQ(Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml --out " +
+                Path("out") + " --no-experiment")
+                .code,
+            0);
+  const std::string before = Slurp(Path("out/summary.json"));
+  // The same plant, excited at its last cell: refused after the plant is built.
+  std::ofstream(Path("bad.toml")) << "[plant]\nfile = \"" METABEAM_SOURCE_DIR
+                                     "/examples/seed_plant.json\"\n[analysis]\nexcitation = 7\n";
+  const Result bad = Run("run " + Path("bad.toml") + " --out " + Path("out"));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("analysis.excitation must be a cell in 1…6"), std::string::npos)
+      << bad.err;
+  EXPECT_EQ(Slurp(Path("out/summary.json")), before);
+  int entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(Path(""))) ++entries;
+  EXPECT_EQ(entries, 4);  // out, bad.toml, stdout, stderr: no temporary folder
 }
 
 TEST_F(CliTest, ModesPrintsTheTableAndWritesTheDocumentedJson) {
@@ -506,7 +545,10 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   EXPECT_LT(report["realized_states"].get<int>(), 30 * 7);
   EXPECT_EQ(io::ReadPlantJson(Path("id.json")).state_space().num_states(),
             report["realized_states"].get<int>());
-  std::ofstream(Path("p.toml")) << "[plant]\nfile = \"id.json\"\n";
+  // One target keeps the study short: the identified plant has no modal form, so each design's
+  // gain limits take dense eigenvalue solves.
+  std::ofstream(Path("p.toml"))
+      << "[plant]\nfile = \"id.json\"\n[analysis]\ntargets_hz = [500.0]\n";
   const Result r = Run("run " + Path("p.toml") + " --out " + Path("out"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;

@@ -1,0 +1,83 @@
+#pragma once
+/// @file
+/// The report of a study: its figures (Plotly.js specifications), a self-contained HTML page,
+/// the data behind every figure (CSV and one MAT file), the plant, the controller bank and a
+/// summary, written into one folder at once.
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "metabeam/report/study.h"
+
+namespace metabeam::report {
+
+/// One figure: Plotly traces and layout, and what it shows.
+struct Figure {
+  std::string key;      ///< HTML id suffix and file stem, e.g. "plant"
+  std::string title;    ///< e.g. "The plant, open and closed loop"
+  std::string caption;  ///< what the figure shows, one paragraph
+  /// Plotly traces. An "x" (or "y") holding a string "@name" refers to the shared array
+  /// `name` of Figures::arrays, which the page substitutes before plotting.
+  nlohmann::json data = nlohmann::json::array();
+  nlohmann::json layout = nlohmann::json::object();
+  int traces() const { return static_cast<int>(data.size()); }
+};
+
+/// The figures and the arrays they share (e.g. the frequency grid).
+struct Figures {
+  std::vector<Figure> figures;
+  nlohmann::json arrays = nlohmann::json::object();
+};
+
+/// The report's figures, in order: the plant grid, the collocated Bode plots, the bandgaps at
+/// each target, the effect of gain and damping, the experiment against its prediction (if run
+/// and stable), the cell importance, and the closed-loop poles. Figures whose data do not
+/// exist (an unstable project controller, a plant file without mode shapes) are left out or
+/// reduced, and the caption says so.
+Figures BuildFigures(const Study& study);
+
+/// One table of the report: a title, column headers and rows of text.
+struct Table {
+  std::string key, title, note;
+  std::vector<std::string> columns;
+  std::vector<std::vector<std::string>> rows;
+};
+
+/// The tables: modes, gain limits, bandgap metrics per target, the experiment's errors, and
+/// the assumptions (every key the project file sets, with its value and the source its comment
+/// names).
+std::vector<Table> BuildTables(const Study& study, const std::string& project_text);
+
+/// The page: one HTML file with Plotly.js (`plotly_js`, its minified source) and every figure's
+/// data inlined, so that it works offline. Each figure is `<div class="mb-plot"
+/// id="plot-<key>">`; when all are drawn the page sets `document.body.dataset.rendered` to
+/// "true".
+std::string RenderHtml(const Study& study, const Figures& figures, const std::vector<Table>& tables,
+                       const std::string& plotly_js);
+
+/// The minified Plotly.js to inline: the file named by the environment variable
+/// METABEAM_PLOTLY_JS, else the one found at build time (node_modules/plotly.js-dist-min).
+/// @throws std::runtime_error naming the paths tried and how to install it.
+std::string LoadPlotlyJs();
+
+/// The summary (what `run` prints, as JSON): project, plant, modes, verdict, gain limits,
+/// per-target designs and metrics, the experiment's errors, the figures with their trace
+/// counts, and the time per stage.
+nlohmann::json SummaryJson(const Study& study, const Figures& figures);
+
+/// What WriteReport wrote.
+struct WrittenReport {
+  std::string dir;
+  std::vector<std::string> files;  ///< relative to dir, in the order written
+  double seconds = 0.0;            ///< time spent writing
+};
+
+/// Writes the report into `dir`: report.html, summary.json, plant.json, controllers.json (the
+/// exported bank of the project's controller, if the experiment ran) and controllers.h, the
+/// data of each figure as CSV, and data.mat with every array. Everything goes to a temporary
+/// folder beside `dir` first, which then replaces `dir`: a failure leaves `dir` as it was.
+/// @throws std::invalid_argument naming the path if it cannot be written.
+WrittenReport WriteReport(const Study& study, const std::string& dir, const std::string& plotly_js);
+
+}  // namespace metabeam::report

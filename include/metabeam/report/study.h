@@ -1,0 +1,115 @@
+#pragma once
+/// @file
+/// The main job of `metabeam run`: a project analysed end to end, every result a report shows
+/// (seed paper §3): the plant, stability limits, a design at each target, the closed-loop
+/// bandgaps and their metrics, the effect of gain and damping, which cells matter, and the
+/// sampled-data experiment against its prediction.
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "metabeam/analysis/design.h"
+#include "metabeam/analysis/design_analysis.h"
+#include "metabeam/beam/twin.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/io/project.h"
+#include "metabeam/lti/frequency_response.h"
+#include "metabeam/lti/plant.h"
+#include "metabeam/sysid/experiment.h"
+
+namespace metabeam::report {
+
+/// What RunStudy does beyond the project file, and whom it tells.
+struct StudyOptions {
+  /// Called at the start of each stage with a line such as "design at f_c = 500 Hz".
+  std::function<void(const std::string&)> progress;
+  /// The gain sweep: fractions of the true gain limit at the project's ζ (the paper's gain
+  /// figure spans low gain to near instability; assumption).
+  std::vector<double> gain_fractions = {0.1, 0.25, 0.5, 0.75, 0.95};
+  /// The damping sweep at the project's gains (the paper's ζ figure; assumption).
+  std::vector<double> zetas = {0.02, 0.05, 0.1, 0.2, 0.4};
+  /// The design helper's stability margin: gains at this fraction of the true limit
+  /// (REFERENCE.md §10).
+  double design_margin = 0.5;
+  /// Run the sampled-data experiment ([digital], [excitation], [estimation]).
+  bool experiment = true;
+};
+
+/// The design at one target of [analysis] targets_hz and what it achieves.
+struct TargetStudy {
+  double fc_hz = 0.0;
+  bool stable = false;  ///< a stable design exists (else `message` says why, nothing else is set)
+  std::string message;
+  analysis::DesignChoice design;       ///< laws, ζ, gains, margin, metrics; curves kept
+  control::StabilityReport stability;  ///< closed-loop poles of the design
+  analysis::CellImportance cells;      ///< each controller switched off in turn
+  std::vector<int> modes_near;         ///< modes nearest f_c (0-based; beam model only)
+};
+
+/// One curve of the gain or damping sweep.
+struct SweepCurve {
+  double value = 0.0;  ///< the gain fraction of the limit, or ζ
+  double gain = 0.0;   ///< the gain g (V/V) of cell 1
+  bool stable = false;
+  Eigen::VectorXd attenuation_db;  ///< A(ω) of x_n/x_e (stable only)
+  analysis::BandgapMetrics metrics;
+};
+
+struct StageTime {
+  std::string stage;
+  double seconds = 0.0;
+};
+
+/// Everything a report shows.
+struct Study {
+  Study(io::Project project_in, lti::Plant plant_in, control::ControllerBank bank_in)
+      : project(std::move(project_in)), plant(std::move(plant_in)), bank(std::move(bank_in)) {}
+
+  io::Project project;
+  lti::Plant plant;
+  std::optional<beam::Twin> twin;  ///< set for a beam model
+  std::string plant_description;
+  lti::FrequencyGrid grid;  ///< the [analysis] grid
+  /// The modes: natural frequencies and damping of the beam model, or the plant's poles as
+  /// modes (oscillatory pairs and real poles, by frequency) for a plant file.
+  Eigen::VectorXd mode_hz, mode_zeta;
+  Eigen::VectorXcd open_loop_poles;
+
+  /// The project's own controller ([controller]): verdict, gain limit, transmissibility.
+  control::ControllerBank bank;
+  analysis::DesignAnalysis baseline;
+  /// The loop on the grid without and with the project's controller: G (sensors × actuators)
+  /// and the closed loop y = (I + G C)⁻¹ G d, d injected at the actuators.
+  lti::FrequencyResponse loop_open, loop_closed;
+
+  std::vector<TargetStudy> targets;  ///< in the order of [analysis] targets_hz
+
+  /// The sweeps, at the project's f_c.
+  std::vector<SweepCurve> gain_sweep, damping_sweep;
+  double sweep_gain_limit = 0.0;  ///< the true limit of cell 1 at the project's ζ
+
+  /// The experiment, if run: with the beam model's modes to modes.cutoff_factor × f_s.
+  std::optional<sysid::ExperimentResult> experiment;
+  std::string experiment_message;  ///< why it was not run, or was unstable
+
+  std::vector<StageTime> timings;
+};
+
+/// Runs the whole study of `project`.
+/// @throws std::invalid_argument for a project that cannot be analysed (e.g. the excitation is
+///         the last cell, or the experiment's spec does not fit the plant), naming the file and
+///         the field; as the library functions it calls otherwise.
+Study RunStudy(const io::Project& project, const StudyOptions& options = {});
+
+/// The closed loop of a loop response G (n×n, sensors × actuators) with a diagonal bank:
+/// (I + G C)⁻¹ G per frequency.
+lti::FrequencyResponse CloseLoop(const lti::FrequencyResponse& G,
+                                 const control::ControllerBank& bank);
+
+/// The plant's poles as modes: one entry per pair (Im > 0) or real pole, by frequency.
+void PolesAsModes(const Eigen::VectorXcd& poles, Eigen::VectorXd* f_hz, Eigen::VectorXd* zeta);
+
+}  // namespace metabeam::report

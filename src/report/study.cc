@@ -1,0 +1,285 @@
+#include "metabeam/report/study.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <stdexcept>
+#include <utility>
+
+#include "metabeam/analysis/attenuation.h"
+#include "metabeam/analysis/sweep.h"
+#include "metabeam/control/resonant_bank.h"
+#include "metabeam/io/plant_json.h"
+#include "metabeam/lti/frequency_grid.h"
+
+namespace metabeam::report {
+namespace {
+
+// Times one stage and tells the progress callback when it starts.
+class Stages {
+ public:
+  Stages(const StudyOptions& options, std::vector<StageTime>* timings)
+      : options_(options), timings_(timings) {}
+
+  template <class F>
+  auto Run(const std::string& stage, F&& work) {
+    if (options_.progress) options_.progress(stage);
+    const auto start = std::chrono::steady_clock::now();
+    struct Record {
+      Stages* self;
+      const std::string& stage;
+      std::chrono::steady_clock::time_point start;
+      ~Record() {
+        self->timings_->push_back(
+            {stage,
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()});
+      }
+    } record{this, stage, start};
+    return work();
+  }
+
+ private:
+  const StudyOptions& options_;
+  std::vector<StageTime>* timings_;
+};
+
+lti::FrequencyGrid AnalysisGrid(const io::AnalysisConfig& a) {
+  return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)
+                       : lti::FrequencyGrid::LinearHz(a.f_start_hz, a.f_stop_hz, a.points);
+}
+
+beam::Twin BuildProjectTwin(const io::Project& project, const beam::BeamSpec& spec) {
+  try {
+    return beam::BuildTwin(spec);
+  } catch (const beam::SpecError& e) {
+    throw std::invalid_argument(fmt::format("{}: {}", project.path, e.what()));
+  }
+}
+
+Eigen::VectorXd Signs(const io::Project& project, const lti::Plant& plant) {
+  const int n = plant.num_cells();
+  if (project.controller.bank.sign)
+    return Eigen::VectorXd::Constant(n, *project.controller.bank.sign);
+  return control::DefaultSigns(plant);
+}
+
+analysis::BandgapOptions Bandgap(const io::AnalysisConfig& ac, double fc_hz) {
+  analysis::BandgapOptions b;
+  b.fc_hz = fc_hz;
+  b.window_lo = ac.window_lo;
+  b.window_hi = ac.window_hi;
+  b.thresholds_db = ac.thresholds_db;
+  b.light_damping = ac.light_damping;
+  return b;
+}
+
+TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Project& project,
+                        const Eigen::VectorXd& signs, double fc_hz, double margin,
+                        const std::optional<beam::Twin>& twin) {
+  const io::AnalysisConfig& ac = project.analysis;
+  TargetStudy t;
+  t.fc_hz = fc_hz;
+  analysis::DesignGoal goal;
+  goal.fc_hz = fc_hz;
+  goal.margin = margin;
+  goal.signs = signs;
+  goal.bandgap = Bandgap(ac, fc_hz);
+  goal.band_lo_hz = ac.band_lo * fc_hz;
+  goal.band_hi_hz = ac.band_hi * fc_hz;
+  try {
+    t.design = analysis::DesignController(evaluator, goal);
+  } catch (const std::runtime_error& e) {
+    t.message = e.what();
+    return t;
+  }
+  // The curves of the chosen design (the helper keeps only its metrics).
+  const control::ControllerBank bank = control::ControllerBank::PerCell(t.design.laws);
+  t.design.result = evaluator.Evaluate(bank, goal.bandgap, /*keep_curve=*/true);
+  t.stable = t.design.result.stable;
+  if (!t.stable) {
+    t.message = "the chosen design is not stable";
+    return t;
+  }
+  t.stability = control::AnalyzeStability(evaluator.plant(), bank);
+  t.cells = analysis::AnalyzeCellImportance(evaluator, t.design.laws, t.design.band_lo_hz,
+                                            t.design.band_hi_hz);
+  if (twin) t.modes_near = analysis::ModesNear(twin->frequencies_hz, fc_hz);
+  return t;
+}
+
+}  // namespace
+
+void PolesAsModes(const Eigen::VectorXcd& poles, Eigen::VectorXd* f_hz, Eigen::VectorXd* zeta) {
+  std::vector<std::pair<double, double>> modes;
+  for (const auto& p : poles) {
+    const double wn = std::abs(p);
+    const bool oscillatory = std::abs(p.imag()) > 1e-9 * std::max(wn, 1.0);
+    if (oscillatory && p.imag() < 0.0) continue;
+    modes.emplace_back(wn / (2.0 * M_PI), wn > 0.0 ? -p.real() / wn : 0.0);
+  }
+  std::sort(modes.begin(), modes.end());
+  f_hz->resize(static_cast<Eigen::Index>(modes.size()));
+  zeta->resize(static_cast<Eigen::Index>(modes.size()));
+  for (size_t k = 0; k < modes.size(); ++k) {
+    (*f_hz)(static_cast<Eigen::Index>(k)) = modes[k].first;
+    (*zeta)(static_cast<Eigen::Index>(k)) = modes[k].second;
+  }
+}
+
+lti::FrequencyResponse CloseLoop(const lti::FrequencyResponse& G,
+                                 const control::ControllerBank& bank) {
+  const int n = G.num_outputs();
+  if (G.num_inputs() != n || bank.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "CloseLoop(): the loop must be n×n with one controller per cell; got {}×{} and {} "
+        "controllers.",
+        G.num_outputs(), G.num_inputs(), bank.size()));
+  }
+  const Eigen::MatrixXcd C = bank.Evaluate(G.grid());
+  lti::FrequencyResponse out = G;
+  const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(n, n);
+  for (int k = 0; k < G.num_frequencies(); ++k) {
+    const Eigen::MatrixXcd g = G.Matrix(k);
+    // (I + G C) y = G d, with C diagonal: scale G's columns by C.
+    const Eigen::MatrixXcd loop = I + g * C.row(k).transpose().asDiagonal();
+    out.Matrix(k) = loop.partialPivLu().solve(g);
+  }
+  return out;
+}
+
+Study RunStudy(const io::Project& project, const StudyOptions& options) {
+  std::vector<StageTime> timings;
+  Stages first(options, &timings);
+  std::optional<beam::Twin> twin;
+  lti::Plant loaded = first.Run("plant", [&] {
+    if (!project.beam) return io::ReadPlantJson(project.plant_file);
+    twin = BuildProjectTwin(project, *project.beam);
+    return twin->plant;
+  });
+  control::ControllerBank project_bank = control::MakeResonantBank(loaded, project.controller.bank);
+  Study s(project, std::move(loaded), std::move(project_bank));
+  s.timings = std::move(timings);
+  s.twin = std::move(twin);
+  Stages stages(options, &s.timings);
+  const io::AnalysisConfig& ac = project.analysis;
+  s.open_loop_poles = s.plant.state_space().Poles();
+  if (s.twin) {
+    s.mode_hz = s.twin->frequencies_hz;
+    s.mode_zeta = s.twin->damping;
+    s.plant_description =
+        fmt::format("beam model: {} cells, {} modes ({:.4g}–{:.4g} Hz), {} DOFs",
+                    s.twin->spec.num_cells(), s.twin->mechanical.num_modes(), s.mode_hz(0),
+                    s.mode_hz(s.mode_hz.size() - 1), s.twin->num_dofs);
+  } else {
+    s.plant_description = project.plant_file;
+    PolesAsModes(s.open_loop_poles, &s.mode_hz, &s.mode_zeta);
+  }
+  const int n = s.plant.num_cells();
+  if (ac.excitation > n || ac.excitation == n) {
+    throw std::invalid_argument(fmt::format(
+        "{}: analysis.excitation must be a cell in 1…{} (not the last, whose x_n/x_n is 1); "
+        "got {}.",
+        project.path, n - 1, ac.excitation));
+  }
+  s.grid = AnalysisGrid(ac);
+
+  // The project's own controller: verdict, true gain limit, transmissibility, closed loop.
+  stages.Run("stability and the project's controller", [&] {
+    analysis::DesignAnalysisOptions o;
+    o.grid = s.grid;
+    o.excitation = ac.excitation - 1;
+    o.fc_hz = project.controller.bank.fc_hz;
+    o.window_lo = ac.window_lo;
+    o.window_hi = ac.window_hi;
+    o.band_lo = ac.band_lo;
+    o.band_hi = ac.band_hi;
+    s.baseline = analysis::AnalyzeDesign(s.plant, s.bank, o);
+    s.loop_open = s.plant.LoopResponse(s.grid);
+    if (s.baseline.stability.stable) s.loop_closed = CloseLoop(s.loop_open, s.bank);
+  });
+
+  const analysis::DesignEvaluator evaluator(s.plant, s.grid, ac.excitation - 1);
+  const Eigen::VectorXd signs = Signs(project, s.plant);
+  // The targets are independent: one thread each (the evaluator is thread-safe).
+  std::string list;
+  for (double fc : ac.targets_hz) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", fc);
+  stages.Run(fmt::format("designs at f_c = {} Hz", list), [&] {
+    const int count = static_cast<int>(ac.targets_hz.size());
+    s.targets.resize(static_cast<size_t>(count));
+    std::vector<std::exception_ptr> failures(static_cast<size_t>(count));
+#pragma omp parallel for schedule(dynamic, 1)
+    for (int t = 0; t < count; ++t) {
+      try {
+        s.targets[static_cast<size_t>(t)] =
+            StudyTarget(evaluator, project, signs, ac.targets_hz[static_cast<size_t>(t)],
+                        options.design_margin, s.twin);
+      } catch (...) {
+        failures[static_cast<size_t>(t)] = std::current_exception();
+      }
+    }
+    for (const auto& failure : failures)
+      if (failure) std::rethrow_exception(failure);
+  });
+
+  stages.Run("gain and damping sweeps", [&] {
+    const double fc = project.controller.bank.fc_hz;
+    const analysis::BandgapOptions bandgap = Bandgap(ac, fc);
+    const control::GainLimit& limit = s.baseline.limit;
+    if (limit.status != control::GainLimitStatus::kFound) return;
+    s.sweep_gain_limit = s.bank[0].gain * limit.scale_limit;
+    auto curve = [&](const control::ControllerBank& bank, double value) {
+      SweepCurve c;
+      c.value = value;
+      c.gain = bank[0].gain;
+      const analysis::DesignEvaluator::Result r = evaluator.Evaluate(bank, bandgap, true);
+      c.stable = r.stable;
+      if (r.stable) {
+        c.attenuation_db = r.attenuation_db;
+        c.metrics = r.strain;
+      }
+      return c;
+    };
+    for (double fraction : options.gain_fractions)
+      s.gain_sweep.push_back(curve(s.bank.WithGainScaled(fraction * limit.scale_limit), fraction));
+    for (double zeta : options.zetas) {
+      std::vector<control::ResonantLowPass> laws = s.bank.laws();
+      for (auto& law : laws) law.zeta = zeta;
+      s.damping_sweep.push_back(curve(control::ControllerBank::PerCell(laws), zeta));
+    }
+  });
+
+  if (!options.experiment) {
+    s.experiment_message = "not run";
+  } else if (!s.baseline.stability.stable) {
+    s.experiment_message = "not run: the project's controller is unstable";
+  } else {
+    stages.Run("sampled-data experiment", [&] {
+      lti::Plant plant = s.plant;
+      if (project.beam) {
+        const beam::BeamSpec spec =
+            sysid::ExperimentBeamSpec(*project.beam, project.experiment.digital.fs_hz);
+        plant = BuildProjectTwin(project, spec).plant;
+      }
+      const control::ControllerBank bank =
+          control::MakeResonantBank(plant, project.controller.bank);
+      if (project.experiment.excitation_cell >= n) {
+        throw std::invalid_argument(
+            fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.", project.path, n,
+                        project.experiment.excitation_cell + 1));
+      }
+      s.experiment = sysid::RunExperiment(plant, bank, project.experiment);
+      if (!s.experiment->stable()) {
+        s.experiment_message = fmt::format(
+            "the digital loop is unstable (spectral radius {:.6g}); it is stable only below "
+            "{:.4g}× the design gains",
+            s.experiment->stability.spectral_radius, s.experiment->stability.gain_scale_limit);
+      }
+    });
+  }
+  return s;
+}
+
+}  // namespace metabeam::report

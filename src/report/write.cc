@@ -1,0 +1,376 @@
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/digital/export.h"
+#include "metabeam/io/atomic_file.h"
+#include "metabeam/io/frf_csv.h"
+#include "metabeam/io/frf_mat.h"
+#include "metabeam/io/plant_json.h"
+#include "metabeam/io/transmissibility_csv.h"
+#include "metabeam/report/report.h"
+
+namespace metabeam::report {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+json Vector(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+json Poles(const Eigen::VectorXcd& poles) {
+  json out = json::array();
+  for (const auto& p : poles) out.push_back({p.real(), p.imag()});
+  return out;
+}
+
+json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json Bandgap(const analysis::BandgapMetrics& m) {
+  json j = {{"depth_db", Finite(m.depth_db)}, {"f_depth_hz", m.f_depth_hz}};
+  j["bands"] = json::array();
+  for (const analysis::Band& b : m.bands) {
+    json e = {{"threshold_db", b.threshold_db}, {"found", b.found}, {"valid", b.valid()}};
+    if (b.found) {
+      e["f_lo_hz"] = b.f_lo_hz;
+      e["f_hi_hz"] = b.f_hi_hz;
+      e["mean_db"] = b.mean_db;
+      e["rel_width"] = b.rel_width;
+      e["spillover_db"] = b.spillover_db;
+      e["f_spillover_hz"] = b.f_spillover_hz;
+    }
+    j["bands"].push_back(e);
+  }
+  return j;
+}
+
+// A CSV of columns of equal length with a header.
+std::string Columns(const std::vector<std::string>& names,
+                    const std::vector<const Eigen::VectorXd*>& columns) {
+  std::string out;
+  for (size_t c = 0; c < names.size(); ++c) out += (c ? "," : "") + names[c];
+  out += "\n";
+  const Eigen::Index rows = columns.empty() ? 0 : columns[0]->size();
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    for (size_t c = 0; c < columns.size(); ++c) {
+      const double v = (*columns[c])(r);
+      out += c ? "," : "";
+      out += std::isfinite(v) ? fmt::format("{:.17g}", v) : std::string("nan");
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+Eigen::VectorXd DbOf(const Eigen::VectorXcd& z) {
+  Eigen::VectorXd v(z.size());
+  for (Eigen::Index k = 0; k < z.size(); ++k) v(k) = 20.0 * std::log10(std::abs(z(k)));
+  return v;
+}
+
+io::MatArray Real(const std::string& name, const Eigen::MatrixXd& m) {
+  io::MatArray a;
+  a.name = name;
+  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+  a.re.assign(m.data(), m.data() + m.size());
+  return a;
+}
+
+io::MatArray Complex(const std::string& name, const Eigen::MatrixXcd& m) {
+  io::MatArray a;
+  a.name = name;
+  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+  for (Eigen::Index k = 0; k < m.size(); ++k) {
+    a.re.push_back(m.data()[k].real());
+    a.im.push_back(m.data()[k].imag());
+  }
+  return a;
+}
+
+// A cube F×p×m as MATLAB's p×m×F (FrequencyResponse::data() is already in that order).
+io::MatArray Cube(const std::string& name, const lti::FrequencyResponse& G) {
+  io::MatArray a;
+  a.name = name;
+  a.dims = {static_cast<size_t>(G.num_outputs()), static_cast<size_t>(G.num_inputs()),
+            static_cast<size_t>(G.num_frequencies())};
+  for (const auto& z : G.data()) {
+    a.re.push_back(z.real());
+    a.im.push_back(z.imag());
+  }
+  return a;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+json SummaryJson(const Study& s, const Figures& figures) {
+  const int n = s.plant.num_cells();
+  json j;
+  j["project"] = s.project.path;
+  j["plant"] = s.twin ? json("beam model") : json(s.project.plant_file);
+  j["plant_description"] = s.plant_description;
+  j["cells"] = n;
+  j["states"] = s.plant.state_space().num_states();
+  j["frequencies_hz"] = Vector(s.mode_hz);
+  j["damping"] = Vector(s.mode_zeta);
+  const auto& spec = s.project.controller.bank;
+  j["fc_hz"] = spec.fc_hz;
+  j["zeta"] = spec.zeta;
+  std::vector<double> gains;
+  for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
+  j["gain"] = gains;
+  j["stable"] = s.baseline.stability.stable;
+  j["verdict"] = s.baseline.stability.message;
+  const control::GainLimit& L = s.baseline.limit;
+  j["gain_limit_status"] = control::ToString(L.status);
+  const bool none = L.status == control::GainLimitStatus::kUnstableAtZero ||
+                    L.status == control::GainLimitStatus::kZeroGains;
+  j["gain_scale_limit"] = none ? json(nullptr) : json(L.scale_limit);
+  j["qs_gain"] = Vector(L.qs_gain);
+  j["qs_limit"] = Vector(L.qs_limit);
+  j["poles"] = Poles(s.baseline.stability.poles);
+  if (s.baseline.has_response) {
+    j["depth_db"] = s.baseline.summary.depth_db;
+    j["f_depth_hz"] = s.baseline.summary.f_depth_hz;
+    j["mean_db"] = s.baseline.summary.mean_db;
+    j["band_hz"] = {s.baseline.summary.band_lo_hz, s.baseline.summary.band_hi_hz};
+  }
+  j["targets"] = json::array();
+  for (const TargetStudy& t : s.targets) {
+    json e = {{"fc_hz", t.fc_hz}, {"stable", t.stable}};
+    if (!t.stable) {
+      e["message"] = t.message;
+    } else {
+      e["zeta"] = t.design.zeta;
+      e["gains"] = Vector(t.design.gains);
+      e["margin"] = t.design.margin;
+      e["scale_limit"] = t.design.scale_limit;
+      e["mean_db"] = t.design.mean_db;
+      e["band_hz"] = {t.design.band_lo_hz, t.design.band_hi_hz};
+      e["strain"] = Bandgap(t.design.result.strain);
+      e["slowest_pole"] =
+          t.stability.poles.size() ? json(t.stability.poles.real().maxCoeff()) : json(nullptr);
+      json lost = json::array();
+      for (const auto& c : t.cells.cells)
+        lost.push_back(c.stable ? json(c.lost_db) : json(nullptr));
+      e["cell_lost_db"] = lost;
+    }
+    j["targets"].push_back(e);
+  }
+  if (s.experiment && s.experiment->stable()) {
+    const auto& e = *s.experiment;
+    j["experiment"] = {{"rms_db_error", e.end_to_end.rms_db_error},
+                       {"max_db_error", e.end_to_end.max_db_error},
+                       {"coherent_fraction", e.end_to_end.coherent_fraction()},
+                       {"against_continuous_rms_db", e.against_continuous.rms_db_error},
+                       {"digital_depth_db", e.cost.digital_bandgap.depth_db},
+                       {"continuous_depth_db", e.cost.continuous_bandgap.depth_db},
+                       {"digital_gain_scale_limit", e.cost.digital_gain_scale_limit},
+                       {"saturation_count", e.record.saturation.total()},
+                       {"segments", e.estimate.segments}};
+  } else {
+    j["experiment"] = {{"status", s.experiment_message}};
+  }
+  json figs = json::array();
+  for (const Figure& f : figures.figures)
+    figs.push_back({{"key", f.key}, {"title", f.title}, {"traces", f.traces()}});
+  j["report"] = {{"figures", figs}};
+  json timings = json::array();
+  for (const StageTime& t : s.timings)
+    timings.push_back({{"stage", t.stage}, {"seconds", t.seconds}});
+  j["timings"] = timings;
+  return j;
+}
+
+WrittenReport WriteReport(const Study& s, const std::string& dir, const std::string& plotly_js) {
+  const auto start = std::chrono::steady_clock::now();
+  WrittenReport out;
+  out.dir = dir;
+  const fs::path target = fs::absolute(dir).lexically_normal();
+  const fs::path parent = target.parent_path();
+  std::error_code ec;
+  fs::create_directories(parent, ec);
+  if (ec) {
+    throw std::invalid_argument(
+        fmt::format("cannot create the folder '{}': {}.", parent.string(), ec.message()));
+  }
+  const std::string stem = target.filename().string();
+  const fs::path tmp = parent / fmt::format("{}.tmp-{}", stem, ::getpid());
+  fs::remove_all(tmp, ec);
+  fs::create_directory(tmp, ec);
+  if (ec) {
+    throw std::invalid_argument(
+        fmt::format("cannot create the folder '{}': {}.", tmp.string(), ec.message()));
+  }
+  try {
+    auto put = [&](const std::string& name, const std::string& text) {
+      io::WriteFileAtomically((tmp / name).string(), text);
+      out.files.push_back(name);
+    };
+    const Figures figures = BuildFigures(s);
+    const std::string project_text = ReadText(s.project.path);
+    const std::vector<Table> tables = BuildTables(s, project_text);
+
+    // The data behind each figure.
+    const Eigen::VectorXd f = s.grid.hz();
+    put("plant_open.csv", io::FormatFrfCsv(s.loop_open));
+    if (s.loop_closed.num_frequencies() > 0)
+      put("plant_closed.csv", io::FormatFrfCsv(s.loop_closed));
+    const Eigen::VectorXcd open_ratio =
+        analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
+            .EndToEnd();
+    const Eigen::VectorXd open_db = DbOf(open_ratio);
+    {
+      std::vector<std::string> names = {"f_hz", "open_db"};
+      std::vector<Eigen::VectorXd> keep;
+      keep.reserve(s.targets.size());
+      std::vector<const Eigen::VectorXd*> cols = {&f, &open_db};
+      for (const TargetStudy& t : s.targets) {
+        if (!t.stable) continue;
+        keep.push_back(open_db + t.design.result.attenuation_db);
+        names.push_back(fmt::format("closed_db_fc{:g}", t.fc_hz));
+      }
+      for (const auto& k : keep) cols.push_back(&k);
+      put("bandgaps.csv", Columns(names, cols));
+    }
+    for (int side = 0; side < 2; ++side) {
+      const auto& curves = side == 0 ? s.gain_sweep : s.damping_sweep;
+      if (curves.empty()) continue;
+      std::vector<std::string> names = {"f_hz", "open_db"};
+      std::vector<Eigen::VectorXd> keep;
+      keep.reserve(curves.size());
+      std::vector<const Eigen::VectorXd*> cols = {&f, &open_db};
+      for (const SweepCurve& c : curves) {
+        if (!c.stable) continue;
+        keep.push_back(open_db + c.attenuation_db);
+        names.push_back(side == 0 ? fmt::format("closed_db_gain{:g}", c.gain)
+                                  : fmt::format("closed_db_zeta{:g}", c.value));
+      }
+      for (const auto& k : keep) cols.push_back(&k);
+      put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
+    }
+    if (s.experiment && s.experiment->stable()) {
+      const auto& e = *s.experiment;
+      const int n = s.plant.num_cells();
+      const int column = s.project.experiment.excitation_cell == n - 1 ? 0 : n - 1;
+      const Eigen::VectorXd est = DbOf(e.estimated.col(column)), dig = DbOf(e.digital.col(column)),
+                            con = DbOf(e.continuous.col(column)), coh = e.coherence.col(column);
+      put("experiment.csv",
+          Columns({"f_hz", "estimated_db", "digital_db", "continuous_db", "coherence"},
+                  {&e.f_hz, &est, &dig, &con, &coh}));
+    }
+    {
+      std::string csv = "fc_hz,cell,lost_db\n";
+      for (const TargetStudy& t : s.targets) {
+        if (!t.stable) continue;
+        for (const auto& c : t.cells.cells)
+          csv += fmt::format("{:.17g},{},{}\n", t.fc_hz, c.cell,
+                             c.stable ? fmt::format("{:.17g}", c.lost_db) : "nan");
+      }
+      put("cells.csv", csv);
+    }
+    {
+      std::string csv = "set,re,im\n";
+      for (const auto& p : s.open_loop_poles)
+        csv += fmt::format("open,{:.17g},{:.17g}\n", p.real(), p.imag());
+      for (const TargetStudy& t : s.targets) {
+        if (!t.stable) continue;
+        for (const auto& p : t.stability.poles)
+          csv += fmt::format("fc{:g},{:.17g},{:.17g}\n", t.fc_hz, p.real(), p.imag());
+      }
+      put("poles.csv", csv);
+    }
+    put("modes.csv", Columns({"f_hz", "zeta"}, {&s.mode_hz, &s.mode_zeta}));
+    if (s.baseline.has_response) {
+      put("transmissibility.csv",
+          io::FormatTransmissibilityCsv(s.baseline.open_loop, s.baseline.closed_loop,
+                                        s.plant.num_cells() - 1));
+    }
+
+    // Every array in one MAT file.
+    std::vector<io::MatArray> arrays;
+    arrays.push_back(Real("f_hz", f));
+    arrays.push_back(Cube("G_open", s.loop_open));
+    if (s.loop_closed.num_frequencies() > 0) arrays.push_back(Cube("G_closed", s.loop_closed));
+    arrays.push_back(Complex("T_open", open_ratio));
+    {
+      std::vector<double> fcs;
+      Eigen::MatrixXd attenuation(f.size(), 0);
+      for (const TargetStudy& t : s.targets) {
+        if (!t.stable) continue;
+        fcs.push_back(t.fc_hz);
+        attenuation.conservativeResize(Eigen::NoChange, attenuation.cols() + 1);
+        attenuation.col(attenuation.cols() - 1) = t.design.result.attenuation_db;
+      }
+      arrays.push_back(Real(
+          "target_fc_hz",
+          Eigen::Map<const Eigen::VectorXd>(fcs.data(), static_cast<Eigen::Index>(fcs.size()))));
+      arrays.push_back(Real("target_attenuation_db", attenuation));
+    }
+    arrays.push_back(Real("mode_hz", s.mode_hz));
+    arrays.push_back(Real("mode_zeta", s.mode_zeta));
+    arrays.push_back(Complex("open_loop_poles", s.open_loop_poles));
+    if (s.experiment && s.experiment->stable()) {
+      const auto& e = *s.experiment;
+      arrays.push_back(Real("experiment_f_hz", e.f_hz));
+      arrays.push_back(Complex("experiment_estimated", e.estimated));
+      arrays.push_back(Complex("experiment_digital", e.digital));
+      arrays.push_back(Complex("experiment_continuous", e.continuous));
+      arrays.push_back(Real("experiment_coherence", e.coherence));
+    }
+    io::WriteMatArrays(arrays, (tmp / "data.mat").string());
+    out.files.push_back("data.mat");
+
+    // The plant and the controller bank as the FPGA runs it.
+    io::WritePlantJson(s.plant, (tmp / "plant.json").string());
+    out.files.push_back("plant.json");
+    const digital::DigitalSpec& d = s.project.experiment.digital;
+    const digital::ControllerExport e = digital::MakeControllerExport(
+        s.bank.laws(), d.fs_hz, d.method, d.delay_samples, d.fixed, s.project.path);
+    put("controllers.json", digital::ControllerExportJson(e));
+    put("controllers.h", digital::ControllerExportCHeader(e));
+
+    put("summary.json", SummaryJson(s, figures).dump(2) + "\n");
+    put("report.html", RenderHtml(s, figures, tables, plotly_js));
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  // Swap the finished folder in: the old one (if any) moves aside first, so that at every
+  // moment `dir` is either the old report or the new one.
+  const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
+  const bool had = fs::exists(target);
+  if (had) {
+    fs::rename(target, old, ec);
+    if (ec) {
+      fs::remove_all(tmp);
+      throw std::invalid_argument(
+          fmt::format("cannot replace '{}': {}.", target.string(), ec.message()));
+    }
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    if (had) fs::rename(old, target);
+    fs::remove_all(tmp);
+    throw std::invalid_argument(
+        fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
+  }
+  if (had) fs::remove_all(old, ec);
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace metabeam::report

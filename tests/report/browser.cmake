@@ -1,0 +1,27 @@
+# The browser check of the HTML report: `metabeam run` on the seed project into a fresh folder,
+# then tests/report/check_report.mjs opens its report.html in headless Chromium (see README.md
+# beside this file). Exit code 77 means the check could not run here (no node, no Chromium that
+# launches), which CTest shows as skipped rather than passed.
+
+find_program(METABEAM_NODE_EXECUTABLE node DOC "Node.js, for the browser check of the HTML report")
+
+if(METABEAM_NODE_EXECUTABLE)
+  set(_report_dir "${CMAKE_CURRENT_BINARY_DIR}/report-browser-check")
+  # The folder is emptied first so that a report left by an earlier run cannot pass for this one.
+  # Paths go in as positional arguments, so none of them needs quoting inside the script.
+  add_test(NAME ReportBrowserCheck
+    COMMAND sh -c [[rm -rf "$1" && "$2" run "$3" --out "$1" && exec "$4" "$5" "$1"]] sh
+            "${_report_dir}"
+            "$<TARGET_FILE:metabeam_cli>"
+            "${PROJECT_SOURCE_DIR}/examples/seed.toml"
+            "${METABEAM_NODE_EXECUTABLE}"
+            "${PROJECT_SOURCE_DIR}/tests/report/check_report.mjs")
+  unset(_report_dir)
+else()
+  add_test(NAME ReportBrowserCheck COMMAND sh -c "echo 'SKIPPED: node not found'; exit 77")
+endif()
+
+set_tests_properties(ReportBrowserCheck PROPERTIES
+  SKIP_RETURN_CODE 77
+  TIMEOUT 300
+  LABELS browser)

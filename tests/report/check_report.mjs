@@ -1,0 +1,307 @@
+// Browser check of the HTML report that `metabeam run` writes: opens REPORT_DIR/report.html in
+// Debian's headless Chromium, checks that it works offline, draws every figure that
+// REPORT_DIR/summary.json lists with the trace counts the summary's own numbers imply, and saves a
+// full-page screenshot to REPORT_DIR/report.png.
+//
+//   node tests/report/check_report.mjs REPORT_DIR
+//
+// Exit codes: 0 every check passed, 1 a check failed, 2 bad usage, 77 skipped (no Chromium that
+// can be launched; CTest shows 77 as skipped, so a machine without a browser never passes).
+// The browser is /usr/bin/chromium, or the one named by METABEAM_CHROMIUM.
+
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+
+const kSkipCode = 77;
+const kRenderTimeoutMs = 60_000;
+// Launching Chromium and loading a 5 MB page take a few seconds; these bound a hung browser
+// well inside the test's 300 s so that the failure says what hung.
+const kLaunchTimeoutMs = 60_000;
+const kLoadTimeoutMs = 60_000;
+const kViewport = { width: 1400, height: 900 };
+// The report must work offline: everything it needs is inline, so only these schemes may load.
+const kAllowedSchemes = new Set(['file:', 'data:', 'blob:', 'about:']);
+
+const projectRoot = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
+
+const results = [];
+function Check(name, ok, detail = '') {
+  results.push({ name, ok });
+  console.log(`${ok ? 'PASS' : 'FAIL'}  ${name}${detail ? ` (${detail})` : ''}`);
+  return ok;
+}
+
+function Finish() {
+  const failed = results.filter((r) => !r.ok);
+  if (failed.length === 0) {
+    console.log(`verdict: PASS, all ${results.length} checks`);
+    process.exit(0);
+  }
+  console.log(`verdict: FAIL, ${failed.length} of ${results.length} checks failed:`);
+  for (const r of failed) console.log(`  - ${r.name}`);
+  process.exit(1);
+}
+
+function Skip(reason) {
+  console.log(`SKIPPED: ${reason}`);
+  process.exit(kSkipCode);
+}
+
+function AllowedUrl(url) {
+  try {
+    return kAllowedSchemes.has(new URL(url).protocol);
+  } catch {
+    return false;
+  }
+}
+
+function FirstLine(error) {
+  return String(error && error.message ? error.message : error).split('\n')[0];
+}
+
+// Playwright's launch error starts with a generic line; the browser's own stderr and exit status,
+// further down in its call log, say why.
+function LaunchFailure(error) {
+  const lines = String(error && error.message ? error.message : error)
+    .replace(/\u001b\[[0-9;]*m/g, '').split('\n').map((l) => l.trim());
+  const why = [...new Set(lines.filter((l) => /\[err\]|process did exit/.test(l))
+    .map((l) => l.replace(/^- /, '')))].slice(-4);
+  return [lines[0], ...why].join('; ');
+}
+
+// The checks that need no browser, so that a broken summary fails even where Chromium is missing.
+// Returns the figures to look for on the page.
+function CheckSummary(reportDir) {
+  const htmlPath = path.join(reportDir, 'report.html');
+  const summaryPath = path.join(reportDir, 'summary.json');
+  Check(`${htmlPath} exists`, fs.existsSync(htmlPath));
+  let summary = null;
+  try {
+    summary = JSON.parse(fs.readFileSync(summaryPath, 'utf8'));
+    Check(`${summaryPath} is JSON`, true);
+  } catch (e) {
+    Check(`${summaryPath} is JSON`, false, FirstLine(e));
+    return [];
+  }
+
+  const figures = summary?.report?.figures;
+  const figuresOk = Array.isArray(figures) && figures.length > 0 &&
+    figures.every((f) => f && typeof f.key === 'string' && f.key !== '' &&
+      Number.isInteger(f.traces) && f.traces >= 0);
+  if (!Check('summary.json report.figures is a non-empty array of {key, title, traces}',
+    figuresOk, Array.isArray(figures) ? `${figures.length} entries` : `got ${typeof figures}`)) {
+    return [];
+  }
+  const keys = figures.map((f) => f.key);
+  const duplicates = keys.filter((k, i) => keys.indexOf(k) !== i);
+  Check('summary.json figure keys are unique', duplicates.length === 0,
+    duplicates.length ? `repeated: ${[...new Set(duplicates)].join(', ')}` : keys.join(', '));
+
+  // Trace counts derived from the summary's own numbers, independently of report.figures.
+  const byKey = new Map(figures.map((f) => [f.key, f]));
+  const n = summary.cells;
+  const plant = byKey.get('plant');
+  const plantCheck = 'figure plant has 2·n² traces';
+  if (!Number.isInteger(n) || n <= 0) {
+    Check(plantCheck, false, `summary.json cells must be an integer > 0; got ${JSON.stringify(n)}`);
+  } else if (!plant) {
+    Check(plantCheck, false, 'no figure with key "plant" in report.figures');
+  } else {
+    Check(plantCheck, plant.traces === 2 * n * n,
+      `cells = ${n}, expected ${2 * n * n}, report.figures says ${plant.traces}`);
+  }
+  const targets = summary.targets;
+  const bandgaps = byKey.get('bandgaps');
+  const bandgapsCheck = 'figure bandgaps has 1 + (stable targets) traces';
+  if (!Array.isArray(targets)) {
+    Check(bandgapsCheck, false, `summary.json targets must be an array; got ${typeof targets}`);
+  } else if (!bandgaps) {
+    Check(bandgapsCheck, false, 'no figure with key "bandgaps" in report.figures');
+  } else {
+    const stable = targets.filter((t) => t && t.stable === true).length;
+    Check(bandgapsCheck, bandgaps.traces === 1 + stable,
+      `${stable} of ${targets.length} targets stable, expected ${1 + stable}, ` +
+      `report.figures says ${bandgaps.traces}`);
+  }
+  return figures;
+}
+
+async function LoadPlaywright() {
+  // playwright-core 1.66 declares Node.js >= 20; Debian 12's own nodejs is 18. Older Node.js
+  // cannot run the check here, which is a skip, said so, not a pass.
+  const major = Number(process.versions.node.split('.')[0]);
+  if (major < 20) Skip(`Node.js ${process.versions.node} is older than playwright-core needs (>= 20)`);
+  const require = createRequire(path.join(projectRoot, 'package.json'));
+  let resolved;
+  try {
+    resolved = require.resolve('playwright-core');
+  } catch {
+    console.error('check_report.mjs: playwright-core is not installed under ' +
+      `${projectRoot}/node_modules; run scripts/install-deps.sh`);
+    process.exit(1);
+  }
+  return (await import(pathToFileURL(resolved).href)).default;
+}
+
+async function CheckPage(browser, reportDir, figures) {
+  const context = await browser.newContext({ viewport: kViewport });
+  const page = await context.newPage();
+
+  const consoleErrors = [];
+  const pageErrors = [];
+  const remoteRequests = [];
+  page.on('console', (msg) => {
+    if (msg.type() === 'error') {
+      const where = msg.location().url;
+      consoleErrors.push(where ? `${msg.text()} at ${where}` : msg.text());
+    }
+  });
+  page.on('pageerror', (error) => pageErrors.push(FirstLine(error)));
+  context.on('request', (request) => {
+    if (!AllowedUrl(request.url())) remoteRequests.push(request.url());
+  });
+  page.on('websocket', (ws) => remoteRequests.push(ws.url()));
+  // Aborted rather than served, so that a report which needs the network fails here the way it
+  // would on a machine without one, and the check never waits on a remote host.
+  await context.route((url) => !AllowedUrl(url.href), (route) => route.abort('blockedbyclient'));
+
+  const url = pathToFileURL(path.join(reportDir, 'report.html')).href;
+  let loaded = false;
+  try {
+    await page.goto(url, { waitUntil: 'load', timeout: kLoadTimeoutMs });
+    loaded = true;
+  } catch (e) {
+    Check(`page ${url} loads`, false, FirstLine(e));
+  }
+
+  if (loaded) {
+    try {
+      await page.waitForFunction(() => document.body && document.body.dataset.rendered === 'true',
+        null, { timeout: kRenderTimeoutMs });
+      Check('document.body.dataset.rendered becomes "true"', true);
+    } catch {
+      const value = await page.evaluate(() => document.body ? document.body.dataset.rendered : null)
+        .catch(() => undefined);
+      Check('document.body.dataset.rendered becomes "true"', false,
+        `still ${JSON.stringify(value)} after ${kRenderTimeoutMs / 1000} s`);
+    }
+
+    const plotIds = await page.evaluate(() => [...document.querySelectorAll('.mb-plot')].map((el) => el.id));
+    const expectedIds = figures.map((f) => `plot-${f.key}`);
+    const unlisted = plotIds.filter((id) => !expectedIds.includes(id));
+    Check('every .mb-plot on the page is listed in summary.json', unlisted.length === 0,
+      unlisted.length ? `not listed: ${unlisted.join(', ')}` : `${plotIds.length} plots`);
+
+    for (const figure of figures) {
+      const id = `plot-${figure.key}`;
+      const found = await page.evaluate((plotId) => {
+        const el = document.getElementById(plotId);
+        if (!el) return null;
+        const svgs = el.querySelectorAll('svg.main-svg');
+        let drawn = 0;
+        for (const svg of svgs) drawn += svg.querySelectorAll('g.trace').length;
+        const wrapper = el.closest('figure');
+        return {
+          tag: el.tagName.toLowerCase(),
+          isPlot: el.classList.contains('mb-plot'),
+          figure: wrapper
+            ? { id: wrapper.id, isFigure: wrapper.classList.contains('mb-figure') }
+            : null,
+          data: Array.isArray(el.data) ? el.data.length : null,
+          svgs: svgs.length,
+          drawn,
+        };
+      }, id);
+      if (!Check(`${figure.key}: <div class="mb-plot" id="${id}"> exists`,
+        found !== null && found.tag === 'div' && found.isPlot,
+        found === null
+          ? 'no element with that id'
+          : `found <${found.tag}>${found.isPlot ? '' : ' without class mb-plot'}`)) {
+        continue;
+      }
+      const figureId = `fig-${figure.key}`;
+      Check(`${figure.key}: inside <figure class="mb-figure" id="${figureId}">`,
+        found.figure !== null && found.figure.isFigure && found.figure.id === figureId,
+        found.figure
+          ? `enclosing figure id="${found.figure.id}"${found.figure.isFigure ? '' : ' without class mb-figure'}`
+          : 'no enclosing <figure>');
+      Check(`${figure.key}: Plotly data has ${figure.traces} traces`, found.data === figure.traces,
+        found.data === null ? 'element has no Plotly data array' : `got ${found.data}`);
+      Check(`${figure.key}: Plotly drew ${figure.traces} g.trace in svg.main-svg`,
+        found.svgs > 0 && found.drawn === figure.traces,
+        found.svgs === 0 ? 'no svg.main-svg in the element' : `got ${found.drawn}`);
+    }
+  }
+
+  // Checked last, so that errors raised while drawing are counted too.
+  Check('no console errors', consoleErrors.length === 0,
+    consoleErrors.length ? `${consoleErrors.length}, first: ${consoleErrors[0]}` : '');
+  Check('no page errors', pageErrors.length === 0,
+    pageErrors.length ? `${pageErrors.length}, first: ${pageErrors[0]}` : '');
+  Check('no requests beyond file:, data:, blob:, about:', remoteRequests.length === 0,
+    remoteRequests.length ? `${remoteRequests.length}, first: ${remoteRequests[0]}` : '');
+
+  if (loaded) {
+    const png = path.join(reportDir, 'report.png');
+    try {
+      await page.screenshot({ path: png, fullPage: true });
+      Check(`screenshot written to ${png}`, true);
+    } catch (e) {
+      Check(`screenshot written to ${png}`, false, FirstLine(e));
+    }
+  }
+  await context.close();
+}
+
+async function Main() {
+  const args = process.argv.slice(2);
+  if (args.length !== 1) {
+    console.error('usage: node tests/report/check_report.mjs REPORT_DIR');
+    process.exit(2);
+  }
+  const reportDir = path.resolve(args[0]);
+  if (!fs.statSync(reportDir, { throwIfNoEntry: false })?.isDirectory()) {
+    console.error(`check_report.mjs: REPORT_DIR ${reportDir} is not a folder`);
+    process.exit(2);
+  }
+
+  const figures = CheckSummary(reportDir);
+  if (!fs.existsSync(path.join(reportDir, 'report.html'))) Finish();
+
+  // A missing browser only skips what needs it: failures already found still fail the check.
+  const executable = process.env.METABEAM_CHROMIUM || '/usr/bin/chromium';
+  const skipOrFail = (reason) => {
+    if (!results.some((r) => !r.ok)) Skip(reason);
+    console.log(`not checked in a browser: ${reason}`);
+    Finish();
+  };
+  try {
+    fs.accessSync(executable, fs.constants.X_OK);
+  } catch {
+    skipOrFail(`no Chromium executable at ${executable} ` +
+      "(install Debian's chromium, or set METABEAM_CHROMIUM)");
+  }
+  const { chromium } = await LoadPlaywright();
+  let browser;
+  try {
+    browser = await chromium.launch({
+      executablePath: executable, headless: true, args: ['--no-sandbox'], timeout: kLaunchTimeoutMs,
+    });
+  } catch (e) {
+    skipOrFail(`Chromium at ${executable} cannot be launched: ${LaunchFailure(e)}`);
+  }
+  console.log(`browser: ${executable} ${browser.version()}`);
+  try {
+    await CheckPage(browser, reportDir, figures);
+  } finally {
+    await browser.close();
+  }
+  Finish();
+}
+
+Main().catch((e) => {
+  console.error(`check_report.mjs: ${e && e.stack ? e.stack : e}`);
+  process.exit(1);
+});
