@@ -408,8 +408,8 @@ struct RunCommand {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     fmt::print("report      {}/report.html ({} files)\n", written.dir, written.files.size());
     fmt::print("time        {:.2f} s:", total);
-    for (const auto& t : s.timings) fmt::print(" {} {:.2f} s;", t.stage, t.seconds);
-    fmt::print(" report {:.2f} s\n", written.seconds);
+    for (const auto& t : s.timings) fmt::print(" {} {:.3f} s;", t.stage, t.seconds);
+    fmt::print(" report {:.3f} s\n", written.seconds);
   }
 
   void PrintRunSummary(const report::Study& s) const {
@@ -436,15 +436,16 @@ struct RunCommand {
                spec.sign ? fmt::format("{:+g}", *spec.sign) : std::string("auto (-sign G_ii^qs)"));
     fmt::print("verdict     {}\n", s.baseline.stability.message);
     fmt::print("            {}\n", GainLimitLine(s.baseline.limit));
+    const std::string ratio = fmt::format("x{}/x{}", n, ac.excitation);
     if (s.baseline.has_response) {
       const auto& m = s.baseline.summary;
       fmt::print(
-          "x{}/x{}       depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
+          "{:<11} depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
           "over {:.0f}–{:.0f} Hz\n",
-          n, ac.excitation, m.depth_db, m.f_depth_hz, ac.window_lo * spec.fc_hz,
-          ac.window_hi * spec.fc_hz, m.mean_db, m.band_lo_hz, m.band_hi_hz);
+          ratio, m.depth_db, m.f_depth_hz, ac.window_lo * spec.fc_hz, ac.window_hi * spec.fc_hz,
+          m.mean_db, m.band_lo_hz, m.band_hi_hz);
     } else {
-      fmt::print("x{}/x{}       no bandgap: the loop is unstable\n", n, ac.excitation);
+      fmt::print("{:<11} no bandgap: the loop is unstable\n", ratio);
     }
     for (const report::TargetStudy& t : s.targets) {
       if (!t.stable) {
