@@ -392,11 +392,12 @@ struct RunCommand {
     options.progress = [&](const std::string& what) {
       fmt::print(stderr, "[{}/{}] {} …\n", ++stage, stages + 1, what);
     };
-    const report::Study s = report::RunStudy(project, options);
     const std::string dir =
         out_dir.empty()
             ? (std::filesystem::path("out") / std::filesystem::path(project_path).stem()).string()
             : out_dir;
+    report::CheckReportDestination(dir);
+    const report::Study s = report::RunStudy(project, options);
     fmt::print(stderr, "[{}/{}] report …\n", ++stage, stages + 1);
     const report::WrittenReport written = report::WriteReport(s, dir, plotly);
     PrintRunSummary(s);
@@ -453,17 +454,19 @@ struct RunCommand {
         continue;
       }
       const analysis::BandgapMetrics& m = t.design.result.strain;
-      std::string band = "no band";
+      const double threshold = report::BandThreshold(ac.thresholds_db);
+      std::string band = fmt::format("no {:g} dB band", threshold);
       for (const analysis::Band& b : m.bands) {
-        if (!b.found) continue;
+        if (!b.found || b.threshold_db != threshold) continue;
         band = fmt::format("{:g} dB band {:.1f}–{:.1f} Hz{}", b.threshold_db, b.f_lo_hz, b.f_hi_hz,
                            b.valid() ? "" : " (not valid)");
       }
       fmt::print(
-          "target      {:g} Hz: zeta {:.3g}, g {:.4g} ({:.2f} of the limit); depth {:.2f} dB at "
-          "{:.1f} Hz; {}; mean {:.2f} dB\n",
-          t.fc_hz, t.design.zeta, t.design.gains(0), t.design.margin, m.depth_db, m.f_depth_hz,
-          band, t.design.mean_db);
+          "target      {:g} Hz: zeta {:.3g}{}, g {:.4g} ({:.2f} of the limit); depth {:.2f} dB at "
+          "{:.1f} Hz; {}; mean {:.2f} dB over {:.0f}–{:.0f} Hz\n",
+          t.fc_hz, t.design.zeta, t.zeta_at_bound ? " (search bound)" : "", t.design.gains(0),
+          t.design.margin, m.depth_db, m.f_depth_hz, band, t.design.mean_db, t.design.band_lo_hz,
+          t.design.band_hi_hz);
     }
     if (s.experiment && s.experiment->stable()) {
       const auto& e = *s.experiment;
@@ -763,38 +766,6 @@ struct DesignContext {
   }
 };
 
-json BandgapJson(const analysis::BandgapMetrics& m) {
-  json j;
-  j["depth_db"] = m.depth_db;
-  j["f_depth_hz"] = m.f_depth_hz;
-  j["bands"] = json::array();
-  for (const analysis::Band& b : m.bands) {
-    json e;
-    e["threshold_db"] = b.threshold_db;
-    e["found"] = b.found;
-    e["valid"] = b.valid();
-    e["depth_db"] = m.depth_db;
-    e["f_depth_hz"] = m.f_depth_hz;
-    if (b.found) {
-      e["f_lo_hz"] = b.f_lo_hz;
-      e["f_hi_hz"] = b.f_hi_hz;
-      e["mean_db"] = b.mean_db;
-      e["rel_width"] = b.rel_width;
-      e["spillover_db"] = b.spillover_db;
-      e["f_spillover_hz"] = b.f_spillover_hz;
-      e["open_lo"] = b.open_lo;
-      e["open_hi"] = b.open_hi;
-      e["light_poles"] = json::array();
-      for (const auto& p : b.light_poles) e["light_poles"].push_back({p.real(), p.imag()});
-    } else {
-      for (const char* k : {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db"})
-        e[k] = nullptr;
-    }
-    j["bands"].push_back(e);
-  }
-  return j;
-}
-
 void PrintBandgap(const char* label, const analysis::BandgapMetrics& m) {
   fmt::print("{:<6} depth {:.2f} dB at {:.1f} Hz\n", label, m.depth_db, m.f_depth_hz);
   for (const analysis::Band& b : m.bands) {
@@ -930,9 +901,9 @@ struct DesignCommand {
       j["band_hz"] = {d.band_lo_hz, d.band_hi_hz};
       j["objective_mean_db"] = d.mean_db;
       j["cell1_limits"] = limits;
-      j["strain"] = BandgapJson(d.result.strain);
-      j["rms"] = BandgapJson(d.result.rms);
-      if (d.result.tip) j["tip"] = BandgapJson(*d.result.tip);
+      j["strain"] = report::BandgapJson(d.result.strain);
+      j["rms"] = report::BandgapJson(d.result.rms);
+      if (d.result.tip) j["tip"] = report::BandgapJson(*d.result.tip);
       return j;
     }
   }
@@ -1056,9 +1027,9 @@ struct SweepCommand {
       e["gain_limit"] = std::isfinite(p.gain_limit) ? json(p.gain_limit) : json(nullptr);
       e["margin"] = std::isfinite(p.margin) ? json(p.margin) : json(nullptr);
       if (ok) {
-        e["strain"] = BandgapJson(p.result.strain);
-        e["rms"] = BandgapJson(p.result.rms);
-        if (p.result.tip) e["tip"] = BandgapJson(*p.result.tip);
+        e["strain"] = report::BandgapJson(p.result.strain);
+        e["rms"] = report::BandgapJson(p.result.rms);
+        if (p.result.tip) e["tip"] = report::BandgapJson(*p.result.tip);
       } else {
         e["unstable_poles"] = PolesJson(p.result.unstable_poles);
       }

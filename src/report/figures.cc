@@ -100,6 +100,13 @@ Eigen::VectorXcd OpenRatio(const Study& s) {
       .EndToEnd();
 }
 
+Eigen::VectorXd OpenRatioDb(const Study& s) {
+  const Eigen::VectorXcd open = OpenRatio(s);
+  Eigen::VectorXd v(open.size());
+  for (Eigen::Index k = 0; k < open.size(); ++k) v(k) = Db(open(k));
+  return v;
+}
+
 std::string RatioName(const Study& s) {
   return fmt::format("x{}/x{}", s.plant.num_cells(), s.project.analysis.excitation);
 }
@@ -229,17 +236,11 @@ Figure Bandgaps(const Study& s) {
   f.key = "bandgaps";
   f.title = "Bandgaps at each target";
   const std::string ratio = RatioName(s);
-  const Eigen::VectorXcd open = OpenRatio(s);
-  const Eigen::VectorXd open_db = [&] {
-    Eigen::VectorXd v(open.size());
-    for (Eigen::Index k = 0; k < open.size(); ++k) v(k) = Db(open(k));
-    return v;
-  }();
-  f.data.push_back(Line(ratio + " open loop", DbArray(open), "#444444", "@f", "solid", 1.5));
+  const Eigen::VectorXd open_db = OpenRatioDb(s);
+  f.data.push_back(Line(ratio + " open loop", Array(open_db, 1e-3), "#444444", "@f", "solid", 1.5));
   json shapes = json::array();
   std::string edges;
-  const double threshold =
-      s.project.analysis.thresholds_db.empty() ? 3.0 : s.project.analysis.thresholds_db[0];
+  const double threshold = BandThreshold(s.project.analysis.thresholds_db);
   for (size_t t = 0; t < s.targets.size(); ++t) {
     const TargetStudy& target = s.targets[t];
     if (!target.stable) continue;
@@ -273,14 +274,24 @@ Figure Bandgaps(const Study& s) {
                            b.f_lo_hz, b.f_hi_hz, target.fc_hz);
     }
   }
+  std::string bound;
+  for (const TargetStudy& t : s.targets) {
+    if (t.stable && t.zeta_at_bound)
+      bound +=
+          fmt::format("{}{:g} Hz (ζ = {:g})", bound.empty() ? "" : ", ", t.fc_hz, t.design.zeta);
+  }
   f.caption = fmt::format(
       "End-to-end transmissibility {0} (sensor {1} over sensor {2}, actuator {2} excited) "
       "without control (grey) and with the design at each target of [analysis] (gains at {3:g} "
-      "of the true stability limit, ζ chosen for the deepest mean attenuation). Shaded with "
-      "dotted edges: the {4:g} dB bands{5}.",
+      "of the true stability limit, ζ chosen for the deepest mean attenuation over the band). "
+      "Shaded with dotted edges: the {4:g} dB bands{5}.{6}",
       ratio, s.plant.num_cells(), s.project.analysis.excitation,
       s.targets.empty() ? 0.5 : s.targets[0].design.margin, threshold,
-      edges.empty() ? "" : " (" + edges + ")");
+      edges.empty() ? "" : " (" + edges + ")",
+      bound.empty() ? ""
+                    : " At " + bound +
+                          " the chosen damping lies on a bound of the search range, so the "
+                          "optimum may lie beyond it.");
   f.layout = {{"xaxis", LogAxis("frequency (Hz)")},
               {"yaxis", LinearAxis("|" + ratio + "| (dB)")},
               {"shapes", shapes},
@@ -293,15 +304,13 @@ Figure Sweeps(const Study& s) {
   f.key = "sweeps";
   f.title = "Effect of the controller gain and damping";
   const std::string ratio = RatioName(s);
-  const Eigen::VectorXcd open = OpenRatio(s);
-  Eigen::VectorXd open_db(open.size());
-  for (Eigen::Index k = 0; k < open.size(); ++k) open_db(k) = Db(open(k));
+  const Eigen::VectorXd open_db = OpenRatioDb(s);
   const double fc = s.project.controller.bank.fc_hz;
   int unstable = 0;
   for (int side = 0; side < 2; ++side) {
     const auto& curves = side == 0 ? s.gain_sweep : s.damping_sweep;
     const std::string xa = side == 0 ? "x" : "x2", ya = side == 0 ? "y" : "y2";
-    json o = Line("open loop", DbArray(open), "#444444");
+    json o = Line("open loop", Array(open_db, 1e-3), "#444444");
     o["xaxis"] = xa;
     o["yaxis"] = ya;
     o["legendgroup"] = "open";
@@ -432,7 +441,9 @@ Figure Cells(const Study& s) {
   }
   f.caption = fmt::format(
       "{}: the mean attenuation (dB, over the band {:g}–{:g} × f_c) lost when the "
-      "controller of that cell alone is switched off, for the design at each target.{}",
+      "controller of that cell alone is switched off, for the design at each target. The "
+      "excited cell's bar is zero by construction: its controller cancels from x_n/x_e "
+      "(REFERENCE.md §5).{}",
       slopes ? "Left" : "Bars", s.project.analysis.band_lo, s.project.analysis.band_hi,
       slopes ? " Right: the slope difference |θ| the modes nearest each target impose across "
                "each cell's ceramic, summed and normalized to the largest: a cell a mode does "
@@ -519,6 +530,12 @@ Figure Poles(const Study& s) {
 }
 
 }  // namespace
+
+double BandThreshold(const std::vector<double>& thresholds_db) {
+  for (double t : thresholds_db)
+    if (t == 6.0) return t;
+  return thresholds_db.empty() ? 3.0 : thresholds_db[0];
+}
 
 Figures BuildFigures(const Study& s) {
   Figures out;

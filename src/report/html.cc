@@ -170,7 +170,7 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
     const analysis::BandgapMetrics& m = t.design.result.strain;
     for (const analysis::Band& b : m.bands) {
       std::vector<std::string> row = {Num(t.fc_hz),
-                                      Num(t.design.zeta, 3),
+                                      Num(t.design.zeta, 3) + (t.zeta_at_bound ? " (bound)" : ""),
                                       Num(t.design.gains(0), 5),
                                       Num(t.design.margin, 3),
                                       Num(m.depth_db, 4),

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <functional>
 #include <stdexcept>
 #include <utility>
 
@@ -77,14 +78,16 @@ analysis::BandgapOptions Bandgap(const io::AnalysisConfig& ac, double fc_hz) {
 }
 
 TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Project& project,
-                        const Eigen::VectorXd& signs, double fc_hz, double margin,
+                        const Eigen::VectorXd& signs, double fc_hz, const StudyOptions& options,
                         const std::optional<beam::Twin>& twin) {
   const io::AnalysisConfig& ac = project.analysis;
   TargetStudy t;
   t.fc_hz = fc_hz;
   analysis::DesignGoal goal;
   goal.fc_hz = fc_hz;
-  goal.margin = margin;
+  goal.margin = options.design_margin;
+  goal.zeta_min = options.zeta_min;
+  goal.zeta_max = options.zeta_max;
   goal.signs = signs;
   goal.bandgap = Bandgap(ac, fc_hz);
   goal.band_lo_hz = ac.band_lo * fc_hz;
@@ -99,6 +102,8 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
   const control::ControllerBank bank = control::ControllerBank::PerCell(t.design.laws);
   t.design.result = evaluator.Evaluate(bank, goal.bandgap, /*keep_curve=*/true);
   t.stable = t.design.result.stable;
+  t.zeta_at_bound = std::abs(t.design.zeta - goal.zeta_min) <= 1e-9 * goal.zeta_min ||
+                    std::abs(t.design.zeta - goal.zeta_max) <= 1e-9 * goal.zeta_max;
   if (!t.stable) {
     t.message = "the chosen design is not stable";
     return t;
@@ -185,6 +190,21 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
         project.path, n - 1, ac.excitation));
   }
   s.grid = AnalysisGrid(ac);
+  // Each target's depth window and band must hold grid points, or its metrics do not exist.
+  const Eigen::VectorXd hz = s.grid.hz();
+  auto holds = [&](double lo, double hi) { return (hz.array() >= lo && hz.array() <= hi).any(); };
+  for (size_t k = 0; k < ac.targets_hz.size(); ++k) {
+    const double fc = ac.targets_hz[k];
+    const double lo = std::min(ac.window_lo, ac.band_lo) * fc,
+                 hi = std::max(ac.window_hi, ac.band_hi) * fc;
+    if (!holds(ac.window_lo * fc, ac.window_hi * fc) || !holds(ac.band_lo * fc, ac.band_hi * fc)) {
+      throw std::invalid_argument(fmt::format(
+          "{}: analysis.targets_hz[{}] = {:g} Hz: its depth window and band ({:g}–{:g} Hz) need "
+          "points of the analysis grid {:g}–{:g} Hz; choose a target inside the grid or widen "
+          "it.",
+          project.path, k, fc, lo, hi, ac.f_start_hz, ac.f_stop_hz));
+    }
+  }
 
   // The project's own controller: verdict, true gain limit, transmissibility, closed loop.
   stages.Run("stability and the project's controller", [&] {
@@ -204,18 +224,20 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   const analysis::DesignEvaluator evaluator(s.plant, s.grid, ac.excitation - 1);
   const Eigen::VectorXd signs = Signs(project, s.plant);
   // The targets are independent: one thread each (the evaluator is thread-safe).
+  // High to low, as the paper's bandgap figure steps down the modes.
+  std::vector<double> targets_hz = ac.targets_hz;
+  std::sort(targets_hz.begin(), targets_hz.end(), std::greater<>());
   std::string list;
-  for (double fc : ac.targets_hz) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", fc);
+  for (double fc : targets_hz) list += fmt::format("{}{:g}", list.empty() ? "" : ", ", fc);
   stages.Run(fmt::format("designs at f_c = {} Hz", list), [&] {
-    const int count = static_cast<int>(ac.targets_hz.size());
+    const int count = static_cast<int>(targets_hz.size());
     s.targets.resize(static_cast<size_t>(count));
     std::vector<std::exception_ptr> failures(static_cast<size_t>(count));
 #pragma omp parallel for schedule(dynamic, 1)
     for (int t = 0; t < count; ++t) {
       try {
-        s.targets[static_cast<size_t>(t)] =
-            StudyTarget(evaluator, project, signs, ac.targets_hz[static_cast<size_t>(t)],
-                        options.design_margin, s.twin);
+        s.targets[static_cast<size_t>(t)] = StudyTarget(
+            evaluator, project, signs, targets_hz[static_cast<size_t>(t)], options, s.twin);
       } catch (...) {
         failures[static_cast<size_t>(t)] = std::current_exception();
       }

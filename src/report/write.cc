@@ -1,8 +1,12 @@
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <stdio.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <complex>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -31,26 +35,6 @@ json Poles(const Eigen::VectorXcd& poles) {
   json out = json::array();
   for (const auto& p : poles) out.push_back({p.real(), p.imag()});
   return out;
-}
-
-json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-json Bandgap(const analysis::BandgapMetrics& m) {
-  json j = {{"depth_db", Finite(m.depth_db)}, {"f_depth_hz", m.f_depth_hz}};
-  j["bands"] = json::array();
-  for (const analysis::Band& b : m.bands) {
-    json e = {{"threshold_db", b.threshold_db}, {"found", b.found}, {"valid", b.valid()}};
-    if (b.found) {
-      e["f_lo_hz"] = b.f_lo_hz;
-      e["f_hi_hz"] = b.f_hi_hz;
-      e["mean_db"] = b.mean_db;
-      e["rel_width"] = b.rel_width;
-      e["spillover_db"] = b.spillover_db;
-      e["f_spillover_hz"] = b.f_spillover_hz;
-    }
-    j["bands"].push_back(e);
-  }
-  return j;
 }
 
 // A CSV of columns of equal length with a header.
@@ -109,12 +93,65 @@ io::MatArray Cube(const std::string& name, const lti::FrequencyResponse& G) {
   return a;
 }
 
+// The file that marks a folder as a report, which a later run may replace.
+constexpr const char* kMarker = ".metabeam-report";
+
+// Folders "<stem>.tmp-<pid>" and "<stem>.old-<pid>" left beside the report by runs that were
+// killed (their process is gone).
+void RemoveStaleSiblings(const fs::path& parent, const std::string& stem) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(parent, ec)) {
+    const std::string name = entry.path().filename().string();
+    for (const char* tag : {".tmp-", ".old-"}) {
+      const std::string prefix = stem + tag;
+      if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) continue;
+      const std::string pid = name.substr(prefix.size());
+      if (pid.find_first_not_of("0123456789") != std::string::npos) continue;
+      if (pid == std::to_string(::getpid()) || fs::exists("/proc/" + pid)) continue;
+      std::error_code ignored;
+      fs::remove_all(entry.path(), ignored);
+    }
+  }
+}
+
 std::string ReadText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 }  // namespace
+
+json BandgapJson(const analysis::BandgapMetrics& m) {
+  json j;
+  j["depth_db"] = m.depth_db;
+  j["f_depth_hz"] = m.f_depth_hz;
+  j["bands"] = json::array();
+  for (const analysis::Band& b : m.bands) {
+    json e;
+    e["threshold_db"] = b.threshold_db;
+    e["found"] = b.found;
+    e["valid"] = b.valid();
+    e["depth_db"] = m.depth_db;
+    e["f_depth_hz"] = m.f_depth_hz;
+    if (b.found) {
+      e["f_lo_hz"] = b.f_lo_hz;
+      e["f_hi_hz"] = b.f_hi_hz;
+      e["mean_db"] = b.mean_db;
+      e["rel_width"] = b.rel_width;
+      e["spillover_db"] = b.spillover_db;
+      e["f_spillover_hz"] = b.f_spillover_hz;
+      e["open_lo"] = b.open_lo;
+      e["open_hi"] = b.open_hi;
+      e["light_poles"] = json::array();
+      for (const auto& p : b.light_poles) e["light_poles"].push_back({p.real(), p.imag()});
+    } else {
+      for (const char* k : {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db"})
+        e[k] = nullptr;
+    }
+    j["bands"].push_back(e);
+  }
+  return j;
+}
 
 json SummaryJson(const Study& s, const Figures& figures) {
   const int n = s.plant.num_cells();
@@ -160,7 +197,7 @@ json SummaryJson(const Study& s, const Figures& figures) {
       e["scale_limit"] = t.design.scale_limit;
       e["mean_db"] = t.design.mean_db;
       e["band_hz"] = {t.design.band_lo_hz, t.design.band_hi_hz};
-      e["strain"] = Bandgap(t.design.result.strain);
+      e["strain"] = BandgapJson(t.design.result.strain);
       e["slowest_pole"] =
           t.stability.poles.size() ? json(t.stability.poles.real().maxCoeff()) : json(nullptr);
       json lost = json::array();
@@ -195,6 +232,21 @@ json SummaryJson(const Study& s, const Figures& figures) {
   return j;
 }
 
+void CheckReportDestination(const std::string& dir) {
+  // Only a report (or an empty folder) is replaced: `--out ~` must not delete a home folder.
+  const fs::path target = fs::absolute(dir).lexically_normal();
+  std::error_code ec;
+  if (!fs::exists(target, ec)) return;
+  const bool report = fs::is_directory(target) && fs::exists(target / kMarker);
+  const bool empty = fs::is_directory(target) && fs::is_empty(target);
+  if (!report && !empty) {
+    throw std::invalid_argument(fmt::format(
+        "'{}' exists and is not a metabeam report (it has no {}); choose another folder, or "
+        "empty or remove this one.",
+        dir, kMarker));
+  }
+}
+
 WrittenReport WriteReport(const Study& s, const std::string& dir, const std::string& plotly_js) {
   const auto start = std::chrono::steady_clock::now();
   WrittenReport out;
@@ -207,7 +259,9 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     throw std::invalid_argument(
         fmt::format("cannot create the folder '{}': {}.", parent.string(), ec.message()));
   }
+  CheckReportDestination(dir);
   const std::string stem = target.filename().string();
+  RemoveStaleSiblings(parent, stem);
   const fs::path tmp = parent / fmt::format("{}.tmp-{}", stem, ::getpid());
   fs::remove_all(tmp, ec);
   fs::create_directory(tmp, ec);
@@ -320,6 +374,49 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
           Eigen::Map<const Eigen::VectorXd>(fcs.data(), static_cast<Eigen::Index>(fcs.size()))));
       arrays.push_back(Real("target_attenuation_db", attenuation));
     }
+    for (int side = 0; side < 2; ++side) {
+      const auto& curves = side == 0 ? s.gain_sweep : s.damping_sweep;
+      std::vector<double> values, gains;
+      Eigen::MatrixXd attenuation = Eigen::MatrixXd::Constant(
+          f.size(), static_cast<Eigen::Index>(curves.size()), std::nan(""));
+      for (size_t k = 0; k < curves.size(); ++k) {
+        values.push_back(curves[k].value);
+        gains.push_back(curves[k].gain);
+        if (curves[k].stable)
+          attenuation.col(static_cast<Eigen::Index>(k)) = curves[k].attenuation_db;
+      }
+      const std::string prefix = side == 0 ? "sweep_gain" : "sweep_damping";
+      arrays.push_back(Real(prefix + (side == 0 ? "_fraction" : "_zeta"),
+                            Eigen::Map<const Eigen::VectorXd>(
+                                values.data(), static_cast<Eigen::Index>(values.size()))));
+      arrays.push_back(
+          Real(prefix + "_g", Eigen::Map<const Eigen::VectorXd>(
+                                  gains.data(), static_cast<Eigen::Index>(gains.size()))));
+      arrays.push_back(Real(prefix + "_attenuation_db", attenuation));
+    }
+    {
+      // Cell importance: cells × targets (NaN where the design or the cell's removal is
+      // unstable), and each target's closed-loop poles in one column per target.
+      const Eigen::Index n = s.plant.num_cells(), T = static_cast<Eigen::Index>(s.targets.size());
+      Eigen::MatrixXd lost = Eigen::MatrixXd::Constant(n, T, std::nan(""));
+      Eigen::Index most = 0;
+      for (const TargetStudy& t : s.targets) most = std::max(most, t.stability.poles.size());
+      Eigen::MatrixXcd poles =
+          Eigen::MatrixXcd::Constant(most, T, std::complex<double>(std::nan(""), std::nan("")));
+      std::vector<double> all_fc;
+      for (Eigen::Index k = 0; k < T; ++k) {
+        const TargetStudy& t = s.targets[static_cast<size_t>(k)];
+        all_fc.push_back(t.fc_hz);
+        if (!t.stable) continue;
+        for (const auto& c : t.cells.cells)
+          if (c.stable) lost(c.cell - 1, k) = c.lost_db;
+        poles.col(k).head(t.stability.poles.size()) = t.stability.poles;
+      }
+      arrays.push_back(Real("cells_fc_hz", Eigen::Map<const Eigen::VectorXd>(
+                                               all_fc.data(), static_cast<Eigen::Index>(T))));
+      arrays.push_back(Real("cells_lost_db", lost));
+      arrays.push_back(Complex("closed_loop_poles", poles));
+    }
     arrays.push_back(Real("mode_hz", s.mode_hz));
     arrays.push_back(Real("mode_zeta", s.mode_zeta));
     arrays.push_back(Complex("open_loop_poles", s.open_loop_poles));
@@ -344,31 +441,39 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     put("controllers.h", digital::ControllerExportCHeader(e));
 
     put("summary.json", SummaryJson(s, figures).dump(2) + "\n");
+    put(kMarker, "This folder is a report of metabeam run; the next run into it replaces it.\n");
     put("report.html", RenderHtml(s, figures, tables, plotly_js));
   } catch (...) {
     fs::remove_all(tmp, ec);
     throw;
   }
-  // Swap the finished folder in: the old one (if any) moves aside first, so that at every
-  // moment `dir` is either the old report or the new one.
-  const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
-  const bool had = fs::exists(target);
-  if (had) {
-    fs::rename(target, old, ec);
+  // Swap the finished folder in. With an earlier report there, the two are exchanged in one
+  // step (renameat2 RENAME_EXCHANGE), so that `dir` is at every moment the old report or the new
+  // one; the old one, now at the temporary name, is then removed.
+  if (fs::exists(target)) {
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) == 0) {
+      fs::remove_all(tmp, ec);
+    } else {
+      // A file system without the exchange: move the old report aside first.
+      const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
+      fs::rename(target, old, ec);
+      if (!ec) fs::rename(tmp, target, ec);
+      if (ec) {
+        if (!fs::exists(target) && fs::exists(old)) fs::rename(old, target);
+        fs::remove_all(tmp);
+        throw std::invalid_argument(
+            fmt::format("cannot replace '{}': {}.", target.string(), ec.message()));
+      }
+      fs::remove_all(old, ec);
+    }
+  } else {
+    fs::rename(tmp, target, ec);
     if (ec) {
       fs::remove_all(tmp);
       throw std::invalid_argument(
-          fmt::format("cannot replace '{}': {}.", target.string(), ec.message()));
+          fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
     }
   }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    if (had) fs::rename(old, target);
-    fs::remove_all(tmp);
-    throw std::invalid_argument(
-        fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
-  }
-  if (had) fs::remove_all(old, ec);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

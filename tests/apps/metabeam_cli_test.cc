@@ -534,8 +534,8 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
             0);
   const std::string loop =
       " --outputs Vs1,Vs2,Vs3,Vs4,Vs5,Vs6,Vs7 --inputs Va1,Va2,Va3,Va4,Va5,Va6,Va7";
-  // --reduce: the modes' residues have rank one, so the plant keeps far fewer than the
-  // column realization's 30 · 7 states (the analyses below then take seconds, not minutes).
+  // --reduce: residue components that change no entry measurably are dropped, so the plant
+  // keeps fewer than the column realization's 30 · 7 states.
   const Result fit = Run("identify " + Path("frf.csv") + loop +
                          " --order 30 --weight inverse_magnitude --symmetric --reduce --out " +
                          Path("id.json") + " --json " + Path("fit.json"));

@@ -128,11 +128,13 @@ function CheckSummary(reportDir) {
   return figures;
 }
 
-async function LoadPlaywright() {
-  // playwright-core 1.66 declares Node.js >= 20; Debian 12's own nodejs is 18. Older Node.js
-  // cannot run the check here, which is a skip, said so, not a pass.
+async function LoadPlaywright(skipOrFail) {
+  // playwright-core 1.61 (package.json) declares Node.js >= 18, Debian 12's own nodejs. Older
+  // Node.js cannot run the check here, which is a skip, said so, not a pass.
   const major = Number(process.versions.node.split('.')[0]);
-  if (major < 20) Skip(`Node.js ${process.versions.node} is older than playwright-core needs (>= 20)`);
+  if (major < 18) {
+    skipOrFail(`Node.js ${process.versions.node} is older than playwright-core needs (>= 18)`);
+  }
   const require = createRequire(path.join(projectRoot, 'package.json'));
   let resolved;
   try {
@@ -283,7 +285,7 @@ async function Main() {
     skipOrFail(`no Chromium executable at ${executable} ` +
       "(install Debian's chromium, or set METABEAM_CHROMIUM)");
   }
-  const { chromium } = await LoadPlaywright();
+  const { chromium } = await LoadPlaywright(skipOrFail);
   let browser;
   try {
     browser = await chromium.launch({

@@ -3,11 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
 
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/controller_bank.h"
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/project.h"
 #include "testing/temp_dir.h"
@@ -26,7 +30,7 @@ constexpr double kRoutesAgree = 1e-9;
 io::Project QuickProject() {
   io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
   p.analysis.points = 600;
-  p.analysis.targets_hz = {500.0, 120.0};
+  p.analysis.targets_hz = {120.0, 500.0};  // studied high to low
   return p;
 }
 
@@ -54,9 +58,27 @@ TEST(StudyTest, ClosedLoopMatchesTheTransmissibilityOfTheFullSolve) {
   }
 }
 
+TEST(StudyTest, CloseLoopSolvesTheLoopEquationInEveryColumnWithDistinctGains) {
+  // Distinct gains per cell tell (I + G C)⁻¹ G from (I + C G)⁻¹ G and the columns apart:
+  // y = G (d − C y) for every injected d, i.e. G_cl + G C G_cl = G.
+  const Study& s = QuickStudy();
+  std::vector<control::ResonantLowPass> laws = s.bank.laws();
+  for (size_t i = 0; i < laws.size(); ++i) laws[i].gain *= 0.3 + 0.1 * static_cast<double>(i);
+  const control::ControllerBank bank = control::ControllerBank::PerCell(laws);
+  const lti::FrequencyResponse closed = CloseLoop(s.loop_open, bank);
+  const Eigen::MatrixXcd C = bank.Evaluate(s.grid);
+  for (int k = 0; k < s.grid.size(); k += 7) {
+    const Eigen::MatrixXcd G = s.loop_open.Matrix(k), T = closed.Matrix(k);
+    const Eigen::MatrixXcd residual = T + G * C.row(k).transpose().asDiagonal() * T - G;
+    EXPECT_LT(residual.norm(), kRoutesAgree * G.norm()) << k;
+  }
+}
+
 TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   const Study& s = QuickStudy();
   ASSERT_EQ(s.targets.size(), 2u);
+  EXPECT_EQ(s.targets[0].fc_hz, 500.0);
+  EXPECT_EQ(s.targets[1].fc_hz, 120.0);
   for (const TargetStudy& t : s.targets) {
     ASSERT_TRUE(t.stable) << t.message;
     EXPECT_NEAR(t.design.margin, 0.5, 1e-3);
@@ -68,9 +90,11 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   }
   EXPECT_FALSE(s.experiment.has_value());
   EXPECT_EQ(s.experiment_message, "not run");
-  ASSERT_FALSE(s.timings.empty());
-  EXPECT_EQ(s.timings.front().stage, "plant");
-  for (const StageTime& t : s.timings) EXPECT_GE(t.seconds, 0.0) << t.stage;
+  std::vector<std::string> stages;
+  for (const StageTime& t : s.timings) stages.push_back(t.stage);
+  EXPECT_EQ(stages,
+            (std::vector<std::string>{"plant", "stability and the project's controller",
+                                      "designs at f_c = 500, 120 Hz", "gain and damping sweeps"}));
 }
 
 TEST(StudyTest, GainSweepDeepensTheGapBelowTheLimit) {
@@ -95,6 +119,18 @@ TEST(StudyTest, PolesAsModesListsEachPairOnceByFrequency) {
   EXPECT_NEAR(f(1), 50.0 / (2 * M_PI), 1e-12);
   EXPECT_DOUBLE_EQ(zeta(1), 1.0);
   EXPECT_NEAR(zeta(2), 2.0 / std::abs(poles(0)), 1e-15);
+}
+
+TEST(StudyTest, ATargetOutsideTheGridIsRefusedWithTheField) {
+  io::Project p = QuickProject();
+  p.analysis.targets_hz = {500.0, 5000.0};
+  try {
+    RunStudy(p, NoExperiment());
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("analysis.targets_hz[1] = 5000 Hz"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(StudyTest, ExcitingTheLastCellIsRefusedWithTheField) {
@@ -149,16 +185,17 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   testing::TempDir tmp("metabeam_report");
   const Study& s = QuickStudy();
   const std::string dir = tmp / "out";
-  fs::create_directories(dir);
-  std::ofstream(dir + "/stale.txt") << "from an earlier run";
   const std::string plotly = "/* plotly stand-in */ window.Plotly = {};";
+  WriteReport(s, dir, plotly);
+  std::ofstream(dir + "/stale.txt") << "left in the earlier report";
   const WrittenReport w = WriteReport(s, dir, plotly);
-  for (const char* name :
-       {"report.html", "summary.json", "plant.json", "controllers.json", "controllers.h",
-        "data.mat", "plant_open.csv", "plant_closed.csv", "bandgaps.csv", "sweep_gain.csv",
-        "sweep_damping.csv", "cells.csv", "poles.csv", "modes.csv", "transmissibility.csv"})
+  EXPECT_EQ(w.files.size(), 16u);  // no experiment here: no experiment.csv
+  for (const char* name : {"report.html", "summary.json", "plant.json", "controllers.json",
+                           "controllers.h", "data.mat", "plant_open.csv", "plant_closed.csv",
+                           "bandgaps.csv", "sweep_gain.csv", "sweep_damping.csv", "cells.csv",
+                           "poles.csv", "modes.csv", "transmissibility.csv", ".metabeam-report"})
     EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
-  EXPECT_FALSE(fs::exists(dir + "/stale.txt"));  // the folder was replaced, not merged
+  EXPECT_FALSE(fs::exists(dir + "/stale.txt"));  // the report was replaced, not merged
   EXPECT_EQ(tmp.Entries(), 1);                   // no temporary or old folder left beside it
   const auto summary = nlohmann::json::parse(std::ifstream(dir + "/summary.json"));
   EXPECT_EQ(summary["cells"], 7);
@@ -174,6 +211,75 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   EXPECT_EQ(page.find("</script>\n</script>"), std::string::npos);
 }
 
+TEST(ReportTest, ScipyReadsTheDataFileWithTheStudysValues) {
+  if (std::system("/usr/bin/python3 -c 'import scipy.io' > /dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "python3 with scipy is not installed (Debian: python3-scipy); the check of "
+                    "data.mat by an independent reader is skipped";
+  }
+  testing::TempDir tmp("metabeam_report");
+  const Study& s = QuickStudy();
+  WriteReport(s, tmp / "out", "Plotly");
+  const std::string command = "/usr/bin/python3 '" METABEAM_SOURCE_DIR
+                              "/tests/report/read_data_mat.py' '" +
+                              tmp / "out/data.mat" + "' > '" + tmp / "vars.txt" + "'";
+  ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  std::ifstream in(tmp / "vars.txt");
+  std::map<std::string, std::vector<double>> vars;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream row(line);
+    std::string name;
+    row >> name;
+    for (double v; row >> v;) vars[name].push_back(v);
+  }
+  const auto n = static_cast<double>(s.plant.num_cells());
+  EXPECT_EQ(vars["G_open"], (std::vector<double>{n, n, static_cast<double>(s.grid.size())}));
+  EXPECT_EQ(vars["G_closed"], vars["G_open"]);
+  EXPECT_EQ(vars["cells_lost_db"], (std::vector<double>{n, 2.0}));
+  EXPECT_EQ(vars["sweep_gain_attenuation_db"],
+            (std::vector<double>{static_cast<double>(s.grid.size()), 5.0}));
+  // MATLAB's G_open(2, 3, 5) is the response of sensor 2 to actuator 3 at the fifth frequency.
+  ASSERT_EQ(vars["G_open_2_3_5"].size(), 2u);
+  EXPECT_EQ(vars["G_open_2_3_5"][0], s.loop_open(4, 1, 2).real());
+  EXPECT_EQ(vars["G_open_2_3_5"][1], s.loop_open(4, 1, 2).imag());
+  EXPECT_EQ(vars["f_hz_end"][0], s.grid.hz()(s.grid.size() - 1));
+  EXPECT_EQ(vars["mode_hz_1"][0], s.mode_hz(0));
+}
+
+TEST(ReportTest, AFolderThatIsNotAReportIsNeverReplaced) {
+  testing::TempDir tmp("metabeam_report");
+  const std::string dir = tmp / "home";
+  fs::create_directories(dir);
+  std::ofstream(dir + "/thesis.tex") << "years of work";
+  try {
+    WriteReport(QuickStudy(), dir, "Plotly");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'" + dir + "' exists and is not a metabeam report"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_TRUE(fs::exists(dir + "/thesis.tex"));
+  EXPECT_EQ(tmp.Entries(), 1);
+  EXPECT_THROW(CheckReportDestination(dir), std::invalid_argument);
+  EXPECT_NO_THROW(CheckReportDestination(tmp / "new"));
+}
+
+TEST(ReportTest, AFailureWhileWritingLeavesTheEarlierReportAsItWas) {
+  testing::TempDir tmp("metabeam_report");
+  const std::string dir = tmp / "out";
+  WriteReport(QuickStudy(), dir, "Plotly");
+  std::ifstream first(dir + "/summary.json");
+  const std::string before((std::istreambuf_iterator<char>(first)), {});
+  // A coefficient format the export refuses: the failure comes after the CSV and MAT files
+  // are written into the temporary folder.
+  Study broken = QuickStudy();
+  broken.project.experiment.digital.fixed.coefficients.word = 1;
+  EXPECT_THROW(WriteReport(broken, dir, "Plotly"), std::invalid_argument);
+  std::ifstream after(dir + "/summary.json");
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(after)), {}), before);
+  EXPECT_EQ(tmp.Entries(), 1);  // the temporary folder is gone
+}
+
 TEST(ReportTest, AnUnwritableFolderIsAnErrorNamingIt) {
   testing::TempDir tmp("metabeam_report");
   std::ofstream(tmp / "file") << "x";
@@ -186,17 +292,20 @@ TEST(ReportTest, AnUnwritableFolderIsAnErrorNamingIt) {
   }
 }
 
-TEST(ReportTest, PlotlyIsFoundOrTheErrorSaysHowToInstallIt) {
-  // The build's own copy (node_modules, from scripts/install-deps.sh) or the environment's.
+TEST(ReportTest, PlotlyComesFromTheEnvironmentAndIsChecked) {
+  testing::TempDir tmp("metabeam_report");
   const char* saved = std::getenv("METABEAM_PLOTLY_JS");
   const std::string keep = saved ? saved : "";
-  ::setenv("METABEAM_PLOTLY_JS", "/nonexistent/plotly.min.js", 1);
+  std::ofstream(tmp / "plotly.min.js") << "/* plotly.js stand-in */";
+  ::setenv("METABEAM_PLOTLY_JS", (tmp / "plotly.min.js").c_str(), 1);
+  EXPECT_EQ(LoadPlotlyJs(), "/* plotly.js stand-in */");
+  std::ofstream(tmp / "other.js") << "console.log('hello');";
+  ::setenv("METABEAM_PLOTLY_JS", (tmp / "other.js").c_str(), 1);
   try {
-    const std::string js = LoadPlotlyJs();  // falls back to the build's copy
-    EXPECT_NE(js.find("plotly"), std::string::npos);
+    LoadPlotlyJs();
+    ADD_FAILURE() << "a file that is not Plotly.js was accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("install-deps"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/plotly.min.js"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("does not look like Plotly.js"), std::string::npos);
   }
   if (saved) {
     ::setenv("METABEAM_PLOTLY_JS", keep.c_str(), 1);

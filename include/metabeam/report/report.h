@@ -24,6 +24,10 @@ struct Figure {
   int traces() const { return static_cast<int>(data.size()); }
 };
 
+/// The band threshold a report marks and quotes: 6 dB, REFERENCE.md §6's default, if it is
+/// among the thresholds; else the first (3 dB if there are none).
+double BandThreshold(const std::vector<double>& thresholds_db);
+
 /// The figures and the arrays they share (e.g. the frequency grid).
 struct Figures {
   std::vector<Figure> figures;
@@ -66,6 +70,15 @@ std::string LoadPlotlyJs();
 /// counts, and the time per stage.
 nlohmann::json SummaryJson(const Study& study, const Figures& figures);
 
+/// Bandgap metrics as JSON: depth, where, and per threshold the band's edges, mean, relative
+/// width, spillover, whether it reaches a grid end, and the lightly damped poles inside (null
+/// fields for a band that is not found). `run`, `design` and `sweep` write this layout.
+nlohmann::json BandgapJson(const analysis::BandgapMetrics& m);
+
+/// Checks, before any work, that WriteReport may write into `dir`: it does not exist, is empty,
+/// or holds an earlier report. @throws std::invalid_argument naming `dir` otherwise.
+void CheckReportDestination(const std::string& dir);
+
 /// What WriteReport wrote.
 struct WrittenReport {
   std::string dir;
@@ -73,11 +86,15 @@ struct WrittenReport {
   double seconds = 0.0;            ///< time spent writing
 };
 
-/// Writes the report into `dir`: report.html, summary.json, plant.json, controllers.json (the
-/// exported bank of the project's controller, if the experiment ran) and controllers.h, the
-/// data of each figure as CSV, and data.mat with every array. Everything goes to a temporary
-/// folder beside `dir` first, which then replaces `dir`: a failure leaves `dir` as it was.
-/// @throws std::invalid_argument naming the path if it cannot be written.
+/// Writes the report into `dir`: report.html, summary.json, plant.json, the exported bank of the
+/// project's controllers (controllers.json and controllers.h, at [digital]'s rate and formats),
+/// the data of each figure as CSV, data.mat with every array, and a marker file
+/// `.metabeam-report`. Everything goes to a temporary folder beside `dir` first, which then
+/// takes the place of `dir` in one exchange: a failure leaves `dir` as it was. Only an earlier
+/// report (a folder with the marker) or an empty folder is replaced; temporary folders of
+/// killed runs beside it are removed.
+/// @throws std::invalid_argument naming the path if `dir` exists and is not a report, or if
+///         it cannot be written.
 WrittenReport WriteReport(const Study& study, const std::string& dir, const std::string& plotly_js);
 
 }  // namespace metabeam::report

@@ -34,6 +34,8 @@ struct StudyOptions {
   /// The design helper's stability margin: gains at this fraction of the true limit
   /// (REFERENCE.md §10).
   double design_margin = 0.5;
+  /// The design helper's damping search range (analysis::DesignGoal's defaults).
+  double zeta_min = 0.02, zeta_max = 0.5;
   /// Run the sampled-data experiment ([digital], [excitation], [estimation]).
   bool experiment = true;
 };
@@ -47,6 +49,8 @@ struct TargetStudy {
   control::StabilityReport stability;  ///< closed-loop poles of the design
   analysis::CellImportance cells;      ///< each controller switched off in turn
   std::vector<int> modes_near;         ///< modes nearest f_c (0-based; beam model only)
+  /// The chosen ζ lies on a bound of the search range: the optimum may lie beyond it.
+  bool zeta_at_bound = false;
 };
 
 /// One curve of the gain or damping sweep.
@@ -85,7 +89,7 @@ struct Study {
   /// and the closed loop y = (I + G C)⁻¹ G d, d injected at the actuators.
   lti::FrequencyResponse loop_open, loop_closed;
 
-  std::vector<TargetStudy> targets;  ///< in the order of [analysis] targets_hz
+  std::vector<TargetStudy> targets;  ///< [analysis] targets_hz, high to low
 
   /// The sweeps, at the project's f_c.
   std::vector<SweepCurve> gain_sweep, damping_sweep;
