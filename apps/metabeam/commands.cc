@@ -545,17 +545,13 @@ struct PlantMode {
   bool oscillatory;
 };
 
+// The poles as report::PolesAsModes lists them; a real pole has |ζ| = 1.
 std::vector<PlantMode> PlantModes(const lti::Plant& plant) {
-  const Eigen::VectorXcd poles = plant.state_space().Poles();
+  Eigen::VectorXd f, zeta;
+  report::PolesAsModes(plant.state_space().Poles(), &f, &zeta);
   std::vector<PlantMode> modes;
-  for (const auto& p : poles) {
-    const double wn = std::abs(p);
-    const bool oscillatory = std::abs(p.imag()) > 1e-9 * std::max(wn, 1.0);
-    if (oscillatory && p.imag() < 0.0) continue;
-    modes.push_back({wn / lti::kTwoPi, wn > 0.0 ? -p.real() / wn : 0.0, oscillatory});
-  }
-  std::sort(modes.begin(), modes.end(),
-            [](const PlantMode& a, const PlantMode& b) { return a.f_hz < b.f_hz; });
+  for (Eigen::Index k = 0; k < f.size(); ++k)
+    modes.push_back({f(k), zeta(k), std::abs(zeta(k)) < 1.0 - 1e-12});
   return modes;
 }
 
