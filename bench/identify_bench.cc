@@ -23,10 +23,10 @@
 #include <complex>
 #include <map>
 #include <random>
-#include <set>
 #include <string>
 #include <vector>
 
+#include "bench_summary.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/sysid/vector_fit.h"
@@ -39,8 +39,6 @@ constexpr int kFrequencies = 2000;
 constexpr int kTargetOrder = 40;
 constexpr int kNoisyOrder = 24;
 constexpr double kNoiseLevel = 0.01;
-// A time counts as a regression only beyond this multiple of its target.
-constexpr double kTargetSlack = 2.0;
 
 // Wall-clock targets, s.
 const std::map<std::string, double> kTargets = {
@@ -104,42 +102,6 @@ void BM_VectorFitSeedTwinNoisy24(benchmark::State& state) {
 }
 BENCHMARK(BM_VectorFitSeedTwinNoisy24)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-// Wall-clock and CPU time per iteration, s, and the fit's counters.
-struct Timing {
-  double real = 0.0, cpu = 0.0;
-  int iterations = 0;
-  double error = 0.0;
-};
-
-// Keeps each benchmark's times for the summary.
-class RecordingReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    // With --benchmark_repetitions the median is kept; otherwise the single run.
-    for (const Run& run : runs) {
-      if (run.error_occurred) continue;
-      const std::string& name = run.run_name.function_name;
-      const double unit = benchmark::GetTimeUnitMultiplier(run.time_unit);
-      Timing timing{run.GetAdjustedRealTime() / unit, run.GetAdjustedCPUTime() / unit};
-      auto counter = [&](const char* key) {
-        auto it = run.counters.find(key);
-        return it == run.counters.end() ? 0.0 : it->second.value;
-      };
-      timing.iterations = static_cast<int>(counter("iterations"));
-      timing.error = counter("worst_rms_rel_error");
-      if (run.run_type == Run::RT_Aggregate && run.aggregate_name == "median") {
-        times[name] = timing;
-        medians.insert(name);
-      } else if (run.run_type == Run::RT_Iteration && !medians.count(name)) {
-        times[name] = timing;
-      }
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  std::map<std::string, Timing> times;
-  std::set<std::string> medians;
-};
-
 std::string Seconds(double seconds) { return fmt::format("{:.3f} s", seconds); }
 
 }  // namespace
@@ -147,7 +109,7 @@ std::string Seconds(double seconds) { return fmt::format("{:.3f} s", seconds); }
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
-  RecordingReporter reporter;
+  bench::RecordingReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
@@ -160,23 +122,17 @@ int main(int argc, char** argv) {
   int missed = 0;
   for (const auto& [name, timing] : reporter.times) {
     const std::string kind = reporter.medians.count(name) ? "" : " (1 run)";
-    auto target = kTargets.find(name);
-    std::string target_text = "-", status;
-    if (target != kTargets.end()) {
-      const double limit = target->second;
-      target_text = Seconds(limit);
-      status = timing.real <= limit                  ? "ok"
-               : timing.real <= kTargetSlack * limit ? "over"
-                                                     : "MISSED";
-      if (timing.real > kTargetSlack * limit) ++missed;
-    }
+    const bench::TargetCheck check = bench::CheckTarget(kTargets, name, timing.real);
+    missed += check.missed ? 1 : 0;
     fmt::print("  {:<28} {:>10} {:>10} {:>10} {:>7} {:>11.2e} {:>7}{}\n", name,
-               Seconds(timing.real), Seconds(timing.cpu), target_text, status, timing.error,
-               timing.iterations, kind);
+               Seconds(timing.real), Seconds(timing.cpu),
+               check.has_target ? Seconds(check.limit) : "-", check.status,
+               timing.Counter("worst_rms_rel_error"),
+               static_cast<int>(timing.Counter("iterations")), kind);
   }
   if (missed > 0) {
     fmt::print(stderr, "identify_bench: {} benchmark(s) more than {}x over their target\n", missed,
-               kTargetSlack);
+               bench::kTargetSlack);
     return 1;
   }
   return 0;

@@ -14,10 +14,10 @@
 #include <fmt/format.h>
 
 #include <map>
-#include <set>
 #include <string>
 #include <vector>
 
+#include "bench_summary.h"
 #include "metabeam/beam/beam_spec.h"
 #include "metabeam/beam/fe_model.h"
 #include "metabeam/beam/mesh.h"
@@ -32,8 +32,6 @@ using namespace metabeam;
 constexpr int kSeedModes = 21;
 constexpr int kHundredCells = 100;
 constexpr int kHundredCellModes = 200;
-// A time counts as a regression only beyond this multiple of its target.
-constexpr double kTargetSlack = 2.0;
 
 // Wall-clock targets, s, of the end-to-end builds.
 const std::map<std::string, double> kTargets = {
@@ -149,38 +147,6 @@ void BM_BuildHundredCellTwin(benchmark::State& state) {
 }
 BENCHMARK(BM_BuildHundredCellTwin)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-// Wall-clock and CPU time per iteration, s.
-struct Timing {
-  double real = 0.0, cpu = 0.0;
-};
-
-// Keeps each benchmark's times for the summary.
-class RecordingReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    // With --benchmark_repetitions the median is kept; otherwise the single run.
-    for (const Run& run : runs) {
-      if (run.error_occurred) continue;
-      const std::string& name = run.run_name.function_name;
-      const double unit = benchmark::GetTimeUnitMultiplier(run.time_unit);
-      const Timing timing{run.GetAdjustedRealTime() / unit, run.GetAdjustedCPUTime() / unit};
-      if (run.run_type == Run::RT_Aggregate && run.aggregate_name == "median") {
-        times[name] = timing;
-        medians.insert(name);
-      } else if (run.run_type == Run::RT_Iteration) {
-        if (!medians.count(name)) times[name] = timing;
-        auto modes = run.counters.find("modes");
-        if (name == "BM_BuildSeedTwin" && modes != run.counters.end())
-          seed_modes = static_cast<int>(modes->second.value);
-      }
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  std::map<std::string, Timing> times;
-  std::set<std::string> medians;
-  int seed_modes = 0;
-};
-
 std::string Milliseconds(double seconds) { return fmt::format("{:.3f} ms", 1e3 * seconds); }
 
 }  // namespace
@@ -188,7 +154,7 @@ std::string Milliseconds(double seconds) { return fmt::format("{:.3f} ms", 1e3 *
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
-  RecordingReporter reporter;
+  bench::RecordingReporter reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
@@ -205,18 +171,11 @@ int main(int argc, char** argv) {
   int missed = 0;
   for (const auto& [name, timing] : t) {
     const std::string kind = reporter.medians.count(name) ? "" : " (1 run)";
-    auto target = kTargets.find(name);
-    std::string target_text = "-", status;
-    if (target != kTargets.end()) {
-      const double limit = target->second;
-      target_text = Milliseconds(limit);
-      status = timing.real <= limit                  ? "ok"
-               : timing.real <= kTargetSlack * limit ? "over"
-                                                     : "MISSED";
-      if (timing.real > kTargetSlack * limit) ++missed;
-    }
+    const bench::TargetCheck check = bench::CheckTarget(kTargets, name, timing.real);
+    missed += check.missed ? 1 : 0;
     fmt::print("  {:<26} {:>13} {:>13} {:>13} {:>7}{}\n", name, Milliseconds(timing.real),
-               Milliseconds(timing.cpu), target_text, status, kind);
+               Milliseconds(timing.cpu), check.has_target ? Milliseconds(check.limit) : "-",
+               check.status, kind);
   }
   const double whole = time("BM_BuildSeedTwin"), assemble = time("BM_SeedAssembleFeModel"),
                modes = time("BM_SeedSolveModes");
@@ -228,13 +187,14 @@ int main(int argc, char** argv) {
     } else {
       fmt::print("  seed rest (BuildTwin - AssembleFeModel - SolveModes): within timing noise\n");
     }
-    if (reporter.seed_modes != kSeedModes)
-      fmt::print("  note: the seed twin keeps {} modes, BM_SeedSolveModes solves {}\n",
-                 reporter.seed_modes, kSeedModes);
+    const int seed_modes = static_cast<int>(t.at("BM_BuildSeedTwin").Counter("modes"));
+    if (seed_modes != kSeedModes)
+      fmt::print("  note: the seed twin keeps {} modes, BM_SeedSolveModes solves {}\n", seed_modes,
+                 kSeedModes);
   }
   if (missed > 0) {
     fmt::print(stderr, "twin_bench: {} benchmark(s) more than {}x over their target\n", missed,
-               kTargetSlack);
+               bench::kTargetSlack);
     return 1;
   }
   return 0;

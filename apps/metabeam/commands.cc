@@ -160,12 +160,6 @@ std::filesystem::path CreateOutputDir(const std::string& path) {
   return path;
 }
 
-// The frequency grid of a project's [analysis] table.
-lti::FrequencyGrid AnalysisGrid(const io::AnalysisConfig& a) {
-  return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)
-                       : lti::FrequencyGrid::LinearHz(a.f_start_hz, a.f_stop_hz, a.points);
-}
-
 // The plant a project describes: read from its plant file, or built from its beam model.
 struct ProjectPlant {
   lti::Plant plant;
@@ -398,13 +392,12 @@ struct RunCommand {
             : out_dir;
     report::CheckReportDestination(dir);
     const report::Study s = report::RunStudy(project, options);
+    if (s.twin)
+      for (const auto& note : s.twin->notes) fmt::print(stderr, "note: {}\n", note);
     fmt::print(stderr, "[{}/{}] report …\n", ++stage, stages + 1);
     const report::WrittenReport written = report::WriteReport(s, dir, plotly);
     PrintRunSummary(s);
-    if (!json_path.empty()) {
-      const report::Figures figures = report::BuildFigures(s);
-      io::WriteFileAtomically(json_path, report::SummaryJson(s, figures).dump(2) + "\n");
-    }
+    if (!json_path.empty()) io::WriteFileAtomically(json_path, written.summary.dump(2) + "\n");
     const double total =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     fmt::print("report      {}/report.html ({} files)\n", written.dir, written.files.size());
@@ -740,7 +733,7 @@ struct DesignContext {
           fmt::format("{}: analysis.excitation must be a cell in 1…{} (not the last); got {}.",
                       path, n - 1, ac.excitation));
     }
-    evaluator = std::make_unique<analysis::DesignEvaluator>(loaded.plant, AnalysisGrid(ac),
+    evaluator = std::make_unique<analysis::DesignEvaluator>(loaded.plant, io::AnalysisGrid(ac),
                                                             ac.excitation - 1);
     const control::ResonantBankSpec& c = project.controller.bank;
     if (!c.signs.empty()) {
@@ -755,10 +748,7 @@ struct DesignContext {
     } else {
       signs = control::DefaultSigns(loaded.plant);
     }
-    bandgap.window_lo = ac.window_lo;
-    bandgap.window_hi = ac.window_hi;
-    bandgap.thresholds_db = ac.thresholds_db;
-    bandgap.light_damping = ac.light_damping;
+    bandgap = io::BandgapOptionsFor(ac, c.fc_hz);
   }
 };
 

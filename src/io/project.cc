@@ -844,4 +844,19 @@ Project ParseProject(const std::string& text, const std::string& source) {
 
 Project ReadProject(const std::string& path) { return ParseProject(ReadFile(path), path); }
 
+lti::FrequencyGrid AnalysisGrid(const AnalysisConfig& a) {
+  return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)
+                       : lti::FrequencyGrid::LinearHz(a.f_start_hz, a.f_stop_hz, a.points);
+}
+
+analysis::BandgapOptions BandgapOptionsFor(const AnalysisConfig& a, double fc_hz) {
+  analysis::BandgapOptions b;
+  b.fc_hz = fc_hz;
+  b.window_lo = a.window_lo;
+  b.window_hi = a.window_hi;
+  b.thresholds_db = a.thresholds_db;
+  b.light_damping = a.light_damping;
+  return b;
+}
+
 }  // namespace metabeam::io

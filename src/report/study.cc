@@ -47,34 +47,12 @@ class Stages {
   std::vector<StageTime>* timings_;
 };
 
-lti::FrequencyGrid AnalysisGrid(const io::AnalysisConfig& a) {
-  return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)
-                       : lti::FrequencyGrid::LinearHz(a.f_start_hz, a.f_stop_hz, a.points);
-}
-
 beam::Twin BuildProjectTwin(const io::Project& project, const beam::BeamSpec& spec) {
   try {
     return beam::BuildTwin(spec);
   } catch (const beam::SpecError& e) {
     throw std::invalid_argument(fmt::format("{}: {}", project.path, e.what()));
   }
-}
-
-Eigen::VectorXd Signs(const io::Project& project, const lti::Plant& plant) {
-  const int n = plant.num_cells();
-  if (project.controller.bank.sign)
-    return Eigen::VectorXd::Constant(n, *project.controller.bank.sign);
-  return control::DefaultSigns(plant);
-}
-
-analysis::BandgapOptions Bandgap(const io::AnalysisConfig& ac, double fc_hz) {
-  analysis::BandgapOptions b;
-  b.fc_hz = fc_hz;
-  b.window_lo = ac.window_lo;
-  b.window_hi = ac.window_hi;
-  b.thresholds_db = ac.thresholds_db;
-  b.light_damping = ac.light_damping;
-  return b;
 }
 
 TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Project& project,
@@ -89,7 +67,7 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
   goal.zeta_min = options.zeta_min;
   goal.zeta_max = options.zeta_max;
   goal.signs = signs;
-  goal.bandgap = Bandgap(ac, fc_hz);
+  goal.bandgap = io::BandgapOptionsFor(ac, fc_hz);
   goal.band_lo_hz = ac.band_lo * fc_hz;
   goal.band_hi_hz = ac.band_hi * fc_hz;
   try {
@@ -189,7 +167,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
         "got {}.",
         project.path, n - 1, ac.excitation));
   }
-  s.grid = AnalysisGrid(ac);
+  s.grid = io::AnalysisGrid(ac);
   // Each target's depth window and band must hold grid points, or its metrics do not exist.
   const Eigen::VectorXd hz = s.grid.hz();
   auto holds = [&](double lo, double hi) { return (hz.array() >= lo && hz.array() <= hi).any(); };
@@ -222,7 +200,10 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   });
 
   const analysis::DesignEvaluator evaluator(s.plant, s.grid, ac.excitation - 1);
-  const Eigen::VectorXd signs = Signs(project, s.plant);
+  // The designs keep the project's signs: the bank has them resolved (controller.sign, a list
+  // per cell, or the sign rule).
+  Eigen::VectorXd signs(s.bank.size());
+  for (int i = 0; i < s.bank.size(); ++i) signs(i) = s.bank[i].sign;
   // The targets are independent: one thread each (the evaluator is thread-safe).
   // High to low, as the paper's bandgap figure steps down the modes.
   std::vector<double> targets_hz = ac.targets_hz;
@@ -248,7 +229,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
 
   stages.Run("gain and damping sweeps", [&] {
     const double fc = project.controller.bank.fc_hz;
-    const analysis::BandgapOptions bandgap = Bandgap(ac, fc);
+    const analysis::BandgapOptions bandgap = io::BandgapOptionsFor(ac, fc);
     const control::GainLimit& limit = s.baseline.limit;
     if (limit.status != control::GainLimitStatus::kFound) return;
     s.sweep_gain_limit = s.bank[0].gain * limit.scale_limit;

@@ -440,7 +440,8 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     put("controllers.json", digital::ControllerExportJson(e));
     put("controllers.h", digital::ControllerExportCHeader(e));
 
-    put("summary.json", SummaryJson(s, figures).dump(2) + "\n");
+    out.summary = SummaryJson(s, figures);
+    put("summary.json", out.summary.dump(2) + "\n");
     put(kMarker, "This folder is a report of metabeam run; the next run into it replaces it.\n");
     put("report.html", RenderHtml(s, figures, tables, plotly_js));
   } catch (...) {

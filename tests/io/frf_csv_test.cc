@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "metabeam/io/atomic_file.h"
+#include "testing/frf_expect.h"
 
 namespace metabeam::io {
 namespace {
@@ -70,37 +71,7 @@ FrfMatrix Sample() {
   return m;
 }
 
-void ExpectSameChannels(const std::vector<ChannelInfo>& a, const std::vector<ChannelInfo>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t c = 0; c < a.size(); ++c) {
-    EXPECT_EQ(a[c].name, b[c].name) << c;
-    EXPECT_EQ(a[c].node, b[c].node) << c;
-    EXPECT_EQ(a[c].direction, b[c].direction) << c;
-    EXPECT_EQ(a[c].unit, b[c].unit) << c;
-  }
-}
-
-// Equal bit for bit: every comparison is == (and −0 is told from +0 by its sign).
-void ExpectIdentical(const FrfMatrix& a, const FrfMatrix& b) {
-  ASSERT_EQ(a.response.num_outputs(), b.response.num_outputs());
-  ASSERT_EQ(a.response.num_inputs(), b.response.num_inputs());
-  ASSERT_EQ(a.response.num_frequencies(), b.response.num_frequencies());
-  const Eigen::VectorXd fa = a.response.grid().hz(), fb = b.response.grid().hz();
-  for (int k = 0; k < a.response.num_frequencies(); ++k) {
-    EXPECT_EQ(a.response.grid()[k], b.response.grid()[k]) << k;
-    EXPECT_EQ(fa[k], fb[k]) << k;
-  }
-  for (size_t e = 0; e < a.response.data().size(); ++e) {
-    EXPECT_EQ(a.response.data()[e], b.response.data()[e]) << e;
-    EXPECT_EQ(std::signbit(a.response.data()[e].imag()), std::signbit(b.response.data()[e].imag()))
-        << e;
-  }
-  EXPECT_EQ(a.response.input_names(), b.response.input_names());
-  EXPECT_EQ(a.response.output_names(), b.response.output_names());
-  ExpectSameChannels(a.outputs, b.outputs);
-  ExpectSameChannels(a.inputs, b.inputs);
-  EXPECT_EQ(a.function, b.function);
-}
+using testing::ExpectIdentical;
 
 // The message of the std::invalid_argument that `f` throws (the test fails if it throws none).
 std::string InvalidArgument(const std::function<void()>& f) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "metabeam/beam/twin.h"
+#include "testing/frf_expect.h"
 #include "testing/temp_dir.h"
 
 namespace metabeam::io {
@@ -45,15 +46,7 @@ FrfMatrix TwinFrf(const lti::FrequencyGrid& grid) {
   return m;
 }
 
-void ExpectSameChannels(const std::vector<ChannelInfo>& a, const std::vector<ChannelInfo>& b) {
-  ASSERT_EQ(a.size(), b.size());
-  for (size_t k = 0; k < a.size(); ++k) {
-    EXPECT_EQ(a[k].name, b[k].name);
-    EXPECT_EQ(a[k].node, b[k].node) << a[k].name;
-    EXPECT_EQ(a[k].direction, b[k].direction) << a[k].name;
-    EXPECT_EQ(a[k].unit, b[k].unit) << a[k].name;
-  }
-}
+using testing::ExpectSameChannels;
 
 // Values within `tol` of each entry's magnitude, frequencies within `f_tol` relative.
 void ExpectSameResponse(const FrfMatrix& back, const FrfMatrix& written, double tol, double f_tol) {

@@ -97,6 +97,19 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
                                       "designs at f_c = 500, 120 Hz", "gain and damping sweeps"}));
 }
 
+TEST(StudyTest, DesignsKeepThePerCellSignsOfTheProject) {
+  // controller.sign as a list: cell 7 against the sign rule. The designs keep it.
+  io::Project p = QuickProject();
+  p.analysis.targets_hz = {500.0};
+  p.controller.bank.signs = {-1.0, -1.0, -1.0, -1.0, -1.0, -1.0, 1.0};
+  const Study s = RunStudy(p, NoExperiment());
+  ASSERT_EQ(s.targets.size(), 1u);
+  ASSERT_TRUE(s.targets[0].stable) << s.targets[0].message;
+  ASSERT_EQ(s.targets[0].design.laws.size(), 7u);
+  for (size_t i = 0; i < 7; ++i)
+    EXPECT_EQ(s.targets[0].design.laws[i].sign, p.controller.bank.signs[i]) << i;
+}
+
 TEST(StudyTest, GainSweepDeepensTheGapBelowTheLimit) {
   const Study& s = QuickStudy();
   ASSERT_EQ(s.gain_sweep.size(), 5u);

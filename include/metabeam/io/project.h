@@ -47,8 +47,10 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/analysis/bandgap.h"
 #include "metabeam/beam/beam_spec.h"
 #include "metabeam/control/resonant_bank.h"
+#include "metabeam/lti/frequency_grid.h"
 #include "metabeam/sysid/experiment.h"
 
 namespace metabeam::io {
@@ -103,5 +105,13 @@ struct Project {
 Project ParseProject(const std::string& text, const std::string& source);
 /// Reads a project file. @throws std::invalid_argument as ParseProject or if unreadable.
 Project ReadProject(const std::string& path);
+
+/// The frequency grid of an [analysis] table: `points` points from f_start_hz to f_stop_hz,
+/// logarithmic or linear (Hz on the way in, rad/s in the grid).
+lti::FrequencyGrid AnalysisGrid(const AnalysisConfig& analysis);
+
+/// The bandgap metric options of an [analysis] table (window, thresholds, light damping) for a
+/// target f_c in Hz.
+analysis::BandgapOptions BandgapOptionsFor(const AnalysisConfig& analysis, double fc_hz);
 
 }  // namespace metabeam::io

@@ -84,6 +84,7 @@ struct WrittenReport {
   std::string dir;
   std::vector<std::string> files;  ///< relative to dir, in the order written
   double seconds = 0.0;            ///< time spent writing
+  nlohmann::json summary;          ///< what summary.json holds
 };
 
 /// Writes the report into `dir`: report.html, summary.json, plant.json, the exported bank of the

@@ -109,11 +109,15 @@ struct Study {
 Study RunStudy(const io::Project& project, const StudyOptions& options = {});
 
 /// The closed loop of a loop response G (n×n, sensors × actuators) with a diagonal bank:
-/// (I + G C)⁻¹ G per frequency.
+/// y = G (d − C y), i.e. (I + G C)⁻¹ G per frequency, d injected at the actuators
+/// (REFERENCE.md §5). @throws std::invalid_argument if G is not square or the bank does not
+/// have one controller per cell.
 lti::FrequencyResponse CloseLoop(const lti::FrequencyResponse& G,
                                  const control::ControllerBank& bank);
 
-/// The plant's poles as modes: one entry per pair (Im > 0) or real pole, by frequency.
+/// The plant's poles as modes, by increasing frequency: one entry per oscillatory pair (the
+/// member with Im > 0) or real pole, f = |p|/2π in Hz and ζ = −Re p/|p| (1 for a stable real
+/// pole, −1 for an unstable one). Outputs are resized to the number of entries.
 void PolesAsModes(const Eigen::VectorXcd& poles, Eigen::VectorXd* f_hz, Eigen::VectorXd* zeta);
 
 }  // namespace metabeam::report
