@@ -43,6 +43,7 @@ add_library(metabeam
   src/lti/frequency_evaluation.cc
   src/lti/modal_state_space.cc
   src/lti/plant.cc
+  src/lti/pole_modes.cc
   src/lti/state_space.cc
   src/beam/beam_spec.cc
   src/beam/electrical.cc
@@ -74,11 +75,20 @@ add_library(metabeam
   src/io/frf_mat.cc
   src/io/plant_json.cc
   src/io/project.cc
+  src/io/project_beam.cc
+  src/io/project_experiment.cc
   src/io/transmissibility_csv.cc
   src/io/uff58.cc
+  src/study/design.cc
+  src/study/identify.cc
+  src/study/json.cc
+  src/study/loop.cc
+  src/study/modes.cc
+  src/study/project_plant.cc
+  src/study/run.cc
+  src/study/simulate.cc
   src/report/figures.cc
   src/report/html.cc
-  src/report/study.cc
   src/report/write.cc
   src/sysid/experiment.cc
   src/sysid/quasi_static.cc
@@ -110,7 +120,16 @@ target_link_libraries(metabeam PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohm
 target_compile_definitions(metabeam PUBLIC EIGEN_DONT_PARALLELIZE)
 metabeam_warnings(metabeam)
 
-add_executable(metabeam_cli apps/metabeam/main.cc apps/metabeam/commands.cc)
+add_executable(metabeam_cli
+  apps/metabeam/main.cc
+  apps/metabeam/commands.cc
+  apps/metabeam/cli_options.cc
+  apps/metabeam/cli_output.cc
+  apps/metabeam/cmd_design.cc
+  apps/metabeam/cmd_experiment.cc
+  apps/metabeam/cmd_frf.cc
+  apps/metabeam/cmd_plant.cc
+  apps/metabeam/cmd_run.cc)
 set_target_properties(metabeam_cli PROPERTIES OUTPUT_NAME metabeam)
 target_link_libraries(metabeam_cli PRIVATE metabeam CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 metabeam_warnings(metabeam_cli)

@@ -22,6 +22,7 @@ metabeam_module_test(lti
   lti/frequency_response_test.cc
   lti/modal_state_space_test.cc
   lti/plant_test.cc
+  lti/pole_modes_test.cc
   lti/state_space_test.cc)
 
 metabeam_module_test(beam
@@ -69,6 +70,12 @@ metabeam_module_test(io
   io/project_test.cc
   io/transmissibility_csv_test.cc
   io/uff58_test.cc)
+
+metabeam_module_test(study
+  study/design_test.cc
+  study/identify_test.cc
+  study/loop_test.cc
+  study/run_test.cc)
 
 metabeam_module_test(report report/report_test.cc)
 

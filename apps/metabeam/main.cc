@@ -1,5 +1,6 @@
 // metabeam: the command-line front of the library. Only this file catches exceptions, and it
 // maps them to exit codes: 2 for bad input, 3 for a computation that could not give a result.
+// A command returns 4 itself when the loop it was asked about is unstable (README).
 
 #include <fmt/format.h>
 
@@ -15,7 +16,7 @@ int main(int argc, char** argv) {
   CLI::App app{"metabeam: digitally controlled mechatronic metamaterials"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "metabeam 0.1.0");
-  std::function<void()> run;
+  metabeam::cli::Action run;
   metabeam::cli::AddCommands(app, run);
   try {
     app.parse(argc, argv);
@@ -30,13 +31,12 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
-    run();
+    return run();
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "metabeam: %s\n", e.what());
-    return 2;
+    return metabeam::cli::kExitBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "metabeam: %s\n", e.what());
-    return 3;
+    return metabeam::cli::kExitFailed;
   }
-  return 0;
 }

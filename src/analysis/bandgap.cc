@@ -18,6 +18,25 @@ double Crossing(double f0, double a0, double f1, double a1, double level) {
 
 }  // namespace
 
+void BandWindow::Validate() const {
+  auto check = [](double lo, double hi, const char* name) {
+    if (!(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && hi > lo)) {
+      throw std::invalid_argument(fmt::format(
+          "BandWindow: {} must satisfy 0 < lo < hi (× f_c); got [{}, {}].", name, lo, hi));
+    }
+  };
+  check(window_lo, window_hi, "the window");
+  check(band_lo, band_hi, "the band");
+}
+
+int PreferredBandIndex(const std::vector<double>& thresholds_db) {
+  if (thresholds_db.empty())
+    throw std::invalid_argument("PreferredBandIndex(): the list of thresholds is empty.");
+  for (size_t k = 0; k < thresholds_db.size(); ++k)
+    if (thresholds_db[k] == BandThresholds::kPreferredDb) return static_cast<int>(k);
+  return 0;
+}
+
 void BandgapOptions::Validate() const {
   if (!(fc_hz > 0.0) || !std::isfinite(fc_hz))
     throw std::invalid_argument(fmt::format("BandgapOptions: fc_hz must be > 0; got {}.", fc_hz));

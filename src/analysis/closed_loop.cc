@@ -141,6 +141,31 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
   return ClosedLoopTransmissibility(G, bank.Evaluate(G.grid()), excitation, method);
 }
 
+lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
+                                          const control::ControllerBank& bank) {
+  const int n = G.num_outputs();
+  if (G.num_inputs() != n || bank.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopResponse(): the loop must be n×n with one controller per cell; got {}×{} and "
+        "{} controllers.",
+        G.num_outputs(), G.num_inputs(), bank.size()));
+  }
+  const Eigen::MatrixXcd c = bank.Evaluate(G.grid());
+  lti::FrequencyResponse out = G;
+  Eigen::MatrixXcd M(n, n);
+  Eigen::PartialPivLU<Eigen::MatrixXcd> lu(n);
+  for (int k = 0; k < G.num_frequencies(); ++k) {
+    const auto Gk = G.Matrix(k);
+    // (I + G C) y = G d, with C diagonal: G's columns scaled by c.
+    M.noalias() = Gk * c.row(k).transpose().asDiagonal();
+    M.diagonal().array() += 1.0;
+    lu.compute(M);
+    if (internal::HasUnusablePivot(lu)) ThrowSingular(G.grid(), k);
+    out.Matrix(k) = lu.solve(Gk);
+  }
+  return out;
+}
+
 Decomposition Decompose(const lti::FrequencyResponse& G, const control::ControllerBank& bank) {
   CheckPlant(G, 0, "Decompose");
   const int n = G.num_inputs(), F = G.num_frequencies(), r = n - 1;

@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 
@@ -345,6 +346,12 @@ Workspace& ThreadWorkspace() {
 
 }  // namespace
 
+double EigenvectorCondition(const Eigen::MatrixXcd& V, const Eigen::MatrixXcd& V_inverse) {
+  const double cond =
+      V.cwiseAbs().colwise().sum().maxCoeff() * V_inverse.cwiseAbs().colwise().sum().maxCoeff();
+  return std::isfinite(cond) ? cond : std::numeric_limits<double>::infinity();
+}
+
 void ClosedLoopEngineOptions::Validate() const {
   if (!(max_eigenvector_condition >= 1.0)) {
     throw std::invalid_argument(
@@ -407,9 +414,7 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
       const Eigen::MatrixXcd& V = es.eigenvectors();
       Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
       Vinv = lu.inverse();
-      const double cond =
-          V.cwiseAbs().colwise().sum().maxCoeff() * Vinv.cwiseAbs().colwise().sum().maxCoeff();
-      ok = std::isfinite(cond) && cond <= options_.max_eigenvector_condition;
+      ok = EigenvectorCondition(V, Vinv) <= options_.max_eigenvector_condition;
     }
     if (!ok) {
       fallback_.push_back(k);

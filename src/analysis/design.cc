@@ -18,25 +18,19 @@ std::vector<control::ResonantLowPass> Laws(const Eigen::VectorXd& signs, const E
   return laws;
 }
 
-// The true limit along `g`: the largest stable multiplier (0 if unstable at zero).
-double ScaleLimit(const lti::Plant& plant, const std::vector<control::ResonantLowPass>& laws) {
+// The true limit along `g`: its status and the largest stable multiplier.
+control::GainLimit ScaleLimit(const lti::Plant& plant,
+                              const std::vector<control::ResonantLowPass>& laws) {
   const control::GainLimit limit =
       control::FindGainLimit(plant, control::ControllerBank::PerCell(laws));
-  switch (limit.status) {
-    case control::GainLimitStatus::kFound:
-      return limit.scale_limit;
-    case control::GainLimitStatus::kUnbounded:
-      return std::numeric_limits<double>::infinity();
-    case control::GainLimitStatus::kUnstableAtZero:
-      throw std::runtime_error(
-          "DesignController(): the open loop is unstable; no gain gives a stable design.");
-    case control::GainLimitStatus::kZeroGains:
-      break;
-  }
-  throw std::invalid_argument("DesignController(): the gain direction is zero.");
+  if (limit.status == control::GainLimitStatus::kZeroGains)
+    throw std::invalid_argument("DesignController(): the gain direction is zero.");
+  return limit;
 }
 
 struct Candidate {
+  // kDesigned when evaluated; else why the candidate does not exist.
+  DesignStatus status = DesignStatus::kDesigned;
   Eigen::VectorXd gains;
   double scale_limit = 0.0;
   double mean_db = 0.0;
@@ -44,6 +38,30 @@ struct Candidate {
 };
 
 }  // namespace
+
+const char* ToString(DesignStatus status) {
+  switch (status) {
+    case DesignStatus::kDesigned:
+      return "designed";
+    case DesignStatus::kUnstableAtZero:
+      return "unstable_at_zero";
+    case DesignStatus::kUnboundedLimit:
+      return "unbounded_limit";
+    case DesignStatus::kNoStableDesign:
+      return "no_stable_design";
+  }
+  return "unknown";
+}
+
+const char* ToString(CellImportanceStatus status) {
+  switch (status) {
+    case CellImportanceStatus::kAnalyzed:
+      return "analyzed";
+    case CellImportanceStatus::kUnstableDesign:
+      return "unstable_design";
+  }
+  return "unknown";
+}
 
 double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& a, double lo,
                          double hi) {
@@ -100,8 +118,8 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   const lti::Plant& plant = evaluator.plant();
   const int n = plant.num_cells();
   goal.Validate(n);
-  const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : 0.9 * goal.fc_hz;
-  const double hi = goal.band_hi_hz > 0.0 ? goal.band_hi_hz : 1.25 * goal.fc_hz;
+  const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : BandWindow{}.band_lo * goal.fc_hz;
+  const double hi = goal.band_hi_hz > 0.0 ? goal.band_hi_hz : BandWindow{}.band_hi * goal.fc_hz;
   BandgapOptions options = goal.bandgap;
   options.fc_hz = goal.fc_hz;
   int evaluations = 0;
@@ -109,12 +127,18 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   // The design with gains along `direction`, scaled to the margin, at damping ζ.
   auto at_margin = [&](const Eigen::VectorXd& direction, double zeta) {
     Candidate c;
-    const double kappa = ScaleLimit(plant, Laws(goal.signs, direction, zeta, goal.fc_hz));
-    if (!std::isfinite(kappa)) {
-      throw std::runtime_error(fmt::format(
-          "DesignController(): the gain limit at ζ = {} is unbounded; the margin has no meaning.",
-          zeta));
+    c.mean_db = std::numeric_limits<double>::infinity();
+    const control::GainLimit limit =
+        ScaleLimit(plant, Laws(goal.signs, direction, zeta, goal.fc_hz));
+    if (limit.status == control::GainLimitStatus::kUnstableAtZero) {
+      c.status = DesignStatus::kUnstableAtZero;
+      return c;
     }
+    if (limit.status == control::GainLimitStatus::kUnbounded) {
+      c.status = DesignStatus::kUnboundedLimit;
+      return c;
+    }
+    const double kappa = limit.scale_limit;
     c.gains = direction * (goal.margin * kappa);
     c.scale_limit = 1.0 / goal.margin;
     c.result = evaluator.Evaluate(
@@ -130,12 +154,30 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
   double best_zeta = goal.zeta_min;
   Candidate best;
+  best.status = DesignStatus::kNoStableDesign;
   best.mean_db = std::numeric_limits<double>::infinity();
   const double l0 = std::log(goal.zeta_min), l1 = std::log(goal.zeta_max);
   const int points = goal.zeta_max > goal.zeta_min ? goal.zeta_points : 1;
   for (int k = 0; k < points; ++k) {
     const double zeta = points == 1 ? goal.zeta_min : std::exp(l0 + (l1 - l0) * k / (points - 1));
     Candidate c = at_margin(ones, zeta);
+    // The open loop's stability does not depend on ζ: an unstable open loop ends the search.
+    if (c.status == DesignStatus::kUnstableAtZero) {
+      DesignChoice out;
+      out.status = c.status;
+      out.message = "the open loop is unstable; no gain gives a stable design";
+      out.evaluations = evaluations;
+      return out;
+    }
+    if (c.status == DesignStatus::kUnboundedLimit) {
+      DesignChoice out;
+      out.status = c.status;
+      out.message = fmt::format(
+          "the gain limit at zeta = {:.4g} is unbounded; a margin of the limit has no meaning",
+          zeta);
+      out.evaluations = evaluations;
+      return out;
+    }
     if (c.mean_db < best.mean_db) {
       best = std::move(c);
       best_zeta = zeta;
@@ -183,20 +225,22 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
       if (!improved) break;
     }
   }
-  if (!best.result.stable) {
-    throw std::runtime_error(
-        "DesignController(): no stable design at the margin; lower the margin.");
-  }
   DesignChoice out;
+  out.evaluations = evaluations;
+  out.band_lo_hz = lo;
+  out.band_hi_hz = hi;
+  out.margin = goal.margin;
+  if (!best.result.stable || !std::isfinite(best.mean_db)) {
+    out.status = DesignStatus::kNoStableDesign;
+    out.message = "no stable design with valid bands at the margin; lower the margin";
+    return out;
+  }
+  out.status = DesignStatus::kDesigned;
   out.zeta = best_zeta;
   out.gains = best.gains;
   out.laws = Laws(goal.signs, best.gains, best_zeta, goal.fc_hz);
   out.scale_limit = best.scale_limit;
-  out.margin = goal.margin;
   out.mean_db = best.mean_db;
-  out.band_lo_hz = lo;
-  out.band_hi_hz = hi;
-  out.evaluations = evaluations;
   out.result = std::move(best.result);
   return out;
 }
@@ -204,18 +248,21 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
 CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
                                      const std::vector<control::ResonantLowPass>& laws, double lo,
                                      double hi) {
+  if (laws.empty()) throw std::invalid_argument("AnalyzeCellImportance(): no controllers.");
   BandgapOptions options;
-  options.fc_hz = laws.at(0).omega_c / (2 * M_PI);
+  options.fc_hz = laws.front().omega_c / (2 * M_PI);
   options.window_lo = lo / options.fc_hz;
   options.window_hi = hi / options.fc_hz;
   const DesignEvaluator::Result all =
       evaluator.Evaluate(control::ControllerBank::PerCell(laws), options);
-  if (!all.stable) {
-    throw std::runtime_error("AnalyzeCellImportance(): the design is unstable.");
-  }
   CellImportance out;
   out.band_lo_hz = lo;
   out.band_hi_hz = hi;
+  if (!all.stable) {
+    out.status = CellImportanceStatus::kUnstableDesign;
+    return out;
+  }
+  out.status = CellImportanceStatus::kAnalyzed;
   out.mean_db = MeanAttenuationDb(evaluator.grid(), all.attenuation_db, lo, hi);
   out.has_tip = all.tip.has_value();
   if (out.has_tip)

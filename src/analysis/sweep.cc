@@ -118,9 +118,9 @@ DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid gri
       const Eigen::MatrixXcd& V = es.eigenvectors();
       const Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
       const Eigen::MatrixXcd Vinv = lu.inverse();
-      const double cond =
-          V.cwiseAbs().rowwise().sum().maxCoeff() * Vinv.cwiseAbs().rowwise().sum().maxCoeff();
-      if (!(cond < 1e3)) continue;  // as the engine's eigen route (ClosedLoopEngineOptions)
+      // The engine's rule for its eigen route, with its default bound.
+      if (!(EigenvectorCondition(V, Vinv) <= ClosedLoopEngineOptions{}.max_eigenvector_condition))
+        continue;
       const Eigen::RowVectorXcd a = P_zu_.row(k) * V;
       const Eigen::VectorXcd b = Vinv * P_yw_.row(k).transpose();
       tip_lambda_.row(k) = es.eigenvalues().transpose();

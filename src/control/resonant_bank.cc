@@ -39,6 +39,25 @@ void ResonantBankSpec::Validate() const {
           fmt::format("controller.sign[{}] must be 1 or -1; got {}.", k, signs[k]));
     }
   }
+  for (size_t k = 0; k < zetas.size(); ++k) {
+    if (!std::isfinite(zetas[k]) || !(zetas[k] > 0.0)) {
+      throw std::invalid_argument(
+          fmt::format("controller.zetas[{}] must be > 0; got {}.", k, zetas[k]));
+    }
+  }
+}
+
+Eigen::VectorXd ResolveSigns(const lti::Plant& plant, const ResonantBankSpec& spec) {
+  const int n = plant.num_cells();
+  if (!spec.signs.empty()) {
+    if (static_cast<int>(spec.signs.size()) != n) {
+      throw std::invalid_argument(fmt::format(
+          "controller.sign must have one entry per cell ({}); got {}.", n, spec.signs.size()));
+    }
+    return Eigen::Map<const Eigen::VectorXd>(spec.signs.data(), n);
+  }
+  if (spec.sign) return Eigen::VectorXd::Constant(n, *spec.sign);
+  return DefaultSigns(plant);
 }
 
 ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec) {
@@ -52,6 +71,7 @@ ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec&
   };
   check_length(spec.gains, "gains");
   check_length(spec.signs, "sign");
+  check_length(spec.zetas, "zetas");
   Eigen::VectorXd qs, signs;
   if (!spec.gain && spec.gains.empty()) {
     try {
@@ -70,14 +90,15 @@ ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec&
       }
     }
   }
-  if (!spec.sign && spec.signs.empty()) signs = DefaultSigns(plant);
+  signs = ResolveSigns(plant, spec);
   std::vector<ResonantLowPass> laws;
   for (int i = 0; i < n; ++i) {
-    const double sigma = !spec.signs.empty() ? spec.signs[i] : spec.sign ? *spec.sign : signs[i];
+    const double sigma = signs[i];
+    const double zeta = spec.zetas.empty() ? spec.zeta : spec.zetas[i];
     const double g = !spec.gains.empty() ? spec.gains[i]
                      : spec.gain         ? *spec.gain
                                          : spec.gain_fraction / std::abs(qs[i]);
-    laws.push_back({sigma, g, spec.zeta, lti::kTwoPi * spec.fc_hz});
+    laws.push_back({sigma, g, zeta, lti::kTwoPi * spec.fc_hz});
   }
   return ControllerBank::PerCell(std::move(laws));
 }

@@ -395,6 +395,7 @@ DigitalStability AnalyzeDigitalStability(const LoopKernel& kernel,
   s.spectral_radius = radius(1.0);
   s.stable = s.spectral_radius < 1.0;
   if (radius(0.0) >= 1.0) {
+    s.limit_status = control::GainLimitStatus::kUnstableAtZero;
     s.gain_scale_limit = 0.0;
     return s;
   }
@@ -408,7 +409,8 @@ DigitalStability AnalyzeDigitalStability(const LoopKernel& kernel,
       hi *= 2.0;
     }
     if (hi > max_scale) {
-      s.gain_scale_limit = std::numeric_limits<double>::infinity();
+      s.limit_status = control::GainLimitStatus::kUnbounded;
+      s.gain_scale_limit = lo;
       return s;
     }
   }
@@ -416,6 +418,7 @@ DigitalStability AnalyzeDigitalStability(const LoopKernel& kernel,
     const double mid = 0.5 * (lo + hi);
     (radius(mid) < 1.0 ? lo : hi) = mid;
   }
+  s.limit_status = control::GainLimitStatus::kFound;
   s.gain_scale_limit = lo;
   return s;
 }

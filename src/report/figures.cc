@@ -11,6 +11,10 @@
 #include "metabeam/report/report.h"
 
 namespace metabeam::report {
+
+using study::StageTime;
+using study::SweepCurve;
+using study::TargetStudy;
 namespace {
 
 using nlohmann::json;
@@ -240,7 +244,9 @@ Figure Bandgaps(const Study& s) {
   f.data.push_back(Line(ratio + " open loop", Array(open_db, 1e-3), "#444444", "@f", "solid", 1.5));
   json shapes = json::array();
   std::string edges;
-  const double threshold = BandThreshold(s.project.analysis.thresholds_db);
+  const double threshold =
+      s.project.analysis
+          .thresholds_db[analysis::PreferredBandIndex(s.project.analysis.thresholds_db)];
   for (size_t t = 0; t < s.targets.size(); ++t) {
     const TargetStudy& target = s.targets[t];
     if (!target.stable) continue;
@@ -530,12 +536,6 @@ Figure Poles(const Study& s) {
 }
 
 }  // namespace
-
-double BandThreshold(const std::vector<double>& thresholds_db) {
-  for (double t : thresholds_db)
-    if (t == 6.0) return t;
-  return thresholds_db.empty() ? 3.0 : thresholds_db[0];
-}
 
 Figures BuildFigures(const Study& s) {
   Figures out;

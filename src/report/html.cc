@@ -15,6 +15,10 @@
 #endif
 
 namespace metabeam::report {
+
+using study::StageTime;
+using study::SweepCurve;
+using study::TargetStudy;
 namespace {
 
 using nlohmann::json;

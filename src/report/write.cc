@@ -22,20 +22,19 @@
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/report/report.h"
+#include "metabeam/study/json.h"
 
 namespace metabeam::report {
+
+using study::StageTime;
+using study::SweepCurve;
+using study::TargetStudy;
 namespace {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-json Vector(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
-
-json Poles(const Eigen::VectorXcd& poles) {
-  json out = json::array();
-  for (const auto& p : poles) out.push_back({p.real(), p.imag()});
-  return out;
-}
+using study::BandgapJson;
 
 // A CSV of columns of equal length with a header.
 std::string Columns(const std::vector<std::string>& names,
@@ -121,38 +120,6 @@ std::string ReadText(const std::string& path) {
 
 }  // namespace
 
-json BandgapJson(const analysis::BandgapMetrics& m) {
-  json j;
-  j["depth_db"] = m.depth_db;
-  j["f_depth_hz"] = m.f_depth_hz;
-  j["bands"] = json::array();
-  for (const analysis::Band& b : m.bands) {
-    json e;
-    e["threshold_db"] = b.threshold_db;
-    e["found"] = b.found;
-    e["valid"] = b.valid();
-    e["depth_db"] = m.depth_db;
-    e["f_depth_hz"] = m.f_depth_hz;
-    if (b.found) {
-      e["f_lo_hz"] = b.f_lo_hz;
-      e["f_hi_hz"] = b.f_hi_hz;
-      e["mean_db"] = b.mean_db;
-      e["rel_width"] = b.rel_width;
-      e["spillover_db"] = b.spillover_db;
-      e["f_spillover_hz"] = b.f_spillover_hz;
-      e["open_lo"] = b.open_lo;
-      e["open_hi"] = b.open_hi;
-      e["light_poles"] = json::array();
-      for (const auto& p : b.light_poles) e["light_poles"].push_back({p.real(), p.imag()});
-    } else {
-      for (const char* k : {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db"})
-        e[k] = nullptr;
-    }
-    j["bands"].push_back(e);
-  }
-  return j;
-}
-
 json SummaryJson(const Study& s, const Figures& figures) {
   const int n = s.plant.num_cells();
   json j;
@@ -161,8 +128,8 @@ json SummaryJson(const Study& s, const Figures& figures) {
   j["plant_description"] = s.plant_description;
   j["cells"] = n;
   j["states"] = s.plant.state_space().num_states();
-  j["frequencies_hz"] = Vector(s.mode_hz);
-  j["damping"] = Vector(s.mode_zeta);
+  j["frequencies_hz"] = study::VectorJson(s.mode_hz);
+  j["damping"] = study::VectorJson(s.mode_zeta);
   const auto& spec = s.project.controller.bank;
   j["fc_hz"] = spec.fc_hz;
   j["zeta"] = spec.zeta;
@@ -173,12 +140,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
   j["verdict"] = s.baseline.stability.message;
   const control::GainLimit& L = s.baseline.limit;
   j["gain_limit_status"] = control::ToString(L.status);
-  const bool none = L.status == control::GainLimitStatus::kUnstableAtZero ||
-                    L.status == control::GainLimitStatus::kZeroGains;
-  j["gain_scale_limit"] = none ? json(nullptr) : json(L.scale_limit);
-  j["qs_gain"] = Vector(L.qs_gain);
-  j["qs_limit"] = Vector(L.qs_limit);
-  j["poles"] = Poles(s.baseline.stability.poles);
+  j["gain_scale_limit"] = study::GainScaleJson(L);
+  j["qs_gain"] = study::VectorJson(L.qs_gain);
+  j["qs_limit"] = study::VectorJson(L.qs_limit);
+  j["poles"] = study::PolesJson(s.baseline.stability.poles);
   if (s.baseline.has_response) {
     j["depth_db"] = s.baseline.summary.depth_db;
     j["f_depth_hz"] = s.baseline.summary.f_depth_hz;
@@ -192,7 +157,7 @@ json SummaryJson(const Study& s, const Figures& figures) {
       e["message"] = t.message;
     } else {
       e["zeta"] = t.design.zeta;
-      e["gains"] = Vector(t.design.gains);
+      e["gains"] = study::VectorJson(t.design.gains);
       e["margin"] = t.design.margin;
       e["scale_limit"] = t.design.scale_limit;
       e["mean_db"] = t.design.mean_db;
@@ -215,7 +180,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
                        {"against_continuous_rms_db", e.against_continuous.rms_db_error},
                        {"digital_depth_db", e.cost.digital_bandgap.depth_db},
                        {"continuous_depth_db", e.cost.continuous_bandgap.depth_db},
-                       {"digital_gain_scale_limit", e.cost.digital_gain_scale_limit},
+                       {"digital_gain_scale_limit",
+                        e.cost.digital_limit_status == control::GainLimitStatus::kUnbounded
+                            ? json(nullptr)
+                            : json(e.cost.digital_gain_scale_limit)},
                        {"saturation_count", e.record.saturation.total()},
                        {"segments", e.estimate.segments}};
   } else {

@@ -175,7 +175,10 @@ ExperimentResult RunExperiment(const lti::Plant& plant, const control::Controlle
         r.f_hz, analysis::AttenuationDb(r.open_loop.col(last), r.continuous.col(last)), bo);
   }
   cost.digital_gain_scale_limit = r.stability.gain_scale_limit;
-  cost.continuous_gain_scale_limit = control::FindGainLimit(plant, bank).scale_limit;
+  cost.digital_limit_status = r.stability.limit_status;
+  const control::GainLimit continuous = control::FindGainLimit(plant, bank);
+  cost.continuous_gain_scale_limit = continuous.scale_limit;
+  cost.continuous_limit_status = continuous.status;
   return r;
 }
 

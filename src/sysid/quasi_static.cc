@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -51,6 +52,19 @@ QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo
                              "gain",
                              dc_ratio, e.f_hz);
   return e;
+}
+
+std::optional<QuasiStaticEstimate> EstimatePlateauGain(const lti::Plant& plant,
+                                                       const Eigen::VectorXcd& poles,
+                                                       double f_lo_hz, double f_hi_hz) {
+  double first = f_hi_hz;
+  for (const auto& p : poles) {
+    const double f = std::abs(p) / lti::kTwoPi;
+    const double zeta = -p.real() / std::abs(p);
+    if (p.imag() > 0.0 && zeta < kPlateauPoleDamping && f > f_lo_hz) first = std::min(first, f);
+  }
+  if (!(0.5 * first > f_lo_hz)) return std::nullopt;
+  return EstimateQuasiStaticGain(plant, f_lo_hz, 0.5 * first);
 }
 
 }  // namespace metabeam::sysid

@@ -175,11 +175,14 @@ TEST_F(CliTest, BadInputExitsWithTwoAndOneLine) {
   ExpectBadInput("stability --plant " + Plant(), "--gain");  // --gain, --zeta, --fc-hz missing
 }
 
-TEST_F(CliTest, AnUnstableRequestIsBadInputAndWritesNothing) {
+TEST_F(CliTest, AnUnstableRequestExitsWithFourAndWritesNothing) {
+  // An unstable loop is an answer, not bad input: it has no steady-state transmissibility.
   const Result r = Run("transmissibility --plant " + Plant() +
                        " --gain 20 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:50 --out " + Path("t.csv"));
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 4);
   EXPECT_NE(r.err.find("unstable"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_NE(r.out.find("verdict: unstable"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(Path("t.csv")));
   // Asking whether it is stable is not an error: the answer is "no".
   const Result s = Run("stability --plant " + Plant() + " --gain 20 --zeta 0.1 --fc-hz 500");
@@ -339,6 +342,29 @@ TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
   EXPECT_TRUE(j.contains("tip"));
 }
 
+TEST_F(CliTest, DesignHonoursTheProjectsAnalysisBand) {
+  // The objective's band comes from [analysis] band unless --band is given.
+  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  const std::string key = "band = [0.9, 1.25]";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "band = [0.95, 1.1]");
+  std::ofstream(Path("p.toml")) << text;
+  fs::copy_file(Plant(), Path("seed_plant.json"));
+  const Result r = Run("design " + Path("p.toml") + " --fc-hz 500 --json " + Path("d.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto j = nlohmann::json::parse(Slurp(Path("d.json")));
+  EXPECT_DOUBLE_EQ(j["band_hz"][0].get<double>(), 0.95 * 500.0);
+  EXPECT_DOUBLE_EQ(j["band_hz"][1].get<double>(), 1.1 * 500.0);
+  EXPECT_NE(r.out.find("over 475.0–550.0 Hz"), std::string::npos) << r.out;
+  // --band still wins.
+  const Result b =
+      Run("design " + Path("p.toml") + " --fc-hz 500 --band 460:600 --json " + Path("b.json"));
+  ASSERT_EQ(b.code, 0) << b.err;
+  const auto jb = nlohmann::json::parse(Slurp(Path("b.json")));
+  EXPECT_DOUBLE_EQ(jb["band_hz"][0].get<double>(), 460.0);
+  EXPECT_DOUBLE_EQ(jb["band_hz"][1].get<double>(), 600.0);
+}
+
 TEST_F(CliTest, SweepWritesOneRowPerPointAndReportsUnstablePoints) {
   const Result r = Run(std::string("sweep ") + METABEAM_SOURCE_DIR +
                        "/examples/seed.toml --gain 2,6,20 --zeta 0.1:0.2:2 --fc-hz 500 --out " +
@@ -474,7 +500,7 @@ TEST_F(CliTest, SimulateRefusesAnUnstableDigitalLoopAndWritesNothing) {
   text.replace(text.find(key), key.size(), "delay_samples = 5 ");
   std::ofstream(Path("p.toml")) << text;
   const Result r = Run("simulate " + Path("p.toml") + " --json " + Path("sim.json"));
-  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.code, 4);
   EXPECT_NE(r.err.find("the digital loop is unstable"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(Path("sim.json")));
 }

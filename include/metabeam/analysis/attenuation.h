@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <string>
 
+#include "metabeam/analysis/bandgap.h"
 #include "metabeam/lti/frequency_grid.h"
 
 namespace metabeam::analysis {
@@ -26,13 +27,15 @@ struct AttenuationSummary {
 };
 
 /// Summarizes A on `grid` for the target `fc_hz`: the depth is sought in
-/// [window_lo·f_c, window_hi·f_c] (default [0.85, 1.3], REFERENCE.md §6) and the mean is taken
-/// over [band_lo·f_c, band_hi·f_c] (default [0.9, 1.25]), by the trapezoidal rule on the grid
+/// [window_lo·f_c, window_hi·f_c] and the mean is taken over [band_lo·f_c, band_hi·f_c]
+/// (defaults: BandWindow, bandgap.h), by the trapezoidal rule on the grid
 /// points inside it (a single point counts as its own value).
 /// @throws std::invalid_argument if the ranges are empty or hold no grid point (names them).
 AttenuationSummary SummarizeAttenuation(const lti::FrequencyGrid& grid,
                                         const Eigen::VectorXd& attenuation_db, double fc_hz,
-                                        double window_lo = 0.85, double window_hi = 1.3,
-                                        double band_lo = 0.9, double band_hi = 1.25);
+                                        double window_lo = BandWindow{}.window_lo,
+                                        double window_hi = BandWindow{}.window_hi,
+                                        double band_lo = BandWindow{}.band_lo,
+                                        double band_hi = BandWindow{}.band_hi);
 
 }  // namespace metabeam::analysis

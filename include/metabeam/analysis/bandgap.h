@@ -8,14 +8,53 @@
 
 namespace metabeam::analysis {
 
-/// Where and how the bandgap metrics are taken.
-struct BandgapOptions {
-  double fc_hz = 500.0;                      ///< the target f_c
-  double window_lo = 0.85, window_hi = 1.3;  ///< depth search window, × f_c (REFERENCE §6)
-  std::vector<double> thresholds_db = {3.0, 6.0, 10.0};  ///< X of the bands A ≤ −X (REFERENCE §6)
+/// Where around a target f_c the attenuation is judged, as fractions of f_c: the window in
+/// which the depth (the deepest point) is sought, and the band over which the mean attenuation
+/// is the design objective. This is the one home of these defaults; every options struct and
+/// the project file start from it.
+///
+/// | field     | meaning                               | default | source                  |
+/// |-----------|---------------------------------------|---------|-------------------------|
+/// | window_lo | depth search window, lower edge × f_c | 0.85    | REFERENCE §6 (assumption) |
+/// | window_hi | depth search window, upper edge × f_c | 1.3     | REFERENCE §6 (assumption) |
+/// | band_lo   | band of the mean, lower edge × f_c    | 0.9     | REFERENCE §10 (assumption) |
+/// | band_hi   | band of the mean, upper edge × f_c    | 1.25    | REFERENCE §10 (assumption) |
+///
+/// The window is wider than the band: the resonant controller's dip lies a little below f_c
+/// for light controller damping and a little above it near a mode.
+struct BandWindow {
+  double window_lo = 0.85, window_hi = 1.3;
+  double band_lo = 0.9, band_hi = 1.25;
+  /// @throws std::invalid_argument unless 0 < window_lo < window_hi and 0 < band_lo < band_hi
+  ///         (all finite), naming the field.
+  void Validate() const;
+  bool operator==(const BandWindow&) const = default;
+};
+
+/// The band thresholds X (dB) of the bands A ≤ −X, and the lightly damped pole that
+/// invalidates a band: defaults of BandgapOptions and of the project file.
+struct BandThresholds {
+  /// REFERENCE §6: the report quotes 3, 6 and 10 dB bands.
+  static std::vector<double> Default() { return {3.0, 6.0, 10.0}; }
+  /// The threshold a summary quotes when one must be chosen: 6 dB.
+  static constexpr double kPreferredDb = 6.0;
   /// A closed-loop pole inside a band with damping below this makes the band invalid
   /// (assumption: half the seed's 1 % modal damping).
-  double light_damping = 0.005;
+  static constexpr double kLightDamping = 0.005;
+};
+
+/// The index in `thresholds_db` of the band a summary quotes: the 6 dB band if it is among
+/// them, else the first. @throws std::invalid_argument if the list is empty.
+int PreferredBandIndex(const std::vector<double>& thresholds_db);
+
+/// Where and how the bandgap metrics are taken.
+struct BandgapOptions {
+  double fc_hz = 500.0;                       ///< the target f_c
+  double window_lo = BandWindow{}.window_lo;  ///< depth search window, × f_c (BandWindow)
+  double window_hi = BandWindow{}.window_hi;
+  std::vector<double> thresholds_db = BandThresholds::Default();  ///< X of the bands A ≤ −X
+  /// A closed-loop pole inside a band with damping below this makes the band invalid.
+  double light_damping = BandThresholds::kLightDamping;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };

@@ -63,6 +63,17 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
                                             const control::ControllerBank& bank, int excitation = 0,
                                             ClosedLoopMethod method = ClosedLoopMethod::kFullSolve);
 
+/// The whole closed loop of a loop response G (n×n, sensors × actuators) with a diagonal bank:
+/// y = G (d − C y), so y = (I + G C)⁻¹ G d per frequency, with d injected at every actuator
+/// (REFERENCE.md §4: the loop form for per-cell controllers). Column j of each matrix is the
+/// sensors' response to d_j. One LU of I + G C per frequency (partial pivoting), no allocation
+/// inside the loop over frequencies.
+/// @throws std::invalid_argument if G is not square or the bank does not have one controller
+///         per cell; std::runtime_error if I + G C is singular at a frequency (a closed-loop
+///         pole on the grid), naming the frequency.
+lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
+                                          const control::ControllerBank& bank);
+
 /// The α/β/D decomposition of REFERENCE.md §5 (paper §4), excitation at cell 1, for
 /// identical controllers c on cells 2…n (c_1 cancels from the ratios and may differ):
 ///

@@ -30,6 +30,11 @@ struct ClosedLoopEngineOptions {
   void Validate() const;
 };
 
+/// The condition number ‖V‖₁‖V⁻¹‖₁ of an eigenvector matrix and its inverse (both n×n): what
+/// decides whether a frequency may take an eigen route (ClosedLoopEngineOptions::
+/// max_eigenvector_condition). +inf if either holds a non-finite entry.
+double EigenvectorCondition(const Eigen::MatrixXcd& V, const Eigen::MatrixXcd& V_inverse);
+
 /// Evaluates T = (I + G C)⁻¹ G e_j and the ratios x_k/x_j (closed_loop.h) for many controller
 /// settings on one cached plant response, much faster than ClosedLoopTransmissibility:
 ///

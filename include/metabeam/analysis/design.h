@@ -2,6 +2,7 @@
 /// @file
 /// Controller design for a targeted bandgap, and which cells matter (seed paper §3).
 
+#include <string>
 #include <vector>
 
 #include "metabeam/analysis/sweep.h"
@@ -24,11 +25,22 @@ double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& 
 /// from the identical design, each g_i is moved by factors of 1.25 (coordinate search) and the
 /// whole vector rescaled back to the margin; a move is kept if it lowers the mean. A design whose
 /// bands hold a lightly damped closed-loop pole (BandgapOptions::light_damping) is not eligible.
+///
+/// This struct is the one home of the design defaults (the project file, the CLI and the
+/// study start from it):
+///
+/// | field            | default      | source                                              |
+/// |------------------|--------------|-----------------------------------------------------|
+/// | margin           | 0.5          | REFERENCE §10: half the limit (assumption)          |
+/// | zeta_min, _max   | 0.02, 0.5    | assumption: light to heavy controller damping       |
+/// | zeta_points      | 9            | assumption: log grid before the golden section      |
+/// | band_lo/hi_hz    | BandWindow × f_c | bandgap.h                                       |
+/// | bandgap          | BandgapOptions{} | thresholds and light damping (bandgap.h)        |
 struct DesignGoal {
   double fc_hz = 500.0;     ///< the controllers' f_c
-  double band_lo_hz = 0.0;  ///< 0: 0.9 f_c (REFERENCE §10 band)
-  double band_hi_hz = 0.0;  ///< 0: 1.25 f_c
-  double margin = 0.5;      ///< fraction of the true gain limit (REFERENCE §10)
+  double band_lo_hz = 0.0;  ///< 0: BandWindow{}.band_lo × f_c
+  double band_hi_hz = 0.0;  ///< 0: BandWindow{}.band_hi × f_c
+  double margin = 0.5;      ///< fraction of the true gain limit
   double zeta_min = 0.02, zeta_max = 0.5;
   int zeta_points = 9;
   bool per_cell = false;
@@ -38,8 +50,21 @@ struct DesignGoal {
   void Validate(int cells) const;
 };
 
+/// Whether the design helper found a design. Only kDesigned carries laws and metrics.
+enum class DesignStatus {
+  kDesigned,        ///< a stable design at the margin
+  kUnstableAtZero,  ///< the open loop is unstable: no gain gives a stable design
+  kUnboundedLimit,  ///< the gain limit is unbounded along the gains: a margin has no meaning
+  kNoStableDesign,  ///< no candidate at the margin was stable with valid bands
+};
+/// "designed", "unstable_at_zero", "unbounded_limit", "no_stable_design".
+const char* ToString(DesignStatus status);
+
 /// A design and what it achieves.
 struct DesignChoice {
+  DesignStatus status = DesignStatus::kNoStableDesign;
+  std::string message;  ///< why there is no design (empty for kDesigned)
+  bool designed() const { return status == DesignStatus::kDesigned; }
   std::vector<control::ResonantLowPass> laws;
   double zeta = 0.0;
   Eigen::VectorXd gains;
@@ -52,8 +77,8 @@ struct DesignChoice {
   DesignEvaluator::Result result;
 };
 
-/// Runs the design helper. @throws std::invalid_argument if the goal is invalid;
-/// std::runtime_error if no stable design exists (the loop is unstable at zero gain).
+/// Runs the design helper. That no design exists is an outcome (`status`, `message`), not an
+/// error. @throws std::invalid_argument if the goal is invalid.
 DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal);
 
 /// The attenuation each cell's controller contributes.
@@ -66,7 +91,16 @@ struct CellContribution {
   double tip_mean_db = 0.0, tip_lost_db = 0.0;
 };
 
+/// Whether the cell importance could be measured.
+enum class CellImportanceStatus {
+  kAnalyzed,        ///< the design is stable; every cell was switched off in turn
+  kUnstableDesign,  ///< the design itself is unstable: there is no attenuation to lose
+};
+/// "analyzed", "unstable_design".
+const char* ToString(CellImportanceStatus status);
+
 struct CellImportance {
+  CellImportanceStatus status = CellImportanceStatus::kUnstableDesign;
   double mean_db = 0.0;  ///< all controllers on
   bool has_tip = false;
   double tip_mean_db = 0.0;  ///< all on, tip metric
@@ -75,7 +109,9 @@ struct CellImportance {
 };
 
 /// Switches each controller off in turn (gain 0) and measures the mean attenuation over
-/// [band_lo_hz, band_hi_hz]. @throws std::runtime_error if the full design is unstable.
+/// [band_lo_hz, band_hi_hz]. An unstable full design is reported by `status`
+/// (kUnstableDesign, no cells). @throws std::invalid_argument if `laws` is empty or the band
+/// holds no grid point.
 CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
                                      const std::vector<control::ResonantLowPass>& laws,
                                      double band_lo_hz, double band_hi_hz);

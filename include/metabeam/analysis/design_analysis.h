@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 
 #include "metabeam/analysis/attenuation.h"
+#include "metabeam/analysis/bandgap.h"
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/control/stability.h"
@@ -15,10 +16,12 @@ namespace metabeam::analysis {
 /// What AnalyzeDesign() evaluates and where (defaults: REFERENCE.md §6 and §10).
 struct DesignAnalysisOptions {
   lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 4000);
-  int excitation = 0;                        ///< excited cell, 0-based (paper §2.5: actuator 1)
-  double fc_hz = 500.0;                      ///< target around which the attenuation is summarized
-  double window_lo = 0.85, window_hi = 1.3;  ///< depth search window, × f_c
-  double band_lo = 0.9, band_hi = 1.25;      ///< band of the mean attenuation, × f_c
+  int excitation = 0;                         ///< excited cell, 0-based (paper §2.5: actuator 1)
+  double fc_hz = 500.0;                       ///< target around which the attenuation is summarized
+  double window_lo = BandWindow{}.window_lo;  ///< depth search window, × f_c (BandWindow)
+  double window_hi = BandWindow{}.window_hi;
+  double band_lo = BandWindow{}.band_lo;  ///< band of the mean attenuation, × f_c (BandWindow)
+  double band_hi = BandWindow{}.band_hi;
 };
 
 /// The outcome. The transmissibility and attenuation exist only for a stable loop: an

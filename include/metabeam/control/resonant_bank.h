@@ -22,6 +22,7 @@ namespace metabeam::control {
 /// | gains         | one absolute gain g_i per cell (overrides)      | unset                  |
 /// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)   | unset (REFERENCE §4)   |
 /// | signs         | one σ_i per cell (overrides sign)               | unset                  |
+/// | zetas         | one ζ_i per cell (overrides zeta)               | unset                  |
 // clang-format on
 struct ResonantBankSpec {
   double fc_hz = 500.0;
@@ -31,9 +32,17 @@ struct ResonantBankSpec {
   std::optional<double> sign;
   std::vector<double> gains;
   std::vector<double> signs;
+  std::vector<double> zetas;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
+  bool operator==(const ResonantBankSpec&) const = default;
 };
+
+/// The loop signs σ_i of `spec` for `plant`: `signs` if given, else `sign` for every cell, else
+/// the sign rule σ_i = −sign(G_ii^qs) (control::DefaultSigns).
+/// @throws std::invalid_argument if `signs` does not have one entry per cell, or the sign rule
+///         needs a G_ii^qs that is zero or undefined.
+Eigen::VectorXd ResolveSigns(const lti::Plant& plant, const ResonantBankSpec& spec);
 
 /// The bank of `spec` for `plant`: cell i gets ResonantLowPass{σ_i, g_i, ζ, 2π f_c}.
 /// @throws std::invalid_argument if the spec is invalid, or if G_ii^qs is needed (for the

@@ -12,6 +12,7 @@
 
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/stability.h"
 #include "metabeam/digital/biquad.h"
 #include "metabeam/digital/loop_kernel.h"
 #include "metabeam/lti/frequency_grid.h"
@@ -174,8 +175,13 @@ DiscreteClosedLoop CloseDigitalLoop(const LoopKernel& kernel, const std::vector<
 struct DigitalStability {
   bool stable = false;
   double spectral_radius = 0.0;
+  /// How the gain limit came out, as for the continuous loop (control::GainLimit):
+  /// kFound, kUnstableAtZero (the loop without controllers is unstable; the limit is 0) or
+  /// kUnbounded (stable up to `max_scale`; the limit is the largest scale found stable, a lower
+  /// bound).
+  control::GainLimitStatus limit_status = control::GainLimitStatus::kFound;
   /// Largest multiplier κ of every controller gain that keeps the loop stable (bisection on the
-  /// spectral radius, to 1e-6 relative); +inf if stable up to `max_scale`.
+  /// spectral radius, to 1e-6 relative); see `limit_status`.
   double gain_scale_limit = 0.0;
 };
 /// @param max_scale the largest κ tried.

@@ -64,20 +64,25 @@ struct ControllerConfig {
 
 /// The [analysis] table.
 struct AnalysisConfig {
-  double f_start_hz = 1.0;                   ///< REFERENCE.md §10
-  double f_stop_hz = 2000.0;                 ///< REFERENCE.md §10
-  int points = 4000;                         ///< REFERENCE.md §10
-  bool log_spacing = true;                   ///< REFERENCE.md §10
-  int excitation = 1;                        ///< 1-based cell; the paper excites actuator 1 (§2.5)
-  double window_lo = 0.85, window_hi = 1.3;  ///< REFERENCE.md §6
-  double band_lo = 0.9, band_hi = 1.25;      ///< band of the mean attenuation, × f_c
+  double f_start_hz = 1.0;    ///< REFERENCE.md §10
+  double f_stop_hz = 2000.0;  ///< REFERENCE.md §10
+  int points = 4000;          ///< REFERENCE.md §10
+  bool log_spacing = true;    ///< REFERENCE.md §10
+  int excitation = 1;         ///< 1-based cell; the paper excites actuator 1 (§2.5)
+  double window_lo = analysis::BandWindow{}.window_lo;  ///< depth search window (BandWindow)
+  double window_hi = analysis::BandWindow{}.window_hi;
+  double band_lo = analysis::BandWindow{}.band_lo;  ///< band of the mean attenuation, × f_c
+  double band_hi = analysis::BandWindow{}.band_hi;
   /// Design targets f_c, high to low (REFERENCE §10: between and near modes, as the paper's
   /// bandgap figure).
   std::vector<double> targets_hz = {500.0, 250.0, 120.0, 40.0};
-  std::vector<double> thresholds_db = {3.0, 6.0, 10.0};  ///< band thresholds (REFERENCE §6)
-  /// Closed-loop poles inside a band with less damping invalidate it (assumption: half the
-  /// seed's 1 % modal damping).
-  double light_damping = 0.005;
+  /// Band thresholds, dB (analysis::BandThresholds).
+  std::vector<double> thresholds_db = analysis::BandThresholds::Default();
+  /// Closed-loop poles inside a band with less damping invalidate it
+  /// (analysis::BandThresholds::kLightDamping).
+  double light_damping = analysis::BandThresholds::kLightDamping;
+  /// The depth window and the band of this table, × f_c.
+  analysis::BandWindow window() const { return {window_lo, window_hi, band_lo, band_hi}; }
 };
 
 /// A parsed project.

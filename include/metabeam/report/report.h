@@ -8,9 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "metabeam/report/study.h"
+#include "metabeam/study/run.h"
 
 namespace metabeam::report {
+
+using study::Study;
 
 /// One figure: Plotly traces and layout, and what it shows.
 struct Figure {
@@ -23,10 +25,6 @@ struct Figure {
   nlohmann::json layout = nlohmann::json::object();
   int traces() const { return static_cast<int>(data.size()); }
 };
-
-/// The band threshold a report marks and quotes: 6 dB, REFERENCE.md §6's default, if it is
-/// among the thresholds; else the first (3 dB if there are none).
-double BandThreshold(const std::vector<double>& thresholds_db);
 
 /// The figures and the arrays they share (e.g. the frequency grid).
 struct Figures {
@@ -69,11 +67,6 @@ std::string LoadPlotlyJs();
 /// per-target designs and metrics, the experiment's errors, the figures with their trace
 /// counts, and the time per stage.
 nlohmann::json SummaryJson(const Study& study, const Figures& figures);
-
-/// Bandgap metrics as JSON: depth, where, and per threshold the band's edges, mean, relative
-/// width, spillover, whether it reaches a grid end, and the lightly damped poles inside (null
-/// fields for a band that is not found). `run`, `design` and `sweep` write this layout.
-nlohmann::json BandgapJson(const analysis::BandgapMetrics& m);
 
 /// Checks, before any work, that WriteReport may write into `dir`: it does not exist, is empty,
 /// or holds an earlier report. @throws std::invalid_argument naming `dir` otherwise.

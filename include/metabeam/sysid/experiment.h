@@ -76,6 +76,9 @@ struct DigitalCost {
   analysis::BandgapMetrics continuous_bandgap;
   double digital_gain_scale_limit = 0.0;     ///< from the discrete closed loop's eigenvalues
   double continuous_gain_scale_limit = 0.0;  ///< from the continuous closed loop
+  /// How each limit came out (kUnbounded: the limit is a lower bound).
+  control::GainLimitStatus digital_limit_status = control::GainLimitStatus::kFound;
+  control::GainLimitStatus continuous_limit_status = control::GainLimitStatus::kFound;
 };
 
 /// The outcome of one experiment. Rows of the matrices are the estimate's bins inside the

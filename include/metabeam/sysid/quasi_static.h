@@ -3,6 +3,7 @@
 /// The quasi-static loop gain of an identified plant (REFERENCE.md §3–4).
 
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 
 #include "metabeam/lti/plant.h"
@@ -27,5 +28,22 @@ struct QuasiStaticEstimate {
 /// @throws std::invalid_argument if the range is empty or not positive.
 QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo_hz,
                                             double f_hi_hz);
+
+/// The quasi-static gain of an identified plant fitted to a square (sensors × actuators)
+/// measurement, read on its plateau: a charge-amplified
+/// measurement has G(0) = 0, so the sign rule and the gain fraction need the plateau declared
+/// as G^qs. The plateau lies below the first lightly damped pole: the lowest pole with
+/// Im p > 0, damping below kPlateauPoleDamping and a frequency above the measurement's first
+/// point f_lo_hz bounds it, and EstimateQuasiStaticGain reads it on [f_lo_hz, f_first / 2].
+/// Returns nothing when the window is empty (f_first / 2 ≤ f_lo_hz).
+/// @param poles the plant's poles (rad/s), e.g. VectorFitReport::poles.
+/// @param f_lo_hz, f_hi_hz the measured band (Hz); f_hi_hz bounds f_first when no pole does.
+std::optional<QuasiStaticEstimate> EstimatePlateauGain(const lti::Plant& plant,
+                                                       const Eigen::VectorXcd& poles,
+                                                       double f_lo_hz, double f_hi_hz);
+
+/// A pole with less damping than this is "lightly damped" for EstimatePlateauGain: structural
+/// modes (ζ ≈ 0.01) are, the sensor's high-pass and fitted real poles are not (assumption).
+inline constexpr double kPlateauPoleDamping = 0.2;
 
 }  // namespace metabeam::sysid

@@ -121,6 +121,9 @@ struct VectorFitOptions {
   /// noise, 0.1 keeps 116 of 168 states and moves the closed-loop x7/x1 by up to 0.64 dB
   /// against the full realization's 0.42 dB. Must be finite and ≥ 0.
   double realization_growth = 0.0;
+  /// The growth `metabeam identify --reduce` asks for: 5 % of the fit error (assumption: well
+  /// below the 0.1 whose effect on a closed loop is quoted above).
+  static constexpr double kReducedRealizationGrowth = 0.05;
 
   /// Checks the options against a response of F ≥ 1 frequencies, p ≥ 1 outputs and m ≥ 1
   /// inputs: order ≥ 0 with no more real unknowns per entry than the 2F real equations

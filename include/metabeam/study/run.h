@@ -20,7 +20,7 @@
 #include "metabeam/lti/plant.h"
 #include "metabeam/sysid/experiment.h"
 
-namespace metabeam::report {
+namespace metabeam::study {
 
 /// What RunStudy does beyond the project file, and whom it tells.
 struct StudyOptions {
@@ -31,11 +31,9 @@ struct StudyOptions {
   std::vector<double> gain_fractions = {0.1, 0.25, 0.5, 0.75, 0.95};
   /// The damping sweep at the project's gains (the paper's ζ figure; assumption).
   std::vector<double> zetas = {0.02, 0.05, 0.1, 0.2, 0.4};
-  /// The design helper's stability margin: gains at this fraction of the true limit
-  /// (REFERENCE.md §10).
-  double design_margin = 0.5;
-  /// The design helper's damping search range (analysis::DesignGoal's defaults).
-  double zeta_min = 0.02, zeta_max = 0.5;
+  /// The design helper's margin and damping search range (fc_hz, the band, the signs and the
+  /// bandgap options are set per target from the project): analysis::DesignGoal's defaults.
+  analysis::DesignGoal design;
   /// Run the sampled-data experiment ([digital], [excitation], [estimation]).
   bool experiment = true;
 };
@@ -45,6 +43,7 @@ struct TargetStudy {
   double fc_hz = 0.0;
   bool stable = false;  ///< a stable design exists (else `message` says why, nothing else is set)
   std::string message;
+  analysis::DesignStatus status = analysis::DesignStatus::kNoStableDesign;
   analysis::DesignChoice design;       ///< laws, ζ, gains, margin, metrics; curves kept
   control::StabilityReport stability;  ///< closed-loop poles of the design
   analysis::CellImportance cells;      ///< each controller switched off in turn
@@ -102,22 +101,16 @@ struct Study {
   std::vector<StageTime> timings;
 };
 
-/// Runs the whole study of `project`.
+/// Runs the whole study of `project`. A target without a stable design, an unstable project
+/// controller or an unstable digital loop are outcomes recorded in the Study, not errors.
 /// @throws std::invalid_argument for a project that cannot be analysed (e.g. the excitation is
 ///         the last cell, or the experiment's spec does not fit the plant), naming the file and
-///         the field; as the library functions it calls otherwise.
+///         the field; std::runtime_error for a computation that fails (e.g. a closed-loop pole
+///         on the grid).
 Study RunStudy(const io::Project& project, const StudyOptions& options = {});
 
-/// The closed loop of a loop response G (n×n, sensors × actuators) with a diagonal bank:
-/// y = G (d − C y), i.e. (I + G C)⁻¹ G per frequency, d injected at the actuators
-/// (REFERENCE.md §5). @throws std::invalid_argument if G is not square or the bank does not
-/// have one controller per cell.
-lti::FrequencyResponse CloseLoop(const lti::FrequencyResponse& G,
-                                 const control::ControllerBank& bank);
+/// Checks that each of the project's targets has grid points in its depth window and band
+/// (else its metrics do not exist). @throws std::invalid_argument naming the target.
+void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid);
 
-/// The plant's poles as modes, by increasing frequency: one entry per oscillatory pair (the
-/// member with Im > 0) or real pole, f = |p|/2π in Hz and ζ = −Re p/|p| (1 for a stable real
-/// pole, −1 for an unstable one). Outputs are resized to the number of entries.
-void PolesAsModes(const Eigen::VectorXcd& poles, Eigen::VectorXd* f_hz, Eigen::VectorXd* zeta);
-
-}  // namespace metabeam::report
+}  // namespace metabeam::study

@@ -1,4 +1,4 @@
-#include "metabeam/report/study.h"
+#include "metabeam/study/run.h"
 
 #include <fmt/format.h>
 
@@ -11,12 +11,15 @@
 #include <utility>
 
 #include "metabeam/analysis/attenuation.h"
+#include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/lti/frequency_grid.h"
+#include "metabeam/lti/pole_modes.h"
+#include "metabeam/study/project_plant.h"
 
-namespace metabeam::report {
+namespace metabeam::study {
 namespace {
 
 // Times one stage and tells the progress callback when it starts.
@@ -47,33 +50,22 @@ class Stages {
   std::vector<StageTime>* timings_;
 };
 
-beam::Twin BuildProjectTwin(const io::Project& project, const beam::BeamSpec& spec) {
-  try {
-    return beam::BuildTwin(spec);
-  } catch (const beam::SpecError& e) {
-    throw std::invalid_argument(fmt::format("{}: {}", project.path, e.what()));
-  }
-}
-
 TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Project& project,
                         const Eigen::VectorXd& signs, double fc_hz, const StudyOptions& options,
                         const std::optional<beam::Twin>& twin) {
   const io::AnalysisConfig& ac = project.analysis;
   TargetStudy t;
   t.fc_hz = fc_hz;
-  analysis::DesignGoal goal;
+  analysis::DesignGoal goal = options.design;
   goal.fc_hz = fc_hz;
-  goal.margin = options.design_margin;
-  goal.zeta_min = options.zeta_min;
-  goal.zeta_max = options.zeta_max;
   goal.signs = signs;
   goal.bandgap = io::BandgapOptionsFor(ac, fc_hz);
   goal.band_lo_hz = ac.band_lo * fc_hz;
   goal.band_hi_hz = ac.band_hi * fc_hz;
-  try {
-    t.design = analysis::DesignController(evaluator, goal);
-  } catch (const std::runtime_error& e) {
-    t.message = e.what();
+  t.design = analysis::DesignController(evaluator, goal);
+  t.status = t.design.status;
+  if (!t.design.designed()) {
+    t.message = t.design.message;
     return t;
   }
   // The curves of the chosen design (the helper keeps only its metrics).
@@ -83,6 +75,7 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
   t.zeta_at_bound = std::abs(t.design.zeta - goal.zeta_min) <= 1e-9 * goal.zeta_min ||
                     std::abs(t.design.zeta - goal.zeta_max) <= 1e-9 * goal.zeta_max;
   if (!t.stable) {
+    t.status = analysis::DesignStatus::kNoStableDesign;
     t.message = "the chosen design is not stable";
     return t;
   }
@@ -95,42 +88,22 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
 
 }  // namespace
 
-void PolesAsModes(const Eigen::VectorXcd& poles, Eigen::VectorXd* f_hz, Eigen::VectorXd* zeta) {
-  std::vector<std::pair<double, double>> modes;
-  for (const auto& p : poles) {
-    const double wn = std::abs(p);
-    const bool oscillatory = std::abs(p.imag()) > 1e-9 * std::max(wn, 1.0);
-    if (oscillatory && p.imag() < 0.0) continue;
-    modes.emplace_back(wn / (2.0 * M_PI), wn > 0.0 ? -p.real() / wn : 0.0);
+void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid) {
+  const io::AnalysisConfig& ac = project.analysis;
+  const Eigen::VectorXd hz = grid.hz();
+  auto holds = [&](double lo, double hi) { return (hz.array() >= lo && hz.array() <= hi).any(); };
+  for (size_t k = 0; k < ac.targets_hz.size(); ++k) {
+    const double fc = ac.targets_hz[k];
+    const double lo = std::min(ac.window_lo, ac.band_lo) * fc,
+                 hi = std::max(ac.window_hi, ac.band_hi) * fc;
+    if (!holds(ac.window_lo * fc, ac.window_hi * fc) || !holds(ac.band_lo * fc, ac.band_hi * fc)) {
+      throw std::invalid_argument(fmt::format(
+          "{}: analysis.targets_hz[{}] = {:g} Hz: its depth window and band ({:g}–{:g} Hz) need "
+          "points of the analysis grid {:g}–{:g} Hz; choose a target inside the grid or widen "
+          "it.",
+          project.path, k, fc, lo, hi, ac.f_start_hz, ac.f_stop_hz));
+    }
   }
-  std::sort(modes.begin(), modes.end());
-  f_hz->resize(static_cast<Eigen::Index>(modes.size()));
-  zeta->resize(static_cast<Eigen::Index>(modes.size()));
-  for (size_t k = 0; k < modes.size(); ++k) {
-    (*f_hz)(static_cast<Eigen::Index>(k)) = modes[k].first;
-    (*zeta)(static_cast<Eigen::Index>(k)) = modes[k].second;
-  }
-}
-
-lti::FrequencyResponse CloseLoop(const lti::FrequencyResponse& G,
-                                 const control::ControllerBank& bank) {
-  const int n = G.num_outputs();
-  if (G.num_inputs() != n || bank.size() != n) {
-    throw std::invalid_argument(fmt::format(
-        "CloseLoop(): the loop must be n×n with one controller per cell; got {}×{} and {} "
-        "controllers.",
-        G.num_outputs(), G.num_inputs(), bank.size()));
-  }
-  const Eigen::MatrixXcd C = bank.Evaluate(G.grid());
-  lti::FrequencyResponse out = G;
-  const Eigen::MatrixXcd I = Eigen::MatrixXcd::Identity(n, n);
-  for (int k = 0; k < G.num_frequencies(); ++k) {
-    const Eigen::MatrixXcd g = G.Matrix(k);
-    // (I + G C) y = G d, with C diagonal: scale G's columns by C.
-    const Eigen::MatrixXcd loop = I + g * C.row(k).transpose().asDiagonal();
-    out.Matrix(k) = loop.partialPivLu().solve(g);
-  }
-  return out;
 }
 
 Study RunStudy(const io::Project& project, const StudyOptions& options) {
@@ -152,13 +125,16 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   if (s.twin) {
     s.mode_hz = s.twin->frequencies_hz;
     s.mode_zeta = s.twin->damping;
-    s.plant_description =
-        fmt::format("beam model: {} cells, {} modes ({:.4g}–{:.4g} Hz), {} DOFs",
-                    s.twin->spec.num_cells(), s.twin->mechanical.num_modes(), s.mode_hz(0),
-                    s.mode_hz(s.mode_hz.size() - 1), s.twin->num_dofs);
+    s.plant_description = DescribeTwin(*s.twin);
   } else {
     s.plant_description = project.plant_file;
-    PolesAsModes(s.open_loop_poles, &s.mode_hz, &s.mode_zeta);
+    const std::vector<lti::PoleMode> modes = lti::PolesAsModes(s.open_loop_poles);
+    s.mode_hz.resize(static_cast<Eigen::Index>(modes.size()));
+    s.mode_zeta.resize(static_cast<Eigen::Index>(modes.size()));
+    for (size_t k = 0; k < modes.size(); ++k) {
+      s.mode_hz(static_cast<Eigen::Index>(k)) = modes[k].f_hz;
+      s.mode_zeta(static_cast<Eigen::Index>(k)) = modes[k].zeta;
+    }
   }
   const int n = s.plant.num_cells();
   if (ac.excitation > n || ac.excitation == n) {
@@ -168,21 +144,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
         project.path, n - 1, ac.excitation));
   }
   s.grid = io::AnalysisGrid(ac);
-  // Each target's depth window and band must hold grid points, or its metrics do not exist.
-  const Eigen::VectorXd hz = s.grid.hz();
-  auto holds = [&](double lo, double hi) { return (hz.array() >= lo && hz.array() <= hi).any(); };
-  for (size_t k = 0; k < ac.targets_hz.size(); ++k) {
-    const double fc = ac.targets_hz[k];
-    const double lo = std::min(ac.window_lo, ac.band_lo) * fc,
-                 hi = std::max(ac.window_hi, ac.band_hi) * fc;
-    if (!holds(ac.window_lo * fc, ac.window_hi * fc) || !holds(ac.band_lo * fc, ac.band_hi * fc)) {
-      throw std::invalid_argument(fmt::format(
-          "{}: analysis.targets_hz[{}] = {:g} Hz: its depth window and band ({:g}–{:g} Hz) need "
-          "points of the analysis grid {:g}–{:g} Hz; choose a target inside the grid or widen "
-          "it.",
-          project.path, k, fc, lo, hi, ac.f_start_hz, ac.f_stop_hz));
-    }
-  }
+  CheckTargetsOnGrid(project, s.grid);
 
   // The project's own controller: verdict, true gain limit, transmissibility, closed loop.
   stages.Run("stability and the project's controller", [&] {
@@ -196,7 +158,8 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     o.band_hi = ac.band_hi;
     s.baseline = analysis::AnalyzeDesign(s.plant, s.bank, o);
     s.loop_open = s.plant.LoopResponse(s.grid);
-    if (s.baseline.stability.stable) s.loop_closed = CloseLoop(s.loop_open, s.bank);
+    if (s.baseline.stability.stable)
+      s.loop_closed = analysis::ClosedLoopResponse(s.loop_open, s.bank);
   });
 
   const analysis::DesignEvaluator evaluator(s.plant, s.grid, ac.excitation - 1);
@@ -285,4 +248,4 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   return s;
 }
 
-}  // namespace metabeam::report
+}  // namespace metabeam::study

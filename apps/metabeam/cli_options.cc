@@ -1,0 +1,143 @@
+#include "cli_options.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace metabeam::cli {
+namespace {
+
+std::vector<std::string> Split(const std::string& text, char separator) {
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, separator);) parts.push_back(item);
+  return parts;
+}
+
+}  // namespace
+
+double ParseNumber(const std::string& text, const std::string& option) {
+  size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !std::isfinite(value)) {
+    throw std::invalid_argument(fmt::format("{} must be a finite number; got '{}'.", option, text));
+  }
+  return value;
+}
+
+std::vector<double> ParseList(const std::string& text, const std::string& option) {
+  if (text.empty() || text.back() == ',') {
+    throw std::invalid_argument(fmt::format(
+        "{} must be a number or a comma-separated list of numbers; got '{}'.", option, text));
+  }
+  std::vector<double> values;
+  for (const std::string& item : Split(text, ',')) values.push_back(ParseNumber(item, option));
+  return values;
+}
+
+std::vector<double> PerCell(const std::vector<double>& values, int n, const std::string& option) {
+  if (values.size() == 1) return std::vector<double>(n, values[0]);
+  if (static_cast<int>(values.size()) != n) {
+    throw std::invalid_argument(fmt::format("{} must give one value or one per cell ({}); got {}.",
+                                            option, n, values.size()));
+  }
+  return values;
+}
+
+std::vector<double> ParseValues(const std::string& text, const std::string& option) {
+  if (text.find(':') == std::string::npos) return ParseList(text, option);
+  const std::vector<std::string> parts = Split(text, ':');
+  if (parts.size() != 3) {
+    throw std::invalid_argument(
+        fmt::format("{} must be A:B:N or a comma-separated list; got '{}'.", option, text));
+  }
+  const double a = ParseNumber(parts[0], option + " A"), b = ParseNumber(parts[1], option + " B");
+  const double count = ParseNumber(parts[2], option + " N");
+  if (count != std::floor(count) || count < 1 || count > 1e6) {
+    throw std::invalid_argument(
+        fmt::format("{} N must be an integer in [1, 1000000]; got '{}'.", option, parts[2]));
+  }
+  const int N = static_cast<int>(count);
+  std::vector<double> values;
+  for (int k = 0; k < N; ++k) values.push_back(N == 1 ? a : a + (b - a) * k / (N - 1));
+  return values;
+}
+
+lti::FrequencyGrid ParseGridHz(const std::string& text, bool log) {
+  const std::vector<std::string> parts = Split(text, ':');
+  if (parts.size() != 3) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz must be START:STOP:COUNT (e.g. 1:2000:4000); got '{}'.", text));
+  }
+  const double start = ParseNumber(parts[0], "--f-hz START");
+  const double stop = ParseNumber(parts[1], "--f-hz STOP");
+  const double count = ParseNumber(parts[2], "--f-hz COUNT");
+  if (count != std::floor(count) || count < 2 || count > 1e7) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz COUNT must be an integer in [2, 10000000]; got '{}'.", parts[2]));
+  }
+  if (!(start >= 0.0) || !(stop > start) || (log && !(start > 0.0))) {
+    throw std::invalid_argument(
+        fmt::format("--f-hz must satisfy {} START < STOP; got START = {}, STOP = {}.",
+                    log ? "0 <" : "0 <=", start, stop));
+  }
+  return log ? lti::FrequencyGrid::LogarithmicHz(start, stop, static_cast<int>(count))
+             : lti::FrequencyGrid::LinearHz(start, stop, static_cast<int>(count));
+}
+
+std::pair<double, double> ParseBandHz(const std::string& text, const std::string& option) {
+  const size_t colon = text.find(':');
+  if (colon == std::string::npos || text.find(':', colon + 1) != std::string::npos) {
+    throw std::invalid_argument(fmt::format("{} must be LO:HI in Hz; got '{}'.", option, text));
+  }
+  return {ParseNumber(text.substr(0, colon), option + " LO"),
+          ParseNumber(text.substr(colon + 1), option + " HI")};
+}
+
+std::vector<std::string> ParseNames(const std::string& text) {
+  std::vector<std::string> names;
+  for (const std::string& item : Split(text, ','))
+    if (!item.empty()) names.push_back(item);
+  return names;
+}
+
+void ControllerOptions::Add(CLI::App* cmd) {
+  cmd->add_option("--gain", gain, "controller gain g (V/V): one value, or one per cell a,b,c")
+      ->required();
+  cmd->add_option("--zeta", zeta, "controller damping ζ: one value, or one per cell")->required();
+  cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+  cmd->add_option("--sign", sign,
+                  "loop sign σ: auto (σ_i = −sign G_ii^qs), +1, −1, or one per cell")
+      ->capture_default_str();
+}
+
+control::ResonantBankSpec ControllerOptions::Spec(int n) const {
+  if (!(fc_hz > 0.0) || !std::isfinite(fc_hz)) {
+    throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+  }
+  control::ResonantBankSpec spec;
+  spec.fc_hz = fc_hz;
+  spec.gains = PerCell(ParseList(gain, "--gain"), n, "--gain");
+  spec.zetas = PerCell(ParseList(zeta, "--zeta"), n, "--zeta");
+  if (sign != "auto") spec.signs = PerCell(ParseList(sign, "--sign"), n, "--sign");
+  for (int i = 0; i < n; ++i) {
+    if (spec.gains[i] < 0.0)
+      throw std::invalid_argument(fmt::format("--gain must be >= 0; got {}.", spec.gains[i]));
+    if (!(spec.zetas[i] > 0.0))
+      throw std::invalid_argument(fmt::format("--zeta must be > 0; got {}.", spec.zetas[i]));
+    if (!spec.signs.empty() && spec.signs[i] != 1.0 && spec.signs[i] != -1.0) {
+      throw std::invalid_argument(
+          fmt::format("--sign must be auto, 1 or -1; got {}.", spec.signs[i]));
+    }
+  }
+  return spec;
+}
+
+}  // namespace metabeam::cli

@@ -1,0 +1,54 @@
+#pragma once
+// Parsing of the command-line values every command shares: numbers, lists, grids, and the
+// controller options of `transmissibility` and `stability`. Errors are std::invalid_argument
+// naming the option and the value, which main() turns into exit code 2.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "metabeam/control/resonant_bank.h"
+#include "metabeam/lti/frequency_grid.h"
+
+namespace metabeam::cli {
+
+/// Exit codes (README, "Exit codes").
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitBadInput = 2,  ///< the message names the option, field or file
+  kExitFailed = 3,    ///< a computation that could not give a result
+  kExitUnstable = 4,  ///< the loop is unstable, so the result asked for does not exist
+};
+
+/// What a command does once its options are parsed; returns the exit code.
+using Action = std::function<int()>;
+
+/// A finite number. @throws std::invalid_argument naming `option`.
+double ParseNumber(const std::string& text, const std::string& option);
+/// "a" or "a,b,c": one value for every cell, or one per cell.
+std::vector<double> ParseList(const std::string& text, const std::string& option);
+/// One value repeated n times, or n values. @throws std::invalid_argument otherwise.
+std::vector<double> PerCell(const std::vector<double>& values, int n, const std::string& option);
+/// "A:B:N" (N points from A to B, linear) or "a,b,c".
+std::vector<double> ParseValues(const std::string& text, const std::string& option);
+/// START:STOP:COUNT in Hz as a grid (logarithmic or linear).
+lti::FrequencyGrid ParseGridHz(const std::string& text, bool log);
+/// "LO:HI" in Hz.
+std::pair<double, double> ParseBandHz(const std::string& text, const std::string& option);
+/// "a,b,c" as a list of names (empty text: no list).
+std::vector<std::string> ParseNames(const std::string& text);
+
+/// The controller options shared by `transmissibility` and `stability`.
+struct ControllerOptions {
+  std::string gain, zeta, sign = "auto";
+  double fc_hz = 0.0;
+
+  void Add(CLI::App* cmd);
+  /// The bank spec for a plant of n cells: one value or one per cell for the gain, ζ and sign;
+  /// sign "auto" leaves the sign rule to control::MakeResonantBank.
+  control::ResonantBankSpec Spec(int n) const;
+};
+
+}  // namespace metabeam::cli

@@ -1,0 +1,54 @@
+#pragma once
+// Printing and writing shared by the commands: pole lines, gain limits, bandgaps, the
+// quasi-static gain table, the model and digital summaries, a progress bar, and JSON files.
+
+#include <chrono>
+#include <complex>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "metabeam/analysis/bandgap.h"
+#include "metabeam/beam/twin.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/digital/sampled_loop.h"
+#include "metabeam/lti/plant.h"
+#include "metabeam/study/modes.h"
+
+namespace metabeam::cli {
+
+/// "Re Im frequency damping" of one pole, aligned for a table.
+std::string FormatPole(const std::complex<double>& p);
+/// "gain limit: …; quasi-static limit …", one line.
+std::string GainLimitLine(const control::GainLimit& limit);
+/// The depth and each threshold's band of one metric, labelled.
+void PrintBandgap(const char* label, const analysis::BandgapMetrics& m);
+/// The n×n quasi-static loop gain as a table with its collocated range and largest cross-gain.
+void PrintQuasiStaticGain(const study::QuasiStaticSummary& qs);
+/// The "model" and "electrical" lines of a twin.
+void PrintModelLine(const beam::Twin& twin);
+/// A plant file's size, its poles as modes and its G^qs.
+void PrintPlantModes(const lti::Plant& plant, const std::string& path);
+/// One line per part of the digital implementation, for `simulate` and `export`.
+void PrintDigital(const digital::DigitalSpec& d);
+/// Writes `j` to `path` atomically, indented by `indent`, with a final newline.
+void WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent = 2);
+/// Prints "metabeam: <message>" on stderr and returns kExitUnstable.
+int ReportUnstable(const std::string& message);
+
+/// A progress bar on stderr, shown once the work has taken more than a second.
+class Progress {
+ public:
+  explicit Progress(std::string label);
+  void operator()(int done, int total);
+
+ private:
+  std::string label_;
+  std::chrono::steady_clock::time_point start_;
+  double drawn_ = -1.0;
+  bool shown_ = false;
+};
+
+/// Seconds since `start`.
+double SecondsSince(std::chrono::steady_clock::time_point start);
+
+}  // namespace metabeam::cli

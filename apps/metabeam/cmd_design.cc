@@ -1,0 +1,263 @@
+// The design commands on a project: `design` (the controllers for a target at a margin),
+// `sweep` (gain × damping × target) and `cells` (which cells matter).
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "cli_options.h"
+#include "cli_output.h"
+#include "commands.h"
+#include "metabeam/io/atomic_file.h"
+#include "metabeam/io/project.h"
+#include "metabeam/study/design.h"
+#include "metabeam/study/json.h"
+
+namespace metabeam::cli {
+namespace {
+
+// Creates the output folder `path` (and its parents). @throws std::invalid_argument if it cannot.
+std::filesystem::path CreateOutputDir(const std::string& path) {
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw std::invalid_argument(fmt::format("cannot create '{}': {}.", path, ec.message()));
+  return path;
+}
+
+study::DesignSetup LoadSetup(const std::string& path) {
+  study::DesignSetup setup(io::ReadProject(path));
+  if (setup.loaded.twin)
+    for (const auto& note : setup.loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
+  return setup;
+}
+
+struct DesignCommand {
+  std::string project_path, json_path, band, fcs;
+  analysis::DesignGoal goal;  // margin, ζ range, per cell: the library's defaults
+  bool per_cell = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "design", "choose the controller gain (and damping) for a target at a stability margin");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--fc-hz", fcs,
+                    "targeted frequency f_c (Hz), or a list a,b,c (default: analysis.targets_hz)");
+    cmd->add_option("--margin", goal.margin, "fraction of the true gain limit")
+        ->capture_default_str();
+    cmd->add_option("--band", band,
+                    "band LO:HI in Hz for the objective (default: the project's analysis.band × "
+                    "f_c)");
+    cmd->add_option("--zeta-min", goal.zeta_min, "smallest controller damping")
+        ->capture_default_str();
+    cmd->add_option("--zeta-max", goal.zeta_max, "largest controller damping")
+        ->capture_default_str();
+    cmd->add_flag("--per-cell", per_cell, "tune one gain per cell (default: identical gains)");
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    const study::DesignSetup setup = LoadSetup(project_path);
+    study::DesignOptions options;
+    if (!fcs.empty()) options.targets_hz = ParseList(fcs, "--fc-hz");
+    if (!(goal.margin > 0.0 && goal.margin < 1.0))
+      throw std::invalid_argument(fmt::format("--margin must be in (0, 1); got {}.", goal.margin));
+    options.goal = goal;
+    options.goal.per_cell = per_cell;
+    if (!band.empty()) options.band_hz = ParseBandHz(band, "--band");
+    options.progress = [](double fc) {
+      fmt::print(stderr, "designing for f_c = {:.6g} Hz ...\n", fc);
+    };
+    const std::vector<study::TargetDesign> designs = study::DesignTargets(setup, options);
+    nlohmann::json docs = nlohmann::json::array();
+    int code = kExitOk;
+    for (size_t t = 0; t < designs.size(); ++t) {
+      if (t > 0) fmt::print("\n");
+      Print(setup, designs[t]);
+      docs.push_back(study::DesignJson(designs[t], setup.signs));
+      if (!designs[t].choice.designed()) {
+        // No design is a result, but not the one asked for.
+        code = designs[t].choice.status == analysis::DesignStatus::kUnstableAtZero ? kExitUnstable
+                                                                                   : kExitFailed;
+        fmt::print(stderr, "metabeam: no design at f_c = {:g} Hz: {}.\n", designs[t].fc_hz,
+                   designs[t].choice.message);
+      }
+    }
+    if (!json_path.empty() && code == kExitOk)
+      WriteJsonFile(json_path, docs.size() == 1 ? docs[0] : nlohmann::json{{"designs", docs}});
+    return code;
+  }
+
+  void Print(const study::DesignSetup& setup, const study::TargetDesign& t) const {
+    const analysis::DesignChoice& d = t.choice;
+    const int n = setup.loaded.plant.num_cells();
+    fmt::print("project     {}\nplant       {}\n", project_path, setup.loaded.description);
+    if (!d.designed()) {
+      fmt::print("design      f_c = {:.6g} Hz: none ({})\n", t.fc_hz, d.message);
+      return;
+    }
+    fmt::print(
+        "objective   mean attenuation of x{}/x{} over {:.1f}–{:.1f} Hz at {:.2f} of the "
+        "true gain limit\n",
+        n, setup.project.analysis.excitation, d.band_lo_hz, d.band_hi_hz, d.margin);
+    fmt::print("design      f_c = {:.6g} Hz, zeta = {:.4g}, sign", t.fc_hz, d.zeta);
+    for (int i = 0; i < static_cast<int>(setup.signs.size()); ++i)
+      fmt::print(" {:+g}", setup.signs[i]);
+    fmt::print("\n            g =");
+    for (int i = 0; i < static_cast<int>(d.gains.size()); ++i) fmt::print(" {:.6g}", d.gains[i]);
+    fmt::print(" V/V; true limit {:.6g}× these gains\n", d.scale_limit);
+    fmt::print("achieved    mean {:.2f} dB over the band ({} designs evaluated)\n", d.mean_db,
+               d.evaluations);
+    const study::CellOneLimits& L = t.limits;
+    fmt::print(
+        "limits      cell 1: true {:.6g} V/V = {:.3f} of the quasi-static 1/|G_11^qs| = "
+        "{:.6g}",
+        L.true_limit, L.true_limit / L.quasi_static_limit, L.quasi_static_limit);
+    if (L.true_limit_without_high_pass) {
+      const double g = *L.true_limit_without_high_pass;
+      fmt::print("; without the sensor high-pass {:.6g} ({:.3f})", g, g / L.quasi_static_limit);
+    }
+    fmt::print("\n");
+    PrintBandgap("strain", d.result.strain);
+    PrintBandgap("rms", d.result.rms);
+    if (d.result.tip) PrintBandgap("tip", *d.result.tip);
+  }
+};
+
+struct SweepCommand {
+  std::string project_path, out_dir, json_path, gains, zetas, fcs;
+  bool curves = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "sweep", "bandgap metrics over every combination of gain, damping and target frequency");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--gain", gains, "gains g (V/V): A:B:N or a,b,c")->required();
+    cmd->add_option("--zeta", zetas, "controller damping: A:B:N or a,b,c")->required();
+    cmd->add_option("--fc-hz", fcs,
+                    "target frequencies (Hz): a,b,c or A:B:N (default: analysis.targets_hz)");
+    cmd->add_option("--out", out_dir, "folder for sweep.csv, sweep.json (and curves.csv)");
+    cmd->add_flag("--curves", curves, "also write each point's closed-loop x_n/x_j (curves.csv)");
+    cmd->add_option("--json", json_path, "also write the table as JSON to this file");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    if (curves && out_dir.empty()) throw std::invalid_argument("--curves needs --out.");
+    const study::DesignSetup setup = LoadSetup(project_path);
+    study::SweepOptions options;
+    options.gains = ParseValues(gains, "--gain");
+    options.zetas = ParseValues(zetas, "--zeta");
+    if (!fcs.empty()) options.fcs_hz = ParseValues(fcs, "--fc-hz");
+    options.keep_curves = curves;
+    const size_t targets =
+        options.fcs_hz.empty() ? setup.project.analysis.targets_hz.size() : options.fcs_hz.size();
+    Progress progress(
+        fmt::format("sweep of {} points", options.gains.size() * options.zetas.size() * targets));
+    options.progress = [&](int d, int t) { progress(d, t); };
+    const study::SweepResult sweep = study::RunProjectSweep(setup, options);
+    const auto& th = sweep.spec.bandgap.thresholds_db;
+    fmt::print("project     {}\nplant       {}\n", project_path, setup.loaded.description);
+    fmt::print(
+        "sweep       {} gains × {} dampings × {} targets = {} points, {} stable, in {:.2f} "
+        "s\n",
+        sweep.spec.gains.size(), sweep.spec.zetas.size(), sweep.spec.fcs_hz.size(),
+        sweep.points.size(), sweep.stable, sweep.seconds);
+    for (const study::SweepBest& best : sweep.best) {
+      if (best.point) {
+        const analysis::Band& b = best.point->result.strain.bands[sweep.preferred];
+        fmt::print(
+            "f_c {:>7.6g} Hz: best {:g} dB band {:.1f}–{:.1f} Hz, mean {:.2f} dB at g = "
+            "{:.6g}, zeta = {:.4g} ({:.2f} of the limit)\n",
+            best.fc_hz, th[sweep.preferred], b.f_lo_hz, b.f_hi_hz, b.mean_db, best.point->gain,
+            best.point->zeta, best.point->margin);
+      } else {
+        fmt::print("f_c {:>7.6g} Hz: no stable point with a valid {:g} dB band\n", best.fc_hz,
+                   th.empty() ? 0.0 : th[sweep.preferred]);
+      }
+    }
+    const nlohmann::json doc = study::SweepJson(setup, sweep);
+    if (!out_dir.empty()) {
+      const std::filesystem::path dir = CreateOutputDir(out_dir);
+      if (curves)
+        io::WriteFileAtomically((dir / "curves.csv").string(), study::SweepCurvesCsv(setup, sweep));
+      io::WriteFileAtomically((dir / "sweep.csv").string(), study::SweepTableCsv(setup, sweep));
+      WriteJsonFile((dir / "sweep.json").string(), doc, 1);
+      fmt::print("wrote       {}/\n", out_dir);
+    }
+    if (!json_path.empty()) WriteJsonFile(json_path, doc, 1);
+    return kExitOk;
+  }
+};
+
+struct CellsCommand {
+  std::string project_path, json_path;
+  double fc_hz = 0.0;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "cells", "which cells matter: the attenuation lost when each controller is switched off");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    if (!(fc_hz > 0.0))
+      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    const study::DesignSetup setup = LoadSetup(project_path);
+    const study::CellsResult r = study::AnalyzeCells(setup, fc_hz);
+    const analysis::CellImportance& imp = r.importance;
+    const auto& ac = setup.project.analysis;
+    const int n = setup.loaded.plant.num_cells();
+    fmt::print("project     {}\nplant       {}\n", project_path, setup.loaded.description);
+    fmt::print(
+        "design      the project's controllers at f_c = {:.6g} Hz (zeta {:.3g}, g_1 = "
+        "{:.6g})\n",
+        fc_hz, r.spec.zeta, r.laws[0].gain);
+    if (imp.status == analysis::CellImportanceStatus::kUnstableDesign) {
+      return ReportUnstable(fmt::format(
+          "the project's controllers at f_c = {:g} Hz are unstable: there is no attenuation to "
+          "lose (lower controller.gain_fraction).",
+          fc_hz));
+    }
+    fmt::print("all on      mean {:.2f} dB over {:.1f}–{:.1f} Hz (strain x{}/x{})", imp.mean_db,
+               r.band_lo_hz, r.band_hi_hz, n, ac.excitation);
+    if (imp.has_tip) fmt::print(", {:.2f} dB (tip w_tip/a_base)", imp.tip_mean_db);
+    fmt::print("\n\n");
+    const beam::Twin* twin = setup.loaded.twin ? &*setup.loaded.twin : nullptr;
+    fmt::print("{:>5} {:>12} {:>12} {:>14}", "cell", "lost (dB)", "mean off", "tip lost (dB)");
+    for (int m : r.modes_near)
+      fmt::print(" {:>16}", fmt::format("dθ mode {} ({:.0f} Hz)", m + 1, twin->frequencies_hz(m)));
+    fmt::print("\n");
+    for (const analysis::CellContribution& c : imp.cells) {
+      if (c.stable) {
+        fmt::print("{:>5} {:>+12.2f} {:>12.2f} {:>14}", c.cell, c.lost_db, c.mean_db,
+                   imp.has_tip ? fmt::format("{:+.2f}", c.tip_lost_db) : std::string("-"));
+      } else {
+        fmt::print("{:>5} {:>12} {:>12} {:>14}", c.cell, "unstable", "-", "-");
+      }
+      for (int m : r.modes_near) fmt::print(" {:>+16.3e}", twin->slope_difference(m, c.cell - 1));
+      fmt::print("\n");
+    }
+    if (!json_path.empty()) WriteJsonFile(json_path, study::CellsJson(setup, r));
+    return kExitOk;
+  }
+};
+
+}  // namespace
+
+void AddDesignCommands(CLI::App& app, Action& run) {
+  static DesignCommand design;
+  static SweepCommand sweep;
+  static CellsCommand cells;
+  design.Add(app, run);
+  sweep.Add(app, run);
+  cells.Add(app, run);
+}
+
+}  // namespace metabeam::cli

@@ -1,0 +1,237 @@
+// The plant commands: `modes` and `model` (a project's plant), `transmissibility` and
+// `stability` (a plant file with given controllers).
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+#include "cli_options.h"
+#include "cli_output.h"
+#include "commands.h"
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/resonant_bank.h"
+#include "metabeam/io/atomic_file.h"
+#include "metabeam/io/frf_csv.h"
+#include "metabeam/io/plant_json.h"
+#include "metabeam/io/project.h"
+#include "metabeam/io/transmissibility_csv.h"
+#include "metabeam/study/loop.h"
+#include "metabeam/study/modes.h"
+#include "metabeam/study/project_plant.h"
+
+namespace metabeam::cli {
+namespace {
+
+void PrintNotes(const study::ProjectPlant& loaded) {
+  if (loaded.twin)
+    for (const auto& note : loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
+}
+
+struct ModesCommand {
+  std::string project_path, json_path;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "modes",
+        "natural frequencies, damping, modal slope differences and quasi-static gains "
+        "of a project's beam model (poles and gains of a plant file)");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    const io::Project project = io::ReadProject(project_path);
+    if (!project.beam) {
+      // A plant file (e.g. identified from measured FRFs): its poles and quasi-static gain;
+      // slope differences need the mode shapes of a beam model.
+      const lti::Plant plant = io::ReadPlantJson(project.plant_file);
+      fmt::print("project     {}\n", project_path);
+      PrintPlantModes(plant, project.plant_file);
+      if (!json_path.empty())
+        WriteJsonFile(json_path, study::PlantModesJson(plant, project.plant_file));
+      return kExitOk;
+    }
+    const study::ProjectPlant loaded = study::LoadProjectPlant(project);
+    PrintNotes(loaded);
+    const beam::Twin& twin = *loaded.twin;
+    const int n = twin.spec.num_cells();
+    fmt::print("project     {}\n", project_path);
+    PrintModelLine(twin);
+    fmt::print(
+        "\nmodes, and the slope difference each (mass-normalized) mode imposes across each "
+        "cell's ceramic (rad/kg^0.5):\n");
+    fmt::print("{:>5} {:>11} {:>8} ", "mode", "f (Hz)", "zeta");
+    for (int i = 1; i <= n; ++i) fmt::print(" {:>10}", fmt::format("cell {}", i));
+    fmt::print("\n");
+    for (int r = 0; r < twin.mechanical.num_modes(); ++r) {
+      fmt::print("{:>5} {:>11.6g} {:>8.4g} ", r + 1, twin.frequencies_hz(r), twin.damping(r));
+      for (int i = 0; i < n; ++i) fmt::print(" {:>+10.3e}", twin.slope_difference(r, i));
+      fmt::print("\n");
+    }
+    PrintQuasiStaticGain(study::SummarizeQuasiStaticGain(twin.quasi_static_gain));
+    if (!json_path.empty()) WriteJsonFile(json_path, study::ModesJson(twin));
+    return kExitOk;
+  }
+};
+
+struct ModelCommand {
+  std::string project_path, out, f_hz, json_path;
+  bool log = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "model",
+        "build a project's beam model (or read its plant file) and write it as a plant file, "
+        "or its frequency response as CSV");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--out", out,
+                    "file to write: the plant JSON (metabeam.statespace/1), or with --f-hz the "
+                    "frequency response of all channels as CSV")
+        ->required();
+    cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz: write the response");
+    cmd->add_flag("--log", log, "logarithmic grid (default linear)");
+    cmd->add_option("--json", json_path, "also write the modes and gains as JSON");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    const io::Project project = io::ReadProject(project_path);
+    if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    const study::ProjectPlant loaded = study::LoadProjectPlant(project);
+    PrintNotes(loaded);
+    fmt::print("project     {}\n", project_path);
+    if (loaded.twin)
+      PrintModelLine(*loaded.twin);
+    else
+      fmt::print("plant       {}\n", loaded.description);
+    const lti::Plant& plant = loaded.plant;
+    const lti::StateSpace& ss = plant.state_space();
+    if (f_hz.empty()) {
+      io::WritePlantJson(plant, out);
+      fmt::print("wrote       {}: {} states, {} inputs, {} outputs, with G^qs\n", out,
+                 ss.num_states(), ss.num_inputs(), ss.num_outputs());
+    } else {
+      const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
+      io::WriteFileAtomically(out, io::FormatFrfCsv(plant.FullResponse(grid)));
+      fmt::print("wrote       {}: {} × {} channels at {} frequencies ({:.6g}–{:.6g} Hz)\n", out,
+                 ss.num_outputs(), ss.num_inputs(), grid.size(), grid[0] / lti::kTwoPi,
+                 grid[grid.size() - 1] / lti::kTwoPi);
+    }
+    if (!json_path.empty()) {
+      WriteJsonFile(json_path, loaded.twin ? study::ModesJson(*loaded.twin)
+                                           : study::PlantModesJson(plant, project.plant_file));
+    }
+    return kExitOk;
+  }
+};
+
+struct TransmissibilityCommand {
+  std::string plant_path, f_hz, out, method = "full";
+  ControllerOptions controller;
+  int cell = 1, ratio = 0;
+  bool log = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "transmissibility", "open- and closed-loop x_K/x_J of a plant file, written as CSV");
+    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+    controller.Add(cmd);
+    cmd->add_option("--cell", cell, "excited cell J (1-based)")->capture_default_str();
+    cmd->add_option("--ratio", ratio, "sensor K of x_K/x_J (default: the last cell, x_n/x_J)");
+    cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz")->required();
+    cmd->add_flag("--log", log, "logarithmic grid (default linear)");
+    cmd->add_option("--method", method, "full (LU solve) or block (block elimination)")
+        ->capture_default_str();
+    cmd->add_option("--out", out, "CSV file to write: f_hz,ol_re,ol_im,cl_re,cl_im")->required();
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    const int n = plant.num_cells();
+    if (cell < 1 || cell > n) {
+      throw std::invalid_argument(fmt::format("--cell must be in 1…{}; got {}.", n, cell));
+    }
+    const int k = ratio == 0 ? n : ratio;
+    if (k < 1 || k > n)
+      throw std::invalid_argument(fmt::format("--ratio must be in 1…{}; got {}.", n, k));
+    const auto method_enum = analysis::ClosedLoopMethodFromString(method);
+    const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
+    const control::ControllerBank bank = control::MakeResonantBank(plant, controller.Spec(n));
+    const study::TransmissibilityResult r =
+        study::ComputeTransmissibility(plant, bank, grid, cell - 1, method_enum);
+    fmt::print("verdict: {}\n{}\n", r.loop.stability.message, GainLimitLine(r.loop.limit));
+    if (r.status == study::TransmissibilityStatus::kUnstable) {
+      return ReportUnstable(fmt::format(
+          "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower "
+          "--gain or flip --sign).",
+          r.loop.stability.message));
+    }
+    io::WriteFileAtomically(out, io::FormatTransmissibilityCsv(r.open_loop, r.closed_loop, k - 1));
+    fmt::print("wrote {}: x{}/x{} at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k, cell,
+               grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
+    return kExitOk;
+  }
+};
+
+struct StabilityCommand {
+  std::string plant_path, json_path;
+  ControllerOptions controller;
+  int poles = 8;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "stability", "closed-loop poles, verdict and the largest stable gain of a plant file");
+    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+    controller.Add(cmd);
+    cmd->add_option("--poles", poles, "how many poles nearest the imaginary axis to print")
+        ->capture_default_str();
+    cmd->add_option("--json", json_path, "also write the results as JSON");
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    if (poles < 0) throw std::invalid_argument(fmt::format("--poles must be >= 0; got {}.", poles));
+    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    const control::ControllerBank bank =
+        control::MakeResonantBank(plant, controller.Spec(plant.num_cells()));
+    const study::LoopStability loop = study::AnalyzeLoop(plant, bank);
+    const control::StabilityReport& report = loop.stability;
+    fmt::print("verdict: {}\n", report.message);
+    const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));
+    fmt::print("closed-loop poles with the largest real parts ({} of {}):\n", shown,
+               report.poles.size());
+    fmt::print("{:>14} {:>15}    {:>13}   {:>14}\n", "Re (1/s)", "Im (rad/s)", "frequency",
+               "damping");
+    for (int i = 0; i < shown; ++i) fmt::print("{}\n", FormatPole(report.poles[i]));
+    fmt::print("{}\n", GainLimitLine(loop.limit));
+    fmt::print("quasi-static gains G_ii^qs (V/V):");
+    for (int i = 0; i < static_cast<int>(loop.limit.qs_gain.size()); ++i)
+      fmt::print(" {:.6g}", loop.limit.qs_gain[i]);
+    fmt::print("\n");
+    if (!json_path.empty()) WriteJsonFile(json_path, study::StabilityJson(loop));
+    return kExitOk;
+  }
+};
+
+}  // namespace
+
+void AddModelCommands(CLI::App& app, Action& run) {
+  // The command objects live as long as the program: their options are bound to their members.
+  static ModesCommand modes;
+  static ModelCommand model;
+  modes.Add(app, run);
+  model.Add(app, run);
+}
+
+void AddLoopCommands(CLI::App& app, Action& run) {
+  static TransmissibilityCommand transmissibility;
+  static StabilityCommand stability;
+  transmissibility.Add(app, run);
+  stability.Add(app, run);
+}
+
+}  // namespace metabeam::cli

@@ -1,0 +1,53 @@
+#pragma once
+/// @file
+/// What `metabeam transmissibility` and `stability` compute for a plant and a controller bank:
+/// the verdict, the gain limit, and (for a stable loop only) the open- and closed-loop
+/// transmissibility x_k/x_j.
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/lti/frequency_grid.h"
+#include "metabeam/lti/plant.h"
+
+namespace metabeam::study {
+
+/// The loop's stability: verdict, poles and the largest stable gain scale.
+struct LoopStability {
+  control::StabilityReport stability;
+  control::GainLimit limit;
+};
+
+/// @throws as control::AnalyzeStability and control::FindGainLimit.
+LoopStability AnalyzeLoop(const lti::Plant& plant, const control::ControllerBank& bank);
+
+/// The JSON `stability --json` writes: stable, gain_limit_status, gain_scale_limit, gain_limit
+/// (identical gains only), qs_gain, qs_limit, poles, unstable_poles.
+nlohmann::json StabilityJson(const LoopStability& loop);
+
+/// Whether a transmissibility exists: only a stable loop has a steady-state response.
+enum class TransmissibilityStatus {
+  kComputed,  ///< the loop is stable; open_loop and closed_loop are set
+  kUnstable,  ///< the loop is unstable; nothing but the stability is set
+};
+
+/// The transmissibility of a loop, with its stability.
+struct TransmissibilityResult {
+  TransmissibilityStatus status = TransmissibilityStatus::kUnstable;
+  LoopStability loop;
+  analysis::Transmissibility open_loop, closed_loop;
+};
+
+/// Stability, gain limit and, if stable, x_k/x_j on `grid` with d injected at cell
+/// `excitation` (0-based), by `method`.
+/// @throws std::invalid_argument if the excitation is not a cell; std::runtime_error if a
+///         ratio has no value (x_j is 0 on the grid) or a closed-loop pole lies on the grid.
+TransmissibilityResult ComputeTransmissibility(const lti::Plant& plant,
+                                               const control::ControllerBank& bank,
+                                               const lti::FrequencyGrid& grid, int excitation,
+                                               analysis::ClosedLoopMethod method);
+
+}  // namespace metabeam::study

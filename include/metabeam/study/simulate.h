@@ -1,0 +1,65 @@
+#pragma once
+/// @file
+/// What `metabeam simulate` and `export` compute: the sampled-data experiment of the seed paper
+/// (§2.6) on the project's plant (the FPGA's controllers, a signal at one actuator, Welch H1
+/// estimation, the comparison with the digital and the continuous predictions), and the
+/// controller bank as the firmware takes it.
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/digital/excitation.h"
+#include "metabeam/digital/export.h"
+#include "metabeam/io/project.h"
+#include "metabeam/study/project_plant.h"
+#include "metabeam/sysid/experiment.h"
+
+namespace metabeam::study {
+
+/// What `simulate` may change of the project's [excitation] (unset: the project's value).
+struct SimulateOptions {
+  std::optional<double> duration_s;
+  std::optional<double> amplitude_v;
+  std::optional<digital::ExcitationKind> kind;
+  bool record_commands = false;  ///< keep every command (for a time series)
+};
+
+/// The experiment ready to run: the project as the experiment needs it (modes up to
+/// modes.cutoff_factor × f_s), its spec, plant and controllers.
+struct SimulationSetup {
+  io::Project project;
+  sysid::ExperimentSpec spec;
+  ProjectPlant loaded;
+  control::ControllerBank bank;
+};
+
+/// Builds the experiment of `project` with `options` applied.
+/// @throws std::invalid_argument naming the option or key (duration, amplitude, the excited
+///         cell) for bad values.
+SimulationSetup PrepareSimulation(const io::Project& project, const SimulateOptions& options);
+
+/// Runs it. An unstable digital loop is an outcome: ExperimentResult::stable() is false and
+/// nothing but the stability is set.
+sysid::ExperimentResult RunSimulation(const SimulationSetup& setup);
+
+/// The largest coefficient error and pole displacement over the quantized biquads.
+struct QuantizationSummary {
+  double max_coefficient_error = 0.0, max_pole_displacement = 0.0;
+};
+QuantizationSummary SummarizeQuantization(const sysid::ExperimentResult& r);
+
+/// `estimated.csv`: f_hz, then per cell re_k, im_k, coherence_k of the estimated x_k/x_e.
+std::string EstimatedCsv(const sysid::ExperimentResult& r);
+/// `predicted.csv`: f_hz, then per cell the digital and the continuous predictions (re, im).
+std::string PredictedCsv(const sysid::ExperimentResult& r);
+/// `time_series.csv`: t_s, the injected signal, the sensors and the commands.
+std::string TimeSeriesCsv(const digital::SimulationRecord& rec);
+/// The JSON `simulate --json` writes.
+nlohmann::json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpec& spec);
+
+/// The project's controller bank exported at [digital]'s rate, method, delay and formats.
+digital::ControllerExport ExportProjectBank(const io::Project& project, const ProjectPlant& loaded);
+
+}  // namespace metabeam::study
