@@ -1,4 +1,4 @@
-// Identification: vector fitting of the seed twin's 7×7 loop response (REFERENCE.md §9).
+// Identification: vector fitting of the seed twin's 7×7 loop response (docs/theory.md §9).
 //
 //   identify_bench [google-benchmark flags]    e.g. --benchmark_repetitions=5
 //

@@ -2,12 +2,16 @@
 """Generates examples/seed_plant.json: an ideal 7-cell collocated metabeam plant.
 
 The plant is built in closed form (no finite elements) from the Euler-Bernoulli modes of a
-uniform clamped-free beam with the seed geometry of REFERENCE.md section 10. It stands in for
-the digital twin until the finite-element model exists, and idealizes it:
+uniform clamped-free beam with the seed geometry of docs/theory.md §10. It is not the digital
+twin, which examples/seed.toml builds from the same geometry by finite elements with the patches
+and the whole electrical chain. It is a small (40 states), independent model that needs no
+build to regenerate: the plant-file example (seed_plant_file.toml), the README's
+`transmissibility` and `stability` examples and the command-line tests use it, and its closed
+forms (static gain, gain limit) are known exactly. It idealizes the beam:
 
 - the patches add neither mass nor stiffness (the beam is bare aluminium);
 - each actuator is a moment pair kappa*V at the ends of its ceramic, kappa = e31 b_p z_m
-  (REFERENCE.md section 2), and each sensor collects Q = -kappa * (slope difference);
+  (docs/theory.md §2.4), and each sensor collects Q = -kappa * (slope difference);
 - N_MODES modes with 1 % damping, plus the exact static correction: the static collocated gain
   is -kappa^2 dx/EI and static cross-gains are 0 (a cantilever is statically determinate);
 - the electrical chain is its mid-band gain only: charge amplifier -1/C_f, actuator amplifier
@@ -23,7 +27,7 @@ import math
 import os
 import sys
 
-# REFERENCE.md section 10 (paper values and marked assumptions).
+# docs/theory.md §10 (paper values and marked assumptions).
 E = 69e9            # Pa, aluminium (paper)
 RHO = 2700.0        # kg/m^3 (paper)
 L = 0.400           # m (assumption)
