@@ -76,3 +76,14 @@ metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)
+
+# Every document the sources cite is in the repository (tests/docs/check_citations.py).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME docs.citations
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_citations.py
+                   ${PROJECT_SOURCE_DIR})
+  add_test(NAME docs.citations_detects_bad
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_citations.py
+                   --self-test)
+endif()
