@@ -28,6 +28,7 @@ import tempfile
 
 SKIPPED_DIRS = {"build", "out", "node_modules", ".git"}
 THEORY = "docs/theory.md"
+SELF = "tests/docs/check_citations.py"
 
 # The old documents' names are assembled here so that this file does not cite them itself.
 _OLD = ("REFER" + "ENCE", "STY" + "LE", "DES" + "IGN")
@@ -131,7 +132,8 @@ def check_tree(root):
     checked, problems = 0, []
     for rel in list_files(root):
         # This file's own examples of citations are not citations.
-        if os.path.realpath(os.path.join(root, rel)) == os.path.realpath(__file__):
+        if rel.replace(os.sep, "/") == SELF or \
+                os.path.realpath(os.path.join(root, rel)) == os.path.realpath(__file__):
             continue
         text = read_text(os.path.join(root, rel))
         if text is None:
