@@ -160,7 +160,8 @@ def self_test():
               "## 10. Defaults\n")
     good = ("See docs/theory.md §1.2 and §10, docs/theory.md §1–2, the theory.md\n"
             "/// §2 of the next line, [the page](other.md), ./README.md and\n"
-            "https://example.org/any/where.md and /abs/olute.md; docs/design/NNNN-*.md.\n")
+            "https://example.org/any/where.md, www.example.org/notes.md and /abs/olute.md;\n"
+            "docs/design/NNNN-*.md.\n")
     cases = [
         # (name, files, expected "file:line" of the bad citations)
         ("a bad section", {"src/a.h": "// docs/theory.md §1.2 is fine\n// docs/theory.md §7\n"},
