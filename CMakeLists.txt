@@ -97,13 +97,16 @@ if(NOT EXISTS "${METABEAM_PLOTLY_JS}")
 endif()
 set_source_files_properties(src/report/html.cc PROPERTIES
   COMPILE_DEFINITIONS "METABEAM_PLOTLY_JS_DEFAULT=\"${METABEAM_PLOTLY_JS}\"")
+include(GNUInstallDirs)
 target_include_directories(metabeam PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(metabeam PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json
-                      fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX Spectra::Spectra
-                      PkgConfig::FFTW3 PkgConfig::MATIO ZLIB::ZLIB)
+# Public dependencies are those whose headers the public headers include: Eigen everywhere,
+# nlohmann/json in report/report.h. Everything else stays out of include/metabeam/.
+target_link_libraries(metabeam PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+                      PRIVATE fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
+                      Spectra::Spectra PkgConfig::FFTW3 PkgConfig::MATIO ZLIB::ZLIB)
 # metabeam parallelizes across frequencies and sweep points itself; Eigen's own OpenMP GEMM
 # threads only slow down the small dense products of the model build (about 4× for the seed
 # twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
@@ -136,5 +139,64 @@ if(METABEAM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
-install(TARGETS metabeam metabeam_cli)
-install(DIRECTORY include/ DESTINATION include)
+# Installation: the library with its headers, a CMake package (find_package(metabeam), target
+# metabeam::metabeam), a pkg-config file, and the command-line tool.
+include(CMakePackageConfigHelpers)
+install(TARGETS metabeam EXPORT metabeamTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS metabeam_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
+set(METABEAM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/metabeam)
+install(EXPORT metabeamTargets NAMESPACE metabeam:: DESTINATION ${METABEAM_CMAKE_DIR})
+get_target_property(_metabeam_type metabeam TYPE)
+if(_metabeam_type STREQUAL "STATIC_LIBRARY")
+  set(METABEAM_IS_STATIC TRUE)
+else()
+  set(METABEAM_IS_STATIC FALSE)
+endif()
+configure_package_config_file(cmake/metabeamConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/metabeamConfig.cmake INSTALL_DESTINATION ${METABEAM_CMAKE_DIR})
+# 0.x releases may change the API with each minor version, so a request for 0.1 accepts 0.1.x
+# only (SameMajorVersion would let 0.2 satisfy it).
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/metabeamConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/metabeamConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/metabeamConfigVersion.cmake
+        DESTINATION ${METABEAM_CMAKE_DIR})
+# metabeam.pc finds the prefix from its own place (${pcfiledir}), so the installed tree can be
+# moved or installed with `cmake --install --prefix`. A static libmetabeam needs its private
+# dependencies at link time, and `pkg-config --libs` without --static reads only Requires and
+# Libs: they go there for a static build, into the .private fields for a shared one.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}" OR IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
+  set(METABEAM_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+  set(METABEAM_PC_LIBDIR "${CMAKE_INSTALL_FULL_LIBDIR}")
+  set(METABEAM_PC_INCLUDEDIR "${CMAKE_INSTALL_FULL_INCLUDEDIR}")
+else()
+  file(RELATIVE_PATH _metabeam_up "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+  string(REGEX REPLACE "/$" "" _metabeam_up "${_metabeam_up}")
+  set(METABEAM_PC_PREFIX "\${pcfiledir}/${_metabeam_up}")
+  set(METABEAM_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
+  set(METABEAM_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
+endif()
+set(_metabeam_pc_public "eigen3 >= 3.4, nlohmann_json >= 3.10")
+set(_metabeam_pc_private "fmt, tomlplusplus, fftw3, matio, zlib")
+if(METABEAM_IS_STATIC)
+  set(METABEAM_PC_REQUIRES "${_metabeam_pc_public}, ${_metabeam_pc_private}")
+  set(METABEAM_PC_REQUIRES_PRIVATE "")
+  set(METABEAM_PC_LIBS "${OpenMP_CXX_FLAGS}")
+  set(METABEAM_PC_LIBS_PRIVATE "")
+else()
+  set(METABEAM_PC_REQUIRES "${_metabeam_pc_public}")
+  set(METABEAM_PC_REQUIRES_PRIVATE "${_metabeam_pc_private}")
+  set(METABEAM_PC_LIBS "")
+  set(METABEAM_PC_LIBS_PRIVATE "${OpenMP_CXX_FLAGS}")
+endif()
+configure_file(cmake/metabeam.pc.in ${CMAKE_CURRENT_BINARY_DIR}/metabeam.pc @ONLY)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/metabeam.pc
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+unset(_metabeam_type)
+unset(_metabeam_up)
+unset(_metabeam_pc_public)
+unset(_metabeam_pc_private)

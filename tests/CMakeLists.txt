@@ -76,3 +76,25 @@ metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)
+
+# The module order of include/ and src/, read from their #include lines; and the same check on a
+# small tree with one back-edge and one private header used by another module.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME architecture.layering
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py
+                   ${PROJECT_SOURCE_DIR})
+  add_test(NAME architecture.layering_detects_back_edge
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py
+                   --self-test)
+endif()
+
+# The installed library used by a downstream project, through find_package and pkg-config.
+add_test(NAME install.consumer_project
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-check -DCONFIG=$<CONFIG>
+                 -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DLIBDIR=${CMAKE_INSTALL_LIBDIR}
+                 -DINCLUDEDIR=${CMAKE_INSTALL_INCLUDEDIR} -DBINDIR=${CMAKE_INSTALL_BINDIR}
+                 -DPKG_CONFIG=${PKG_CONFIG_EXECUTABLE}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
+set_tests_properties(install.consumer_project PROPERTIES TIMEOUT 1500 RUN_SERIAL TRUE)
