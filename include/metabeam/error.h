@@ -2,7 +2,7 @@
 /// @file
 /// Error helpers shared by every module.
 ///
-/// metabeam distinguishes three kinds of failure (STYLE.md, "Errors"):
+/// metabeam distinguishes three kinds of failure (docs/style.md, "Errors"):
 /// | failure                               | how it is reported          |
 /// |---------------------------------------|-----------------------------|
 /// | bad user input                        | `std::invalid_argument`     |

@@ -16,7 +16,7 @@ namespace {
 using SparseMatrix = Eigen::SparseMatrix<double>;
 using Triplets = std::vector<Eigen::Triplet<long double>>;
 
-// Element stiffness and consistent mass of a Hermite beam element (REFERENCE §2), DOFs
+// Element stiffness and consistent mass of a Hermite beam element (docs/theory.md §2), DOFs
 // (w1, θ1, w2, θ2).
 using Matrix4e = Eigen::Matrix<long double, 4, 4>;
 

@@ -449,7 +449,7 @@ Figure Cells(const Study& s) {
       "{}: the mean attenuation (dB, over the band {:g}–{:g} × f_c) lost when the "
       "controller of that cell alone is switched off, for the design at each target. The "
       "excited cell's bar is zero by construction: its controller cancels from x_n/x_e "
-      "(REFERENCE.md §5).{}",
+      "(docs/theory.md §5).{}",
       slopes ? "Left" : "Bars", s.project.analysis.band_lo, s.project.analysis.band_hi,
       slopes ? " Right: the slope difference |θ| the modes nearest each target impose across "
                "each cell's ceramic, summed and normalized to the largest: a cell a mode does "

@@ -18,7 +18,7 @@ const beam::Twin& Seed() {
   return twin;
 }
 
-// The seed grid (REFERENCE §10), thinned to 2000 points to keep the debug build quick.
+// The seed grid (docs/theory.md §10), thinned to 2000 points to keep the debug build quick.
 const DesignEvaluator& Evaluator() {
   static const DesignEvaluator evaluator(Seed().plant,
                                          lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));

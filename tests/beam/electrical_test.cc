@@ -82,7 +82,7 @@ TEST(ElectricalTest, VoltageModeIsAFirstOrderHighPassOnQOverCp) {
 
 TEST(ElectricalTest, PatchCapacitanceDefaultsToTheCeramicsFreeCapacitance) {
   BeamSpec spec = BeamSpec::Seed();
-  // ε33T/ε0 = 1750, 10 × 10 mm, 0.2 mm: 7.75 nF (REFERENCE §10 quotes C_p ≈ 8 nF).
+  // ε33T/ε0 = 1750, 10 × 10 mm, 0.2 mm: 7.75 nF (docs/theory.md §10 quotes C_p ≈ 8 nF).
   EXPECT_NEAR(PatchCapacitance(spec), 1750 * 8.8541878128e-12 * 1e-4 / 0.2e-3, 1e-20);
   spec.electrical.patch_capacitance = 9e-9;
   EXPECT_EQ(PatchCapacitance(spec), 9e-9);

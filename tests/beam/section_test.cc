@@ -29,7 +29,7 @@ TEST(SectionTest, SeedSectionsAreSymmetricAndStiffenedByTheCeramic) {
   EXPECT_NEAR(s.laminate.neutral_axis, 0.0, 1e-18);
   EXPECT_GT(s.laminate.EI, s.bare.EI);
   EXPECT_GT(s.ceramic.EI, s.laminate.EI);
-  // Ceramic mid-plane 0.25 mm above the surface (REFERENCE §10): z_m = h/2 + 0.25 mm.
+  // Ceramic mid-plane 0.25 mm above the surface (docs/theory.md §10): z_m = h/2 + 0.25 mm.
   EXPECT_NEAR(s.actuator_z, 1.25e-3, 1e-15);
   EXPECT_NEAR(s.sensor_z, -1.25e-3, 1e-15);
   // The ceramic section written out by hand: beam, then per face laminate 0.15 mm, ceramic

@@ -27,7 +27,7 @@ TEST(TwinTest, SeedPlantHasTheNamedChannelsAndRoles) {
   EXPECT_EQ(t.plant.num_cells(), 7);
   EXPECT_EQ(t.plant.roles().disturbances, std::vector<int>{7});
   EXPECT_EQ(t.plant.roles().performance, (std::vector<int>{7, 8}));
-  // Default selection: every mode below 5 × 2 kHz, at least 3 per cell (REFERENCE §2); the
+  // Default selection: every mode below 5 × 2 kHz, at least 3 per cell (docs/theory.md §2); the
   // seed has fewer than 21 modes below 10 kHz, so the cell count decides.
   const int modes = t.mechanical.num_modes();
   EXPECT_EQ(modes, 21);
@@ -39,7 +39,7 @@ TEST(TwinTest, SeedPlantHasTheNamedChannelsAndRoles) {
 }
 
 TEST(TwinTest, StaticCollocatedChargeGainIsTheClosedForm) {
-  // −(e31 b_p z_m)² Δx/EI_p for Θ_s = −Θ_a, the same for every cell (REFERENCE §2).
+  // −(e31 b_p z_m)² Δx/EI_p for Θ_s = −Θ_a, the same for every cell (docs/theory.md §2).
   const Twin& t = Seed();
   const Ceramic& c = t.spec.patch.ceramic;
   const double coupling = c.e31() * c.width * t.sections.actuator_z;

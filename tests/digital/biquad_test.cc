@@ -112,7 +112,7 @@ TEST(BiquadTest, ThirtyTwoBitFixedPointStaysWithinTheAnalysedBound) {
 }
 
 TEST(BiquadTest, FewerCoefficientBitsDisplaceThePolesMore) {
-  // Low f_c puts the poles near z = 1, where they are most sensitive (REFERENCE §7).
+  // Low f_c puts the poles near z = 1, where they are most sensitive (docs/theory.md §7).
   const Biquad c = Discretize(Law(40.0), kFs);
   double previous = -1.0;
   for (int fraction : {29, 22, 16, 12}) {

@@ -68,7 +68,7 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
 TEST(FiguresTest, AssumptionsTableQuotesTheProjectFileSources) {
   const Study& s = QuickStudy();
   const std::string text =
-      "[controller]\nfc_hz = 500.0  # paper §3\nzeta = 0.1\n[analysis]  # REFERENCE §10\n"
+      "[controller]\nfc_hz = 500.0  # paper §3\nzeta = 0.1\n[analysis]  # docs/theory.md §10\n"
       "targets_hz = [500.0,\n  250.0]  # (A)\npoints = 4000\n";
   const std::vector<Table> tables = BuildTables(s, text);
   const Table& a = tables.back();
@@ -77,7 +77,7 @@ TEST(FiguresTest, AssumptionsTableQuotesTheProjectFileSources) {
   EXPECT_EQ(a.rows[0], (std::vector<std::string>{"controller.fc_hz", "500.0", "paper §3"}));
   EXPECT_EQ(a.rows[1][2], "");
   // A key without a comment takes its table's.
-  EXPECT_EQ(a.rows[3], (std::vector<std::string>{"analysis.points", "4000", "REFERENCE §10"}));
+  EXPECT_EQ(a.rows[3], (std::vector<std::string>{"analysis.points", "4000", "docs/theory.md §10"}));
   EXPECT_EQ(a.rows[2][1], "[500.0, …");
 }
 

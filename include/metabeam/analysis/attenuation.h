@@ -11,7 +11,7 @@
 namespace metabeam::analysis {
 
 /// A(ω) = 20 log10(|T_cl(jω)| / |T_ol(jω)|) in dB; negative values are attenuation
-/// (REFERENCE.md §6). @throws std::invalid_argument if the lengths differ;
+/// (docs/theory.md §6). @throws std::invalid_argument if the lengths differ;
 /// std::runtime_error if an open-loop value is zero (the ratio has no value there).
 Eigen::VectorXd AttenuationDb(const Eigen::VectorXcd& open_loop,
                               const Eigen::VectorXcd& closed_loop);

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Bandgap metrics of an attenuation curve (REFERENCE.md §6).
+/// Bandgap metrics of an attenuation curve (docs/theory.md §6).
 
 #include <Eigen/Dense>
 #include <complex>
@@ -13,12 +13,14 @@ namespace metabeam::analysis {
 /// is the design objective. This is the one home of these defaults; every options struct and
 /// the project file start from it.
 ///
-/// | field     | meaning                               | default | source                  |
-/// |-----------|---------------------------------------|---------|-------------------------|
-/// | window_lo | depth search window, lower edge × f_c | 0.85    | REFERENCE §6 (assumption) |
-/// | window_hi | depth search window, upper edge × f_c | 1.3     | REFERENCE §6 (assumption) |
-/// | band_lo   | band of the mean, lower edge × f_c    | 0.9     | REFERENCE §10 (assumption) |
-/// | band_hi   | band of the mean, upper edge × f_c    | 1.25    | REFERENCE §10 (assumption) |
+// clang-format off
+/// | field     | meaning                               | default | source                         |
+/// |-----------|---------------------------------------|---------|--------------------------------|
+/// | window_lo | depth search window, lower edge × f_c | 0.85    | docs/theory.md §6 (assumption)  |
+/// | window_hi | depth search window, upper edge × f_c | 1.3     | docs/theory.md §6 (assumption)  |
+/// | band_lo   | band of the mean, lower edge × f_c    | 0.9     | docs/theory.md §10 (assumption) |
+/// | band_hi   | band of the mean, upper edge × f_c    | 1.25    | docs/theory.md §10 (assumption) |
+// clang-format on
 ///
 /// The window is wider than the band: the resonant controller's dip lies a little below f_c
 /// for light controller damping and a little above it near a mode.
@@ -34,7 +36,7 @@ struct BandWindow {
 /// The band thresholds X (dB) of the bands A ≤ −X, and the lightly damped pole that
 /// invalidates a band: defaults of BandgapOptions and of the project file.
 struct BandThresholds {
-  /// REFERENCE §6: the report quotes 3, 6 and 10 dB bands.
+  /// docs/theory.md §6: the report quotes 3, 6 and 10 dB bands.
   static std::vector<double> Default() { return {3.0, 6.0, 10.0}; }
   /// The threshold a summary quotes when one must be chosen: 6 dB.
   static constexpr double kPreferredDb = 6.0;

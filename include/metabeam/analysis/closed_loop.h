@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Closed-loop transmissibility of the decentralized loop (paper §2.5–2.6; REFERENCE.md §5).
+/// Closed-loop transmissibility of the decentralized loop (paper §2.5–2.6; docs/theory.md §5).
 ///
 /// The loop is u = d − C(s) y, y = G(s) u, so with excitation at cell j only (d = d_j e_j)
 ///
@@ -21,7 +21,7 @@ namespace metabeam::analysis {
 enum class ClosedLoopMethod {
   /// LU solve of (I + G C) T = G e_j per frequency (partial pivoting): the reference.
   kFullSolve,
-  /// Block elimination (REFERENCE.md §5) with the excited cell first:
+  /// Block elimination (docs/theory.md §5) with the excited cell first:
   /// η = (I + G22 C2)⁻¹ g21, x_1 = (G11 − g12ᵀ C2 η) u_1, x_2 = η u_1.
   kBlockElimination,
 };
@@ -65,7 +65,7 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
 
 /// The whole closed loop of a loop response G (n×n, sensors × actuators) with a diagonal bank:
 /// y = G (d − C y), so y = (I + G C)⁻¹ G d per frequency, with d injected at every actuator
-/// (REFERENCE.md §4: the loop form for per-cell controllers). Column j of each matrix is the
+/// (docs/theory.md §4: the loop form for per-cell controllers). Column j of each matrix is the
 /// sensors' response to d_j. One LU of I + G C per frequency (partial pivoting), no allocation
 /// inside the loop over frequencies.
 /// @throws std::invalid_argument if G is not square or the bank does not have one controller
@@ -74,7 +74,7 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
 lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
                                           const control::ControllerBank& bank);
 
-/// The α/β/D decomposition of REFERENCE.md §5 (paper §4), excitation at cell 1, for
+/// The α/β/D decomposition of docs/theory.md §5 (paper §4), excitation at cell 1, for
 /// identical controllers c on cells 2…n (c_1 cancels from the ratios and may differ):
 ///
 ///     x_k/x_1 = 1/D_k,   D_k = α_k − c β_k,

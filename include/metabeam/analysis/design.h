@@ -31,7 +31,7 @@ double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& 
 ///
 /// | field            | default      | source                                              |
 /// |------------------|--------------|-----------------------------------------------------|
-/// | margin           | 0.5          | REFERENCE §10: half the limit (assumption)          |
+/// | margin           | 0.5          | docs/theory.md §10: half the limit (assumption)          |
 /// | zeta_min, _max   | 0.02, 0.5    | assumption: light to heavy controller damping       |
 /// | zeta_points      | 9            | assumption: log grid before the golden section      |
 /// | band_lo/hi_hz    | BandWindow × f_c | bandgap.h                                       |

@@ -13,7 +13,7 @@
 
 namespace metabeam::analysis {
 
-/// What AnalyzeDesign() evaluates and where (defaults: REFERENCE.md §6 and §10).
+/// What AnalyzeDesign() evaluates and where (defaults: docs/theory.md §6 and §10).
 struct DesignAnalysisOptions {
   lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 4000);
   int excitation = 0;                         ///< excited cell, 0-based (paper §2.5: actuator 1)

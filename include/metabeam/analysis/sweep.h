@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Design evaluation at many controller settings: metrics per point, in parallel, reusing the
-/// plant's frequency response (REFERENCE.md §6; seed paper §3: the effect of gain and damping).
+/// plant's frequency response (docs/theory.md §6; seed paper §3: the effect of gain and damping).
 
 #include <functional>
 #include <optional>

@@ -1,9 +1,9 @@
 #pragma once
 /// @file
-/// The description of a piezo-laminated cantilever metabeam (REFERENCE.md §2, §3, §10).
+/// The description of a piezo-laminated cantilever metabeam (docs/theory.md §2, §3, §10).
 ///
 /// Units are SI throughout (m, Pa, kg/m³, F, Ω). The defaults are the seed configuration of
-/// REFERENCE.md §10; `BeamSpec::Seed()` returns it with the seed's seven cell positions.
+/// docs/theory.md §10; `BeamSpec::Seed()` returns it with the seed's seven cell positions.
 /// Field names in validation messages are those of the project file (docs/project-file.md), so
 /// that a message can be traced to the key that set the value.
 
@@ -25,27 +25,27 @@ Face FaceFromString(const std::string& name);
 
 /// The host beam: a uniform rectangular aluminium strip, clamped at x = 0.
 struct HostBeam {
-  double length = 0.400;         ///< L, m (REFERENCE §10, A)
-  double width = 0.020;          ///< b, m (REFERENCE §10, A)
-  double thickness = 0.002;      ///< h, m (REFERENCE §10, A)
+  double length = 0.400;         ///< L, m (docs/theory.md §10, A)
+  double width = 0.020;          ///< b, m (docs/theory.md §10, A)
+  double thickness = 0.002;      ///< h, m (docs/theory.md §10, A)
   double youngs_modulus = 69e9;  ///< E, Pa (seed paper: aluminium)
   double density = 2700.0;       ///< ρ, kg/m³ (seed paper: aluminium)
 };
 
 /// The polymer laminate that carries the ceramic (PI DuraAct P-876.SP1).
 struct Laminate {
-  double length = 0.016;        ///< along the beam, m (REFERENCE §10, A: datasheet recalled)
-  double width = 0.013;         ///< across the beam, m (REFERENCE §10, A)
-  double thickness = 0.5e-3;    ///< m (REFERENCE §10, A)
-  double youngs_modulus = 3e9;  ///< Pa (REFERENCE §10, A)
-  double density = 1800.0;      ///< kg/m³ (REFERENCE §10, A)
+  double length = 0.016;        ///< along the beam, m (docs/theory.md §10, A: datasheet recalled)
+  double width = 0.013;         ///< across the beam, m (docs/theory.md §10, A)
+  double thickness = 0.5e-3;    ///< m (docs/theory.md §10, A)
+  double youngs_modulus = 3e9;  ///< Pa (docs/theory.md §10, A)
+  double density = 1800.0;      ///< kg/m³ (docs/theory.md §10, A)
 };
 
 /// The piezoceramic plate inside the laminate (PIC255), centred in it along and across.
 struct Ceramic {
-  double length = 0.010;                ///< along the beam, m (REFERENCE §10, A)
-  double width = 0.010;                 ///< across the beam b_p, m (REFERENCE §10, A)
-  double thickness = 0.2e-3;            ///< m (REFERENCE §10, A)
+  double length = 0.010;                ///< along the beam, m (docs/theory.md §10, A)
+  double width = 0.010;                 ///< across the beam b_p, m (docs/theory.md §10, A)
+  double thickness = 0.2e-3;            ///< m (docs/theory.md §10, A)
   double offset = 0.15e-3;              ///< laminate between the bonded face and the ceramic, m (A)
   double d31 = -180e-12;                ///< C/N (PIC255 datasheet, recalled)
   double s11e = 16.1e-12;               ///< compliance s11^E, m²/N (PIC255 datasheet, recalled)
@@ -60,7 +60,7 @@ struct Ceramic {
 
 /// An optional bond layer between the beam surface and the laminate.
 struct Bond {
-  double thickness = 0.0;       ///< m; 0 means no bond layer (REFERENCE §10)
+  double thickness = 0.0;       ///< m; 0 means no bond layer (docs/theory.md §10)
   double youngs_modulus = 0.0;  ///< Pa
   double density = 0.0;         ///< kg/m³
 };
@@ -77,7 +77,7 @@ struct PatchSpec {
 
 /// Modal damping: one ratio for every mode, with per-mode overrides.
 struct DampingSpec {
-  double zeta = 0.01;                            ///< REFERENCE §10 (A)
+  double zeta = 0.01;                            ///< docs/theory.md §10 (A)
   std::vector<std::pair<int, double>> per_mode;  ///< (1-based mode number, ζ) overrides
 };
 
@@ -96,8 +96,8 @@ Sensing SensingFromString(const std::string& name);
 struct ChargeAmplifierSpec {
   double feedback_capacitance = 200e-9;  ///< C_f, F (seed paper)
   double feedback_resistance = 2e6;      ///< R_f, Ω (seed paper)
-  double input_resistance = 1e3;         ///< R_i, Ω (REFERENCE §10, A)
-  double cable_capacitance = 0.1e-9;     ///< C_s, F (REFERENCE §10, A)
+  double input_resistance = 1e3;         ///< R_i, Ω (docs/theory.md §10, A)
+  double cable_capacitance = 0.1e-9;     ///< C_s, F (docs/theory.md §10, A)
 };
 
 /// Voltage-mode sensing: the DAQ's input resistance across the patch capacitance (paper §4).
@@ -115,30 +115,30 @@ struct ActuatorAmplifierSpec {
   double patch_max = 400.0;   ///< V (P-876.SP1 datasheet)
 };
 
-/// The electrical chain around the mechanical plant (REFERENCE §3).
+/// The electrical chain around the mechanical plant (docs/theory.md §3).
 struct ElectricalSpec {
   Sensing sensing = Sensing::kChargeAmplifier;
   ChargeAmplifierSpec charge_amplifier;
   VoltageModeSpec voltage_mode;
   /// The patch capacitance C_p, F; unset: the ceramic's free capacitance (≈ 7.7 nF for the seed,
-  /// REFERENCE §10 quotes C_p ≈ 8 nF).
+  /// docs/theory.md §10 quotes C_p ≈ 8 nF).
   std::optional<double> patch_capacitance;
   ActuatorAmplifierSpec actuator_amplifier;
 };
 
 /// The finite-element mesh: nodes at every laminate and ceramic edge, and elements no longer
-/// than `max_element_length` (REFERENCE §2).
+/// than `max_element_length` (docs/theory.md §2).
 struct MeshSpec {
-  double max_element_length = 2.5e-3;  ///< m (REFERENCE §2 default)
+  double max_element_length = 2.5e-3;  ///< m (docs/theory.md §2 default)
 };
 
-/// How many modes the reduced model keeps (REFERENCE §2): `count` if set; otherwise every mode
+/// How many modes the reduced model keeps (docs/theory.md §2): `count` if set; otherwise every mode
 /// below `cutoff_factor × frequency_of_interest_hz`, and at least `min_per_cell` per cell.
 struct ModeSelection {
   std::optional<int> count;
-  double cutoff_factor = 5.0;              ///< REFERENCE §2
-  int min_per_cell = 3;                    ///< REFERENCE §2
-  double frequency_of_interest_hz = 2000;  ///< the top of the analysis grid (REFERENCE §10)
+  double cutoff_factor = 5.0;              ///< docs/theory.md §2
+  int min_per_cell = 3;                    ///< docs/theory.md §2
+  double frequency_of_interest_hz = 2000;  ///< the top of the analysis grid (docs/theory.md §10)
 };
 
 /// A complete metabeam.
@@ -154,7 +154,7 @@ struct BeamSpec {
 
   int num_cells() const { return static_cast<int>(cell_centers.size()); }
 
-  /// The seed configuration (REFERENCE §10): seven cells centred at 30 + 50 (i − 1) mm.
+  /// The seed configuration (docs/theory.md §10): seven cells centred at 30 + 50 (i − 1) mm.
   static BeamSpec Seed();
   /// Centres first, first + pitch, …: `count` cells.
   static std::vector<double> UniformCenters(int count, double first, double pitch);

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The electrical chain around the mechanical plant (REFERENCE.md §3): the sensor's charge
+/// The electrical chain around the mechanical plant (docs/theory.md §3): the sensor's charge
 /// amplifier or voltage-mode input, and the actuator amplifier.
 
 #include <complex>

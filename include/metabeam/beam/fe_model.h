@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Finite-element model of a piezo-laminated cantilever (REFERENCE.md §2): Hermite beam elements
+/// Finite-element model of a piezo-laminated cantilever (docs/theory.md §2): Hermite beam elements
 /// with layered sections, consistent mass, clamp at x = 0, piezo couplings, and modes.
 
 #include <Eigen/Dense>
@@ -54,7 +54,7 @@ FeModel AssembleFeModel(const BeamSpec& spec);
 Eigen::VectorXd MomentPair(int dofs, int start_node, int end_node, double moment);
 
 /// Solves K x = f by sparse LDLᵀ in extended precision (one factorization, many right-hand
-/// sides): static responses come out to round-off of double (REFERENCE §2 closed forms).
+/// sides): static responses come out to round-off of double (docs/theory.md §2 closed forms).
 class StaticSolver {
  public:
   explicit StaticSolver(const Eigen::SparseMatrix<long double>& K);

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// One-dimensional beam meshes with nodes at every laminate and ceramic edge (REFERENCE.md §2).
+/// One-dimensional beam meshes with nodes at every laminate and ceramic edge (docs/theory.md §2).
 
 #include <vector>
 

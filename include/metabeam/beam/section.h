@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Layered beam cross-sections (REFERENCE.md §2): bending stiffness and mass per length.
+/// Layered beam cross-sections (docs/theory.md §2): bending stiffness and mass per length.
 
 #include <vector>
 

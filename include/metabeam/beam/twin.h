@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// The digital twin: the FE model of a metabeam reduced to modes, with its electrical chain, as
-/// a Plant (REFERENCE.md §2–3).
+/// a Plant (docs/theory.md §2–3).
 
 #include <Eigen/Dense>
 
@@ -23,7 +23,7 @@ namespace metabeam::beam {
 /// The plant is a modal core (the mechanics, mass-normalized modes with modal damping and the
 /// static correction D_stat = O (K⁻¹ − Φ Ω⁻² Φᵀ) F of every displacement-type pair) in series
 /// with the actuator amplifier gain on each Va_i and the sensor filter on each Vs_i, and it
-/// declares the quasi-static gain G^qs = g_s · Θ_sᵀ K⁻¹ Θ_a · k_a (REFERENCE §3).
+/// declares the quasi-static gain G^qs = g_s · Θ_sᵀ K⁻¹ Θ_a · k_a (docs/theory.md §3).
 ///
 /// The tip acceleration is s² w_tip of the kept modes plus a_base; its feedthrough is the kept
 /// modes' Σ φ_tip,r b_rᵀ. The static correction of w_tip has no counterpart in a_tip (s² D_stat

@@ -15,12 +15,12 @@ namespace metabeam::control {
 // clang-format off
 /// | field         | meaning                                         | default (source)       |
 /// |---------------|-------------------------------------------------|------------------------|
-/// | fc_hz         | targeted frequency f_c, Hz                      | 500 (REFERENCE §10, A) |
-/// | zeta          | controller damping ζ                            | 0.1 (REFERENCE §10, A) |
-/// | gain_fraction | g_i = gain_fraction / abs(G_ii^qs)              | 0.5 (REFERENCE §10, A) |
+/// | fc_hz         | targeted frequency f_c, Hz                      | 500 (docs/theory.md §10, A) |
+/// | zeta          | controller damping ζ                            | 0.1 (docs/theory.md §10, A) |
+/// | gain_fraction | g_i = gain_fraction / abs(G_ii^qs)              | 0.5 (docs/theory.md §10, A) |
 /// | gain          | one absolute gain g for every cell (overrides)  | unset                  |
 /// | gains         | one absolute gain g_i per cell (overrides)      | unset                  |
-/// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)   | unset (REFERENCE §4)   |
+/// | sign          | σ for every cell; unset: σ_i = −sign(G_ii^qs)   | unset (docs/theory.md §4)   |
 /// | signs         | one σ_i per cell (overrides sign)               | unset                  |
 /// | zetas         | one ζ_i per cell (overrides zeta)               | unset                  |
 // clang-format on

@@ -9,7 +9,7 @@
 
 namespace metabeam::control {
 
-/// C(s) = σ g / (s²/ω_c² + 2 ζ s/ω_c + 1)   (paper §2.5; REFERENCE.md §4)
+/// C(s) = σ g / (s²/ω_c² + 2 ζ s/ω_c + 1)   (paper §2.5; docs/theory.md §4)
 ///
 /// | field      | meaning                         | unit  | constraint |
 /// |------------|---------------------------------|-------|------------|
@@ -18,9 +18,9 @@ namespace metabeam::control {
 /// | zeta       | ζ, the controller damping       | 1     | > 0        |
 /// | omega_c    | ω_c, the targeted frequency     | rad/s | > 0        |
 ///
-/// The loop is u = d − C(s) y (REFERENCE.md §4), so σ = −sign(G_ii^qs) gives the
+/// The loop is u = d − C(s) y (docs/theory.md §4), so σ = −sign(G_ii^qs) gives the
 /// positive-position-feedback loop that is stable for g < 1/|G_ii^qs| on collocated plants.
-/// Defaults: the seed controller of REFERENCE.md §10 (ζ = 0.1) at f_c = 500 Hz, unit gain.
+/// Defaults: the seed controller of docs/theory.md §10 (ζ = 0.1) at f_c = 500 Hz, unit gain.
 struct ResonantLowPass {
   double sign = -1.0;
   double gain = 1.0;

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Stability of the closed loop of a plant and a controller bank (REFERENCE.md §4).
+/// Stability of the closed loop of a plant and a controller bank (docs/theory.md §4).
 
 #include <Eigen/Dense>
 #include <complex>
@@ -24,7 +24,7 @@ namespace metabeam::control {
 ///         well-posed; the check guards laws with feedthrough.
 lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank);
 
-/// The sign rule of REFERENCE.md §4: σ_i = −sign(G_ii^qs), per cell.
+/// The sign rule of docs/theory.md §4: σ_i = −sign(G_ii^qs), per cell.
 /// @throws std::invalid_argument if a quasi-static gain is zero or not finite, or G(0) does not
 ///         exist (a pole at s = 0): the sign must then be given.
 Eigen::VectorXd DefaultSigns(const lti::Plant& plant);

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The controllers as the FPGA runs them (REFERENCE.md §7): one biquad per cell, discretized
+/// The controllers as the FPGA runs them (docs/theory.md §7): one biquad per cell, discretized
 /// from the resonant low-pass, in double and in fixed point.
 
 #include <cmath>

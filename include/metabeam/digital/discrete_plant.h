@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Exact zero-order-hold discretization of plants (REFERENCE.md §7): inputs held between samples.
+/// Exact zero-order-hold discretization of plants (docs/theory.md §7): inputs held between samples.
 
 #include <Eigen/Dense>
 #include <string>

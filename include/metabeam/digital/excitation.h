@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The excitation injected at actuator 1 of the sampled-data loop (REFERENCE.md §8): swept
+/// The excitation injected at actuator 1 of the sampled-data loop (docs/theory.md §8): swept
 /// sines, a periodic multisine and band-limited noise, generated at the loop's sample rate, and
 /// the deterministic Gaussian generator the loop simulation uses for sensor noise.
 ///
@@ -32,7 +32,7 @@ const char* ToString(ExcitationKind kind);
 /// @throws std::invalid_argument naming the accepted values.
 ExcitationKind ExcitationKindFromString(const std::string& name);
 
-/// What to inject (REFERENCE.md §8). Defaults: a 10 s logarithmic sweep from 20 Hz to 2 kHz of
+/// What to inject (docs/theory.md §8). Defaults: a 10 s logarithmic sweep from 20 Hz to 2 kHz of
 /// 0.5 V peak with 50 ms fades.
 ///
 // clang-format off

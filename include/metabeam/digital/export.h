@@ -1,8 +1,8 @@
 #pragma once
 /// @file
-/// The controller bank as the target runs it (REFERENCE.md §7): every cell's biquad, in double and
-/// in fixed point, written as a JSON document for tools and as a self-contained C99 header for the
-/// firmware.
+/// The controller bank as the target runs it (docs/theory.md §7): every cell's biquad, in double
+/// and in fixed point, written as a JSON document for tools and as a self-contained C99 header for
+/// the firmware.
 ///
 /// Both outputs use H(z) = (b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²) with a0 = 1 implied,
 /// realized in transposed direct form II exactly as BiquadDouble and BiquadFixed run it:
@@ -11,7 +11,7 @@
 ///     s1[+] = b1 x − a1 y + s2
 ///     s2[+] = b2 x − a2 y
 ///
-/// The bank computes u_i = C_i(y_i), cell by cell; the loop u = d − C y (REFERENCE.md §4) takes
+/// The bank computes u_i = C_i(y_i), cell by cell; the loop u = d − C y (docs/theory.md §4) takes
 /// the minus sign itself, and the actuation is applied `delay_samples` samples after y was read.
 
 #include <string>

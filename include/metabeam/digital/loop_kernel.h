@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// The plant's n×n loop block at the sample rate, in the form a sampled-data simulation steps
-/// fastest: exact zero-order hold in decoupled blocks (REFERENCE.md §7).
+/// fastest: exact zero-order hold in decoupled blocks (docs/theory.md §7).
 
 #include <Eigen/Dense>
 #include <complex>

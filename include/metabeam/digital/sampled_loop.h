@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The controller bank as the FPGA runs it around the plant (REFERENCE.md §7): converters,
+/// The controller bank as the FPGA runs it around the plant (docs/theory.md §7): converters,
 /// biquads in double or fixed point, a computation delay, the actuator amplifier's limits, and
 /// the plant under a zero-order hold, simulated sample by sample.
 
@@ -22,7 +22,7 @@ namespace metabeam::digital {
 
 /// An ADC or DAC: `bits` over [min_v, max_v]. A value is saturated to the range and rounded to
 /// the nearest of the 2^bits codes min_v + k·lsb, lsb = (max_v − min_v)/2^bits (so 0 V is a
-/// code of a symmetric range). Seed: NI 9215 / NI 9264, ±10 V, 16 bit (REFERENCE §10).
+/// code of a symmetric range). Seed: NI 9215 / NI 9264, ±10 V, 16 bit (docs/theory.md §10).
 struct ConverterSpec {
   double min_v = -10.0;
   double max_v = 10.0;
@@ -32,7 +32,7 @@ struct ConverterSpec {
   void Validate(const std::string& what) const;
 };
 
-/// The actuator amplifier's output limits, seen through its gain (REFERENCE §3). The amplifier
+/// The actuator amplifier's output limits, seen through its gain (docs/theory.md §3). The amplifier
 /// drives the patch with v = gain·u + bias_v, clipped to [min_v, max_v]; the linear plant sees
 /// the deviation (v − bias_v)/gain in command volts. Seed: BD300 (101 V/V, 0…300 V) with a
 /// 150 V bias, the middle of its range (A), and the P-876.SP1 patch limits −100…400 V.
@@ -51,7 +51,7 @@ struct AmplifierLimits {
 /// | field           | meaning                                              | default (source)        |
 /// |-----------------|------------------------------------------------------|-------------------------|
 /// | fs_hz           | sample rate                                          | 10 000 (paper §2.1)     |
-/// | delay_samples   | computation delay k: u[n] = c[n − k], 0…20           | 1 (REFERENCE §10, A)    |
+/// | delay_samples   | computation delay k: u[n] = c[n − k], 0…20           | 1 (docs/theory.md §10, A)    |
 /// | method          | controller discretization                            | Tustin, prewarp (§7)    |
 /// | fixed_point     | run the biquads in fixed point (else double)         | true                    |
 /// | fixed           | fixed-point formats and rounding                     | Q3.29 / Q5.27, nearest  |
@@ -114,7 +114,7 @@ struct SimulationRecord {
 ///
 /// 1. the ADC reads y[k] = C x[k] + D u[k−1] (+ sensor noise), before the DAC updates;
 /// 2. each cell's biquad computes v_i = C_d,i(y_i) and the command c_i = d_i − v_i
-///    (u = d − C y, REFERENCE §4; d is nonzero at the excitation cell only);
+///    (u = d − C y, docs/theory.md §4; d is nonzero at the excitation cell only);
 /// 3. after the delay, the DAC writes u[k] = c[k − delay]; the amplifier clips it;
 /// 4. the plant advances over the hold interval: x[k+1] = Φ x[k] + Γ u[k].
 ///
@@ -151,7 +151,7 @@ class SampledLoop {
   std::vector<QuantizationReport> quantization_;
 };
 
-/// The digital loop's prediction in the frequency domain (REFERENCE §7): the closed loop of
+/// The digital loop's prediction in the frequency domain (docs/theory.md §7): the closed loop of
 /// G_d(e^{jωT}) (LoopKernel::Response, with the hold) and the controllers
 /// C_d,i(e^{jωT}) e^{−jωT·delay}, x_k/x_1 with the excitation at `excitation`.
 /// @throws std::invalid_argument if a grid frequency is at or above the Nyquist frequency or

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// A measured FRF matrix as laboratories record it (REFERENCE.md §9): what the UFF58, MAT and
+/// A measured FRF matrix as laboratories record it (docs/theory.md §9): what the UFF58, MAT and
 /// CSV readers return and their writers take, and what identification fits.
 
 #include <string>
@@ -25,7 +25,7 @@ struct ChannelInfo {
   std::string unit;
 };
 
-/// What the ordinate of a measured matrix is (UFF58 function types; REFERENCE.md §9).
+/// What the ordinate of a measured matrix is (UFF58 function types; docs/theory.md §9).
 enum class FunctionType {
   kFrf,               ///< frequency response function (UFF 4)
   kTransmissibility,  ///< transmissibility (UFF 5)

@@ -12,7 +12,7 @@
 /// Matrices are row-major nested arrays (A n×n, B n×m, C p×n, D p×m, with m = |inputs| and
 /// p = |outputs|; for n = 0, A and B are `[]` and C is p empty rows). Indices are 0-based;
 /// actuator i pairs with sensor i. `disturbances` and `performance` are optional.
-/// Units are SI (REFERENCE.md §1): the loop block maps actuator volts to sensor volts.
+/// Units are SI (docs/theory.md §1): the loop block maps actuator volts to sensor volts.
 
 #include <string>
 

@@ -10,7 +10,7 @@
 /// ```
 /// or describes the beam model (beam/beam_spec.h; file units in the key names, SI in the struct):
 /// ```toml
-/// [beam]                        # the host beam (REFERENCE.md §10)
+/// [beam]                        # the host beam (docs/theory.md §10)
 /// length_mm = 400.0
 /// [cells]                       # count + pitch_mm + first_center_mm, or centers_mm = [...]
 /// count = 7
@@ -38,7 +38,7 @@
 /// window = [0.85, 1.3]          # search window for the depth, × f_c
 /// band = [0.9, 1.25]            # band of the mean attenuation, × f_c
 /// ```
-/// Every other key is optional; defaults are those shown, from REFERENCE.md §6 and §10, and for
+/// Every other key is optional; defaults are those shown, from docs/theory.md §6 and §10, and for
 /// the beam model those of `beam::BeamSpec::Seed()`. The tables [cells], [patch], [damping],
 /// [electrical], [mesh] and [modes] are allowed only with [beam]. Unknown keys and tables are
 /// errors. The beam's `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
@@ -64,16 +64,16 @@ struct ControllerConfig {
 
 /// The [analysis] table.
 struct AnalysisConfig {
-  double f_start_hz = 1.0;    ///< REFERENCE.md §10
-  double f_stop_hz = 2000.0;  ///< REFERENCE.md §10
-  int points = 4000;          ///< REFERENCE.md §10
-  bool log_spacing = true;    ///< REFERENCE.md §10
+  double f_start_hz = 1.0;    ///< docs/theory.md §10
+  double f_stop_hz = 2000.0;  ///< docs/theory.md §10
+  int points = 4000;          ///< docs/theory.md §10
+  bool log_spacing = true;    ///< docs/theory.md §10
   int excitation = 1;         ///< 1-based cell; the paper excites actuator 1 (§2.5)
   double window_lo = analysis::BandWindow{}.window_lo;  ///< depth search window (BandWindow)
   double window_hi = analysis::BandWindow{}.window_hi;
   double band_lo = analysis::BandWindow{}.band_lo;  ///< band of the mean attenuation, × f_c
   double band_hi = analysis::BandWindow{}.band_hi;
-  /// Design targets f_c, high to low (REFERENCE §10: between and near modes, as the paper's
+  /// Design targets f_c, high to low (docs/theory.md §10: between and near modes, as the paper's
   /// bandgap figure).
   std::vector<double> targets_hz = {500.0, 250.0, 120.0, 40.0};
   /// Band thresholds, dB (analysis::BandThresholds).
@@ -96,7 +96,7 @@ struct Project {
   ControllerConfig controller;
   AnalysisConfig analysis;
   /// [digital], [excitation] and [estimation]: the sampled-data experiment. Defaults: the
-  /// seed's implementation (REFERENCE §7, §10) and a 10 s log chirp at actuator 1; with a
+  /// seed's implementation (docs/theory.md §7, §10) and a 10 s log chirp at actuator 1; with a
   /// [beam], the amplifier limits of electrical.actuator_amplifier (output within the patch
   /// limits, biased at the middle). `fc_hz` is controller.fc_hz.
   sysid::ExperimentSpec experiment;

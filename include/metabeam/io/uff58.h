@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Universal File Format (UFF) dataset 58, "function at nodal DOF", in its ASCII form and its
-/// binary form 58b (REFERENCE.md §9): the format in which modal-test software exchanges time
+/// binary form 58b (docs/theory.md §9): the format in which modal-test software exchanges time
 /// responses, spectra and FRFs, one function of one response/reference DOF pair per dataset.
 ///
 /// A UFF file is a sequence of datasets, each enclosed in two lines holding `-1` in columns 1-6;

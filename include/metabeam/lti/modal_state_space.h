@@ -10,7 +10,7 @@
 
 namespace metabeam::lti {
 
-/// A modal model with N second-order modes (REFERENCE.md §2, "Result"):
+/// A modal model with N second-order modes (docs/theory.md §2, "Result"):
 ///
 ///     G(s) = Σ_r (c_r + s v_r) b_rᵀ / (s² + 2 ζ_r ω_r s + ω_r²) + D
 ///

@@ -24,7 +24,7 @@ struct ChannelRoles {
   std::vector<int> performance;
 };
 
-/// Per-channel SISO filters in series with a plant's core model (REFERENCE.md §3): input
+/// Per-channel SISO filters in series with a plant's core model (docs/theory.md §3): input
 /// filter j acts before core input j, output filter i after core output i. An empty list means
 /// no filter on that side; otherwise it has one SISO model per channel.
 struct ChannelFilters {
@@ -32,7 +32,7 @@ struct ChannelFilters {
   std::vector<StateSpace> outputs;
 };
 
-/// An LTI model with channel roles (REFERENCE.md §1). The control loop sees the n×n block
+/// An LTI model with channel roles (docs/theory.md §1). The control loop sees the n×n block
 /// G(s) from `actuators` to `sensors`, G_ij: actuator j → sensor i.
 ///
 /// A plant holds its state-space model and, when it was built in modal form, the modal model
@@ -54,7 +54,8 @@ class Plant {
 
   /// This plant with a declared quasi-static loop gain G^qs (n×n). Use it when G(0) is not what
   /// the sign rule and the gain limit need, e.g. with a charge amplifier, whose true G(0) is 0
-  /// while G^qs is the mechanical static gain times the mid-band electrical gains (REFERENCE §3).
+  /// while G^qs is the mechanical static gain times the mid-band electrical gains
+  /// (docs/theory.md §3).
   /// @throws std::invalid_argument if `qs` is not n×n or not finite.
   Plant WithQuasiStaticGain(Eigen::MatrixXd qs) const;
   /// The declared G^qs, if any.
@@ -78,7 +79,7 @@ class Plant {
   FrequencyResponse FullResponse(const FrequencyGrid& grid,
                                  EvaluationMethod method = EvaluationMethod::kHessenberg) const;
 
-  /// Quasi-static collocated gains G_ii^qs (REFERENCE.md §3): the diagonal of the declared
+  /// Quasi-static collocated gains G_ii^qs (docs/theory.md §3): the diagonal of the declared
   /// G^qs, or else of G(0). For models without a low-frequency electrical high-pass G(0) is
   /// the quasi-static gain.
   /// @throws std::runtime_error if G(0) is needed and A is singular (a pole at s = 0).

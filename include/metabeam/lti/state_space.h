@@ -20,7 +20,7 @@ namespace metabeam::lti {
 /// | D      | p×m   | feedthrough                     |
 ///
 /// Each input and output carries a name (default `u1..um`, `y1..yp`). Units are whatever the
-/// channels carry (SI; metabeam's plants map volts to volts, see REFERENCE.md §1).
+/// channels carry (SI; metabeam's plants map volts to volts, see docs/theory.md §1).
 /// A model with n = 0 states is a static gain D.
 class StateSpace {
  public:

@@ -1,9 +1,9 @@
 #pragma once
 /// @file
-/// The paper's experimental validation on the digital twin (paper §2.6, §3; REFERENCE.md
-/// §7–8): a signal injected at one actuator while every controller runs at the sample rate,
-/// the transmissibility estimated from the recorded sensors, and compared with the digital
-/// loop's prediction and with the ideal continuous one.
+/// The paper's experimental validation on the digital twin (paper §2.6, §3;
+/// docs/theory.md §7–8): a signal injected at one actuator while every controller runs at the
+/// sample rate, the transmissibility estimated from the recorded sensors, and compared with the
+/// digital loop's prediction and with the ideal continuous one.
 
 #include <Eigen/Dense>
 #include <string>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The quasi-static loop gain of an identified plant (REFERENCE.md §3–4).
+/// The quasi-static loop gain of an identified plant (docs/theory.md §3–4).
 
 #include <Eigen/Dense>
 #include <optional>

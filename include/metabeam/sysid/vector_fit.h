@@ -1,7 +1,7 @@
 #pragma once
 /// @file
 /// Identification of a common-pole rational model from a measured frequency response by vector
-/// fitting (REFERENCE.md §9): Gustavsen & Semlyen 1999 (pole relocation), Gustavsen 2006 (the
+/// fitting (docs/theory.md §9): Gustavsen & Semlyen 1999 (pole relocation), Gustavsen 2006 (the
 /// relaxed non-triviality constraint) and Deschrijver, Mrozowski, Dhaene & De Zutter 2008 (the
 /// fast MIMO form: one QR per entry, only its R22 block enters the common system).
 ///
@@ -263,13 +263,13 @@ struct VectorFitResult {
 };
 
 /// Fits G(s) ≈ Σ_r R_r/(s − a_r) + D (+ s E) with common poles to the p×m response G
-/// (REFERENCE.md §9; algorithm in the file comment).
+/// (docs/theory.md §9; algorithm in the file comment).
 ///
 /// Numerical outcomes (non-convergence, rank deficiency) are in `report.status`; the model is
 /// always finite and stable. Use fit_e only to judge a fit: the plant leaves E out, and the
 /// message says so when E ≠ 0.
 ///
-/// The seed twin's charge amplifier (REFERENCE §3) adds a real pole at 0.40 Hz (high-pass) and
+/// The seed twin's charge amplifier (docs/theory.md §3) adds a real pole at 0.40 Hz (high-pass) and
 /// one at 20 kHz (low-pass) to every entry. Neither needs special treatment, nor fit_e: the
 /// high-pass, whose phase lead is visible at the bottom of a 1 Hz–2 kHz band (22° at 1 Hz), is
 /// relocated to a real pole below the band (0.41 Hz from 1 % noisy data), and the low-pass,

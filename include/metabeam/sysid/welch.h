@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// Frequency responses from time records (REFERENCE.md §8): the H1 estimator with Welch
+/// Frequency responses from time records (docs/theory.md §8): the H1 estimator with Welch
 /// averaging, its coherence, and transmissibilities measured against the injected signal.
 ///
 /// With the reference d (the injected excitation) and the outputs y_j, cut into M segments of
@@ -34,7 +34,7 @@ const char* ToString(Window window);
 /// @throws std::invalid_argument naming the accepted values.
 Window WindowFromString(const std::string& name);
 
-/// How the records are cut and averaged. Defaults: REFERENCE.md §8, 8192-sample segments
+/// How the records are cut and averaged. Defaults: docs/theory.md §8, 8192-sample segments
 /// (0.82 s, 1.22 Hz bins at 10 kHz) with a Hann window and 50 % overlap.
 ///
 /// | field          | meaning                                 | unit | constraint          |
@@ -78,7 +78,7 @@ struct FrfEstimate {
   int segments = 0;  ///< M, the number of averaged segments
 };
 
-/// H1 of every output against `reference` with Welch averaging (REFERENCE.md §8), the records
+/// H1 of every output against `reference` with Welch averaging (docs/theory.md §8), the records
 /// sampled at fs_hz. One FFTW plan serves all segments and outputs (planned under
 /// digital::FftwPlannerMutex()); the per-segment work allocates nothing.
 /// @throws std::invalid_argument if fs_hz <= 0, the options are invalid, the reference is
@@ -95,7 +95,7 @@ FrfEstimate EstimateH1(std::span<const double> reference,
                        const std::vector<const std::vector<double>*>& outputs, double fs_hz,
                        const WelchOptions& options = {});
 
-/// A transmissibility T = x_out / x_ref measured through the injected signal (REFERENCE.md §8):
+/// A transmissibility T = x_out / x_ref measured through the injected signal (docs/theory.md §8):
 ///
 ///     T[k] = H_out[k] / H_ref[k],   coherence[k] = min(γ²_out[k], γ²_ref[k]),
 ///
