@@ -39,6 +39,7 @@ endfunction()
 add_library(metabeam
   src/lti/balance.cc
   src/lti/frequency_grid.cc
+  src/lti/frf_matrix.cc
   src/lti/frequency_response.cc
   src/lti/frequency_evaluation.cc
   src/lti/modal_state_space.cc
@@ -69,20 +70,30 @@ add_library(metabeam
   src/analysis/sweep.cc
   src/io/atomic_file.cc
   src/io/frf_csv.cc
-  src/io/frf_data.cc
   src/io/frf_file.cc
-  src/io/frf_mat.cc
+  src/io/frf_mat_read.cc
+  src/io/frf_mat_write.cc
+  src/io/internal/mat_handle.cc
+  src/io/internal/text.cc
+  src/io/mat5_check.cc
+  src/io/mat_arrays.cc
   src/io/plant_json.cc
   src/io/project.cc
   src/io/transmissibility_csv.cc
-  src/io/uff58.cc
+  src/io/uff58_describe.cc
+  src/io/uff58_matrix.cc
+  src/io/uff58_read.cc
+  src/io/uff58_write.cc
   src/report/figures.cc
   src/report/html.cc
   src/report/study.cc
   src/report/write.cc
   src/sysid/experiment.cc
+  src/sysid/pole_residue_model.cc
   src/sysid/quasi_static.cc
   src/sysid/vector_fit.cc
+  src/sysid/vector_fit_order.cc
+  src/sysid/vector_fit_relocation.cc
   src/sysid/welch.cc
 )
 add_library(metabeam::metabeam ALIAS metabeam)

@@ -20,6 +20,7 @@ metabeam_module_test(lti
   lti/frequency_evaluation_test.cc
   lti/frequency_grid_test.cc
   lti/frequency_response_test.cc
+  lti/frf_matrix_test.cc
   lti/modal_state_space_test.cc
   lti/plant_test.cc
   lti/state_space_test.cc)
@@ -65,10 +66,14 @@ metabeam_module_test(io
   io/frf_data_test.cc
   io/frf_file_test.cc
   io/frf_mat_test.cc
+  io/mat_arrays_test.cc
   io/plant_json_test.cc
   io/project_test.cc
+  io/text_test.cc
   io/transmissibility_csv_test.cc
   io/uff58_test.cc)
+# text_test.cc tests the readers' private text helpers (src/io/internal/text.h).
+target_include_directories(io_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 metabeam_module_test(report report/report_test.cc)
 

@@ -1,38 +1,111 @@
 #include "metabeam/io/atomic_file.h"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 namespace metabeam::io {
+namespace {
+
+std::string OsError(int err) { return std::strerror(err); }
+
+// Writes all of `content` to `fd`, retrying after signals and short writes; 0 or an errno.
+int WriteAll(int fd, const std::string& content) {
+  const char* p = content.data();
+  size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+  return 0;
+}
+
+// fsync, retried after signals; 0 or an errno.
+int Sync(int fd) {
+  while (::fsync(fd) != 0) {
+    if (errno != EINTR) return errno;
+  }
+  return 0;
+}
+
+// Renames `tmp` over `target` and syncs the folder; `tmp` is already on disk.
+void RenameAndSyncFolder(const std::string& tmp, const std::string& target) {
+  if (std::rename(tmp.c_str(), target.c_str()) != 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw std::invalid_argument(fmt::format("cannot write '{}': {}.", target, OsError(err)));
+  }
+  std::string folder = std::filesystem::path(target).parent_path().string();
+  if (folder.empty()) folder = ".";
+  const int dir = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dir < 0) {
+    throw std::runtime_error(
+        fmt::format("cannot write '{}': opening its folder '{}' to sync it "
+                    "failed: {}.",
+                    target, folder, OsError(errno)));
+  }
+  const int err = Sync(dir);
+  ::close(dir);
+  // Some file systems cannot sync a folder (EINVAL); the rename is then as durable as they
+  // make it.
+  if (err != 0 && err != EINVAL) {
+    throw std::runtime_error(fmt::format("cannot write '{}': syncing its folder '{}' failed: {}.",
+                                         target, folder, OsError(err)));
+  }
+}
+
+}  // namespace
+
+std::string TemporaryPathFor(const std::string& path) {
+  return fmt::format("{}.tmp-{}", path, ::getpid());
+}
 
 void WriteFileAtomically(const std::string& path, const std::string& content) {
-  const std::string tmp = fmt::format("{}.tmp-{}", path, ::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      // The path itself is wrong (missing folder, no permission): bad input.
-      throw std::invalid_argument(
-          fmt::format("cannot write '{}': {}.", path, std::strerror(errno)));
-    }
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(fmt::format("cannot write '{}': the write failed.", path));
-    }
+  const std::string tmp = TemporaryPathFor(path);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (fd < 0) {
+    // The path itself is wrong (missing folder, no permission): bad input.
+    throw std::invalid_argument(fmt::format("cannot write '{}': {}.", path, OsError(errno)));
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string reason = std::strerror(errno);
+  int err = WriteAll(fd, content);
+  if (err == 0) err = Sync(fd);
+  if (::close(fd) != 0 && err == 0) err = errno;
+  if (err != 0) {
     std::remove(tmp.c_str());
-    throw std::invalid_argument(fmt::format("cannot write '{}': {}.", path, reason));
+    throw std::runtime_error(fmt::format("cannot write '{}': {}.", path, OsError(err)));
   }
+  RenameAndSyncFolder(tmp, path);
+}
+
+void CommitAtomically(const std::string& tmp, const std::string& target) {
+  const int fd = ::open(tmp.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    std::remove(tmp.c_str());
+    throw std::runtime_error(fmt::format("cannot write '{}': reopening '{}' to sync it failed: {}.",
+                                         target, tmp, OsError(err)));
+  }
+  int err = Sync(fd);
+  if (::close(fd) != 0 && err == 0) err = errno;
+  if (err != 0) {
+    std::remove(tmp.c_str());
+    throw std::runtime_error(
+        fmt::format("cannot write '{}': syncing '{}' failed: {}.", target, tmp, OsError(err)));
+  }
+  RenameAndSyncFolder(tmp, target);
 }
 
 std::string ReadFile(const std::string& path) {

@@ -10,7 +10,7 @@
 #include <utility>
 #include <vector>
 
-#include "io/internal/printable.h"
+#include "io/internal/text.h"
 #include "metabeam/io/atomic_file.h"
 
 namespace metabeam::io {
@@ -38,16 +38,10 @@ std::string FormatFrfCsv(const lti::FrequencyResponse& response) {
 
 namespace {
 
-bool IsBlank(char c) { return c == ' ' || c == '\t'; }
-
+using internal::IsBlank;
 using internal::Printable;
 using internal::Shown;
-
-std::string_view Trim(std::string_view s) {
-  while (!s.empty() && IsBlank(s.front())) s.remove_prefix(1);
-  while (!s.empty() && IsBlank(s.back())) s.remove_suffix(1);
-  return s;
-}
+using internal::Trim;
 
 std::vector<std::string_view> Split(std::string_view s, char sep) {
   std::vector<std::string_view> parts;
@@ -472,7 +466,9 @@ class CsvParser {
 // Why `name` cannot be a column name, or "".
 std::string BadName(const std::string& name) {
   if (name.empty()) return "is empty";
-  if (IsBlank(name.front()) || IsBlank(name.back())) return "starts or ends with a space or tab";
+  if (IsBlank(name.front()) || IsBlank(name.back())) {
+    return "starts or ends with a blank (space, tab, CR, VT or FF)";
+  }
   for (const char ch : name) {
     const auto c = static_cast<unsigned char>(ch);
     if (c == ',') return "contains ','";

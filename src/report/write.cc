@@ -18,7 +18,7 @@
 #include "metabeam/digital/export.h"
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/frf_csv.h"
-#include "metabeam/io/frf_mat.h"
+#include "metabeam/io/mat_arrays.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/report/report.h"

@@ -25,6 +25,9 @@ namespace fs = std::filesystem;
 constexpr double kUffValueDigits = 5e-13;
 // An uneven UFF abscissa is E13.5: 6 significant digits.
 constexpr double kUffAbscissaDigits = 5e-6;
+// An even UFF abscissa is rebuilt from x_min and dx; for these round grids the E13.5 values
+// are exact, so x_min + k·dx reproduces each frequency to round-off.
+constexpr double kUffEvenAbscissa = 1e-12;
 
 struct TempDir : testing::TempDir {
   TempDir() : testing::TempDir("metabeam_frf_file") {}
@@ -92,8 +95,8 @@ TEST(FrfFileTest, TwinFrfRoundTripsThroughEveryFormatToTheWrittenPrecision) {
       WriteFrfFile(*m, path);
       const FrfMatrix back = ReadFrfFile(path);
       if (std::string(ext) == "uff") {
-        // Even: x_min + k·dx in E13.5 reproduce these round frequencies to round-off.
-        ExpectSameResponse(back, *m, kUffValueDigits, is_even ? 1e-12 : kUffAbscissaDigits);
+        ExpectSameResponse(back, *m, kUffValueDigits,
+                           is_even ? kUffEvenAbscissa : kUffAbscissaDigits);
       } else {
         ExpectSameResponse(back, *m, 0.0, 0.0);  // MAT and CSV keep every bit
       }
@@ -108,7 +111,7 @@ TEST(FrfFileTest, ConversionsKeepNamesIdsUnitsAndTheAbscissa) {
   WriteFrfFile(ReadFrfFile(dir / "a.uff"), dir / "b.mat");
   WriteFrfFile(ReadFrfFile(dir / "b.mat"), dir / "c.csv");
   WriteFrfFile(ReadFrfFile(dir / "c.csv"), dir / "d.uff");
-  ExpectSameResponse(ReadFrfFile(dir / "d.uff"), m, kUffValueDigits, 1e-12);
+  ExpectSameResponse(ReadFrfFile(dir / "d.uff"), m, kUffValueDigits, kUffEvenAbscissa);
   // UFF → MAT → CSV → UFF loses nothing beyond the first UFF write: the last file is the first.
   std::ifstream a(dir / "a.uff", std::ios::binary), d(dir / "d.uff", std::ios::binary);
   const std::string text_a((std::istreambuf_iterator<char>(a)), {});

@@ -604,14 +604,18 @@ void ReadCorrupted(const std::string& path, const std::string& bytes, const std:
     const FrfMatrix m = ReadFrfMat(path);
     EXPECT_NO_THROW(m.Validate()) << label;
     ++outcome.parsed;
-  } catch (const std::exception& e) {
+  } catch (const std::invalid_argument& e) {
     ++outcome.refused;
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << label << ": " << e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << label << ": not std::invalid_argument: " << e.what();
   }
   try {
     EXPECT_FALSE(DescribeFrfMat(path).empty()) << label;
-  } catch (const std::exception& e) {
+  } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << label << ": " << e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << label << ": not std::invalid_argument: " << e.what();
   }
 }
 
@@ -666,56 +670,6 @@ TEST(FrfMatTest, SurvivesTruncatedAndCorruptedCompressedFiles) {
 
 // scipy.io.loadmat is an independent reader of MAT v5: it must see the same shape, order and
 // values. tests/io/read_frf_mat.py prints them; Debian's python3-scipy provides scipy.
-TEST(FrfMatTest, WriteMatArraysStoresRealComplexAndTextVariablesAsGiven) {
-  TempDir dir;
-  MatArray real{"f_hz", {3, 1}, {1.0, 2.5, 1e-300}, {}, ""};
-  // 2×1×2 complex, column-major: element (i, 0, k) at i + 2 k.
-  MatArray cube{"G", {2, 1, 2}, {1.0, 2.0, 3.0, 4.0}, {-1.0, -2.0, -3.0, -4.0}, ""};
-  MatArray text{"note", {}, {}, {}, "x7/x1 in dB"};
-  WriteMatArrays({real, cube, text}, dir / "a.mat");
-  EXPECT_EQ(dir.Entries(), 1);  // no temporary left
-  mat_t* in = Mat_Open((dir / "a.mat").c_str(), MAT_ACC_RDONLY);
-  ASSERT_NE(in, nullptr);
-  matvar_t* f = Mat_VarRead(in, "f_hz");
-  ASSERT_NE(f, nullptr);
-  EXPECT_EQ(f->rank, 2);
-  EXPECT_EQ(f->dims[0], 3u);
-  EXPECT_EQ(static_cast<const double*>(f->data)[2], 1e-300);
-  Mat_VarFree(f);
-  matvar_t* g = Mat_VarRead(in, "G");
-  ASSERT_NE(g, nullptr);
-  ASSERT_EQ(g->rank, 3);
-  EXPECT_EQ(g->dims[2], 2u);
-  ASSERT_TRUE(g->isComplex);
-  const auto* split = static_cast<const mat_complex_split_t*>(g->data);
-  EXPECT_EQ(static_cast<const double*>(split->Re)[3], 4.0);
-  EXPECT_EQ(static_cast<const double*>(split->Im)[1], -2.0);
-  Mat_VarFree(g);
-  matvar_t* t = Mat_VarRead(in, "note");
-  ASSERT_NE(t, nullptr);
-  EXPECT_EQ(t->class_type, MAT_C_CHAR);
-  EXPECT_EQ(t->dims[1], std::string("x7/x1 in dB").size());
-  Mat_VarFree(t);
-  Mat_Close(in);
-
-  // Bad names, repeated names and values that do not fill the dimensions are refused by name,
-  // and leave no file.
-  auto refused = [&](const std::vector<MatArray>& arrays, const std::string& needle) {
-    try {
-      WriteMatArrays(arrays, dir / "b.mat");
-      ADD_FAILURE() << needle;
-    } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
-    }
-    EXPECT_FALSE(std::filesystem::exists(dir / "b.mat"));
-  };
-  refused({MatArray{"1x", {1, 1}, {1.0}, {}, ""}}, "'1x' is not a MATLAB variable name");
-  refused({MatArray{"a b", {1, 1}, {1.0}, {}, ""}}, "'a b'");
-  refused({real, real}, "'f_hz' appears twice");
-  refused({MatArray{"x", {2, 2}, {1.0, 2.0, 3.0}, {}, ""}}, "variable 'x' needs");
-  refused({MatArray{"x", {2, 1}, {1.0, 2.0}, {1.0}, ""}}, "imaginary 1");
-}
-
 TEST(FrfMatTest, ScipyReadsTheWrittenFile) {
   // The python3 on PATH may be another installation (pyenv, a venv) than Debian's, which
   // python3-scipy extends; take the first that has scipy.

@@ -20,7 +20,7 @@ namespace {
 using Complex = std::complex<double>;
 
 // Exact rational data: relocation and residues are solved by QR, so only round-off remains
-// (measured: at most 5e-13); 1e-8 is the brief's bound.
+// (measured: at most 5e-13); 1e-8 is the acceptance bound.
 constexpr double kExactRecovery = 1e-8;
 // The acceptance noise: 1 % complex multiplicative noise, and the band the per-entry RMS error of
 // a fit that follows the model, not the noise, must fall in.
@@ -36,6 +36,21 @@ constexpr double kTransmissibilityDb = 0.5;
 constexpr double kHighPassTolerance = 0.05;
 // Residues of a symmetric fit are one solution written twice: exactly equal.
 constexpr double kSymmetric = 0.0;
+// A symmetric fit of 1 % noisy data follows the model to about the noise level; the symmetry
+// constraint (one residue for two noisy entries) may at most double it.
+constexpr double kSymmetricFitError = 2.0 * kNoiseLevel;
+// The pole reflected from an unstable pair is fitted to data it cannot match exactly, so it
+// lands near the mirror image −conj a, within a few percent of |a|.
+constexpr double kReflectedPoleTolerance = 0.05;
+// 1/|G| weights must beat uniform weights on a large dynamic range by this factor (measured:
+// 0.48 against 1.3e-3, a factor 370; a factor 10 is the claim).
+constexpr double kWeightedImprovement = 0.1;
+// Rank-one residues have one singular value; the others are round-off, far below this relative
+// rank tolerance.
+constexpr double kRankOneTolerance = 1e-10;
+// The growth a reduced realization may add to the fit's error: exact data fit to round-off, so
+// any positive bound lets the rank-one realization through while a lost component would not be.
+constexpr double kRealizationGrowth = 0.05;
 
 // A grid of `count` log-spaced points over [lo, hi] rad/s.
 lti::FrequencyGrid Grid(double lo, double hi, int count) {
@@ -254,7 +269,8 @@ TEST(VectorFitTest, RankRevealingRealizationKeepsOneStatePerPoleOfRankOneResidue
   }
   const lti::FrequencyGrid grid = Grid(50.0, 5e3, 300);
   const lti::FrequencyResponse exact = model.Evaluate(grid);
-  const lti::StateSpace full = model.ToStateSpace(), reduced = model.ToStateSpace(1e-10);
+  const lti::StateSpace full = model.ToStateSpace(),
+                        reduced = model.ToStateSpace(kRankOneTolerance);
   EXPECT_EQ(full.num_states(), 5 * 3);
   EXPECT_EQ(reduced.num_states(), 5);
   const lti::Plant plant(reduced, {{0, 1, 2}, {0, 1, 2}, {}, {}});
@@ -269,7 +285,7 @@ TEST(VectorFitTest, RankRevealingRealizationKeepsOneStatePerPoleOfRankOneResidue
   const VectorFitResult column = VectorFit(exact, options);
   EXPECT_EQ(column.plant.state_space().num_states(), 15);
   EXPECT_EQ(column.report.rank_tolerance, 0.0);
-  options.realization_growth = 0.05;
+  options.realization_growth = kRealizationGrowth;
   const VectorFitResult fit = VectorFit(exact, options);
   EXPECT_EQ(fit.plant.state_space().num_states(), 5) << fit.report.message;
   EXPECT_EQ(fit.report.realized_states, 5);
@@ -292,7 +308,8 @@ TEST(VectorFitTest, FlipsTheUnstablePoleOfAnUnstableModel) {
   // The reflected pole sits where the unstable one was mirrored: −conj a.
   bool reflected = false;
   for (Eigen::Index k = 0; k < fit.report.poles.size(); ++k)
-    reflected |= std::abs(fit.report.poles[k] - Complex(-8.0, 800.0)) < 0.05 * 800.0;
+    reflected |=
+        std::abs(fit.report.poles[k] - Complex(-8.0, 800.0)) < kReflectedPoleTolerance * 800.0;
   EXPECT_TRUE(reflected);
   // The same model made stable needs no flip.
   PoleResidueModel stable = truth;
@@ -315,7 +332,7 @@ TEST(VectorFitTest, SymmetricOptionGivesSymmetricResidues) {
   for (const Eigen::MatrixXcd& R : fit.model.residues)
     EXPECT_LE((R - R.transpose()).cwiseAbs().maxCoeff(), kSymmetric);
   EXPECT_LE((fit.model.D - fit.model.D.transpose()).cwiseAbs().maxCoeff(), kSymmetric);
-  EXPECT_LT(fit.report.worst_rms_rel_error, 2.0 * kNoiseLevel);
+  EXPECT_LT(fit.report.worst_rms_rel_error, kSymmetricFitError);
   // Without the option the residues follow the noise and are not symmetric.
   options.symmetric = false;
   const VectorFitResult free = VectorFit(data, options);
@@ -378,8 +395,7 @@ TEST(VectorFitTest, InverseMagnitudeWeightsLowerTheRelativeErrorOfALargeDynamicR
   const VectorFitResult uniform = VectorFit(data, options);
   options.weight = FitWeight::kInverseMagnitude;
   const VectorFitResult weighted = VectorFit(data, options);
-  // Measured: 0.48 (uniform) against 1.3e-3 (1/|G|); a factor 10 is the claim.
-  EXPECT_LT(relative(weighted), 0.1 * relative(uniform))
+  EXPECT_LT(relative(weighted), kWeightedImprovement * relative(uniform))
       << relative(weighted) << " vs " << relative(uniform);
   EXPECT_LT(relative(weighted), kNoiseLevel);
 }
@@ -427,7 +443,7 @@ TEST(VectorFitTest, MeasuredMatrixOverloadKeepsTheChannelNames) {
   const PoleResidueModel truth = RandomModel({{-3.0, 200.0}, {-9.0, 900.0}}, 2, 1, 31);
   const lti::FrequencyGrid grid = Grid(50.0, 3e3, 200);
   const lti::FrequencyResponse values = truth.Evaluate(grid);
-  io::FrfMatrix measured;
+  lti::FrfMatrix measured;
   measured.response = lti::FrequencyResponse(grid, 2, 1, {"F"}, {"a1", "a2"});
   for (int k = 0; k < grid.size(); ++k) measured.response.Matrix(k) = values.Matrix(k);
   measured.outputs = {{"a1", 1, 3, "m/s^2"}, {"a2", 2, 3, "m/s^2"}};
@@ -439,7 +455,7 @@ TEST(VectorFitTest, MeasuredMatrixOverloadKeepsTheChannelNames) {
   EXPECT_EQ(fit.plant.state_space().input_names(), std::vector<std::string>{"F"});
   EXPECT_EQ(fit.plant.roles().performance, std::vector<int>{1});  // p > m: a1 is the sensor
   EXPECT_LT(fit.report.worst_rms_rel_error, kExactRecovery);
-  measured.function = io::FunctionType::kCoherence;
+  measured.function = lti::FunctionType::kCoherence;
   EXPECT_THROW(VectorFit(measured, options), std::invalid_argument);
 }
 

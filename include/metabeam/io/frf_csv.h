@@ -38,8 +38,8 @@
 ///   (a name must then hold no `/`); nodes and directions are 0 and units empty.
 /// - **Rows**: one per frequency, strictly increasing and ≥ 0, every value finite; the values
 ///   have 17 significant digits, so they round-trip bit for bit. Fields are not quoted;
-///   spaces and tabs around fields, `\r` line ends, a UTF-8 byte-order mark and blank lines are
-///   accepted on reading.
+///   blanks (space, tab, CR, VT, FF) around fields, `\r` line ends, a UTF-8 byte-order mark and
+///   blank lines are accepted on reading.
 
 #include <string>
 
@@ -61,7 +61,7 @@ std::string FormatFrfCsv(const lti::FrequencyResponse& response);
 /// and the column names from `m.outputs` and `m.inputs`.
 /// @throws std::invalid_argument if `m.Validate()` fails, the matrix has no output, input or
 ///         frequency, or the channel names cannot be column names: one is empty, contains `,`
-///         or a control character, or starts or ends with a space or tab; two outputs or two
+///         or a control character, or starts or ends with a blank; two outputs or two
 ///         inputs share a name; or names with `/` make a column header ambiguous.
 std::string FormatFrfCsv(const FrfMatrix& m);
 

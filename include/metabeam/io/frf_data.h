@@ -1,64 +1,19 @@
 #pragma once
 /// @file
-/// A measured FRF matrix as laboratories record it (REFERENCE.md §9): what the UFF58, MAT and
-/// CSV readers return and their writers take, and what identification fits.
+/// The measured FRF matrix under the names the file readers and writers have always used:
+/// io::FrfMatrix, io::ChannelInfo, io::FunctionType and their functions are those of
+/// lti/frf_matrix.h, where the type lives so that identification can take it without depending
+/// on the file formats.
 
-#include <string>
-#include <vector>
-
-#include "metabeam/lti/frequency_response.h"
+#include "metabeam/lti/frf_matrix.h"
 
 namespace metabeam::io {
 
-/// One channel (a response or a reference) of a measured matrix.
-///
-/// | field     | meaning                                                   | example |
-/// |-----------|-----------------------------------------------------------|---------|
-/// | name      | the channel's name                                        | "Vs1"   |
-/// | node      | UFF node id (0 when the source has none)                  | 101     |
-/// | direction | UFF direction code: 0 scalar, ±1…±6 for ±X ±Y ±Z ±RX …    | 3       |
-/// | unit      | the physical unit of the channel                          | "V"     |
-struct ChannelInfo {
-  std::string name;
-  int node = 0;
-  int direction = 0;
-  std::string unit;
-};
-
-/// What the ordinate of a measured matrix is (UFF58 function types; REFERENCE.md §9).
-enum class FunctionType {
-  kFrf,               ///< frequency response function (UFF 4)
-  kTransmissibility,  ///< transmissibility (UFF 5)
-  kCrossSpectrum,     ///< cross spectrum (UFF 3)
-  kAutoSpectrum,      ///< auto spectrum (UFF 2)
-  kPsd,               ///< power spectral density (UFF 9)
-  kCoherence,         ///< coherence (UFF 6)
-  kTimeResponse,      ///< time response (UFF 1; the abscissa is time, not an FRF)
-};
-/// "frf", "transmissibility", "cross_spectrum", "auto_spectrum", "psd", "coherence",
-/// "time_response".
-const char* ToString(FunctionType type);
-/// @throws std::invalid_argument naming the accepted values.
-FunctionType FunctionTypeFromString(const std::string& name);
-
-/// A p×m matrix of complex values over a frequency abscissa: response(k, i, j) is output i per
-/// input j at response.grid().hz()(k). The abscissa may be uneven. outputs has p entries and
-/// inputs m; their names are also the response's channel names.
-struct FrfMatrix {
-  lti::FrequencyResponse response;
-  std::vector<ChannelInfo> outputs;
-  std::vector<ChannelInfo> inputs;
-  FunctionType function = FunctionType::kFrf;
-  /// @throws std::invalid_argument if the channel lists do not match the response's shape,
-  ///         the abscissa is not strictly increasing and finite, or a value is not finite.
-  void Validate() const;
-};
-
-/// The sub-matrix of the named outputs and inputs, in the order given (an empty list keeps
-/// every channel of that side).
-/// @throws std::invalid_argument naming a channel that is not in the matrix (and listing those
-///         that are) or one named twice.
-FrfMatrix SelectChannels(const FrfMatrix& m, const std::vector<std::string>& outputs,
-                         const std::vector<std::string>& inputs);
+using lti::ChannelInfo;
+using lti::FrfMatrix;
+using lti::FunctionType;
+using lti::FunctionTypeFromString;
+using lti::SelectChannels;
+using lti::ToString;
 
 }  // namespace metabeam::io

@@ -42,9 +42,7 @@
 /// v7.3 (HDF5) files; v7.3 needs a matio built with HDF5, which Debian's libmatio is. MAT v4
 /// files are refused.
 
-#include <cstddef>
 #include <string>
-#include <vector>
 
 #include "metabeam/io/frf_data.h"
 
@@ -67,27 +65,12 @@ namespace metabeam::io {
 FrfMatrix ReadFrfMat(const std::string& path);
 
 /// Writes `m` as a MAT v5 file laid out as in the table above. The file is written under a
-/// temporary name beside `path` (`path.tmp-<pid>`) and renamed over `path`, so `path` is never
-/// left half-written; the temporary file is removed on failure.
+/// temporary name beside `path` (`path.tmp-<pid>`) and committed with io::CommitAtomically
+/// (atomic_file.h), so `path` is never left half-written; the temporary file is removed on
+/// failure.
 /// @throws std::invalid_argument naming the file if `m.Validate()` fails or `path` cannot be
 ///         created or replaced; std::runtime_error if matio fails while writing.
 void WriteFrfMat(const FrfMatrix& m, const std::string& path);
-
-/// One variable of WriteMatArrays: a real or complex double array in MATLAB's column-major
-/// order, or (non-empty `text`) a char row.
-struct MatArray {
-  std::string name;          ///< a MATLAB name: a letter, then letters, digits or _ (≤ 63)
-  std::vector<size_t> dims;  ///< at least 2, e.g. {F, 1} for a column
-  std::vector<double> re;    ///< the values (product of dims)
-  std::vector<double> im;    ///< empty for a real array, else as many as re
-  std::string text;          ///< a char row instead of numbers (UTF-8, stored as UTF-16)
-};
-
-/// Writes named arrays as an uncompressed MAT v5 file (MATLAB, Octave, scipy.io.loadmat),
-/// atomically: to a temporary name, then renamed.
-/// @throws std::invalid_argument naming the variable for a bad name, a repeated name or values
-///         that do not match the dimensions; naming the path if it cannot be written.
-void WriteMatArrays(const std::vector<MatArray>& arrays, const std::string& path);
 
 /// A human-readable summary of a MAT file for `metabeam convert --info`: the format version,
 /// one line per variable (name, class, dimensions, real/complex, compressed) and then either

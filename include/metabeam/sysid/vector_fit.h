@@ -39,9 +39,9 @@
 #include <string>
 #include <vector>
 
-#include "metabeam/io/frf_data.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/frequency_response.h"
+#include "metabeam/lti/frf_matrix.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/lti/state_space.h"
 
@@ -285,10 +285,11 @@ struct VectorFitResult {
 ///         fewer than 2 positive frequencies, no entries, or a value that is not finite.
 VectorFitResult VectorFit(const lti::FrequencyResponse& G, const VectorFitOptions& options = {});
 
-/// The same for a measured matrix (io::FrfMatrix), whose response and channel names are used.
+/// The same for a measured matrix (lti::FrfMatrix, which the file readers return as
+/// io::FrfMatrix), whose response and channel names are used.
 /// @throws std::invalid_argument also if `measured` is invalid (FrfMatrix::Validate) or its
 ///         function type is not kFrf or kTransmissibility (spectra and coherences are not
 ///         transfer functions).
-VectorFitResult VectorFit(const io::FrfMatrix& measured, const VectorFitOptions& options = {});
+VectorFitResult VectorFit(const lti::FrfMatrix& measured, const VectorFitOptions& options = {});
 
 }  // namespace metabeam::sysid

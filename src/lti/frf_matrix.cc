@@ -1,11 +1,11 @@
-#include "metabeam/io/frf_data.h"
+#include "metabeam/lti/frf_matrix.h"
 
 #include <fmt/format.h>
 
 #include <cmath>
 #include <stdexcept>
 
-namespace metabeam::io {
+namespace metabeam::lti {
 namespace {
 
 constexpr struct {
@@ -115,8 +115,8 @@ FrfMatrix SelectChannels(const FrfMatrix& m, const std::vector<std::string>& out
     in_names.push_back(m.inputs[k].name);
   }
   const int F = m.response.num_frequencies();
-  s.response = lti::FrequencyResponse(m.response.grid(), static_cast<int>(o.size()),
-                                      static_cast<int>(i.size()), in_names, out_names);
+  s.response = FrequencyResponse(m.response.grid(), static_cast<int>(o.size()),
+                                 static_cast<int>(i.size()), in_names, out_names);
   for (int f = 0; f < F; ++f)
     for (size_t a = 0; a < o.size(); ++a)
       for (size_t b = 0; b < i.size(); ++b)
@@ -124,4 +124,4 @@ FrfMatrix SelectChannels(const FrfMatrix& m, const std::vector<std::string>& out
   return s;
 }
 
-}  // namespace metabeam::io
+}  // namespace metabeam::lti
