@@ -33,7 +33,8 @@ std::string MessageOf(Write write) {
 
 TEST(AtomicFileTest, WritesTheContentAndLeavesNoTemporary) {
   TempDir dir;
-  const std::string content("line 1\nbinary \0\xFF bytes\n", 24);
+  constexpr char kBytes[] = "line 1\nbinary \0\xFF bytes\n";
+  const std::string content(kBytes, sizeof kBytes - 1);  // the NUL inside is content too
   WriteFileAtomically(dir / "out.txt", content);
   EXPECT_EQ(ReadFile(dir / "out.txt"), content);
   EXPECT_EQ(dir.Entries(), 1);

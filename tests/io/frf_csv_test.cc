@@ -145,6 +145,22 @@ TEST(FrfCsvTest, AcceptsColumnsInAnyOrderCrlfSpacesAndABom) {
   EXPECT_EQ(r.response.grid().hz()[1], 2.5);
 }
 
+TEST(FrfCsvTest, AcceptsEveryBlankAroundFields) {
+  // Space, tab, CR, VT and FF are the blanks of every reader.
+  const FrfMatrix m = ParseFrfCsv("f_hz \t,\vre(y/u)\f,im(y/u)\r\n1\f,2\v, 3\t\n", "x.csv");
+  ASSERT_EQ(m.response.num_frequencies(), 1);
+  EXPECT_EQ(m.response(0, 0, 0), std::complex<double>(2.0, 3.0));
+  EXPECT_EQ(m.outputs[0].name, "y");
+}
+
+TEST(FrfCsvTest, MessagesShowControlCharactersAndInvalidUtf8Escaped) {
+  const std::string header = "f_hz,re(y/u),im(y/u)\n";
+  ExpectRefused(header + "1,\x1B[2J,3\n", {"line 2, column 2", "'\\x1B[2J'"});
+  ExpectRefused(header + "1,\xFF\xFE,3\n", {"line 2, column 2", "'\\xFF\\xFE'"});
+  // Well-formed UTF-8 is shown as it is.
+  ExpectRefused(header + "1,2,−3\n", {"line 2, column 3", "'−3'"});
+}
+
 TEST(FrfCsvTest, RefusesBadRowsNamingSourceLineAndColumn) {
   const std::string header = "f_hz,re(y/u),im(y/u)\n";
   ExpectRefused(header + "1,2,3\n2,abc,3\n", {"x.csv, line 3, column 2", "re(y/u)", "'abc'"});
