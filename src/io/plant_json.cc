@@ -7,6 +7,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "io/internal/text.h"
 #include "metabeam/io/atomic_file.h"
 
 namespace metabeam::io {
@@ -20,8 +21,9 @@ class Parser {
  public:
   Parser(const json& root, std::string source) : root_(root), source_(std::move(source)) {}
 
+  // Names in the file may hold anything JSON can escape; messages show them escaped.
   [[noreturn]] void Fail(const std::string& what) const {
-    throw std::invalid_argument(fmt::format("{}: {}", source_, what));
+    throw std::invalid_argument(internal::Printable(fmt::format("{}: {}", source_, what)));
   }
 
   const json& Field(const char* name, bool required = true) const {
@@ -130,11 +132,12 @@ lti::Plant ParsePlantJson(const std::string& text, const std::string& source) {
   try {
     root = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw std::invalid_argument(
-        fmt::format("{}: not valid JSON at byte {}: {}", source, e.byte, e.what()));
+    throw std::invalid_argument(internal::Printable(
+        fmt::format("{}: not valid JSON at byte {}: {}", source, e.byte, e.what())));
   } catch (const json::exception& e) {
     // For example a number too large for a double ("number overflow parsing '1e999'").
-    throw std::invalid_argument(fmt::format("{}: not valid JSON: {}", source, e.what()));
+    throw std::invalid_argument(
+        internal::Printable(fmt::format("{}: not valid JSON: {}", source, e.what())));
   }
   Parser parse(root, source);
   if (!root.is_object())

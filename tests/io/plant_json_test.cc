@@ -97,6 +97,15 @@ TEST(PlantJsonTest, MalformedFilesGetOneMessageNamingTheField) {
   EXPECT_EQ(ErrorOf(Valid().dump()), "");
 }
 
+TEST(PlantJsonTest, MessagesShowControlCharactersInNamesEscaped) {
+  // JSON can spell any control character (here ESC, \u001b); the message shows it as \x1B.
+  json j = Valid();
+  j["inputs"] = {"a\x1B[2J", "a\x1B[2J"};
+  const std::string message = ErrorOf(j.dump());
+  EXPECT_NE(message.find("'a\\x1B[2J' appears twice"), std::string::npos) << message;
+  EXPECT_EQ(message.find('\x1B'), std::string::npos) << message;
+}
+
 TEST(PlantJsonTest, MissingFileIsBadInputNamingThePath) {
   try {
     ReadPlantJson("/nonexistent/plant.json");
