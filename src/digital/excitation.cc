@@ -1,6 +1,5 @@
 #include "metabeam/digital/excitation.h"
 
-#include <fftw3.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -11,6 +10,8 @@
 #include <numbers>
 #include <stdexcept>
 #include <type_traits>
+
+#include "internal/fftw.h"
 
 namespace metabeam::digital {
 namespace {
@@ -32,25 +33,8 @@ std::pair<long long, long long> BinsInBand(const ExcitationSpec& spec, double fs
           std::min(below_nyquist, static_cast<long long>(std::floor(spec.f_hi_hz * n / fs)))};
 }
 
-// Memory from fftw_malloc, aligned as FFTW's SIMD codelets want it.
-struct FftwFree {
-  void operator()(void* p) const { fftw_free(p); }
-};
-template <typename T>
-std::unique_ptr<T[], FftwFree> FftwArray(std::size_t n) {
-  T* p = static_cast<T*>(fftw_malloc(sizeof(T) * std::max<std::size_t>(n, 1)));
-  if (p == nullptr) throw std::bad_alloc();
-  return std::unique_ptr<T[], FftwFree>(p);
-}
-
-// A plan destroyed under the planner lock.
-struct PlanDeleter {
-  void operator()(fftw_plan p) const {
-    std::lock_guard<std::mutex> lock(FftwPlannerMutex());
-    fftw_destroy_plan(p);
-  }
-};
-using Plan = std::unique_ptr<std::remove_pointer_t<fftw_plan>, PlanDeleter>;
+using internal::FftwArray;
+using internal::Plan;
 
 double Fade(const ExcitationSpec& spec, std::size_t k, std::size_t n, double fs) {
   if (!(spec.fade_s > 0.0)) return 1.0;
@@ -82,7 +66,7 @@ std::vector<double> Multisine(const ExcitationSpec& spec, double fs, std::size_t
   auto period = FftwArray<double>(static_cast<std::size_t>(P));
   Plan plan;
   {
-    std::lock_guard<std::mutex> lock(FftwPlannerMutex());
+    std::lock_guard<std::mutex> lock(internal::FftwPlannerLock());
     plan.reset(fftw_plan_dft_c2r_1d(P, spectrum.get(), period.get(), FFTW_ESTIMATE));
   }
   if (!plan) throw std::runtime_error("GenerateExcitation(): FFTW could not plan a multisine.");
@@ -110,7 +94,7 @@ std::vector<double> Noise(const ExcitationSpec& spec, double fs, std::size_t n) 
   auto X = FftwArray<fftw_complex>(n / 2 + 1);
   Plan forward, backward;
   {
-    std::lock_guard<std::mutex> lock(FftwPlannerMutex());
+    std::lock_guard<std::mutex> lock(internal::FftwPlannerLock());
     forward.reset(fftw_plan_dft_r2c_1d(N, x.get(), X.get(), FFTW_ESTIMATE));
     backward.reset(fftw_plan_dft_c2r_1d(N, X.get(), x.get(), FFTW_ESTIMATE));
   }
@@ -138,10 +122,7 @@ std::vector<double> Noise(const ExcitationSpec& spec, double fs, std::size_t n) 
 
 }  // namespace
 
-std::mutex& FftwPlannerMutex() {
-  static std::mutex mutex;
-  return mutex;
-}
+std::mutex& FftwPlannerMutex() { return internal::FftwPlannerLock(); }
 
 const char* ToString(ExcitationKind kind) {
   switch (kind) {

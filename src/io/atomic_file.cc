@@ -48,8 +48,11 @@ void RenameAndSyncFolder(const std::string& tmp, const std::string& target) {
     std::remove(tmp.c_str());
     throw std::invalid_argument(fmt::format("cannot write '{}': {}.", target, OsError(err)));
   }
-  std::string folder = std::filesystem::path(target).parent_path().string();
-  if (folder.empty()) folder = ".";
+  // The folder to sync ("." for a bare file name). A path rather than `string = "."`, whose
+  // inlined copy GCC 12 misreads as an overlapping memcpy (-Wrestrict).
+  std::filesystem::path parent = std::filesystem::path(target).parent_path();
+  if (parent.empty()) parent = std::filesystem::path(".");
+  const std::string folder = parent.string();
   const int dir = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dir < 0) {
     throw std::runtime_error(

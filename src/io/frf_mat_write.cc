@@ -16,11 +16,6 @@ namespace {
 using internal::MatVar;
 using Writer = internal::MatWriter;
 
-// A fixed header text (matio's default has the date) makes the output reproducible. It starts
-// as MATLAB's own does.
-constexpr const char* kHeader =
-    "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam WriteFrfMat (frd layout)";
-
 void WriteVariables(const FrfMatrix& m, mat_t* mat, const std::string& path) {
   Writer w(mat, path);
   const auto& G = m.response;
@@ -79,7 +74,7 @@ void WriteFrfMat(const FrfMatrix& m, const std::string& path) {
         "{}×{}×{} (file {}).",
         G.num_outputs(), G.num_inputs(), G.num_frequencies(), path));
   }
-  internal::WriteMat5Atomically(path, "WriteFrfMat()", kHeader,
+  internal::WriteMat5Atomically(path, "WriteFrfMat()", "WriteFrfMat (frd layout)",
                                 [&](mat_t* mat) { WriteVariables(m, mat, path); });
 }
 

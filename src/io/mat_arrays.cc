@@ -18,10 +18,6 @@ namespace {
 using internal::MatVar;
 using Writer = internal::MatWriter;
 
-// A fixed header text (matio's default has the date) makes the output reproducible.
-constexpr const char* kArraysHeader =
-    "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam WriteMatArrays";
-
 }  // namespace
 
 void WriteMatArrays(const std::vector<MatArray>& arrays, const std::string& path) {
@@ -52,7 +48,7 @@ void WriteMatArrays(const std::vector<MatArray>& arrays, const std::string& path
           a.name, count, a.re.size(), a.im.size(), path));
     }
   }
-  internal::WriteMat5Atomically(path, "WriteMatArrays()", kArraysHeader, [&](mat_t* mat) {
+  internal::WriteMat5Atomically(path, "WriteMatArrays()", "WriteMatArrays", [&](mat_t* mat) {
     Writer w(mat, path);
     for (const MatArray& a : arrays) {
       if (!a.text.empty()) {

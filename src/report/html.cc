@@ -15,10 +15,6 @@
 #endif
 
 namespace metabeam::report {
-
-using study::StageTime;
-using study::SweepCurve;
-using study::TargetStudy;
 namespace {
 
 using nlohmann::json;

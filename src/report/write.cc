@@ -25,10 +25,6 @@
 #include "metabeam/study/json.h"
 
 namespace metabeam::report {
-
-using study::StageTime;
-using study::SweepCurve;
-using study::TargetStudy;
 namespace {
 
 using nlohmann::json;

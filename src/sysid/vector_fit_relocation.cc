@@ -59,6 +59,17 @@ MatrixXcd ModelBasis(const Problem& pb, const MatrixXcd& phi) {
   return basis;
 }
 
+// Scales A's columns to unit norm in place and returns the scales (1 for a zero column): the
+// least-squares solution of the scaled problem divided by them solves the original one, and
+// the QR's rank decision no longer depends on the basis functions' magnitudes.
+VectorXd EquilibrateColumns(MatrixXd& A) {
+  VectorXd norms = A.colwise().norm().transpose();
+  for (Eigen::Index c = 0; c < norms.size(); ++c)
+    if (!(norms[c] > 0.0)) norms[c] = 1.0;
+  A = A * norms.cwiseInverse().asDiagonal();
+  return norms;
+}
+
 // Real and imaginary parts stacked, each row k scaled by w_k: the 2F × n real form of
 // Σ_k w_k² |basis_k x − ...|².
 void Realify(const MatrixXcd& basis, const Eigen::Ref<const VectorXd>& w,
@@ -268,10 +279,7 @@ ResidueFit SolveResidues(const Problem& pb, const PoleList& poles, bool symmetri
   if (pb.common_weights) {
     MatrixXd A(rows, n0);
     Realify(out.basis, pb.W.col(0), A);
-    VectorXd norms = A.colwise().norm().transpose();
-    for (Eigen::Index c = 0; c < norms.size(); ++c)
-      if (!(norms[c] > 0.0)) norms[c] = 1.0;
-    A = A * norms.cwiseInverse().asDiagonal();
+    const VectorXd norms = EquilibrateColumns(A);
     Eigen::ColPivHouseholderQR<MatrixXd> qr(A);
     qr.setThreshold(kRankThreshold);
     out.rank_deficient = qr.rank() < n0;
@@ -303,10 +311,7 @@ ResidueFit SolveResidues(const Problem& pb, const PoleList& poles, bool symmetri
       b.segment(k * rows, pb.F) = pb.W.col(e).cwiseProduct(pb.H.col(e).real());
       b.segment(k * rows + pb.F, pb.F) = pb.W.col(e).cwiseProduct(pb.H.col(e).imag());
     }
-    VectorXd norms = A.colwise().norm().transpose();
-    for (Eigen::Index c = 0; c < norms.size(); ++c)
-      if (!(norms[c] > 0.0)) norms[c] = 1.0;
-    A = A * norms.cwiseInverse().asDiagonal();
+    const VectorXd norms = EquilibrateColumns(A);
     Eigen::ColPivHouseholderQR<MatrixXd> qr(A);
     qr.setThreshold(kRankThreshold);
     if (qr.rank() < n0) ++deficient;

@@ -1,6 +1,5 @@
 #include "metabeam/sysid/welch.h"
 
-#include <fftw3.h>
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -14,27 +13,13 @@
 
 #include "metabeam/digital/excitation.h"
 
+#include "internal/fftw.h"
+
 namespace metabeam::sysid {
 namespace {
 
-struct FftwFree {
-  void operator()(void* p) const { fftw_free(p); }
-};
-template <typename T>
-std::unique_ptr<T[], FftwFree> FftwArray(std::size_t n) {
-  T* p = static_cast<T*>(fftw_malloc(sizeof(T) * std::max<std::size_t>(n, 1)));
-  if (p == nullptr) throw std::bad_alloc();
-  return std::unique_ptr<T[], FftwFree>(p);
-}
-
-// FFTW's planner is global state: plans are made and destroyed under the library-wide lock.
-struct PlanDeleter {
-  void operator()(fftw_plan p) const {
-    std::lock_guard<std::mutex> lock(digital::FftwPlannerMutex());
-    fftw_destroy_plan(p);
-  }
-};
-using Plan = std::unique_ptr<std::remove_pointer_t<fftw_plan>, PlanDeleter>;
+using internal::FftwArray;
+using internal::Plan;
 
 void CheckFinite(std::span<const double> x, const std::string& name) {
   for (std::size_t k = 0; k < x.size(); ++k) {
@@ -132,7 +117,7 @@ FrfEstimate EstimateH1(std::span<const double> reference,
   auto out = FftwArray<fftw_complex>(static_cast<std::size_t>(bins));
   Plan plan;
   {
-    std::lock_guard<std::mutex> lock(digital::FftwPlannerMutex());
+    std::lock_guard<std::mutex> lock(internal::FftwPlannerLock());
     plan.reset(fftw_plan_dft_r2c_1d(options.segment_length, in.get(), out.get(), FFTW_ESTIMATE));
   }
   if (!plan) throw std::runtime_error("EstimateH1(): FFTW could not plan the segment transform.");

@@ -12,7 +12,11 @@
 
 namespace metabeam::report {
 
+// The report shows a study (study/run.h).
+using study::StageTime;
 using study::Study;
+using study::SweepCurve;
+using study::TargetStudy;
 
 /// One figure: Plotly traces and layout, and what it shows.
 struct Figure {

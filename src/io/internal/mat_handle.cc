@@ -208,12 +208,14 @@ MatVar MatWriter::Texts(const char* name, const std::vector<std::string>& texts)
   return cell;
 }
 
-void WriteMat5Atomically(const std::string& path, const char* who, const char* header,
+void WriteMat5Atomically(const std::string& path, const char* who, const std::string& creator,
                          const std::function<void(mat_t*)>& write) {
   InstallMatioLog();
   const std::string tmp = TemporaryPathFor(path);
+  const std::string header =
+      "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam " + creator;
   errno = 0;
-  MatFile mat(Mat_CreateVer(tmp.c_str(), header, MAT_FT_MAT5));
+  MatFile mat(Mat_CreateVer(tmp.c_str(), header.c_str(), MAT_FT_MAT5));
   if (!mat) {
     const int err = errno;
     std::remove(tmp.c_str());

@@ -72,13 +72,15 @@ class MatWriter {
   const std::string& path_;
 };
 
-// Writes a MAT v5 file with the header text `header` through `write` (which puts the
-// variables), to a temporary name beside `path` that is then committed atomically
+// Writes a MAT v5 file through `write` (which puts the variables), with the header text
+// "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam <creator>" (fixed, unlike
+// matio's default with the date, so that the output is reproducible; it starts as MATLAB's own
+// does), to a temporary name beside `path` that is then committed atomically
 // (io/atomic_file.h): a failure leaves `path` as it was and no file behind. `who` names the
 // caller in messages.
 // @throws std::invalid_argument naming the path if it cannot be created or replaced;
 //         std::runtime_error if matio fails or a sync fails; whatever `write` throws.
-void WriteMat5Atomically(const std::string& path, const char* who, const char* header,
+void WriteMat5Atomically(const std::string& path, const char* who, const std::string& creator,
                          const std::function<void(mat_t*)>& write);
 
 }  // namespace metabeam::io::internal
