@@ -72,6 +72,8 @@ metabeam_module_test(io
 
 metabeam_module_test(report report/report_test.cc)
 
+metabeam_module_test(reference reference/reference_test.cc)
+
 metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)
 
