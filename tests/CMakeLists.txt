@@ -44,7 +44,8 @@ metabeam_module_test(analysis
   analysis/closed_loop_engine_test.cc
   analysis/closed_loop_test.cc
   analysis/design_analysis_test.cc
-  analysis/design_test.cc)
+  analysis/design_test.cc
+  analysis/sweep_test.cc)
 
 metabeam_module_test(digital
   digital/biquad_test.cc
@@ -56,6 +57,7 @@ metabeam_module_test(digital
 
 metabeam_module_test(sysid
   sysid/experiment_test.cc
+  sysid/quasi_static_test.cc
   sysid/vector_fit_test.cc
   sysid/welch_test.cc)
 

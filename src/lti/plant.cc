@@ -27,7 +27,15 @@ void CheckRole(const std::vector<int>& indices, int limit, const char* role, con
 // The static gain D − C A⁻¹ B of a SISO filter.
 double FilterStaticGain(const StateSpace& f) {
   if (f.num_states() == 0) return f.D()(0, 0);
-  return (f.D() - f.C() * f.A().fullPivLu().solve(f.B()))(0, 0);
+  // A pole at s = 0 (an integrator) has no static gain; a least-squares "solution" of the
+  // singular system would give a finite, wrong one.
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(f.A());
+  if (!lu.isInvertible()) {
+    throw std::runtime_error(
+        "Plant::StaticLoopGain(): a channel filter has a pole at s = 0; the static gain is "
+        "infinite.");
+  }
+  return (f.D() - f.C() * lu.solve(f.B()))(0, 0);
 }
 
 // The series realization input filters → core → output filters.

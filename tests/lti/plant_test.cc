@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "testing/test_plants.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::lti {
 namespace {
@@ -56,6 +57,24 @@ StateSpace Gain(double k) {
                     Eigen::MatrixXd::Constant(1, 1, k));
 }
 
+TEST(PlantTest, AFilterWithAPoleAtZeroLeavesTheStaticGainUndefined) {
+  // An integrator on one sensor: both routes to G(0), the modal core's and the series
+  // realization's, say that it does not exist, instead of returning a finite number.
+  const ModalStateSpace modal = testing::IdealCollocatedModal(2, 4, 0.01, 0.5);
+  const StateSpace integrator(Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Ones(1, 1),
+                              Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Zero(1, 1));
+  ChannelFilters filters;
+  filters.outputs = {integrator, Gain(2.0)};
+  const Plant factored(modal, filters, testing::SquareRoles(2));
+  const Plant realized(factored.state_space(), testing::SquareRoles(2));
+  EXPECT_THROW(factored.StaticLoopGain(), std::runtime_error);
+  EXPECT_THROW(realized.StaticLoopGain(), std::runtime_error);
+  EXPECT_THROW(factored.QuasiStaticGains(), std::runtime_error);
+  // A declared G^qs takes over.
+  EXPECT_EQ(factored.WithQuasiStaticGain(Eigen::Matrix2d::Identity()).QuasiStaticGains(),
+            Eigen::Vector2d::Ones());
+}
+
 TEST(PlantTest, ChannelFiltersRescaleTheModalSumAndMatchTheSeriesRealization) {
   const ModalStateSpace modal = testing::IdealCollocatedModal(3, 6, 0.02, 0.5);
   ChannelFilters filters;
@@ -76,9 +95,11 @@ TEST(PlantTest, ChannelFiltersRescaleTheModalSumAndMatchTheSeriesRealization) {
     Eigen::MatrixXcd expected(3, 3);
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) expected(i, j) = out[i] * core.Matrix(k)(i, j) * in[j];
-    EXPECT_LT(testing::RelativeToLargest(fast.Matrix(k), expected), 1e-14);
-    EXPECT_LT(testing::RelativeToLargest(full.Matrix(k), expected), 1e-14);
-    EXPECT_LT(testing::RelativeToLargest(realized.Matrix(k), expected), 1e-11);
+    // The filters are applied as the same products in another order; the realization is a
+    // dense solve of the 14-state series model.
+    EXPECT_LT(testing::RelativeToLargest(fast.Matrix(k), expected), testing::kReordered);
+    EXPECT_LT(testing::RelativeToLargest(full.Matrix(k), expected), testing::kReordered);
+    EXPECT_LT(testing::RelativeToLargest(realized.Matrix(k), expected), testing::kLinearSolve);
   }
   // The high-pass makes G(0) vanish on its rows; the declared G^qs then decides.
   EXPECT_EQ(plant.StaticLoopGain().row(0).cwiseAbs().maxCoeff(), 0.0);
