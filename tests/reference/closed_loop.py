@@ -10,11 +10,13 @@ for the per-cell bank and for an identical bank (every cell with cell 1's law).
 
 import json
 import os
+import sys
 
 import numpy as np
 import scipy
 
-import reference_plant as rp
+sys.dont_write_bytecode = True  # no __pycache__ beside the data
+import reference_plant as rp  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 

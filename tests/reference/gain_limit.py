@@ -14,13 +14,15 @@ plane for 0 <= kappa < kappa*), found by a fine scan from 0 and bisection to 1e-
 
 import json
 import os
+import sys
 
 import numpy as np
 import scipy
 import scipy.linalg
 import scipy.signal
 
-import reference_plant as rp
+sys.dont_write_bytecode = True  # no __pycache__ beside the data
+import reference_plant as rp  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 
