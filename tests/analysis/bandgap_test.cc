@@ -5,14 +5,25 @@
 #include <cmath>
 #include <numbers>
 
+#include "testing/tolerances.h"
+
 namespace metabeam::analysis {
 namespace {
 
 // A V-shaped attenuation, −20 dB at 500 Hz, rising 0.2 dB/Hz below and 0.1 dB/Hz above, capped
 // at +1 dB, with a +2.5 dB spike at 900 Hz and a deep −40 dB notch at 200 Hz (outside the window).
+// Edges and means of a piecewise-linear curve, interpolated and integrated exactly, against
+// numbers of order 100–1000 Hz: round-off of a few operations on them, with room.
+constexpr double kEdgeRoundOffHz = 1e-9;
+constexpr double kMeanRoundOffDb = 1e-9;
+// The relative width, a quotient of two such numbers.
+constexpr double kWidthRoundOff = testing::kRoundOff;
+// A grid point "at" the spike or notch frequency; far below the 2.5 Hz grid step.
+constexpr double kOnGridPointHz = 1e-9;
+
 double Curve(double f) {
-  if (std::abs(f - 900.0) < 1e-9) return 2.5;
-  if (std::abs(f - 200.0) < 1e-9) return -40.0;
+  if (std::abs(f - 900.0) < kOnGridPointHz) return 2.5;
+  if (std::abs(f - 200.0) < kOnGridPointHz) return -40.0;
   const double v = f < 500.0 ? -20.0 + 0.2 * (500.0 - f) : -20.0 + 0.1 * (f - 500.0);
   return std::min(v, 1.0);
 }
@@ -23,7 +34,7 @@ struct Sampled {
 
 Sampled Sample(double start, double step, double stop) {
   std::vector<double> f;
-  for (double x = start; x <= stop + 1e-9; x += step) f.push_back(x);
+  for (double x = start; x <= stop + kOnGridPointHz; x += step) f.push_back(x);
   Sampled s{Eigen::Map<Eigen::VectorXd>(f.data(), static_cast<Eigen::Index>(f.size())),
             Eigen::VectorXd(static_cast<Eigen::Index>(f.size()))};
   for (Eigen::Index k = 0; k < s.f.size(); ++k) s.a[k] = Curve(s.f[k]);
@@ -43,19 +54,19 @@ TEST(BandgapTest, EdgesDepthMeanWidthAndSpilloverOfAKnownCurve) {
   const Band& b6 = m.bands[1];
   EXPECT_EQ(b6.threshold_db, 6.0);
   ASSERT_TRUE(b6.found);
-  EXPECT_NEAR(b6.f_lo_hz, 430.0, 1e-9);
-  EXPECT_NEAR(b6.f_hi_hz, 640.0, 1e-9);
+  EXPECT_NEAR(b6.f_lo_hz, 430.0, kEdgeRoundOffHz);
+  EXPECT_NEAR(b6.f_hi_hz, 640.0, kEdgeRoundOffHz);
   // Mean: (∫ over the left leg + ∫ over the right leg)/210 = (−910 − 1820)/210 = −13 dB.
-  EXPECT_NEAR(b6.mean_db, -13.0, 1e-9);
-  EXPECT_NEAR(b6.rel_width, 210.0 / 500.0, 1e-12);
+  EXPECT_NEAR(b6.mean_db, -13.0, kMeanRoundOffDb);
+  EXPECT_NEAR(b6.rel_width, 210.0 / 500.0, kWidthRoundOff);
   EXPECT_DOUBLE_EQ(b6.spillover_db, 2.5);
   EXPECT_DOUBLE_EQ(b6.f_spillover_hz, 900.0);
   EXPECT_TRUE(b6.valid());
   // X = 3 and 10: edges at 500 − 17/0.2, 500 + 17/0.1 and 500 − 10/0.2, 500 + 10/0.1.
-  EXPECT_NEAR(m.bands[0].f_lo_hz, 415.0, 1e-9);
-  EXPECT_NEAR(m.bands[0].f_hi_hz, 670.0, 1e-9);
-  EXPECT_NEAR(m.bands[2].f_lo_hz, 450.0, 1e-9);
-  EXPECT_NEAR(m.bands[2].f_hi_hz, 600.0, 1e-9);
+  EXPECT_NEAR(m.bands[0].f_lo_hz, 415.0, kEdgeRoundOffHz);
+  EXPECT_NEAR(m.bands[0].f_hi_hz, 670.0, kEdgeRoundOffHz);
+  EXPECT_NEAR(m.bands[2].f_lo_hz, 450.0, kEdgeRoundOffHz);
+  EXPECT_NEAR(m.bands[2].f_hi_hz, 600.0, kEdgeRoundOffHz);
 }
 
 TEST(BandgapTest, EdgesAreInterpolatedBetweenGridPoints) {
@@ -64,8 +75,8 @@ TEST(BandgapTest, EdgesAreInterpolatedBetweenGridPoints) {
   const Sampled s = Sample(301.0, 3.3, 999.0);
   BandgapOptions o;
   const BandgapMetrics m = ComputeBandgapMetrics(s.f, s.a, o);
-  EXPECT_NEAR(m.bands[1].f_lo_hz, 430.0, 1e-9);
-  EXPECT_NEAR(m.bands[1].f_hi_hz, 640.0, 1e-9);
+  EXPECT_NEAR(m.bands[1].f_lo_hz, 430.0, kEdgeRoundOffHz);
+  EXPECT_NEAR(m.bands[1].f_hi_hz, 640.0, kEdgeRoundOffHz);
   EXPECT_GT(m.depth_db, -20.0);
   EXPECT_LT(std::abs(m.f_depth_hz - 500.0), 3.3);
 }

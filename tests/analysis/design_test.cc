@@ -5,13 +5,31 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "metabeam/analysis/attenuation.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::analysis {
 namespace {
+
+// Two attenuation curves computed from the same ratios by the same formula.
+constexpr double kSameCurveDb = 1e-12;
+// The objective of two designs that may be the same design reached by two routes: equal up to
+// the round-off of a mean over ~200 grid points of values of ~10 dB.
+constexpr double kObjectiveRoundOffDb = 1e-12;
+// Gains this far (relative) on either side of a limit found to 1e-10 are decisively stable or
+// unstable, while a limit off by more would fail.
+constexpr double kAroundTheLimit = 1e-6;
+// The sweep brackets its limits to 1e-5 relative (its own bisection), FindGainLimit to 1e-10:
+// they agree to the sweep's bracket, twice for safety, and margins g/limit to one bracket.
+constexpr double kSweepLimitTol = 2e-5;
+constexpr double kSweepMarginTol = 1e-5;
+// A sensor high-pass within a decade of a target takes at least half of the band's mean
+// attenuation (the fraction kept is below this).
+constexpr double kHalfTheAttenuation = 0.5;
 
 const beam::Twin& Seed() {
   static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
@@ -93,7 +111,7 @@ TEST(DesignTest, EveryRatioTheRmsAndTheTipAreReported) {
   ASSERT_TRUE(r.stable);
   ASSERT_EQ(r.ratio_attenuation_db.cols(), 7);
   // The last column is the end-to-end ratio; the excited cell's own ratio is 1 in both loops.
-  EXPECT_LT((r.ratio_attenuation_db.col(6) - r.attenuation_db).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((r.ratio_attenuation_db.col(6) - r.attenuation_db).cwiseAbs().maxCoeff(), kSameCurveDb);
   EXPECT_EQ(r.ratio_attenuation_db.col(0).cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(r.rms_attenuation_db.size(), Evaluator().grid().size());
   EXPECT_LT(r.rms.depth_db, -3.0);
@@ -138,16 +156,16 @@ TEST(DesignTest, DesignHelperMeetsTheMarginAndBeatsTheDefaultDesign) {
     for (auto& l : laws) l.gain *= k;
     return control::AnalyzeStability(Seed().plant, control::ControllerBank::PerCell(laws)).stable;
   };
-  EXPECT_TRUE(scaled(2.0 * (1 - 1e-6)));
-  EXPECT_FALSE(scaled(2.0 * (1 + 1e-6)));
+  EXPECT_TRUE(scaled(2.0 * (1 - kAroundTheLimit)));
+  EXPECT_FALSE(scaled(2.0 * (1 + kAroundTheLimit)));
   // ζ = 0.1 is on the search grid, so the result is at least as good as the default design.
   const double g = 0.5 * TrueLimit(0.1, 500.0);
   const auto def = Evaluator().Evaluate(Identical(-1, g, 0.1, 500.0), BandgapOptions{});
-  EXPECT_LE(d.mean_db, Mean(def, 500.0) + 1e-12);
+  EXPECT_LE(d.mean_db, Mean(def, 500.0) + kObjectiveRoundOffDb);
   // Per-cell gains start from the identical design and only accept improvements.
   goal.per_cell = true;
   const DesignChoice p = DesignController(Evaluator(), goal);
-  EXPECT_LE(p.mean_db, d.mean_db + 1e-12);
+  EXPECT_LE(p.mean_db, d.mean_db + kObjectiveRoundOffDb);
   EXPECT_TRUE(p.result.stable);
   std::printf(
       "design at 500 Hz: identical ζ = %.3f, g = %.3f, mean %.2f dB; per cell mean %.2f dB\n",
@@ -172,8 +190,8 @@ TEST(DesignTest, SweepPointsMatchSingleEvaluationsAndTheirLimits) {
   EXPECT_EQ(calls, 6);
   EXPECT_EQ(pts[1].gain, 0.5 * limit);
   EXPECT_EQ(pts[3].zeta, 0.2);
-  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, 2e-5);  // the sweep brackets limits to 1e-5
-  EXPECT_NEAR(pts[1].margin, 0.5, 1e-5);
+  EXPECT_NEAR(pts[1].gain_limit / limit, 1.0, kSweepLimitTol);
+  EXPECT_NEAR(pts[1].margin, 0.5, kSweepMarginTol);
   EXPECT_TRUE(pts[0].result.stable);
   EXPECT_EQ(pts[0].result.attenuation_db.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_FALSE(pts[2].result.stable);
@@ -199,7 +217,7 @@ TEST(DesignTest, ADenseSweepBracketsTheLimitWithItsOwnVerdicts) {
   for (const SweepPoint& p : pts) {
     stable += p.result.stable ? 1 : 0;
     EXPECT_EQ(p.result.stable, p.gain < limit) << p.gain;
-    EXPECT_NEAR(p.gain_limit / limit, 1.0, 2e-5);
+    EXPECT_NEAR(p.gain_limit / limit, 1.0, kSweepLimitTol);
   }
   EXPECT_EQ(stable, 16);
 }
@@ -217,7 +235,7 @@ TEST(DesignTest, ASweepStartingAboveAnUnstableRangeDoesNotTrustItsOwnBracket) {
   ASSERT_EQ(limit.status, control::GainLimitStatus::kFound);
   const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec);
   for (const SweepPoint& p : pts) {
-    EXPECT_NEAR(p.gain_limit / limit.scale_limit, 1.0, 2e-5);
+    EXPECT_NEAR(p.gain_limit / limit.scale_limit, 1.0, kSweepLimitTol);
     EXPECT_GT(p.margin, 1.0);
   }
 }
@@ -231,35 +249,58 @@ TEST(DesignTest, SweepErrorsAreExceptionsNotAborts) {
   EXPECT_THROW(RunSweep(Evaluator(), spec), std::invalid_argument);
   spec.fcs_hz = {500.0};
   spec.gains = {1e300};  // a non-finite closed loop, thrown inside the parallel loop
-  EXPECT_THROW(RunSweep(Evaluator(), spec, 2), std::exception);
+  EXPECT_THROW(RunSweep(Evaluator(), spec, 2), std::invalid_argument);
 }
 
-TEST(DesignTest, ReportHowARaisedSensorHighPassWeakensLowFrequencyBands) {
-  // Reported, not asserted: the paper blames the electrical high-pass for weaker bands at low
-  // frequency. The charge amplifier's corner is raised by lowering R_f.
-  for (double corner_hz : {0.4, 4.0, 20.0}) {
+TEST(DesignTest, ARaisedSensorHighPassWeakensTheLowFrequencyBands) {
+  // The paper blames the electrical high-pass for weaker bands at low frequency. The charge
+  // amplifier's corner is raised by lowering R_f; each design sits at half its own gain limit.
+  // A corner f_hp adds the phase lead atan(f_hp/f_c) at the target and lowers the gain limit,
+  // so targets near the corner lose their band while a target far above it keeps one.
+  const std::vector<double> corners_hz = {0.4, 4.0, 20.0};
+  const std::vector<double> targets_hz = {500.0, 120.0, 40.0};
+  // mean[c][t]: mean A over [0.9, 1.25] f_c; band6[c][t]: whether the 6 dB band exists.
+  std::vector<std::vector<double>> mean(corners_hz.size());
+  std::vector<std::vector<bool>> band6(corners_hz.size());
+  for (size_t c = 0; c < corners_hz.size(); ++c) {
     beam::BeamSpec spec = beam::BeamSpec::Seed();
     spec.electrical.charge_amplifier.feedback_resistance =
-        1 / (2 * M_PI * corner_hz * spec.electrical.charge_amplifier.feedback_capacitance);
+        1 / (2 * M_PI * corners_hz[c] * spec.electrical.charge_amplifier.feedback_capacitance);
     const beam::Twin twin = beam::BuildTwin(spec);
     const DesignEvaluator ev(twin.plant, lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 2000));
-    std::printf("sensor high-pass %5.1f Hz:", corner_hz);
-    for (double fc : {500.0, 120.0, 40.0}) {
+    std::printf("sensor high-pass %5.1f Hz:", corners_hz[c]);
+    for (double fc : targets_hz) {
       const control::GainLimit lim = control::FindGainLimit(twin.plant, Identical(-1, 1, 0.1, fc));
+      ASSERT_EQ(lim.status, control::GainLimitStatus::kFound) << corners_hz[c] << " Hz, " << fc;
       BandgapOptions o;
       o.fc_hz = fc;
       const auto r = ev.Evaluate(Identical(-1, 0.5 * lim.scale_limit, 0.1, fc), o);
-      if (!r.stable) {
-        std::printf("  f_c %g: unstable", fc);
-        continue;
-      }
+      ASSERT_TRUE(r.stable) << "half the limit is stable; corner " << corners_hz[c] << ", " << fc;
       const Band& b = r.strain.bands[1];
-      std::printf("  f_c %g: mean %.2f dB, 6 dB band %s", fc,
-                  MeanAttenuationDb(ev.grid(), r.attenuation_db, 0.9 * fc, 1.25 * fc),
+      mean[c].push_back(MeanAttenuationDb(ev.grid(), r.attenuation_db, 0.9 * fc, 1.25 * fc));
+      band6[c].push_back(b.found);
+      std::printf("  f_c %g: mean %.2f dB, 6 dB band %s", fc, mean[c].back(),
                   b.found ? fmt_width(b.f_lo_hz, b.f_hi_hz).c_str() : "none");
     }
     std::printf("\n");
   }
+  const size_t seed = 0, raised = corners_hz.size() - 1;  // 0.4 Hz and 20 Hz
+  // With the seed's 0.4 Hz corner every target has a 6 dB band.
+  for (size_t t = 0; t < targets_hz.size(); ++t) EXPECT_TRUE(band6[seed][t]) << targets_hz[t];
+  for (size_t t = 1; t < targets_hz.size(); ++t) {  // the low targets, 120 and 40 Hz
+    // Each raise of the corner weakens the band ...
+    for (size_t c = 1; c < corners_hz.size(); ++c)
+      EXPECT_GT(mean[c][t], mean[c - 1][t]) << targets_hz[t] << " Hz, corner " << corners_hz[c];
+    // ... and a corner within a decade of the target (20 Hz against 40 and 120 Hz: a lead of
+    // 27° and 9.5° at f_c, with the lower limit) takes at least half of its mean attenuation
+    // and the whole 6 dB band.
+    EXPECT_GT(mean[raised][t], kHalfTheAttenuation * mean[seed][t]) << targets_hz[t];
+    EXPECT_FALSE(band6[raised][t]) << targets_hz[t];
+  }
+  // 500 Hz lies 25 corners above 20 Hz (a lead of 2.3°): it keeps its 6 dB band, and the lowest
+  // target loses more of its attenuation than the highest.
+  EXPECT_TRUE(band6[raised][0]);
+  EXPECT_GT(mean[raised][2] - mean[seed][2], mean[raised][0] - mean[seed][0]);
 }
 
 }  // namespace

@@ -6,11 +6,25 @@
 #include <numbers>
 
 #include "metabeam/lti/frequency_evaluation.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::beam {
 namespace {
 
 constexpr double kCp = 7.75e-9;
+
+// The filter's closed form against the same formula written out: a handful of roundings.
+constexpr double kFormulaRoundOff = 1e-14;
+// The corners (0.4 Hz and ~20 kHz) against the same products in another order: absolute
+// bounds of a few ulps of each (ε·0.4 Hz ~ 1e-16 Hz; ε·2e4 Hz ~ 4e-12 Hz, kept with room).
+constexpr double kHighPassCornerHz = 1e-15;
+constexpr double kLowPassCornerHz = 1e-9;
+// The voltage-mode corner, ~20 Hz: round-off of 1/(2π R C_p) with ample room.
+constexpr double kVoltageCornerHz = 1e-12;
+// The seed paper quotes the high-pass corner as 0.398 Hz, to four decimals.
+constexpr double kPaperCornerDigitsHz = 1e-4;
+// ε33T ε0 A/t ≈ 7.75e-9 F from the same four factors: a few ulps of 1e-8 F.
+constexpr double kCapacitanceRoundOffF = 1e-20;
 
 // Paper eq. 1, written out independently.
 std::complex<double> Eq1(const ChargeAmplifierSpec& a, double Cp, double omega) {
@@ -25,7 +39,8 @@ TEST(ElectricalTest, ChargeAmplifierIsPaperEquationOne) {
   const SensorFilter f = SensorFilter::ChargeAmplifier(a, kCp);
   for (double hz : {0.01, 0.4, 10.0, 1e3, 2e4, 1e6}) {
     const double w = 2 * std::numbers::pi * hz;
-    EXPECT_LT(std::abs(f.Response(w) - Eq1(a, kCp, w)), 1e-14 * std::abs(Eq1(a, kCp, w))) << hz;
+    EXPECT_LT(std::abs(f.Response(w) - Eq1(a, kCp, w)), kFormulaRoundOff * std::abs(Eq1(a, kCp, w)))
+        << hz;
   }
 }
 
@@ -34,9 +49,11 @@ TEST(ElectricalTest, ChargeAmplifierMidBandGainAndCorners) {
   const SensorFilter f = SensorFilter::ChargeAmplifier(a, kCp);
   EXPECT_EQ(f.passband_gain(), -1.0 / 200e-9);
   // Corner 1/(2π R_f C_f) = 0.398 Hz (seed paper).
-  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 2e6 * 200e-9), 1e-15);
-  EXPECT_NEAR(f.high_pass_corner_hz(), 0.3979, 1e-4);
-  EXPECT_NEAR(f.low_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e3 * (kCp + 0.1e-9)), 1e-9);
+  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 2e6 * 200e-9),
+              kHighPassCornerHz);
+  EXPECT_NEAR(f.high_pass_corner_hz(), 0.3979, kPaperCornerDigitsHz);
+  EXPECT_NEAR(f.low_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e3 * (kCp + 0.1e-9)),
+              kLowPassCornerHz);
   // Mid-band (geometric mean of the corners) the gain is −1/C_f to within the corner ratio.
   const double mid =
       2 * std::numbers::pi * std::sqrt(f.high_pass_corner_hz() * f.low_pass_corner_hz());
@@ -47,7 +64,7 @@ TEST(ElectricalTest, ChargeAmplifierMidBandGainAndCorners) {
   // At the high-pass corner: |H| = |g| / √2 times the (tiny) low-pass factor.
   const double wc = 2 * std::numbers::pi * f.high_pass_corner_hz();
   const double lp = 1 / std::abs(std::complex<double>(1.0, wc * f.low_pass_time_constant()));
-  EXPECT_NEAR(std::abs(f.Response(wc)) / (lp / (200e-9 * std::sqrt(2.0))), 1.0, 1e-12);
+  EXPECT_NEAR(std::abs(f.Response(wc)) / (lp / (200e-9 * std::sqrt(2.0))), 1.0, testing::kRoundOff);
 }
 
 TEST(ElectricalTest, RealizationsMatchTheClosedForm) {
@@ -64,7 +81,8 @@ TEST(ElectricalTest, RealizationsMatchTheClosedForm) {
         lti::EvaluateFrequencyResponse(ss, grid, lti::EvaluationMethod::kDirect).Channel(0, 0);
     for (int k = 0; k < grid.size(); ++k) {
       const std::complex<double> exact = f.Response(grid.omega()(k));
-      EXPECT_LT(std::abs(H(k) - exact), 1e-12 * std::abs(exact)) << grid.hz()(k);
+      // A dense solve of a 1- or 2-state model against the closed form.
+      EXPECT_LT(std::abs(H(k) - exact), testing::kRoundOff * std::abs(exact)) << grid.hz()(k);
     }
   }
 }
@@ -73,17 +91,18 @@ TEST(ElectricalTest, VoltageModeIsAFirstOrderHighPassOnQOverCp) {
   const VoltageModeSpec v{1e6};
   const SensorFilter f = SensorFilter::VoltageMode(v, kCp);
   EXPECT_EQ(f.passband_gain(), 1 / kCp);
-  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e6 * kCp), 1e-12);
+  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e6 * kCp), kVoltageCornerHz);
   EXPECT_EQ(f.low_pass_corner_hz(), 0.0);
   const double w = 2 * std::numbers::pi * 300.0;
   const std::complex<double> s(0.0, w);
-  EXPECT_LT(std::abs(f.Response(w) - 1e6 * s / (1e6 * kCp * s + 1.0)), 1e-12 / kCp);
+  EXPECT_LT(std::abs(f.Response(w) - 1e6 * s / (1e6 * kCp * s + 1.0)), testing::kRoundOff / kCp);
 }
 
 TEST(ElectricalTest, PatchCapacitanceDefaultsToTheCeramicsFreeCapacitance) {
   BeamSpec spec = BeamSpec::Seed();
   // ε33T/ε0 = 1750, 10 × 10 mm, 0.2 mm: 7.75 nF (REFERENCE §10 quotes C_p ≈ 8 nF).
-  EXPECT_NEAR(PatchCapacitance(spec), 1750 * 8.8541878128e-12 * 1e-4 / 0.2e-3, 1e-20);
+  EXPECT_NEAR(PatchCapacitance(spec), 1750 * 8.8541878128e-12 * 1e-4 / 0.2e-3,
+              kCapacitanceRoundOffF);
   spec.electrical.patch_capacitance = 9e-9;
   EXPECT_EQ(PatchCapacitance(spec), 9e-9);
 }

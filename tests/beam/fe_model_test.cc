@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "testing/tolerances.h"
+
 namespace metabeam::beam {
 namespace {
 
@@ -21,6 +23,23 @@ double CantileverRoot(int k) {
   return x;
 }
 
+// The tabulated roots are given to seven decimals.
+constexpr double kTableDigits = 1e-7;
+// 160 and 400 Hermite elements: the h⁴ discretization error of the fifth mode is below this.
+constexpr double kFineMeshError = 1e-6;
+// Double-precision modes against long-double ones: the generalized eigenproblem's condition
+// (K and M span ~1e10) times ε, for frequencies (1e-11) and for shapes, whose error is larger
+// by 1/gap (1e-9).
+constexpr double kModeFrequencyTol = 1e-11;
+constexpr double kModeShapeTol = 1e-9;
+// Mass normalization φᵀMφ = 1 after the solver's scaling: a few roundings of a 100-term sum.
+constexpr double kNormalizationTol = testing::kRoundOff;
+// Mesh coordinates are sums of element lengths of ~1e-3 m: a few ulps of 0.4 m.
+constexpr double kCoordinateRoundOffM = 1e-15;
+// Static solves: Hermite elements are exact at the nodes, so only the Cholesky round-off of the
+// stiffness (condition ~1e6 for these meshes) remains.
+constexpr double kStaticSolveTol = 1e-10;
+
 SectionProperties Uniform() { return SectionOf(BareLayers(HostBeam{})); }
 
 double ExactOmega(int k) {
@@ -37,14 +56,14 @@ Eigen::VectorXd FeOmegas(int elements, int count) {
 
 TEST(FeModelTest, CantileverRootsMatchTheTabulatedValues) {
   const double table[] = {1.8751041, 4.6940911, 7.8547574, 10.9955407, 14.1371684};
-  for (int k = 1; k <= 5; ++k) EXPECT_NEAR(CantileverRoot(k), table[k - 1], 1e-7);
+  for (int k = 1; k <= 5; ++k) EXPECT_NEAR(CantileverRoot(k), table[k - 1], kTableDigits);
 }
 
 TEST(FeModelTest, BareCantileverMatchesEulerBernoulliWithAFineMesh) {
   for (int elements : {160, 400}) {  // the dense solver below 80 DOFs is not used here
     const Eigen::VectorXd omega = FeOmegas(elements, 5);
     for (int k = 1; k <= 5; ++k) {
-      EXPECT_NEAR(omega(k - 1) / ExactOmega(k), 1.0, 1e-6)
+      EXPECT_NEAR(omega(k - 1) / ExactOmega(k), 1.0, kFineMeshError)
           << "mode " << k << ", " << elements << " elements";
     }
   }
@@ -77,11 +96,13 @@ TEST(FeModelTest, DenseAndLanczosSolversAgreeWithAnExtendedPrecisionReference) {
     const Eigen::Index last = K.rows() - 1;
     for (int r = 0; r < 10; ++r) {
       const double omega = static_cast<double>(1.0L / std::sqrt(eig.eigenvalues()(last - r)));
-      EXPECT_NEAR(basis.omega(r) / omega, 1.0, 1e-11) << "mode " << r << ", " << elements;
+      EXPECT_NEAR(basis.omega(r) / omega, 1.0, kModeFrequencyTol)
+          << "mode " << r << ", " << elements;
       const auto phi = basis.shapes.col(r);
       const Eigen::VectorXd ref = eig.eigenvectors().col(last - r).cast<double>();
-      EXPECT_NEAR(phi.dot(fe.M * phi), 1.0, 1e-12);
-      EXPECT_NEAR(std::abs(phi.dot(fe.M * ref)) / std::sqrt(ref.dot(fe.M * ref)), 1.0, 1e-9);
+      EXPECT_NEAR(phi.dot(fe.M * phi), 1.0, kNormalizationTol);
+      EXPECT_NEAR(std::abs(phi.dot(fe.M * ref)) / std::sqrt(ref.dot(fe.M * ref)), 1.0,
+                  kModeShapeTol);
       EXPECT_GT(phi(fe.tip_w), 0.0);
     }
   }
@@ -96,12 +117,12 @@ TEST(FeModelTest, StaticMomentPairCurvesOnlyItsSegment) {
   for (int i : {0, 3, 6}) {
     const int a = fe.mesh.ceramic_start[i], b = fe.mesh.ceramic_end[i];
     const double x1 = fe.mesh.x[a], x2 = fe.mesh.x[b];
-    EXPECT_NEAR(x2 - x1, spec.patch.ceramic.length, 1e-15);
+    EXPECT_NEAR(x2 - x1, spec.patch.ceramic.length, kCoordinateRoundOffM);
     const Eigen::VectorXd q = statics.Solve(MomentPair(fe.num_dofs(), a, b, moment));
     const double theta = moment * (x2 - x1) / s.ceramic.EI;
     const double w = moment * (x2 - x1) * (L - (x1 + x2) / 2) / s.ceramic.EI;
-    EXPECT_NEAR(q(fe.tip_theta) / theta, 1.0, 1e-10) << "cell " << i;
-    EXPECT_NEAR(q(fe.tip_w) / w, 1.0, 1e-10) << "cell " << i;
+    EXPECT_NEAR(q(fe.tip_theta) / theta, 1.0, kStaticSolveTol) << "cell " << i;
+    EXPECT_NEAR(q(fe.tip_w) / w, 1.0, kStaticSolveTol) << "cell " << i;
   }
 }
 
@@ -112,7 +133,8 @@ TEST(FeModelTest, UniformBaseAccelerationGivesTheClosedFormTipDeflection) {
   const SectionProperties s = Uniform();
   const FeModel fe = AssembleStructure(UniformMesh(beam.length, 40), {s});
   const Eigen::VectorXd q = StaticSolver(fe).Solve(fe.base_load);
-  EXPECT_NEAR(q(fe.tip_w) / (-s.rhoA * std::pow(beam.length, 4) / (8 * s.EI)), 1.0, 1e-10);
+  EXPECT_NEAR(q(fe.tip_w) / (-s.rhoA * std::pow(beam.length, 4) / (8 * s.EI)), 1.0,
+              kStaticSolveTol);
 }
 
 TEST(FeModelTest, RejectsBadInput) {

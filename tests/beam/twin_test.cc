@@ -8,9 +8,30 @@
 #include "metabeam/beam/fe_model.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/lti/frequency_evaluation.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::beam {
 namespace {
+
+// The static gains are exact for Hermite elements, so only round-off remains: a Cholesky solve
+// of the seed mesh's stiffness, amplified by its condition (the mesh spans 2.5 mm elements and
+// stiff ceramic sections).
+constexpr double kStaticSolveTol = 1e-9;
+// z-coordinates of ~1 mm from layer thicknesses: a mirror image to a few ulps of 1e-3 m.
+constexpr double kMirrorRoundOffM = 1e-18;
+// One product of exact gains in another order.
+constexpr double kProductRoundOff = 1e-14;
+// The modal-sum plant against a dense solve of the series realization with its electrical
+// filters, ill-conditioned near the 1 % modes and with time constants from 0.4 s (the charge
+// amplifier's high-pass) down to microseconds.
+constexpr double kRealizationTol = 1e-8;
+// a_tip and 1 − ω² w_tip differ by ω² times the static correction of w_tip, which at 150 Hz is
+// below a thousandth of a_tip for the seed beam (its modes start at 10 Hz).
+constexpr double kTipCorrection = 1e-3;
+// A frequency changed by a patch's stiffness or mass moves by far more than this.
+constexpr double kNoticeableShift = 1e-6;
+// The voltage-mode corner (~20 Hz) against its formula: round-off with ample room.
+constexpr double kVoltageCornerHz = 1e-12;
 
 const Twin& Seed() {
   static const Twin twin = BuildTwin(BeamSpec::Seed());
@@ -43,33 +64,35 @@ TEST(TwinTest, StaticCollocatedChargeGainIsTheClosedForm) {
   const Twin& t = Seed();
   const Ceramic& c = t.spec.patch.ceramic;
   const double coupling = c.e31() * c.width * t.sections.actuator_z;
-  EXPECT_NEAR(t.sections.sensor_z, -t.sections.actuator_z, 1e-18);
+  EXPECT_NEAR(t.sections.sensor_z, -t.sections.actuator_z, kMirrorRoundOffM);
   const double expected = -coupling * coupling * c.length / t.sections.ceramic.EI;
   const Eigen::MatrixXd& G0 = t.mechanical_static_gain;
   for (int i = 0; i < 7; ++i) {
-    EXPECT_NEAR(G0(i, i) / expected, 1.0, 1e-9) << "cell " << i + 1;
+    EXPECT_NEAR(G0(i, i) / expected, 1.0, kStaticSolveTol) << "cell " << i + 1;
     for (int j = 0; j < 7; ++j) {
       if (j != i) {
-        EXPECT_LT(std::abs(G0(i, j)), 1e-9 * std::abs(expected)) << i << "," << j;
+        EXPECT_LT(std::abs(G0(i, j)), kStaticSolveTol * std::abs(expected)) << i << "," << j;
       }
     }
   }
   // The reduced model (kept modes plus the static correction) has the same static gain.
   const Eigen::MatrixXd reduced = t.mechanical.StaticGain().topLeftCorner(7, 7);
-  EXPECT_LT((reduced - G0).cwiseAbs().maxCoeff(), 1e-9 * std::abs(expected));
+  EXPECT_LT((reduced - G0).cwiseAbs().maxCoeff(), kStaticSolveTol * std::abs(expected));
 }
 
 TEST(TwinTest, QuasiStaticGainIsTheMechanicalGainTimesTheMidBandElectricalGains) {
   const Twin& t = Seed();
   const double k = t.spec.electrical.actuator_amplifier.gain /
                    -t.spec.electrical.charge_amplifier.feedback_capacitance;
-  EXPECT_NEAR(t.quasi_static_gain(2, 2) / (k * t.mechanical_static_gain(2, 2)), 1.0, 1e-14);
+  EXPECT_NEAR(t.quasi_static_gain(2, 2) / (k * t.mechanical_static_gain(2, 2)), 1.0,
+              kProductRoundOff);
   EXPECT_NEAR(t.plant.QuasiStaticGains()(2), t.quasi_static_gain(2, 2), 0.0);
   // Positive (charge gain < 0, charge amplifier inverts): the sign rule picks σ = −1.
   EXPECT_GT(t.quasi_static_gain(0, 0), 0.0);
   for (double s : control::DefaultSigns(t.plant)) EXPECT_EQ(s, -1.0);
   // With the charge amplifier's high-pass, the true G(0) is 0.
-  EXPECT_LT(t.plant.StaticLoopGain().cwiseAbs().maxCoeff(), 1e-12 * t.quasi_static_gain(0, 0));
+  EXPECT_LT(t.plant.StaticLoopGain().cwiseAbs().maxCoeff(),
+            testing::kRoundOff * t.quasi_static_gain(0, 0));
 }
 
 TEST(TwinTest, CollocatedPolesAndZerosAlternate) {
@@ -91,7 +114,8 @@ TEST(TwinTest, IdenticalPatchesMakeThePlantReciprocal) {
   for (int k = 0; k < grid.size(); ++k) {
     const auto Gk = G.Matrix(k);
     const double scale = Gk.cwiseAbs().maxCoeff();
-    EXPECT_LT((Gk - Gk.transpose()).cwiseAbs().maxCoeff(), 1e-12 * scale) << "frequency " << k;
+    EXPECT_LT((Gk - Gk.transpose()).cwiseAbs().maxCoeff(), testing::kRoundOff * scale)
+        << "frequency " << k;
   }
 }
 
@@ -105,7 +129,8 @@ TEST(TwinTest, FactoredResponseEqualsTheRealization) {
   for (int i = 0; i < 9; ++i) {
     for (int j = 0; j < 8; ++j) {
       const Eigen::VectorXcd a = fast.Channel(i, j), b = ref.Channel(i, j);
-      EXPECT_LE((a - b).cwiseAbs().maxCoeff(), 1e-8 * b.cwiseAbs().maxCoeff()) << i << " " << j;
+      EXPECT_LE((a - b).cwiseAbs().maxCoeff(), kRealizationTol * b.cwiseAbs().maxCoeff())
+          << i << " " << j;
     }
   }
 }
@@ -118,7 +143,8 @@ TEST(TwinTest, TipAccelerationIsTheSecondDerivativeOfTheTipDisplacementPlusTheBa
     const double w = grid.omega()(k);
     const std::complex<double> w_tip = G.Matrix(k)(7, 7), a_tip = G.Matrix(k)(8, 7);
     // They differ by −ω² times the static correction of w_tip/a_base, small at low frequency.
-    EXPECT_LT(std::abs(a_tip - (1.0 - w * w * w_tip)), 1e-3 * std::abs(a_tip)) << grid.hz()(k);
+    EXPECT_LT(std::abs(a_tip - (1.0 - w * w * w_tip)), kTipCorrection * std::abs(a_tip))
+        << grid.hz()(k);
   }
 }
 
@@ -139,8 +165,8 @@ TEST(TwinTest, PatchStiffnessRaisesAndPatchMassLowersTheFrequencies) {
   const Eigen::VectorXd bare = SolveModes(bare_fe, 10).omega / (2 * std::numbers::pi);
   const Twin stiff = BuildTwin(massless), heavy = BuildTwin(soft);
   for (int r = 0; r < 10; ++r) {
-    EXPECT_GT(stiff.frequencies_hz(r), bare(r) * (1 + 1e-6)) << "mode " << r + 1;
-    EXPECT_LT(heavy.frequencies_hz(r), bare(r) * (1 - 1e-6)) << "mode " << r + 1;
+    EXPECT_GT(stiff.frequencies_hz(r), bare(r) * (1 + kNoticeableShift)) << "mode " << r + 1;
+    EXPECT_LT(heavy.frequencies_hz(r), bare(r) * (1 - kNoticeableShift)) << "mode " << r + 1;
   }
 }
 
@@ -195,8 +221,9 @@ TEST(TwinTest, SlopeDifferenceIsTheModeShapeAcrossEachCeramic) {
   const double coupling = c.e31() * c.width * t.sections.actuator_z;
   for (int i = 0; i < 7; ++i) {
     for (int r = 0; r < t.mechanical.num_modes(); ++r) {
-      EXPECT_NEAR(t.mechanical.b()(i, r), coupling * t.slope_difference(r, i),
-                  1e-12 * std::abs(coupling) * t.slope_difference.cwiseAbs().maxCoeff());
+      EXPECT_NEAR(
+          t.mechanical.b()(i, r), coupling * t.slope_difference(r, i),
+          testing::kRoundOff * std::abs(coupling) * t.slope_difference.cwiseAbs().maxCoeff());
     }
   }
 }
@@ -208,7 +235,7 @@ TEST(TwinTest, VoltageModeHasItsOwnHighPassAndDoesNotInvert) {
   EXPECT_NEAR(t.sensor.high_pass_corner_hz(),
               1 / (2 * std::numbers::pi * spec.electrical.voltage_mode.input_resistance *
                    t.patch_capacitance),
-              1e-12);
+              kVoltageCornerHz);
   EXPECT_LT(t.quasi_static_gain(0, 0), 0.0);
 }
 

@@ -6,10 +6,31 @@
 #include <numbers>
 #include <random>
 
+#include "testing/tolerances.h"
+
 namespace metabeam::digital {
 namespace {
 
 constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+// Unit round-off of a double (2^−52, rounded up).
+constexpr double kEpsilon = 2.2e-16;
+// Operations between a coefficient's rounding and the response: a factor for the few of them.
+constexpr double kOperationsFactor = 16.0;
+// Plain Tustin at 300 Hz against the continuous law at the bilinear frequency: the 500 Hz
+// poles sit at |A(e^{jωT})| ~ 1e-2, so the coefficients' round-off is amplified ~1e2.
+constexpr double kBilinearMapTol = 1e-11;
+// Without prewarping the response at ω_c misses by the frequency warping (~1 % at 500 Hz),
+// far more than this.
+constexpr double kWarpingVisible = 1e-3;
+// The ZOH step response over 400 samples against the closed form: round-off of Φ, Γ and of the
+// recursion (poles at |z| ≈ 0.96), a few hundred ulps of the gain.
+constexpr double kZohStepTol = 1e-12;
+// Matched poles e^{pT} and the DC gain: a handful of roundings of exp and the coefficients.
+constexpr double kMatchedTol = testing::kRoundOff;
+// 32-bit words: the analysed output-error bound stays far below a millivolt.
+constexpr double kThirtyTwoBitBound = 1e-3;
+// Steps of 1/64 move the 40 Hz poles by more than a hundredth (they crowd z = 1).
+constexpr double kCoarsePoleShift = 1e-2;
 
 control::ResonantLowPass Law(double fc_hz, double zeta = 0.1, double gain = 8.0) {
   return {-1.0, gain, zeta, 2 * std::numbers::pi * fc_hz};
@@ -30,7 +51,8 @@ TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
     // operations.
     const std::complex<double> zi = std::exp(std::complex<double>(0.0, -wc / kFs));
     const double A = std::abs(1.0 + c.a1 * zi + c.a2 * zi * zi);
-    const double tolerance = 16 * 2.2e-16 * (1 + std::abs(c.a1) + std::abs(c.a2)) / A;
+    const double tolerance =
+        kOperationsFactor * kEpsilon * (1 + std::abs(c.a1) + std::abs(c.a2)) / A;
     EXPECT_LT(std::abs(at - want), tolerance * std::abs(want)) << fc;
     const double K = wc / std::tan(wc / (2 * kFs));
     for (double f : {1.0, 0.3 * fc, std::min(2.0 * fc, 0.4 * kFs), 4000.0}) {
@@ -38,9 +60,9 @@ TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
       const std::complex<double> s(0.0, K * std::tan(w / (2 * kFs)));  // the bilinear map
       const std::complex<double> zf = std::exp(std::complex<double>(0.0, -w / kFs));
       const double Af = std::abs(1.0 + c.a1 * zf + c.a2 * zf * zf);
-      EXPECT_LT(
-          std::abs(c.Response(w, kFs) - Continuous(law, s)),
-          16 * 2.2e-16 * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af * std::abs(Continuous(law, s)))
+      EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
+                kOperationsFactor * kEpsilon * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af *
+                    std::abs(Continuous(law, s)))
           << fc << " " << f;
     }
   }
@@ -52,9 +74,10 @@ TEST(BiquadTest, PlainTustinUsesTwoOverT) {
   const double w = 2 * std::numbers::pi * 300.0;
   const std::complex<double> s(0.0, 2 * kFs * std::tan(w / (2 * kFs)));
   EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
-            1e-11 * std::abs(Continuous(law, s)));
+            kBilinearMapTol * std::abs(Continuous(law, s)));
   // Without prewarping the response at ω_c is not exact.
-  EXPECT_GT(std::abs(c.Response(law.omega_c, kFs) - Continuous(law, {0.0, law.omega_c})), 1e-3);
+  EXPECT_GT(std::abs(c.Response(law.omega_c, kFs) - Continuous(law, {0.0, law.omega_c})),
+            kWarpingVisible);
 }
 
 TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
@@ -67,17 +90,18 @@ TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
     const double exact =
         k * (1 - std::exp(-z * w * t) *
                      (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t)));
-    EXPECT_NEAR(f.Step(1.0), exact, 1e-12 * std::abs(k)) << n;
+    EXPECT_NEAR(f.Step(1.0), exact, kZohStepTol * std::abs(k)) << n;
   }
 }
 
 TEST(BiquadTest, MatchedMapsThePolesAndKeepsTheDcGain) {
   const control::ResonantLowPass law = Law(500.0, 0.1, 2.0);
   const Biquad c = Discretize(law, kFs, Discretization::kMatched);
-  EXPECT_NEAR(std::abs(c.Response(0.0, kFs) - (-2.0)), 0.0, 1e-12);
+  EXPECT_NEAR(std::abs(c.Response(0.0, kFs) - (-2.0)), 0.0, kMatchedTol);
   const std::complex<double> p(-0.1 * law.omega_c, law.omega_c * std::sqrt(1 - 0.01));
   const auto [p1, p2] = c.Poles();
-  EXPECT_LT(std::min(std::abs(p1 - std::exp(p / kFs)), std::abs(p2 - std::exp(p / kFs))), 1e-12);
+  EXPECT_LT(std::min(std::abs(p1 - std::exp(p / kFs)), std::abs(p2 - std::exp(p / kFs))),
+            kMatchedTol);
   EXPECT_EQ(DiscretizationFromString(ToString(Discretization::kMatched)), Discretization::kMatched);
   EXPECT_THROW(DiscretizationFromString("bilinear"), std::invalid_argument);
 }
@@ -105,7 +129,7 @@ TEST(BiquadTest, ThirtyTwoBitFixedPointStaysWithinTheAnalysedBound) {
       spec.rounding = r;
       const auto [worst, bound] = FixedPointError(c, spec);
       EXPECT_LE(worst, bound) << fc;
-      EXPECT_LT(bound, 1e-3) << fc;  // 32 bits: the bound itself is small
+      EXPECT_LT(bound, kThirtyTwoBitBound) << fc;
       EXPECT_GT(worst, 0.0) << fc;
     }
   }
@@ -120,12 +144,12 @@ TEST(BiquadTest, FewerCoefficientBitsDisplaceThePolesMore) {
     spec.coefficients = {fraction + 3, fraction};
     const QuantizationReport r = AnalyzeQuantization(c, spec);
     EXPECT_GT(r.pole_displacement, previous) << fraction;
-    EXPECT_LE(r.max_coefficient_error, std::ldexp(1.0, -fraction - 1) * (1 + 1e-12));
+    EXPECT_LE(r.max_coefficient_error, std::ldexp(1.0, -fraction - 1) * (1 + testing::kRoundOff));
     previous = r.pole_displacement;
   }
   FixedPointSpec coarse;
   coarse.coefficients = {9, 6};  // steps of 1/64: the 40 Hz poles do not survive
-  EXPECT_GT(AnalyzeQuantization(c, coarse).pole_displacement, 1e-2);
+  EXPECT_GT(AnalyzeQuantization(c, coarse).pole_displacement, kCoarsePoleShift);
 }
 
 TEST(BiquadTest, SaturationIsCountedAndErrorsNameTheProblem) {

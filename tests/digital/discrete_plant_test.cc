@@ -5,11 +5,19 @@
 #include <cmath>
 
 #include "testing/test_plants.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
 constexpr double kFs = 10000.0;
+// 3000 steps of the discrete recursion against the continuous step response: the round-off of
+// Φ and Γ accumulates over the samples (poles at |z| ≈ 1 − ζωT), relative to the largest value.
+constexpr double kStepResponseTol = 1e-11;
+// Per-mode closed forms against a Padé exponential of the whole model: a few ulps of Φ's largest
+// entry, and more for Γ, whose entries are integrals that lose a digit to cancellation.
+constexpr double kModalPhiTol = 1e-13;
+constexpr double kModalGammaTol = testing::kRoundOff;
 
 // The continuous unit-step response of output i to input j of a modal model, in closed form.
 double StepResponse(const lti::ModalStateSpace& m, int i, int j, double t) {
@@ -55,8 +63,8 @@ TEST(DiscretePlantTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
         scale = std::max(scale, std::abs(StepResponse(m, i, j, k / kFs)));
       for (int k = 0; k < 3000; ++k) {
         const double exact = StepResponse(m, i, j, k / kFs);
-        EXPECT_NEAR(a[k], exact, 1e-11 * scale) << i << j << " sample " << k;
-        EXPECT_NEAR(b[k], exact, 1e-11 * scale) << i << j << " sample " << k;
+        EXPECT_NEAR(a[k], exact, kStepResponseTol * scale) << i << j << " sample " << k;
+        EXPECT_NEAR(b[k], exact, kStepResponseTol * scale) << i << j << " sample " << k;
       }
     }
   }
@@ -65,8 +73,9 @@ TEST(DiscretePlantTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
 TEST(DiscretePlantTest, ModalBlocksMatchTheMatrixExponential) {
   const lti::ModalStateSpace m = WithVelocity();
   const DiscreteStateSpace a = DiscretizeZoh(m, kFs), b = DiscretizeZoh(m.ToStateSpace(), kFs);
-  EXPECT_LT((a.Phi - b.Phi).cwiseAbs().maxCoeff(), 1e-13 * b.Phi.cwiseAbs().maxCoeff());
-  EXPECT_LT((a.Gamma - b.Gamma).cwiseAbs().maxCoeff(), 1e-12 * b.Gamma.cwiseAbs().maxCoeff());
+  EXPECT_LT((a.Phi - b.Phi).cwiseAbs().maxCoeff(), kModalPhiTol * b.Phi.cwiseAbs().maxCoeff());
+  EXPECT_LT((a.Gamma - b.Gamma).cwiseAbs().maxCoeff(),
+            kModalGammaTol * b.Gamma.cwiseAbs().maxCoeff());
   EXPECT_EQ(a.C, b.C);
   EXPECT_THROW(DiscretizeZoh(m, 0.0), std::invalid_argument);
 }

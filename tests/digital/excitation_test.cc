@@ -23,6 +23,16 @@ constexpr double kFrequencyLawTolerance = 1e-6;
 constexpr double kUlpTolerance = 4e-16;
 // The RMS is set by one scale factor computed from a sum of 10⁴–10⁵ squares.
 constexpr double kRmsTolerance = 1e-12;
+// The last phase step of a sweep: within one sample's sweep of f_hi (the sweep rate over 1e-4 s
+// is below a thousandth of f_hi for every kind tested).
+constexpr double kEndFrequencyTolerance = 1e-3;
+// A few ulps of faded samples up to about 4 amplitudes (Gaussian tails).
+constexpr double kFadeTolerance = 1e-14;
+// Energy outside the band relative to inside: only rounding remains (~1e-28 measured; 1e-10
+// would already be a clean band).
+constexpr double kOutOfBandEnergy = 1e-20;
+// Equal amplitudes on all multisine lines: the rounding of one FFT of 8192 samples.
+constexpr double kFlatSpectrum = 1e-10;
 
 // An independent radix-2 FFT (not FFTW) for checking spectra: X_k = Σ x_n e^{−j2πkn/N}.
 std::vector<std::complex<double>> Fft(const std::vector<double>& x) {
@@ -116,7 +126,8 @@ TEST(ExcitationTest, ChirpFrequencyFromSampleToSampleFollowsTheClosedForm) {
     EXPECT_GT(checked, d.size() / 2) << ToString(kind);
     EXPECT_LT(worst, kFrequencyLawTolerance) << ToString(kind);
     // The sweep ends at f_hi: the last step is within one sample's sweep of it.
-    EXPECT_NEAR((phase.back() - phase[phase.size() - 2]) * kFs / (2 * kPi), f1, 1e-3 * f1);
+    EXPECT_NEAR((phase.back() - phase[phase.size() - 2]) * kFs / (2 * kPi), f1,
+                kEndFrequencyTolerance * f1);
   }
 }
 
@@ -153,8 +164,8 @@ TEST(ExcitationTest, FadesShapeBothEndsOfChirpAndNoiseByARaisedCosine) {
       const double tau = static_cast<double>(std::min(k, n - 1 - k)) / kFs;
       const double w = tau < faded.fade_s ? 0.5 * (1 - std::cos(kPi * tau / faded.fade_s)) : 1.0;
       if (w < 1.0) ++inside_fade;
-      // A few ulps of samples up to about 4 amplitudes (Gaussian tails).
-      ASSERT_NEAR(a[k], c * w * b[k], 1e-14 * faded.amplitude_v) << ToString(kind) << " " << k;
+      ASSERT_NEAR(a[k], c * w * b[k], kFadeTolerance * faded.amplitude_v)
+          << ToString(kind) << " " << k;
     }
     EXPECT_EQ(inside_fade, 1000u) << ToString(kind);  // 50 ms = 500 samples at each end
     if (kind != ExcitationKind::kNoise) {
@@ -191,10 +202,9 @@ TEST(ExcitationTest, MultisineHasEnergyOnlyOnItsLinesInTheBandAndPeaksAtTheAmpli
       out_max = std::max(out_max, e);
     }
   }
-  // Out of band only rounding remains; the brief asks for 1e-10, rounding gives ~1e-28.
-  EXPECT_LT(out_max, 1e-20 * in_min);
+  EXPECT_LT(out_max, kOutOfBandEnergy * in_min);
   // Equal amplitudes on all lines (a flat amplitude spectrum), to rounding.
-  EXPECT_LT((in_max - in_min) / in_max, 1e-10);
+  EXPECT_LT((in_max - in_min) / in_max, kFlatSpectrum);
   EXPECT_NEAR(MaxAbs(d, 0, d.size()), s.amplitude_v, kUlpTolerance * s.amplitude_v);
   // Schroeder phases keep the crest factor low (zero phases would give √(2K) ≈ 57).
   EXPECT_LT(s.amplitude_v / Rms(period), 2.0);
@@ -217,7 +227,7 @@ TEST(ExcitationTest, NoiseHasTheRequestedRmsAndNoEnergyOutsideTheBand) {
     const double f = static_cast<double>(k) * kFs / static_cast<double>(d.size());
     (f >= s.f_lo_hz && f <= s.f_hi_hz ? in : out) += std::norm(X[k]);
   }
-  EXPECT_LT(out, 1e-20 * in);
+  EXPECT_LT(out, kOutOfBandEnergy * in);
   // The RMS holds with fades too (the record is scaled after fading).
   s.fade_s = 0.05;
   EXPECT_NEAR(Rms(GenerateExcitation(s, kFs)), s.amplitude_v, kRmsTolerance * s.amplitude_v);

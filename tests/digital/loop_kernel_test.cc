@@ -7,6 +7,7 @@
 
 #include "metabeam/beam/twin.h"
 #include "testing/test_plants.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
@@ -15,6 +16,12 @@ constexpr double kFs = 10000.0;
 // The decoupled kernel against the dense ZOH of the series model: both are exact, so they
 // differ by the round-off of the two matrix exponentials and the Sylvester solves.
 constexpr double kDecoupledAgreement = 1e-10;
+// The kernel's response against a dense solve of (zI − Φ) X = Γ for the seed twin, whose
+// discrete poles crowd z = 1 (modes from 10 Hz at 10 kHz): ε times that condition.
+constexpr double kDiscreteResponseTol = 1e-9;
+// The decoupled and the dense kernel over 3000 steps: two exact ZOH routes, each rounding Φ and Γ
+// and accumulating over the steps.
+constexpr double kRoutesAgree = testing::kLinearSolve;
 
 const beam::Twin& SeedTwin() {
   static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
@@ -111,7 +118,8 @@ TEST(LoopKernelTest, ResponseEqualsTheDenseDiscreteTransferFunction) {
                                      M.partialPivLu().solve(d.Gamma.cast<std::complex<double>>()) +
                                  d.D.cast<std::complex<double>>() / z;
     const Eigen::MatrixXcd got = k.Response(w);
-    EXPECT_LT((got - ref).cwiseAbs().maxCoeff(), 1e-9 * ref.cwiseAbs().maxCoeff()) << f;
+    EXPECT_LT((got - ref).cwiseAbs().maxCoeff(), kDiscreteResponseTol * ref.cwiseAbs().maxCoeff())
+        << f;
   }
 }
 
@@ -144,7 +152,7 @@ TEST(LoopKernelTest, PlantsWithoutModalFormTakeTheDenseRoute) {
   EXPECT_EQ(b.block_sizes().size(), 1u);
   const Eigen::MatrixXd u = RandomInputs(3000, 3, 5);
   const Eigen::MatrixXd ya = RunKernel(a, u), yb = RunKernel(b, u);
-  EXPECT_LT((ya - yb).cwiseAbs().maxCoeff(), 1e-11 * yb.cwiseAbs().maxCoeff());
+  EXPECT_LT((ya - yb).cwiseAbs().maxCoeff(), kRoutesAgree * yb.cwiseAbs().maxCoeff());
   EXPECT_THROW(LoopKernel::Build(modal, 0.0), std::invalid_argument);
 }
 

@@ -8,12 +8,35 @@
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
 constexpr double kFs = 10000.0;
 constexpr double kPi = std::numbers::pi;
+// The loop's run against the closed-loop recursion, the same arithmetic reordered over 3000
+// steps of a contracting recursion.
+constexpr double kRecursionTol = testing::kRoundOff;
+// A sine of 0.2 V excites the sensors far above this: the comparison above is not vacuous.
+constexpr double kVisibleResponse = 1e-3;
+// The prediction's frequency-domain algebra against a dense solve of the closed-loop state-space
+// model, whose discrete poles crowd z = 1: ε times that condition for the response, and more
+// for the ratios, quotients of such values.
+constexpr double kPredictionTol = 1e-9;
+constexpr double kPredictionRatioTol = 1e-8;
+// 100 periods of a steady sine after 10 s against the prediction: the residue of the transient
+// of the slowest loop mode, far below a millionth of the amplitude.
+constexpr double kSteadySineTol = 1e-6;
+// 32-bit controllers against double ones: far below a 16-bit converter step (~3e-4 of range).
+constexpr double kFixedPointEffect = 1e-5;
+// A converter output on its grid: a code is an integer up to the rounding of (v − min)/lsb.
+constexpr double kOnTheCodeGrid = 1e-6;
+// One sample of delay barely moves the gain limit (the charge amplifier's phase lead absorbs
+// it): within 10 % of the continuous one.
+constexpr double kOneSampleLimitShift = 0.1;
+// The digital limit is bisected on the spectral radius; 1e-4 either side is decisive.
+constexpr double kAroundTheLimit = 1e-4;
 
 const beam::Twin& SeedTwin() {
   static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
@@ -58,8 +81,8 @@ TEST(SampledLoopTest, IdealLoopEqualsTheDiscreteClosedLoopRecursion) {
       }
       w = cl.A * w + cl.B * d[k];
     }
-    EXPECT_GT(scale, 1e-3);
-    EXPECT_LT(worst, 1e-12 * scale) << "delay " << delay;
+    EXPECT_GT(scale, kVisibleResponse);
+    EXPECT_LT(worst, kRecursionTol * scale) << "delay " << delay;
     EXPECT_EQ(rec.saturation.total(), 0);
   }
 }
@@ -83,11 +106,11 @@ TEST(SampledLoopTest, PredictionEqualsTheClosedLoopTransferFunction) {
     // state-space one per unit injected signal, which passes the same delay first.
     const std::complex<double> lag = std::polar(1.0, -grid.omega()(f) / kFs);
     for (int k = 0; k < 7; ++k) {
-      EXPECT_LT(std::abs(t.response(f, k) * lag - T(k)), 1e-9 * T.cwiseAbs().maxCoeff())
+      EXPECT_LT(std::abs(t.response(f, k) * lag - T(k)), kPredictionTol * T.cwiseAbs().maxCoeff())
           << hz(f) << " cell " << k;
     }
     for (int k = 1; k < 7; ++k) {
-      EXPECT_LT(std::abs(t.ratio(f, k) - T(k) / T(0)), 1e-8 * std::abs(T(k) / T(0)));
+      EXPECT_LT(std::abs(t.ratio(f, k) - T(k) / T(0)), kPredictionRatioTol * std::abs(T(k) / T(0)));
     }
   }
 }
@@ -115,7 +138,7 @@ TEST(SampledLoopTest, SteadySineMatchesThePrediction) {
     // y = Im(0.1 T e^{jωk}) ⇒ Σ y e^{−jωk} = 0.1 T N/(2j).
     const std::complex<double> measured = acc * std::complex<double>(0, 2) / (0.1 * last);
     const std::complex<double> predicted = t.response(0, i) * lag;
-    EXPECT_LT(std::abs(measured - predicted), 1e-6 * std::abs(predicted)) << "cell " << i;
+    EXPECT_LT(std::abs(measured - predicted), kSteadySineTol * std::abs(predicted)) << "cell " << i;
   }
 }
 
@@ -134,8 +157,8 @@ TEST(SampledLoopTest, FixedPointLoopStaysCloseToTheDoubleOne) {
       scale = std::max(scale, std::abs(ra.sensors[i][k]));
     }
   }
-  EXPECT_GT(worst, 0.0);           // the formats do change the answer …
-  EXPECT_LT(worst, 1e-5 * scale);  // … by far less than a 16-bit converter's step
+  EXPECT_GT(worst, 0.0);                        // the formats do change the answer …
+  EXPECT_LT(worst, kFixedPointEffect * scale);  // … by far less than a converter step
   EXPECT_EQ(rb.saturation.controller, 0);
 }
 
@@ -150,9 +173,9 @@ TEST(SampledLoopTest, ConvertersQuantizeToTheirStep) {
   for (int i = 0; i < 7; ++i) {
     for (int k = 0; k < 4000; k += 37) {
       const double code = (rec.sensors[i][k] - s.adc.min_v) / lsb;
-      EXPECT_NEAR(code, std::round(code), 1e-6);
+      EXPECT_NEAR(code, std::round(code), kOnTheCodeGrid);
       const double dac = (rec.commands[i][k] - s.dac.min_v) / s.dac.lsb();
-      EXPECT_NEAR(dac, std::round(dac), 1e-6);
+      EXPECT_NEAR(dac, std::round(dac), kOnTheCodeGrid);
     }
   }
   EXPECT_EQ(rec.saturation.total(), 0);
@@ -187,8 +210,8 @@ TEST(SampledLoopTest, LongDelaysLowerTheDigitalGainLimit) {
   const control::GainLimit c = control::FindGainLimit(SeedTwin().plant, bank);
   EXPECT_TRUE(d[1].stable);
   EXPECT_LT(d[1].spectral_radius, 1.0);
-  EXPECT_NEAR(d[0].gain_scale_limit / c.scale_limit, 1.0, 0.1);
-  EXPECT_NEAR(d[1].gain_scale_limit / c.scale_limit, 1.0, 0.1);
+  EXPECT_NEAR(d[0].gain_scale_limit / c.scale_limit, 1.0, kOneSampleLimitShift);
+  EXPECT_NEAR(d[1].gain_scale_limit / c.scale_limit, 1.0, kOneSampleLimitShift);
   EXPECT_LT(d[2].gain_scale_limit, 0.8 * d[1].gain_scale_limit);
   EXPECT_LT(d[3].gain_scale_limit, 0.8 * d[2].gain_scale_limit);
   // Just below the limit every pole is inside the unit circle, just above one is not.
@@ -202,8 +225,8 @@ TEST(SampledLoopTest, LongDelaysLowerTheDigitalGainLimit) {
     return CloseDigitalLoop(loop.kernel(), b, delay).A.eigenvalues().cwiseAbs().maxCoeff();
   };
   for (int k : {1, 2}) {
-    EXPECT_LT(radius(d[k].gain_scale_limit * (1 - 1e-4), k), 1.0);
-    EXPECT_GT(radius(d[k].gain_scale_limit * (1 + 1e-4), k), 1.0);
+    EXPECT_LT(radius(d[k].gain_scale_limit * (1 - kAroundTheLimit), k), 1.0);
+    EXPECT_GT(radius(d[k].gain_scale_limit * (1 + kAroundTheLimit), k), 1.0);
   }
 }
 

@@ -15,6 +15,7 @@
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/project.h"
 #include "testing/temp_dir.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::report {
 namespace {
@@ -24,6 +25,14 @@ namespace fs = std::filesystem;
 // The closed loop by (I + G C)⁻¹ G and the closed-loop transmissibility by the analysis
 // module's full solve are two routes to one number: they agree to round-off.
 constexpr double kRoutesAgree = 1e-9;
+// A design's margin is 1/(the limit along its gains), bisected to a bracket far below this; the
+// design rescales its gains to the goal's margin 0.5 with that limit.
+constexpr double kDesignMarginTol = 1e-3;
+// The sweep's gains are fractions of its limit: one product each, far below this.
+constexpr double kSweepGainTol = 1e-9;
+// |p|/2π and ζ = −Re p/|p| of a pole: a handful of roundings (f ~ 1–30 Hz, ζ ~ 0.01).
+constexpr double kPoleFrequencyHz = testing::kRoundOff;
+constexpr double kPoleDamping = 1e-15;
 
 // The seed plant file (40 states) with a quick grid and without the sampled-data experiment:
 // the study in a fraction of a second.
@@ -81,7 +90,7 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   EXPECT_EQ(s.targets[1].fc_hz, 120.0);
   for (const TargetStudy& t : s.targets) {
     ASSERT_TRUE(t.stable) << t.message;
-    EXPECT_NEAR(t.design.margin, 0.5, 1e-3);
+    EXPECT_NEAR(t.design.margin, 0.5, kDesignMarginTol);
     // The design's gains are at half the limit: the loop is stable, with poles left of 0.
     EXPECT_TRUE(t.stability.stable);
     EXPECT_LT(t.design.result.strain.depth_db, -3.0) << t.fc_hz;
@@ -116,7 +125,7 @@ TEST(StudyTest, GainSweepDeepensTheGapBelowTheLimit) {
   for (const SweepCurve& c : s.gain_sweep) EXPECT_TRUE(c.stable) << c.value;  // all below 1
   // More gain, deeper gap (the paper's gain figure), up to near the limit.
   EXPECT_LT(s.gain_sweep[3].metrics.depth_db, s.gain_sweep[0].metrics.depth_db);
-  EXPECT_NEAR(s.gain_sweep[0].gain, 0.1 * s.sweep_gain_limit, 1e-9 * s.sweep_gain_limit);
+  EXPECT_NEAR(s.gain_sweep[0].gain, 0.1 * s.sweep_gain_limit, kSweepGainTol * s.sweep_gain_limit);
   ASSERT_EQ(s.damping_sweep.size(), 5u);
 }
 
@@ -128,10 +137,10 @@ TEST(StudyTest, PolesAsModesListsEachPairOnceByFrequency) {
   Eigen::VectorXd f, zeta;
   PolesAsModes(poles, &f, &zeta);
   ASSERT_EQ(f.size(), 3);
-  EXPECT_NEAR(f(0), std::abs(poles(3)) / (2 * M_PI), 1e-12);
-  EXPECT_NEAR(f(1), 50.0 / (2 * M_PI), 1e-12);
+  EXPECT_NEAR(f(0), std::abs(poles(3)) / (2 * M_PI), kPoleFrequencyHz);
+  EXPECT_NEAR(f(1), 50.0 / (2 * M_PI), kPoleFrequencyHz);
   EXPECT_DOUBLE_EQ(zeta(1), 1.0);
-  EXPECT_NEAR(zeta(2), 2.0 / std::abs(poles(0)), 1e-15);
+  EXPECT_NEAR(zeta(2), 2.0 / std::abs(poles(0)), kPoleDamping);
 }
 
 TEST(StudyTest, ATargetOutsideTheGridIsRefusedWithTheField) {

@@ -8,6 +8,12 @@
 namespace metabeam::sysid {
 namespace {
 
+// The chirp's H1 estimate against the digital prediction over the band: the RMS error of a
+// 10 s record's Welch average, dominated by the chirp's leakage between bins (measured ~0.1 dB).
+constexpr double kEstimateRmsDb = 0.5;
+// The digital depth with the model's modes doubled: converged to this (measured ~0.1 dB).
+constexpr double kModeConvergenceDb = 0.5;
+
 // The seed beam with its modes kept up to 5 × f_s, as the experiment needs (42 modes).
 const beam::Twin& SeedTwin() {
   static const beam::Twin twin =
@@ -34,7 +40,7 @@ TEST(ExperimentTest, SeedChirpEstimateMatchesTheDigitalPrediction) {
   const ExperimentResult& r = SeedResult();
   EXPECT_EQ(r.record.saturation.total(), 0);
   EXPECT_GT(r.end_to_end.coherent_fraction(), 0.5);
-  EXPECT_LT(r.end_to_end.rms_db_error, 0.5);
+  EXPECT_LT(r.end_to_end.rms_db_error, kEstimateRmsDb);
   std::printf(
       "x7/x1: %d of %d bins coherent (> 0.98); RMS %.3f dB, max %.3f dB; against the "
       "continuous prediction RMS %.3f dB\n",
@@ -87,7 +93,7 @@ TEST(ExperimentTest, TheDigitalPredictionConvergesWithTheModesKeptAboveTheSample
       "digital x7/x1 depth: %.2f dB (modes to 50 kHz), %.2f dB (100 kHz), %.2f dB "
       "(10 kHz)\n",
       experiment, doubled, continuous_selection);
-  EXPECT_NEAR(experiment, doubled, 0.5);
+  EXPECT_NEAR(experiment, doubled, kModeConvergenceDb);
   EXPECT_GT(std::abs(continuous_selection - experiment), 3.0);
 }
 

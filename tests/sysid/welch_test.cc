@@ -28,6 +28,14 @@ constexpr double kExactTolerance = 1e-9;
 // Ratios of the same sums (γ² of a noise-free record, a pure gain): a few ulps per product,
 // summed over a few thousand terms.
 constexpr double kRoundingTolerance = 1e-12;
+// Bins whose estimated γ² crosses the 0.99 gate differ from the exact count only near the
+// threshold: within 2 % of ~2000 bins.
+constexpr double kGateCountFraction = 0.02;
+// The peak of |H| lies within a few 1.22 Hz bins of the 800 Hz resonance.
+constexpr double kPeakHz = 5.0;
+// The integral of the PSD is the record's variance: σ² within 2 % (the sample variance of
+// 2·10⁵ samples is within 0.3 %, the window weighting adds the rest).
+constexpr double kVarianceFraction = 0.02;
 
 // y[n] = b0 x[n] + b1 x[n−1] + b2 x[n−2] − a1 y[n−1] − a2 y[n−2], from rest.
 struct DifferenceEquation {
@@ -112,11 +120,11 @@ TEST(WelchTest, H1OfANoisyLightlyDampedBiquadIsExactToATenthOfADbWhereCoherent) 
   }
   EXPECT_GT(expected, 1000);
   EXPECT_LT(expected, 3000);
-  EXPECT_NEAR(coherent, expected, 0.02 * expected);
+  EXPECT_NEAR(coherent, expected, kGateCountFraction * expected);
   // The resonance is resolved: the estimate peaks near 800 Hz at about 1/(2ζ).
   Eigen::Index peak = 0;
   e.H.col(0).cwiseAbs().maxCoeff(&peak);
-  EXPECT_NEAR(e.f_hz(peak), 800.0, 5.0);
+  EXPECT_NEAR(e.f_hz(peak), 800.0, kPeakHz);
 }
 
 TEST(WelchTest, PeriodicNoiseFreeInputGivesTheExactResponseOnTheExcitedLines) {
@@ -204,8 +212,7 @@ TEST(WelchTest, ReferencePsdIntegratesToTheWindowedPowerAndToTheVarianceOfWhiteN
     }
     EXPECT_NEAR(integral, windowed / power / e.segments, kRoundingTolerance * integral)
         << ToString(window);
-    // Statistically: σ² within 2 % (the sample variance of 2·10⁵ samples is within 0.3 %).
-    EXPECT_NEAR(integral, kSigma * kSigma, 0.02 * kSigma * kSigma) << ToString(window);
+    EXPECT_NEAR(integral, kSigma * kSigma, kVarianceFraction * kSigma * kSigma) << ToString(window);
     EXPECT_EQ(e.f_hz(1), df);
     EXPECT_EQ(e.f_hz(e.f_hz.size() - 1), kFs / 2);
   }
