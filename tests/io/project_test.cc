@@ -2,6 +2,16 @@
 
 #include <gtest/gtest.h>
 
+#include <ostream>
+#include <string>
+
+namespace metabeam::beam {
+// gtest shows a BeamSpec by its size; SpecDiff below names the groups that differ.
+void PrintTo(const BeamSpec& spec, std::ostream* os) {
+  *os << "BeamSpec with " << spec.num_cells() << " cells";
+}
+}  // namespace metabeam::beam
+
 namespace metabeam::io {
 namespace {
 
@@ -14,54 +24,35 @@ std::string ErrorOf(const std::string& text) {
   return "";
 }
 
-// Field-by-field equality, exact: the parser converts file units by shifting the decimal
-// exponent, so 0.2 mm must give the same double as the literal 0.2e-3 in BeamSpec.
-void ExpectSpecEq(const beam::BeamSpec& got, const beam::BeamSpec& want) {
-  EXPECT_EQ(got.beam.length, want.beam.length);
-  EXPECT_EQ(got.beam.width, want.beam.width);
-  EXPECT_EQ(got.beam.thickness, want.beam.thickness);
-  EXPECT_EQ(got.beam.youngs_modulus, want.beam.youngs_modulus);
-  EXPECT_EQ(got.beam.density, want.beam.density);
-  EXPECT_EQ(got.cell_centers, want.cell_centers);
-  const beam::PatchSpec &p = got.patch, &q = want.patch;
-  EXPECT_EQ(p.laminate.length, q.laminate.length);
-  EXPECT_EQ(p.laminate.width, q.laminate.width);
-  EXPECT_EQ(p.laminate.thickness, q.laminate.thickness);
-  EXPECT_EQ(p.laminate.youngs_modulus, q.laminate.youngs_modulus);
-  EXPECT_EQ(p.laminate.density, q.laminate.density);
-  EXPECT_EQ(p.ceramic.length, q.ceramic.length);
-  EXPECT_EQ(p.ceramic.width, q.ceramic.width);
-  EXPECT_EQ(p.ceramic.thickness, q.ceramic.thickness);
-  EXPECT_EQ(p.ceramic.offset, q.ceramic.offset);
-  EXPECT_EQ(p.ceramic.d31, q.ceramic.d31);
-  EXPECT_EQ(p.ceramic.s11e, q.ceramic.s11e);
-  EXPECT_EQ(p.ceramic.relative_permittivity, q.ceramic.relative_permittivity);
-  EXPECT_EQ(p.ceramic.density, q.ceramic.density);
-  EXPECT_EQ(p.bond.thickness, q.bond.thickness);
-  EXPECT_EQ(p.bond.youngs_modulus, q.bond.youngs_modulus);
-  EXPECT_EQ(p.bond.density, q.bond.density);
-  EXPECT_EQ(p.actuator_face, q.actuator_face);
-  EXPECT_EQ(p.sensor_face, q.sensor_face);
-  EXPECT_EQ(got.damping.zeta, want.damping.zeta);
-  EXPECT_EQ(got.damping.per_mode, want.damping.per_mode);
-  const beam::ElectricalSpec &e = got.electrical, &f = want.electrical;
-  EXPECT_EQ(e.sensing, f.sensing);
-  EXPECT_EQ(e.charge_amplifier.feedback_capacitance, f.charge_amplifier.feedback_capacitance);
-  EXPECT_EQ(e.charge_amplifier.feedback_resistance, f.charge_amplifier.feedback_resistance);
-  EXPECT_EQ(e.charge_amplifier.input_resistance, f.charge_amplifier.input_resistance);
-  EXPECT_EQ(e.charge_amplifier.cable_capacitance, f.charge_amplifier.cable_capacitance);
-  EXPECT_EQ(e.voltage_mode.input_resistance, f.voltage_mode.input_resistance);
-  EXPECT_EQ(e.patch_capacitance, f.patch_capacitance);
-  EXPECT_EQ(e.actuator_amplifier.gain, f.actuator_amplifier.gain);
-  EXPECT_EQ(e.actuator_amplifier.output_min, f.actuator_amplifier.output_min);
-  EXPECT_EQ(e.actuator_amplifier.output_max, f.actuator_amplifier.output_max);
-  EXPECT_EQ(e.actuator_amplifier.patch_min, f.actuator_amplifier.patch_min);
-  EXPECT_EQ(e.actuator_amplifier.patch_max, f.actuator_amplifier.patch_max);
-  EXPECT_EQ(got.mesh.max_element_length, want.mesh.max_element_length);
-  EXPECT_EQ(got.modes.count, want.modes.count);
-  EXPECT_EQ(got.modes.cutoff_factor, want.modes.cutoff_factor);
-  EXPECT_EQ(got.modes.min_per_cell, want.modes.min_per_cell);
-  EXPECT_EQ(got.modes.frequency_of_interest_hz, want.modes.frequency_of_interest_hz);
+// Specs are compared whole and exactly (BeamSpec::operator==, so a new field is compared without
+// being listed here): the parser converts file units by shifting the decimal exponent, so 0.2 mm
+// must give the same double as the literal 0.2e-3 in BeamSpec. For a readable failure this names
+// the groups that differ.
+std::string SpecDiff(const beam::BeamSpec& got, const beam::BeamSpec& want) {
+  std::string out;
+  auto note = [&](bool same, const char* name) {
+    if (!same) out += std::string(out.empty() ? "differs in: " : ", ") + name;
+  };
+  note(got.beam == want.beam, "beam");
+  note(got.cell_centers == want.cell_centers, "cell_centers");
+  note(got.patch.laminate == want.patch.laminate, "patch.laminate");
+  note(got.patch.ceramic == want.patch.ceramic, "patch.ceramic");
+  note(got.patch.bond == want.patch.bond, "patch.bond");
+  note(got.patch.actuator_face == want.patch.actuator_face &&
+           got.patch.sensor_face == want.patch.sensor_face,
+       "patch faces");
+  note(got.damping == want.damping, "damping");
+  note(got.electrical.sensing == want.electrical.sensing, "electrical.sensing");
+  note(got.electrical.charge_amplifier == want.electrical.charge_amplifier,
+       "electrical.charge_amplifier");
+  note(got.electrical.voltage_mode == want.electrical.voltage_mode, "electrical.voltage_mode");
+  note(got.electrical.patch_capacitance == want.electrical.patch_capacitance,
+       "electrical.patch_capacitance");
+  note(got.electrical.actuator_amplifier == want.electrical.actuator_amplifier,
+       "electrical.actuator_amplifier");
+  note(got.mesh == want.mesh, "mesh");
+  note(got.modes == want.modes, "modes");
+  return out;
 }
 
 // ---- the plant-file form ---------------------------------------------------------------------
@@ -118,7 +109,7 @@ TEST(ProjectTest, TheSeedProjectIsTheSeedBeamWrittenOut) {
   EXPECT_EQ(p.plant_file, "");
   beam::BeamSpec seed = beam::BeamSpec::Seed();
   seed.modes.frequency_of_interest_hz = 2000.0;
-  ExpectSpecEq(*p.beam, seed);
+  EXPECT_EQ(*p.beam, seed) << SpecDiff(*p.beam, seed);
   EXPECT_EQ(p.controller.bank.fc_hz, 500.0);
   EXPECT_EQ(p.controller.bank.gain_fraction, 0.5);
   EXPECT_EQ(p.analysis.f_stop_hz, 2000.0);
@@ -126,7 +117,8 @@ TEST(ProjectTest, TheSeedProjectIsTheSeedBeamWrittenOut) {
 }
 
 TEST(ProjectTest, ABareBeamTableGivesTheSeedAndTheFrequencyOfInterestIsTheGridTop) {
-  ExpectSpecEq(*ParseProject("[beam]\n", "p.toml").beam, beam::BeamSpec::Seed());
+  const beam::BeamSpec parsed = *ParseProject("[beam]\n", "p.toml").beam;
+  EXPECT_EQ(parsed, beam::BeamSpec::Seed()) << SpecDiff(parsed, beam::BeamSpec::Seed());
   const Project p = ParseProject("[beam]\n[analysis]\nf_stop_hz = 1500.0\n", "p.toml");
   EXPECT_EQ(p.beam->modes.frequency_of_interest_hz, 1500.0);
 }

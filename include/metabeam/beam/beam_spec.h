@@ -30,6 +30,9 @@ struct HostBeam {
   double thickness = 0.002;      ///< h, m (REFERENCE §10, A)
   double youngs_modulus = 69e9;  ///< E, Pa (seed paper: aluminium)
   double density = 2700.0;       ///< ρ, kg/m³ (seed paper: aluminium)
+
+  /// Field-by-field equality.
+  bool operator==(const HostBeam&) const = default;
 };
 
 /// The polymer laminate that carries the ceramic (PI DuraAct P-876.SP1).
@@ -39,6 +42,9 @@ struct Laminate {
   double thickness = 0.5e-3;    ///< m (REFERENCE §10, A)
   double youngs_modulus = 3e9;  ///< Pa (REFERENCE §10, A)
   double density = 1800.0;      ///< kg/m³ (REFERENCE §10, A)
+
+  /// Field-by-field equality.
+  bool operator==(const Laminate&) const = default;
 };
 
 /// The piezoceramic plate inside the laminate (PIC255), centred in it along and across.
@@ -56,6 +62,9 @@ struct Ceramic {
   double e31() const { return d31 / s11e; }             ///< e31 = d31/s11^E, C/m²
   /// Free capacitance ε33^T ε0 · length · width / thickness, F.
   double capacitance() const;
+
+  /// Field-by-field equality.
+  bool operator==(const Ceramic&) const = default;
 };
 
 /// An optional bond layer between the beam surface and the laminate.
@@ -63,6 +72,9 @@ struct Bond {
   double thickness = 0.0;       ///< m; 0 means no bond layer (REFERENCE §10)
   double youngs_modulus = 0.0;  ///< Pa
   double density = 0.0;         ///< kg/m³
+
+  /// Field-by-field equality.
+  bool operator==(const Bond&) const = default;
 };
 
 /// The patch of every cell: each cell carries one laminate on each face of the beam, one
@@ -73,12 +85,18 @@ struct PatchSpec {
   Bond bond;
   Face actuator_face = Face::kTop;
   Face sensor_face = Face::kBottom;
+
+  /// Field-by-field equality.
+  bool operator==(const PatchSpec&) const = default;
 };
 
 /// Modal damping: one ratio for every mode, with per-mode overrides.
 struct DampingSpec {
   double zeta = 0.01;                            ///< REFERENCE §10 (A)
   std::vector<std::pair<int, double>> per_mode;  ///< (1-based mode number, ζ) overrides
+
+  /// Field-by-field equality.
+  bool operator==(const DampingSpec&) const = default;
 };
 
 /// How the sensor patch is read.
@@ -98,11 +116,17 @@ struct ChargeAmplifierSpec {
   double feedback_resistance = 2e6;      ///< R_f, Ω (seed paper)
   double input_resistance = 1e3;         ///< R_i, Ω (REFERENCE §10, A)
   double cable_capacitance = 0.1e-9;     ///< C_s, F (REFERENCE §10, A)
+
+  /// Field-by-field equality.
+  bool operator==(const ChargeAmplifierSpec&) const = default;
 };
 
 /// Voltage-mode sensing: the DAQ's input resistance across the patch capacitance (paper §4).
 struct VoltageModeSpec {
   double input_resistance = 1e6;  ///< R, Ω (A: a typical DAQ input resistance)
+
+  /// Field-by-field equality.
+  bool operator==(const VoltageModeSpec&) const = default;
 };
 
 /// The actuator amplifier (BD300): a gain and output limits. The limits are recorded for the
@@ -113,6 +137,9 @@ struct ActuatorAmplifierSpec {
   double output_max = 300.0;  ///< V (BD300 datasheet, per channel)
   double patch_min = -100.0;  ///< V (P-876.SP1 datasheet)
   double patch_max = 400.0;   ///< V (P-876.SP1 datasheet)
+
+  /// Field-by-field equality.
+  bool operator==(const ActuatorAmplifierSpec&) const = default;
 };
 
 /// The electrical chain around the mechanical plant (REFERENCE §3).
@@ -124,12 +151,18 @@ struct ElectricalSpec {
   /// REFERENCE §10 quotes C_p ≈ 8 nF).
   std::optional<double> patch_capacitance;
   ActuatorAmplifierSpec actuator_amplifier;
+
+  /// Field-by-field equality.
+  bool operator==(const ElectricalSpec&) const = default;
 };
 
 /// The finite-element mesh: nodes at every laminate and ceramic edge, and elements no longer
 /// than `max_element_length` (REFERENCE §2).
 struct MeshSpec {
   double max_element_length = 2.5e-3;  ///< m (REFERENCE §2 default)
+
+  /// Field-by-field equality.
+  bool operator==(const MeshSpec&) const = default;
 };
 
 /// How many modes the reduced model keeps (REFERENCE §2): `count` if set; otherwise every mode
@@ -139,6 +172,9 @@ struct ModeSelection {
   double cutoff_factor = 5.0;              ///< REFERENCE §2
   int min_per_cell = 3;                    ///< REFERENCE §2
   double frequency_of_interest_hz = 2000;  ///< the top of the analysis grid (REFERENCE §10)
+
+  /// Field-by-field equality.
+  bool operator==(const ModeSelection&) const = default;
 };
 
 /// A complete metabeam.
@@ -164,6 +200,9 @@ struct BeamSpec {
   /// the tip (x = L), actuator and sensor on different faces.
   /// @throws SpecError naming the field (project-file key), the value and what was expected.
   void Validate() const;
+
+  /// Field-by-field equality.
+  bool operator==(const BeamSpec&) const = default;
 };
 
 /// A specification error: `field()` is the project-file key the message is about, e.g.

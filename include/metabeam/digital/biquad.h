@@ -52,6 +52,9 @@ struct FixedFormat {
   double smallest() const;  ///< −2^(word−1) 2^−fraction
   /// @throws std::invalid_argument unless 2 <= word <= 64 and 0 <= fraction < word.
   void Validate(const char* what) const;
+
+  /// Field-by-field equality.
+  bool operator==(const FixedFormat&) const = default;
 };
 
 enum class Rounding { kNearest, kTruncate };
@@ -66,6 +69,9 @@ struct FixedPointSpec {
   FixedFormat coefficients{32, 29};
   FixedFormat signals{32, 27};  ///< input, output and the two states
   Rounding rounding = Rounding::kNearest;
+
+  /// Field-by-field equality.
+  bool operator==(const FixedPointSpec&) const = default;
 };
 
 /// What quantizing the coefficients does.

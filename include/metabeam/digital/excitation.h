@@ -78,6 +78,9 @@ struct ExcitationSpec {
   /// beyond its own constraint.
   /// @throws std::invalid_argument naming the field and its value.
   void Validate(double fs_hz) const;
+
+  /// Field-by-field equality.
+  bool operator==(const ExcitationSpec&) const = default;
 };
 
 /// The number of samples GenerateExcitation returns: round(T f_s), or for a multisine that

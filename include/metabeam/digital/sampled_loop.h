@@ -29,6 +29,9 @@ struct ConverterSpec {
   double lsb() const;
   /// @throws std::invalid_argument naming `what` and the field: min_v < max_v, 1 <= bits <= 32.
   void Validate(const std::string& what) const;
+
+  /// Field-by-field equality.
+  bool operator==(const ConverterSpec&) const = default;
 };
 
 /// The actuator amplifier's output limits, seen through its gain (REFERENCE §3). The amplifier
@@ -42,6 +45,9 @@ struct AmplifierLimits {
   double max_v = 300.0;
   /// @throws std::invalid_argument naming the field: gain > 0, min_v < bias_v < max_v.
   void Validate() const;
+
+  /// Field-by-field equality.
+  bool operator==(const AmplifierLimits&) const = default;
 };
 
 /// Everything about the digital implementation (project section `[digital]`).
@@ -77,6 +83,9 @@ struct DigitalSpec {
   ///         kMaxDelaySamples, signal word <= kMaxSignalWord, and the converters, formats and
   ///         amplifier as above.
   void Validate() const;
+
+  /// Field-by-field equality.
+  bool operator==(const DigitalSpec&) const = default;
 };
 
 /// How often each stage clipped, summed over cells and samples.

@@ -42,6 +42,9 @@ struct ExperimentSpec {
   bool record_commands = false;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
+
+  /// Field-by-field equality.
+  bool operator==(const ExperimentSpec&) const = default;
 };
 
 /// Estimated against predicted, over the coherent bins of the excitation band.

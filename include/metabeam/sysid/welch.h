@@ -54,6 +54,9 @@ struct WelchOptions {
   void Validate() const;
   /// L − round(overlap L). @throws std::invalid_argument as Validate.
   int hop() const;
+
+  /// Field-by-field equality.
+  bool operator==(const WelchOptions&) const = default;
 };
 
 /// An H1 estimate of several outputs against one reference (see the file comment for the
