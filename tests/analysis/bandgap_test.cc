@@ -72,13 +72,14 @@ TEST(BandgapTest, EdgesDepthMeanWidthAndSpilloverOfAKnownCurve) {
 TEST(BandgapTest, EdgesAreInterpolatedBetweenGridPoints) {
   // A grid that misses the edges and the kink: the edges are still exact (A is linear between
   // the bracketing points), the depth is the deepest grid point.
-  const Sampled s = Sample(301.0, 3.3, 999.0);
+  constexpr double kStepHz = 3.3;  // the deepest grid point lies within one step of the kink
+  const Sampled s = Sample(301.0, kStepHz, 999.0);
   BandgapOptions o;
   const BandgapMetrics m = ComputeBandgapMetrics(s.f, s.a, o);
   EXPECT_NEAR(m.bands[1].f_lo_hz, 430.0, kEdgeRoundOffHz);
   EXPECT_NEAR(m.bands[1].f_hi_hz, 640.0, kEdgeRoundOffHz);
   EXPECT_GT(m.depth_db, -20.0);
-  EXPECT_LT(std::abs(m.f_depth_hz - 500.0), 3.3);
+  EXPECT_LT(std::abs(m.f_depth_hz - 500.0), kStepHz);
 }
 
 TEST(BandgapTest, AThresholdDeeperThanTheDepthHasNoBand) {

@@ -30,6 +30,10 @@ constexpr double kSweepMarginTol = 1e-5;
 // A sensor high-pass within a decade of a target takes at least half of the band's mean
 // attenuation (the fraction kept is below this).
 constexpr double kHalfTheAttenuation = 0.5;
+// Going from half to 0.9 of the gain limit deepens the seed's bands by more than a decibel.
+constexpr double kDeeperNearTheLimitDb = 1.0;
+// Switching off the cell that matters most (at 500 Hz, the last one) loses more than this.
+constexpr double kMostImportantCellDb = 0.3;
 
 const beam::Twin& Seed() {
   static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
@@ -75,7 +79,7 @@ TEST(DesignTest, SeedTargetsFromHighToLowOpenBandgapsAtTheDefaultMargin) {
     // Toward the limit the band deepens; past it the loop is unstable, never a bandgap.
     const auto near = Evaluator().Evaluate(Identical(-1, 0.9 * limit, 0.1, fc), o);
     ASSERT_TRUE(near.stable) << fc;
-    EXPECT_LT(Mean(near, fc), Mean(half, fc) - 1.0) << fc;
+    EXPECT_LT(Mean(near, fc), Mean(half, fc) - kDeeperNearTheLimitDb) << fc;
     const auto over = Evaluator().Evaluate(Identical(-1, 1.05 * limit, 0.1, fc), o);
     EXPECT_FALSE(over.stable) << fc;
     EXPECT_GT(over.unstable_poles.size(), 0) << fc;
@@ -130,7 +134,7 @@ TEST(DesignTest, CellImportanceAndTheModesNearTheTarget) {
     EXPECT_TRUE(c.stable);
     most = std::max(most, c.lost_db);
   }
-  EXPECT_GT(most, 0.3);
+  EXPECT_GT(most, kMostImportantCellDb);
   std::printf("cell importance at %g Hz (mean %.2f dB):", fc, imp.mean_db);
   for (const CellContribution& c : imp.cells) std::printf(" %d:%+.2f", c.cell, c.lost_db);
   std::printf(" dB lost\n");

@@ -29,11 +29,4 @@ inline constexpr double kEigenSolve = 1e-12;
 // crossing, so two independent bisections agree to twice that.
 inline constexpr double kBisection = 2e-10;
 
-// A matrix exponential by scaling and squaring (Padé 13): accurate to a few hundred ulps of
-// ‖e^{AT}‖ for ‖AT‖ = O(1).
-inline constexpr double kMatrixExponential = 1e-12;
-
-// A number of decibels that must agree to round-off (20 log10 of values equal to kRoundOff).
-inline constexpr double kDecibelRoundOff = 1e-10;
-
 }  // namespace metabeam::testing
