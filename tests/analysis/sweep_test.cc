@@ -95,7 +95,9 @@ void ExpectSameResult(const DesignEvaluator::Result& a, const DesignEvaluator::R
   }
   EXPECT_EQ(a.rms.depth_db, b.rms.depth_db);
   ASSERT_EQ(a.tip.has_value(), b.tip.has_value());
-  if (a.tip) EXPECT_EQ(a.tip->depth_db, b.tip->depth_db);
+  if (a.tip) {
+    EXPECT_EQ(a.tip->depth_db, b.tip->depth_db);
+  }
 }
 
 TEST(SweepTest, EvaluatorMatchesTheDirectClosedLoopComputation) {
