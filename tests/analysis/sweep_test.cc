@@ -27,7 +27,7 @@ constexpr double kTipTol = testing::kResonantSolve;
 // In dB: 20/ln 10 ≈ 8.7 times that.
 constexpr double kTipTolDb = 10.0 * kTipTol;
 // A controller at half the limit attenuates x_n/x_1 near its target by more than the 3 dB of
-// the smallest reported band (REFERENCE thresholds 3, 6, 10 dB).
+// the smallest reported band (the bandgap thresholds are 3, 6 and 10 dB).
 constexpr double kHalfLimitDepthDb = -3.0;
 // The sweep brackets its limits to 1e-5 relative (its own bisection), FindGainLimit to 1e-10:
 // they agree to the sweep's bracket, twice for safety.
