@@ -46,7 +46,8 @@ metabeam_module_test(analysis
   analysis/closed_loop_engine_test.cc
   analysis/closed_loop_test.cc
   analysis/design_analysis_test.cc
-  analysis/design_test.cc)
+  analysis/design_test.cc
+  analysis/sweep_test.cc)
 
 metabeam_module_test(digital
   digital/biquad_test.cc
@@ -58,6 +59,7 @@ metabeam_module_test(digital
 
 metabeam_module_test(sysid
   sysid/experiment_test.cc
+  sysid/quasi_static_test.cc
   sysid/vector_fit_test.cc
   sysid/welch_test.cc)
 
@@ -83,6 +85,8 @@ metabeam_module_test(study
   study/run_test.cc)
 
 metabeam_module_test(report report/report_test.cc)
+
+metabeam_module_test(reference reference/reference_test.cc)
 
 metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)

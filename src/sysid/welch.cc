@@ -11,9 +11,8 @@
 #include <stdexcept>
 #include <type_traits>
 
-#include "metabeam/digital/excitation.h"
-
 #include "internal/fftw.h"
+#include "metabeam/digital/excitation.h"
 
 namespace metabeam::sysid {
 namespace {

@@ -15,6 +15,7 @@
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/project.h"
 #include "testing/temp_dir.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::report {
 namespace {

@@ -21,6 +21,8 @@ constexpr double kRoutesAgree = 1e-9;
 // The design helper puts the gains at the margin by a bisection of the gain limit to
 // 1e-6 relative (control::FindGainLimit); the margin it reports is 1/that limit.
 constexpr double kMarginResolution = 1e-3;
+// The sweep's gains are fractions of its limit: one product each, far below this.
+constexpr double kSweepGainTol = 1e-9;
 
 // The seed plant file (40 states) with a quick grid and without the sampled-data experiment:
 // the study in a fraction of a second.
@@ -113,7 +115,7 @@ TEST(StudyTest, GainSweepDeepensTheGapBelowTheLimit) {
   for (const SweepCurve& c : s.gain_sweep) EXPECT_TRUE(c.stable) << c.value;  // all below 1
   // More gain, deeper gap (the paper's gain figure), up to near the limit.
   EXPECT_LT(s.gain_sweep[3].metrics.depth_db, s.gain_sweep[0].metrics.depth_db);
-  EXPECT_NEAR(s.gain_sweep[0].gain, 0.1 * s.sweep_gain_limit, 1e-9 * s.sweep_gain_limit);
+  EXPECT_NEAR(s.gain_sweep[0].gain, 0.1 * s.sweep_gain_limit, kSweepGainTol * s.sweep_gain_limit);
   ASSERT_EQ(s.damping_sweep.size(), 5u);
 }
 
