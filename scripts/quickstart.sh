@@ -19,7 +19,7 @@ esac
 
 scripts/install-deps.sh
 # The test suites of the readers of files from elsewhere (measured FRFs, plants, projects).
-readers='^(Uff58Test|FrfMatTest|FrfCsvTest|FrfDataTest|FrfFileTest|PlantJsonTest|ProjectTest|TransmissibilityCsvTest)\.'
+readers='^(Uff58Test|FrfMatTest|FrfCsvTest|FrfDataTest|FrfFileTest|MatArraysTest|TextTest|AtomicFileTest|PlantJsonTest|ProjectTest|TransmissibilityCsvTest)\.'
 werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 mkdir -p build

@@ -15,6 +15,14 @@ namespace {
 
 using nlohmann::json;
 
+// A figure with its key and title; the caller adds the caption, traces and layout.
+Figure NewFigure(std::string key, std::string title) {
+  Figure f;
+  f.key = std::move(key);
+  f.title = std::move(title);
+  return f;
+}
+
 // Plotly's default palette (category10), so that colours match across figures.
 constexpr const char* kPalette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
                                     "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
@@ -114,7 +122,7 @@ std::string RatioName(const Study& s) {
 Figure PlantGrid(const Study& s) {
   const int n = s.plant.num_cells();
   const bool closed = s.loop_closed.num_frequencies() > 0;
-  Figure f{.key = "plant", .title = "The plant G, open and closed loop"};
+  Figure f = NewFigure("plant", "The plant G, open and closed loop");
   f.caption = fmt::format(
       "Magnitude of every entry G_ij(jω) of the {0}×{0} loop (sensor i, row; actuator j, "
       "column) in dB, open loop (blue){1}. The collocated diagonal, which sets the sign rule "
@@ -189,7 +197,7 @@ Figure PlantGrid(const Study& s) {
 Figure Collocated(const Study& s) {
   const int n = s.plant.num_cells();
   const bool closed = s.loop_closed.num_frequencies() > 0;
-  Figure f{.key = "collocated", .title = "Collocated Bode plots"};
+  Figure f = NewFigure("collocated", "Collocated Bode plots");
   f.caption = fmt::format(
       "Magnitude (top) and phase (bottom) of each cell's collocated G_ii, without the "
       "controller (dashed){}. Click a legend entry to hide a cell.",
@@ -228,7 +236,7 @@ Figure Collocated(const Study& s) {
 }
 
 Figure Bandgaps(const Study& s) {
-  Figure f{.key = "bandgaps", .title = "Bandgaps at each target"};
+  Figure f = NewFigure("bandgaps", "Bandgaps at each target");
   const std::string ratio = RatioName(s);
   const Eigen::VectorXd open_db = OpenRatioDb(s);
   f.data.push_back(Line(ratio + " open loop", Array(open_db, 1e-3), "#444444", "@f", "solid", 1.5));
@@ -296,7 +304,7 @@ Figure Bandgaps(const Study& s) {
 }
 
 Figure Sweeps(const Study& s) {
-  Figure f{.key = "sweeps", .title = "Effect of the controller gain and damping"};
+  Figure f = NewFigure("sweeps", "Effect of the controller gain and damping");
   const std::string ratio = RatioName(s);
   const Eigen::VectorXd open_db = OpenRatioDb(s);
   const double fc = s.project.controller.bank.fc_hz;
@@ -352,7 +360,7 @@ Figure Experiment(const Study& s) {
   const int column = s.project.experiment.excitation_cell == n - 1 ? 0 : n - 1;
   const std::string ratio =
       fmt::format("x{}/x{}", column + 1, s.project.experiment.excitation_cell + 1);
-  Figure f{.key = "experiment", .title = "Experiment against prediction"};
+  Figure f = NewFigure("experiment", "Experiment against prediction");
   f.caption = fmt::format(
       "The sampled-data experiment on the twin ({:g} Hz, {} sample(s) of delay, {} excitation "
       "at actuator {}): {} estimated by Welch H1 (points), the digital loop's prediction and the "
@@ -387,7 +395,7 @@ Figure Experiment(const Study& s) {
 
 Figure Cells(const Study& s) {
   const int n = s.plant.num_cells();
-  Figure f{.key = "cells", .title = "Which cells matter"};
+  Figure f = NewFigure("cells", "Which cells matter");
   json cells = json::array();
   for (int i = 1; i <= n; ++i) cells.push_back(i);
   const bool slopes = s.twin.has_value();
@@ -461,7 +469,7 @@ Figure Cells(const Study& s) {
 }
 
 Figure Poles(const Study& s) {
-  Figure f{.key = "poles", .title = "Closed-loop poles"};
+  Figure f = NewFigure("poles", "Closed-loop poles");
   const double f_max = 1.5 * s.grid.hz()(s.grid.size() - 1);
   auto scatter = [&](const std::string& name, const Eigen::VectorXcd& poles, const char* colour,
                      const char* symbol) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <metabeam/io/plant_json.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -38,9 +39,12 @@ std::string Slurp(const fs::path& p) {
 class CliTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    // Named after the test and the process, so that concurrent suites (two build trees, or the
+    // release and sanitizer runs) never share a folder.
     dir_ = fs::temp_directory_path() /
            ("metabeam_cli_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+            std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
