@@ -347,6 +347,8 @@ Workspace& ThreadWorkspace() {
 }  // namespace
 
 double EigenvectorCondition(const Eigen::MatrixXcd& V, const Eigen::MatrixXcd& V_inverse) {
+  // maxCoeff() passes over NaN, so a non-finite entry is caught first.
+  if (!V.allFinite() || !V_inverse.allFinite()) return std::numeric_limits<double>::infinity();
   const double cond =
       V.cwiseAbs().colwise().sum().maxCoeff() * V_inverse.cwiseAbs().colwise().sum().maxCoeff();
   return std::isfinite(cond) ? cond : std::numeric_limits<double>::infinity();

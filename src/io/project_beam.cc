@@ -45,6 +45,18 @@ std::vector<std::string> RelatedKeys(const std::string& field, bool centers_deri
   return keys;
 }
 
+// The keys of a uniform slab (the host beam, a patch's laminate): its length, width and
+// thickness in mm, Young's modulus in GPa and density in kg/m³.
+template <class Slab>
+void ReadSlab(const TomlReader& read, const toml::table* table, const std::string& prefix,
+              Slab& slab) {
+  read.Read(table, prefix, "length_mm", slab.length, kMm);
+  read.Read(table, prefix, "width_mm", slab.width, kMm);
+  read.Read(table, prefix, "thickness_mm", slab.thickness, kMm);
+  read.Read(table, prefix, "youngs_modulus_gpa", slab.youngs_modulus, kGpa);
+  read.Read(table, prefix, "density_kg_m3", slab.density);
+}
+
 }  // namespace
 
 beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
@@ -54,11 +66,7 @@ beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
   const toml::table* b =
       read.Table(root, "beam",
                  {"length_mm", "width_mm", "thickness_mm", "youngs_modulus_gpa", "density_kg_m3"});
-  read.Read(b, "beam.", "length_mm", spec.beam.length, kMm);
-  read.Read(b, "beam.", "width_mm", spec.beam.width, kMm);
-  read.Read(b, "beam.", "thickness_mm", spec.beam.thickness, kMm);
-  read.Read(b, "beam.", "youngs_modulus_gpa", spec.beam.youngs_modulus, kGpa);
-  read.Read(b, "beam.", "density_kg_m3", spec.beam.density);
+  ReadSlab(read, b, "beam.", spec.beam);
 
   // Seed defaults for the uniform layout: 7 cells at 30 + 50 (i − 1) mm.
   centers_derived = true;
@@ -109,11 +117,7 @@ beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
     const toml::table* lam = read.Table(
         *p, "patch.laminate",
         {"length_mm", "width_mm", "thickness_mm", "youngs_modulus_gpa", "density_kg_m3"});
-    read.Read(lam, "patch.laminate.", "length_mm", patch.laminate.length, kMm);
-    read.Read(lam, "patch.laminate.", "width_mm", patch.laminate.width, kMm);
-    read.Read(lam, "patch.laminate.", "thickness_mm", patch.laminate.thickness, kMm);
-    read.Read(lam, "patch.laminate.", "youngs_modulus_gpa", patch.laminate.youngs_modulus, kGpa);
-    read.Read(lam, "patch.laminate.", "density_kg_m3", patch.laminate.density);
+    ReadSlab(read, lam, "patch.laminate.", patch.laminate);
 
     const toml::table* cer =
         read.Table(*p, "patch.ceramic",

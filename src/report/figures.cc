@@ -195,9 +195,9 @@ Figure PlantGrid(const Study& s) {
 }
 
 Figure Collocated(const Study& s) {
-  const int n = s.plant.num_cells();
-  const bool closed = s.loop_closed.num_frequencies() > 0;
   Figure f = NewFigure("collocated", "Collocated Bode plots");
+  const bool closed = s.loop_closed.num_frequencies() > 0;
+  const int n = s.plant.num_cells();
   f.caption = fmt::format(
       "Magnitude (top) and phase (bottom) of each cell's collocated G_ii, without the "
       "controller (dashed){}. Click a legend entry to hide a cell.",

@@ -45,16 +45,18 @@ json BandgapJson(const analysis::BandgapMetrics& m) {
     e["depth_db"] = m.depth_db;
     e["f_depth_hz"] = m.f_depth_hz;
     if (b.found) {
-      e["f_lo_hz"] = b.f_lo_hz;
-      e["f_hi_hz"] = b.f_hi_hz;
-      e["mean_db"] = b.mean_db;
-      e["rel_width"] = b.rel_width;
-      e["spillover_db"] = b.spillover_db;
-      e["f_spillover_hz"] = b.f_spillover_hz;
-      e["open_lo"] = b.open_lo;
-      e["open_hi"] = b.open_hi;
-      e["light_poles"] = json::array();
-      for (const auto& p : b.light_poles) e["light_poles"].push_back({p.real(), p.imag()});
+      Eigen::VectorXcd light(static_cast<Eigen::Index>(b.light_poles.size()));
+      for (size_t k = 0; k < b.light_poles.size(); ++k)
+        light(static_cast<Eigen::Index>(k)) = b.light_poles[k];
+      e.update({{"f_lo_hz", b.f_lo_hz},
+                {"f_hi_hz", b.f_hi_hz},
+                {"mean_db", b.mean_db},
+                {"rel_width", b.rel_width},
+                {"spillover_db", b.spillover_db},
+                {"f_spillover_hz", b.f_spillover_hz},
+                {"open_lo", b.open_lo},
+                {"open_hi", b.open_hi},
+                {"light_poles", PolesJson(light)}});
     } else {
       for (const char* k : {"f_lo_hz", "f_hi_hz", "mean_db", "rel_width", "spillover_db"})
         e[k] = nullptr;

@@ -132,5 +132,24 @@ TEST(BandgapTest, RejectsBadInput) {
   EXPECT_THROW(ComputeBandgapMetrics(backwards, s.a, BandgapOptions{}), std::invalid_argument);
 }
 
+TEST(BandWindowTest, DefaultsAreTheOnesEveryOptionsStructStartsFrom) {
+  const BandWindow w;
+  EXPECT_NO_THROW(w.Validate());
+  EXPECT_EQ(BandgapOptions{}.window_lo, w.window_lo);
+  EXPECT_EQ(BandgapOptions{}.window_hi, w.window_hi);
+  EXPECT_LT(w.window_lo, w.band_lo);  // the depth window holds the band
+  EXPECT_GT(w.window_hi, w.band_hi);
+  EXPECT_THROW((BandWindow{0.0, 1.3, 0.9, 1.25}.Validate()), std::invalid_argument);
+  EXPECT_THROW((BandWindow{0.85, 1.3, 1.25, 0.9}.Validate()), std::invalid_argument);
+  EXPECT_THROW((BandWindow{0.85, std::nan(""), 0.9, 1.25}.Validate()), std::invalid_argument);
+}
+
+TEST(BandWindowTest, ThePreferredBandIsSixDecibelsWhenListedElseTheFirst) {
+  EXPECT_EQ(PreferredBandIndex({3.0, 6.0, 10.0}), 1);
+  EXPECT_EQ(PreferredBandIndex({6.0}), 0);
+  EXPECT_EQ(PreferredBandIndex({3.0, 10.0}), 0);
+  EXPECT_THROW(PreferredBandIndex({}), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace metabeam::analysis

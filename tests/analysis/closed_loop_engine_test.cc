@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <complex>
+
 #include "testing/test_plants.h"
 
 namespace metabeam::analysis {
@@ -180,6 +183,21 @@ TEST(ClosedLoopEngineTest, RejectsMismatchedInput) {
                std::invalid_argument);
   EXPECT_THROW(engine.EvaluateIdentical(Eigen::VectorXcd::Zero(3), &out), std::invalid_argument);
   EXPECT_THROW(ClosedLoopEngine(G, 9), std::invalid_argument);
+}
+
+TEST(EigenvectorConditionTest, IsTheProductOfTheOneNormsOfVAndItsInverse) {
+  // A diagonal V: ‖V‖₁‖V⁻¹‖₁ = max|d| / min|d|.
+  const Eigen::Vector3cd d(2.0, std::complex<double>(0.0, -8.0), 0.5);
+  const Eigen::MatrixXcd V = d.asDiagonal();
+  const Eigen::MatrixXcd Vinv = d.cwiseInverse().asDiagonal();
+  EXPECT_DOUBLE_EQ(EigenvectorCondition(V, Vinv), 8.0 / 0.5);
+  // A unipotent upper triangle: ‖V‖₁ = 1 + |a|, V⁻¹ has −a in the corner.
+  Eigen::MatrixXcd U = Eigen::MatrixXcd::Identity(2, 2), Uinv = U;
+  U(0, 1) = 3.0;
+  Uinv(0, 1) = -3.0;
+  EXPECT_DOUBLE_EQ(EigenvectorCondition(U, Uinv), 16.0);
+  Uinv(1, 1) = std::nan("");
+  EXPECT_TRUE(std::isinf(EigenvectorCondition(U, Uinv)));
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include "metabeam/analysis/attenuation.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
+#include "testing/test_plants.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::analysis {
@@ -305,6 +306,29 @@ TEST(DesignTest, ARaisedSensorHighPassWeakensTheLowFrequencyBands) {
   // target loses more of its attenuation than the highest.
   EXPECT_TRUE(band6[raised][0]);
   EXPECT_GT(mean[raised][2] - mean[seed][2], mean[raised][0] - mean[seed][0]);
+}
+
+TEST(DesignTest, AnUnstableOpenLoopIsAnOutcomeNotAnError) {
+  // Two cells, one with a pole at +1 rad/s: no gain makes the loop stable.
+  Eigen::MatrixXd A(2, 2);
+  A << 1.0, 0.0, 0.0, -1.0;
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(2, 2);
+  const lti::Plant plant(lti::StateSpace(A, I, I, 0.1 * I), testing::SquareRoles(2));
+  const DesignEvaluator evaluator(plant, lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 200));
+  DesignGoal goal;
+  goal.fc_hz = 20.0;
+  goal.signs = Eigen::VectorXd::Constant(2, -1.0);
+  const DesignChoice d = DesignController(evaluator, goal);
+  EXPECT_EQ(d.status, DesignStatus::kUnstableAtZero);
+  EXPECT_FALSE(d.designed());
+  EXPECT_FALSE(d.message.empty());
+  EXPECT_TRUE(d.laws.empty());
+  EXPECT_STREQ(ToString(d.status), "unstable_at_zero");
+  const CellImportance c = AnalyzeCellImportance(
+      evaluator, {{-1.0, 1.0, 0.1, 2 * M_PI * 20.0}, {-1.0, 1.0, 0.1, 2 * M_PI * 20.0}}, 18.0,
+      25.0);
+  EXPECT_EQ(c.status, CellImportanceStatus::kUnstableDesign);
+  EXPECT_TRUE(c.cells.empty());
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <stdexcept>
+
+#include "metabeam/control/stability.h"
 #include "testing/test_plants.h"
 
 namespace metabeam::control {
@@ -63,6 +66,31 @@ TEST(ResonantBankTest, InvalidSpecsNameTheField) {
   }
   spec = {};
   spec.sign = 0.5;
+  EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
+}
+
+TEST(ResonantBankTest, ResolveSignsTakesTheListThenTheCommonSignThenTheRule) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
+  ResonantBankSpec spec;
+  EXPECT_EQ(ResolveSigns(plant, spec), DefaultSigns(plant));  // the rule: −sign(+0.25)
+  EXPECT_EQ(ResolveSigns(plant, spec), Eigen::VectorXd::Constant(3, -1.0));
+  spec.sign = 1.0;
+  EXPECT_EQ(ResolveSigns(plant, spec), Eigen::VectorXd::Constant(3, 1.0));
+  spec.signs = {1.0, -1.0, 1.0};
+  EXPECT_EQ(ResolveSigns(plant, spec), Eigen::Vector3d(1.0, -1.0, 1.0));
+  spec.signs = {1.0, -1.0};
+  EXPECT_THROW(ResolveSigns(plant, spec), std::invalid_argument);
+}
+
+TEST(ResonantBankTest, PerCellDampingOverridesTheCommonOne) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.zetas = {0.05, 0.1, 0.2};
+  const ControllerBank bank = MakeResonantBank(plant, spec);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(bank[i].zeta, spec.zetas[static_cast<size_t>(i)]);
+  spec.zetas = {0.05, 0.1};
+  EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
+  spec.zetas = {0.05, 0.0, 0.2};
   EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
 }
 

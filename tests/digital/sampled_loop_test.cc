@@ -257,5 +257,21 @@ TEST(SampledLoopTest, InvalidSpecsNameTheField) {
   EXPECT_THROW(loop.Run({0.0, 1.0}, o), std::invalid_argument);
 }
 
+TEST(SampledLoopTest, TheDigitalLimitSaysHowItCameOut) {
+  const SampledLoop loop(SeedTwin().plant, SeedBank(), Ideal(1));
+  EXPECT_EQ(AnalyzeDigitalStability(loop.kernel(), loop.biquads(), 1).limit_status,
+            control::GainLimitStatus::kFound);
+  // Controllers that do nothing: stable at every scale tried, so the limit is a lower bound
+  // (the largest scale tried that was stable), not a number to trust as a limit.
+  std::vector<Biquad> silent = loop.biquads();
+  for (Biquad& q : silent) q.b0 = q.b1 = q.b2 = 0.0;
+  const double max_scale = 50.0;
+  const DigitalStability s = AnalyzeDigitalStability(loop.kernel(), silent, 1, max_scale);
+  EXPECT_TRUE(s.stable);
+  EXPECT_EQ(s.limit_status, control::GainLimitStatus::kUnbounded);
+  EXPECT_TRUE(std::isfinite(s.gain_scale_limit));
+  EXPECT_LE(s.gain_scale_limit, max_scale);
+}
+
 }  // namespace
 }  // namespace metabeam::digital

@@ -14,6 +14,7 @@
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/project.h"
+#include "study/quick_study.h"
 #include "testing/temp_dir.h"
 #include "testing/tolerances.h"
 
@@ -25,25 +26,9 @@ using study::StudyOptions;
 
 namespace fs = std::filesystem;
 
-// The seed plant file (40 states) with a quick grid and without the sampled-data experiment:
-// the study in a fraction of a second.
-io::Project QuickProject() {
-  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
-  p.analysis.points = 600;
-  p.analysis.targets_hz = {120.0, 500.0};  // studied high to low
-  return p;
-}
-
-StudyOptions NoExperiment() {
-  StudyOptions o;
-  o.experiment = false;
-  return o;
-}
-
-const Study& QuickStudy() {
-  static const Study s = RunStudy(QuickProject(), NoExperiment());
-  return s;
-}
+using testing::NoExperiment;
+using testing::QuickProject;
+using testing::QuickStudy;
 
 TEST(FiguresTest, TraceCountsFollowTheStudy) {
   const Study& s = QuickStudy();

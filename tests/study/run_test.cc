@@ -11,6 +11,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/io/project.h"
+#include "study/quick_study.h"
 
 namespace metabeam::study {
 namespace {
@@ -24,25 +25,9 @@ constexpr double kMarginResolution = 1e-3;
 // The sweep's gains are fractions of its limit: one product each, far below this.
 constexpr double kSweepGainTol = 1e-9;
 
-// The seed plant file (40 states) with a quick grid and without the sampled-data experiment:
-// the study in a fraction of a second.
-io::Project QuickProject() {
-  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
-  p.analysis.points = 600;
-  p.analysis.targets_hz = {120.0, 500.0};  // studied high to low
-  return p;
-}
-
-StudyOptions NoExperiment() {
-  StudyOptions o;
-  o.experiment = false;
-  return o;
-}
-
-const Study& QuickStudy() {
-  static const Study s = RunStudy(QuickProject(), NoExperiment());
-  return s;
-}
+using testing::NoExperiment;
+using testing::QuickProject;
+using testing::QuickStudy;
 
 TEST(StudyTest, ClosedLoopMatchesTheTransmissibilityOfTheFullSolve) {
   const Study& s = QuickStudy();
