@@ -23,6 +23,9 @@ constexpr double kMethodsAgree = 1e-11;
 constexpr double kPrintedDigits = 1e-4;
 // gain_limit = gain_scale_limit × the given gain, both printed to 17 digits.
 constexpr double kProductRoundOff = 1e-9;
+// A plant identified from the twin's FRFs (order 30, reduced) reproduces the
+// twin's bandgap to well within half a decibel.
+constexpr double kIdentifiedAgreesDb = 0.5;
 
 struct Result {
   int code = -1;
@@ -336,7 +339,7 @@ TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
   for (const char* key : {"stable", "gain", "zeta", "fc_hz", "sign", "gain_limit", "margin"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_TRUE(j["stable"].get<bool>());
-  EXPECT_NEAR(j["gain_limit"].get<double>() / j["gain"].get<double>(), 2.0, 1e-9);
+  EXPECT_NEAR(j["gain_limit"].get<double>() / j["gain"].get<double>(), 2.0, kProductRoundOff);
   const auto& band = j["strain"]["bands"][1];
   for (const char* key :
        {"f_lo_hz", "f_hi_hz", "depth_db", "f_depth_hz", "mean_db", "rel_width", "spillover_db"})
@@ -589,8 +592,10 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   const auto twin = nlohmann::json::parse(Slurp(Path("twin/summary.json")));
   // The quasi-static gain is read from the fitted plateau (a few per cent off), and the gains
   // follow it: the mean attenuation agrees to a fraction of a dB.
-  EXPECT_NEAR(identified["mean_db"].get<double>(), twin["mean_db"].get<double>(), 0.5);
-  EXPECT_NEAR(identified["depth_db"].get<double>(), twin["depth_db"].get<double>(), 0.5);
+  EXPECT_NEAR(identified["mean_db"].get<double>(), twin["mean_db"].get<double>(),
+              kIdentifiedAgreesDb);
+  EXPECT_NEAR(identified["depth_db"].get<double>(), twin["depth_db"].get<double>(),
+              kIdentifiedAgreesDb);
 
   // Every other command that takes a project or a plant takes the identified one too.
   const std::string p = Path("p.toml");
