@@ -1,6 +1,7 @@
 #pragma once
-// The summary table the benchmarks print after Google Benchmark's own output: each benchmark's
-// median wall-clock time (the single run's without --benchmark_repetitions) beside its target.
+// The run of the benchmark programs and the summary table they print after Google Benchmark's own
+// output: each benchmark's median wall-clock time (the single run's without
+// --benchmark_repetitions) beside its target.
 
 #include <benchmark/benchmark.h>
 
@@ -68,6 +69,17 @@ inline TargetCheck CheckTarget(const std::map<std::string, double>& targets,
   c.missed = real_seconds > kTargetSlack * c.limit;
   c.status = real_seconds <= c.limit ? "ok" : c.missed ? "MISSED" : "over";
   return c;
+}
+
+// Parses Google Benchmark's flags from the command line, runs the benchmarks they select with
+// their results going to `reporter`, and shuts the library down. False, having run nothing, when
+// an argument is not one of its flags (the caller exits with 2).
+inline bool RunBenchmarks(int* argc, char** argv, benchmark::BenchmarkReporter& reporter) {
+  benchmark::Initialize(argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(*argc, argv)) return false;
+  benchmark::RunSpecifiedBenchmarks(&reporter);
+  benchmark::Shutdown();
+  return true;
 }
 
 }  // namespace metabeam::bench

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_summary.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/digital/discrete_plant.h"
@@ -157,11 +158,8 @@ class RecordingReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
   RecordingReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
+  if (!bench::RunBenchmarks(&argc, argv, reporter)) return 2;
   const double fast = reporter.factor["BM_SeedLoopTenSeconds"];
   const double reused = reporter.factor["BM_SeedLoopTenSecondsReusedRecord"];
   const double dense = reporter.factor["BM_SeedLoopDenseStep"];

@@ -107,11 +107,8 @@ std::string Seconds(double seconds) { return fmt::format("{:.3f} s", seconds); }
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
   bench::RecordingReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
+  if (!RunBenchmarks(&argc, argv, reporter)) return 2;
 
   fmt::print(
       "\nSummary (per fit of 7×7×{}, median of the repetitions where there were any; targets "

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_summary.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/beam/twin.h"
 
@@ -76,11 +77,8 @@ class MedianReporter : public benchmark::ConsoleReporter {
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
   MedianReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
+  if (!bench::RunBenchmarks(&argc, argv, reporter)) return 2;
   const double one = reporter.seconds["BM_Sweep100x10/1/real_time"];
   const double two = reporter.seconds["BM_Sweep100x10/2/real_time"];
   fmt::print("\nSummary (median wall time of 1000 sweep points at 2000 frequencies):\n");

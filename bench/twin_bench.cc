@@ -152,11 +152,8 @@ std::string Milliseconds(double seconds) { return fmt::format("{:.3f} ms", 1e3 *
 }  // namespace
 
 int main(int argc, char** argv) {
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 2;
   bench::RecordingReporter reporter;
-  benchmark::RunSpecifiedBenchmarks(&reporter);
-  benchmark::Shutdown();
+  if (!RunBenchmarks(&argc, argv, reporter)) return 2;
 
   const auto& t = reporter.times;
   auto time = [&](const std::string& name) {

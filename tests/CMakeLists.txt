@@ -93,26 +93,22 @@ add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)
 
-# Every document the sources cite is in the repository (tests/docs/check_citations.py).
+# A Python check run on the source tree as NAME, and its --self-test (the check catching a fault
+# it plants in a small tree of its own) as SELF_TEST_NAME.
+function(metabeam_script_test name self_test_name script)
+  add_test(NAME ${name} COMMAND Python3::Interpreter ${script} ${PROJECT_SOURCE_DIR})
+  add_test(NAME ${self_test_name} COMMAND Python3::Interpreter ${script} --self-test)
+endfunction()
+
 find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
-  add_test(NAME docs.citations
-           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_citations.py
-                   ${PROJECT_SOURCE_DIR})
-  add_test(NAME docs.citations_detects_bad
-           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_citations.py
-                   --self-test)
-endif()
-
-# The module order of include/ and src/, read from their #include lines; and the same check on a
-# small tree with one back-edge and one private header used by another module.
-if(Python3_Interpreter_FOUND)
-  add_test(NAME architecture.layering
-           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py
-                   ${PROJECT_SOURCE_DIR})
-  add_test(NAME architecture.layering_detects_back_edge
-           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py
-                   --self-test)
+  # Every document the sources cite is in the repository.
+  metabeam_script_test(docs.citations docs.citations_detects_bad
+                       ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_citations.py)
+  # The module order of include/ and src/, read from their #include lines; the self-test runs it
+  # on a small tree with one back-edge and one private header used by another module.
+  metabeam_script_test(architecture.layering architecture.layering_detects_back_edge
+                       ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py)
 endif()
 
 # The installed library used by a downstream project, through find_package and pkg-config.

@@ -13,14 +13,10 @@ namespace {
 
 constexpr double kCp = 7.75e-9;
 
-// The filter's closed form against the same formula written out: a handful of roundings.
-constexpr double kFormulaRoundOff = 1e-14;
 // The corners (0.4 Hz and ~20 kHz) against the same products in another order: absolute
 // bounds of a few ulps of each (ε·0.4 Hz ~ 1e-16 Hz; ε·2e4 Hz ~ 4e-12 Hz, kept with room).
 constexpr double kHighPassCornerHz = 1e-15;
 constexpr double kLowPassCornerHz = 1e-9;
-// The voltage-mode corner, ~20 Hz: round-off of 1/(2π R C_p) with ample room.
-constexpr double kVoltageCornerHz = 1e-12;
 // The seed paper quotes the high-pass corner as 0.398 Hz, to four decimals.
 constexpr double kPaperCornerDigitsHz = 1e-4;
 // ε33T ε0 A/t ≈ 7.75e-9 F from the same four factors: a few ulps of 1e-8 F.
@@ -39,7 +35,8 @@ TEST(ElectricalTest, ChargeAmplifierIsPaperEquationOne) {
   const SensorFilter f = SensorFilter::ChargeAmplifier(a, kCp);
   for (double hz : {0.01, 0.4, 10.0, 1e3, 2e4, 1e6}) {
     const double w = 2 * std::numbers::pi * hz;
-    EXPECT_LT(std::abs(f.Response(w) - Eq1(a, kCp, w)), kFormulaRoundOff * std::abs(Eq1(a, kCp, w)))
+    EXPECT_LT(std::abs(f.Response(w) - Eq1(a, kCp, w)),
+              testing::kReordered * std::abs(Eq1(a, kCp, w)))
         << hz;
   }
 }
@@ -91,7 +88,8 @@ TEST(ElectricalTest, VoltageModeIsAFirstOrderHighPassOnQOverCp) {
   const VoltageModeSpec v{1e6};
   const SensorFilter f = SensorFilter::VoltageMode(v, kCp);
   EXPECT_EQ(f.passband_gain(), 1 / kCp);
-  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e6 * kCp), kVoltageCornerHz);
+  EXPECT_NEAR(f.high_pass_corner_hz(), 1 / (2 * std::numbers::pi * 1e6 * kCp),
+              testing::kVoltageCornerHz);
   EXPECT_EQ(f.low_pass_corner_hz(), 0.0);
   const double w = 2 * std::numbers::pi * 300.0;
   const std::complex<double> s(0.0, w);

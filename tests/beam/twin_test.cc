@@ -19,8 +19,6 @@ namespace {
 constexpr double kStaticSolveTol = 1e-9;
 // z-coordinates of ~1 mm from layer thicknesses: a mirror image to a few ulps of 1e-3 m.
 constexpr double kMirrorRoundOffM = 1e-18;
-// One product of exact gains in another order.
-constexpr double kProductRoundOff = 1e-14;
 // The modal-sum plant against a dense solve of the series realization with its electrical
 // filters, ill-conditioned near the 1 % modes and with time constants from 0.4 s (the charge
 // amplifier's high-pass) down to microseconds.
@@ -30,8 +28,6 @@ constexpr double kRealizationTol = 1e-8;
 constexpr double kTipCorrection = 1e-3;
 // A frequency changed by a patch's stiffness or mass moves by far more than this.
 constexpr double kNoticeableShift = 1e-6;
-// The voltage-mode corner (~20 Hz) against its formula: round-off with ample room.
-constexpr double kVoltageCornerHz = 1e-12;
 
 const Twin& Seed() {
   static const Twin twin = BuildTwin(BeamSpec::Seed());
@@ -85,7 +81,7 @@ TEST(TwinTest, QuasiStaticGainIsTheMechanicalGainTimesTheMidBandElectricalGains)
   const double k = t.spec.electrical.actuator_amplifier.gain /
                    -t.spec.electrical.charge_amplifier.feedback_capacitance;
   EXPECT_NEAR(t.quasi_static_gain(2, 2) / (k * t.mechanical_static_gain(2, 2)), 1.0,
-              kProductRoundOff);
+              testing::kReordered);
   EXPECT_NEAR(t.plant.QuasiStaticGains()(2), t.quasi_static_gain(2, 2), 0.0);
   // Positive (charge gain < 0, charge amplifier inverts): the sign rule picks σ = −1.
   EXPECT_GT(t.quasi_static_gain(0, 0), 0.0);
@@ -235,7 +231,7 @@ TEST(TwinTest, VoltageModeHasItsOwnHighPassAndDoesNotInvert) {
   EXPECT_NEAR(t.sensor.high_pass_corner_hz(),
               1 / (2 * std::numbers::pi * spec.electrical.voltage_mode.input_resistance *
                    t.patch_capacitance),
-              kVoltageCornerHz);
+              testing::kVoltageCornerHz);
   EXPECT_LT(t.quasi_static_gain(0, 0), 0.0);
 }
 

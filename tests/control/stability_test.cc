@@ -5,6 +5,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/lti/frequency_evaluation.h"
 #include "testing/test_plants.h"
+#include "testing/tolerances.h"
 
 namespace metabeam::control {
 namespace {
@@ -15,8 +16,6 @@ constexpr double kLimitTol = 1e-6;
 
 // The closed-loop model's Hessenberg evaluation against an n×n LU of the cube.
 constexpr double kInterconnectionTol = 1e-10;
-// 1/|G^qs| from a static gain exact to a few roundings.
-constexpr double kStaticRoundOff = 1e-12;
 
 TEST(StabilityTest, ClosedLoopStateSpaceHasTheFrequencyDomainClosedLoop) {
   // Invariant: the closed-loop model evaluated at jω equals (I + G C)⁻¹ G from the cube.
@@ -99,7 +98,7 @@ TEST(StabilityTest, BisectedLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) 
   ASSERT_EQ(limit.status, GainLimitStatus::kFound) << limit.message;
   EXPECT_TRUE(limit.identical_gains);
   EXPECT_NEAR(limit.gain_limit, 1.0 / g0, kLimitTol / g0);
-  EXPECT_NEAR(limit.qs_limit[3], 1.0 / g0, kStaticRoundOff / g0);
+  EXPECT_NEAR(limit.qs_limit[3], 1.0 / g0, testing::kRoundOff / g0);
   EXPECT_TRUE(AnalyzeStability(plant, bank.WithGainScaled(0.99 / g0)).stable);
   EXPECT_FALSE(AnalyzeStability(plant, bank.WithGainScaled(1.01 / g0)).stable);
 }

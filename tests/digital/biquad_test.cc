@@ -6,12 +6,13 @@
 #include <numbers>
 #include <random>
 
+#include "testing/seed_rate.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+using testing::kSeedFsHz;
 // Unit round-off of a double (2^−52, rounded up).
 constexpr double kEpsilon = 2.2e-16;
 // Operations between a coefficient's rounding and the response: a factor for the few of them.
@@ -43,24 +44,24 @@ std::complex<double> Continuous(const control::ResonantLowPass& l, std::complex<
 TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
   for (double fc : {40.0, 500.0, 2500.0}) {
     const control::ResonantLowPass law = Law(fc);
-    const Biquad c = Discretize(law, kFs);
+    const Biquad c = Discretize(law, kSeedFsHz);
     const double wc = law.omega_c;
-    const std::complex<double> at = c.Response(wc, kFs), want = Continuous(law, {0.0, wc});
+    const std::complex<double> at = c.Response(wc, kSeedFsHz), want = Continuous(law, {0.0, wc});
     // Exact up to the rounding of a1 and a2 relative to |A(e^{jω_cT})|, which is small when the
     // poles crowd z = 1 (low f_c): eps (1 + |a1| + |a2|)/|A|, with a factor 16 for the few
     // operations.
-    const std::complex<double> zi = std::exp(std::complex<double>(0.0, -wc / kFs));
+    const std::complex<double> zi = std::exp(std::complex<double>(0.0, -wc / kSeedFsHz));
     const double A = std::abs(1.0 + c.a1 * zi + c.a2 * zi * zi);
     const double tolerance =
         kOperationsFactor * kEpsilon * (1 + std::abs(c.a1) + std::abs(c.a2)) / A;
     EXPECT_LT(std::abs(at - want), tolerance * std::abs(want)) << fc;
-    const double K = wc / std::tan(wc / (2 * kFs));
-    for (double f : {1.0, 0.3 * fc, std::min(2.0 * fc, 0.4 * kFs), 4000.0}) {
+    const double K = wc / std::tan(wc / (2 * kSeedFsHz));
+    for (double f : {1.0, 0.3 * fc, std::min(2.0 * fc, 0.4 * kSeedFsHz), 4000.0}) {
       const double w = 2 * std::numbers::pi * f;
-      const std::complex<double> s(0.0, K * std::tan(w / (2 * kFs)));  // the bilinear map
-      const std::complex<double> zf = std::exp(std::complex<double>(0.0, -w / kFs));
+      const std::complex<double> s(0.0, K * std::tan(w / (2 * kSeedFsHz)));  // the bilinear map
+      const std::complex<double> zf = std::exp(std::complex<double>(0.0, -w / kSeedFsHz));
       const double Af = std::abs(1.0 + c.a1 * zf + c.a2 * zf * zf);
-      EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
+      EXPECT_LT(std::abs(c.Response(w, kSeedFsHz) - Continuous(law, s)),
                 kOperationsFactor * kEpsilon * (4 + std::abs(c.a1) + std::abs(c.a2)) / Af *
                     std::abs(Continuous(law, s)))
           << fc << " " << f;
@@ -70,23 +71,23 @@ TEST(BiquadTest, TustinWithPrewarpIsExactAtTheTargetAndBilinearElsewhere) {
 
 TEST(BiquadTest, PlainTustinUsesTwoOverT) {
   const control::ResonantLowPass law = Law(500.0);
-  const Biquad c = Discretize(law, kFs, Discretization::kTustin);
+  const Biquad c = Discretize(law, kSeedFsHz, Discretization::kTustin);
   const double w = 2 * std::numbers::pi * 300.0;
-  const std::complex<double> s(0.0, 2 * kFs * std::tan(w / (2 * kFs)));
-  EXPECT_LT(std::abs(c.Response(w, kFs) - Continuous(law, s)),
+  const std::complex<double> s(0.0, 2 * kSeedFsHz * std::tan(w / (2 * kSeedFsHz)));
+  EXPECT_LT(std::abs(c.Response(w, kSeedFsHz) - Continuous(law, s)),
             kBilinearMapTol * std::abs(Continuous(law, s)));
   // Without prewarping the response at ω_c is not exact.
-  EXPECT_GT(std::abs(c.Response(law.omega_c, kFs) - Continuous(law, {0.0, law.omega_c})),
+  EXPECT_GT(std::abs(c.Response(law.omega_c, kSeedFsHz) - Continuous(law, {0.0, law.omega_c})),
             kWarpingVisible);
 }
 
 TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
   const control::ResonantLowPass law = Law(300.0, 0.2, 3.0);
-  BiquadDouble f(Discretize(law, kFs, Discretization::kZoh));
+  BiquadDouble f(Discretize(law, kSeedFsHz, Discretization::kZoh));
   const double w = law.omega_c, z = law.zeta, wd = w * std::sqrt(1 - z * z);
   const double k = law.sign * law.gain;
   for (int n = 0; n < 400; ++n) {
-    const double t = n / kFs;
+    const double t = n / kSeedFsHz;
     const double exact =
         k * (1 - std::exp(-z * w * t) *
                      (std::cos(wd * t) + z / std::sqrt(1 - z * z) * std::sin(wd * t)));
@@ -96,12 +97,13 @@ TEST(BiquadTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
 
 TEST(BiquadTest, MatchedMapsThePolesAndKeepsTheDcGain) {
   const control::ResonantLowPass law = Law(500.0, 0.1, 2.0);
-  const Biquad c = Discretize(law, kFs, Discretization::kMatched);
-  EXPECT_NEAR(std::abs(c.Response(0.0, kFs) - (-2.0)), 0.0, kMatchedTol);
+  const Biquad c = Discretize(law, kSeedFsHz, Discretization::kMatched);
+  EXPECT_NEAR(std::abs(c.Response(0.0, kSeedFsHz) - (-2.0)), 0.0, kMatchedTol);
   const std::complex<double> p(-0.1 * law.omega_c, law.omega_c * std::sqrt(1 - 0.01));
   const auto [p1, p2] = c.Poles();
-  EXPECT_LT(std::min(std::abs(p1 - std::exp(p / kFs)), std::abs(p2 - std::exp(p / kFs))),
-            kMatchedTol);
+  EXPECT_LT(
+      std::min(std::abs(p1 - std::exp(p / kSeedFsHz)), std::abs(p2 - std::exp(p / kSeedFsHz))),
+      kMatchedTol);
   EXPECT_EQ(DiscretizationFromString(ToString(Discretization::kMatched)), Discretization::kMatched);
   EXPECT_THROW(DiscretizationFromString("bilinear"), std::invalid_argument);
 }
@@ -123,7 +125,7 @@ std::pair<double, double> FixedPointError(const Biquad& c, const FixedPointSpec&
 
 TEST(BiquadTest, ThirtyTwoBitFixedPointStaysWithinTheAnalysedBound) {
   for (double fc : {40.0, 500.0}) {
-    const Biquad c = Discretize(Law(fc, 0.1, 0.5), kFs);
+    const Biquad c = Discretize(Law(fc, 0.1, 0.5), kSeedFsHz);
     for (Rounding r : {Rounding::kNearest, Rounding::kTruncate}) {
       FixedPointSpec spec;
       spec.rounding = r;
@@ -137,7 +139,7 @@ TEST(BiquadTest, ThirtyTwoBitFixedPointStaysWithinTheAnalysedBound) {
 
 TEST(BiquadTest, FewerCoefficientBitsDisplaceThePolesMore) {
   // Low f_c puts the poles near z = 1, where they are most sensitive (docs/theory.md §7).
-  const Biquad c = Discretize(Law(40.0), kFs);
+  const Biquad c = Discretize(Law(40.0), kSeedFsHz);
   double previous = -1.0;
   for (int fraction : {29, 22, 16, 12}) {
     FixedPointSpec spec;
@@ -153,12 +155,12 @@ TEST(BiquadTest, FewerCoefficientBitsDisplaceThePolesMore) {
 }
 
 TEST(BiquadTest, SaturationIsCountedAndErrorsNameTheProblem) {
-  const Biquad c = Discretize(Law(500.0), kFs);
+  const Biquad c = Discretize(Law(500.0), kSeedFsHz);
   BiquadFixed q(c, FixedPointSpec{});
   for (int n = 0; n < 100; ++n) q.Step(100.0);  // the signal format holds ±16
   EXPECT_GT(q.saturations(), 0);
   EXPECT_THROW(Discretize(Law(500.0), 0.0), std::invalid_argument);
-  EXPECT_THROW(Discretize(Law(6000.0), kFs), std::invalid_argument);
+  EXPECT_THROW(Discretize(Law(6000.0), kSeedFsHz), std::invalid_argument);
   FixedPointSpec bad;
   bad.coefficients = {16, 16};
   EXPECT_THROW(AnalyzeQuantization(c, bad), std::invalid_argument);

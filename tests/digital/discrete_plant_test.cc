@@ -4,13 +4,14 @@
 
 #include <cmath>
 
+#include "testing/seed_rate.h"
 #include "testing/test_plants.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;
+using testing::kSeedFsHz;
 // 3000 steps of the discrete recursion against the continuous step response: the round-off of
 // Φ and Γ accumulates over the samples (poles at |z| ≈ 1 − ζωT), relative to the largest value.
 constexpr double kStepResponseTol = 1e-11;
@@ -52,17 +53,17 @@ lti::ModalStateSpace WithVelocity() {
 
 TEST(DiscretePlantTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
   const lti::ModalStateSpace m = WithVelocity();
-  const DiscreteStateSpace modal = DiscretizeZoh(m, kFs);
-  const DiscreteStateSpace general = DiscretizeZoh(m.ToStateSpace(), kFs);
+  const DiscreteStateSpace modal = DiscretizeZoh(m, kSeedFsHz);
+  const DiscreteStateSpace general = DiscretizeZoh(m.ToStateSpace(), kSeedFsHz);
   for (int i : {0, 2}) {
     for (int j : {0, 1}) {
       const std::vector<double> a = DiscreteStep(modal, i, j, 3000);
       const std::vector<double> b = DiscreteStep(general, i, j, 3000);
       double scale = 0.0;
       for (int k = 0; k < 3000; ++k)
-        scale = std::max(scale, std::abs(StepResponse(m, i, j, k / kFs)));
+        scale = std::max(scale, std::abs(StepResponse(m, i, j, k / kSeedFsHz)));
       for (int k = 0; k < 3000; ++k) {
-        const double exact = StepResponse(m, i, j, k / kFs);
+        const double exact = StepResponse(m, i, j, k / kSeedFsHz);
         EXPECT_NEAR(a[k], exact, kStepResponseTol * scale) << i << j << " sample " << k;
         EXPECT_NEAR(b[k], exact, kStepResponseTol * scale) << i << j << " sample " << k;
       }
@@ -72,7 +73,8 @@ TEST(DiscretePlantTest, ZohStepResponseEqualsTheContinuousOneAtTheSamples) {
 
 TEST(DiscretePlantTest, ModalBlocksMatchTheMatrixExponential) {
   const lti::ModalStateSpace m = WithVelocity();
-  const DiscreteStateSpace a = DiscretizeZoh(m, kFs), b = DiscretizeZoh(m.ToStateSpace(), kFs);
+  const DiscreteStateSpace a = DiscretizeZoh(m, kSeedFsHz),
+                           b = DiscretizeZoh(m.ToStateSpace(), kSeedFsHz);
   EXPECT_LT((a.Phi - b.Phi).cwiseAbs().maxCoeff(), kModalPhiTol * b.Phi.cwiseAbs().maxCoeff());
   EXPECT_LT((a.Gamma - b.Gamma).cwiseAbs().maxCoeff(),
             kModalGammaTol * b.Gamma.cwiseAbs().maxCoeff());

@@ -11,10 +11,12 @@
 #include <string>
 #include <vector>
 
+#include "testing/seed_rate.h"
+
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+using testing::kSeedFsHz;
 constexpr double kPi = std::numbers::pi;
 // The brief's bound on the chirp's frequency law; rounding of the phase (|φ| ≤ 4e5 rad, so
 // about 1e-10 rad) over the smallest step (2π 20 Hz / fs = 0.013 rad) gives ~1e-8.
@@ -89,7 +91,7 @@ TEST(ExcitationTest, ChirpFrequencyFromSampleToSampleFollowsTheClosedForm) {
     s.duration_s = 100.0;  // a long record: the closed-form phase does not drift
     s.fade_s = 0.0;
     s.amplitude_v = 0.7;
-    const std::vector<double> d = GenerateExcitation(s, kFs);
+    const std::vector<double> d = GenerateExcitation(s, kSeedFsHz);
     ASSERT_EQ(d.size(), 1'000'000u);
     const double T = s.duration_s, f0 = s.f_lo_hz, f1 = s.f_hi_hz;
     auto frequency = [&](double t) {
@@ -98,7 +100,7 @@ TEST(ExcitationTest, ChirpFrequencyFromSampleToSampleFollowsTheClosedForm) {
     };
     std::vector<double> phase(d.size());
     phase[0] = std::asin(d[0] / s.amplitude_v);
-    double step = 2 * kPi * f0 / kFs;
+    double step = 2 * kPi * f0 / kSeedFsHz;
     for (std::size_t k = 1; k < d.size(); ++k) {
       const double a = std::asin(std::clamp(d[k] / s.amplitude_v, -1.0, 1.0));
       const double predicted = phase[k - 1] + step;
@@ -118,15 +120,15 @@ TEST(ExcitationTest, ChirpFrequencyFromSampleToSampleFollowsTheClosedForm) {
     for (std::size_t k = 0; k + 1 < d.size(); ++k) {
       if (std::abs(d[k]) > 0.9 * s.amplitude_v || std::abs(d[k + 1]) > 0.9 * s.amplitude_v)
         continue;
-      const double measured = (phase[k + 1] - phase[k]) * kFs / (2 * kPi);
-      const double exact = frequency((static_cast<double>(k) + 0.5) / kFs);
+      const double measured = (phase[k + 1] - phase[k]) * kSeedFsHz / (2 * kPi);
+      const double exact = frequency((static_cast<double>(k) + 0.5) / kSeedFsHz);
       worst = std::max(worst, std::abs(measured - exact) / exact);
       ++checked;
     }
     EXPECT_GT(checked, d.size() / 2) << ToString(kind);
     EXPECT_LT(worst, kFrequencyLawTolerance) << ToString(kind);
     // The sweep ends at f_hi: the last step is within one sample's sweep of it.
-    EXPECT_NEAR((phase.back() - phase[phase.size() - 2]) * kFs / (2 * kPi), f1,
+    EXPECT_NEAR((phase.back() - phase[phase.size() - 2]) * kSeedFsHz / (2 * kPi), f1,
                 kEndFrequencyTolerance * f1);
   }
 }
@@ -134,13 +136,13 @@ TEST(ExcitationTest, ChirpFrequencyFromSampleToSampleFollowsTheClosedForm) {
 TEST(ExcitationTest, ChirpPeakIsTheAmplitudeAwayFromTheFades) {
   for (ExcitationKind kind : {ExcitationKind::kLogChirp, ExcitationKind::kLinearChirp}) {
     const ExcitationSpec s = Spec(kind);
-    const std::vector<double> d = GenerateExcitation(s, kFs);
+    const std::vector<double> d = GenerateExcitation(s, kSeedFsHz);
     ASSERT_EQ(d.size(), 100'000u);
     EXPECT_LE(MaxAbs(d, 0, d.size()), s.amplitude_v * (1 + kUlpTolerance)) << ToString(kind);
     // Over 0.1 … 1 s the frequency stays below f_max = 31.7 Hz (log) or 218 Hz (linear), so
     // some sample lies within π f_max / f_s rad of a crest.
     const double f_max = kind == ExcitationKind::kLogChirp ? 31.7 : 218.0;
-    EXPECT_GE(MaxAbs(d, 1000, 10000), s.amplitude_v * std::cos(kPi * f_max / kFs))
+    EXPECT_GE(MaxAbs(d, 1000, 10000), s.amplitude_v * std::cos(kPi * f_max / kSeedFsHz))
         << ToString(kind);
   }
 }
@@ -151,8 +153,8 @@ TEST(ExcitationTest, FadesShapeBothEndsOfChirpAndNoiseByARaisedCosine) {
     faded.fade_s = 0.05;
     ExcitationSpec plain = faded;
     plain.fade_s = 0.0;
-    const std::vector<double> a = GenerateExcitation(faded, kFs),
-                              b = GenerateExcitation(plain, kFs);
+    const std::vector<double> a = GenerateExcitation(faded, kSeedFsHz),
+                              b = GenerateExcitation(plain, kSeedFsHz);
     ASSERT_EQ(a.size(), b.size());
     const std::size_t n = a.size(), mid = n / 2 + 17;
     // The noise is rescaled after fading (to keep the RMS), so compare up to one constant.
@@ -161,7 +163,7 @@ TEST(ExcitationTest, FadesShapeBothEndsOfChirpAndNoiseByARaisedCosine) {
     EXPECT_EQ(a[n - 1], 0.0);
     std::size_t inside_fade = 0;
     for (std::size_t k = 0; k < n; ++k) {
-      const double tau = static_cast<double>(std::min(k, n - 1 - k)) / kFs;
+      const double tau = static_cast<double>(std::min(k, n - 1 - k)) / kSeedFsHz;
       const double w = tau < faded.fade_s ? 0.5 * (1 - std::cos(kPi * tau / faded.fade_s)) : 1.0;
       if (w < 1.0) ++inside_fade;
       ASSERT_NEAR(a[k], c * w * b[k], kFadeTolerance * faded.amplitude_v)
@@ -178,13 +180,13 @@ TEST(ExcitationTest, MultisineHasEnergyOnlyOnItsLinesInTheBandAndPeaksAtTheAmpli
   ExcitationSpec s = Spec(ExcitationKind::kMultisine);
   s.amplitude_v = 0.8;
   const int P = s.multisine_period;
-  const std::vector<double> d = GenerateExcitation(s, kFs);
+  const std::vector<double> d = GenerateExcitation(s, kSeedFsHz);
   // 10 s = 100000 samples, rounded up to 13 whole periods of 8192.
   ASSERT_EQ(d.size(), 13u * 8192u);
-  EXPECT_EQ(ExcitationSamples(s, kFs), d.size());
+  EXPECT_EQ(ExcitationSamples(s, kSeedFsHz), d.size());
   for (std::size_t k = P; k < d.size(); ++k) ASSERT_EQ(d[k], d[k - P]) << k;
 
-  const std::vector<int> lines = MultisineLines(s, kFs);
+  const std::vector<int> lines = MultisineLines(s, kSeedFsHz);
   ASSERT_FALSE(lines.empty());
   EXPECT_EQ(lines.front(), 17);    // ⌈20 · 8192 / 10⁴⌉ = ⌈16.4⌉
   EXPECT_EQ(lines.back(), 1638);   // ⌊2000 · 8192 / 10⁴⌋ = ⌊1638.4⌋
@@ -218,28 +220,29 @@ TEST(ExcitationTest, NoiseHasTheRequestedRmsAndNoEnergyOutsideTheBand) {
   s.f_hi_hz = 1500.0;
   s.duration_s = 1.6384;  // 16384 samples: a power of two for the test's FFT
   s.fade_s = 0.0;
-  const std::vector<double> d = GenerateExcitation(s, kFs);
+  const std::vector<double> d = GenerateExcitation(s, kSeedFsHz);
   ASSERT_EQ(d.size(), 16384u);
   EXPECT_NEAR(Rms(d), s.amplitude_v, kRmsTolerance * s.amplitude_v);
   const std::vector<std::complex<double>> X = Fft(d);
   double in = 0.0, out = 0.0;
   for (std::size_t k = 0; k <= d.size() / 2; ++k) {
-    const double f = static_cast<double>(k) * kFs / static_cast<double>(d.size());
+    const double f = static_cast<double>(k) * kSeedFsHz / static_cast<double>(d.size());
     (f >= s.f_lo_hz && f <= s.f_hi_hz ? in : out) += std::norm(X[k]);
   }
   EXPECT_LT(out, kOutOfBandEnergy * in);
   // The RMS holds with fades too (the record is scaled after fading).
   s.fade_s = 0.05;
-  EXPECT_NEAR(Rms(GenerateExcitation(s, kFs)), s.amplitude_v, kRmsTolerance * s.amplitude_v);
+  EXPECT_NEAR(Rms(GenerateExcitation(s, kSeedFsHz)), s.amplitude_v, kRmsTolerance * s.amplitude_v);
 }
 
 TEST(ExcitationTest, NoiseIsReproducibleAndSeedsDiffer) {
   ExcitationSpec s = Spec(ExcitationKind::kNoise);
   s.duration_s = 1.0;
-  const std::vector<double> a = GenerateExcitation(s, kFs), b = GenerateExcitation(s, kFs);
+  const std::vector<double> a = GenerateExcitation(s, kSeedFsHz),
+                            b = GenerateExcitation(s, kSeedFsHz);
   EXPECT_EQ(a, b);
   s.seed = 2;
-  const std::vector<double> c = GenerateExcitation(s, kFs);
+  const std::vector<double> c = GenerateExcitation(s, kSeedFsHz);
   ASSERT_EQ(c.size(), a.size());
   double difference = 0.0;
   for (std::size_t k = 0; k < a.size(); ++k)
@@ -281,7 +284,8 @@ TEST(ExcitationTest, GaussianNoiseHasZeroMeanUnitVarianceAndGaussianShape) {
 }
 
 // The message of the invalid_argument thrown by Validate for the spec `edit` makes.
-std::string ValidateMessage(const std::function<void(ExcitationSpec&)>& edit, double fs = kFs) {
+std::string ValidateMessage(const std::function<void(ExcitationSpec&)>& edit,
+                            double fs = kSeedFsHz) {
   ExcitationSpec s;
   edit(s);
   try {
@@ -337,7 +341,7 @@ TEST(ExcitationTest, ValidateNamesTheFieldAndItsValue) {
   EXPECT_EQ(ValidateMessage([](ExcitationSpec&) {}), "(no exception)");
   ExcitationSpec bad;
   bad.amplitude_v = 0.0;
-  EXPECT_THROW(GenerateExcitation(bad, kFs), std::invalid_argument);
+  EXPECT_THROW(GenerateExcitation(bad, kSeedFsHz), std::invalid_argument);
 }
 
 TEST(ExcitationTest, KindsRoundTripThroughTheirNames) {

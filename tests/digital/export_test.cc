@@ -18,10 +18,13 @@
 #include <string>
 #include <vector>
 
+#include "testing/errors.h"
+#include "testing/seed_rate.h"
+
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+using testing::kSeedFsHz;
 
 control::ResonantLowPass Law(double fc_hz, double gain = 6.9, double sign = -1.0,
                              double zeta = 0.1) {
@@ -47,14 +50,7 @@ bool SameBits(double a, double b) {
   return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
 }
 
-std::string ThrownMessage(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(nothing thrown)";
-}
+using testing::InvalidArgumentMessage;
 
 // ---- Compiling and running the C header -------------------------------------------------------
 
@@ -203,7 +199,8 @@ bool RunDriver(const ControllerExport& e, const std::vector<double>& x,
 std::vector<double> TestInput(const FixedFormat& signals) {
   std::vector<double> x;
   for (int k = 0; k < 60; ++k) x.push_back(k < 30 ? 1.0 : -0.25);
-  for (int k = 0; k < 200; ++k) x.push_back(0.7 * std::sin(2 * std::numbers::pi * 480.0 * k / kFs));
+  for (int k = 0; k < 200; ++k)
+    x.push_back(0.7 * std::sin(2 * std::numbers::pi * 480.0 * k / kSeedFsHz));
   const double big = signals.largest();
   for (int k = 0; k < 60; ++k) x.push_back((k / 10) % 2 == 0 ? 0.9 * big : -0.9 * big);
   for (int k = 0; k < 40; ++k) x.push_back((k / 8) % 2 == 0 ? 50.0 * big : -50.0 * big);
@@ -268,8 +265,8 @@ void ExpectHeaderMatchesLibrary(const ControllerExport& e, bool trap_overflow = 
 TEST(ExportTest, MakeControllerExportNamesTheCellsAndDiscretizesEachLaw) {
   const std::vector<control::ResonantLowPass> laws = SevenLaws();
   const ControllerExport e =
-      MakeControllerExport(laws, kFs, Discretization::kZoh, 2, FixedPointSpec{}, "seed.toml");
-  EXPECT_EQ(e.fs_hz, kFs);
+      MakeControllerExport(laws, kSeedFsHz, Discretization::kZoh, 2, FixedPointSpec{}, "seed.toml");
+  EXPECT_EQ(e.fs_hz, kSeedFsHz);
   EXPECT_EQ(e.method, Discretization::kZoh);
   EXPECT_EQ(e.delay_samples, 2);
   EXPECT_EQ(e.source, "seed.toml");
@@ -277,7 +274,7 @@ TEST(ExportTest, MakeControllerExportNamesTheCellsAndDiscretizesEachLaw) {
   for (size_t i = 0; i < laws.size(); ++i) {
     EXPECT_EQ(e.cells[i].name, fmt::format("C{}", i + 1));
     EXPECT_EQ(e.cells[i].law.omega_c, laws[i].omega_c);
-    const Biquad want = Discretize(laws[i], kFs, Discretization::kZoh);
+    const Biquad want = Discretize(laws[i], kSeedFsHz, Discretization::kZoh);
     EXPECT_TRUE(SameBits(e.cells[i].biquad.b1, want.b1) && SameBits(e.cells[i].biquad.a1, want.a1))
         << i;
   }
@@ -287,14 +284,14 @@ TEST(ExportTest, JsonHoldsTheFieldsAndRoundTripsTheCoefficientsBitForBit) {
   const std::vector<control::ResonantLowPass> laws = SevenLaws();
   for (Rounding rounding : {Rounding::kNearest, Rounding::kTruncate}) {
     const FixedPointSpec spec = Spec({32, 29}, {32, 27}, rounding);
-    const ControllerExport e = MakeControllerExport(laws, kFs, Discretization::kTustinPrewarp, 1,
-                                                    spec, "examples/seed.toml");
+    const ControllerExport e = MakeControllerExport(laws, kSeedFsHz, Discretization::kTustinPrewarp,
+                                                    1, spec, "examples/seed.toml");
     const nlohmann::json j = nlohmann::json::parse(ControllerExportJson(e));
     EXPECT_EQ(j.at("format"), "metabeam-controller-bank");
     EXPECT_EQ(j.at("version"), 1);
     EXPECT_EQ(j.at("convention"),
               "H(z) = (b0 + b1 z^-1 + b2 z^-2)/(1 + a1 z^-1 + a2 z^-2); transposed direct form II");
-    EXPECT_EQ(j.at("fs_hz").get<double>(), kFs);
+    EXPECT_EQ(j.at("fs_hz").get<double>(), kSeedFsHz);
     EXPECT_EQ(j.at("discretization"), "tustin_prewarp");
     EXPECT_EQ(j.at("delay_samples"), 1);
     EXPECT_EQ(j.at("source"), "examples/seed.toml");
@@ -314,7 +311,7 @@ TEST(ExportTest, JsonHoldsTheFieldsAndRoundTripsTheCoefficientsBitForBit) {
       EXPECT_EQ(cell.at("law").at("zeta").get<double>(), laws[i].zeta);
       EXPECT_TRUE(SameBits(cell.at("law").at("omega_c_rad_s").get<double>(), laws[i].omega_c));
       EXPECT_EQ(cell.at("law").at("fc_hz").get<double>(), laws[i].omega_c / (2 * std::numbers::pi));
-      const Biquad c = Discretize(laws[i], kFs, Discretization::kTustinPrewarp);
+      const Biquad c = Discretize(laws[i], kSeedFsHz, Discretization::kTustinPrewarp);
       const double want[5] = {c.b0, c.b1, c.b2, c.a1, c.a2};
       const BiquadFixed fixed(c, spec);
       for (int k = 0; k < 5; ++k) {
@@ -337,7 +334,7 @@ TEST(ExportTest, JsonWritesNullForTheErrorBoundOfAnUnstableQuantization) {
   // With no fraction bits a2 ≈ 0.94 rounds to 1: the quantized poles sit on the unit circle.
   const FixedPointSpec spec = Spec({8, 0}, {16, 8}, Rounding::kNearest);
   const ControllerExport e =
-      MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   ASSERT_FALSE(AnalyzeQuantization(e.cells[0].biquad, spec).stable);
   const nlohmann::json j = nlohmann::json::parse(ControllerExportJson(e));
   const nlohmann::json& q = j.at("cells")[0].at("quantization");
@@ -363,7 +360,7 @@ TEST(ExportTest, CHeaderCompilesAndRunsBitExactWithTheLibrary) {
   for (const Case& c : cases) {
     SCOPED_TRACE(c.what);
     const ControllerExport e =
-        MakeControllerExport(SevenLaws(), kFs, Discretization::kTustinPrewarp, 1, c.spec);
+        MakeControllerExport(SevenLaws(), kSeedFsHz, Discretization::kTustinPrewarp, 1, c.spec);
     ExpectHeaderMatchesLibrary(e);
   }
 }
@@ -372,9 +369,9 @@ TEST(ExportTest, CHeaderRejectsAFormatWhoseAccumulatorExceeds64Bits) {
   // 48-bit signals and 29 coefficient fraction bits: the state term alone is 2^(47 + 29).
   const FixedPointSpec spec = Spec({32, 29}, {48, 40}, Rounding::kNearest);
   const ControllerExport e =
-      MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   EXPECT_NO_THROW(ControllerExportJson(e));  // the library itself computes in 128 bits
-  const std::string message = ThrownMessage([&] { ControllerExportCHeader(e); });
+  const std::string message = InvalidArgumentMessage([&] { ControllerExportCHeader(e); });
   EXPECT_NE(message.find("ControllerExportCHeader()"), std::string::npos) << message;
   EXPECT_NE(message.find("accumulator of cell C1"), std::string::npos) << message;
   EXPECT_NE(message.find("64 bits"), std::string::npos) << message;
@@ -411,7 +408,7 @@ TEST(ExportTest, CHeaderAcceptsTheWidestSignalWordThatFitsAndNeverOverflowsThere
   int widest = 0;
   for (int word = 16; word <= 40; ++word) {
     const ControllerExport e =
-        MakeControllerExport(laws, kFs, Discretization::kTustinPrewarp, 1,
+        MakeControllerExport(laws, kSeedFsHz, Discretization::kTustinPrewarp, 1,
                              Spec({32, 29}, {word, word - 5}, Rounding::kNearest));
     bool accepted = true;
     try {
@@ -428,8 +425,8 @@ TEST(ExportTest, CHeaderAcceptsTheWidestSignalWordThatFitsAndNeverOverflowsThere
   if (!HaveCCompiler()) GTEST_SKIP() << "no C compiler `cc` on PATH; the C header is not compiled";
   // At the widest word, full-scale inputs saturate the states; a signed overflow would abort the
   // driver (UBSan or -ftrapv).
-  const ControllerExport e = MakeControllerExport(laws, kFs, Discretization::kTustinPrewarp, 1,
-                                                  Spec({32, 29}, {33, 28}, Rounding::kNearest));
+  const ControllerExport e = MakeControllerExport(laws, kSeedFsHz, Discretization::kTustinPrewarp,
+                                                  1, Spec({32, 29}, {33, 28}, Rounding::kNearest));
   ExpectHeaderMatchesLibrary(e, /*trap_overflow=*/true);
 }
 
@@ -437,8 +434,8 @@ TEST(ExportTest, CHeaderIsValidForOneAndSevenCells) {
   for (size_t n : {size_t{1}, size_t{7}}) {
     std::vector<control::ResonantLowPass> laws = SevenLaws();
     laws.resize(n);
-    const ControllerExport e = MakeControllerExport(laws, kFs, Discretization::kTustinPrewarp, 1,
-                                                    FixedPointSpec{}, "bank.toml");
+    const ControllerExport e = MakeControllerExport(laws, kSeedFsHz, Discretization::kTustinPrewarp,
+                                                    1, FixedPointSpec{}, "bank.toml");
     const std::string h = ControllerExportCHeader(e);
     EXPECT_NE(h.find("#ifndef METABEAM_CONTROLLER_BANK_H"), std::string::npos);
     EXPECT_NE(h.find("#include <stdint.h>"), std::string::npos);
@@ -473,8 +470,9 @@ TEST(ExportTest, CHeaderIsValidForOneAndSevenCells) {
 }
 
 TEST(ExportTest, WideFormatsSelectSixtyFourBitTypes) {
-  const ControllerExport e = MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp,
-                                                  1, Spec({40, 20}, {40, 12}, Rounding::kTruncate));
+  const ControllerExport e =
+      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
+                           Spec({40, 20}, {40, 12}, Rounding::kTruncate));
   const std::string h = ControllerExportCHeader(e);
   EXPECT_NE(h.find("static const int64_t metabeam_bank_coeffs_q"), std::string::npos);
   EXPECT_NE(h.find("static inline int64_t metabeam_biquad_step_q(const int64_t q[5]"),
@@ -484,8 +482,9 @@ TEST(ExportTest, WideFormatsSelectSixtyFourBitTypes) {
 
 TEST(ExportTest, SourceTextAppearsInBothOutputsAndCannotEndTheComment) {
   const std::string source = "examples/seed.toml, run 3";
-  const ControllerExport e = MakeControllerExport(
-      {Law(500.0), Law(40.0)}, kFs, Discretization::kTustinPrewarp, 1, FixedPointSpec{}, source);
+  const ControllerExport e =
+      MakeControllerExport({Law(500.0), Law(40.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
+                           FixedPointSpec{}, source);
   EXPECT_NE(ControllerExportJson(e).find("\"source\": \"" + source + "\""), std::string::npos);
   EXPECT_NE(ControllerExportCHeader(e).find("Source:         " + source + "\n"), std::string::npos);
 
@@ -514,38 +513,40 @@ TEST(ExportTest, SourceTextAppearsInBothOutputsAndCannotEndTheComment) {
 
 TEST(ExportTest, InvalidInputIsRejectedNamingTheField) {
   const FixedPointSpec spec;
-  EXPECT_NE(ThrownMessage([&] {
-              MakeControllerExport({}, kFs, Discretization::kTustinPrewarp, 1, spec);
+  EXPECT_NE(InvalidArgumentMessage([&] {
+              MakeControllerExport({}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
             }).find("laws must not be empty"),
             std::string::npos);
-  EXPECT_NE(ThrownMessage([&] {
-              MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, -1, spec);
+  EXPECT_NE(InvalidArgumentMessage([&] {
+              MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, -1,
+                                   spec);
             }).find("delay_samples must be >= 0; got -1"),
             std::string::npos);
-  EXPECT_NE(ThrownMessage([&] {
-              MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, 1,
+  EXPECT_NE(InvalidArgumentMessage([&] {
+              MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
                                    Spec({32, 29}, {70, 27}, Rounding::kNearest));
             }).find("fixed.signals"),
             std::string::npos);
   // 7 V/V at 2.5 kHz gives b1 ≈ 6.4, beyond Q3.29's ±4.
-  EXPECT_NE(ThrownMessage([&] {
-              MakeControllerExport({Law(2500.0, 7.0)}, kFs, Discretization::kTustinPrewarp, 1,
+  EXPECT_NE(InvalidArgumentMessage([&] {
+              MakeControllerExport({Law(2500.0, 7.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
                                    spec);
             }).find("does not fit the coefficient format"),
             std::string::npos);
   ControllerExport empty;
-  EXPECT_NE(ThrownMessage([&] { ControllerExportJson(empty); }).find("cells must not be empty"),
-            std::string::npos);
+  EXPECT_NE(
+      InvalidArgumentMessage([&] { ControllerExportJson(empty); }).find("cells must not be empty"),
+      std::string::npos);
   ControllerExport bad =
-      MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   bad.cells[0].biquad.a2 = std::nan("");
-  EXPECT_NE(ThrownMessage([&] {
+  EXPECT_NE(InvalidArgumentMessage([&] {
               ControllerExportCHeader(bad);
             }).find("ControllerExportCHeader(): cells[0].biquad.a2 must be finite"),
             std::string::npos);
-  bad = MakeControllerExport({Law(500.0)}, kFs, Discretization::kTustinPrewarp, 1, spec);
+  bad = MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   bad.fs_hz = 0.0;
-  EXPECT_NE(ThrownMessage([&] {
+  EXPECT_NE(InvalidArgumentMessage([&] {
               ControllerExportJson(bad);
             }).find("ControllerExportJson(): fs_hz must be finite and > 0; got 0"),
             std::string::npos);

@@ -6,13 +6,14 @@
 #include <random>
 
 #include "metabeam/beam/twin.h"
+#include "testing/seed_rate.h"
 #include "testing/test_plants.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;
+using testing::kSeedFsHz;
 // The decoupled kernel against the dense ZOH of the series model: both are exact, so they
 // differ by the round-off of the two matrix exponentials and the Sylvester solves.
 constexpr double kDecoupledAgreement = 1e-10;
@@ -66,7 +67,7 @@ Eigen::MatrixXd RandomInputs(int samples, int n, unsigned seed) {
 }
 
 TEST(LoopKernelTest, SeedTwinDecouplesIntoModeAndFilterBlocks) {
-  const LoopKernel k = LoopKernel::Build(SeedTwin().plant, kFs);
+  const LoopKernel k = LoopKernel::Build(SeedTwin().plant, kSeedFsHz);
   EXPECT_TRUE(k.decoupled());
   // 21 modes and 7 two-state charge amplifiers, every block 2×2.
   EXPECT_EQ(k.num_states(), 2 * 21 + 2 * 7);
@@ -78,8 +79,8 @@ TEST(LoopKernelTest, SeedTwinDecouplesIntoModeAndFilterBlocks) {
 
 TEST(LoopKernelTest, DecoupledStepsEqualTheDenseZohOfTheSeriesModel) {
   const lti::Plant& plant = SeedTwin().plant;
-  const LoopKernel k = LoopKernel::Build(plant, kFs);
-  const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kFs);
+  const LoopKernel k = LoopKernel::Build(plant, kSeedFsHz);
+  const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kSeedFsHz);
   const Eigen::MatrixXd u = RandomInputs(4000, 7, 3);
   const Eigen::MatrixXd a = RunKernel(k, u), b = RunDense(d, u);
   const double scale = b.cwiseAbs().maxCoeff();
@@ -95,9 +96,9 @@ TEST(LoopKernelTest, VoltageModeAndOtherCellCountsDecoupleExactly) {
     spec.electrical.sensing = beam::Sensing::kVoltage;
     spec.cell_centers = beam::BeamSpec::UniformCenters(cells, 0.030, 0.340 / cells);
     const lti::Plant plant = beam::BuildTwin(spec).plant;
-    const LoopKernel k = LoopKernel::Build(plant, kFs);
+    const LoopKernel k = LoopKernel::Build(plant, kSeedFsHz);
     EXPECT_TRUE(k.decoupled());
-    const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kFs);
+    const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kSeedFsHz);
     const Eigen::MatrixXd u = RandomInputs(3000, cells, 11);
     const Eigen::MatrixXd a = RunKernel(k, u), b = RunDense(d, u);
     EXPECT_LT((a - b).cwiseAbs().maxCoeff(), kDecoupledAgreement * b.cwiseAbs().maxCoeff())
@@ -107,11 +108,11 @@ TEST(LoopKernelTest, VoltageModeAndOtherCellCountsDecoupleExactly) {
 
 TEST(LoopKernelTest, ResponseEqualsTheDenseDiscreteTransferFunction) {
   const lti::Plant& plant = SeedTwin().plant;
-  const LoopKernel k = LoopKernel::Build(plant, kFs);
-  const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kFs);
+  const LoopKernel k = LoopKernel::Build(plant, kSeedFsHz);
+  const DiscreteStateSpace d = DiscretizeZoh(plant.LoopModel(), kSeedFsHz);
   for (double f : {1.0, 10.22, 100.0, 510.0, 2000.0, 4900.0}) {
     const double w = 2 * M_PI * f;
-    const std::complex<double> z = std::polar(1.0, w / kFs);
+    const std::complex<double> z = std::polar(1.0, w / kSeedFsHz);
     Eigen::MatrixXcd M = -d.Phi.cast<std::complex<double>>();
     M.diagonal().array() += z;
     const Eigen::MatrixXcd ref = d.C.cast<std::complex<double>>() *
@@ -130,14 +131,14 @@ TEST(LoopKernelTest, ResponseApproachesTheContinuousOneWithTheHoldsHalfSampleDel
   const lti::Plant plant(lti::ModalStateSpace(base.omega(), base.zeta(), base.b(), base.c(),
                                               Eigen::MatrixXd::Zero(3, 3)),
                          testing::SquareRoles(3));
-  const LoopKernel k = LoopKernel::Build(plant, kFs);
+  const LoopKernel k = LoopKernel::Build(plant, kSeedFsHz);
   const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::Vector3d(5.0, 50.0, 300.0));
   const lti::FrequencyResponse G = plant.LoopResponse(grid);
-  const double bound = std::pow(3000.0 / kFs, 2);
+  const double bound = std::pow(3000.0 / kSeedFsHz, 2);
   for (int f = 0; f < grid.size(); ++f) {
     const double w = grid.omega()(f);
     const Eigen::MatrixXcd Gd = k.Response(w);
-    const Eigen::MatrixXcd Gc = G.Matrix(f) * std::polar(1.0, -w / kFs / 2);
+    const Eigen::MatrixXcd Gc = G.Matrix(f) * std::polar(1.0, -w / kSeedFsHz / 2);
     EXPECT_LT((Gd - Gc).cwiseAbs().maxCoeff(), bound * Gc.cwiseAbs().maxCoeff()) << grid.hz()(f);
     EXPECT_GT((Gd - Gc).cwiseAbs().maxCoeff(), 0.0);
   }
@@ -146,7 +147,8 @@ TEST(LoopKernelTest, ResponseApproachesTheContinuousOneWithTheHoldsHalfSampleDel
 TEST(LoopKernelTest, PlantsWithoutModalFormTakeTheDenseRoute) {
   const lti::Plant modal = testing::IdealCollocatedPlant(3, 5, 0.02, 0.4);
   const lti::Plant general(modal.state_space(), modal.roles());
-  const LoopKernel a = LoopKernel::Build(modal, kFs), b = LoopKernel::Build(general, kFs);
+  const LoopKernel a = LoopKernel::Build(modal, kSeedFsHz),
+                   b = LoopKernel::Build(general, kSeedFsHz);
   EXPECT_TRUE(a.decoupled());
   EXPECT_FALSE(b.decoupled());
   EXPECT_EQ(b.block_sizes().size(), 1u);

@@ -8,12 +8,13 @@
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
+#include "testing/seed_rate.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
-constexpr double kFs = 10000.0;
+using testing::kSeedFsHz;
 constexpr double kPi = std::numbers::pi;
 // The loop's run against the closed-loop recursion, the same arithmetic reordered over 3000
 // steps of a contracting recursion.
@@ -60,7 +61,7 @@ DigitalSpec Ideal(int delay) {
 
 std::vector<double> Sine(double f_hz, double amplitude, int samples) {
   std::vector<double> d(samples);
-  for (int k = 0; k < samples; ++k) d[k] = amplitude * std::sin(2 * kPi * f_hz * k / kFs);
+  for (int k = 0; k < samples; ++k) d[k] = amplitude * std::sin(2 * kPi * f_hz * k / kSeedFsHz);
   return d;
 }
 
@@ -97,14 +98,14 @@ TEST(SampledLoopTest, PredictionEqualsTheClosedLoopTransferFunction) {
   const analysis::Transmissibility t =
       PredictDigitalTransmissibility(loop.kernel(), loop.biquads(), 1, grid, 0);
   for (int f = 0; f < grid.size(); ++f) {
-    const std::complex<double> z = std::polar(1.0, grid.omega()(f) / kFs);
+    const std::complex<double> z = std::polar(1.0, grid.omega()(f) / kSeedFsHz);
     Eigen::MatrixXcd M = -cl.A.cast<std::complex<double>>();
     M.diagonal().array() += z;
     const Eigen::VectorXcd T = cl.C.cast<std::complex<double>>() *
                                M.partialPivLu().solve(cl.B.cast<std::complex<double>>());
     // The prediction's response is T = (I + G_d z⁻¹ C_d)⁻¹ G_d e_1 per unit command; the
     // state-space one per unit injected signal, which passes the same delay first.
-    const std::complex<double> lag = std::polar(1.0, -grid.omega()(f) / kFs);
+    const std::complex<double> lag = std::polar(1.0, -grid.omega()(f) / kSeedFsHz);
     for (int k = 0; k < 7; ++k) {
       EXPECT_LT(std::abs(t.response(f, k) * lag - T(k)), kPredictionTol * T.cwiseAbs().maxCoeff())
           << hz(f) << " cell " << k;
@@ -129,12 +130,12 @@ TEST(SampledLoopTest, SteadySineMatchesThePrediction) {
   const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, f0));
   const analysis::Transmissibility t =
       PredictDigitalTransmissibility(loop.kernel(), loop.biquads(), 1, grid, 0);
-  const std::complex<double> lag = std::polar(1.0, -2 * kPi * f0 / kFs);
+  const std::complex<double> lag = std::polar(1.0, -2 * kPi * f0 / kSeedFsHz);
   for (int i = 0; i < 7; ++i) {
     std::complex<double> acc = 0.0;
     const int last = 2000;  // 100 periods
     for (int k = samples - last; k < samples; ++k)
-      acc += rec.sensors[i][k] * std::polar(1.0, -2 * kPi * f0 * k / kFs);
+      acc += rec.sensors[i][k] * std::polar(1.0, -2 * kPi * f0 * k / kSeedFsHz);
     // y = Im(0.1 T e^{jωk}) ⇒ Σ y e^{−jωk} = 0.1 T N/(2j).
     const std::complex<double> measured = acc * std::complex<double>(0, 2) / (0.1 * last);
     const std::complex<double> predicted = t.response(0, i) * lag;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "metabeam/io/atomic_file.h"
+#include "testing/errors.h"
 #include "testing/frf_expect.h"
 
 namespace metabeam::io {
@@ -50,20 +51,8 @@ TEST(FrfCsvTest, WritesAHeaderWithChannelNamesAndRoundTrippingValues) {
 // The matrix of the round trips: 2 outputs × 3 inputs on an uneven grid, every entry distinct
 // and none a short decimal, with ids, units that need escaping and a name holding '/'.
 FrfMatrix Sample() {
-  Eigen::VectorXd f_hz(6);
-  f_hz << 0.5, 1.25, 7.0, 7.1, 100.0 / 3.0, 1234.5678;
   FrfMatrix m;
-  m.response = lti::FrequencyResponse(lti::FrequencyGrid::FromHz(f_hz), 2, 3, {"Va1", "Va2", "F"},
-                                      {"Vs1", "a/tip"});
-  for (int k = 0; k < 6; ++k) {
-    for (int i = 0; i < 2; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        m.response(k, i, j) = {std::sin(1.0 + i + 3.0 * j + 7.0 * k) * 1e3,
-                               1.0 / (3.0 + i + 2.0 * j + 0.1 * k)};
-      }
-    }
-  }
-  m.response(5, 1, 2) = {-1e-300, 5e12};
+  m.response = testing::SampleResponse("Vs1", "a/tip");
   m.response(4, 0, 1) = {4.9406564584124654e-324, -0.0};  // the smallest subnormal, and −0
   m.outputs = {{"Vs1", 101, 3, "V"}, {"a/tip", 102, -3, "m/s^2"}};
   m.inputs = {{"Va1", 1, 0, "V"}, {"Va2", 2, 0, "100% V"}, {"F", 7, 1, "N m"}};
@@ -73,20 +62,11 @@ FrfMatrix Sample() {
 
 using testing::ExpectIdentical;
 
-// The message of the std::invalid_argument that `f` throws (the test fails if it throws none).
-std::string InvalidArgument(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected std::invalid_argument";
-  return "";
-}
+using testing::InvalidArgumentMessage;
 
 // Parsing `text` as "x.csv" fails with a message holding every `part`.
 void ExpectRefused(const std::string& text, std::initializer_list<const char*> parts) {
-  const std::string message = InvalidArgument([&] { ParseFrfCsv(text, "x.csv"); });
+  const std::string message = InvalidArgumentMessage([&] { ParseFrfCsv(text, "x.csv"); });
   EXPECT_NE(message.find("x.csv"), std::string::npos) << message;
   for (const char* part : parts) {
     EXPECT_NE(message.find(part), std::string::npos) << "'" << part << "' in: " << message;
@@ -214,26 +194,27 @@ TEST(FrfCsvTest, RefusesBadCommentHeaders) {
 TEST(FrfCsvTest, FormatRefusesNamesThatCannotBeColumns) {
   FrfMatrix m = Sample();
   m.outputs[0].name = "a,b";
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("contains ','"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("contains ','"),
+            std::string::npos);
   m = Sample();
   m.inputs[1].name = "";
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("is empty"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("is empty"), std::string::npos);
   m = Sample();
   m.inputs[1].name = " Va2";
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("space"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("space"), std::string::npos);
   m = Sample();
   m.inputs[2].name = "Va1";
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("repeats"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("repeats"), std::string::npos);
   // Outputs a and a/b with inputs b/c and c: re(a/b/c) could be (a, b/c) or (a/b, c).
   m = Sample();
   m.outputs[0].name = "a";
   m.outputs[1].name = "a/b";
   m.inputs[0].name = "b/c";
   m.inputs[1].name = "c";
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("ambiguous"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("ambiguous"), std::string::npos);
   m = Sample();
   m.response(1, 1, 1) = {HUGE_VAL, 0.0};
-  EXPECT_NE(InvalidArgument([&] { FormatFrfCsv(m); }).find("not finite"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { FormatFrfCsv(m); }).find("not finite"), std::string::npos);
 }
 
 TEST(FrfCsvTest, WritesAndReadsFiles) {
@@ -244,9 +225,10 @@ TEST(FrfCsvTest, WritesAndReadsFiles) {
   WriteFrfCsv(Sample(), path);
   ExpectIdentical(ReadFrfCsv(path), Sample());
   const std::string missing = (dir / "missing.csv").string();
-  EXPECT_NE(InvalidArgument([&] { ReadFrfCsv(missing); }).find(missing), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { ReadFrfCsv(missing); }).find(missing), std::string::npos);
   WriteFileAtomically(path, "f_hz,re(y/u),im(y/u)\n1,2\n");
-  EXPECT_NE(InvalidArgument([&] { ReadFrfCsv(path); }).find(path + ", line 2"), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { ReadFrfCsv(path); }).find(path + ", line 2"),
+            std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "metabeam/io/atomic_file.h"
+#include "testing/errors.h"
 #include "testing/frf_expect.h"
 #include "testing/temp_dir.h"
 
@@ -44,20 +45,8 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
 // The matrix of the round trips: 2 outputs × 3 inputs on an uneven grid, every entry distinct
 // and none a short decimal, with names, units, node and direction ids and a function type.
 FrfMatrix Sample() {
-  Eigen::VectorXd f_hz(6);
-  f_hz << 0.5, 1.25, 7.0, 7.1, 100.0 / 3.0, 1234.5678;
   FrfMatrix m;
-  m.response = lti::FrequencyResponse(lti::FrequencyGrid::FromHz(f_hz), 2, 3, {"Va1", "Va2", "F"},
-                                      {"Vs1", "w_tip"});
-  for (int k = 0; k < 6; ++k) {
-    for (int i = 0; i < 2; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        m.response(k, i, j) = {std::sin(1.0 + i + 3.0 * j + 7.0 * k) * 1e3,
-                               1.0 / (3.0 + i + 2.0 * j + 0.1 * k)};
-      }
-    }
-  }
-  m.response(5, 1, 2) = {-1e-300, 5e12};
+  m.response = testing::SampleResponse("Vs1", "w_tip");
   m.outputs = {{"Vs1", 101, 3, "V"}, {"w_tip", 102, -3, "m"}};
   m.inputs = {{"Va1", 1, 0, "V"}, {"Va2", 2, 0, "V"}, {"F", 7, 1, "N"}};
   m.function = FunctionType::kTransmissibility;
@@ -143,22 +132,13 @@ class Mat5 {
   std::string body_;
 };
 
-// The message of the std::invalid_argument that `f` throws (the test fails if it throws none).
-std::string InvalidArgument(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "expected std::invalid_argument";
-  return "";
-}
+using testing::InvalidArgumentMessage;
 
 // Writes `bytes` to `path`, reads it and expects a refusal naming the file and every `part`.
 void ExpectRefused(const std::string& path, const std::string& bytes,
                    std::initializer_list<const char*> parts) {
   WriteBytes(path, bytes);
-  const std::string message = InvalidArgument([&] { ReadFrfMat(path); });
+  const std::string message = InvalidArgumentMessage([&] { ReadFrfMat(path); });
   EXPECT_NE(message.find(path), std::string::npos) << message;
   for (const char* part : parts) EXPECT_NE(message.find(part), std::string::npos) << message;
 }
@@ -513,8 +493,9 @@ TEST(FrfMatTest, RefusesBadFrequenciesAndValues) {
 
 TEST(FrfMatTest, RefusesFilesThatAreNotMatV5OrV73) {
   TempDir dir;
-  EXPECT_NE(InvalidArgument([&] { ReadFrfMat(dir / "missing.mat"); }).find(dir / "missing.mat"),
-            std::string::npos);
+  EXPECT_NE(
+      InvalidArgumentMessage([&] { ReadFrfMat(dir / "missing.mat"); }).find(dir / "missing.mat"),
+      std::string::npos);
   const std::string path = dir / "x.mat";
   ExpectRefused(path, "", {"128-byte header"});
   ExpectRefused(path, std::string(200, 'a'), {"endian", "MAT v4"});
@@ -567,24 +548,24 @@ TEST(FrfMatTest, DescribesVariablesAndWhatWasUnderstood) {
   EXPECT_NE(refused.find("not readable as an FRF matrix"), std::string::npos) << refused;
   EXPECT_NE(refused.find("2×3×5"), std::string::npos) << refused;
   WriteBytes(path, "not a mat file");
-  EXPECT_NE(InvalidArgument([&] { DescribeFrfMat(path); }).find(path), std::string::npos);
+  EXPECT_NE(InvalidArgumentMessage([&] { DescribeFrfMat(path); }).find(path), std::string::npos);
 }
 
 TEST(FrfMatTest, WriteRefusesInvalidMatricesAndPathsAndLeavesNoTemporary) {
   TempDir dir;
   FrfMatrix bad = Sample();
   bad.inputs.pop_back();
-  std::string message = InvalidArgument([&] { WriteFrfMat(bad, dir / "bad.mat"); });
+  std::string message = InvalidArgumentMessage([&] { WriteFrfMat(bad, dir / "bad.mat"); });
   EXPECT_NE(message.find(dir / "bad.mat"), std::string::npos) << message;
   bad = Sample();
   bad.response(2, 1, 1) = {std::nan(""), 0.0};
-  EXPECT_NE(InvalidArgument([&] { WriteFrfMat(bad, dir / "bad.mat"); }).find("not finite"),
+  EXPECT_NE(InvalidArgumentMessage([&] { WriteFrfMat(bad, dir / "bad.mat"); }).find("not finite"),
             std::string::npos);
   const std::string missing = dir / "no/such/folder.mat";
-  message = InvalidArgument([&] { WriteFrfMat(Sample(), missing); });
+  message = InvalidArgumentMessage([&] { WriteFrfMat(Sample(), missing); });
   EXPECT_NE(message.find(missing), std::string::npos) << message;
   fs::create_directories(dir / "in_the_way");
-  message = InvalidArgument([&] { WriteFrfMat(Sample(), dir / "in_the_way"); });
+  message = InvalidArgumentMessage([&] { WriteFrfMat(Sample(), dir / "in_the_way"); });
   EXPECT_NE(message.find(dir / "in_the_way"), std::string::npos) << message;
   EXPECT_TRUE(fs::is_directory(dir / "in_the_way"));
   EXPECT_EQ(dir.Entries(), 1);  // only the folder: no temporary files

@@ -12,6 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "testing/errors.h"
+
 namespace metabeam::io {
 namespace {
 
@@ -36,15 +38,7 @@ std::string ReadBytes(const std::string& path) {
   return s.str();
 }
 
-// The message of the std::invalid_argument that `f` throws, or "" if it throws none.
-std::string ErrorOf(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "";
-}
+using testing::InvalidArgumentMessage;
 
 bool Contains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
@@ -400,24 +394,27 @@ TEST(Uff58Test, WrittenRecordsReadBackToTheWrittenPrecision) {
 TEST(Uff58Test, WriterRejectsWhatTheFormatCannotHold) {
   Uff58Record r = MakeRecord(2, true);
   r.y[3] = {1.0, 0.5};
-  EXPECT_TRUE(Contains(ErrorOf([&] {
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] {
                          FormatUff58({MakeRecord(6, true), r});
                        }),
                        "FormatUff58(): record 2: ordinate type 2 is real, but y[3]"));
   r = MakeRecord(6, false);
   r.y[1] = {std::nan(""), 0.0};
-  EXPECT_TRUE(Contains(ErrorOf([&] { FormatUff58({r}); }), "must be finite"));
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "must be finite"));
   r = MakeRecord(6, false);
   r.response_entity = "ELEVEN CHAR";
-  EXPECT_TRUE(Contains(ErrorOf([&] { FormatUff58({r}); }), "response_entity must be at most 10"));
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                       "response_entity must be at most 10"));
   r = MakeRecord(6, false);
   r.reference_direction = 10000;
-  EXPECT_TRUE(Contains(ErrorOf([&] { FormatUff58({r}); }), "reference_direction must be in"));
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                       "reference_direction must be in"));
   r = MakeRecord(6, false);
   r.x.pop_back();
-  EXPECT_TRUE(Contains(ErrorOf([&] { FormatUff58({r}); }), "one x per y"));
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "one x per y"));
   r = MakeRecord(3, false);
-  EXPECT_TRUE(Contains(ErrorOf([&] { FormatUff58({r}); }), "ordinate_type must be 2, 4, 5 or 6"));
+  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                       "ordinate_type must be 2, 4, 5 or 6"));
 }
 
 TEST(Uff58Test, FrfMatrixRoundTripsThroughRecords) {
@@ -487,7 +484,7 @@ TEST(Uff58Test, AssemblyNamesTheMissingPair) {
   f << 1.0, 2.0, 3.0;
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs.pop_back();  // output w_tip (102:+Z), input Va2 (2:S)
-  const std::string e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  const std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e, "no record holds response 102:+Z / reference 2:S")) << e;
   EXPECT_TRUE(Contains(e, "(file lab.uff)")) << e;
 }
@@ -497,13 +494,13 @@ TEST(Uff58Test, AssemblyNamesTheRecordWhoseAbscissaDiffers) {
   f << 1.0, 2.0, 3.0;
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs[2].x[1] = 2.5;
-  std::string e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e, "record 3 (dataset at line 0) has the abscissa value 2.5 at point 2"))
       << e;
   recs = FrfRecords(TwoByTwo(f));
   recs[3].x.push_back(4.0);
   recs[3].y.push_back(0.0);
-  e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e, "record 4 (dataset at line 0) has 4 points, but record 1 has 3")) << e;
 }
 
@@ -512,20 +509,21 @@ TEST(Uff58Test, AssemblyRejectsMixedFunctionTypesAndDuplicatePairs) {
   f << 1.0, 2.0, 3.0;
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs[1].function_type = 6;
-  std::string e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e, "record 2 (dataset at line 0) is function type 6 (coherence)")) << e;
   recs = FrfRecords(TwoByTwo(f));
   recs[3] = recs[0];
-  e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e,
                        "record 1 (dataset at line 0) and record 4 (dataset at line 0) both "
                        "hold response 101:+Z / reference 1:S"))
       << e;
   recs = FrfRecords(TwoByTwo(f));
   for (auto& r : recs) r.function_type = 7;
-  e = ErrorOf([&] { AssembleFrfMatrix(recs, "lab.uff"); });
+  e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
   EXPECT_TRUE(Contains(e, "function type 7 (auto correlation), which has no FrfMatrix")) << e;
-  EXPECT_TRUE(Contains(ErrorOf([&] { AssembleFrfMatrix({}, "lab.uff"); }), "no dataset 58"));
+  EXPECT_TRUE(
+      Contains(InvalidArgumentMessage([&] { AssembleFrfMatrix({}, "lab.uff"); }), "no dataset 58"));
 }
 
 TEST(Uff58Test, ReadsBigEndianBinary) {
@@ -584,19 +582,22 @@ TEST(Uff58Test, BinaryToleratesALineBreakBeforeTheClosingDelimiter) {
 TEST(Uff58Test, ErrorsNameTheSourceTheDatasetLineAndWhatWasExpected) {
   const std::string good = FormatUff58({MakeRecord(2, true)});
   const auto parse = [](const std::string& text) {
-    return ErrorOf([&] { ParseUff58(text, "lab.uff"); });
+    return InvalidArgumentMessage([&] { ParseUff58(text, "lab.uff"); });
+  };
+  // `text` with `count` characters from the first occurrence of `what` replaced by `by`.
+  const auto edited = [](std::string text, const std::string& what, size_t count,
+                         const std::string& by) {
+    return text.replace(text.find(what), count, by);
   };
   // Ordinate type 3 on line 9 (record 7).
-  std::string t = good;
-  t.replace(t.find("         2         7"), 10, "         3");
-  std::string e = parse(t);
+  std::string e = parse(edited(good, "         2         7", 10, "         3"));
   EXPECT_TRUE(Contains(e, "record 7 field 1 (ordinate data type) must be 2 (real single)")) << e;
   EXPECT_TRUE(Contains(e, "(file lab.uff, dataset 58 at line 2, line 9, columns 1-10)")) << e;
   // Truncated data.
   e = parse(good.substr(0, good.rfind("    -1") - 14));
   EXPECT_TRUE(Contains(e, "the file ends after 6 of the 7 data values that 7 points need")) << e;
   // The data stop early.
-  t = good;
+  std::string t = good;
   t.erase(t.find('\n', t.find("-1.23457E-120")) + 1, 14);
   e = parse(t);
   EXPECT_TRUE(Contains(e, "closes with -1 after 6 of the 7 data values")) << e;
@@ -607,33 +608,26 @@ TEST(Uff58Test, ErrorsNameTheSourceTheDatasetLineAndWhatWasExpected) {
                        "(file lab.uff, line 1)"))
       << e;
   // A malformed integer field in record 6.
-  t = good;
-  t.replace(t.find("  101"), 5, "  1x1");
-  e = parse(t);
+  e = parse(edited(good, "  101", 5, "  1x1"));
   EXPECT_TRUE(Contains(e,
                        "record 6 field 6 (response node) must be an integer; got \"       "
                        "1x1\" (file lab.uff, dataset 58 at line 2, line 8, columns 42-51)"))
       << e;
   // A header claiming 2^40 points, and binary data announced beyond the end of the file.
-  t = good;
-  t.replace(t.find("         2         7         1"), 30, "2 1099511627776 1");
-  e = parse(t);
+  e = parse(edited(good, "         2         7         1", 30, "2 1099511627776 1"));
   EXPECT_TRUE(Contains(e, "record 7 announces 1099511627776 points")) << e;
   const std::string bin = MakeBinary(MakeRecord(5, true), false);
-  t = bin;
-  t.replace(t.find("          56"), 12, "549755813888");  // 2^39 bytes, the most I12 holds
-  e = parse(t);
+  e = parse(edited(bin, "          56", 12, "549755813888"));  // 2^39 bytes, the most I12 holds
   EXPECT_TRUE(Contains(e, "announces 549755813888 bytes of binary data")) << e;
   EXPECT_TRUE(Contains(e, "dataset 58b at line 2, byte offset")) << e;
-  t = bin;
-  t.replace(t.find("          56"), 12, "          48");
-  e = parse(t);
+  e = parse(edited(bin, "          56", 12, "          48"));
   EXPECT_TRUE(Contains(e,
                        "record 7 announces 7 points of 8 bytes (complex single), which do "
                        "not make the 48 bytes"))
       << e;
   EXPECT_TRUE(Contains(parse(""), "no UFF dataset found")) << parse("");
-  EXPECT_TRUE(Contains(ErrorOf([] { ReadUff58("/nonexistent/x.uff"); }), "cannot open"));
+  EXPECT_TRUE(
+      Contains(InvalidArgumentMessage([] { ReadUff58("/nonexistent/x.uff"); }), "cannot open"));
 }
 
 // Parses `bytes` and assembles what it can; returns true if it parsed, false if it threw

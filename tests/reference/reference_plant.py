@@ -1,4 +1,5 @@
-"""The plant and controller bank shared by closed_loop.py and gain_limit.py.
+"""The plant and controller bank shared by closed_loop.py and gain_limit.py, and the modal
+realization they and zoh.py build state-space models with.
 
 A 3-cell plant with three lightly damped modes and a feedthrough,
 
@@ -39,18 +40,27 @@ CTRL_GAIN = np.array([0.30, 0.40, 0.35])
 CTRL_SIGN = np.array([-1.0, -1.0, -1.0])
 
 
-def plant_state_space():
-  """A, B, C, D of the modal realization (6 states)."""
-  n_modes = len(OMEGA)
+def modal_realization(omega, zeta, b, c, v=None):
+  """A, B, C of metabeam's modal realization: states (q_r, dq_r/dt) per mode, A_r = [0 1;
+  -omega_r^2 -2 zeta_r omega_r], B_r = [0; b_r^T], C_r = [c_r v_r] (v_r = 0 when v is None)."""
+  n_modes = len(omega)
   A = np.zeros((2 * n_modes, 2 * n_modes))
-  B = np.zeros((2 * n_modes, B_RES.shape[0]))
-  C = np.zeros((C_RES.shape[0], 2 * n_modes))
+  B = np.zeros((2 * n_modes, b.shape[0]))
+  C = np.zeros((c.shape[0], 2 * n_modes))
   for r in range(n_modes):
     A[2 * r, 2 * r + 1] = 1.0
-    A[2 * r + 1, 2 * r] = -OMEGA[r] ** 2
-    A[2 * r + 1, 2 * r + 1] = -2.0 * MODE_ZETA[r] * OMEGA[r]
-    B[2 * r + 1, :] = B_RES[:, r]
-    C[:, 2 * r] = C_RES[:, r]
+    A[2 * r + 1, 2 * r] = -omega[r] ** 2
+    A[2 * r + 1, 2 * r + 1] = -2.0 * zeta[r] * omega[r]
+    B[2 * r + 1, :] = b[:, r]
+    C[:, 2 * r] = c[:, r]
+    if v is not None:
+      C[:, 2 * r + 1] = v[:, r]
+  return A, B, C
+
+
+def plant_state_space():
+  """A, B, C, D of the modal realization (6 states)."""
+  A, B, C = modal_realization(OMEGA, MODE_ZETA, B_RES, C_RES)
   return A, B, C, D.copy()
 
 

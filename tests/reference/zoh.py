@@ -12,28 +12,17 @@ Writes zoh.json with, at f_s = 10 kHz:
 
 import json
 import os
+import sys
 
 import numpy as np
 import scipy
 import scipy.signal
 
+sys.dont_write_bytecode = True  # no __pycache__ beside the data
+from reference_plant import modal_realization  # noqa: E402
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 FS_HZ = 10000.0
-
-
-def modal_realization(omega, zeta, b, c, v):
-  N = len(omega)
-  A = np.zeros((2 * N, 2 * N))
-  B = np.zeros((2 * N, b.shape[0]))
-  C = np.zeros((c.shape[0], 2 * N))
-  for r in range(N):
-    A[2 * r, 2 * r + 1] = 1.0
-    A[2 * r + 1, 2 * r] = -omega[r] ** 2
-    A[2 * r + 1, 2 * r + 1] = -2.0 * zeta[r] * omega[r]
-    B[2 * r + 1] = b[:, r]
-    C[:, 2 * r] = c[:, r]
-    C[:, 2 * r + 1] = v[:, r]
-  return A, B, C
 
 
 def zoh(A, B, C, D):

@@ -106,6 +106,16 @@ PoleResidueModel RandomModel(const std::vector<Complex>& poles, int p, int m, un
   return model;
 }
 
+// A known model and its exact response on a grid: the data of the recovery tests.
+struct Sampled {
+  PoleResidueModel truth;
+  lti::FrequencyGrid grid;
+  lti::FrequencyResponse data;
+};
+Sampled Sample(const PoleResidueModel& truth, const lti::FrequencyGrid& grid) {
+  return {truth, grid, truth.Evaluate(grid)};
+}
+
 // Sorted copy of the poles (by imaginary part, then real part), for comparing pole sets.
 std::vector<Complex> Sorted(const Eigen::VectorXcd& poles) {
   std::vector<Complex> v(poles.data(), poles.data() + poles.size());
@@ -156,10 +166,9 @@ const TwinFit& SeedTwinFit() {
 
 TEST(VectorFitTest, RecoversAKnownRationalSisoModel) {
   // A real pole, two lightly damped pairs and a constant, over two decades.
-  const PoleResidueModel truth =
-      RandomModel({{-40.0, 0.0}, {-3.0, 300.0}, {-25.0, 2500.0}}, 1, 1, 11, 0.3);
-  const lti::FrequencyGrid grid = Grid(10.0, 1e4, 400);
-  const lti::FrequencyResponse data = truth.Evaluate(grid);
+  const auto [truth, grid, data] =
+      Sample(RandomModel({{-40.0, 0.0}, {-3.0, 300.0}, {-25.0, 2500.0}}, 1, 1, 11, 0.3),
+             Grid(10.0, 1e4, 400));
   VectorFitOptions options;
   options.order = 5;
   const VectorFitResult fit = VectorFit(data, options);
@@ -175,10 +184,8 @@ TEST(VectorFitTest, RecoversAKnownRationalSisoModel) {
 
 TEST(VectorFitTest, RecoversATwoByTwoModelWithKnownPoles) {
   // Full-rank residues: every pole is seen differently by each of the four entries.
-  const PoleResidueModel truth =
-      RandomModel({{-2.0, 100.0}, {-8.0, 700.0}, {-30.0, 3000.0}}, 2, 2, 5);
-  const lti::FrequencyGrid grid = Grid(20.0, 5e3, 600);
-  const lti::FrequencyResponse data = truth.Evaluate(grid);
+  const auto [truth, grid, data] = Sample(
+      RandomModel({{-2.0, 100.0}, {-8.0, 700.0}, {-30.0, 3000.0}}, 2, 2, 5), Grid(20.0, 5e3, 600));
   VectorFitOptions options;
   options.order = 6;
   const VectorFitResult fit = VectorFit(data, options);
@@ -403,10 +410,8 @@ TEST(VectorFitTest, InverseMagnitudeWeightsLowerTheRelativeErrorOfALargeDynamicR
 TEST(VectorFitTest, PerEntryWeightsAgreeWithTheSharedFactorOnExactData) {
   // Different constant weights per entry take the per-entry QR path; exact data must give the
   // same model as the shared factor of uniform weights.
-  const PoleResidueModel truth =
-      RandomModel({{-5.0, 120.0}, {-12.0, 800.0}, {-50.0, 0.0}}, 2, 3, 17);
-  const lti::FrequencyGrid grid = Grid(20.0, 5e3, 300);
-  const lti::FrequencyResponse data = truth.Evaluate(grid);
+  const auto [truth, grid, data] = Sample(
+      RandomModel({{-5.0, 120.0}, {-12.0, 800.0}, {-50.0, 0.0}}, 2, 3, 17), Grid(20.0, 5e3, 300));
   VectorFitOptions options;
   options.order = 5;
   options.weight = FitWeight::kUser;
@@ -440,9 +445,8 @@ TEST(VectorFitTest, ProportionalTermIsFittedAndLeftOutOfThePlant) {
 }
 
 TEST(VectorFitTest, MeasuredMatrixOverloadKeepsTheChannelNames) {
-  const PoleResidueModel truth = RandomModel({{-3.0, 200.0}, {-9.0, 900.0}}, 2, 1, 31);
-  const lti::FrequencyGrid grid = Grid(50.0, 3e3, 200);
-  const lti::FrequencyResponse values = truth.Evaluate(grid);
+  const auto [truth, grid, values] =
+      Sample(RandomModel({{-3.0, 200.0}, {-9.0, 900.0}}, 2, 1, 31), Grid(50.0, 3e3, 200));
   lti::FrfMatrix measured;
   measured.response = lti::FrequencyResponse(grid, 2, 1, {"F"}, {"a1", "a2"});
   for (int k = 0; k < grid.size(); ++k) measured.response.Matrix(k) = values.Matrix(k);

@@ -13,11 +13,13 @@
 #include <vector>
 
 #include "metabeam/digital/excitation.h"
+#include "testing/errors.h"
+#include "testing/seed_rate.h"
 
 namespace metabeam::sysid {
 namespace {
 
-constexpr double kFs = 10000.0;  // the seed's FPGA rate (seed paper §2.1)
+using testing::kSeedFsHz;
 constexpr double kPi = std::numbers::pi;
 // The brief's bound on |H| where γ² > 0.99, and the phase error of the same relative size:
 // ln(10^{0.1/20}) = 0.0115 rad (0.66°).
@@ -55,14 +57,14 @@ struct DifferenceEquation {
   }
   // H(e^{jωT}) at f Hz.
   std::complex<double> Response(double f_hz) const {
-    const std::complex<double> zi = std::polar(1.0, -2 * kPi * f_hz / kFs);
+    const std::complex<double> zi = std::polar(1.0, -2 * kPi * f_hz / kSeedFsHz);
     return (b0 + b1 * zi + b2 * zi * zi) / (1.0 + a1 * zi + a2 * zi * zi);
   }
 };
 
 // A lightly damped resonance: poles at 800 Hz with ζ = 0.03 (r = e^{−ζω₀T}), unit DC gain.
 DifferenceEquation Resonator(double b1 = 0.0, double b2 = 0.0) {
-  const double w0T = 2 * kPi * 800.0 / kFs, r = std::exp(-0.03 * w0T);
+  const double w0T = 2 * kPi * 800.0 / kSeedFsHz, r = std::exp(-0.03 * w0T);
   const double a1 = -2 * r * std::cos(w0T), a2 = r * r;
   const double b0 = (1 + a1 + a2) - b1 - b2;
   return {b0, b1, b2, a1, a2};
@@ -95,7 +97,7 @@ TEST(WelchTest, H1OfANoisyLightlyDampedBiquadIsExactToATenthOfADbWhereCoherent) 
   const std::vector<double> noise = White(n, 12, kNoise);
   for (std::size_t k = 0; k < n; ++k) y[k] += noise[k];
 
-  const FrfEstimate e = EstimateH1(d, {&y}, kFs);
+  const FrfEstimate e = EstimateH1(d, {&y}, kSeedFsHz);
   ASSERT_EQ(e.segments, 1023);
   ASSERT_EQ(e.H.rows(), 4097);
   int coherent = 0;
@@ -131,15 +133,15 @@ TEST(WelchTest, PeriodicNoiseFreeInputGivesTheExactResponseOnTheExcitedLines) {
   digital::ExcitationSpec spec;
   spec.kind = digital::ExcitationKind::kMultisine;
   spec.multisine_period = 8192;
-  spec.duration_s = 6 * 8192 / kFs;
+  spec.duration_s = 6 * 8192 / kSeedFsHz;
   const DifferenceEquation h = Resonator(0.1, -0.05);
-  const std::vector<double> d = digital::GenerateExcitation(spec, kFs);
+  const std::vector<double> d = digital::GenerateExcitation(spec, kSeedFsHz);
   ASSERT_EQ(d.size(), 6u * 8192u);
   // The first period holds the transient (r^8192 ≈ e^{−123} after it).
   const std::vector<double> y = Tail(h.Filter(d), 8192), ref = Tail(d, 8192);
-  const FrfEstimate e = EstimateH1(ref, {&y}, kFs, {8192, 0.0, Window::kRectangular});
+  const FrfEstimate e = EstimateH1(ref, {&y}, kSeedFsHz, {8192, 0.0, Window::kRectangular});
   EXPECT_EQ(e.segments, 5);
-  for (int k : digital::MultisineLines(spec, kFs)) {
+  for (int k : digital::MultisineLines(spec, kSeedFsHz)) {
     const std::complex<double> exact = h.Response(e.f_hz(k));
     EXPECT_LT(std::abs(e.H(k, 0) - exact), kExactTolerance * std::abs(exact)) << k;
     EXPECT_NEAR(e.coherence(k, 0), 1.0, kRoundingTolerance) << k;
@@ -152,7 +154,7 @@ TEST(WelchTest, CoherenceIsOneForAPureGainAndFollowsTheSignalToNoiseRatio) {
   constexpr double kGain = 2.5;
   std::vector<double> gained(n);
   for (std::size_t k = 0; k < n; ++k) gained[k] = kGain * d[k];
-  const FrfEstimate exact = EstimateH1(d, {&gained}, kFs);
+  const FrfEstimate exact = EstimateH1(d, {&gained}, kSeedFsHz);
   for (Eigen::Index k = 0; k < exact.H.rows(); ++k) {
     ASSERT_NEAR(exact.coherence(k, 0), 1.0, kRoundingTolerance) << k;
     ASSERT_LT(std::abs(exact.H(k, 0) - kGain), kRoundingTolerance * kGain) << k;
@@ -167,7 +169,7 @@ TEST(WelchTest, CoherenceIsOneForAPureGainAndFollowsTheSignalToNoiseRatio) {
     const std::vector<double> e = White(n, 22, sigma_e);
     std::vector<double> y(n);
     for (std::size_t k = 0; k < n; ++k) y[k] = kGain * d[k] + e[k];
-    const FrfEstimate est = EstimateH1(d, {&y}, kFs);
+    const FrfEstimate est = EstimateH1(d, {&y}, kSeedFsHz);
     EXPECT_EQ(est.segments, 255);
     const Eigen::Index bins = est.coherence.rows();
     const double mean = est.coherence.col(0).segment(1, bins - 2).mean();
@@ -178,8 +180,8 @@ TEST(WelchTest, CoherenceIsOneForAPureGainAndFollowsTheSignalToNoiseRatio) {
     // And the output PSD is signal plus noise: (g² + σ_e²) 2/f_s one-sided (to 1 %: each bin
     // is within 1/√M = 6 % and 4095 bins are averaged).
     EXPECT_NEAR(est.output_psd.col(0).segment(1, bins - 2).mean(),
-                (kGain * kGain + sigma_e * sigma_e) * 2 / kFs,
-                0.01 * (kGain * kGain + sigma_e * sigma_e) * 2 / kFs);
+                (kGain * kGain + sigma_e * sigma_e) * 2 / kSeedFsHz,
+                0.01 * (kGain * kGain + sigma_e * sigma_e) * 2 / kSeedFsHz);
   }
 }
 
@@ -191,9 +193,9 @@ TEST(WelchTest, ReferencePsdIntegratesToTheWindowedPowerAndToTheVarianceOfWhiteN
     WelchOptions o;
     o.window = window;
     o.segment_length = 4096;
-    const FrfEstimate e = EstimateH1(d, std::span<const std::span<const double>>{}, kFs, o);
+    const FrfEstimate e = EstimateH1(d, std::span<const std::span<const double>>{}, kSeedFsHz, o);
     EXPECT_EQ(e.H.cols(), 0);
-    const double df = kFs / o.segment_length;
+    const double df = kSeedFsHz / o.segment_length;
     const double integral = e.reference_psd.sum() * df;
     // Parseval, exactly: Σ_k S_dd Δf = (1/M) Σ_m Σ_n w² d² / Σ w².
     const std::size_t L = static_cast<std::size_t>(o.segment_length);
@@ -214,7 +216,7 @@ TEST(WelchTest, ReferencePsdIntegratesToTheWindowedPowerAndToTheVarianceOfWhiteN
         << ToString(window);
     EXPECT_NEAR(integral, kSigma * kSigma, kVarianceFraction * kSigma * kSigma) << ToString(window);
     EXPECT_EQ(e.f_hz(1), df);
-    EXPECT_EQ(e.f_hz(e.f_hz.size() - 1), kFs / 2);
+    EXPECT_EQ(e.f_hz(e.f_hz.size() - 1), kSeedFsHz / 2);
   }
 }
 
@@ -224,15 +226,15 @@ TEST(WelchTest, TransmissibilityOfTwoFilteredOutputsIsTheRatioOfTheirResponses) 
   spec.multisine_period = 4096;
   spec.f_lo_hz = 50.0;
   spec.f_hi_hz = 3000.0;
-  spec.duration_s = 5 * 4096 / kFs;
-  const std::vector<double> d = digital::GenerateExcitation(spec, kFs);
+  spec.duration_s = 5 * 4096 / kSeedFsHz;
+  const std::vector<double> d = digital::GenerateExcitation(spec, kSeedFsHz);
   const DifferenceEquation fir{0.5, 0.3, -0.2, 0.0, 0.0}, resonator = Resonator(0.2, 0.1);
   const std::vector<double> ref = Tail(d, 4096), y1 = Tail(fir.Filter(d), 4096),
                             y2 = Tail(resonator.Filter(d), 4096);
-  const FrfEstimate e = EstimateH1(ref, {&y1, &y2}, kFs, {4096, 0.0, Window::kRectangular});
+  const FrfEstimate e = EstimateH1(ref, {&y1, &y2}, kSeedFsHz, {4096, 0.0, Window::kRectangular});
   const TransmissibilityEstimate t = EstimateTransmissibility(e, 1, 0);
   ASSERT_EQ(t.T.size(), e.H.rows());
-  for (int k : digital::MultisineLines(spec, kFs)) {
+  for (int k : digital::MultisineLines(spec, kSeedFsHz)) {
     const std::complex<double> exact = resonator.Response(e.f_hz(k)) / fir.Response(e.f_hz(k));
     EXPECT_LT(std::abs(t.T(k) - exact), kExactTolerance * std::abs(exact)) << k;
     EXPECT_NEAR(t.coherence(k), 1.0, kRoundingTolerance) << k;
@@ -243,7 +245,7 @@ TEST(WelchTest, TransmissibilityOfTwoFilteredOutputsIsTheRatioOfTheirResponses) 
   }
   // The identity: an output against itself.
   const TransmissibilityEstimate self = EstimateTransmissibility(e, 0, 0);
-  for (int k : digital::MultisineLines(spec, kFs))
+  for (int k : digital::MultisineLines(spec, kSeedFsHz))
     EXPECT_LT(std::abs(self.T(k) - 1.0), kRoundingTolerance);
 }
 
@@ -252,23 +254,24 @@ TEST(WelchTest, SegmentsFollowTheHopAndTheOverloadsAgree) {
   WelchOptions o;
   o.segment_length = 1024;
   EXPECT_EQ(o.hop(), 512);
-  EXPECT_EQ(EstimateH1(d, {&y}, kFs, o).segments, 1 + (20'000 - 1024) / 512);
+  EXPECT_EQ(EstimateH1(d, {&y}, kSeedFsHz, o).segments, 1 + (20'000 - 1024) / 512);
   o.overlap = 0.3;  // round(307.2) = 307 shared, hop 717
   EXPECT_EQ(o.hop(), 717);
-  const FrfEstimate a = EstimateH1(d, {&y}, kFs, o);
+  const FrfEstimate a = EstimateH1(d, {&y}, kSeedFsHz, o);
   EXPECT_EQ(a.segments, 27);
   const std::vector<std::span<const double>> views = {y};
-  const FrfEstimate b = EstimateH1(d, std::span<const std::span<const double>>(views), kFs, o);
+  const FrfEstimate b =
+      EstimateH1(d, std::span<const std::span<const double>>(views), kSeedFsHz, o);
   const std::vector<std::vector<double>> held = {y};
   const FrfEstimate c =
-      EstimateH1(d, std::vector<std::span<const double>>(held.begin(), held.end()), kFs, o);
+      EstimateH1(d, std::vector<std::span<const double>>(held.begin(), held.end()), kSeedFsHz, o);
   EXPECT_EQ(a.H, b.H);
   EXPECT_EQ(a.H, c.H);
   EXPECT_EQ(a.coherence, c.coherence);
   EXPECT_EQ(a.reference_psd, c.reference_psd);
   // A zero reference carries no information: H and γ² are 0, not NaN.
   const std::vector<double> zero(20'000, 0.0);
-  const FrfEstimate z = EstimateH1(zero, {&y}, kFs, o);
+  const FrfEstimate z = EstimateH1(zero, {&y}, kSeedFsHz, o);
   EXPECT_EQ(z.H.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_EQ(z.coherence.maxCoeff(), 0.0);
   EXPECT_EQ(EstimateTransmissibility(z, 0, 0).coherence.maxCoeff(), 0.0);
@@ -276,47 +279,39 @@ TEST(WelchTest, SegmentsFollowTheHopAndTheOverloadsAgree) {
   EXPECT_EQ(WindowFromString("hann"), Window::kHann);
 }
 
-// The message of the invalid_argument that `call` throws.
-std::string Message(const std::function<void()>& call) {
-  try {
-    call();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no exception)";
-}
+using testing::InvalidArgumentMessage;
 
 TEST(WelchTest, ErrorsNameTheField) {
   const std::vector<double> d = White(10'000, 51), y = White(10'000, 52), shorter(9'999, 0.0);
   std::vector<double> bad = y;
   bad[5] = std::numeric_limits<double>::quiet_NaN();
   auto expect = [](const std::function<void()>& call, const std::string& text) {
-    const std::string m = Message(call);
+    const std::string m = InvalidArgumentMessage(call);
     EXPECT_NE(m.find(text), std::string::npos) << "wanted \"" << text << "\" in: " << m;
   };
   WelchOptions small;
   small.segment_length = 1024;
-  expect([&] { EstimateH1(d, {&y, &shorter}, kFs, small); }, "outputs[1] has 9999 samples");
+  expect([&] { EstimateH1(d, {&y, &shorter}, kSeedFsHz, small); }, "outputs[1] has 9999 samples");
   const std::vector<double> brief(8000, 1.0);
-  expect([&] { EstimateH1(brief, {&brief}, kFs); },
+  expect([&] { EstimateH1(brief, {&brief}, kSeedFsHz); },
          "the reference has 8000 samples, fewer than one segment (options.segment_length = 8192)");
   expect([&] { EstimateH1(d, {&y}, 0.0, small); }, "fs_hz must be > 0; got 0");
-  expect([&] { EstimateH1(d, {&bad}, kFs, small); }, "outputs[0][5] is not finite");
-  expect([&] { EstimateH1(bad, {&y}, kFs, small); }, "reference[5] is not finite");
-  expect([&] { EstimateH1(d, {nullptr}, kFs, small); }, "outputs[0] is null");
+  expect([&] { EstimateH1(d, {&bad}, kSeedFsHz, small); }, "outputs[0][5] is not finite");
+  expect([&] { EstimateH1(bad, {&y}, kSeedFsHz, small); }, "reference[5] is not finite");
+  expect([&] { EstimateH1(d, {nullptr}, kSeedFsHz, small); }, "outputs[0] is null");
   expect(
       [&] {
-        EstimateH1(d, {&y}, kFs, {4, 0.5, Window::kHann});
+        EstimateH1(d, {&y}, kSeedFsHz, {4, 0.5, Window::kHann});
       },
       "segment_length must be >= 8; got 4");
   expect(
       [&] {
-        EstimateH1(d, {&y}, kFs, {1024, 1.0, Window::kHann});
+        EstimateH1(d, {&y}, kSeedFsHz, {1024, 1.0, Window::kHann});
       },
       "overlap must lie in [0, 1); got 1");
-  expect([&] { EstimateH1(d, {&y}, kFs, {1024, -0.1, Window::kHann}); }, "got -0.1");
+  expect([&] { EstimateH1(d, {&y}, kSeedFsHz, {1024, -0.1, Window::kHann}); }, "got -0.1");
   expect([&] { WelchOptions{8, 0.99, Window::kHann}.Validate(); }, "hop of 0");
-  const FrfEstimate e = EstimateH1(d, {&y}, kFs, small);
+  const FrfEstimate e = EstimateH1(d, {&y}, kSeedFsHz, small);
   expect([&] { EstimateTransmissibility(e, 1, 0); }, "output must lie in [0, 1); got 1");
   expect([&] { EstimateTransmissibility(e, 0, -1); }, "reference_output must lie in [0, 1)");
   expect([] { WindowFromString("hamming"); }, "\"hann\"");

@@ -1,14 +1,37 @@
 #pragma once
-// Comparisons of measured FRF matrices, shared by the tests of the FRF readers and writers.
+// Sample data and comparisons of measured FRF matrices, shared by the tests of the FRF readers
+// and writers.
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "metabeam/io/frf_data.h"
 
 namespace metabeam::testing {
+
+// The response of the round trips: 2 outputs × 3 inputs (Va1, Va2, F) on an uneven six-point
+// grid, every entry distinct and none a short decimal, and entry (5, 1, 2) = −1e-300 + 5e12 j,
+// whose parts are at the ends of the double range.
+inline lti::FrequencyResponse SampleResponse(const std::string& output0,
+                                             const std::string& output1) {
+  Eigen::VectorXd f_hz(6);
+  f_hz << 0.5, 1.25, 7.0, 7.1, 100.0 / 3.0, 1234.5678;
+  lti::FrequencyResponse G(lti::FrequencyGrid::FromHz(f_hz), 2, 3, {"Va1", "Va2", "F"},
+                           {output0, output1});
+  for (int k = 0; k < 6; ++k) {
+    for (int i = 0; i < 2; ++i) {
+      for (int j = 0; j < 3; ++j) {
+        G(k, i, j) = {std::sin(1.0 + i + 3.0 * j + 7.0 * k) * 1e3,
+                      1.0 / (3.0 + i + 2.0 * j + 0.1 * k)};
+      }
+    }
+  }
+  G(5, 1, 2) = {-1e-300, 5e12};
+  return G;
+}
 
 // Names, node and direction ids and units, channel by channel.
 inline void ExpectSameChannels(const std::vector<io::ChannelInfo>& a,

@@ -29,4 +29,8 @@ inline constexpr double kEigenSolve = 1e-12;
 // crossing, so two independent bisections agree to twice that.
 inline constexpr double kBisection = 2e-10;
 
+// The voltage-mode sensor filter's corner (~20 Hz) against its formula 1/(2π R C_p), Hz: the
+// round-off of a few operations on a 20 Hz value (a few times 1e-15 Hz), with ample room.
+inline constexpr double kVoltageCornerHz = 1e-12;
+
 }  // namespace metabeam::testing
