@@ -134,36 +134,19 @@ void BM_SeedLoopDenseStep(benchmark::State& state) {
 }
 BENCHMARK(BM_SeedLoopDenseStep)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-class RecordingReporter : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      if (run.error_occurred) continue;
-      auto it = run.counters.find("real_time_factor");
-      if (it == run.counters.end()) continue;
-      const std::string& name = run.run_name.function_name;
-      if (run.run_type == Run::RT_Aggregate && run.aggregate_name == "median") {
-        factor[name] = it->second.value;
-        medians[name] = true;
-      } else if (run.run_type == Run::RT_Iteration && !medians[name]) {
-        factor[name] = it->second.value;
-      }
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  std::map<std::string, double> factor;
-  std::map<std::string, bool> medians;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  RecordingReporter reporter;
+  bench::RecordingReporter reporter;
   if (!bench::RunBenchmarks(&argc, argv, reporter)) return 2;
-  const double fast = reporter.factor["BM_SeedLoopTenSeconds"];
-  const double reused = reporter.factor["BM_SeedLoopTenSecondsReusedRecord"];
-  const double dense = reporter.factor["BM_SeedLoopDenseStep"];
-  const double experiment = reporter.factor["BM_ExperimentLoopTenSeconds"];
+  // Each benchmark's real-time factor (0 where it did not run).
+  const auto factor = [&](const std::string& name) {
+    return reporter.times[name].Counter("real_time_factor");
+  };
+  const double fast = factor("BM_SeedLoopTenSeconds");
+  const double reused = factor("BM_SeedLoopTenSecondsReusedRecord");
+  const double dense = factor("BM_SeedLoopDenseStep");
+  const double experiment = factor("BM_ExperimentLoopTenSeconds");
   fmt::print("\nseed loop, 10 s at 10 kHz, one thread\n");
   fmt::print("  decoupled kernel (library) : {:8.0f}x real time (target {:.0f}x)\n", fast,
              kTargetRealTimeFactor);
