@@ -63,6 +63,8 @@ struct DesignCommand {
     const study::DesignSetup setup = LoadSetup(project_path);
     study::DesignOptions options;
     if (!fcs.empty()) options.targets_hz = ParseList(fcs, "--fc-hz");
+    for (double fc : options.targets_hz)
+      if (!(fc > 0.0)) throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc));
     if (!(goal.margin > 0.0 && goal.margin < 1.0))
       throw std::invalid_argument(fmt::format("--margin must be in (0, 1); got {}.", goal.margin));
     options.goal = goal;
@@ -112,13 +114,19 @@ struct DesignCommand {
     fmt::print("achieved    mean {:.2f} dB over the band ({} designs evaluated)\n", d.mean_db,
                d.evaluations);
     const study::CellOneLimits& L = t.limits;
-    fmt::print(
-        "limits      cell 1: true {:.6g} V/V = {:.3f} of the quasi-static 1/|G_11^qs| = "
-        "{:.6g}",
-        L.true_limit, L.true_limit / L.quasi_static_limit, L.quasi_static_limit);
-    if (L.true_limit_without_high_pass) {
-      const double g = *L.true_limit_without_high_pass;
-      fmt::print("; without the sensor high-pass {:.6g} ({:.3f})", g, g / L.quasi_static_limit);
+    if (L.quasi_static_limit) {
+      const double qs = *L.quasi_static_limit;
+      fmt::print(
+          "limits      cell 1: true {:.6g} V/V = {:.3f} of the quasi-static 1/|G_11^qs| = "
+          "{:.6g}",
+          L.true_limit, L.true_limit / qs, qs);
+      if (L.true_limit_without_high_pass) {
+        const double g = *L.true_limit_without_high_pass;
+        fmt::print("; without the sensor high-pass {:.6g} ({:.3f})", g, g / qs);
+      }
+    } else {
+      fmt::print("limits      cell 1: true {:.6g} V/V; no quasi-static limit (G(0) undefined)",
+                 L.true_limit);
     }
     fmt::print("\n");
     PrintBandgap("strain", d.result.strain);
@@ -167,13 +175,14 @@ struct SweepCommand {
         sweep.spec.gains.size(), sweep.spec.zetas.size(), sweep.spec.fcs_hz.size(),
         sweep.points.size(), sweep.stable, sweep.seconds);
     for (const study::SweepBest& best : sweep.best) {
-      if (best.point) {
-        const analysis::Band& b = best.point->result.strain.bands[sweep.preferred];
+      if (best.point >= 0) {
+        const analysis::SweepPoint& p = sweep.points[static_cast<size_t>(best.point)];
+        const analysis::Band& b = p.result.strain.bands[sweep.preferred];
         fmt::print(
             "f_c {:>7.6g} Hz: best {:g} dB band {:.1f}–{:.1f} Hz, mean {:.2f} dB at g = "
             "{:.6g}, zeta = {:.4g} ({:.2f} of the limit)\n",
-            best.fc_hz, th[sweep.preferred], b.f_lo_hz, b.f_hi_hz, b.mean_db, best.point->gain,
-            best.point->zeta, best.point->margin);
+            best.fc_hz, th[sweep.preferred], b.f_lo_hz, b.f_hi_hz, b.mean_db, p.gain, p.zeta,
+            p.margin);
       } else {
         fmt::print("f_c {:>7.6g} Hz: no stable point with a valid {:g} dB band\n", best.fc_hz,
                    th.empty() ? 0.0 : th[sweep.preferred]);

@@ -50,8 +50,16 @@ struct SimulateCommand {
     if (time_series && out_dir.empty())
       throw std::invalid_argument("--time-series needs --out DIR.");
     study::SimulateOptions options;
-    if (!std::isnan(duration_s)) options.duration_s = duration_s;
-    if (!std::isnan(amplitude_v)) options.amplitude_v = amplitude_v;
+    if (!std::isnan(duration_s)) {
+      if (!(duration_s > 0.0) || !std::isfinite(duration_s))
+        throw std::invalid_argument(fmt::format("--duration must be > 0 s; got {}.", duration_s));
+      options.duration_s = duration_s;
+    }
+    if (!std::isnan(amplitude_v)) {
+      if (!(amplitude_v > 0.0) || !std::isfinite(amplitude_v))
+        throw std::invalid_argument(fmt::format("--amplitude must be > 0 V; got {}.", amplitude_v));
+      options.amplitude_v = amplitude_v;
+    }
     if (!excitation.empty()) options.kind = digital::ExcitationKindFromString(excitation);
     options.record_commands = time_series;
     const study::SimulationSetup setup =

@@ -109,13 +109,12 @@ struct RunCommand {
         continue;
       }
       const analysis::BandgapMetrics& m = t.design.result.strain;
-      const double threshold = ac.thresholds_db[analysis::PreferredBandIndex(ac.thresholds_db)];
-      std::string band = fmt::format("no {:g} dB band", threshold);
-      for (const analysis::Band& b : m.bands) {
-        if (!b.found || b.threshold_db != threshold) continue;
-        band = fmt::format("{:g} dB band {:.1f}–{:.1f} Hz{}", b.threshold_db, b.f_lo_hz, b.f_hi_hz,
-                           b.valid() ? "" : " (not valid)");
-      }
+      // The bands follow the thresholds' order: the quoted one is the preferred threshold's.
+      const analysis::Band& b = m.bands[analysis::PreferredBandIndex(ac.thresholds_db)];
+      const std::string band =
+          b.found ? fmt::format("{:g} dB band {:.1f}–{:.1f} Hz{}", b.threshold_db, b.f_lo_hz,
+                                b.f_hi_hz, b.valid() ? "" : " (not valid)")
+                  : fmt::format("no {:g} dB band", b.threshold_db);
       fmt::print(
           "target      {:g} Hz: zeta {:.3g}{}, g {:.4g} ({:.2f} of the limit); depth {:.2f} dB at "
           "{:.1f} Hz; {}; mean {:.2f} dB over {:.0f}–{:.0f} Hz\n",

@@ -289,8 +289,7 @@ Figure Bandgaps(const Study& s) {
       "without control (grey) and with the design at each target of [analysis] (gains at {3:g} "
       "of the true stability limit, ζ chosen for the deepest mean attenuation over the band). "
       "Shaded with dotted edges: the {4:g} dB bands{5}.{6}",
-      ratio, s.plant.num_cells(), s.project.analysis.excitation,
-      s.targets.empty() ? 0.5 : s.targets[0].design.margin, threshold,
+      ratio, s.plant.num_cells(), s.project.analysis.excitation, s.design_goal.margin, threshold,
       edges.empty() ? "" : " (" + edges + ")",
       bound.empty() ? ""
                     : " At " + bound +
@@ -475,9 +474,9 @@ Figure Poles(const Study& s) {
                      const char* symbol) {
     json x = json::array(), y = json::array();
     for (const auto& p : poles) {
-      if (p.imag() < 0.0 || std::abs(p) / (2.0 * std::numbers::pi) > f_max) continue;
+      if (p.imag() < 0.0 || std::abs(p) / (lti::kTwoPi) > f_max) continue;
       x.push_back(p.real());
-      y.push_back(p.imag() / (2.0 * std::numbers::pi));
+      y.push_back(p.imag() / (lti::kTwoPi));
     }
     return json{{"type", "scatter"},
                 {"mode", "markers"},
@@ -512,9 +511,7 @@ Figure Poles(const Study& s) {
       "Poles in the s-plane (real part in 1/s, imaginary part as a frequency in Hz, up to "
       "{:.4g} Hz), open loop (×) and with the design at each target (○). The designs put the "
       "gains at {:g} of the true limit, i.e. a gain margin of {:.2g}×{}.",
-      f_max, s.targets.empty() ? 0.5 : s.targets[0].design.margin,
-      s.targets.empty() || s.targets[0].design.margin <= 0.0 ? 2.0
-                                                             : 1.0 / s.targets[0].design.margin,
+      f_max, s.design_goal.margin, 1.0 / s.design_goal.margin,
       slowest > -1e300 ? fmt::format("; the dashed line marks the slowest closed-loop pole "
                                      "(Re = {:.4g} 1/s)",
                                      slowest)

@@ -43,8 +43,11 @@ namespace {
 
 CellOneLimits LimitsOf(const DesignSetup& setup, const analysis::DesignChoice& d) {
   CellOneLimits out;
-  const Eigen::VectorXd qs = setup.loaded.plant.QuasiStaticGains();
-  out.quasi_static_limit = 1.0 / std::abs(qs[0]);
+  try {
+    out.quasi_static_limit = 1.0 / std::abs(setup.loaded.plant.QuasiStaticGains()[0]);
+  } catch (const std::runtime_error&) {
+    // A pole at s = 0 leaves G^qs undefined: the comparison is left out, the design stands.
+  }
   out.true_limit = d.gains[0] * d.scale_limit;
   if (setup.loaded.twin) {
     const beam::Twin ideal =
@@ -59,13 +62,29 @@ CellOneLimits LimitsOf(const DesignSetup& setup, const analysis::DesignChoice& d
 
 }  // namespace
 
+void DesignOptions::Validate() const {
+  for (size_t k = 0; k < targets_hz.size(); ++k) {
+    if (!(targets_hz[k] > 0.0) || !std::isfinite(targets_hz[k])) {
+      throw std::invalid_argument(
+          fmt::format("DesignOptions: targets_hz[{}] must be > 0 Hz; got {}.", k, targets_hz[k]));
+    }
+  }
+  if (band_hz && !(band_hz->first > 0.0 && band_hz->second > band_hz->first)) {
+    throw std::invalid_argument(
+        fmt::format("DesignOptions: band_hz must satisfy 0 < lo < hi; got [{}, {}] Hz.",
+                    band_hz->first, band_hz->second));
+  }
+  analysis::DesignGoal probe = goal;  // checked as a one-cell goal; signs are set per project
+  probe.signs = Eigen::VectorXd::Ones(1);
+  probe.Validate(1);
+}
+
 std::vector<TargetDesign> DesignTargets(const DesignSetup& setup, const DesignOptions& options) {
+  options.Validate();
   const std::vector<double>& targets =
       options.targets_hz.empty() ? setup.project.analysis.targets_hz : options.targets_hz;
   std::vector<TargetDesign> out;
   for (double fc_hz : targets) {
-    if (!(fc_hz > 0.0) || !std::isfinite(fc_hz))
-      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
     TargetDesign t;
     t.fc_hz = fc_hz;
     t.goal = options.goal;
@@ -107,7 +126,8 @@ json DesignJson(const TargetDesign& t, const Eigen::VectorXd& signs) {
   j["band_hz"] = {d.band_lo_hz, d.band_hi_hz};
   j["objective_mean_db"] = d.mean_db;
   json limits;
-  limits["quasi_static_limit"] = t.limits.quasi_static_limit;
+  limits["quasi_static_limit"] =
+      t.limits.quasi_static_limit ? json(*t.limits.quasi_static_limit) : json(nullptr);
   limits["true_limit"] = t.limits.true_limit;
   if (t.limits.true_limit_without_high_pass)
     limits["true_limit_without_high_pass"] = *t.limits.true_limit_without_high_pass;
@@ -135,14 +155,16 @@ SweepResult RunProjectSweep(const DesignSetup& setup, const SweepOptions& option
   const auto& th = out.spec.bandgap.thresholds_db;
   out.preferred = th.empty() ? 0 : analysis::PreferredBandIndex(th);
   for (double fc : out.spec.fcs_hz) {
-    SweepBest best{fc, nullptr};
+    SweepBest best{fc, -1};
     if (!th.empty()) {
       const size_t pick = static_cast<size_t>(out.preferred);
-      for (const analysis::SweepPoint& p : out.points) {
+      auto mean = [&](int k) {
+        return out.points[static_cast<size_t>(k)].result.strain.bands[pick].mean_db;
+      };
+      for (int k = 0; k < static_cast<int>(out.points.size()); ++k) {
+        const analysis::SweepPoint& p = out.points[static_cast<size_t>(k)];
         if (p.fc_hz != fc || !p.result.stable || !p.result.strain.bands[pick].valid()) continue;
-        if (!best.point ||
-            p.result.strain.bands[pick].mean_db < best.point->result.strain.bands[pick].mean_db)
-          best.point = &p;
+        if (best.point < 0 || mean(k) < mean(best.point)) best.point = k;
       }
     }
     out.best.push_back(best);
@@ -258,7 +280,8 @@ json SweepJson(const DesignSetup& setup, const SweepResult& sweep) {
 
 CellsResult AnalyzeCells(const DesignSetup& setup, double fc_hz) {
   if (!(fc_hz > 0.0) || !std::isfinite(fc_hz))
-    throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    throw std::invalid_argument(
+        fmt::format("AnalyzeCells(): fc_hz must be > 0 Hz; got {}.", fc_hz));
   CellsResult out;
   out.fc_hz = fc_hz;
   out.spec = setup.project.controller.bank;

@@ -109,25 +109,21 @@ void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& gr
 Study RunStudy(const io::Project& project, const StudyOptions& options) {
   std::vector<StageTime> timings;
   Stages first(options, &timings);
-  std::optional<beam::Twin> twin;
-  lti::Plant loaded = first.Run("plant", [&] {
-    if (!project.beam) return io::ReadPlantJson(project.plant_file);
-    twin = BuildProjectTwin(project, *project.beam);
-    return twin->plant;
-  });
-  control::ControllerBank project_bank = control::MakeResonantBank(loaded, project.controller.bank);
-  Study s(project, std::move(loaded), std::move(project_bank));
+  ProjectPlant loaded = first.Run("plant", [&] { return LoadProjectPlant(project); });
+  control::ControllerBank project_bank =
+      control::MakeResonantBank(loaded.plant, project.controller.bank);
+  Study s(project, std::move(loaded.plant), std::move(project_bank));
+  s.design_goal = options.design;
   s.timings = std::move(timings);
-  s.twin = std::move(twin);
+  s.twin = std::move(loaded.twin);
+  s.plant_description = std::move(loaded.description);
   Stages stages(options, &s.timings);
   const io::AnalysisConfig& ac = project.analysis;
   s.open_loop_poles = s.plant.state_space().Poles();
   if (s.twin) {
     s.mode_hz = s.twin->frequencies_hz;
     s.mode_zeta = s.twin->damping;
-    s.plant_description = DescribeTwin(*s.twin);
   } else {
-    s.plant_description = project.plant_file;
     const std::vector<lti::PoleMode> modes = lti::PolesAsModes(s.open_loop_poles);
     s.mode_hz.resize(static_cast<Eigen::Index>(modes.size()));
     s.mode_zeta.resize(static_cast<Eigen::Index>(modes.size()));

@@ -12,22 +12,24 @@ namespace metabeam::study {
 
 using nlohmann::json;
 
+void SimulateOptions::Validate() const {
+  if (duration_s && (!(*duration_s > 0.0) || !std::isfinite(*duration_s))) {
+    throw std::invalid_argument(
+        fmt::format("SimulateOptions: duration_s must be > 0 s; got {}.", *duration_s));
+  }
+  if (amplitude_v && (!(*amplitude_v > 0.0) || !std::isfinite(*amplitude_v))) {
+    throw std::invalid_argument(
+        fmt::format("SimulateOptions: amplitude_v must be > 0 V; got {}.", *amplitude_v));
+  }
+}
+
 SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOptions& options) {
+  options.Validate();
   io::Project project = ExperimentProject(given);
   sysid::ExperimentSpec spec = project.experiment;
-  if (options.duration_s) {
-    if (!(*options.duration_s > 0.0) || !std::isfinite(*options.duration_s))
-      throw std::invalid_argument(
-          fmt::format("--duration must be > 0 s; got {}.", *options.duration_s));
-    spec.excitation.duration_s = *options.duration_s;
-  }
+  if (options.duration_s) spec.excitation.duration_s = *options.duration_s;
   if (options.kind) spec.excitation.kind = *options.kind;
-  if (options.amplitude_v) {
-    if (!(*options.amplitude_v > 0.0) || !std::isfinite(*options.amplitude_v))
-      throw std::invalid_argument(
-          fmt::format("--amplitude must be > 0 V; got {}.", *options.amplitude_v));
-    spec.excitation.amplitude_v = *options.amplitude_v;
-  }
+  if (options.amplitude_v) spec.excitation.amplitude_v = *options.amplitude_v;
   spec.record_commands = options.record_commands;
   spec.Validate();
   ProjectPlant loaded = LoadProjectPlant(project);

@@ -372,6 +372,32 @@ TEST_F(CliTest, DesignHonoursTheProjectsAnalysisBand) {
   EXPECT_DOUBLE_EQ(jb["band_hz"][1].get<double>(), 600.0);
 }
 
+TEST_F(CliTest, CellsAndDesignOnAnUnstableLoopExitWithFour) {
+  // cells: the project's controllers far above their limit have no attenuation to lose.
+  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  const std::string key = "gain_fraction = 0.5";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "gain_fraction = 5.0");
+  std::ofstream(Path("hot.toml")) << text;
+  fs::copy_file(Plant(), Path("seed_plant.json"));
+  const Result cells = Run("cells " + Path("hot.toml") + " --fc-hz 500 --json " + Path("c.json"));
+  EXPECT_EQ(cells.code, 4) << cells.err;
+  EXPECT_NE(cells.err.find("unstable"), std::string::npos) << cells.err;
+  EXPECT_FALSE(fs::exists(Path("c.json")));
+  // design: an open loop with a pole at +1 rad/s has no stable design at any gain.
+  std::ofstream(Path("u.json")) << R"({"format": "metabeam.statespace/1",
+      "A": [[1, 0], [0, -1]], "B": [[1, 0], [0, 1]], "C": [[1, 0], [0, 1]],
+      "D": [[0.1, 0], [0, 0.1]], "inputs": ["Va1", "Va2"], "outputs": ["Vs1", "Vs2"],
+      "actuators": [0, 1], "sensors": [0, 1]})";
+  std::ofstream(Path("u.toml")) << "[plant]\nfile = \"u.json\"\n[controller]\nfc_hz = 20.0\n"
+                                   "sign = -1\n[analysis]\nf_start_hz = 1.0\nf_stop_hz = 100.0\n"
+                                   "points = 200\ntargets_hz = [20.0]\n";
+  const Result design = Run("design " + Path("u.toml") + " --json " + Path("d.json"));
+  EXPECT_EQ(design.code, 4) << design.err;
+  EXPECT_NE(design.err.find("open loop is unstable"), std::string::npos) << design.err;
+  EXPECT_FALSE(fs::exists(Path("d.json")));
+}
+
 TEST_F(CliTest, SweepWritesOneRowPerPointAndReportsUnstablePoints) {
   const Result r = Run(std::string("sweep ") + METABEAM_SOURCE_DIR +
                        "/examples/seed.toml --gain 2,6,20 --zeta 0.1:0.2:2 --fc-hz 500 --out " +

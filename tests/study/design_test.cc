@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -12,6 +13,10 @@
 
 namespace metabeam::study {
 namespace {
+
+// The excited cell's controller cancels from x_n/x_1 exactly in exact arithmetic; the means
+// of two closed loops solved separately differ by the round-off of ~100 grid points.
+constexpr double kCancelledCellDb = 1e-9;
 
 // The seed plant file with a coarse grid: a design in a fraction of a second.
 io::Project QuickProject() {
@@ -51,7 +56,8 @@ TEST(DesignStudyTest, EveryProjectTargetIsDesignedWithTheProjectsSigns) {
     for (size_t i = 0; i < t.choice.laws.size(); ++i)
       EXPECT_EQ(t.choice.laws[i].sign, QuickSetup().signs[static_cast<Eigen::Index>(i)]);
     // The true limit of a resonant low-pass loop lies below the quasi-static one.
-    EXPECT_LT(t.limits.true_limit, t.limits.quasi_static_limit) << t.fc_hz;
+    ASSERT_TRUE(t.limits.quasi_static_limit.has_value());
+    EXPECT_LT(t.limits.true_limit, *t.limits.quasi_static_limit) << t.fc_hz;
     EXPECT_FALSE(t.limits.true_limit_without_high_pass.has_value());  // a plant file
     const nlohmann::json j = DesignJson(t, QuickSetup().signs);
     EXPECT_EQ(j["status"], "designed");
@@ -86,8 +92,10 @@ TEST(SweepStudyTest, TheBestPointIsTheStablePointWithTheDeepestPreferredBand) {
   ASSERT_EQ(sweep.best.size(), 1u);
   const int pick = sweep.preferred;
   EXPECT_EQ(sweep.spec.bandgap.thresholds_db[static_cast<size_t>(pick)], 6.0);
-  const analysis::SweepPoint* best = sweep.best[0].point;
-  ASSERT_NE(best, nullptr);
+  ASSERT_GE(sweep.best[0].point, 0);
+  const analysis::SweepPoint* best = &sweep.points[static_cast<size_t>(sweep.best[0].point)];
+  EXPECT_TRUE(best->result.stable);
+  EXPECT_TRUE(best->result.strain.bands[static_cast<size_t>(sweep.preferred)].valid());
   int stable = 0;
   for (const analysis::SweepPoint& p : sweep.points) {
     stable += p.result.stable ? 1 : 0;
@@ -115,11 +123,22 @@ TEST(CellsStudyTest, EveryCellOfAStableDesignIsSwitchedOffInTurn) {
   const CellsResult r = AnalyzeCells(QuickSetup(), 500.0);
   ASSERT_EQ(r.importance.status, analysis::CellImportanceStatus::kAnalyzed);
   ASSERT_EQ(r.importance.cells.size(), 7u);
-  for (const analysis::CellContribution& c : r.importance.cells) {
-    if (c.stable) {
-      EXPECT_DOUBLE_EQ(c.lost_db, c.mean_db - r.importance.mean_db);
-    }
+  int stable = 0;
+  for (size_t i = 0; i < r.importance.cells.size(); ++i) {
+    EXPECT_EQ(r.importance.cells[i].cell, static_cast<int>(i) + 1);  // 1-based, in order
+    stable += r.importance.cells[i].stable ? 1 : 0;
   }
+  EXPECT_GT(stable, 0);
+  // The excited cell's own controller cancels from x_n/x_1 (docs/theory.md §5.2): switching it
+  // off loses nothing (within the round-off of the mean over the band).
+  const analysis::CellContribution& first = r.importance.cells[0];
+  ASSERT_TRUE(first.stable);
+  EXPECT_NEAR(first.lost_db, 0.0, kCancelledCellDb);
+  // Some other cell's controller does the work.
+  double most = 0.0;
+  for (const analysis::CellContribution& c : r.importance.cells)
+    if (c.stable) most = std::max(most, c.lost_db);
+  EXPECT_GT(most, kCancelledCellDb);
 }
 
 }  // namespace

@@ -29,8 +29,10 @@ struct DesignSetup {
   ///         controller.sign does not fit the plant, naming the file and the key.
   explicit DesignSetup(io::Project project);
 
-  io::Project project;
-  ProjectPlant loaded;
+  io::Project project;  ///< as read
+  ProjectPlant loaded;  ///< its plant (and twin)
+  /// The plant's response on the [analysis] grid with the excitation of [analysis], shared by
+  /// every evaluation (thread-safe).
   std::shared_ptr<const analysis::DesignEvaluator> evaluator;
   Eigen::VectorXd signs;  ///< σ_i (controller.sign, a list per cell, or the sign rule)
   /// The [analysis] band options at a target f_c.
@@ -51,13 +53,17 @@ struct DesignOptions {
   std::optional<std::pair<double, double>> band_hz;
   /// Called before each target with its f_c.
   std::function<void(double)> progress;
+  /// @throws std::invalid_argument naming the field: every target > 0 and finite, the band
+  ///         0 < lo < hi, and the goal's margin and damping range (DesignGoal::Validate).
+  void Validate() const;
 };
 
 /// The gain limits of cell 1 of a design: how far the true limit lies below the quasi-static
 /// one, and, for a beam model, how much of that the sensor's high-pass causes.
 struct CellOneLimits {
-  double quasi_static_limit = 0.0;  ///< 1/|G_11^qs|
-  double true_limit = 0.0;          ///< g_1 × the true scale limit
+  /// 1/|G_11^qs|; unset when the plant has no quasi-static gain (a pole at s = 0).
+  std::optional<double> quasi_static_limit;
+  double true_limit = 0.0;  ///< g_1 × the true scale limit
   /// The true limit of the same beam with an ideal sensor (WithoutSensorHighPass); unset for
   /// a plant file, or when that limit is not found.
   std::optional<double> true_limit_without_high_pass;
@@ -65,14 +71,14 @@ struct CellOneLimits {
 
 /// The design at one target.
 struct TargetDesign {
-  double fc_hz = 0.0;
+  double fc_hz = 0.0;             ///< the target f_c, Hz
   analysis::DesignGoal goal;      ///< as used (band resolved)
   analysis::DesignChoice choice;  ///< status, laws, metrics
   CellOneLimits limits;           ///< set when choice.designed()
 };
 
 /// Designs each target. No design at a target is an outcome (choice.status).
-/// @throws std::invalid_argument if a target is not > 0 or the goal is invalid.
+/// @throws std::invalid_argument if the options are invalid (DesignOptions::Validate).
 std::vector<TargetDesign> DesignTargets(const DesignSetup& setup, const DesignOptions& options);
 
 /// The JSON `design --json` writes for one target.
@@ -92,7 +98,8 @@ struct SweepOptions {
 /// The best stable point of one target by the preferred band's mean (PreferredBandIndex).
 struct SweepBest {
   double fc_hz = 0.0;
-  const analysis::SweepPoint* point = nullptr;  ///< null: no stable point with a valid band
+  /// Index into SweepResult::points; -1: no stable point with a valid band.
+  int point = -1;
 };
 
 /// A sweep's points and their summary.
@@ -131,7 +138,8 @@ struct CellsResult {
   std::vector<int> modes_near;
 };
 
-/// @throws std::invalid_argument if fc_hz is not > 0 or the band holds no grid point.
+/// @throws std::invalid_argument naming the field if fc_hz is not > 0, or if the band holds no
+///         grid point.
 CellsResult AnalyzeCells(const DesignSetup& setup, double fc_hz);
 
 /// The JSON `cells --json` writes.

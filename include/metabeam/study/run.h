@@ -61,6 +61,7 @@ struct SweepCurve {
   analysis::BandgapMetrics metrics;
 };
 
+/// The wall time of one stage of RunStudy.
 struct StageTime {
   std::string stage;
   double seconds = 0.0;
@@ -89,6 +90,9 @@ struct Study {
   lti::FrequencyResponse loop_open, loop_closed;
 
   std::vector<TargetStudy> targets;  ///< [analysis] targets_hz, high to low
+  /// The design goal every target started from (StudyOptions::design): its margin and damping
+  /// range; fc_hz, the band and the signs were set per target.
+  analysis::DesignGoal design_goal;
 
   /// The sweeps, at the project's f_c.
   std::vector<SweepCurve> gain_sweep, damping_sweep;

@@ -24,30 +24,35 @@ struct SimulateOptions {
   std::optional<double> amplitude_v;
   std::optional<digital::ExcitationKind> kind;
   bool record_commands = false;  ///< keep every command (for a time series)
+  /// @throws std::invalid_argument naming the field unless duration_s and amplitude_v, where
+  ///         given, are finite and > 0.
+  void Validate() const;
 };
 
 /// The experiment ready to run: the project as the experiment needs it (modes up to
 /// modes.cutoff_factor × f_s), its spec, plant and controllers.
 struct SimulationSetup {
-  io::Project project;
-  sysid::ExperimentSpec spec;
-  ProjectPlant loaded;
-  control::ControllerBank bank;
+  io::Project project;           ///< modes kept up to modes.cutoff_factor × f_s
+  sysid::ExperimentSpec spec;    ///< the project's, with the options applied
+  ProjectPlant loaded;           ///< the plant the experiment runs on
+  control::ControllerBank bank;  ///< the project's controllers for that plant
 };
 
 /// Builds the experiment of `project` with `options` applied.
-/// @throws std::invalid_argument naming the option or key (duration, amplitude, the excited
-///         cell) for bad values.
+/// @throws std::invalid_argument naming the field or key (SimulateOptions::Validate, the
+///         experiment's spec, excitation.cell) for bad values.
 SimulationSetup PrepareSimulation(const io::Project& project, const SimulateOptions& options);
 
 /// Runs it. An unstable digital loop is an outcome: ExperimentResult::stable() is false and
 /// nothing but the stability is set.
 sysid::ExperimentResult RunSimulation(const SimulationSetup& setup);
 
-/// The largest coefficient error and pole displacement over the quantized biquads.
+/// The largest coefficient error and pole displacement over the quantized biquads
+/// (digital::QuantizationReport of each cell).
 struct QuantizationSummary {
   double max_coefficient_error = 0.0, max_pole_displacement = 0.0;
 };
+/// The worst of ExperimentResult::quantization over the cells (zeros if it is empty).
 QuantizationSummary SummarizeQuantization(const sysid::ExperimentResult& r);
 
 /// `estimated.csv`: f_hz, then per cell re_k, im_k, coherence_k of the estimated x_k/x_e.
