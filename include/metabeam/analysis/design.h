@@ -29,13 +29,15 @@ double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& 
 /// This struct is the one home of the design defaults (the project file, the CLI and the
 /// study start from it):
 ///
-/// | field            | default      | source                                              |
-/// |------------------|--------------|-----------------------------------------------------|
-/// | margin           | 0.5          | docs/theory.md §10: half the limit (assumption)          |
-/// | zeta_min, _max   | 0.02, 0.5    | assumption: light to heavy controller damping       |
-/// | zeta_points      | 9            | assumption: log grid before the golden section      |
-/// | band_lo/hi_hz    | BandWindow × f_c | bandgap.h                                       |
-/// | bandgap          | BandgapOptions{} | thresholds and light damping (bandgap.h)        |
+// clang-format off
+/// | field          | default          | source                                          |
+/// |----------------|------------------|-------------------------------------------------|
+/// | margin         | 0.5              | docs/theory.md §10: half the limit (assumption) |
+/// | zeta_min, _max | 0.02, 0.5        | assumption: light to heavy controller damping   |
+/// | zeta_points    | 9                | assumption: log grid before the golden section  |
+/// | band_lo/hi_hz  | BandWindow × f_c | bandgap.h                                       |
+/// | bandgap        | BandgapOptions{} | thresholds and light damping (bandgap.h)        |
+// clang-format on
 struct DesignGoal {
   double fc_hz = 500.0;     ///< the controllers' f_c
   double band_lo_hz = 0.0;  ///< 0: BandWindow{}.band_lo × f_c
@@ -99,6 +101,8 @@ enum class CellImportanceStatus {
 /// "analyzed", "unstable_design".
 const char* ToString(CellImportanceStatus status);
 
+/// What AnalyzeCellImportance measured: the mean attenuation with every controller on, and
+/// each cell's contribution (empty when the design itself is unstable).
 struct CellImportance {
   CellImportanceStatus status = CellImportanceStatus::kUnstableDesign;
   double mean_db = 0.0;  ///< all controllers on

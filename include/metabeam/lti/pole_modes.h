@@ -11,11 +11,10 @@ namespace metabeam::lti {
 
 /// One mode of a pole set: an oscillatory pair (the member with Im p > 0) or a real pole.
 ///
-/// | field       | meaning                                                         | unit |
-/// |-------------|-----------------------------------------------------------------|------|
-/// | f_hz        | natural frequency \|p\|/2π                                      | Hz   |
-/// | zeta        | damping ratio −Re p/\|p\| (1 for a stable real pole, −1 unstable; 0 at p = 0) |
-/// 1 | | oscillatory | the pole has a partner p̄ (Im p ≠ 0 beyond round-off)            |      |
+/// - f_hz: the natural frequency |p|/2π, Hz;
+/// - zeta: the damping ratio −Re p/|p| (1 for a stable real pole, −1 for an unstable one, 0 at
+///   p = 0);
+/// - oscillatory: the pole has a partner p̄ (Im p ≠ 0 beyond round-off, kOscillatoryTolerance).
 struct PoleMode {
   double f_hz = 0.0;
   double zeta = 0.0;

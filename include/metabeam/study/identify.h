@@ -19,8 +19,8 @@ namespace metabeam::study {
 
 /// A measurement read for identification: the selected channels, and the readers' notes.
 struct Measurement {
-  io::FrfMatrix matrix;
-  std::vector<std::string> notes;
+  io::FrfMatrix matrix;            ///< the selected outputs × inputs
+  std::vector<std::string> notes;  ///< what the reader had to assume (e.g. a unit)
 };
 
 /// Reads `path` and keeps the named outputs and inputs in the order given (empty: all).

@@ -21,6 +21,7 @@ struct QuasiStaticSummary {
   double largest_cross = 0.0;                         ///< max |G_ij^qs|, i ≠ j
   double cross_ratio = 0.0;                           ///< largest_cross / max |G_ii^qs|
 };
+/// The summary of an n×n G^qs (rows = sensors, columns = actuators); all zeros for an empty one.
 QuasiStaticSummary SummarizeQuasiStaticGain(const Eigen::MatrixXd& qs);
 
 /// The twin's modes as `modes --json` writes them: cells, centers_mm, num_dofs, frequencies_hz,
