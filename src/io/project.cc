@@ -269,4 +269,14 @@ analysis::BandgapOptions BandgapOptionsFor(const AnalysisConfig& a, double fc_hz
   return b;
 }
 
+analysis::DesignGoal DesignGoalFor(const AnalysisConfig& a, analysis::DesignGoal base,
+                                   const Eigen::VectorXd& signs, double fc_hz) {
+  base.fc_hz = fc_hz;
+  base.signs = signs;
+  base.bandgap = BandgapOptionsFor(a, fc_hz);
+  base.band_lo_hz = a.band_lo * fc_hz;
+  base.band_hi_hz = a.band_hi * fc_hz;
+  return base;
+}
+
 }  // namespace metabeam::io

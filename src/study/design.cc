@@ -4,7 +4,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 
 #include "metabeam/control/controller_bank.h"
@@ -41,7 +43,9 @@ analysis::BandgapOptions DesignSetup::BandgapAt(double fc_hz) const {
 
 namespace {
 
-CellOneLimits LimitsOf(const DesignSetup& setup, const analysis::DesignChoice& d) {
+// `ideal`: the beam with an ideal sensor (WithoutSensorHighPass), for a beam model.
+CellOneLimits LimitsOf(const DesignSetup& setup, const analysis::DesignChoice& d,
+                       const std::optional<beam::Twin>& ideal) {
   CellOneLimits out;
   try {
     out.quasi_static_limit = 1.0 / std::abs(setup.loaded.plant.QuasiStaticGains()[0]);
@@ -49,11 +53,9 @@ CellOneLimits LimitsOf(const DesignSetup& setup, const analysis::DesignChoice& d
     // A pole at s = 0 leaves G^qs undefined: the comparison is left out, the design stands.
   }
   out.true_limit = d.gains[0] * d.scale_limit;
-  if (setup.loaded.twin) {
-    const beam::Twin ideal =
-        BuildProjectTwin(setup.project, WithoutSensorHighPass(setup.loaded.twin->spec));
+  if (ideal) {
     const control::GainLimit without =
-        control::FindGainLimit(ideal.plant, control::ControllerBank::PerCell(d.laws));
+        control::FindGainLimit(ideal->plant, control::ControllerBank::PerCell(d.laws));
     if (without.status == control::GainLimitStatus::kFound)
       out.true_limit_without_high_pass = d.gains[0] * without.scale_limit;
   }
@@ -83,24 +85,19 @@ std::vector<TargetDesign> DesignTargets(const DesignSetup& setup, const DesignOp
   options.Validate();
   const std::vector<double>& targets =
       options.targets_hz.empty() ? setup.project.analysis.targets_hz : options.targets_hz;
+  // The same beam with an ideal sensor, built once for every target's limits.
+  std::optional<beam::Twin> ideal;
+  if (setup.loaded.twin)
+    ideal = BuildProjectTwin(setup.project, WithoutSensorHighPass(setup.loaded.twin->spec));
   std::vector<TargetDesign> out;
   for (double fc_hz : targets) {
     TargetDesign t;
     t.fc_hz = fc_hz;
-    t.goal = options.goal;
-    t.goal.fc_hz = fc_hz;
-    t.goal.signs = setup.signs;
-    t.goal.bandgap = setup.BandgapAt(fc_hz);
-    if (options.band_hz) {
-      t.goal.band_lo_hz = options.band_hz->first;
-      t.goal.band_hi_hz = options.band_hz->second;
-    } else {
-      t.goal.band_lo_hz = setup.project.analysis.band_lo * fc_hz;
-      t.goal.band_hi_hz = setup.project.analysis.band_hi * fc_hz;
-    }
+    t.goal = io::DesignGoalFor(setup.project.analysis, options.goal, setup.signs, fc_hz);
+    if (options.band_hz) std::tie(t.goal.band_lo_hz, t.goal.band_hi_hz) = *options.band_hz;
     if (options.progress) options.progress(fc_hz);
     t.choice = analysis::DesignController(*setup.evaluator, t.goal);
-    if (t.choice.designed()) t.limits = LimitsOf(setup, t.choice);
+    if (t.choice.designed()) t.limits = LimitsOf(setup, t.choice, ideal);
     out.push_back(std::move(t));
   }
   return out;

@@ -53,15 +53,10 @@ class Stages {
 TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Project& project,
                         const Eigen::VectorXd& signs, double fc_hz, const StudyOptions& options,
                         const std::optional<beam::Twin>& twin) {
-  const io::AnalysisConfig& ac = project.analysis;
   TargetStudy t;
   t.fc_hz = fc_hz;
-  analysis::DesignGoal goal = options.design;
-  goal.fc_hz = fc_hz;
-  goal.signs = signs;
-  goal.bandgap = io::BandgapOptionsFor(ac, fc_hz);
-  goal.band_lo_hz = ac.band_lo * fc_hz;
-  goal.band_hi_hz = ac.band_hi * fc_hz;
+  const analysis::DesignGoal goal =
+      io::DesignGoalFor(project.analysis, options.design, signs, fc_hz);
   t.design = analysis::DesignController(evaluator, goal);
   t.status = t.design.status;
   if (!t.design.designed()) {

@@ -48,6 +48,7 @@
 #include <vector>
 
 #include "metabeam/analysis/bandgap.h"
+#include "metabeam/analysis/design.h"
 #include "metabeam/beam/beam_spec.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/lti/frequency_grid.h"
@@ -118,5 +119,12 @@ lti::FrequencyGrid AnalysisGrid(const AnalysisConfig& analysis);
 /// The bandgap metric options of an [analysis] table (window, thresholds, light damping) for a
 /// target f_c in Hz.
 analysis::BandgapOptions BandgapOptionsFor(const AnalysisConfig& analysis, double fc_hz);
+
+/// The design goal of an [analysis] table at a target f_c (Hz): `base` (margin, damping range,
+/// per-cell search) with fc_hz, the loop signs σ_i, the bandgap options (BandgapOptionsFor) and
+/// the objective's band [band_lo·f_c, band_hi·f_c] Hz set. What `run` and `design` both design
+/// for; DesignGoal::Validate checks it when it is used.
+analysis::DesignGoal DesignGoalFor(const AnalysisConfig& analysis, analysis::DesignGoal base,
+                                   const Eigen::VectorXd& signs, double fc_hz);
 
 }  // namespace metabeam::io
