@@ -7,6 +7,7 @@
 #include <Eigen/SparseCholesky>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <stdexcept>
 
@@ -87,6 +88,28 @@ void Normalize(const FeModel& model, Eigen::MatrixXd& shapes) {
     Eigen::Index k = model.tip_w;
     if (std::abs(phi(k)) < 1e-8 * phi.cwiseAbs().maxCoeff()) phi.cwiseAbs().maxCoeff(&k);
     if (phi(k) < 0) phi = -phi;
+  }
+}
+
+// Certifies each mode: one step of inverse iteration in extended precision, ψ = K⁻¹ M φ_r, and
+// the residual r = K ψ − ρ M ψ of its Rayleigh quotient ρ. For the symmetric-definite pencil
+// (K, M) some eigenvalue lies within ‖r‖_{M⁻¹} / ‖ψ‖_M of ρ (Parlett, The Symmetric Eigenvalue
+// Problem, §15). The solve's rounding enters r, so the bound grows with the conditioning of K:
+// it is what tells a trustworthy eigensolution from one that a too fine mesh has spoiled.
+void RefineAndBound(const FeModel& model, ModalBasis& basis) {
+  using Vector = Eigen::Matrix<long double, Eigen::Dynamic, 1>;
+  const Eigen::SparseMatrix<long double> M = model.M.cast<long double>();
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<long double>> mass(M), stiffness(model.K_extended);
+  basis.relative_error = Eigen::VectorXd::Constant(basis.omega.size(), 0.0);
+  for (Eigen::Index r = 0; r < basis.shapes.cols(); ++r) {
+    const Vector phi = basis.shapes.col(r).cast<long double>();
+    const Vector psi = stiffness.solve(M * phi);
+    const Vector Kpsi = model.K_extended * psi, Mpsi = M * psi;
+    const long double mm = psi.dot(Mpsi), rho = psi.dot(Kpsi) / mm;
+    const Vector res = Kpsi - rho * Mpsi;
+    const long double bound = std::sqrt(std::max(0.0L, res.dot(mass.solve(res))) / mm);
+    basis.relative_error(r) =
+        rho > 0.0L ? static_cast<double>(bound / rho) : std::numeric_limits<double>::infinity();
   }
 }
 
@@ -250,6 +273,7 @@ ModalBasis SolveModes(const FeModel& model, int count) {
     }
   }
   Normalize(model, basis.shapes);
+  RefineAndBound(model, basis);
   return basis;
 }
 

@@ -26,6 +26,25 @@ int SturmCount(const FeModel& fe, double sigma) {
   return static_cast<int>((ldlt.vectorD().array() < 0.0).count());
 }
 
+// Refuses an eigensolution that rounding has spoiled: elements far shorter than needed make K so
+// ill-conditioned (its condition number grows like (L/h)³) that the lowest modes come out wrong
+// with no other sign. ModalBasis::relative_error bounds each ω_r² from its residual.
+void CheckModeAccuracy(const BeamSpec& spec, const ModalBasis& basis) {
+  Eigen::Index worst = 0;
+  const double bound = basis.relative_error.maxCoeff(&worst);
+  if (bound <= kModeAccuracy) return;
+  // The bound grows about like h⁻⁴ (docs/theory.md §2.10): the element length that would meet it.
+  const double suggested = spec.mesh.max_element_length * std::pow(bound / kModeAccuracy, 0.25);
+  throw SpecError(
+      "mesh.max_element_mm",
+      fmt::format("mesh.max_element_mm = {:g} makes the stiffness matrix too ill-conditioned for "
+                  "the modes: mode {} ({:.6g} Hz) is certain only to ±{:.2g} % in ω², more than "
+                  "the {:g} % required; use elements of at least about {:.2g} mm.",
+                  spec.mesh.max_element_length / 1e-3, worst + 1,
+                  basis.omega(worst) / (2.0 * std::numbers::pi), 100.0 * bound,
+                  100.0 * kModeAccuracy, suggested / 1e-3));
+}
+
 int ModeCount(const BeamSpec& spec, const FeModel& fe) {
   const int dofs = fe.num_dofs();
   if (spec.modes.count) {
@@ -64,6 +83,7 @@ Twin BuildTwin(const BeamSpec& spec) {
   const int n = spec.num_cells(), dofs = fe.num_dofs();
   const int modes = ModeCount(spec, fe);
   const ModalBasis basis = SolveModes(fe, modes);
+  CheckModeAccuracy(spec, basis);
   const Eigen::MatrixXd& Phi = basis.shapes;
 
   Eigen::VectorXd zeta = Eigen::VectorXd::Constant(modes, spec.damping.zeta);

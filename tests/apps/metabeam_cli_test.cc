@@ -330,6 +330,11 @@ TEST_F(CliTest, ModelErrorsNameTheProjectAndTheKey) {
   EXPECT_NE(r.err.find("p.toml: modes.count must be <= 348"), std::string::npos) << r.err;
 }
 
+TEST_F(CliTest, AMeshTooFineForTrustworthyModesIsRefusedNamingTheKey) {
+  std::ofstream(Path("p.toml")) << "[beam]\n[mesh]\nmax_element_mm = 0.01\n";
+  ExpectBadInput("modes " + Path("p.toml"), "p.toml: mesh.max_element_mm = 0.01 makes");
+}
+
 TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
   const Result r = Run(std::string("design ") + METABEAM_SOURCE_DIR +
                        "/examples/seed.toml --fc-hz 500 --json " + Path("d.json"));

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "metabeam/beam/twin.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::beam {
@@ -39,6 +40,11 @@ constexpr double kCoordinateRoundOffM = 1e-15;
 // Static solves: Hermite elements are exact at the nodes, so only the Cholesky round-off of the
 // stiffness (condition ~1e6 for these meshes) remains.
 constexpr double kStaticSolveTol = 1e-10;
+// The residual bound of the modes of a 2 mm mesh: ε_ld (1e-19) times a condition of ~1e8, with
+// two decades of margin.
+constexpr double kCoarseMeshBound = 1e-8;
+// BuildTwin's limit on the bound (twin.h).
+constexpr double kModeAccuracyLimit = kModeAccuracy;
 
 SectionProperties Uniform() { return SectionOf(BareLayers(HostBeam{})); }
 
@@ -106,6 +112,22 @@ TEST(FeModelTest, DenseAndLanczosSolversAgreeWithAnExtendedPrecisionReference) {
       EXPECT_GT(phi(fe.tip_w), 0.0);
     }
   }
+}
+
+TEST(FeModelTest, ResidualBoundCertifiesACoarseMeshAndCoversTheErrorOfAFineOne) {
+  // 200 elements (2 mm): the bound certifies every mode far below BuildTwin's limit.
+  const ModalBasis coarse =
+      SolveModes(AssembleStructure(UniformMesh(HostBeam{}.length, 200), {Uniform()}), 5);
+  ASSERT_EQ(coarse.relative_error.size(), 5);
+  EXPECT_LT(coarse.relative_error.maxCoeff(), kCoarseMeshBound);
+  // 20,000 elements (0.02 mm): the discretization error (h⁴) is ~1e-16, so what separates ω₁²
+  // from the closed form is rounding, and the bound must cover it.
+  const ModalBasis fine =
+      SolveModes(AssembleStructure(UniformMesh(HostBeam{}.length, 20000), {Uniform()}), 2);
+  const double error = std::abs(std::pow(fine.omega(0) / ExactOmega(1), 2) - 1.0);
+  EXPECT_GT(error, kCoarseMeshBound) << "the fine mesh is expected to show rounding";
+  EXPECT_LE(error, fine.relative_error(0));
+  EXPECT_GT(fine.relative_error(0), kModeAccuracyLimit) << "BuildTwin would accept it";
 }
 
 TEST(FeModelTest, StaticMomentPairCurvesOnlyItsSegment) {

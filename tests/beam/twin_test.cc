@@ -253,5 +253,22 @@ TEST(TwinTest, InvalidSpecsAreRejected) {
   EXPECT_THROW(BuildTwin(spec), SpecError);
 }
 
+TEST(TwinTest, AMeshTooFineToCertifyTheModesIsRefusedNamingTheKey) {
+  // 0.01 mm elements on the 400 mm beam: the first mode comes out 0.2 % high from rounding
+  // alone (docs/theory.md §2.10); 2 mm and 0.1 mm certify.
+  BeamSpec spec = BeamSpec::Seed();
+  spec.mesh.max_element_length = 1e-5;
+  try {
+    BuildTwin(spec);
+    ADD_FAILURE() << "a 0.01 mm mesh was accepted";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "mesh.max_element_mm");
+    EXPECT_NE(std::string(e.what()).find("mesh.max_element_mm = 0.01"), std::string::npos)
+        << e.what();
+  }
+  spec.mesh.max_element_length = 1e-4;
+  EXPECT_NO_THROW(BuildTwin(spec));
+}
+
 }  // namespace
 }  // namespace metabeam::beam

@@ -72,6 +72,8 @@ class StaticSolver {
 struct ModalBasis {
   Eigen::VectorXd omega;   ///< rad/s
   Eigen::MatrixXd shapes;  ///< ndof × count
+  /// Per mode, a bound on the relative error of ω_r² from the residual of the eigensolution.
+  Eigen::VectorXd relative_error;
 };
 
 /// The `count` lowest modes (1 <= count <= ndof). Small models are solved densely; larger ones by

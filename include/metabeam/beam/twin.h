@@ -58,7 +58,13 @@ struct Twin {
 /// @throws SpecError if modes.count exceeds the number of DOFs of the mesh.
 int SelectedModeCount(const BeamSpec& spec);
 
-/// Builds the twin of `spec`. @throws SpecError if the spec is invalid.
+/// The largest residual bound on the relative error of a mode's ω² (ModalBasis::relative_error)
+/// that BuildTwin accepts: frequencies certain to about 1e-4 (docs/theory.md §2.10).
+inline constexpr double kModeAccuracy = 2e-4;
+
+/// Builds the twin of `spec`.
+/// @throws SpecError if the spec is invalid, or naming mesh.max_element_mm if the elements are so
+///         short that the eigensolution cannot be certified to kModeAccuracy.
 Twin BuildTwin(const BeamSpec& spec);
 
 }  // namespace metabeam::beam
