@@ -90,6 +90,7 @@ metabeam_module_test(reference reference/reference_test.cc)
 
 metabeam_module_test(cli apps/metabeam_cli_test.cc)
 add_dependencies(cli_test metabeam_cli)
+target_sources(cli_test PRIVATE apps/cli_determinism_test.cc)
 
 include(report/browser.cmake)
 
