@@ -4,7 +4,8 @@
 #   scripts/quickstart.sh run    install dependencies, build (release), run the seed project into
 #                                out/seed/ (report.html and the data behind it)
 #   scripts/quickstart.sh test   install dependencies, build (release), run the test suite, then
-#                                the file readers' tests again under the asan preset
+#                                build the asan preset and run the whole suite again under
+#                                AddressSanitizer and UndefinedBehaviorSanitizer
 #
 # Re-running is cheap: installed packages and an up-to-date build are left as they are.
 # With CI=true the build treats warnings as errors.
@@ -18,8 +19,6 @@ case "$mode" in
 esac
 
 scripts/install-deps.sh
-# The test suites of the readers of files from elsewhere (measured FRFs, plants, projects).
-readers='^(Uff58Test|FrfMatTest|FrfCsvTest|FrfDataTest|FrfFileTest|MatArraysTest|TextTest|AtomicFileTest|PlantJsonTest|ProjectTest|TransmissibilityCsvTest)\.'
 werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 mkdir -p build
@@ -32,11 +31,12 @@ if [ "$mode" = run ]; then
 else
   cmake --build --preset release -j"$(nproc)"
   ctest --preset release -j"$(nproc)"
-  # The file readers again under AddressSanitizer and UndefinedBehaviorSanitizer: their tests
-  # feed them truncated, byte-flipped and hostile copies of valid files.
-  echo "-- the file readers under the asan preset"
+  # The whole suite again under AddressSanitizer and UndefinedBehaviorSanitizer (docs/reliability.md,
+  # "Sanitizers and fuzzing"): every test, the replayed fuzzing corpora and the command-line tests
+  # included, since those run the sanitized binary.
+  echo "-- the test suite again under the asan preset"
   cmake --preset asan -DMETABEAM_WERROR="$werror" > build/configure-asan.log 2>&1 || {
     cat build/configure-asan.log >&2; exit 1; }
-  cmake --build --preset asan -j"$(nproc)" --target io_test
-  ctest --preset asan -j"$(nproc)" -R "$readers"
+  cmake --build --preset asan -j"$(nproc)"
+  ctest --preset asan -j"$(nproc)"
 fi

@@ -1,6 +1,9 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The time a single test may take: the sanitizer trees run several times slower (CMakePresets.json).
+set(METABEAM_TEST_TIMEOUT 300 CACHE STRING "Timeout of each test, in seconds")
+
 # One test executable per module, each test file mirroring a public header.
 function(metabeam_module_test name)
   add_executable(${name}_test ${ARGN})
@@ -11,7 +14,7 @@ function(metabeam_module_test name)
     METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     METABEAM_CLI="$<TARGET_FILE:metabeam_cli>")
   metabeam_warnings(${name}_test)
-  gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${METABEAM_TEST_TIMEOUT})
 endfunction()
 
 metabeam_module_test(lti

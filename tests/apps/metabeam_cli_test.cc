@@ -613,12 +613,14 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   // gain limits take dense eigenvalue solves.
   std::ofstream(Path("p.toml"))
       << "[plant]\nfile = \"id.json\"\n[analysis]\ntargets_hz = [500.0]\n";
-  const Result r = Run("run " + Path("p.toml") + " --out " + Path("out"));
+  // Without the experiment, which `simulate` below runs on the identified plant: on a dense
+  // 174-state plant it is the longest stage.
+  const Result r = Run("run " + Path("p.toml") + " --no-experiment --out " + Path("out"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;
   const auto identified = nlohmann::json::parse(Slurp(Path("out/summary.json")));
-  const Result t =
-      Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed.toml --out " + Path("twin"));
+  const Result t = Run(std::string("run ") + METABEAM_SOURCE_DIR
+                       "/examples/seed.toml --no-experiment --out " + Path("twin"));
   ASSERT_EQ(t.code, 0) << t.err;
   const auto twin = nlohmann::json::parse(Slurp(Path("twin/summary.json")));
   // The quasi-static gain is read from the fitted plateau (a few per cent off), and the gains
