@@ -74,6 +74,7 @@ add_library(metabeam
   src/io/frf_file.cc
   src/io/frf_mat_read.cc
   src/io/frf_mat_write.cc
+  src/io/input.cc
   src/io/internal/mat_handle.cc
   src/io/internal/text.cc
   src/io/mat5_check.cc
@@ -82,6 +83,7 @@ add_library(metabeam
   src/io/project.cc
   src/io/project_beam.cc
   src/io/project_experiment.cc
+  src/io/temporary_paths.cc
   src/io/transmissibility_csv.cc
   src/io/uff58_describe.cc
   src/io/uff58_matrix.cc

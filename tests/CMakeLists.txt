@@ -69,6 +69,7 @@ metabeam_module_test(io
   io/frf_data_test.cc
   io/frf_file_test.cc
   io/frf_mat_test.cc
+  io/input_test.cc
   io/mat_arrays_test.cc
   io/plant_json_test.cc
   io/project_test.cc
@@ -88,7 +89,7 @@ metabeam_module_test(report report/report_test.cc)
 
 metabeam_module_test(reference reference/reference_test.cc)
 
-metabeam_module_test(cli apps/metabeam_cli_test.cc)
+metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc)
 add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)

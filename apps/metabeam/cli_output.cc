@@ -4,6 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
 
 #include "cli_options.h"
 #include "metabeam/io/atomic_file.h"
@@ -141,6 +145,35 @@ void PrintDigital(const digital::DigitalSpec& d) {
         (d.amplifier->max_v - d.amplifier->bias_v) / d.amplifier->gain);
   } else {
     fmt::print("amplifier   no output limits\n");
+  }
+}
+
+std::vector<std::string> ProjectInputs(const std::string& project_path,
+                                       const io::Project& project) {
+  std::vector<std::string> inputs = {project_path};
+  if (!project.beam && !project.plant_file.empty()) inputs.push_back(project.plant_file);
+  return inputs;
+}
+
+void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::vector<std::pair<fs::path, std::string>> seen;
+  for (const std::string& path : outputs) {
+    if (path.empty()) continue;
+    io::CheckOutputPath(path, inputs);
+    // Devices and FIFOs are written through: naming one twice (e.g. /dev/null) is no clash.
+    std::error_code ec;
+    const fs::file_status status = fs::status(path, ec);
+    if (fs::is_character_file(status) || fs::is_fifo(status)) continue;
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    if (ec) continue;
+    for (const auto& [other, name] : seen) {
+      if (other == canonical) {
+        throw std::invalid_argument(fmt::format(
+            "cannot write '{}' and '{}': they are the same file; choose two outputs.", name, path));
+      }
+    }
+    seen.emplace_back(canonical, path);
   }
 }
 

@@ -6,11 +6,13 @@
 #include <complex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "metabeam/analysis/bandgap.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/digital/sampled_loop.h"
+#include "metabeam/io/project.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/study/modes.h"
 
@@ -30,6 +32,12 @@ void PrintModelLine(const beam::Twin& twin);
 void PrintPlantModes(const lti::Plant& plant, const std::string& path);
 /// One line per part of the digital implementation, for `simulate` and `export`.
 void PrintDigital(const digital::DigitalSpec& d);
+/// The input files of a project: the project file and, without a beam model, its plant file.
+std::vector<std::string> ProjectInputs(const std::string& project_path, const io::Project& project);
+/// Checks, before any work, every output file of a command (empty paths are skipped): each can
+/// be written and is none of `inputs` (io::CheckOutputPath), and no two name the same file.
+/// @throws std::invalid_argument naming the path.
+void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
 /// Writes `j` to `path` atomically, indented by `indent`, with a final newline.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent = 2);
 /// Prints "metabeam: <message>" on stderr and returns kExitUnstable.

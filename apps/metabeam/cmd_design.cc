@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli_options.h"
@@ -27,8 +28,16 @@ std::filesystem::path CreateOutputDir(const std::string& path) {
   return path;
 }
 
-study::DesignSetup LoadSetup(const std::string& path) {
-  study::DesignSetup setup(io::ReadProject(path));
+// The project's setup, once `outputs` (files, and the folder `out_dir` with `out_files`) are
+// checked against its inputs: before any work.
+study::DesignSetup LoadSetup(const std::string& path, const std::vector<std::string>& outputs,
+                             const std::string& out_dir = "",
+                             const std::vector<std::string>& out_files = {}) {
+  io::Project project = io::ReadProject(path);
+  const std::vector<std::string> inputs = ProjectInputs(path, project);
+  CheckOutputs(outputs, inputs);
+  if (!out_dir.empty()) io::CheckOutputFolder(out_dir, out_files, inputs);
+  study::DesignSetup setup(std::move(project));
   if (setup.loaded.twin)
     for (const auto& note : setup.loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
   return setup;
@@ -60,7 +69,7 @@ struct DesignCommand {
   }
 
   int Run() const {
-    const study::DesignSetup setup = LoadSetup(project_path);
+    const study::DesignSetup setup = LoadSetup(project_path, {json_path});
     study::DesignOptions options;
     if (!fcs.empty()) options.targets_hz = ParseList(fcs, "--fc-hz");
     for (double fc : options.targets_hz)
@@ -155,7 +164,9 @@ struct SweepCommand {
 
   int Run() const {
     if (curves && out_dir.empty()) throw std::invalid_argument("--curves needs --out.");
-    const study::DesignSetup setup = LoadSetup(project_path);
+    std::vector<std::string> out_files = {"sweep.csv", "sweep.json"};
+    if (curves) out_files.push_back("curves.csv");
+    const study::DesignSetup setup = LoadSetup(project_path, {json_path}, out_dir, out_files);
     study::SweepOptions options;
     options.gains = ParseValues(gains, "--gain");
     options.zetas = ParseValues(zetas, "--zeta");
@@ -218,7 +229,7 @@ struct CellsCommand {
   int Run() const {
     if (!(fc_hz > 0.0))
       throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
-    const study::DesignSetup setup = LoadSetup(project_path);
+    const study::DesignSetup setup = LoadSetup(project_path, {json_path});
     const study::CellsResult r = study::AnalyzeCells(setup, fc_hz);
     const analysis::CellImportance& imp = r.importance;
     const auto& ac = setup.project.analysis;

@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "cli_options.h"
 #include "cli_output.h"
@@ -62,8 +63,16 @@ struct SimulateCommand {
     }
     if (!excitation.empty()) options.kind = digital::ExcitationKindFromString(excitation);
     options.record_commands = time_series;
-    const study::SimulationSetup setup =
-        study::PrepareSimulation(io::ReadProject(project_path), options);
+    const io::Project read = io::ReadProject(project_path);
+    // Before any work: every output, checked against every input.
+    const std::vector<std::string> inputs = ProjectInputs(project_path, read);
+    CheckOutputs({json_path}, inputs);
+    if (!out_dir.empty()) {
+      std::vector<std::string> files = {"estimated.csv", "predicted.csv"};
+      if (time_series) files.push_back("time_series.csv");
+      io::CheckOutputFolder(out_dir, files, inputs);
+    }
+    const study::SimulationSetup setup = study::PrepareSimulation(read, options);
     const io::Project& project = setup.project;
     const sysid::ExperimentSpec& spec = setup.spec;
     const control::ControllerBank& bank = setup.bank;
@@ -183,6 +192,7 @@ struct ExportCommand {
           fmt::format("--format must be json or c-header; got '{}'.", format));
     }
     const io::Project project = io::ReadProject(project_path);
+    CheckOutputs({out_path}, ProjectInputs(project_path, project));
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     if (loaded.twin)
       for (const auto& note : loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);

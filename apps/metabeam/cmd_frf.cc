@@ -71,6 +71,7 @@ struct IdentifyCommand {
 
   int Run() const {
     const sysid::VectorFitOptions o = Options();
+    CheckOutputs({out_path, json_path}, {measured});
     const study::Measurement meas =
         study::ReadMeasurement(measured, ParseNames(outputs), ParseNames(inputs));
     const io::FrfMatrix& m = meas.matrix;
@@ -130,6 +131,7 @@ struct ConvertCommand {
     }
     if (out_path.empty()) throw std::invalid_argument("convert needs an output file (or --info).");
     io::FrfFormatOf(out_path);  // reject an unknown extension before reading
+    CheckOutputs({out_path}, {in_path});
     std::vector<std::string> notes;
     const io::FrfMatrix m = io::ReadFrfFile(in_path, &notes);
     for (const auto& note : notes) fmt::print(stderr, "note: {}\n", note);

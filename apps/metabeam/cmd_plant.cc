@@ -44,6 +44,7 @@ struct ModesCommand {
 
   int Run() const {
     const io::Project project = io::ReadProject(project_path);
+    CheckOutputs({json_path}, ProjectInputs(project_path, project));
     if (!project.beam) {
       // A plant file (e.g. identified from measured FRFs): its poles and quasi-static gain;
       // slope differences need the mode shapes of a beam model.
@@ -100,6 +101,7 @@ struct ModelCommand {
   int Run() const {
     const io::Project project = io::ReadProject(project_path);
     if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    CheckOutputs({out, json_path}, ProjectInputs(project_path, project));
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     PrintNotes(loaded);
     fmt::print("project     {}\n", project_path);
@@ -150,6 +152,7 @@ struct TransmissibilityCommand {
   }
 
   int Run() const {
+    CheckOutputs({out}, {plant_path});
     const lti::Plant plant = io::ReadPlantJson(plant_path);
     const int n = plant.num_cells();
     if (cell < 1 || cell > n) {
@@ -195,6 +198,7 @@ struct StabilityCommand {
 
   int Run() const {
     if (poles < 0) throw std::invalid_argument(fmt::format("--poles must be >= 0; got {}.", poles));
+    CheckOutputs({json_path}, {plant_path});
     const lti::Plant plant = io::ReadPlantJson(plant_path);
     const control::ControllerBank bank =
         control::MakeResonantBank(plant, controller.Spec(plant.num_cells()));

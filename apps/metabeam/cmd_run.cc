@@ -52,7 +52,10 @@ struct RunCommand {
         out_dir.empty()
             ? (std::filesystem::path("out") / std::filesystem::path(project_path).stem()).string()
             : out_dir;
-    report::CheckReportDestination(dir);
+    // Before any work: every output, checked against every input.
+    const std::vector<std::string> inputs = ProjectInputs(project_path, project);
+    report::CheckReportDestination(dir, inputs);
+    CheckOutputs({json_path}, inputs);
     const study::Study s = study::RunStudy(project, options);
     if (s.twin)
       for (const auto& note : s.twin->notes) fmt::print(stderr, "note: {}\n", note);

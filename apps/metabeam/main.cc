@@ -11,8 +11,14 @@
 #include <stdexcept>
 
 #include "commands.h"
+#include "metabeam/io/input.h"
+#include "metabeam/io/temporary_paths.h"
 
 int main(int argc, char** argv) {
+  // Before any thread starts: an interrupt removes the temporaries of unfinished writes, and no
+  // command may overwrite a file it read.
+  metabeam::io::InstallInterruptCleanup();
+  metabeam::io::SetInputProtection(true);
   CLI::App app{"metabeam: digitally controlled mechatronic metamaterials"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "metabeam 0.1.0");

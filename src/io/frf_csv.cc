@@ -549,7 +549,9 @@ FrfMatrix ParseFrfCsv(const std::string& text, const std::string& source) {
   return CsvParser(text, source).Parse();
 }
 
-FrfMatrix ReadFrfCsv(const std::string& path) { return ParseFrfCsv(ReadFile(path), path); }
+FrfMatrix ReadFrfCsv(const std::string& path) {
+  return ParseFrfCsv(ReadFile(path, kMaxFrfFileBytes), path);
+}
 
 void WriteFrfCsv(const FrfMatrix& m, const std::string& path) {
   WriteFileAtomically(path, FormatFrfCsv(m));

@@ -7,13 +7,13 @@
 #include <cerrno>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <iterator>
 #include <stdexcept>
 #include <string>
 #include <utility>
 
 #include "io/internal/text.h"
+#include "metabeam/io/input.h"
 
 namespace metabeam::io::internal {
 namespace {
@@ -285,14 +285,12 @@ class Mat5Checker {
 }  // namespace
 
 FileFacts CheckMatFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw std::invalid_argument(
-        fmt::format("ReadFrfMat(): cannot read '{}': {}.", path, std::strerror(errno)));
-  }
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) {
-    throw std::invalid_argument(fmt::format("ReadFrfMat(): cannot read '{}'.", path));
+  // matio then reads the file by path; it is checked here first (a regular file, capped).
+  std::string bytes;
+  try {
+    bytes = ReadFile(path, kMaxFrfFileBytes);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("ReadFrfMat(): {}", e.what()));
   }
   if (bytes.size() < kHeaderBytes) {
     throw std::invalid_argument(fmt::format(

@@ -187,7 +187,9 @@ lti::Plant ParsePlantJson(const std::string& text, const std::string& source) {
   }
 }
 
-lti::Plant ReadPlantJson(const std::string& path) { return ParsePlantJson(ReadFile(path), path); }
+lti::Plant ReadPlantJson(const std::string& path) {
+  return ParsePlantJson(ReadFile(path, kMaxPlantFileBytes), path);
+}
 
 std::string FormatPlantJson(const lti::Plant& plant) {
   const lti::StateSpace& ss = plant.state_space();

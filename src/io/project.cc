@@ -252,7 +252,9 @@ Project ParseProject(const std::string& text, const std::string& source) {
   return project;
 }
 
-Project ReadProject(const std::string& path) { return ParseProject(ReadFile(path), path); }
+Project ReadProject(const std::string& path) {
+  return ParseProject(ReadFile(path, kMaxProjectFileBytes), path);
+}
 
 lti::FrequencyGrid AnalysisGrid(const AnalysisConfig& a) {
   return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)

@@ -7,7 +7,6 @@
 #include <bit>
 #include <cstdint>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -18,6 +17,7 @@
 
 #include "io/internal/text.h"
 #include "io/internal/uff58_format.h"
+#include "metabeam/io/input.h"
 #include "metabeam/io/uff58.h"
 
 namespace metabeam::io {
@@ -605,16 +605,13 @@ void SkipDataset(Cursor& cur, const Line& id, int64_t number, bool binary,
 }  // namespace
 
 Uff58File ReadUff58(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw std::invalid_argument(fmt::format("ReadUff58(): cannot open \"{}\".", path));
+  std::string bytes;
+  try {
+    bytes = ReadFile(path, kMaxFrfFileBytes);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("ReadUff58(): {}", e.what()));
   }
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  if (in.bad()) {
-    throw std::invalid_argument(fmt::format("ReadUff58(): cannot read \"{}\".", path));
-  }
-  return ParseUff58(bytes.str(), path);
+  return ParseUff58(bytes, path);
 }
 
 Uff58File ParseUff58(const std::string& bytes, const std::string& source) {

@@ -4,11 +4,15 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
+#include <optional>
+#include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <system_error>
@@ -18,8 +22,10 @@
 #include "metabeam/digital/export.h"
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/frf_csv.h"
+#include "metabeam/io/input.h"
 #include "metabeam/io/mat_arrays.h"
 #include "metabeam/io/plant_json.h"
+#include "metabeam/io/temporary_paths.h"
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/report/report.h"
 #include "metabeam/study/json.h"
@@ -109,9 +115,81 @@ void RemoveStaleSiblings(const fs::path& parent, const std::string& stem) {
   }
 }
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+// The first line of the marker, and the prefix of each line of its manifest.
+constexpr const char* kMarkerText =
+    "This folder is a report of metabeam run; the next run into it replaces it, if it holds "
+    "only the files listed here.\n";
+constexpr const char* kManifestPrefix = "file: ";
+
+// The names a report wrote before the marker listed them: a folder with an old marker is
+// replaced only if it holds nothing else.
+const std::set<std::string>& NamesAReportWrites() {
+  static const std::set<std::string> names = {
+      "report.html",   "summary.json",   "plant.json",        "controllers.json",
+      "controllers.h", "data.mat",       "plant_open.csv",    "plant_closed.csv",
+      "bandgaps.csv",  "sweep_gain.csv", "sweep_damping.csv", "experiment.csv",
+      "cells.csv",     "poles.csv",      "modes.csv",         "transmissibility.csv",
+      kMarker};
+  return names;
+}
+
+// The files the marker lists, or nullopt for a marker written before it held a manifest.
+std::optional<std::set<std::string>> ReadManifest(const fs::path& marker) {
+  std::istringstream in(io::ReadFile(marker.string(), io::kMaxProjectFileBytes));
+  std::set<std::string> files;
+  bool any = false;
+  const std::string prefix = kManifestPrefix;
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind(prefix, 0) != 0) continue;
+    files.insert(line.substr(prefix.size()));
+    any = true;
+  }
+  if (!any) return std::nullopt;
+  return files;
+}
+
+// The marker's text: what it is and the manifest of `files`.
+std::string MarkerText(const std::vector<std::string>& files) {
+  std::string text = kMarkerText;
+  for (const std::string& f : files) text += kManifestPrefix + f + "\n";
+  return text;
+}
+
+// Syncs the folder `dir`, so that a rename or exchange inside it is on disk.
+void SyncFolder(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) {
+    throw std::runtime_error(
+        fmt::format("cannot sync the folder '{}': {}.", dir.string(), std::strerror(errno)));
+  }
+  int err = 0;
+  while (::fsync(fd) != 0) {
+    if (errno == EINTR) continue;
+    err = errno;
+    break;
+  }
+  ::close(fd);
+  // Some file systems cannot sync a folder (EINVAL).
+  if (err != 0 && err != EINVAL) {
+    throw std::runtime_error(
+        fmt::format("cannot sync the folder '{}': {}.", dir.string(), std::strerror(err)));
+  }
+}
+
+// The report folder `dir` with a symbolic link followed, so that the link's target is
+// replaced and the link stays a link. @throws std::invalid_argument for a dangling link.
+fs::path ResolveReportFolder(const std::string& dir) {
+  const fs::path target = fs::absolute(dir).lexically_normal();
+  std::error_code ec;
+  if (!fs::is_symlink(target, ec)) return target;
+  const fs::path resolved = fs::canonical(target, ec);
+  if (ec) {
+    throw std::invalid_argument(
+        fmt::format("cannot write the report into '{}': it is a symbolic link to a folder that "
+                    "does not exist ({}).",
+                    dir, ec.message()));
+  }
+  return resolved;
 }
 
 }  // namespace
@@ -196,18 +274,61 @@ json SummaryJson(const Study& s, const Figures& figures) {
   return j;
 }
 
-void CheckReportDestination(const std::string& dir) {
+void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs) {
   // Only a report (or an empty folder) is replaced: `--out ~` must not delete a home folder.
-  const fs::path target = fs::absolute(dir).lexically_normal();
+  const fs::path target = ResolveReportFolder(dir);
   std::error_code ec;
-  if (!fs::exists(target, ec)) return;
-  const bool report = fs::is_directory(target) && fs::exists(target / kMarker);
-  const bool empty = fs::is_directory(target) && fs::is_empty(target);
-  if (!report && !empty) {
+  // The folder beside which the temporary report is made must exist or be creatable.
+  io::CheckOutputFolder(target.parent_path().string());
+  for (const std::string& input : inputs) {
+    const fs::path in = fs::weakly_canonical(input, ec);
+    if (ec) continue;
+    const fs::path out = fs::weakly_canonical(target, ec);
+    if (ec) continue;
+    const auto [o, i] = std::mismatch(out.begin(), out.end(), in.begin(), in.end());
+    if (o == out.end()) {
+      throw std::invalid_argument(fmt::format(
+          "cannot write the report into '{}': the input '{}' is inside it; choose another "
+          "folder.",
+          dir, input));
+    }
+  }
+  if (!fs::exists(fs::symlink_status(target, ec))) return;
+  if (!fs::is_directory(target, ec)) {
+    throw std::invalid_argument(fmt::format(
+        "'{}' exists and is not a metabeam report (it is not a folder); choose another folder.",
+        dir));
+  }
+  if (fs::is_empty(target, ec)) return;
+  if (!fs::exists(fs::symlink_status(target / kMarker, ec))) {
     throw std::invalid_argument(fmt::format(
         "'{}' exists and is not a metabeam report (it has no {}); choose another folder, or "
         "empty or remove this one.",
         dir, kMarker));
+  }
+  // Only what the report wrote is replaced: anything added since (notes, data) keeps the
+  // folder, and is named.
+  const std::optional<std::set<std::string>> manifest = ReadManifest(target / kMarker);
+  const std::set<std::string>& written = manifest ? *manifest : NamesAReportWrites();
+  std::vector<std::string> foreign;
+  for (const auto& entry : fs::directory_iterator(target, ec)) {
+    const std::string name = entry.path().filename().string();
+    const bool regular = fs::is_regular_file(fs::symlink_status(entry.path(), ec));
+    if (!regular || !written.count(name)) foreign.push_back(regular ? name : name + "/");
+  }
+  if (ec) {
+    throw std::invalid_argument(
+        fmt::format("cannot write the report into '{}': {}.", dir, ec.message()));
+  }
+  if (!foreign.empty()) {
+    std::sort(foreign.begin(), foreign.end());
+    std::string list;
+    for (size_t k = 0; k < foreign.size(); ++k) list += (k ? ", " : "") + foreign[k];
+    throw std::invalid_argument(fmt::format(
+        "'{}' is an earlier report, but holds {} it did not write ({}); a new report would "
+        "delete {}. Move {} elsewhere, or choose another folder.",
+        dir, foreign.size() == 1 ? "an entry" : "entries", list,
+        foreign.size() == 1 ? "it" : "them", foreign.size() == 1 ? "it" : "them"));
   }
 }
 
@@ -215,7 +336,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
   const auto start = std::chrono::steady_clock::now();
   WrittenReport out;
   out.dir = dir;
-  const fs::path target = fs::absolute(dir).lexically_normal();
+  const fs::path target = ResolveReportFolder(dir);
   const fs::path parent = target.parent_path();
   std::error_code ec;
   fs::create_directories(parent, ec);
@@ -227,6 +348,8 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
   const std::string stem = target.filename().string();
   RemoveStaleSiblings(parent, stem);
   const fs::path tmp = parent / fmt::format("{}.tmp-{}", stem, ::getpid());
+  // Removed if the run is interrupted (io/temporary_paths.h).
+  const io::TemporaryPathGuard guard(tmp.string());
   fs::remove_all(tmp, ec);
   fs::create_directory(tmp, ec);
   if (ec) {
@@ -239,7 +362,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       out.files.push_back(name);
     };
     const Figures figures = BuildFigures(s);
-    const std::string project_text = ReadText(s.project.path);
+    const std::string project_text = io::ReadFile(s.project.path, io::kMaxProjectFileBytes);
     const std::vector<Table> tables = BuildTables(s, project_text);
 
     // The data behind each figure.
@@ -406,8 +529,11 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
 
     out.summary = SummaryJson(s, figures);
     put("summary.json", out.summary.dump(2) + "\n");
-    put(kMarker, "This folder is a report of metabeam run; the next run into it replaces it.\n");
     put("report.html", RenderHtml(s, figures, tables, plotly_js));
+    // Last: the marker and the manifest of every file written, itself included.
+    std::vector<std::string> manifest = out.files;
+    manifest.push_back(kMarker);
+    put(kMarker, MarkerText(manifest));
   } catch (...) {
     fs::remove_all(tmp, ec);
     throw;
@@ -421,6 +547,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     } else {
       // A file system without the exchange: move the old report aside first.
       const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
+      const io::TemporaryPathGuard old_guard(old.string());
       fs::rename(target, old, ec);
       if (!ec) fs::rename(tmp, target, ec);
       if (ec) {
@@ -431,6 +558,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       }
       fs::remove_all(old, ec);
     }
+    SyncFolder(parent);
   } else {
     fs::rename(tmp, target, ec);
     if (ec) {
@@ -438,6 +566,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       throw std::invalid_argument(
           fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
     }
+    SyncFolder(parent);
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

@@ -1,6 +1,11 @@
 #include "metabeam/io/atomic_file.h"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -129,6 +134,139 @@ TEST(AtomicFileTest, ReadFileNamesAMissingFile) {
   TempDir dir;
   const std::string what = MessageOf<std::invalid_argument>([&] { ReadFile(dir / "none.txt"); });
   EXPECT_NE(what.find("none.txt"), std::string::npos) << what;
+}
+
+bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// Turns input protection on for one test and restores the previous setting after it.
+struct ProtectInputs {
+  ProtectInputs() : previous(SetInputProtection(true)) {}
+  ~ProtectInputs() { SetInputProtection(previous); }
+  bool previous;
+};
+
+TEST(OutputTest, ACharacterDeviceIsWrittenThroughAndStaysADevice) {
+  WriteFileAtomically("/dev/null", "discarded\n");
+  WriteFileWith("/dev/null", [](const std::string& tmp) { std::ofstream(tmp) << "also"; });
+  CheckOutputPath("/dev/null");
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+}
+
+TEST(OutputTest, AFifoWithAReaderIsWrittenThroughAndStaysAFifo) {
+  TempDir dir;
+  const std::string fifo = dir / "pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  // A reader that does not wait for a writer; the content fits the pipe's buffer.
+  const int reader = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(reader, 0);
+  WriteFileAtomically(fifo, "through the pipe");
+  char buffer[64] = {};
+  const ssize_t n = ::read(reader, buffer, sizeof buffer);
+  ::close(reader);
+  EXPECT_EQ(std::string(buffer, n > 0 ? static_cast<size_t>(n) : 0), "through the pipe");
+  EXPECT_TRUE(fs::is_fifo(fifo));
+  EXPECT_EQ(dir.Entries(), 1);
+}
+
+TEST(OutputTest, AFifoWithoutAReaderIsRefusedAtOnce) {
+  TempDir dir;
+  const std::string fifo = dir / "pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const std::string what =
+      MessageOf<std::invalid_argument>([&] { WriteFileAtomically(fifo, "nobody reads this"); });
+  EXPECT_TRUE(Contains(what, "'" + fifo + "'")) << what;
+  EXPECT_TRUE(Contains(what, "no process is reading it")) << what;
+  EXPECT_TRUE(fs::is_fifo(fifo));
+}
+
+TEST(OutputTest, ASymbolicLinkIsFollowedAndStaysALink) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "real");
+  WriteFileAtomically(dir / "real/target.json", "old");
+  fs::create_symlink(dir.path() / "real/target.json", dir.path() / "link.json");
+  WriteFileAtomically(dir / "link.json", "new");
+  EXPECT_TRUE(fs::is_symlink(dir.path() / "link.json"));
+  EXPECT_EQ(ReadFile(dir / "real/target.json"), "new");
+  // The temporary went beside the target and is gone.
+  EXPECT_EQ(dir.Entries(), 2);
+  int in_real = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir.path() / "real")) ++in_real;
+  EXPECT_EQ(in_real, 1);
+}
+
+TEST(OutputTest, ADanglingSymbolicLinkIsRefusedAndNotCreated) {
+  TempDir dir;
+  fs::create_symlink(dir.path() / "nowhere/target.json", dir.path() / "link.json");
+  const std::string what =
+      MessageOf<std::invalid_argument>([&] { WriteFileAtomically(dir / "link.json", "x"); });
+  EXPECT_TRUE(Contains(what, "'" + dir / "link.json" + "'")) << what;
+  EXPECT_TRUE(Contains(what, "does not exist")) << what;
+  EXPECT_THROW(CheckOutputPath(dir / "link.json"), std::invalid_argument);
+  EXPECT_TRUE(fs::is_symlink(dir.path() / "link.json"));
+  EXPECT_EQ(dir.Entries(), 1);
+}
+
+TEST(OutputTest, FoldersSocketsAndMissingFoldersAreRefusedByName) {
+  TempDir dir;
+  fs::create_directories(dir.path() / "folder");
+  std::string what = MessageOf<std::invalid_argument>([&] { CheckOutputPath(dir / "folder"); });
+  EXPECT_TRUE(Contains(what, "'" + dir / "folder" + "'")) << what;
+  EXPECT_TRUE(Contains(what, "a folder")) << what;
+  // A socket bound at a path.
+  const std::string socket_path = dir / "s.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  ASSERT_LT(socket_path.size(), sizeof address.sun_path);
+  std::copy(socket_path.begin(), socket_path.end(), address.sun_path);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address), 0);
+  what = MessageOf<std::invalid_argument>([&] { WriteFileAtomically(socket_path, "x"); });
+  ::close(fd);
+  EXPECT_TRUE(Contains(what, "a socket")) << what;
+  EXPECT_TRUE(fs::is_socket(socket_path));
+  // A file in a folder that does not exist is refused up front, and nothing is created.
+  what = MessageOf<std::invalid_argument>([&] { CheckOutputPath(dir / "nodir/x.json"); });
+  EXPECT_TRUE(Contains(what, "the folder '" + dir / "nodir" + "' does not exist")) << what;
+  EXPECT_EQ(dir.Entries(), 2);
+}
+
+TEST(OutputTest, AnInputIsNeverOverwrittenThroughAnyName) {
+  TempDir dir;
+  const ProtectInputs protect;
+  WriteFileAtomically(dir / "project.toml", "[plant]\n");
+  fs::create_hard_link(dir.path() / "project.toml", dir.path() / "hard.toml");
+  fs::create_symlink(dir.path() / "project.toml", dir.path() / "soft.toml");
+  // Named to the check, through a hard and a symbolic link.
+  for (const char* name : {"project.toml", "hard.toml", "soft.toml"}) {
+    const std::string what = MessageOf<std::invalid_argument>(
+        [&] { CheckOutputPath(dir / name, {dir / "project.toml"}); });
+    EXPECT_TRUE(Contains(what, "the same file as the input '" + dir / "project.toml" + "'"))
+        << what;
+  }
+  EXPECT_NO_THROW(CheckOutputPath(dir / "other.json", {dir / "project.toml"}));
+  // Not named, but read: the writer refuses it by any name.
+  EXPECT_EQ(ReadFile(dir / "project.toml"), "[plant]\n");
+  EXPECT_THROW(WriteFileAtomically(dir / "soft.toml", "{}"), std::invalid_argument);
+  EXPECT_THROW(WriteFileWith(dir / "hard.toml", [](const std::string&) {}), std::invalid_argument);
+  EXPECT_EQ(ReadFile(dir / "project.toml"), "[plant]\n");
+  EXPECT_TRUE(fs::is_symlink(dir.path() / "soft.toml"));
+  EXPECT_EQ(fs::hard_link_count(dir.path() / "project.toml"), 2u);
+}
+
+TEST(OutputTest, AnOutputFolderIsCheckedBeforeItIsCreated) {
+  TempDir dir;
+  EXPECT_NO_THROW(CheckOutputFolder(dir / "a/b/c", {"x.csv"}));
+  EXPECT_EQ(dir.Entries(), 0);  // the check creates nothing
+  WriteFileAtomically(dir / "file", "x");
+  const std::string what =
+      MessageOf<std::invalid_argument>([&] { CheckOutputFolder(dir / "file/out"); });
+  EXPECT_TRUE(Contains(what, "not a folder")) << what;
+  // The files inside an existing folder are checked too.
+  fs::create_directories(dir.path() / "out/x.csv");
+  EXPECT_THROW(CheckOutputFolder(dir / "out", {"x.csv"}), std::invalid_argument);
 }
 
 }  // namespace

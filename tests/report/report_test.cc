@@ -13,6 +13,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/io/frf_csv.h"
+#include "metabeam/io/input.h"
 #include "metabeam/io/project.h"
 #include "study/quick_study.h"
 #include "testing/temp_dir.h"
@@ -73,7 +74,20 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   const std::string dir = tmp / "out";
   const std::string plotly = "/* plotly stand-in */ window.Plotly = {};";
   WriteReport(s, dir, plotly);
-  std::ofstream(dir + "/stale.txt") << "left in the earlier report";
+  // A file the report did not write keeps it from being replaced, and is named.
+  std::ofstream(dir + "/notes.txt") << "added to the earlier report";
+  try {
+    WriteReport(s, dir, plotly);
+    ADD_FAILURE() << "a report holding a file it did not write was replaced";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("notes.txt"), std::string::npos) << e.what();
+  }
+  EXPECT_TRUE(fs::exists(dir + "/notes.txt"));
+  fs::remove(dir + "/notes.txt");
+  // A file of the earlier report that the new one does not write is replaced with it.
+  std::ofstream(dir + "/experiment.csv") << "from an earlier run with the experiment";
+  const std::string marker = io::ReadFile(dir + "/.metabeam-report");
+  std::ofstream(dir + "/.metabeam-report") << marker << "file: experiment.csv\n";
   const WrittenReport w = WriteReport(s, dir, plotly);
   EXPECT_EQ(w.files.size(), 16u);  // no experiment here: no experiment.csv
   for (const char* name : {"report.html", "summary.json", "plant.json", "controllers.json",
@@ -81,8 +95,8 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
                            "bandgaps.csv", "sweep_gain.csv", "sweep_damping.csv", "cells.csv",
                            "poles.csv", "modes.csv", "transmissibility.csv", ".metabeam-report"})
     EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
-  EXPECT_FALSE(fs::exists(dir + "/stale.txt"));  // the report was replaced, not merged
-  EXPECT_EQ(tmp.Entries(), 1);                   // no temporary or old folder left beside it
+  EXPECT_FALSE(fs::exists(dir + "/experiment.csv"));  // the report was replaced, not merged
+  EXPECT_EQ(tmp.Entries(), 1);                        // no temporary or old folder left beside it
   const auto summary = nlohmann::json::parse(std::ifstream(dir + "/summary.json"));
   EXPECT_EQ(summary["cells"], 7);
   EXPECT_EQ(summary["report"]["figures"][0]["traces"], 98);

@@ -72,9 +72,14 @@ std::string LoadPlotlyJs();
 /// counts, and the time per stage.
 nlohmann::json SummaryJson(const Study& study, const Figures& figures);
 
-/// Checks, before any work, that WriteReport may write into `dir`: it does not exist, is empty,
-/// or holds an earlier report. @throws std::invalid_argument naming `dir` otherwise.
-void CheckReportDestination(const std::string& dir);
+/// Checks, before any work, that WriteReport may write into `dir`: it does not exist (and its
+/// nearest existing ancestor is a writable folder), is empty, or is an earlier report holding
+/// nothing but the files that report wrote (the manifest in its marker `.metabeam-report`; for
+/// a marker without a manifest, nothing but names a report writes), and none of `inputs` (the
+/// command's input files) is inside it. A symbolic link is followed to its folder.
+/// @throws std::invalid_argument naming `dir` otherwise, and listing the entries a new report
+///         would delete.
+void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs = {});
 
 /// What WriteReport wrote.
 struct WrittenReport {
@@ -87,11 +92,12 @@ struct WrittenReport {
 /// Writes the report into `dir`: report.html, summary.json, plant.json, the exported bank of the
 /// project's controllers (controllers.json and controllers.h, at [digital]'s rate and formats),
 /// the data of each figure as CSV, data.mat with every array, and a marker file
-/// `.metabeam-report`. Everything goes to a temporary folder beside `dir` first, which then
-/// takes the place of `dir` in one exchange: a failure leaves `dir` as it was. Only an earlier
-/// report (a folder with the marker) or an empty folder is replaced; temporary folders of
-/// killed runs beside it are removed.
-/// @throws std::invalid_argument naming the path if `dir` exists and is not a report, or if
+/// `.metabeam-report` listing every file written (its manifest). Everything goes to a temporary
+/// folder beside `dir` first (registered for removal on an interrupt, io/temporary_paths.h),
+/// which then takes the place of `dir` in one exchange, after which the parent folder is
+/// `fsync`ed: a failure leaves `dir` as it was. Only what CheckReportDestination accepts is
+/// replaced; temporary folders of killed runs beside it are removed.
+/// @throws std::invalid_argument naming the path if CheckReportDestination refuses `dir`, or if
 ///         it cannot be written.
 WrittenReport WriteReport(const Study& study, const std::string& dir, const std::string& plotly_js);
 

@@ -211,36 +211,40 @@ MatVar MatWriter::Texts(const char* name, const std::vector<std::string>& texts)
 void WriteMat5Atomically(const std::string& path, const char* who, const std::string& creator,
                          const std::function<void(mat_t*)>& write) {
   InstallMatioLog();
-  const std::string tmp = TemporaryPathFor(path);
   const std::string header =
       "MATLAB 5.0 MAT-file, Platform: metabeam, Created by: metabeam " + creator;
-  errno = 0;
-  MatFile mat(Mat_CreateVer(tmp.c_str(), header.c_str(), MAT_FT_MAT5));
-  if (!mat) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    throw std::invalid_argument(fmt::format("{}: cannot write '{}': {}{}.", who, path,
-                                            err ? std::strerror(err) : "cannot create the file",
-                                            MatioSays()));
-  }
+  // matio writes by path: the output layer hands it the temporary to create and commits it
+  // (atomically over a regular file, or through a device or FIFO).
+  bool from_writer = false;  // what the writer throws propagates as it is
+  auto create = [&](const std::string& tmp) {
+    from_writer = true;
+    errno = 0;
+    MatFile mat(Mat_CreateVer(tmp.c_str(), header.c_str(), MAT_FT_MAT5));
+    if (!mat) {
+      const int err = errno;
+      throw std::invalid_argument(fmt::format("{}: cannot write '{}': {}{}.", who, path,
+                                              err ? std::strerror(err) : "cannot create the file",
+                                              MatioSays()));
+    }
+    try {
+      write(mat.get());
+    } catch (...) {
+      mat.reset();
+      throw;
+    }
+    if (Mat_Close(mat.release()) != 0) {
+      throw std::runtime_error(
+          fmt::format("{}: cannot write '{}': closing the file failed{}.", who, path, MatioSays()));
+    }
+    from_writer = false;
+  };
   try {
-    write(mat.get());
-  } catch (...) {
-    mat.reset();
-    std::remove(tmp.c_str());
-    throw;
-  }
-  if (Mat_Close(mat.release()) != 0) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(
-        fmt::format("{}: cannot write '{}': closing the file failed{}.", who, path, MatioSays()));
-  }
-  // The temporary file is complete; syncing and renaming it is the one commit of atomic_file.h.
-  try {
-    CommitAtomically(tmp, path);
+    WriteFileWith(path, create);
   } catch (const std::invalid_argument& e) {
+    if (from_writer) throw;
     throw std::invalid_argument(fmt::format("{}: {}", who, e.what()));
   } catch (const std::runtime_error& e) {
+    if (from_writer) throw;
     throw std::runtime_error(fmt::format("{}: {}", who, e.what()));
   }
 }

@@ -1,0 +1,120 @@
+#include "metabeam/io/temporary_paths.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <system_error>
+#include <thread>
+#include <utility>
+#include <vector>
+
+namespace metabeam::io {
+namespace {
+
+std::mutex& RegistryMutex() {
+  static std::mutex m;
+  return m;
+}
+
+std::vector<std::string>& Registry() {
+  static std::vector<std::string> paths;
+  return paths;
+}
+
+// The pipe the signal handler writes the signal number to; the watcher thread reads it.
+int wake_pipe[2] = {-1, -1};
+
+extern "C" void OnInterrupt(int sig) {
+  const int saved = errno;  // a handler must leave errno as it found it
+  const unsigned char byte = static_cast<unsigned char>(sig);
+  [[maybe_unused]] const ssize_t n = ::write(wake_pipe[1], &byte, 1);
+  errno = saved;
+}
+
+void WriteAllToStderr(const std::string& text) {
+  const char* p = text.data();
+  size_t left = text.size();
+  while (left > 0) {
+    const ssize_t n = ::write(STDERR_FILENO, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return;
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+}
+
+void Watch(std::string program) {
+  unsigned char byte = 0;
+  while (true) {
+    const ssize_t n = ::read(wake_pipe[0], &byte, 1);
+    if (n == 1) break;
+    if (n < 0 && errno == EINTR) continue;
+    return;  // the pipe is gone: nothing to watch
+  }
+  const int sig = byte;
+  // Held until _exit: no write registers, renames or unregisters a path meanwhile.
+  RegistryMutex().lock();
+  std::vector<std::string> removed;
+  for (const std::string& path : Registry()) {
+    std::error_code ec;
+    const std::filesystem::file_status status = std::filesystem::symlink_status(path, ec);
+    if (!std::filesystem::exists(status)) continue;
+    const bool folder = std::filesystem::is_directory(status);
+    // A writer may still be adding files to a folder being removed: try a few times.
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      std::filesystem::remove_all(path, ec);
+      if (!std::filesystem::exists(std::filesystem::symlink_status(path, ec))) break;
+    }
+    removed.push_back(std::filesystem::path(path).filename().string() + (folder ? "/" : ""));
+  }
+  std::string line = program + ": interrupted (" + (sig == SIGINT ? "SIGINT" : "SIGTERM") + ")";
+  if (!removed.empty()) {
+    line += "; removed the unfinished ";
+    for (size_t k = 0; k < removed.size(); ++k) line += (k ? ", " : "") + removed[k];
+  }
+  line += "\n";
+  WriteAllToStderr(line);
+  ::_exit(128 + sig);
+}
+
+}  // namespace
+
+void RegisterTemporaryPath(const std::string& path) {
+  const std::lock_guard<std::mutex> lock(RegistryMutex());
+  auto& paths = Registry();
+  if (std::find(paths.begin(), paths.end(), path) == paths.end()) paths.push_back(path);
+}
+
+void UnregisterTemporaryPath(const std::string& path) {
+  const std::lock_guard<std::mutex> lock(RegistryMutex());
+  auto& paths = Registry();
+  paths.erase(std::remove(paths.begin(), paths.end(), path), paths.end());
+}
+
+TemporaryPathGuard::TemporaryPathGuard(std::string path) : path_(std::move(path)) {
+  RegisterTemporaryPath(path_);
+}
+
+TemporaryPathGuard::~TemporaryPathGuard() { UnregisterTemporaryPath(path_); }
+
+void InstallInterruptCleanup(const std::string& program) {
+  static std::once_flag once;
+  std::call_once(once, [&] {
+    if (::pipe2(wake_pipe, O_CLOEXEC) != 0) return;
+    std::thread(Watch, program).detach();
+    struct sigaction action {};
+    action.sa_handler = OnInterrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESTART;
+    ::sigaction(SIGINT, &action, nullptr);
+    ::sigaction(SIGTERM, &action, nullptr);
+  });
+}
+
+}  // namespace metabeam::io
