@@ -73,6 +73,7 @@ metabeam_module_test(io
   io/mat_arrays_test.cc
   io/plant_json_test.cc
   io/project_test.cc
+  io/temporary_paths_test.cc
   io/text_test.cc
   io/transmissibility_csv_test.cc
   io/uff58_test.cc)

@@ -155,10 +155,19 @@ std::vector<std::string> ProjectInputs(const std::string& project_path,
   return inputs;
 }
 
-void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs) {
+void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs,
+                  const std::string& out_dir, const std::vector<std::string>& out_files) {
   namespace fs = std::filesystem;
+  std::vector<std::string> all = outputs;
+  if (!out_dir.empty()) {
+    io::CheckOutputFolder(out_dir, {}, inputs);
+    // Files in a folder that does not exist yet cannot be inputs or special files.
+    std::error_code ec;
+    if (fs::exists(out_dir, ec))
+      for (const std::string& name : out_files) all.push_back((fs::path(out_dir) / name).string());
+  }
   std::vector<std::pair<fs::path, std::string>> seen;
-  for (const std::string& path : outputs) {
+  for (const std::string& path : all) {
     if (path.empty()) continue;
     io::CheckOutputPath(path, inputs);
     // Devices and FIFOs are written through: naming one twice (e.g. /dev/null) is no clash.

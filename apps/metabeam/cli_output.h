@@ -36,8 +36,11 @@ void PrintDigital(const digital::DigitalSpec& d);
 std::vector<std::string> ProjectInputs(const std::string& project_path, const io::Project& project);
 /// Checks, before any work, every output file of a command (empty paths are skipped): each can
 /// be written and is none of `inputs` (io::CheckOutputPath), and no two name the same file.
+/// With an output folder `out_dir`, it also checks that the folder can be written or created,
+/// and the files `out_files` inside it as outputs too (io::CheckOutputFolder).
 /// @throws std::invalid_argument naming the path.
-void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
+void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs,
+                  const std::string& out_dir = "", const std::vector<std::string>& out_files = {});
 /// Writes `j` to `path` atomically, indented by `indent`, with a final newline.
 void WriteJsonFile(const std::string& path, const nlohmann::json& j, int indent = 2);
 /// Prints "metabeam: <message>" on stderr and returns kExitUnstable.

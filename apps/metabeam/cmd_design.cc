@@ -35,8 +35,7 @@ study::DesignSetup LoadSetup(const std::string& path, const std::vector<std::str
                              const std::vector<std::string>& out_files = {}) {
   io::Project project = io::ReadProject(path);
   const std::vector<std::string> inputs = ProjectInputs(path, project);
-  CheckOutputs(outputs, inputs);
-  if (!out_dir.empty()) io::CheckOutputFolder(out_dir, out_files, inputs);
+  CheckOutputs(outputs, inputs, out_dir, out_files);
   study::DesignSetup setup(std::move(project));
   if (setup.loaded.twin)
     for (const auto& note : setup.loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);

@@ -66,12 +66,9 @@ struct SimulateCommand {
     const io::Project read = io::ReadProject(project_path);
     // Before any work: every output, checked against every input.
     const std::vector<std::string> inputs = ProjectInputs(project_path, read);
-    CheckOutputs({json_path}, inputs);
-    if (!out_dir.empty()) {
-      std::vector<std::string> files = {"estimated.csv", "predicted.csv"};
-      if (time_series) files.push_back("time_series.csv");
-      io::CheckOutputFolder(out_dir, files, inputs);
-    }
+    std::vector<std::string> files = {"estimated.csv", "predicted.csv"};
+    if (time_series) files.push_back("time_series.csv");
+    CheckOutputs({json_path}, inputs, out_dir, files);
     const study::SimulationSetup setup = study::PrepareSimulation(read, options);
     const io::Project& project = setup.project;
     const sysid::ExperimentSpec& spec = setup.spec;

@@ -68,6 +68,7 @@ void RefuseInputs(const struct stat& st, const std::string& shown,
 // Refuses a new file `path` whose canonical path is that of an input.
 void RefuseInputsByName(const std::string& path, const std::string& shown,
                         const std::vector<std::string>& inputs) {
+  if (inputs.empty()) return;
   std::error_code ec;
   const fs::path canonical = fs::weakly_canonical(path, ec);
   if (ec) return;
@@ -134,7 +135,8 @@ Target ResolveTarget(const std::string& path, const std::vector<std::string>& in
       throw std::invalid_argument(fmt::format("cannot write '{}': {}.", path, OsError(errno)));
     }
   }
-  const std::string shown = t.path == path ? path : fmt::format("{}' (a link to '{}", path, t.path);
+  // Messages name the path as the user gave it.
+  const std::string& shown = path;
   if (S_ISREG(st.st_mode)) {
     RefuseInputs(st, shown, inputs);
     RequireWritableFolder(t.path, shown);

@@ -1,6 +1,7 @@
 #include "metabeam/io/temporary_paths.h"
 
 #include <fcntl.h>
+#include <pthread.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -30,11 +31,18 @@ std::vector<std::string>& Registry() {
 // The pipe the signal handler writes the signal number to; the watcher thread reads it.
 int wake_pipe[2] = {-1, -1};
 
+// Wakes the watcher, then holds the interrupted thread here: it does no more work (writes no
+// more files) while the watcher cleans up and ends the process. The watcher itself never runs
+// this (it blocks the signals). Only async-signal-safe calls.
 extern "C" void OnInterrupt(int sig) {
-  const int saved = errno;  // a handler must leave errno as it found it
   const unsigned char byte = static_cast<unsigned char>(sig);
-  [[maybe_unused]] const ssize_t n = ::write(wake_pipe[1], &byte, 1);
-  errno = saved;
+  if (::write(wake_pipe[1], &byte, 1) != 1) {
+    // No watcher to wake: end as the signal would have without the handler.
+    ::signal(sig, SIG_DFL);
+    ::raise(sig);
+    return;
+  }
+  for (;;) ::pause();
 }
 
 void WriteAllToStderr(const std::string& text) {
@@ -107,7 +115,15 @@ void InstallInterruptCleanup(const std::string& program) {
   static std::once_flag once;
   std::call_once(once, [&] {
     if (::pipe2(wake_pipe, O_CLOEXEC) != 0) return;
+    // The watcher starts with SIGINT and SIGTERM blocked (a thread inherits its creator's mask),
+    // so that the handler never runs on it.
+    sigset_t interrupts, previous;
+    sigemptyset(&interrupts);
+    sigaddset(&interrupts, SIGINT);
+    sigaddset(&interrupts, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &interrupts, &previous);
     std::thread(Watch, program).detach();
+    pthread_sigmask(SIG_SETMASK, &previous, nullptr);
     struct sigaction action {};
     action.sa_handler = OnInterrupt;
     sigemptyset(&action.sa_mask);

@@ -281,6 +281,7 @@ void CheckReportDestination(const std::string& dir, const std::vector<std::strin
   // The folder beside which the temporary report is made must exist or be creatable.
   io::CheckOutputFolder(target.parent_path().string());
   for (const std::string& input : inputs) {
+    if (input.empty()) continue;
     const fs::path in = fs::weakly_canonical(input, ec);
     if (ec) continue;
     const fs::path out = fs::weakly_canonical(target, ec);
@@ -344,7 +345,10 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     throw std::invalid_argument(
         fmt::format("cannot create the folder '{}': {}.", parent.string(), ec.message()));
   }
-  CheckReportDestination(dir);
+  std::vector<std::string> inputs;
+  for (const std::string& input : {s.project.path, s.project.plant_file})
+    if (!input.empty()) inputs.push_back(input);
+  CheckReportDestination(dir, inputs);
   const std::string stem = target.filename().string();
   RemoveStaleSiblings(parent, stem);
   const fs::path tmp = parent / fmt::format("{}.tmp-{}", stem, ::getpid());

@@ -183,10 +183,17 @@ TEST_F(CliFilesTest, AnOutputThatIsAnInputIsRefusedNamingBoth) {
       "identify " + Path("frf.csv") + " --out " + Path("fit.json") + " --json " + Path("frf.csv"),
       {"the input '" + Path("frf.csv") + "'"});
   EXPECT_EQ(Slurp(Path("frf.csv")), frf);
-  // Two outputs naming the same file.
+  // Two outputs naming the same file, also inside an output folder.
   ExpectRefused(
       "model " + Path("seed.toml") + " --out " + Path("m.json") + " --json " + Path("m.json"),
       {"the same file"});
+  fs::create_directories(dir_ / "sweep");
+  ExpectRefused("sweep " + Path("seed.toml") + " --gain 1 --zeta 0.1 --out " + Path("sweep") +
+                    " --json " + Path("sweep/sweep.json"),
+                {"the same file"});
+  // An output folder that is a file.
+  ExpectRefused("simulate " + Path("seed.toml") + " --out " + Path("seed.toml"),
+                {"'" + Path("seed.toml") + "'", "not a folder"});
 }
 
 TEST_F(CliFilesTest, AProjectOrPlantThatIsADeviceOrFifoIsRefusedWithoutHanging) {
