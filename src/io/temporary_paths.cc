@@ -31,6 +31,11 @@ std::vector<std::string>& Registry() {
 // The pipe the signal handler writes the signal number to; the watcher thread reads it.
 int wake_pipe[2] = {-1, -1};
 
+// How long the handler holds the interrupted thread; the watcher ends the process well before,
+// and if it ever waits on a lock the held thread owns (a lock of malloc), the thread goes on
+// after this and releases it.
+constexpr unsigned kHoldSeconds = 10;
+
 // Wakes the watcher, then holds the interrupted thread here: it does no more work (writes no
 // more files) while the watcher cleans up and ends the process. The watcher itself never runs
 // this (it blocks the signals). Only async-signal-safe calls.
@@ -42,7 +47,7 @@ extern "C" void OnInterrupt(int sig) {
     ::raise(sig);
     return;
   }
-  for (;;) ::pause();
+  for (unsigned k = 0; k < kHoldSeconds; ++k) ::sleep(1);
 }
 
 void WriteAllToStderr(const std::string& text) {
@@ -91,16 +96,39 @@ void Watch(std::string program) {
   ::_exit(128 + sig);
 }
 
+// Holds the registry's lock with SIGINT and SIGTERM blocked in this thread: the handler, which
+// never returns, must not run on a thread that holds the lock the watcher needs.
+class RegistryLock {
+ public:
+  RegistryLock() {
+    sigset_t interrupts;
+    sigemptyset(&interrupts);
+    sigaddset(&interrupts, SIGINT);
+    sigaddset(&interrupts, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &interrupts, &previous_);
+    RegistryMutex().lock();
+  }
+  ~RegistryLock() {
+    RegistryMutex().unlock();
+    pthread_sigmask(SIG_SETMASK, &previous_, nullptr);
+  }
+  RegistryLock(const RegistryLock&) = delete;
+  RegistryLock& operator=(const RegistryLock&) = delete;
+
+ private:
+  sigset_t previous_;
+};
+
 }  // namespace
 
 void RegisterTemporaryPath(const std::string& path) {
-  const std::lock_guard<std::mutex> lock(RegistryMutex());
+  const RegistryLock lock;
   auto& paths = Registry();
   if (std::find(paths.begin(), paths.end(), path) == paths.end()) paths.push_back(path);
 }
 
 void UnregisterTemporaryPath(const std::string& path) {
-  const std::lock_guard<std::mutex> lock(RegistryMutex());
+  const RegistryLock lock;
   auto& paths = Registry();
   paths.erase(std::remove(paths.begin(), paths.end(), path), paths.end());
 }

@@ -33,7 +33,7 @@ class TemporaryPathGuard {
 
 /// Installs the interrupt cleanup, once per process, best before any other thread starts:
 /// SIGINT and SIGTERM are caught by a handler that wakes a watcher thread and holds the
-/// interrupted thread (so that it writes nothing more); the watcher removes
+/// interrupted thread for up to ten seconds (so that it writes nothing more); the watcher removes
 /// every registered temporary path (under the registry's lock, so that no write registers or
 /// renames meanwhile), prints one line on stderr, e.g. "metabeam: interrupted (SIGINT); removed
 /// the unfinished rep.tmp-123/", and ends the process with the shell's code for the signal,
