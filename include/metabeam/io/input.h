@@ -6,7 +6,7 @@
 /// instead of blocking or reading forever, and it caps the size of what it reads.
 ///
 /// Every file read is also recorded by device and inode in a process-wide list of inputs; when
-/// input protection is on (SetInputProtection, which the command-line tool turns on), the
+/// input protection is on (SetInputProtection, which the `metabeam` program turns on), the
 /// output layer (atomic_file.h) refuses to replace any of them, so that no command can
 /// overwrite a file it read, whether or not the command named that file.
 
@@ -61,7 +61,7 @@ std::vector<InputFile> Inputs();
 
 /// Turns the refusal to overwrite inputs on or off (it starts off, so that a program may
 /// rewrite a file it read, as the library's own round-trip tests do); returns the previous
-/// setting. The command-line tool turns it on.
+/// setting. The `metabeam` program turns it on.
 bool SetInputProtection(bool on);
 
 /// Whether the output layer refuses to replace inputs (SetInputProtection).
