@@ -4,6 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <system_error>
+#include <utility>
 
 #include "cli_options.h"
 #include "metabeam/io/atomic_file.h"
@@ -141,6 +145,44 @@ void PrintDigital(const digital::DigitalSpec& d) {
         (d.amplifier->max_v - d.amplifier->bias_v) / d.amplifier->gain);
   } else {
     fmt::print("amplifier   no output limits\n");
+  }
+}
+
+std::vector<std::string> ProjectInputs(const std::string& project_path,
+                                       const io::Project& project) {
+  std::vector<std::string> inputs = {project_path};
+  if (!project.beam && !project.plant_file.empty()) inputs.push_back(project.plant_file);
+  return inputs;
+}
+
+void CheckOutputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs,
+                  const std::string& out_dir, const std::vector<std::string>& out_files) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> all = outputs;
+  if (!out_dir.empty()) {
+    io::CheckOutputFolder(out_dir, {}, inputs);
+    // Files in a folder that does not exist yet cannot be inputs or special files.
+    std::error_code ec;
+    if (fs::exists(out_dir, ec))
+      for (const std::string& name : out_files) all.push_back((fs::path(out_dir) / name).string());
+  }
+  std::vector<std::pair<fs::path, std::string>> seen;
+  for (const std::string& path : all) {
+    if (path.empty()) continue;
+    io::CheckOutputPath(path, inputs);
+    // Devices and FIFOs are written through: naming one twice (e.g. /dev/null) is no clash.
+    std::error_code ec;
+    const fs::file_status status = fs::status(path, ec);
+    if (fs::is_character_file(status) || fs::is_fifo(status)) continue;
+    const fs::path canonical = fs::weakly_canonical(path, ec);
+    if (ec) continue;
+    for (const auto& [other, name] : seen) {
+      if (other == canonical) {
+        throw std::invalid_argument(fmt::format(
+            "cannot write '{}' and '{}': they are the same file; choose two outputs.", name, path));
+      }
+    }
+    seen.emplace_back(canonical, path);
   }
 }
 
