@@ -87,6 +87,7 @@ add_library(metabeam
   src/io/uff58_matrix.cc
   src/io/uff58_read.cc
   src/io/uff58_write.cc
+  src/study/budget.cc
   src/study/design.cc
   src/study/identify.cc
   src/study/json.cc

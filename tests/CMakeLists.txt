@@ -71,6 +71,7 @@ metabeam_module_test(io
   io/frf_mat_test.cc
   io/mat_arrays_test.cc
   io/plant_json_test.cc
+  io/project_limits_test.cc
   io/project_test.cc
   io/text_test.cc
   io/transmissibility_csv_test.cc
@@ -79,6 +80,7 @@ metabeam_module_test(io
 target_include_directories(io_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 metabeam_module_test(study
+  study/budget_test.cc
   study/design_test.cc
   study/identify_test.cc
   study/loop_test.cc
@@ -88,7 +90,7 @@ metabeam_module_test(report report/report_test.cc)
 
 metabeam_module_test(reference reference/reference_test.cc)
 
-metabeam_module_test(cli apps/metabeam_cli_test.cc)
+metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_limits_test.cc)
 add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <stdexcept>
 
@@ -16,7 +17,61 @@ std::vector<std::string> Split(const std::string& text, char separator) {
   return parts;
 }
 
+// The text of --max-memory (empty: not given).
+std::string& MaxMemoryText() {
+  static std::string text;
+  return text;
+}
+
 }  // namespace
+
+CLI::Option* AddNumberOption(CLI::App* cmd, const std::string& name, double& value,
+                             const std::string& description) {
+  CLI::Option* option = cmd->add_option(name, value, description);
+  option->check(CLI::Validator(
+      [](std::string& text) -> std::string {
+        size_t used = 0;
+        double v = 0.0;
+        try {
+          v = std::stod(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != text.size()) return {};  // not a number: CLI11 says so
+        if (!std::isfinite(v)) return fmt::format("must be a finite number; got '{}'", text);
+        return {};
+      },
+      ""));
+  return option;
+}
+
+void AddBudgetOption(CLI::App& app) {
+  app.add_option("--max-memory", MaxMemoryText(),
+                 "memory budget of the command, e.g. 8G or 500M (default: METABEAM_MAX_MEMORY, "
+                 "else half of the physical memory)");
+}
+
+study::ResourceBudget CurrentBudget() {
+  if (!MaxMemoryText().empty()) {
+    return {study::ParseByteSize(MaxMemoryText(), "--max-memory"),
+            fmt::format("--max-memory {}", MaxMemoryText())};
+  }
+  if (const char* env = std::getenv("METABEAM_MAX_MEMORY"); env && *env) {
+    return {study::ParseByteSize(env, "METABEAM_MAX_MEMORY"),
+            fmt::format("METABEAM_MAX_MEMORY={}", env)};
+  }
+  return study::DefaultResourceBudget();
+}
+
+void CheckResources(const study::ResourceEstimate& estimate) {
+  study::CheckBudget(estimate, CurrentBudget());
+  if (const auto note = study::TimeNote(estimate)) fmt::print(stderr, "note: {}\n", *note);
+}
+
+study::ModelSize ProjectSize(const io::Project& project) {
+  const study::ResourceBudget budget = CurrentBudget();
+  return study::SizeOfProjectPlant(project, &budget);
+}
 
 double ParseNumber(const std::string& text, const std::string& option) {
   size_t used = 0;
@@ -112,10 +167,15 @@ void ControllerOptions::Add(CLI::App* cmd) {
   cmd->add_option("--gain", gain, "controller gain g (V/V): one value, or one per cell a,b,c")
       ->required();
   cmd->add_option("--zeta", zeta, "controller damping ζ: one value, or one per cell")->required();
-  cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+  AddNumberOption(cmd, "--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
   cmd->add_option("--sign", sign,
                   "loop sign σ: auto (σ_i = −sign G_ii^qs), +1, −1, or one per cell")
       ->capture_default_str();
+}
+
+std::string ControllerOptions::Describe() const {
+  return fmt::format("--gain {} --zeta {} --fc-hz {:g}{}", gain, zeta, fc_hz,
+                     sign == "auto" ? std::string() : " --sign " + sign);
 }
 
 control::ResonantBankSpec ControllerOptions::Spec(int n) const {

@@ -5,12 +5,15 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "metabeam/control/resonant_bank.h"
+#include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
+#include "metabeam/study/budget.h"
 
 namespace metabeam::cli {
 
@@ -24,6 +27,25 @@ enum ExitCode : int {
 
 /// What a command does once its options are parsed; returns the exit code.
 using Action = std::function<int()>;
+
+/// Adds `name` as an option bound to `value` that refuses NaN and ±inf (CLI11 would parse
+/// "nan" into a double): every numeric command-line option goes through here.
+CLI::Option* AddNumberOption(CLI::App* cmd, const std::string& name, double& value,
+                             const std::string& description);
+
+/// Adds the global --max-memory SIZE option (the memory budget of the command, e.g. 8G).
+void AddBudgetOption(CLI::App& app);
+/// The budget: --max-memory, else METABEAM_MAX_MEMORY, else study::DefaultResourceBudget().
+/// @throws std::invalid_argument naming the option or variable for a size it cannot read.
+study::ResourceBudget CurrentBudget();
+/// Checks `estimate` against CurrentBudget() before the work starts (@throws
+/// std::invalid_argument naming the key or option that drives it), and prints a note on stderr
+/// when the work will take long.
+void CheckResources(const study::ResourceEstimate& estimate);
+
+/// study::SizeOfProjectPlant with CurrentBudget(): a beam model too large for the budget is
+/// refused before it is assembled.
+study::ModelSize ProjectSize(const io::Project& project);
 
 /// A finite number. @throws std::invalid_argument naming `option`.
 double ParseNumber(const std::string& text, const std::string& option);
@@ -49,6 +71,17 @@ struct ControllerOptions {
   /// The bank spec for a plant of n cells: one value or one per cell for the gain, ζ and sign;
   /// sign "auto" leaves the sign rule to control::MakeResonantBank.
   control::ResonantBankSpec Spec(int n) const;
+  /// Runs `work` (a loop analysis with these controllers) and prefixes a bad-input error with
+  /// the options: "--gain 1e308 --zeta 0.1 --fc-hz 500: CloseLoop(): ...".
+  template <class Work>
+  auto Named(Work&& work) const -> decltype(work()) {
+    try {
+      return work();
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(Describe() + ": " + e.what());
+    }
+  }
+  std::string Describe() const;
 };
 
 }  // namespace metabeam::cli

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "cli_options.h"
@@ -13,6 +14,7 @@
 #include "commands.h"
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/project.h"
+#include "metabeam/study/budget.h"
 #include "metabeam/study/design.h"
 #include "metabeam/study/json.h"
 
@@ -27,8 +29,8 @@ std::filesystem::path CreateOutputDir(const std::string& path) {
   return path;
 }
 
-study::DesignSetup LoadSetup(const std::string& path) {
-  study::DesignSetup setup(io::ReadProject(path));
+study::DesignSetup LoadSetup(io::Project project) {
+  study::DesignSetup setup(std::move(project));
   if (setup.loaded.twin)
     for (const auto& note : setup.loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
   return setup;
@@ -45,14 +47,14 @@ struct DesignCommand {
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--fc-hz", fcs,
                     "targeted frequency f_c (Hz), or a list a,b,c (default: analysis.targets_hz)");
-    cmd->add_option("--margin", goal.margin, "fraction of the true gain limit")
+    AddNumberOption(cmd, "--margin", goal.margin, "fraction of the true gain limit")
         ->capture_default_str();
     cmd->add_option("--band", band,
                     "band LO:HI in Hz for the objective (default: the project's analysis.band × "
                     "f_c)");
-    cmd->add_option("--zeta-min", goal.zeta_min, "smallest controller damping")
+    AddNumberOption(cmd, "--zeta-min", goal.zeta_min, "smallest controller damping")
         ->capture_default_str();
-    cmd->add_option("--zeta-max", goal.zeta_max, "largest controller damping")
+    AddNumberOption(cmd, "--zeta-max", goal.zeta_max, "largest controller damping")
         ->capture_default_str();
     cmd->add_flag("--per-cell", per_cell, "tune one gain per cell (default: identical gains)");
     cmd->add_option("--json", json_path, "also write the results as JSON");
@@ -60,7 +62,7 @@ struct DesignCommand {
   }
 
   int Run() const {
-    const study::DesignSetup setup = LoadSetup(project_path);
+    io::Project project = io::ReadProject(project_path);
     study::DesignOptions options;
     if (!fcs.empty()) options.targets_hz = ParseList(fcs, "--fc-hz");
     for (double fc : options.targets_hz)
@@ -70,6 +72,14 @@ struct DesignCommand {
     options.goal = goal;
     options.goal.per_cell = per_cell;
     if (!band.empty()) options.band_hz = ParseBandHz(band, "--band");
+    const size_t targets =
+        fcs.empty() ? project.analysis.targets_hz.size() : options.targets_hz.size();
+    CheckResources(study::EstimateDesign(
+        project, ProjectSize(project), static_cast<double>(targets),
+        fcs.empty() ? study::ProjectDriver(project, "analysis.targets_hz",
+                                           fmt::format("[{} values]", targets))
+                    : fmt::format("--fc-hz ({} values)", targets)));
+    const study::DesignSetup setup = LoadSetup(std::move(project));
     options.progress = [](double fc) {
       fmt::print(stderr, "designing for f_c = {:.6g} Hz ...\n", fc);
     };
@@ -155,14 +165,20 @@ struct SweepCommand {
 
   int Run() const {
     if (curves && out_dir.empty()) throw std::invalid_argument("--curves needs --out.");
-    const study::DesignSetup setup = LoadSetup(project_path);
+    io::Project project = io::ReadProject(project_path);
     study::SweepOptions options;
     options.gains = ParseValues(gains, "--gain");
     options.zetas = ParseValues(zetas, "--zeta");
     if (!fcs.empty()) options.fcs_hz = ParseValues(fcs, "--fc-hz");
     options.keep_curves = curves;
     const size_t targets =
-        options.fcs_hz.empty() ? setup.project.analysis.targets_hz.size() : options.fcs_hz.size();
+        options.fcs_hz.empty() ? project.analysis.targets_hz.size() : options.fcs_hz.size();
+    CheckResources(study::EstimateSweep(
+        project, ProjectSize(project), static_cast<double>(options.gains.size()),
+        static_cast<double>(options.zetas.size()), static_cast<double>(targets), curves,
+        fmt::format("--gain {} × --zeta {} × {} targets ({} points)", gains, zetas, targets,
+                    options.gains.size() * options.zetas.size() * targets)));
+    const study::DesignSetup setup = LoadSetup(std::move(project));
     Progress progress(
         fmt::format("sweep of {} points", options.gains.size() * options.zetas.size() * targets));
     options.progress = [&](int d, int t) { progress(d, t); };
@@ -210,7 +226,7 @@ struct CellsCommand {
     CLI::App* cmd = app.add_subcommand(
         "cells", "which cells matter: the attenuation lost when each controller is switched off");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
-    cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    AddNumberOption(cmd, "--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
     cmd->add_option("--json", json_path, "also write the results as JSON");
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
   }
@@ -218,7 +234,13 @@ struct CellsCommand {
   int Run() const {
     if (!(fc_hz > 0.0))
       throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
-    const study::DesignSetup setup = LoadSetup(project_path);
+    io::Project project = io::ReadProject(project_path);
+    const study::ModelSize size = ProjectSize(project);
+    // Each cell switched off is one more design evaluation at the target.
+    CheckResources(
+        study::EstimateDesign(project, size, 1.0 + size.cells,
+                              fmt::format("--fc-hz {:g} over {} cells", fc_hz, size.cells)));
+    const study::DesignSetup setup = LoadSetup(std::move(project));
     const study::CellsResult r = study::AnalyzeCells(setup, fc_hz);
     const analysis::CellImportance& imp = r.importance;
     const auto& ac = setup.project.analysis;

@@ -17,6 +17,8 @@
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
+#include "metabeam/study/budget.h"
+#include "metabeam/study/project_plant.h"
 #include "metabeam/study/simulate.h"
 
 namespace metabeam::cli {
@@ -35,10 +37,11 @@ struct SimulateCommand {
         "the experiment on the twin: the controllers at the sample rate, a signal at one "
         "actuator, the estimated transmissibility against the prediction");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
-    cmd->add_option("--duration", duration_s, "record length, s (default: [excitation])");
+    AddNumberOption(cmd, "--duration", duration_s, "record length, s (default: [excitation])");
     cmd->add_option("--excitation", excitation,
                     "log_chirp (chirp), linear_chirp, multisine or noise (default: [excitation])");
-    cmd->add_option("--amplitude", amplitude_v, "excitation amplitude, V (default: [excitation])");
+    AddNumberOption(cmd, "--amplitude", amplitude_v,
+                    "excitation amplitude, V (default: [excitation])");
     cmd->add_option("--out", out_dir,
                     "folder for estimated.csv, predicted.csv and the time series");
     cmd->add_flag("--time-series", time_series, "also write time_series.csv (needs --out)");
@@ -62,8 +65,17 @@ struct SimulateCommand {
     }
     if (!excitation.empty()) options.kind = digital::ExcitationKindFromString(excitation);
     options.record_commands = time_series;
-    const study::SimulationSetup setup =
-        study::PrepareSimulation(io::ReadProject(project_path), options);
+    const io::Project read = io::ReadProject(project_path);
+    {
+      const double duration = options.duration_s.value_or(read.experiment.excitation.duration_s);
+      const io::Project experiment = study::ExperimentProject(read);
+      CheckResources(study::EstimateSimulation(
+          experiment, ProjectSize(experiment), duration, time_series, time_series,
+          options.duration_s ? fmt::format("--duration {:g}", duration)
+                             : study::ProjectDriver(read, "excitation.duration_s",
+                                                    fmt::format("{:g}", duration))));
+    }
+    const study::SimulationSetup setup = study::PrepareSimulation(read, options);
     const io::Project& project = setup.project;
     const sysid::ExperimentSpec& spec = setup.spec;
     const control::ControllerBank& bank = setup.bank;
@@ -120,11 +132,20 @@ struct SimulateCommand {
     }
     fmt::print("estimate    Welch H1, {} segments of {} samples, {} window\n", r.estimate.segments,
                spec.welch.segment_length, sysid::ToString(spec.welch.window));
-    fmt::print(
-        "x{}/x{}       estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {} of "
-        "{} bins ({:.0f} %) with coherence > {:g}\n",
-        last, spec.excitation_cell + 1, c.rms_db_error, c.max_db_error, c.coherent_bins,
-        c.band_bins, 100 * c.coherent_fraction(), spec.coherence_threshold);
+    // With no coherent bin the comparison has no result: its zero RMS error is not one.
+    const bool compared = c.coherent_bins > 0;
+    if (compared) {
+      fmt::print(
+          "x{}/x{}       estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {} "
+          "of {} bins ({:.0f} %) with coherence > {:g}\n",
+          last, spec.excitation_cell + 1, c.rms_db_error, c.max_db_error, c.coherent_bins,
+          c.band_bins, 100 * c.coherent_fraction(), spec.coherence_threshold);
+    } else {
+      fmt::print(
+          "x{}/x{}       estimated vs digital prediction: no bin could be compared (none of {} "
+          "has coherence > {:g})\n",
+          last, spec.excitation_cell + 1, c.band_bins, spec.coherence_threshold);
+    }
     fmt::print("            estimated vs continuous prediction: RMS {:.3f} dB\n",
                r.against_continuous.rms_db_error);
     fmt::print(
@@ -154,6 +175,15 @@ struct SimulateCommand {
       fmt::print("wrote       {}\n", dir.string());
     }
     if (!json_path.empty()) WriteJsonFile(json_path, study::ExperimentJson(r, spec));
+    if (!compared) {
+      fmt::print(stderr,
+                 "metabeam: {}: no bin could be compared: none of the {} bins in {:g}–{:g} Hz has "
+                 "coherence > {:g}{}.\n",
+                 project_path, c.band_bins, e.f_lo_hz, e.f_hi_hz, spec.coherence_threshold,
+                 s.total() > 0 ? fmt::format(" ({} samples clipped: lower --amplitude)", s.total())
+                               : std::string(" (raise --duration or the amplitude)"));
+      return kExitFailed;
+    }
     return kExitOk;
   }
 
@@ -183,6 +213,7 @@ struct ExportCommand {
           fmt::format("--format must be json or c-header; got '{}'.", format));
     }
     const io::Project project = io::ReadProject(project_path);
+    CheckResources(study::EstimateModel(ProjectSize(project)));
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     if (loaded.twin)
       for (const auto& note : loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);

@@ -13,6 +13,7 @@
 #include "commands.h"
 #include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
+#include "metabeam/study/budget.h"
 #include "metabeam/study/identify.h"
 
 namespace metabeam::cli {
@@ -76,6 +77,12 @@ struct IdentifyCommand {
     const io::FrfMatrix& m = meas.matrix;
     for (const auto& note : meas.notes) fmt::print(stderr, "note: {}\n", note);
     o.Validate(m.response.num_frequencies(), m.response.num_outputs(), m.response.num_inputs());
+    CheckResources(study::EstimateIdentify(
+        m.response.num_frequencies(), m.response.num_outputs(), m.response.num_inputs(),
+        o.order > 0 ? o.order : o.max_order,
+        o.order > 0 ? fmt::format("--order {}", o.order)
+                    : fmt::format("--max-order {} on {} ({} frequencies)", o.max_order, measured,
+                                  m.response.num_frequencies())));
     const auto& f = m.response.grid();
     const double f_lo = f[0] / lti::kTwoPi, f_hi = f[f.size() - 1] / lti::kTwoPi;
     fmt::print("measured    {}: {} {}×{}, {} points, {:.6g}–{:.6g} Hz\n", measured,

@@ -17,6 +17,7 @@
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
 #include "metabeam/io/transmissibility_csv.h"
+#include "metabeam/study/budget.h"
 #include "metabeam/study/loop.h"
 #include "metabeam/study/modes.h"
 #include "metabeam/study/project_plant.h"
@@ -48,12 +49,14 @@ struct ModesCommand {
       // A plant file (e.g. identified from measured FRFs): its poles and quasi-static gain;
       // slope differences need the mode shapes of a beam model.
       const lti::Plant plant = io::ReadPlantJson(project.plant_file);
+      CheckResources(study::EstimateModel(study::SizeOfPlant(plant, project.plant_file)));
       fmt::print("project     {}\n", project_path);
       PrintPlantModes(plant, project.plant_file);
       if (!json_path.empty())
         WriteJsonFile(json_path, study::PlantModesJson(plant, project.plant_file));
       return kExitOk;
     }
+    CheckResources(study::EstimateModel(ProjectSize(project)));
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     PrintNotes(loaded);
     const beam::Twin& twin = *loaded.twin;
@@ -100,6 +103,12 @@ struct ModelCommand {
   int Run() const {
     const io::Project project = io::ReadProject(project_path);
     if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    {
+      const study::ModelSize size = ProjectSize(project);
+      CheckResources(f_hz.empty() ? study::EstimateModel(size)
+                                  : study::EstimateFullResponse(size, ParseGridHz(f_hz, log).size(),
+                                                                fmt::format("--f-hz {}", f_hz)));
+    }
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     PrintNotes(loaded);
     fmt::print("project     {}\n", project_path);
@@ -132,6 +141,7 @@ struct TransmissibilityCommand {
   std::string plant_path, f_hz, out, method = "full";
   ControllerOptions controller;
   int cell = 1, ratio = 0;
+  CLI::Option* ratio_option = nullptr;  // given or not: the default is the last cell
   bool log = false;
 
   void Add(CLI::App& app, Action& run) {
@@ -140,7 +150,8 @@ struct TransmissibilityCommand {
     cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
     controller.Add(cmd);
     cmd->add_option("--cell", cell, "excited cell J (1-based)")->capture_default_str();
-    cmd->add_option("--ratio", ratio, "sensor K of x_K/x_J (default: the last cell, x_n/x_J)");
+    ratio_option =
+        cmd->add_option("--ratio", ratio, "sensor K of x_K/x_J (default: the last cell, x_n/x_J)");
     cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz")->required();
     cmd->add_flag("--log", log, "logarithmic grid (default linear)");
     cmd->add_option("--method", method, "full (LU solve) or block (block elimination)")
@@ -155,14 +166,19 @@ struct TransmissibilityCommand {
     if (cell < 1 || cell > n) {
       throw std::invalid_argument(fmt::format("--cell must be in 1…{}; got {}.", n, cell));
     }
-    const int k = ratio == 0 ? n : ratio;
+    // Not given: the last cell, x_n/x_J.
+    const int k = ratio_option->count() > 0 ? ratio : n;
     if (k < 1 || k > n)
-      throw std::invalid_argument(fmt::format("--ratio must be in 1…{}; got {}.", n, k));
+      throw std::invalid_argument(fmt::format("--ratio must be a cell in 1…{}; got {}.", n, k));
     const auto method_enum = analysis::ClosedLoopMethodFromString(method);
     const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
-    const control::ControllerBank bank = control::MakeResonantBank(plant, controller.Spec(n));
-    const study::TransmissibilityResult r =
-        study::ComputeTransmissibility(plant, bank, grid, cell - 1, method_enum);
+    CheckResources(study::EstimateTransmissibility(study::SizeOfPlant(plant, plant_path),
+                                                   grid.size(), fmt::format("--f-hz {}", f_hz)));
+    const control::ResonantBankSpec spec = controller.Spec(n);
+    const control::ControllerBank bank =
+        controller.Named([&] { return control::MakeResonantBank(plant, spec); });
+    const study::TransmissibilityResult r = controller.Named(
+        [&] { return study::ComputeTransmissibility(plant, bank, grid, cell - 1, method_enum); });
     fmt::print("verdict: {}\n{}\n", r.loop.stability.message, GainLimitLine(r.loop.limit));
     if (r.status == study::TransmissibilityStatus::kUnstable) {
       return ReportUnstable(fmt::format(
@@ -196,9 +212,12 @@ struct StabilityCommand {
   int Run() const {
     if (poles < 0) throw std::invalid_argument(fmt::format("--poles must be >= 0; got {}.", poles));
     const lti::Plant plant = io::ReadPlantJson(plant_path);
+    const control::ResonantBankSpec spec = controller.Spec(plant.num_cells());
     const control::ControllerBank bank =
-        control::MakeResonantBank(plant, controller.Spec(plant.num_cells()));
-    const study::LoopStability loop = study::AnalyzeLoop(plant, bank);
+        controller.Named([&] { return control::MakeResonantBank(plant, spec); });
+    CheckResources(study::EstimateLoop(study::SizeOfPlant(plant, plant_path)));
+    const study::LoopStability loop =
+        controller.Named([&] { return study::AnalyzeLoop(plant, bank); });
     const control::StabilityReport& report = loop.stability;
     fmt::print("verdict: {}\n", report.message);
     const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,8 @@
 #include "commands.h"
 #include "metabeam/io/project.h"
 #include "metabeam/report/report.h"
+#include "metabeam/study/budget.h"
+#include "metabeam/study/project_plant.h"
 #include "metabeam/study/run.h"
 
 namespace metabeam::cli {
@@ -53,6 +56,14 @@ struct RunCommand {
             ? (std::filesystem::path("out") / std::filesystem::path(project_path).stem()).string()
             : out_dir;
     report::CheckReportDestination(dir);
+    {
+      const study::ModelSize size = ProjectSize(project);
+      std::optional<study::ModelSize> experiment;
+      if (options.experiment) {
+        experiment = project.beam ? ProjectSize(study::ExperimentProject(project)) : size;
+      }
+      CheckResources(study::EstimateRun(project, size, experiment));
+    }
     const study::Study s = study::RunStudy(project, options);
     if (s.twin)
       for (const auto& note : s.twin->notes) fmt::print(stderr, "note: {}\n", note);

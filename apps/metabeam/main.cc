@@ -9,6 +9,7 @@
 #include <exception>
 #include <functional>
 #include <stdexcept>
+#include <string>
 
 #include "commands.h"
 
@@ -16,8 +17,25 @@ int main(int argc, char** argv) {
   CLI::App app{"metabeam: digitally controlled mechatronic metamaterials"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "metabeam 0.1.0");
+  // Options of the program (--max-memory) may also follow the subcommand.
+  app.fallthrough();
+  metabeam::cli::AddBudgetOption(app);
   metabeam::cli::Action run;
   metabeam::cli::AddCommands(app, run);
+  // A first word that is neither an option nor a command: say so, rather than CLI11's "A
+  // subcommand is required".
+  std::string names;
+  bool known = false;
+  const CLI::App& commands = app;
+  for (const CLI::App* sub : commands.get_subcommands([](const CLI::App*) { return true; })) {
+    names += (names.empty() ? "" : ", ") + sub->get_name();
+    known = known || (argc > 1 && sub->check_name(argv[1]));
+  }
+  if (argc > 1 && argv[1][0] != '-' && !known) {
+    std::fprintf(stderr, "metabeam: unknown command '%s'; expected one of: %s.\n", argv[1],
+                 names.c_str());
+    return metabeam::cli::kExitBadInput;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -4,11 +4,44 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
+#include <utility>
 
 #include "metabeam/lti/balance.h"
 
 namespace metabeam::control {
+
+namespace {
+
+// Entries of the closed loop must stay below this magnitude (a margin of eight decades under
+// the largest double for the sums and the balancing that follow).
+constexpr double kLoopRange = 1e300;
+
+double MaxAbs(const Eigen::MatrixXd& M) { return M.size() ? M.cwiseAbs().maxCoeff() : 0.0; }
+
+// A bound on the closed loop's entries, linear in the gains: each controller's realization
+// holds σ g ω_c² and ω_c², and the interconnection multiplies them by the plant's B, C and D.
+// Returns the bound and the cell that sets it.
+std::pair<double, int> LoopProductBound(const lti::Plant& plant, const ControllerBank& bank) {
+  const lti::StateSpace& P = plant.state_space();
+  const double plant_factor =
+      std::max(1.0, MaxAbs(P.B())) * std::max(1.0, MaxAbs(P.C())) * std::max(1.0, MaxAbs(P.D()));
+  double worst = 0.0;
+  int cell = 0;
+  for (int i = 0; i < bank.size(); ++i) {
+    const ResonantLowPass& law = bank.laws()[static_cast<size_t>(i)];
+    const double w2 = law.omega_c * law.omega_c;
+    const double bound = std::abs(law.gain) * w2 * std::max(1.0, w2) * plant_factor;
+    if (!(bound <= worst)) {
+      worst = bound;
+      cell = i;
+    }
+  }
+  return {worst, cell};
+}
+
+}  // namespace
 
 lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
   const int n = plant.num_cells();
@@ -16,6 +49,16 @@ lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank) {
     throw std::invalid_argument(fmt::format(
         "CloseLoop(): the controller bank must have one controller per cell ({}); got {}.", n,
         bank.size()));
+  }
+  if (const auto [bound, cell] = LoopProductBound(plant, bank); !(bound < kLoopRange)) {
+    const ResonantLowPass& law = bank.laws()[static_cast<size_t>(cell)];
+    const lti::StateSpace& P = plant.state_space();
+    throw std::invalid_argument(fmt::format(
+        "CloseLoop(): the controller of cell {} (gain {:g} V/V at f_c = {:g} Hz) with the "
+        "plant's largest |B|, |C|, |D| ({:g}, {:g}, {:g}) gives closed-loop entries beyond the "
+        "range of double (g ω_c² max(1, ω_c²) |B| |C| |D| = {:g} > {:g}); lower the gain or f_c.",
+        cell + 1, law.gain, law.omega_c / (2.0 * std::numbers::pi), MaxAbs(P.B()), MaxAbs(P.C()),
+        MaxAbs(P.D()), bound, kLoopRange));
   }
   const lti::StateSpace& P = plant.state_space();
   const lti::StateSpace K = bank.ToStateSpace();
@@ -175,13 +218,18 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
     return finish(0.0, GainLimitStatus::kUnstableAtZero,
                   "the open loop (all gains 0) is already unstable");
   }
+  // Scales whose closed loop would leave the range of double are not tried (CloseLoop refuses
+  // them); the search then ends at the largest one that stays in range.
+  double max_scale = options.max_scale;
+  if (const double bound = LoopProductBound(plant, bank).first; bound > 0.0)
+    max_scale = std::max(1.0, std::min(max_scale, 0.5 * kLoopRange / bound));
   double hi = 1.0;
   while (stable_at(hi)) {
-    if (hi >= options.max_scale) {
+    if (hi >= max_scale) {
       return finish(hi, GainLimitStatus::kUnbounded,
                     fmt::format("stable up to gain scale {:.3g} (the largest tried)", hi));
     }
-    hi = std::min(2.0 * hi, options.max_scale);
+    hi = std::min(2.0 * hi, max_scale);
   }
   // Scan (0, hi] for the first unstable sample, so that an instability window below hi is found.
   double lo = 0.0;

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <set>
@@ -14,6 +16,11 @@ namespace metabeam::io {
 namespace {
 
 using nlohmann::json;
+
+// The largest magnitude of a plant file's entries. Physical plants in SI units stay many
+// decades below it (ω² of a 100 kHz mode is 4e11); above it, the closed loop's products of
+// plant entries with controller gains and ω_c² can overflow.
+constexpr double kMaxPlantEntry = 1e100;
 
 std::string TypeName(const json& j) { return j.type_name(); }
 
@@ -104,6 +111,18 @@ class Parser {
         if (!std::isfinite(M(i, k))) {
           Fail(fmt::format("field '{}' entry ({}, {}) must be finite; got {}.", name, i, k,
                            M(i, k)));
+        }
+        if (std::abs(M(i, k)) > kMaxPlantEntry) {
+          Fail(fmt::format(
+              "field '{}' entry ({}, {}) must be at most {:g} in magnitude (larger entries "
+              "overflow in products with the controllers); got {}.",
+              name, i, k, kMaxPlantEntry, M(i, k)));
+        }
+        if (M(i, k) != 0.0 && std::abs(M(i, k)) < std::numeric_limits<double>::min()) {
+          Fail(fmt::format(
+              "field '{}' entry ({}, {}) is subnormal (0 < |x| < {:g}): it has lost its "
+              "precision and its reciprocal overflows; write 0 or a normal number; got {}.",
+              name, i, k, std::numeric_limits<double>::min(), M(i, k)));
         }
       }
     }

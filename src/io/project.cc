@@ -31,7 +31,24 @@ using internal::TomlReader;
 const std::vector<std::string> kBeamTables = {"cells",      "patch", "damping",
                                               "electrical", "mesh",  "modes"};
 
+// Records the line of every key under `table` (full names such as "analysis.points"); array
+// elements are not keys of their own.
+void RecordKeyLines(const toml::table& table, const std::string& prefix,
+                    std::map<std::string, int>& lines) {
+  for (const auto& [key, node] : table) {
+    const std::string name = prefix + std::string(key.str());
+    if (node.source().begin.line > 0) lines[name] = static_cast<int>(node.source().begin.line);
+    if (const toml::table* sub = node.as_table()) RecordKeyLines(*sub, name + ".", lines);
+  }
+}
+
 }  // namespace
+
+std::string KeyPlace(const Project& project, const std::string& key) {
+  const auto it = project.key_lines.find(key);
+  if (it == project.key_lines.end()) return project.path;
+  return fmt::format("{}:{}", project.path, it->second);
+}
 
 Project ParseProject(const std::string& text, const std::string& source) {
   toml::table root;
@@ -47,6 +64,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
                   "controller", "analysis", "digital", "excitation", "estimation"});
   Project project;
   project.path = source;
+  RecordKeyLines(root, "", project.key_lines);
 
   // Exactly one of the two ways to give the plant.
   const toml::node* plant_node = root.get("plant");
@@ -79,6 +97,9 @@ Project ParseProject(const std::string& text, const std::string& source) {
     const toml::node* file = plant->get("file");
     if (!file || !file->is_string()) {
       read.Fail(file ? file : plant_node, "plant.file must be a string naming a plant JSON file.");
+    }
+    if (file->value<std::string>().value().empty()) {
+      read.Fail(file, "plant.file must name a plant JSON file (metabeam.statespace/1); got \"\".");
     }
     std::filesystem::path plant_path(file->value<std::string>().value());
     if (plant_path.is_relative())
@@ -228,8 +249,8 @@ Project ParseProject(const std::string& text, const std::string& source) {
     }
   }
 
-  ReadExperiment(read, root, project);
-
+  // The beam model is validated before [digital] and [excitation] are read: their defaults
+  // come from it (the amplifier limits), so an error in it is reported at its own key.
   if (project.beam) {
     beam::BeamSpec& spec = *project.beam;
     spec.modes.frequency_of_interest_hz = project.analysis.f_stop_hz;
@@ -249,10 +270,19 @@ Project ParseProject(const std::string& text, const std::string& source) {
                                spec.num_cells(), project.analysis.excitation));
     }
   }
+
+  ReadExperiment(read, root, project);
   return project;
 }
 
-Project ReadProject(const std::string& path) { return ParseProject(ReadFile(path), path); }
+Project ReadProject(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    throw std::invalid_argument(
+        fmt::format("{}: is a folder; give the project file (TOML) in it.", path));
+  }
+  return ParseProject(ReadFile(path), path);
+}
 
 lti::FrequencyGrid AnalysisGrid(const AnalysisConfig& a) {
   return a.log_spacing ? lti::FrequencyGrid::LogarithmicHz(a.f_start_hz, a.f_stop_hz, a.points)

@@ -57,6 +57,38 @@ void ReadSlab(const TomlReader& read, const toml::table* table, const std::strin
   read.Read(table, prefix, "density_kg_m3", slab.density);
 }
 
+// The electrical parts' values in file units: a range wide enough for any circuit a beam like
+// this is wired to, and narrow enough that the derived corner frequencies and filter
+// coefficients (1/(R C), C_p/C_f) stay far from overflow. `zero_ok` allows 0 (no such part).
+struct PartRange {
+  const char* key;
+  double lo, hi;
+  bool zero_ok;
+  const char* meaning;
+};
+constexpr PartRange kPartRanges[] = {
+    {"electrical.patch_capacitance_nf", 1e-6, 1e9, false, "1 fF to 1 F"},
+    {"electrical.charge_amplifier.feedback_capacitance_nf", 1e-6, 1e9, false, "1 fF to 1 F"},
+    {"electrical.charge_amplifier.cable_capacitance_nf", 1e-6, 1e9, true, "0, or 1 fF to 1 F"},
+    {"electrical.charge_amplifier.feedback_resistance_mohm", 1e-6, 1e12, false, "1 Ω to 1 EΩ"},
+    {"electrical.charge_amplifier.input_resistance_kohm", 1e-3, 1e15, true, "0, or 1 Ω to 1 EΩ"},
+    {"electrical.voltage_mode.input_resistance_mohm", 1e-6, 1e12, false, "1 Ω to 1 EΩ"},
+};
+
+// Refuses an electrical value outside its PartRange, at its key.
+void CheckPartRanges(const TomlReader& read, const toml::table& root) {
+  for (const PartRange& r : kPartRanges) {
+    const toml::node* n = root.at_path(r.key).node();
+    if (!n) continue;
+    const double v = read.Number(*n, r.key);
+    if (r.zero_ok && v == 0.0) continue;
+    if (!(v >= r.lo && v <= r.hi)) {
+      read.Fail(n, fmt::format("{} must be in [{:g}, {:g}] ({}){}; got {}.", r.key, r.lo, r.hi,
+                               r.meaning, r.zero_ok ? " or 0" : "", TomlReader::Describe(*n)));
+    }
+  }
+}
+
 }  // namespace
 
 beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
@@ -208,6 +240,8 @@ beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
     read.Read(amp, amp_name, "patch_min_v", el.actuator_amplifier.patch_min);
     read.Read(amp, amp_name, "patch_max_v", el.actuator_amplifier.patch_max);
   }
+
+  CheckPartRanges(read, root);
 
   const toml::table* mesh = read.Table(root, "mesh", {"max_element_mm"});
   read.Read(mesh, "mesh.", "max_element_mm", spec.mesh.max_element_length, kMm);

@@ -10,6 +10,24 @@
 
 namespace metabeam::study {
 
+control::ControllerBank MakeProjectBank(const io::Project& project, const lti::Plant& plant) {
+  try {
+    return control::MakeResonantBank(plant, project.controller.bank);
+  } catch (const std::invalid_argument& e) {
+    // The message names its key ("controller.gains ...", or a gain fraction's G_ii^qs): place
+    // it at that key's line.
+    const std::string what = e.what();
+    std::string key = "controller.gain_fraction";
+    if (const size_t at = what.find("controller."); at != std::string::npos) {
+      const size_t end = what.find_first_not_of("abcdefghijklmnopqrstuvwxyz_.", at);
+      key = what.substr(at, end == std::string::npos ? std::string::npos : end - at);
+      while (!key.empty() && key.back() == '.') key.pop_back();
+    }
+    if (!project.key_lines.count(key) && project.key_lines.count("controller")) key = "controller";
+    throw std::invalid_argument(fmt::format("{}: {}", io::KeyPlace(project, key), what));
+  }
+}
+
 beam::Twin BuildProjectTwin(const io::Project& project, const beam::BeamSpec& spec) {
   try {
     return beam::BuildTwin(spec);

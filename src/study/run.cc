@@ -105,8 +105,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   std::vector<StageTime> timings;
   Stages first(options, &timings);
   ProjectPlant loaded = first.Run("plant", [&] { return LoadProjectPlant(project); });
-  control::ControllerBank project_bank =
-      control::MakeResonantBank(loaded.plant, project.controller.bank);
+  control::ControllerBank project_bank = MakeProjectBank(project, loaded.plant);
   Study s(project, std::move(loaded.plant), std::move(project_bank));
   s.design_goal = options.design;
   s.timings = std::move(timings);
@@ -220,8 +219,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
             sysid::ExperimentBeamSpec(*project.beam, project.experiment.digital.fs_hz);
         plant = BuildProjectTwin(project, spec).plant;
       }
-      const control::ControllerBank bank =
-          control::MakeResonantBank(plant, project.controller.bank);
+      const control::ControllerBank bank = MakeProjectBank(project, plant);
       if (project.experiment.excitation_cell >= n) {
         throw std::invalid_argument(
             fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.", project.path, n,

@@ -33,7 +33,7 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
   spec.record_commands = options.record_commands;
   spec.Validate();
   ProjectPlant loaded = LoadProjectPlant(project);
-  control::ControllerBank bank = control::MakeResonantBank(loaded.plant, project.controller.bank);
+  control::ControllerBank bank = MakeProjectBank(project, loaded.plant);
   if (spec.excitation_cell >= loaded.plant.num_cells()) {
     throw std::invalid_argument(fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.",
                                             project.path, loaded.plant.num_cells(),
@@ -165,8 +165,7 @@ json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpe
 
 digital::ControllerExport ExportProjectBank(const io::Project& project,
                                             const ProjectPlant& loaded) {
-  const control::ControllerBank bank =
-      control::MakeResonantBank(loaded.plant, project.controller.bank);
+  const control::ControllerBank bank = MakeProjectBank(project, loaded.plant);
   const digital::DigitalSpec& d = project.experiment.digital;
   return digital::MakeControllerExport(bank.laws(), d.fs_hz, d.method, d.delay_samples, d.fixed,
                                        project.path);

@@ -43,6 +43,7 @@
 /// [electrical], [mesh] and [modes] are allowed only with [beam]. Unknown keys and tables are
 /// errors. The beam's `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
 
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -101,7 +102,14 @@ struct Project {
   /// [beam], the amplifier limits of electrical.actuator_amplifier (output within the patch
   /// limits, biased at the middle). `fc_hz` is controller.fc_hz.
   sysid::ExperimentSpec experiment;
+  /// The line of every key given in the file, by its full name ("analysis.points",
+  /// "cells.count"), for messages about values found wrong after parsing (KeyPlace).
+  std::map<std::string, int> key_lines;
 };
+
+/// "seed.toml:93" for a key given on line 93 of the project file, or "seed.toml" for a key
+/// left at its default.
+std::string KeyPlace(const Project& project, const std::string& key);
 
 /// Parses project text; `source` names the file in messages and anchors relative paths.
 /// @throws std::invalid_argument naming the key, its line, the value and what was expected,

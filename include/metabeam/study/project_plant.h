@@ -8,6 +8,7 @@
 
 #include "metabeam/beam/beam_spec.h"
 #include "metabeam/beam/twin.h"
+#include "metabeam/control/controller_bank.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/plant.h"
 
@@ -25,6 +26,11 @@ struct ProjectPlant {
 /// Builds the twin of `spec` (the project's beam model, or a variant of it) with errors about
 /// the model (e.g. more modes than the mesh has DOFs) prefixed with the project file.
 /// @throws std::invalid_argument naming the project file and the key.
+/// The project's controllers ([controller]) for `plant`: control::MakeResonantBank with its
+/// errors placed at the key they are about ("seed.toml:88: controller.gains must have one entry
+/// per cell (7); got 2."). @throws std::invalid_argument as MakeResonantBank does.
+control::ControllerBank MakeProjectBank(const io::Project& project, const lti::Plant& plant);
+
 beam::Twin BuildProjectTwin(const io::Project& project, const beam::BeamSpec& spec);
 
 /// The description line of a twin (see ProjectPlant::description).

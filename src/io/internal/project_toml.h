@@ -9,6 +9,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -106,6 +107,11 @@ class TomlReader {
     const double value = Number(node, key);
     const double si = ScaleDecimal(value, exponent);
     if (!std::isfinite(si)) Fail(&node, fmt::format("{} is out of range; got {}.", key, value));
+    // A subnormal value has lost its precision, and its reciprocal overflows.
+    if (si != 0.0 && std::abs(si) < std::numeric_limits<double>::min()) {
+      Fail(&node, fmt::format("{} is too small to compute with (below {:g} in SI units); got {}.",
+                              key, std::numeric_limits<double>::min(), value));
+    }
     return si;
   }
 
