@@ -133,7 +133,11 @@ struct RunCommand {
           t.design.margin, m.depth_db, m.f_depth_hz, band, t.design.mean_db, t.design.band_lo_hz,
           t.design.band_hi_hz);
     }
-    if (s.experiment && s.experiment->stable()) {
+    if (s.experiment && s.experiment->stable() && s.experiment->end_to_end.coherent_bins == 0) {
+      // No coherent bin: the comparison has no result to quote.
+      fmt::print("experiment  no bin could be compared (none of {} has coherence > {:g})\n",
+                 s.experiment->end_to_end.band_bins, s.project.experiment.coherence_threshold);
+    } else if (s.experiment && s.experiment->stable()) {
       const auto& e = *s.experiment;
       fmt::print(
           "experiment  estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {:.0f} % "

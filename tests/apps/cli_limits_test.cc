@@ -313,4 +313,13 @@ TEST_F(CliLimitsTest, AnExperimentWithNoComparableBinSaysSoAndFails) {
   EXPECT_EQ(r.out.find("RMS 0.000 dB over 0 of"), std::string::npos) << r.out;
 }
 
+TEST_F(CliLimitsTest, TheMainJobDoesNotQuoteAComparisonWithoutBins) {
+  const std::string project =
+      Appended("seed_plant_file.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
+  const Result r = Run("run " + project + " --out " + Path("out"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("experiment  no bin could be compared"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("RMS 0.000 dB"), std::string::npos) << r.out;
+}
+
 }  // namespace
