@@ -22,17 +22,20 @@ int main(int argc, char** argv) {
   metabeam::cli::AddBudgetOption(app);
   metabeam::cli::Action run;
   metabeam::cli::AddCommands(app, run);
-  // A first word that is neither an option nor a command: say so, rather than CLI11's "A
-  // subcommand is required".
+  // A first word that is neither an option (with its value) nor a command: say so, rather than
+  // CLI11's "A subcommand is required".
+  int first = 1;
+  while (first < argc && argv[first][0] == '-')
+    first += std::string(argv[first]) == "--max-memory" ? 2 : 1;
   std::string names;
   bool known = false;
   const CLI::App& commands = app;
   for (const CLI::App* sub : commands.get_subcommands([](const CLI::App*) { return true; })) {
     names += (names.empty() ? "" : ", ") + sub->get_name();
-    known = known || (argc > 1 && sub->check_name(argv[1]));
+    known = known || (first < argc && sub->check_name(argv[first]));
   }
-  if (argc > 1 && argv[1][0] != '-' && !known) {
-    std::fprintf(stderr, "metabeam: unknown command '%s'; expected one of: %s.\n", argv[1],
+  if (first < argc && !known) {
+    std::fprintf(stderr, "metabeam: unknown command '%s'; expected one of: %s.\n", argv[first],
                  names.c_str());
     return metabeam::cli::kExitBadInput;
   }

@@ -269,6 +269,7 @@ TEST_F(CliLimitsTest, AnAmplifierLimitIsReportedAtItsOwnKey) {
 
 TEST_F(CliLimitsTest, AnUnknownCommandIsNamed) {
   ExpectBadInput("frobnicate", {"unknown command 'frobnicate'", "design", "simulate"});
+  ExpectBadInput("--max-memory 8G frobnicate", {"unknown command 'frobnicate'"});
 }
 
 TEST_F(CliLimitsTest, AFolderGivenAsTheProjectIsNamed) {
