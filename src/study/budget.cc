@@ -246,8 +246,8 @@ ModelSize SizeOfBeamModel(const io::Project& project, const beam::BeamSpec& spec
     // loads of D × n) or whose least state space is beyond the budget before either is built.
     size.dofs = 2 * (beam::BuildMesh(spec).num_nodes() - 1);
     // (A fixed count above the DOFs is the model's own error, reported when it is counted.)
-    size.modes = std::clamp(spec.modes.count ? *spec.modes.count : spec.modes.min_per_cell * n,
-                            1, size.dofs);
+    size.modes = std::clamp(spec.modes.count ? *spec.modes.count : spec.modes.min_per_cell * n, 1,
+                            size.dofs);
     size.states = 2 * size.modes + n * filter_states;
     size.driver = ProjectDriver(project, spec.modes.count ? "modes.count" : "cells.count",
                                 fmt::format("{}", spec.modes.count ? *spec.modes.count : n));
