@@ -75,6 +75,7 @@ metabeam_module_test(io
   io/input_test.cc
   io/mat_arrays_test.cc
   io/plant_json_test.cc
+  io/project_limits_test.cc
   io/project_test.cc
   io/temporary_paths_test.cc
   io/text_test.cc
@@ -84,6 +85,7 @@ metabeam_module_test(io
 target_include_directories(io_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 metabeam_module_test(study
+  study/budget_test.cc
   study/design_test.cc
   study/identify_test.cc
   study/loop_test.cc
@@ -93,7 +95,7 @@ metabeam_module_test(report report/report_test.cc)
 
 metabeam_module_test(reference reference/reference_test.cc)
 
-metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc)
+metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc apps/cli_limits_test.cc)
 add_dependencies(cli_test metabeam_cli)
 target_sources(cli_test PRIVATE apps/cli_determinism_test.cc)
 

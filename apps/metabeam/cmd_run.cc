@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,8 @@
 #include "commands.h"
 #include "metabeam/io/project.h"
 #include "metabeam/report/report.h"
+#include "metabeam/study/budget.h"
+#include "metabeam/study/project_plant.h"
 #include "metabeam/study/run.h"
 
 namespace metabeam::cli {
@@ -56,6 +59,14 @@ struct RunCommand {
     const std::vector<std::string> inputs = ProjectInputs(project_path, project);
     report::CheckReportDestination(dir, inputs);
     CheckOutputs({json_path}, inputs);
+    {
+      const study::ModelSize size = ProjectSize(project);
+      std::optional<study::ModelSize> experiment;
+      if (options.experiment) {
+        experiment = project.beam ? ProjectSize(study::ExperimentProject(project)) : size;
+      }
+      CheckResources(study::EstimateRun(project, size, experiment));
+    }
     const study::Study s = study::RunStudy(project, options);
     if (s.twin)
       for (const auto& note : s.twin->notes) fmt::print(stderr, "note: {}\n", note);
@@ -125,7 +136,11 @@ struct RunCommand {
           t.design.margin, m.depth_db, m.f_depth_hz, band, t.design.mean_db, t.design.band_lo_hz,
           t.design.band_hi_hz);
     }
-    if (s.experiment && s.experiment->stable()) {
+    if (s.experiment && s.experiment->stable() && s.experiment->end_to_end.coherent_bins == 0) {
+      // No coherent bin: the comparison has no result to quote.
+      fmt::print("experiment  no bin could be compared (none of {} has coherence > {:g})\n",
+                 s.experiment->end_to_end.band_bins, s.project.experiment.coherence_threshold);
+    } else if (s.experiment && s.experiment->stable()) {
       const auto& e = *s.experiment;
       fmt::print(
           "experiment  estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {:.0f} % "

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <sstream>
@@ -8,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/io/input.h"
 #include "metabeam/report/report.h"
 
 #ifndef METABEAM_PLOTLY_JS_DEFAULT
@@ -369,9 +371,10 @@ std::string LoadPlotlyJs() {
   for (const char* candidate : candidates) {
     if (candidate == nullptr || *candidate == '\0') continue;
     tried.emplace_back(candidate);
-    std::ifstream in(candidate, std::ios::binary);
-    if (!in) continue;
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::error_code missing;
+    if (!std::filesystem::exists(candidate, missing)) continue;
+    // Plotly.js 4 is about 4.6 MB minified; the cap only keeps a wrong path (a device) out.
+    const std::string text = io::ReadFile(candidate, io::kMaxProjectFileBytes);
     if (text.find("plotly") == std::string::npos) {
       throw std::runtime_error(fmt::format("{} does not look like Plotly.js.", candidate));
     }
