@@ -14,6 +14,17 @@ option(METABEAM_BUILD_TESTS "Build the unit tests" ON)
 option(METABEAM_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(METABEAM_BUILD_EXAMPLES "Run the examples as tests" ON)
 option(METABEAM_WERROR "Treat warnings as errors" OFF)
+option(METABEAM_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang; instruments everything)" OFF)
+if(METABEAM_FUZZ)
+  # Every translation unit gets coverage instrumentation and the sanitizers, so that the fuzzers
+  # see inside the library; only the fuzz targets link libFuzzer itself (tests/fuzz).
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "METABEAM_FUZZ needs Clang (e.g. -DCMAKE_CXX_COMPILER=clang++-14)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)

@@ -93,6 +93,9 @@ add_dependencies(cli_test metabeam_cli)
 
 include(report/browser.cmake)
 
+# The fuzz targets' corpora, replayed through the parsers (tests/fuzz).
+add_subdirectory(fuzz)
+
 # A Python check run on the source tree as NAME, and its --self-test (the check catching a fault
 # it plants in a small tree of its own) as SELF_TEST_NAME.
 function(metabeam_script_test name self_test_name script)

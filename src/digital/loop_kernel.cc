@@ -153,6 +153,18 @@ bool Decouple(const StructuredLoop& L, double fs_hz, std::vector<Block>* blocks,
 
 typedef double V4 __attribute__((vector_size(32), aligned(8)));
 
+#if defined(__clang__)
+// Clang refuses every call that passes a V4 by value in the baseline clone ("AVX vector return
+// ... changes the ABI"), at any optimization level and even for always_inline functions, so
+// there the helpers are macros and no call is made.
+#define Load(p) (V4{(p)[0], (p)[1], (p)[2], (p)[3]})
+#define Store(p, v)                                  \
+  do {                                               \
+    const V4 metabeam_store_v = (v);                 \
+    std::memcpy((p), &metabeam_store_v, sizeof(V4)); \
+  } while (false)
+#define Splat(a) (V4{(a), (a), (a), (a)})
+#else
 inline V4 Load(const double* p) {
   V4 v;
   std::memcpy(&v, p, sizeof v);
@@ -160,6 +172,7 @@ inline V4 Load(const double* p) {
 }
 inline void Store(double* p, V4 v) { std::memcpy(p, &v, sizeof v); }
 inline V4 Splat(double a) { return V4{a, a, a, a}; }
+#endif
 
 // y[i0…i0+8) = Σ_s C[i, s] x[s] + Σ_j D[i, j] u[j] for one chunk of 8 cells (C, D column-major
 // with columns of P ≥ i0 + 8 entries).

@@ -1,0 +1,40 @@
+#include <unistd.h>
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include "fuzz_target.h"
+
+namespace metabeam::fuzz {
+
+ScratchFile::ScratchFile(const std::string& suffix) {
+  const std::filesystem::path dir = std::filesystem::is_directory("/dev/shm")
+                                        ? std::filesystem::path("/dev/shm")
+                                        : std::filesystem::temp_directory_path();
+  path_ = (dir / ("metabeam-fuzz-" + std::to_string(::getpid()) + suffix)).string();
+}
+
+ScratchFile::~ScratchFile() {
+  if (file_ != nullptr) std::fclose(file_);
+  std::remove(path_.c_str());
+}
+
+void ScratchFile::Write(const void* data, size_t size) {
+  // The file stays open: truncating it costs less than an open and a close per input.
+  if (file_ == nullptr) file_ = std::fopen(path_.c_str(), "wb");
+  if (file_ == nullptr || ::ftruncate(::fileno(file_), 0) != 0) {
+    throw std::logic_error("cannot write the scratch file " + path_);
+  }
+  std::rewind(file_);
+  Append(data, size);
+}
+
+void ScratchFile::Append(const void* data, size_t size) {
+  if (size > 0 && std::fwrite(data, 1, size, file_) != size) {
+    throw std::logic_error("cannot write the scratch file " + path_);
+  }
+  std::fflush(file_);
+}
+
+}  // namespace metabeam::fuzz
