@@ -5,7 +5,7 @@
 #   scripts/fuzz.sh TARGET SECONDS [...] fuzz TARGET for SECONDS, starting from its committed
 #                                        corpus; further arguments go to libFuzzer
 #   scripts/fuzz.sh merge TARGET         minimize the committed corpus together with the inputs
-#                                        the runs found (-merge=1) and replace it
+#                                        the runs found (-merge=1, by edges) and replace it
 #   scripts/fuzz.sh seeds                write the seed files (tests/fuzz/make_seeds.*) into
 #                                        build/fuzz/seeds/<target>/, for a merge into a corpus
 #
@@ -125,7 +125,10 @@ merge() {
   local merged=$build/merged/$target
   rm -rf "$merged"
   mkdir -p "$merged" "$build/scratch/$target" "$build/seeds/$target" "$corpus"
-  nice -n 10 "$build/tests/fuzz/fuzz_$target" -merge=1 -max_len="$(max_len_of "$target")" \
+  # Without the hit-count features (-use_counters=0) a merge keeps the inputs that cover new
+  # edges: a few hundred files, where counting hits keeps thousands for the same edges.
+  nice -n 10 "$build/tests/fuzz/fuzz_$target" -merge=1 -use_counters=0 \
+    -max_len="$(max_len_of "$target")" \
     -rss_limit_mb=2048 -timeout=10 "$merged" "$corpus" "$build/seeds/$target" \
     "$build/scratch/$target" >"$build/merge-$target.log" 2>&1 ||
     { tail -30 "$build/merge-$target.log" >&2; exit 1; }
