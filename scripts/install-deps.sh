@@ -6,6 +6,8 @@
 #
 #   scripts/install-deps.sh           build + tests
 #   scripts/install-deps.sh --bench   also Google Benchmark's peers (GNU Octave + control package)
+#   scripts/install-deps.sh --fuzz    also Clang, libFuzzer and LLVM's OpenMP (scripts/fuzz.sh and
+#                                     the tsan preset)
 set -euo pipefail
 
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -19,7 +21,8 @@ packages=(
 for arg in "$@"; do
   case "$arg" in
     --bench) packages+=(octave octave-control) ;;
-    *) echo "install-deps.sh: unknown option '$arg' (expected --bench)" >&2; exit 2 ;;
+    --fuzz) packages+=(clang-14 libfuzzer-14-dev libomp-14-dev) ;;
+    *) echo "install-deps.sh: unknown option '$arg' (expected --bench or --fuzz)" >&2; exit 2 ;;
   esac
 done
 

@@ -27,6 +27,8 @@ import sys
 import tempfile
 
 SKIPPED_DIRS = {"build", "out", "node_modules", ".git"}
+# Inputs for the fuzzers: mutated copies of project and data files, not documents.
+SKIPPED_PREFIXES = ("tests/fuzz/corpus/", "tests/fuzz/open_findings/")
 THEORY = "docs/theory.md"
 SELF = "tests/docs/check_citations.py"
 
@@ -58,7 +60,8 @@ def list_files(root):
             out = subprocess.run(["git", "-C", root, "ls-files", "-z", "--cached", "--others",
                                   "--exclude-standard"], capture_output=True, check=True).stdout
             names = sorted(set(p for p in out.decode("utf-8", "replace").split("\0") if p))
-            return [p for p in names if os.path.isfile(os.path.join(root, p))]
+            return [p for p in names if os.path.isfile(os.path.join(root, p)) and
+                    not p.startswith(SKIPPED_PREFIXES)]
     except (OSError, subprocess.CalledProcessError):
         pass
     files = []
@@ -66,8 +69,9 @@ def list_files(root):
         dirs[:] = sorted(d for d in dirs if d not in SKIPPED_DIRS)
         for name in sorted(names):
             path = os.path.join(folder, name)
-            if os.path.isfile(path):
-                files.append(os.path.relpath(path, root))
+            rel = os.path.relpath(path, root)
+            if os.path.isfile(path) and not rel.replace(os.sep, "/").startswith(SKIPPED_PREFIXES):
+                files.append(rel)
     return files
 
 
