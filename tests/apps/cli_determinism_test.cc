@@ -5,11 +5,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -38,12 +38,32 @@ nlohmann::json WithoutTimings(nlohmann::json j) {
   return j;
 }
 
+// `text` with every run of digits and points that follows `after` replaced by "T".
+std::string MaskNumbersAfter(const std::string& text, const std::string& after) {
+  std::string out;
+  size_t from = 0;
+  for (size_t at = text.find(after); at != std::string::npos; at = text.find(after, from)) {
+    size_t end = at + after.size();
+    out.append(text, from, end - from);
+    while (end < text.size() &&
+           (std::isdigit(static_cast<unsigned char>(text[end])) != 0 || text[end] == '.'))
+      ++end;
+    out += 'T';
+    from = end;
+  }
+  out.append(text, from, std::string::npos);
+  return out;
+}
+
 // report.html without what measures time: the footer's time per stage and the simulation's
-// speed against real time.
+// speed against real time. (A footer stage reads "plant 0.01 s;".)
 std::string WithoutStageTimes(const std::string& html) {
-  const std::string footer = std::regex_replace(html, std::regex("[0-9]+\\.[0-9]+ s;"), "T s;");
-  return std::regex_replace(footer, std::regex("(real time\\)</td><td class=\"num\">)[0-9.]+"),
-                            "$1T");
+  std::string masked = MaskNumbersAfter(html, "real time)</td><td class=\"num\">");
+  // In the footer every number is a time.
+  const size_t start = masked.find("<footer>"), end = masked.find("</footer>");
+  for (size_t k = start; start != std::string::npos && k < end && k < masked.size(); ++k)
+    if (std::isdigit(static_cast<unsigned char>(masked[k])) != 0) masked[k] = '0';
+  return masked;
 }
 
 class CliDeterminismTest : public ::testing::Test {

@@ -619,8 +619,9 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;
   const auto identified = nlohmann::json::parse(Slurp(Path("out/summary.json")));
-  const Result t = Run(std::string("run ") + METABEAM_SOURCE_DIR
-                       "/examples/seed.toml --no-experiment --out " + Path("twin"));
+  const Result t =
+      Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed.toml --no-experiment --out " +
+          Path("twin"));
   ASSERT_EQ(t.code, 0) << t.err;
   const auto twin = nlohmann::json::parse(Slurp(Path("twin/summary.json")));
   // The quasi-static gain is read from the fitted plateau (a few per cent off), and the gains
