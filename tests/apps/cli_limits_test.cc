@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -28,6 +27,17 @@ struct Result {
   int code = -1;
   std::string out, err;
 };
+
+// `text` with the first `from` replaced by `to` (std::regex trips GCC 12's
+// -Wmaybe-uninitialized at -O1).
+std::string ReplaceOnce(const std::string& text, const std::string& from, const std::string& to) {
+  const size_t at = text.find(from);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "'" << from << "' not found";
+    return text;
+  }
+  return text.substr(0, at) + to + text.substr(at + from.size());
+}
 
 std::string Slurp(const fs::path& p) {
   std::ifstream in(p);
@@ -196,9 +206,9 @@ TEST_F(CliLimitsTest, DesignRefusesTargetsBeyondTheBudgetNamingTheKey) {
 
 TEST_F(CliLimitsTest, ABeamOfTenThousandCellsIsRefusedBeforeItsModesAreSolved) {
   std::string text = Slurp(dir_ / "seed.toml");
-  text = std::regex_replace(text, std::regex("\nlength_mm = 400.0"), "\nlength_mm = 500100.0");
-  text = std::regex_replace(text, std::regex("\ncount = 7 "), "\ncount = 10000 ");
-  text = std::regex_replace(text, std::regex("\nmax_element_mm = 2.5"), "\nmax_element_mm = 50.0");
+  text = ReplaceOnce(text, "\nlength_mm = 400.0", "\nlength_mm = 500100.0");
+  text = ReplaceOnce(text, "\ncount = 7 ", "\ncount = 10000 ");
+  text = ReplaceOnce(text, "\nmax_element_mm = 2.5", "\nmax_element_mm = 50.0");
   std::ofstream(dir_ / "long_beam.toml") << text;
   ExpectBadInput("modes " + Path("long_beam.toml") + " --max-memory 8G",
                  {"cells.count = 10000", "modes of", "DOFs", "more than the budget of 8 GB"});
