@@ -366,17 +366,11 @@ void WriteFileAtomically(const std::string& path, const std::string& content) {
   RenameAndSyncFolder(tmp, t.path, path);
 }
 
-void WriteFileWith(const std::string& path, const std::function<void(const std::string&)>& write) {
-  const Target t = ResolveTarget(path, {});
-  const std::string tmp =
-      t.kind == TargetKind::kWriteThrough ? ScratchPath() : TemporaryPathFor(t.path);
-  const TemporaryPathGuard guard(tmp);
-  try {
-    write(tmp);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
+namespace {
+
+// Completes a write whose content is complete in `tmp`: a write-through target (a device, a
+// FIFO) receives the content and `tmp` is removed; a regular target is replaced by `tmp`.
+void Finish(const std::string& tmp, const Target& t, const std::string& path) {
   if (t.kind == TargetKind::kWriteThrough) {
     std::string content;
     try {
@@ -392,6 +386,22 @@ void WriteFileWith(const std::string& path, const std::function<void(const std::
   CommitRegular(tmp, t, path);
 }
 
+}  // namespace
+
+void WriteFileWith(const std::string& path, const std::function<void(const std::string&)>& write) {
+  const Target t = ResolveTarget(path, {});
+  const std::string tmp =
+      t.kind == TargetKind::kWriteThrough ? ScratchPath() : TemporaryPathFor(t.path);
+  const TemporaryPathGuard guard(tmp);
+  try {
+    write(tmp);
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+  Finish(tmp, t, path);
+}
+
 void CommitAtomically(const std::string& tmp, const std::string& target) {
   Target t;
   try {
@@ -400,19 +410,7 @@ void CommitAtomically(const std::string& tmp, const std::string& target) {
     std::remove(tmp.c_str());
     throw;
   }
-  if (t.kind == TargetKind::kWriteThrough) {
-    std::string content;
-    try {
-      content = ReadOwnFile(tmp, target);
-    } catch (...) {
-      std::remove(tmp.c_str());
-      throw;
-    }
-    std::remove(tmp.c_str());
-    WriteThrough(t, target, content);
-    return;
-  }
-  CommitRegular(tmp, t, target);
+  Finish(tmp, t, target);
 }
 
 }  // namespace metabeam::io

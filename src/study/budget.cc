@@ -299,10 +299,18 @@ ModelSize SizeOfProjectPlant(const io::Project& project, const ResourceBudget* b
 
 // ---- per command ----------------------------------------------------------------------------
 
+// The plant's state space: the modal, the assembled and the filtered realization, S² each.
+ResourceTerm StateSpaceTerm(const ModelSize& size) {
+  ResourceTerm t;
+  t.bytes = 3.0 * static_cast<double>(size.states) * size.states * kDoubleBytes;
+  t.driver = size.driver;
+  t.what = fmt::format("the state space: 3 × {}² × 8 B", size.states);
+  return t;
+}
+
 ResourceEstimate EstimateModel(const ModelSize& size) {
   ResourceEstimate e;
   e.command = "the plant";
-  const double S = size.states;
   if (size.dofs > 0) {
     const double D = size.dofs, N = size.modes;
     const double ncv = std::min(D, std::max(2.0 * N + 1.0, N + 20.0));
@@ -330,11 +338,7 @@ ResourceEstimate EstimateModel(const ModelSize& size) {
         fmt::format("the loads and sensor rows: 5 × {} DOFs × {} × 8 B", size.dofs, size.cells + 1);
     e.Add(loads);
   }
-  ResourceTerm ss;
-  ss.bytes = 3.0 * S * S * kDoubleBytes;
-  ss.driver = size.driver;
-  ss.what = fmt::format("the state space: 3 × {}² × 8 B", size.states);
-  e.Add(ss);
+  e.Add(StateSpaceTerm(size));
   return e;
 }
 
@@ -358,11 +362,7 @@ ResourceEstimate EstimateLoop(const ModelSize& size) {
   ResourceEstimate e;
   e.command = "the stability analysis";
   e.Add(LoopTerm(size, 1.0 + GainLimitEigenSolves(), "closed-loop poles and the gain limit"));
-  ResourceTerm plant;
-  plant.bytes = 3.0 * static_cast<double>(size.states) * size.states * kDoubleBytes;
-  plant.driver = size.driver;
-  plant.what = fmt::format("the state space: 3 × {}² × 8 B", size.states);
-  e.Add(plant);
+  e.Add(StateSpaceTerm(size));
   return e;
 }
 
