@@ -36,6 +36,8 @@ find_package(spectra 1.0 REQUIRED PATHS /usr/share/spectra/cmake)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+# The serial HDF5 that matio reads v7.3 files with; metabeam checks those files with it first.
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-serial)
 find_package(ZLIB REQUIRED)
 
 # Warnings are set per target so that consumers of the library do not inherit them.
@@ -49,6 +51,7 @@ endfunction()
 
 add_library(metabeam
   src/lti/balance.cc
+  src/lti/eigenvalues.cc
   src/lti/frequency_grid.cc
   src/lti/frf_matrix.cc
   src/lti/frequency_response.cc
@@ -86,9 +89,11 @@ add_library(metabeam
   src/io/frf_mat_read.cc
   src/io/frf_mat_write.cc
   src/io/input.cc
+  src/io/isolated.cc
   src/io/internal/mat_handle.cc
   src/io/internal/text.cc
   src/io/mat5_check.cc
+  src/io/mat73_check.cc
   src/io/mat_arrays.cc
   src/io/plant_json.cc
   src/io/project.cc
@@ -141,7 +146,8 @@ target_include_directories(metabeam PUBLIC
 # nlohmann/json in report/report.h. Everything else stays out of include/metabeam/.
 target_link_libraries(metabeam PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
-                      Spectra::Spectra PkgConfig::FFTW3 PkgConfig::MATIO ZLIB::ZLIB)
+                      Spectra::Spectra PkgConfig::FFTW3 PkgConfig::MATIO PkgConfig::HDF5
+                      ZLIB::ZLIB)
 # metabeam parallelizes across frequencies and sweep points itself; Eigen's own OpenMP GEMM
 # threads only slow down the small dense products of the model build (about 4× for the seed
 # twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
@@ -164,13 +170,20 @@ metabeam_warnings(metabeam_cli)
 
 if(METABEAM_BUILD_TESTS)
   enable_testing()
+  # Where example.seed_project writes the seed project's report (the README's main job).
+  set(METABEAM_SEED_REPORT_DIR "${PROJECT_BINARY_DIR}/examples/seed-report")
   add_subdirectory(tests)
   # The examples run as tests: the seed project end to end, and the committed example plant
   # against the script that generates it.
   if(METABEAM_BUILD_EXAMPLES)
+    # Into a fresh folder, which the browser check then opens (tests/report/browser.cmake): the
+    # folder is emptied first so that a report left by an earlier run cannot pass for this one.
     add_test(NAME example.seed_project
-             COMMAND metabeam_cli run ${PROJECT_SOURCE_DIR}/examples/seed.toml)
-    set_tests_properties(example.seed_project PROPERTIES PASS_REGULAR_EXPRESSION "verdict +stable")
+             COMMAND sh -c [[rm -rf "$1" && exec "$2" run "$3" --out "$1"]] sh
+                     "${METABEAM_SEED_REPORT_DIR}" "$<TARGET_FILE:metabeam_cli>"
+                     "${PROJECT_SOURCE_DIR}/examples/seed.toml")
+    set_tests_properties(example.seed_project PROPERTIES PASS_REGULAR_EXPRESSION "verdict +stable"
+                         FIXTURES_SETUP seed_report)
     find_package(Python3 COMPONENTS Interpreter)
     if(Python3_Interpreter_FOUND)
       add_test(NAME example.seed_plant_is_generated
@@ -225,7 +238,7 @@ else()
   set(METABEAM_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
 endif()
 set(_metabeam_pc_public "eigen3 >= 3.4, nlohmann_json >= 3.10")
-set(_metabeam_pc_private "fmt, tomlplusplus, fftw3, matio, zlib")
+set(_metabeam_pc_private "fmt, tomlplusplus, fftw3, matio, hdf5-serial, zlib")
 if(METABEAM_IS_STATIC)
   set(METABEAM_PC_REQUIRES "${_metabeam_pc_public}, ${_metabeam_pc_private}")
   set(METABEAM_PC_REQUIRES_PRIVATE "")

@@ -38,6 +38,20 @@ max_len_of() {
   esac
 }
 
+# The largest single allocation libFuzzer accepts (-malloc_limit_mb; by default the RSS limit,
+# 2048 MB). HDF5 1.10 sizes some allocations from header fields of the file before it checks
+# them (up to terabytes for a corrupted object header); such a reservation either fails (malloc
+# returns null, and HDF5 reports an error) or is never written. For mat73 the limit is ASan's own
+# ceiling, 1 TiB, the target lets ASan return null as malloc does (fuzz_mat73.cc), and the RSS
+# limit, which counts the memory really used, decides what is out of memory
+# (docs/fuzzing.md, "Findings").
+malloc_limit_of() {
+  case $1 in
+    mat73) echo 1048576 ;;
+    *) echo 2048 ;;
+  esac
+}
+
 is_target() {
   local t
   for t in "${targets[@]}"; do [[ $t == "$1" ]] && return 0; done
@@ -102,7 +116,8 @@ fuzz() {
   # The scratch folder comes first: libFuzzer writes new inputs into its first folder.
   nice -n 10 "$build/tests/fuzz/fuzz_$target" "$scratch" "$corpus" \
     -max_total_time="$seconds" -max_len="$(max_len_of "$target")" -rss_limit_mb=2048 \
-    -timeout=10 -print_final_stats=1 -artifact_prefix="$findings/" "$@" >"$log" 2>&1 || status=$?
+    -malloc_limit_mb="$(malloc_limit_of "$target")" -timeout=10 -print_final_stats=1 \
+    -artifact_prefix="$findings/" "$@" >"$log" 2>&1 || status=$?
   summarize "$log"
   local found
   found=$(find "$findings" -type f -newer "$log.start" || true)
@@ -129,7 +144,7 @@ merge() {
   # edges: a few hundred files, where counting hits keeps thousands for the same edges.
   nice -n 10 "$build/tests/fuzz/fuzz_$target" -merge=1 -use_counters=0 \
     -max_len="$(max_len_of "$target")" \
-    -rss_limit_mb=2048 -timeout=10 "$merged" "$corpus" "$build/seeds/$target" \
+    -rss_limit_mb=2048 -malloc_limit_mb="$(malloc_limit_of "$target")" -timeout=10 "$merged" "$corpus" "$build/seeds/$target" \
     "$build/scratch/$target" >"$build/merge-$target.log" 2>&1 ||
     { tail -30 "$build/merge-$target.log" >&2; exit 1; }
   rm -rf "$corpus"

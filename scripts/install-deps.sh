@@ -15,7 +15,8 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 packages=(
   build-essential cmake pkg-config git clang-format python3
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libspectra-dev libfftw3-dev libmatio-dev zlib1g-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libspectra-dev libfftw3-dev libmatio-dev libhdf5-dev
+  zlib1g-dev
   python3-numpy python3-scipy
 )
 for arg in "$@"; do

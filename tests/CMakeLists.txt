@@ -4,6 +4,9 @@ include(GoogleTest)
 # The time a single test may take: the sanitizer trees run several times slower (CMakePresets.json).
 set(METABEAM_TEST_TIMEOUT 300 CACHE STRING "Timeout of each test, in seconds")
 
+option(METABEAM_UNITY_TESTS
+       "Compile each module's test files in batches (unity build); OFF compiles them one by one" ON)
+
 # One test executable per module, each test file mirroring a public header.
 function(metabeam_module_test name)
   add_executable(${name}_test ${ARGN})
@@ -14,12 +17,16 @@ function(metabeam_module_test name)
     METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     METABEAM_CLI="$<TARGET_FILE:metabeam_cli>")
   metabeam_warnings(${name}_test)
+  # A module's test files share most of their template instantiations (Eigen's kernels, gtest),
+  # so compiling them together in batches (CMake's unity build) takes a fraction of the time.
+  set_target_properties(${name}_test PROPERTIES UNITY_BUILD ${METABEAM_UNITY_TESTS})
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${METABEAM_TEST_TIMEOUT})
 endfunction()
 
 metabeam_module_test(lti
   error_test.cc
   lti/balance_test.cc
+  lti/eigenvalues_test.cc
   lti/frequency_evaluation_test.cc
   lti/frequency_grid_test.cc
   lti/frequency_response_test.cc
@@ -39,9 +46,12 @@ metabeam_module_test(beam
 
 metabeam_module_test(control
   control/controller_bank_test.cc
+  control/crossing_test.cc
   control/resonant_bank_test.cc
   control/resonant_low_pass_test.cc
   control/stability_test.cc)
+# crossing_test.cc tests the library's private bracket refinement (src/internal/crossing.h).
+target_include_directories(control_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
 
 metabeam_module_test(analysis
   analysis/attenuation_test.cc
@@ -72,7 +82,9 @@ metabeam_module_test(io
   io/frf_data_test.cc
   io/frf_file_test.cc
   io/frf_mat_test.cc
+  io/fuzz_findings_test.cc
   io/input_test.cc
+  io/isolated_test.cc
   io/mat_arrays_test.cc
   io/plant_json_test.cc
   io/project_limits_test.cc
@@ -83,6 +95,8 @@ metabeam_module_test(io
   io/uff58_test.cc)
 # text_test.cc tests the readers' private text helpers (src/io/internal/text.h).
 target_include_directories(io_test PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# frf_mat_test.cc corrupts v7.3 files through HDF5 itself.
+target_link_libraries(io_test PRIVATE PkgConfig::HDF5)
 
 metabeam_module_test(study
   study/budget_test.cc

@@ -16,7 +16,6 @@
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
-#include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/study/budget.h"
 #include "metabeam/study/loop.h"
 #include "metabeam/study/modes.h"
@@ -180,16 +179,19 @@ struct TransmissibilityCommand {
     const control::ResonantBankSpec spec = controller.Spec(n);
     const control::ControllerBank bank =
         controller.Named([&] { return control::MakeResonantBank(plant, spec); });
-    const study::TransmissibilityResult r = controller.Named(
-        [&] { return study::ComputeTransmissibility(plant, bank, grid, cell - 1, method_enum); });
-    fmt::print("verdict: {}\n{}\n", r.loop.stability.message, GainLimitLine(r.loop.limit));
-    if (r.status == study::TransmissibilityStatus::kUnstable) {
+    const study::LoopStability loop =
+        controller.Named([&] { return study::AnalyzeLoop(plant, bank); });
+    fmt::print("verdict: {}\n{}\n", loop.stability.message, GainLimitLine(loop.limit));
+    if (!loop.stability.stable) {
       return ReportUnstable(fmt::format(
           "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower "
           "--gain or flip --sign).",
-          r.loop.stability.message));
+          loop.stability.message));
     }
-    io::WriteFileAtomically(out, io::FormatTransmissibilityCsv(r.open_loop, r.closed_loop, k - 1));
+    // Written piece by piece: a long grid costs time, not memory.
+    controller.Named([&] {
+      study::WriteTransmissibilityCsv(plant, bank, grid, cell - 1, k - 1, method_enum, out);
+    });
     fmt::print("wrote {}: x{}/x{} at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k, cell,
                grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
     return kExitOk;

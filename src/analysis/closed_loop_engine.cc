@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
 #include "internal/lu.h"
@@ -559,6 +560,7 @@ void ClosedLoopEngine::EvaluateMany(const std::vector<control::ControllerBank>& 
   const int blocks = (count + kSettingsPerBlock - 1) / kSettingsPerBlock;
   const int use = threads > 0 ? threads : omp_get_max_threads();
   // Exceptions must not leave an OpenMP region; the first one is kept and rethrown.
+  std::mutex error_mutex;  // not `omp critical`: see RunSweep (sweep.cc)
   std::exception_ptr error;
 #pragma omp parallel for num_threads(use) schedule(dynamic, 1)
   for (int b = 0; b < blocks; ++b) {
@@ -575,7 +577,7 @@ void ClosedLoopEngine::EvaluateMany(const std::vector<control::ControllerBank>& 
       }
       EvaluateBlock(settings, size);
     } catch (...) {
-#pragma omp critical(metabeam_engine_error)
+      const std::lock_guard<std::mutex> lock(error_mutex);
       if (!error) error = std::current_exception();
     }
   }

@@ -7,8 +7,10 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <mutex>
 #include <stdexcept>
 
+#include "internal/crossing.h"
 #include "metabeam/analysis/attenuation.h"
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/stability.h"
@@ -35,7 +37,7 @@ constexpr int kScanPoints = 16;
 
 // The gain limit of the (ζ, f_c) pair `p`. When the sweep's own verdicts already scan [0, g_u]
 // densely (every gain below the first unstable one g_u stable, no step between 0 and g_u larger
-// than g_u/kScanPoints), only the bracket is bisected; otherwise FindGainLimit searches from
+// than g_u/kScanPoints), only the bracket is narrowed; otherwise FindGainLimit searches from
 // scratch.
 double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
                  const std::vector<SweepPoint>& points, int p, int G, double zeta, double fc) {
@@ -56,12 +58,11 @@ double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
     stable_below = g;
   }
   if (unstable > 0.0 && largest_step <= unstable / kScanPoints) {
-    double lo = stable_below, hi = unstable;
-    while (hi - lo > kLimitTolerance * hi) {
-      const double mid = 0.5 * (lo + hi);
-      (control::AnalyzeStability(plant, Bank(spec.signs, mid, zeta, fc)).stable ? lo : hi) = mid;
-    }
-    return lo;
+    auto instability = [&](double g) {
+      return control::AnalyzeStability(plant, Bank(spec.signs, g, zeta, fc)).Instability();
+    };
+    return internal::RefineCrossing(instability, stable_below, instability(stable_below), unstable,
+                                    instability(unstable), kLimitTolerance);
   }
   control::GainLimitOptions options;
   options.relative_tolerance = kLimitTolerance;
@@ -260,6 +261,9 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
           fc, lo, hi, hz[0], hz[hz.size() - 1]));
     }
   }
+  // Plain mutexes rather than `omp critical`: ThreadSanitizer understands them without help,
+  // where LLVM 14's Archer tool misreports named critical sections as a mutex locked twice.
+  std::mutex progress_mutex, error_mutex;
   std::exception_ptr error;
   std::vector<SweepPoint> points(static_cast<size_t>(total));
   int done = 0;
@@ -276,11 +280,11 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
       pt.result = evaluator.Evaluate(Bank(spec.signs, pt.gain, pt.zeta, pt.fc_hz), options,
                                      spec.keep_curves);
       if (progress) {
-#pragma omp critical(metabeam_sweep_progress)
+        const std::lock_guard<std::mutex> lock(progress_mutex);
         progress(++done, total);
       }
     } catch (...) {
-#pragma omp critical(metabeam_sweep_error)
+      const std::lock_guard<std::mutex> lock(error_mutex);
       if (!error) error = std::current_exception();
     }
   }
@@ -295,7 +299,7 @@ std::vector<SweepPoint> RunSweep(const DesignEvaluator& evaluator, const SweepSp
     try {
       limits[static_cast<size_t>(p)] = PairLimit(evaluator.plant(), spec, points, p, G, zeta, fc);
     } catch (...) {
-#pragma omp critical(metabeam_sweep_error)
+      const std::lock_guard<std::mutex> lock(error_mutex);
       if (!error) error = std::current_exception();
     }
   }

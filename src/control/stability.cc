@@ -4,11 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 #include <utility>
+#include <vector>
 
+#include "internal/crossing.h"
 #include "metabeam/lti/balance.h"
+#include "metabeam/lti/eigenvalues.h"
 
 namespace metabeam::control {
 
@@ -129,11 +133,7 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
   constexpr double kMarginFactor = 1e-13;
   if (cl.num_states() > 0) {
     const lti::Balanced balanced = lti::Balance(cl.A());
-    Eigen::EigenSolver<Eigen::MatrixXd> es(balanced.A, /*computeEigenvectors=*/false);
-    if (es.info() != Eigen::Success) {
-      throw std::runtime_error("AnalyzeStability(): the eigenvalue iteration did not converge.");
-    }
-    report.poles = es.eigenvalues();
+    report.poles = lti::Eigenvalues(balanced.A, "AnalyzeStability()");
     report.margin = kMarginFactor * balanced.A.cwiseAbs().colwise().sum().maxCoeff();
   }
   // Largest real part first; within a conjugate pair, the upper pole first.
@@ -154,6 +154,10 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
         report.unstable_poles.size(), -report.margin, report.poles[0].real());
   }
   return report;
+}
+
+double StabilityReport::Instability() const {
+  return poles.size() == 0 ? -std::numeric_limits<double>::infinity() : poles[0].real() + margin;
 }
 
 const char* ToString(GainLimitStatus status) {
@@ -204,8 +208,10 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
     out.message = "every controller gain is 0, so there is no gain direction to search";
     return out;
   }
-  auto stable_at = [&](double scale) {
-    return AnalyzeStability(plant, bank.WithGainScaled(scale)).stable;
+  // The verdict at a scale as a number (StabilityReport::Instability), continuous in the
+  // scale, so that the final bracket shrinks superlinearly.
+  auto abscissa = [&](double scale) {
+    return AnalyzeStability(plant, bank.WithGainScaled(scale)).Instability();
   };
   auto finish = [&](double scale, GainLimitStatus status, std::string message) {
     out.status = status;
@@ -214,7 +220,8 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
     out.message = std::move(message);
     return out;
   };
-  if (!stable_at(0.0)) {
+  const double f_zero = abscissa(0.0);
+  if (!(f_zero < 0.0)) {
     return finish(0.0, GainLimitStatus::kUnstableAtZero,
                   "the open loop (all gains 0) is already unstable");
   }
@@ -223,28 +230,39 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
   double max_scale = options.max_scale;
   if (const double bound = LoopProductBound(plant, bank).first; bound > 0.0)
     max_scale = std::max(1.0, std::min(max_scale, 0.5 * kLoopRange / bound));
-  double hi = 1.0;
-  while (stable_at(hi)) {
+  // The scales tried while doubling, with their values: the scan below lands on them again
+  // (hi·k/16 is hi/2^j exactly for k = 16/2^j), and a scale is never solved twice.
+  std::vector<std::pair<double, double>> tried;
+  auto at = [&](double scale) {
+    for (const auto& [x, f] : tried)
+      if (x == scale) return f;
+    const double f = abscissa(scale);
+    tried.emplace_back(scale, f);
+    return f;
+  };
+  double hi = 1.0, f_hi = at(hi);
+  while (f_hi < 0.0) {
     if (hi >= max_scale) {
       return finish(hi, GainLimitStatus::kUnbounded,
                     fmt::format("stable up to gain scale {:.3g} (the largest tried)", hi));
     }
     hi = std::min(2.0 * hi, max_scale);
+    f_hi = at(hi);
   }
   // Scan (0, hi] for the first unstable sample, so that an instability window below hi is found.
-  double lo = 0.0;
+  double lo = 0.0, f_lo = f_zero;
   for (int k = 1; k <= options.scan_points; ++k) {
     const double s = hi * k / options.scan_points;
-    if (!stable_at(s)) {
+    const double f = at(s);
+    if (!(f < 0.0)) {
       hi = s;
+      f_hi = f;
       break;
     }
     lo = s;
+    f_lo = f;
   }
-  while (hi - lo > options.relative_tolerance * hi) {
-    const double mid = 0.5 * (lo + hi);
-    (stable_at(mid) ? lo : hi) = mid;
-  }
+  lo = internal::RefineCrossing(abscissa, lo, f_lo, hi, f_hi, options.relative_tolerance);
   return finish(lo, GainLimitStatus::kFound,
                 fmt::format("stable for gain scales below {:.9g}", lo));
 }

@@ -149,7 +149,21 @@ bool Decouple(const StructuredLoop& L, double fs_hz, std::vector<Block>* blocks,
 // compiled twice, for AVX and for the baseline, chosen at load time. Neither contracts
 // multiply-adds, so both give the same bits. Every array they touch is padded to whole
 // vectors.
+// Under ThreadSanitizer they are compiled once: it instruments the clones' resolver, which the
+// loader runs before the sanitizer's runtime is set up (a crash at load time).
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define METABEAM_NO_CLONES
+#endif
+#endif
+#if defined(__SANITIZE_THREAD__)
+#define METABEAM_NO_CLONES
+#endif
+#if defined(METABEAM_NO_CLONES)
+#define METABEAM_STEP_CLONES
+#else
 #define METABEAM_STEP_CLONES __attribute__((target_clones("avx", "default")))
+#endif
 
 typedef double V4 __attribute__((vector_size(32), aligned(8)));
 

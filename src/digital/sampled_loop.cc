@@ -8,6 +8,7 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "internal/crossing.h"
 #include "metabeam/digital/excitation.h"
 
 namespace metabeam::digital {
@@ -394,18 +395,21 @@ DigitalStability AnalyzeDigitalStability(const LoopKernel& kernel,
   DigitalStability s;
   s.spectral_radius = radius(1.0);
   s.stable = s.spectral_radius < 1.0;
-  if (radius(0.0) >= 1.0) {
+  const double r_zero = radius(0.0);
+  if (r_zero >= 1.0) {
     s.limit_status = control::GainLimitStatus::kUnstableAtZero;
     s.gain_scale_limit = 0.0;
     return s;
   }
-  // Bracket by doubling from 1 (or halving below it), then bisect.
-  double lo = 0.0, hi = 1.0;
+  // Bracket by doubling from 1, then narrow the bracket on ρ − 1 (negative where stable).
+  double lo = 0.0, hi = 1.0, r_lo = r_zero, r_hi = s.spectral_radius;
   if (s.stable) {
     lo = 1.0;
+    r_lo = r_hi;
     hi = 2.0;
-    while (hi <= max_scale && radius(hi) < 1.0) {
+    while (hi <= max_scale && (r_hi = radius(hi)) < 1.0) {
       lo = hi;
+      r_lo = r_hi;
       hi *= 2.0;
     }
     if (hi > max_scale) {
@@ -414,10 +418,8 @@ DigitalStability AnalyzeDigitalStability(const LoopKernel& kernel,
       return s;
     }
   }
-  while (hi - lo > 1e-6 * hi) {
-    const double mid = 0.5 * (lo + hi);
-    (radius(mid) < 1.0 ? lo : hi) = mid;
-  }
+  lo = internal::RefineCrossing([&](double kappa) { return radius(kappa) - 1.0; }, lo, r_lo - 1.0,
+                                hi, r_hi - 1.0, 1e-6);
   s.limit_status = control::GainLimitStatus::kFound;
   s.gain_scale_limit = lo;
   return s;

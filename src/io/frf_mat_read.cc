@@ -6,18 +6,24 @@
 #include <matio.h>
 
 #include <algorithm>
+#include <chrono>
 #include <climits>
 #include <cmath>
+#include <complex>
 #include <cstdint>
+#include <cstring>
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "io/internal/isolated.h"
 #include "io/internal/mat5_check.h"
 #include "io/internal/mat_handle.h"
 #include "io/internal/text.h"
 #include "metabeam/io/frf_mat.h"
+#include "metabeam/io/input.h"
 #include "metabeam/lti/frequency_grid.h"
 
 namespace metabeam::io {
@@ -36,6 +42,7 @@ using internal::Shown;
 
 MatFile OpenChecked(const std::string& path, FileFacts* facts) {
   *facts = internal::CheckMatFile(path);
+  if (facts->version == MatVersion::kV73) internal::CheckHdf5Part(path, facts->max_variable_bytes);
   internal::InstallMatioLog();
   mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
   if (mat == nullptr) {
@@ -424,12 +431,14 @@ FrfMatrix ReadWith(Reader& r) {
 
 }  // namespace
 
-FrfMatrix ReadFrfMat(const std::string& path) {
+namespace internal {
+
+FrfMatrix ReadFrfMatInProcess(const std::string& path) {
   Reader r(path);
   return ReadWith(r);
 }
 
-std::string DescribeFrfMat(const std::string& path) {
+std::string DescribeFrfMatInProcess(const std::string& path) {
   std::string out;
   Reader r(path);
   out += fmt::format("{}: MAT {} file\n", path, r.version() == MatVersion::kV5 ? "v5" : "v7.3");
@@ -461,6 +470,192 @@ std::string DescribeFrfMat(const std::string& path) {
     out += fmt::format("not readable as an FRF matrix: {}\n", e.what());
   }
   return out;
+}
+
+}  // namespace internal
+
+namespace {
+
+// The bytes of a matrix, as the child that read it sends them to the parent: the grid, the
+// response, the channels and the function type, in native byte order.
+class Encoder {
+ public:
+  void Size(size_t v) { Raw(&v, sizeof v); }
+  void Int(int v) { Raw(&v, sizeof v); }
+  void Double(double v) { Raw(&v, sizeof v); }
+  void Text(const std::string& s) {
+    Size(s.size());
+    bytes_ += s;
+  }
+  std::string Take() { return std::move(bytes_); }
+
+ private:
+  void Raw(const void* p, size_t n) { bytes_.append(static_cast<const char*>(p), n); }
+  std::string bytes_;
+};
+
+class Decoder {
+ public:
+  explicit Decoder(const std::string& bytes) : bytes_(bytes) {}
+  size_t Size() { return Raw<size_t>(); }
+  int Int() { return Raw<int>(); }
+  double Double() { return Raw<double>(); }
+  std::string Text() {
+    const size_t n = Size();
+    Need(n);
+    std::string s = bytes_.substr(at_, n);
+    at_ += n;
+    return s;
+  }
+  bool AtEnd() const { return at_ == bytes_.size(); }
+
+ private:
+  template <typename T>
+  T Raw() {
+    Need(sizeof(T));
+    T v;
+    std::memcpy(&v, bytes_.data() + at_, sizeof(T));
+    at_ += sizeof(T);
+    return v;
+  }
+  void Need(size_t n) const {
+    if (n > bytes_.size() - at_) {
+      throw std::runtime_error("ReadFrfMat(): the reading process returned a truncated matrix.");
+    }
+  }
+  const std::string& bytes_;
+  size_t at_ = 0;
+};
+
+std::string EncodeMatrix(const FrfMatrix& m) {
+  Encoder e;
+  const lti::FrequencyResponse& r = m.response;
+  const Eigen::VectorXd& omega = r.grid().omega();
+  e.Size(static_cast<size_t>(omega.size()));
+  for (Eigen::Index k = 0; k < omega.size(); ++k) e.Double(omega[k]);
+  e.Size(static_cast<size_t>(r.num_outputs()));
+  e.Size(static_cast<size_t>(r.num_inputs()));
+  for (int k = 0; k < r.num_frequencies(); ++k) {
+    for (int j = 0; j < r.num_inputs(); ++j) {
+      for (int i = 0; i < r.num_outputs(); ++i) {
+        e.Double(r(k, i, j).real());
+        e.Double(r(k, i, j).imag());
+      }
+    }
+  }
+  for (const auto* side : {&m.outputs, &m.inputs}) {
+    for (const ChannelInfo& c : *side) {
+      e.Text(c.name);
+      e.Text(c.unit);
+      e.Int(c.node);
+      e.Int(c.direction);
+    }
+  }
+  e.Text(lti::ToString(m.function));
+  return e.Take();
+}
+
+FrfMatrix DecodeMatrix(const std::string& bytes) {
+  Decoder d(bytes);
+  const size_t F = d.Size();
+  if (F > bytes.size() / sizeof(double)) {
+    throw std::runtime_error("ReadFrfMat(): the reading process returned a truncated matrix.");
+  }
+  Eigen::VectorXd omega(static_cast<Eigen::Index>(F));
+  for (size_t k = 0; k < F; ++k) omega[static_cast<Eigen::Index>(k)] = d.Double();
+  const size_t p = d.Size(), m = d.Size();
+  if (p == 0 || m == 0 || p > bytes.size() || m > bytes.size() ||
+      p * m > bytes.size() / (2 * sizeof(double)) / std::max<size_t>(F, 1)) {
+    throw std::runtime_error("ReadFrfMat(): the reading process returned a truncated matrix.");
+  }
+  std::vector<std::complex<double>> values(p * m * F);
+  for (auto& v : values) {
+    const double re = d.Double();
+    v = {re, d.Double()};
+  }
+  FrfMatrix out;
+  out.outputs.resize(p);
+  out.inputs.resize(m);
+  for (auto* side : {&out.outputs, &out.inputs}) {
+    for (ChannelInfo& c : *side) {
+      c.name = d.Text();
+      c.unit = d.Text();
+      c.node = d.Int();
+      c.direction = d.Int();
+    }
+  }
+  out.function = lti::FunctionTypeFromString(d.Text());
+  if (!d.AtEnd()) {
+    throw std::runtime_error("ReadFrfMat(): the reading process returned more than a matrix.");
+  }
+  std::vector<std::string> in_names, out_names;
+  for (const auto& c : out.inputs) in_names.push_back(c.name);
+  for (const auto& c : out.outputs) out_names.push_back(c.name);
+  out.response =
+      lti::FrequencyResponse(lti::FrequencyGrid(std::move(omega)), static_cast<int>(p),
+                             static_cast<int>(m), std::move(in_names), std::move(out_names));
+  size_t e = 0;
+  for (size_t k = 0; k < F; ++k) {
+    for (size_t j = 0; j < m; ++j) {
+      for (size_t i = 0; i < p; ++i) {
+        out.response(static_cast<int>(k), static_cast<int>(i), static_cast<int>(j)) = values[e++];
+      }
+    }
+  }
+  return out;
+}
+
+// MAT v7.3 files are HDF5 files, and HDF5 1.10 is not safe on corrupted ones: fuzzing found
+// reads past the end of its buffers in its attribute decoder, and allocations sized from
+// unchecked header fields. The file is therefore read in a child process; a crash or a hang
+// there becomes a message about the file, and the parent never runs HDF5 on it.
+constexpr std::chrono::seconds kV73ReadLimit{120};
+
+std::string InChild(const std::string& path, const std::function<std::string()>& work) {
+  try {
+    return internal::RunIsolated(work, kV73ReadLimit, kMaxFrfFileBytes * 4);
+  } catch (const internal::IsolatedFailure& f) {
+    using Kind = internal::IsolatedFailure::Kind;
+    switch (f.kind) {
+      case Kind::kRefused:
+        throw std::invalid_argument(f.message);
+      case Kind::kFailed:
+        throw std::runtime_error(f.message);
+      case Kind::kCrashed:
+        throw std::invalid_argument(Printable(fmt::format(
+            "ReadFrfMat(): the HDF5 part of the MAT v7.3 file '{}' is corrupted: the process "
+            "reading it with HDF5 died ({}). Save the data again (e.g. MATLAB's save -v7), or "
+            "check the file with h5dump.",
+            path, f.signal != 0 ? internal::SignalName(f.signal) : f.message)));
+      case Kind::kTimedOut:
+        throw std::invalid_argument(Printable(fmt::format(
+            "ReadFrfMat(): the HDF5 part of the MAT v7.3 file '{}' could not be read within {} s; "
+            "the file is corrupted or far larger than an FRF matrix.",
+            path, kV73ReadLimit.count())));
+      case Kind::kNoProcess:
+        break;
+    }
+    throw std::runtime_error(fmt::format(
+        "ReadFrfMat(): cannot start the process that reads the MAT v7.3 file '{}' ({}).", path,
+        f.message));
+  }
+}
+
+}  // namespace
+
+FrfMatrix ReadFrfMat(const std::string& path) {
+  if (internal::CheckMatFile(path).version == MatVersion::kV73) {
+    return DecodeMatrix(
+        InChild(path, [&] { return EncodeMatrix(internal::ReadFrfMatInProcess(path)); }));
+  }
+  return internal::ReadFrfMatInProcess(path);
+}
+
+std::string DescribeFrfMat(const std::string& path) {
+  if (internal::CheckMatFile(path).version == MatVersion::kV73) {
+    return InChild(path, [&] { return internal::DescribeFrfMatInProcess(path); });
+  }
+  return internal::DescribeFrfMatInProcess(path);
 }
 
 }  // namespace metabeam::io

@@ -15,6 +15,8 @@
 #include <utility>
 #include <vector>
 
+#include "io/internal/write_all.h"
+
 namespace metabeam::io {
 namespace {
 
@@ -51,15 +53,7 @@ extern "C" void OnInterrupt(int sig) {
 }
 
 void WriteAllToStderr(const std::string& text) {
-  const char* p = text.data();
-  size_t left = text.size();
-  while (left > 0) {
-    const ssize_t n = ::write(STDERR_FILENO, p, left);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return;
-    p += n;
-    left -= static_cast<size_t>(n);
-  }
+  internal::WriteAll(STDERR_FILENO, text.data(), text.size());
 }
 
 void Watch(std::string program) {

@@ -6,6 +6,7 @@
 
 #include "internal/lu.h"
 #include "metabeam/lti/balance.h"
+#include "metabeam/lti/eigenvalues.h"
 
 namespace metabeam::lti {
 namespace {
@@ -158,11 +159,7 @@ Eigen::MatrixXcd StateSpace::Evaluate(std::complex<double> s) const {
 Eigen::VectorXcd StateSpace::Poles() const {
   if (num_states() == 0) return {};
   const Balanced balanced = Balance(A_);
-  Eigen::EigenSolver<Eigen::MatrixXd> es(balanced.A, /*computeEigenvectors=*/false);
-  if (es.info() != Eigen::Success) {
-    throw std::runtime_error("StateSpace::Poles(): the eigenvalue iteration did not converge.");
-  }
-  return es.eigenvalues();
+  return Eigenvalues(balanced.A, "StateSpace::Poles()");
 }
 
 }  // namespace metabeam::lti

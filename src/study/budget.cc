@@ -14,6 +14,7 @@
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/plant_json.h"
+#include "metabeam/study/loop.h"
 #include "metabeam/sysid/experiment.h"
 
 namespace metabeam::study {
@@ -370,9 +371,16 @@ ResourceEstimate EstimateTransmissibility(const ModelSize& size, double frequenc
                                           const std::string& driver) {
   ResourceEstimate e = EstimateLoop(size);
   e.command = "the transmissibility";
-  ResourceTerm t = LoopResponseTerm(size, frequencies, driver);
-  // The CSV text: five numbers a row.
-  t.bytes += frequencies * 5.0 * kCsvBytesPerNumber;
+  // The response is evaluated and written kTransmissibilityPiece frequencies at a time
+  // (WriteTransmissibilityCsv): memory for one piece and its CSV text, time for all of them.
+  const double piece = std::min<double>(frequencies, kTransmissibilityPiece);
+  ResourceTerm t = LoopResponseTerm(size, piece, driver);
+  t.seconds *= frequencies / std::max(piece, 1.0);
+  t.bytes += piece * 5.0 * kCsvBytesPerNumber;
+  // The grid itself, held whole.
+  t.bytes += frequencies * kDoubleBytes;
+  t.what += fmt::format(", {} frequencies at a time, and the grid ({} × 8 B)", Count(piece),
+                        Count(frequencies));
   e.Add(t);
   return e;
 }

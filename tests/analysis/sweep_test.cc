@@ -31,7 +31,7 @@ constexpr double kTipTolDb = 10.0 * kTipTol;
 constexpr double kHalfLimitDepthDb = -3.0;
 // The sweep brackets its limits to 1e-5 relative (its own bisection), FindGainLimit to 1e-10:
 // they agree to the sweep's bracket, twice for safety.
-constexpr double kSweepLimitTol = 2e-5;
+constexpr double kSweepBracketTol = 2e-5;
 
 constexpr int kCells = 4;
 constexpr double kG0 = 0.2;  // G(0) = g0 I, so the quasi-static gain limit is 1/g0
@@ -63,7 +63,7 @@ const lti::Plant& TipPlant() {
 
 lti::FrequencyGrid Grid() { return lti::FrequencyGrid::LogarithmicHz(5.0, 5000.0, 600); }
 
-const DesignEvaluator& Evaluator() {
+const DesignEvaluator& SweepEvaluator() {
   static const DesignEvaluator evaluator(TipPlant(), Grid());
   return evaluator;
 }
@@ -103,14 +103,14 @@ void ExpectSameResult(const DesignEvaluator::Result& a, const DesignEvaluator::R
 TEST(SweepTest, EvaluatorMatchesTheDirectClosedLoopComputation) {
   const double fc = 300.0;
   const control::ControllerBank bank = Identical(0.5 / kG0, 0.1, fc);
-  const DesignEvaluator::Result r = Evaluator().Evaluate(bank, At(fc), true);
+  const DesignEvaluator::Result r = SweepEvaluator().Evaluate(bank, At(fc), true);
   ASSERT_TRUE(r.stable);
   EXPECT_EQ(r.unstable_poles.size(), 0);
   // Open and closed loop by the full solve of closed_loop.h.
   const lti::FrequencyResponse G = TipPlant().LoopResponse(Grid());
   const Transmissibility ol = OpenLoopTransmissibility(G);
   const Transmissibility cl = ClosedLoopTransmissibility(G, bank);
-  EXPECT_EQ(Evaluator().open_loop_ratio(), ol.EndToEnd());
+  EXPECT_EQ(SweepEvaluator().open_loop_ratio(), ol.EndToEnd());
   EXPECT_LT(testing::EntrywiseRelative(r.closed_loop_ratio, cl.EndToEnd()), kEngineTol);
   const Eigen::VectorXd a = AttenuationDb(ol.EndToEnd(), cl.EndToEnd());
   EXPECT_LT((r.attenuation_db - a).cwiseAbs().maxCoeff(), kAttenuationTolDb);
@@ -135,8 +135,8 @@ TEST(SweepTest, EvaluatorMatchesTheDirectClosedLoopComputation) {
 TEST(SweepTest, TipMetricIsTheClosedLoopStateSpaceModelsTipChannel) {
   const double fc = 300.0;
   const control::ControllerBank bank = Identical(0.5 / kG0, 0.1, fc);
-  const DesignEvaluator::Result r = Evaluator().Evaluate(bank, At(fc));
-  ASSERT_TRUE(Evaluator().has_tip());
+  const DesignEvaluator::Result r = SweepEvaluator().Evaluate(bank, At(fc));
+  ASSERT_TRUE(SweepEvaluator().has_tip());
   ASSERT_TRUE(r.tip.has_value());
   // The closed-loop model's a_base → w_tip entry, against the open-loop plant's.
   const lti::FrequencyResponse closed =
@@ -151,7 +151,7 @@ TEST(SweepTest, TipMetricIsTheClosedLoopStateSpaceModelsTipChannel) {
                                         {-1.0, 2.0, 0.15, lti::kTwoPi * fc},
                                         {-1.0, 1.5, 0.1, lti::kTwoPi * 1.1 * fc},
                                         {-1.0, 2.5, 0.12, lti::kTwoPi * fc}});
-  const DesignEvaluator::Result p = Evaluator().Evaluate(per_cell, At(fc));
+  const DesignEvaluator::Result p = SweepEvaluator().Evaluate(per_cell, At(fc));
   ASSERT_TRUE(p.stable);
   const lti::FrequencyResponse closed_p =
       lti::EvaluateFrequencyResponse(control::CloseLoop(TipPlant(), per_cell), Grid());
@@ -164,7 +164,7 @@ TEST(SweepTest, AnUnstableDesignHasItsPolesAndNoMetrics) {
   // σ = −1 on G(0) = g0 I: the quasi-static limit is g < 1/g0, exactly the true one for this
   // ideal plant, so twice it is unstable.
   const control::ControllerBank bank = Identical(2.0 / kG0, 0.1, 300.0);
-  const DesignEvaluator::Result r = Evaluator().Evaluate(bank, At(300.0), true);
+  const DesignEvaluator::Result r = SweepEvaluator().Evaluate(bank, At(300.0), true);
   EXPECT_FALSE(r.stable);
   EXPECT_GT(r.unstable_poles.size(), 0);
   for (Eigen::Index k = 0; k < r.unstable_poles.size(); ++k)
@@ -200,27 +200,28 @@ SweepSpec ThreeByTwoByTwo() {
 
 TEST(SweepTest, RunSweepPointsAreThePerPointEvaluationsInGainZetaTargetOrder) {
   const SweepSpec spec = ThreeByTwoByTwo();
-  const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec, 2);
+  const std::vector<SweepPoint> pts = RunSweep(SweepEvaluator(), spec, 2);
   ASSERT_EQ(pts.size(), 16u);
   for (size_t k = 0; k < pts.size(); ++k) {
     // Gain fastest, then ζ, then f_c.
     EXPECT_EQ(pts[k].gain, spec.gains[k % 4]) << k;
     EXPECT_EQ(pts[k].zeta, spec.zetas[(k / 4) % 2]) << k;
     EXPECT_EQ(pts[k].fc_hz, spec.fcs_hz[k / 8]) << k;
-    const DesignEvaluator::Result single =
-        Evaluator().Evaluate(Identical(pts[k].gain, pts[k].zeta, pts[k].fc_hz), At(pts[k].fc_hz));
+    const DesignEvaluator::Result single = SweepEvaluator().Evaluate(
+        Identical(pts[k].gain, pts[k].zeta, pts[k].fc_hz), At(pts[k].fc_hz));
     ExpectSameResult(pts[k].result, single);
   }
 }
 
 TEST(SweepTest, SweepLimitsAndVerdictsAgreeWithFindGainLimit) {
   const SweepSpec spec = ThreeByTwoByTwo();
-  const std::vector<SweepPoint> pts = RunSweep(Evaluator(), spec);
+  const std::vector<SweepPoint> pts = RunSweep(SweepEvaluator(), spec);
   for (const SweepPoint& p : pts) {
     const control::GainLimit limit =
         control::FindGainLimit(TipPlant(), Identical(1.0, p.zeta, p.fc_hz));
     ASSERT_EQ(limit.status, control::GainLimitStatus::kFound);
-    EXPECT_NEAR(p.gain_limit / limit.scale_limit, 1.0, kSweepLimitTol) << p.zeta << " " << p.fc_hz;
+    EXPECT_NEAR(p.gain_limit / limit.scale_limit, 1.0, kSweepBracketTol)
+        << p.zeta << " " << p.fc_hz;
     EXPECT_EQ(p.result.stable, p.gain < limit.scale_limit) << p.gain;
     EXPECT_EQ(p.margin, p.gain / p.gain_limit);
     // The stability verdict is the eigenvalue verdict of the closed loop.
@@ -232,8 +233,8 @@ TEST(SweepTest, SweepLimitsAndVerdictsAgreeWithFindGainLimit) {
 TEST(SweepTest, TheThreadCountDoesNotChangeTheResults) {
   SweepSpec spec = ThreeByTwoByTwo();
   spec.keep_curves = true;
-  const std::vector<SweepPoint> one = RunSweep(Evaluator(), spec, 1);
-  const std::vector<SweepPoint> two = RunSweep(Evaluator(), spec, 2);
+  const std::vector<SweepPoint> one = RunSweep(SweepEvaluator(), spec, 1);
+  const std::vector<SweepPoint> two = RunSweep(SweepEvaluator(), spec, 2);
   ASSERT_EQ(one.size(), two.size());
   for (size_t k = 0; k < one.size(); ++k) {
     EXPECT_EQ(one[k].gain_limit, two[k].gain_limit) << k;
@@ -246,7 +247,7 @@ TEST(SweepTest, TheThreadCountDoesNotChangeTheResults) {
 TEST(SweepTest, ProgressCountsEveryPointOnce) {
   const SweepSpec spec = ThreeByTwoByTwo();
   std::vector<int> seen;
-  RunSweep(Evaluator(), spec, 2, [&](int done, int total) {
+  RunSweep(SweepEvaluator(), spec, 2, [&](int done, int total) {
     EXPECT_EQ(total, 16);
     seen.push_back(done);
   });
@@ -272,7 +273,7 @@ TEST(SweepTest, BadSpecsAndExcitationsThrowInvalidArgument) {
       with([](SweepSpec& s) { s.fcs_hz[1] = 1e5; }),  // the window lies beyond the grid
   };
   for (size_t k = 0; k < bad.size(); ++k)
-    EXPECT_THROW(RunSweep(Evaluator(), bad[k]), std::invalid_argument) << "case " << k;
+    EXPECT_THROW(RunSweep(SweepEvaluator(), bad[k]), std::invalid_argument) << "case " << k;
   EXPECT_THROW(DesignEvaluator(TipPlant(), Grid(), kCells - 1), std::invalid_argument);
   EXPECT_THROW(DesignEvaluator(TipPlant(), Grid(), -1), std::invalid_argument);
 }

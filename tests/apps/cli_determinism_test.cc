@@ -14,16 +14,13 @@
 #include <sstream>
 #include <string>
 
+#include "apps/cli_projects.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using metabeam::testing::Slurp;
 
 // The names of the entries of a folder.
 std::set<std::string> Entries(const fs::path& dir) {
@@ -38,32 +35,39 @@ nlohmann::json WithoutTimings(nlohmann::json j) {
   return j;
 }
 
-// `text` with every run of digits and points that follows `after` replaced by "T".
-std::string MaskNumbersAfter(const std::string& text, const std::string& after) {
-  std::string out;
-  size_t from = 0;
-  for (size_t at = text.find(after); at != std::string::npos; at = text.find(after, from)) {
-    size_t end = at + after.size();
-    out.append(text, from, end - from);
-    while (end < text.size() &&
-           (std::isdigit(static_cast<unsigned char>(text[end])) != 0 || text[end] == '.'))
-      ++end;
+// Whether `c` may belong to a printed number ("12", "0.25", "1.5e+03").
+bool InNumber(char c) {
+  return std::isdigit(static_cast<unsigned char>(c)) != 0 || c == '.' || c == 'e' || c == '+' ||
+         c == '-';
+}
+
+// `text` from `from` to `to` with every number replaced by "T": a number starts with a digit and
+// runs on through digits, points and exponents, so "9.87" and "10.12" mask alike.
+std::string MaskNumbers(const std::string& text, size_t from, size_t to) {
+  std::string out(text, 0, from);
+  for (size_t k = from; k < to && k < text.size();) {
+    if (std::isdigit(static_cast<unsigned char>(text[k])) == 0) {
+      out += text[k++];
+      continue;
+    }
+    while (k < to && k < text.size() && InNumber(text[k])) ++k;
     out += 'T';
-    from = end;
   }
-  out.append(text, from, std::string::npos);
+  if (to < text.size()) out.append(text, to, std::string::npos);
   return out;
 }
 
-// report.html without what measures time: the footer's time per stage and the simulation's
-// speed against real time. (A footer stage reads "plant 0.01 s;".)
-std::string WithoutStageTimes(const std::string& html) {
-  std::string masked = MaskNumbersAfter(html, "real time)</td><td class=\"num\">");
-  // In the footer every number is a time.
-  const size_t start = masked.find("<footer>"), end = masked.find("</footer>");
-  for (size_t k = start; start != std::string::npos && k < end && k < masked.size(); ++k)
-    if (std::isdigit(static_cast<unsigned char>(masked[k])) != 0) masked[k] = '0';
-  return masked;
+// report.html without what measures time: the footer's time per stage ("plant 0.01 s;") and the
+// simulation's speed against real time.
+std::string WithoutStageTimes(std::string html) {
+  const std::string speed = "real time)</td><td class=\"num\">";
+  for (size_t at = html.find(speed); at != std::string::npos; at = html.find(speed, at + 1)) {
+    const size_t start = at + speed.size();
+    html = MaskNumbers(html, start, html.find('<', start));
+  }
+  const size_t start = html.find("<footer>"), end = html.find("</footer>");
+  if (start != std::string::npos && end != std::string::npos) html = MaskNumbers(html, start, end);
+  return html;
 }
 
 class CliDeterminismTest : public ::testing::Test {
@@ -91,10 +95,21 @@ class CliDeterminismTest : public ::testing::Test {
   fs::path dir_;
 };
 
+TEST(CliDeterminismMaskTest, TimesOfAnyWidthMaskAlikeAndNothingElseIsMasked) {
+  const std::string row = "<td>loop simulation (× real time)</td><td class=\"num\">";
+  EXPECT_EQ(WithoutStageTimes(row + "987</td><footer> plant 9.87 s;</footer>"),
+            WithoutStageTimes(row + "1.23e+03</td><footer> plant 10.12 s;</footer>"));
+  EXPECT_NE(WithoutStageTimes("<td>10.22</td><footer> plant 1.00 s;</footer>"),
+            WithoutStageTimes("<td>10.23</td><footer> plant 1.00 s;</footer>"));
+}
+
 TEST_F(CliDeterminismTest, RunTwiceWritesIdenticalDataFiles) {
   // The plant-file project with its sampled-data experiment (random excitation, parallel
-  // segments), designs at every target and the sweeps.
-  const std::string project = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+  // segments), designs at two targets (designed in parallel) and the sweeps.
+  std::ofstream(Path("two.toml")) << metabeam::testing::WithTargets(
+      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0, 120.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
+  const std::string project = Path("two.toml").string();
   ASSERT_EQ(Run("", "run " + project + " --out " + Path("a").string()), 0) << Err();
   ASSERT_EQ(Run("", "run " + project + " --out " + Path("b").string()), 0) << Err();
   const std::set<std::string> names = Entries(Path("a"));

@@ -20,6 +20,8 @@
 #include <tuple>
 #include <vector>
 
+#include "apps/cli_projects.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -31,17 +33,8 @@ constexpr int kCommandTimeoutS = 120;
 constexpr auto kReachReportStage = std::chrono::seconds(120);
 constexpr auto kEndAfterSignal = std::chrono::seconds(30);
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using metabeam::testing::Result;
+using metabeam::testing::Slurp;
 
 class CliFilesTest : public ::testing::Test {
  protected:
@@ -54,7 +47,9 @@ class CliFilesTest : public ::testing::Test {
     fs::create_directories(dir_);
     // A copy of the examples, so that the tests may try to overwrite them.
     fs::copy(METABEAM_SOURCE_DIR "/examples/seed.toml", dir_ / "seed.toml");
-    fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml", dir_ / "plant_project.toml");
+    // One design target: these tests are about files and signals, not the study.
+    std::ofstream(dir_ / "plant_project.toml") << metabeam::testing::WithTargets(
+        Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
     fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", dir_ / "seed_plant.json");
   }
   void TearDown() override { fs::remove_all(dir_); }

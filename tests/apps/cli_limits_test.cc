@@ -15,6 +15,8 @@
 #include <sstream>
 #include <string>
 
+#include "apps/cli_projects.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -22,11 +24,6 @@ namespace fs = std::filesystem;
 // A refused estimate costs no work: the command must return well within this (the twin and the
 // plant file load in a fraction of it).
 constexpr double kRefusedWithinSeconds = 20.0;
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
 
 // `text` with the first `from` replaced by `to` (std::regex trips GCC 12's
 // -Wmaybe-uninitialized at -O1).
@@ -39,12 +36,8 @@ std::string ReplaceOnce(const std::string& text, const std::string& from, const 
   return text.substr(0, at) + to + text.substr(at + from.size());
 }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using metabeam::testing::Result;
+using metabeam::testing::Slurp;
 
 class CliLimitsTest : public ::testing::Test {
  protected:
@@ -325,8 +318,11 @@ TEST_F(CliLimitsTest, AnExperimentWithNoComparableBinSaysSoAndFails) {
 }
 
 TEST_F(CliLimitsTest, TheMainJobDoesNotQuoteAComparisonWithoutBins) {
+  // One design target: the test is about the experiment's summary line.
+  std::ofstream(Path("one.toml")) << metabeam::testing::WithTargets(
+      Slurp(Path("seed_plant_file.toml")), "500.0");
   const std::string project =
-      Appended("seed_plant_file.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
+      Appended("one.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
   const Result r = Run("run " + project + " --out " + Path("out"));
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("experiment  no bin could be compared"), std::string::npos) << r.out;

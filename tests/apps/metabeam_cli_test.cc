@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "apps/cli_projects.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -27,17 +29,8 @@ constexpr double kProductRoundOff = 1e-9;
 // twin's bandgap to well within half a decibel.
 constexpr double kIdentifiedAgreesDb = 0.5;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using metabeam::testing::Result;
+using metabeam::testing::Slurp;
 
 class CliTest : public ::testing::Test {
  protected:
@@ -248,10 +241,14 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
 }
 
 TEST_F(CliTest, RunAcceptsAPlantFileProjectAndWritesToOutByDefault) {
-  // Without --out the report goes to out/<project name> under the working folder.
+  // Without --out the report goes to out/<project name> under the working folder. (One design
+  // target: the test is about where the report goes.)
+  std::ofstream(Path("seed_plant_file.toml")) << metabeam::testing::WithTargets(
+      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
   const std::string cmd = "cd " + Path("") + " && " + METABEAM_CLI + " run " +
-                          METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml >" + Path("o.txt") +
-                          " 2>" + Path("e.txt");
+                          Path("seed_plant_file.toml") + " >" + Path("o.txt") + " 2>" +
+                          Path("e.txt");
   ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(Path("e.txt"));
   EXPECT_NE(Slurp(Path("o.txt")).find("seed_plant.json; 40 states"), std::string::npos)
       << Slurp(Path("o.txt"));
@@ -259,10 +256,12 @@ TEST_F(CliTest, RunAcceptsAPlantFileProjectAndWritesToOutByDefault) {
 }
 
 TEST_F(CliTest, AFailedRunLeavesTheEarlierReportAsItWas) {
-  ASSERT_EQ(Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml --out " +
-                Path("out") + " --no-experiment")
-                .code,
-            0);
+  std::ofstream(Path("one.toml")) << metabeam::testing::WithTargets(
+      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
+  ASSERT_EQ(Run("run " + Path("one.toml") + " --out " + Path("out") + " --no-experiment").code, 0);
+  fs::remove(Path("one.toml"));
+  fs::remove(Path("seed_plant.json"));
   const std::string before = Slurp(Path("out/summary.json"));
   // The same plant, excited at its last cell: refused after the plant is built.
   std::ofstream(Path("bad.toml")) << "[plant]\nfile = \"" METABEAM_SOURCE_DIR
@@ -589,39 +588,48 @@ TEST_F(CliTest, IdentifyWritesThePlantAndTheDocumentedReport) {
                  "no output named 'Vs9'");
 }
 
-TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
-  // Measured 7×7 loop FRFs (the twin's, as a lab would record them) → identify → a project that
-  // names the identified plant file → run: the same verdict and nearly the same bandgap.
-  ASSERT_EQ(Run(std::string("model ") + METABEAM_SOURCE_DIR "/examples/seed.toml" +
-                " --f-hz 1:2000:2000 --log --out " + Path("frf.csv"))
-                .code,
-            0);
-  const std::string loop =
-      " --outputs Vs1,Vs2,Vs3,Vs4,Vs5,Vs6,Vs7 --inputs Va1,Va2,Va3,Va4,Va5,Va6,Va7";
-  // --reduce: residue components that change no entry measurably are dropped, so the plant
-  // keeps fewer than the column realization's 30 · 7 states.
-  const Result fit = Run("identify " + Path("frf.csv") + loop +
-                         " --order 30 --weight inverse_magnitude --symmetric --reduce --out " +
-                         Path("id.json") + " --json " + Path("fit.json"));
+// Measured 7×7 loop FRFs (the twin's, as a lab would record them) → identify → id.json and
+// fit.json, and a project p.toml that names the identified plant with one design target (the
+// identified plant has no modal form, so each design's gain limits take dense eigenvalue
+// solves). Each of the three tests below starts from it; they are apart so that ctest runs them
+// side by side. --reduce: residue components that change no entry measurably are dropped, so
+// the plant keeps fewer than the column realization's 26 · 7 states. (26 poles are enough for
+// the band's depth to agree within kIdentifiedAgreesDb; the study's designs cost about half what
+// they cost on 30.)
+class CliIdentifiedTest : public CliTest {
+ protected:
+  Result IdentifySeedLoop() const {
+    const Result model = Run(std::string("model ") + METABEAM_SOURCE_DIR "/examples/seed.toml" +
+                             " --f-hz 1:2000:2000 --log --out " + Path("frf.csv"));
+    if (model.code != 0) return model;
+    std::ofstream(Path("p.toml"))
+        << "[plant]\nfile = \"id.json\"\n[analysis]\ntargets_hz = [500.0]\n";
+    return Run("identify " + Path("frf.csv") +
+               " --outputs Vs1,Vs2,Vs3,Vs4,Vs5,Vs6,Vs7 --inputs Va1,Va2,Va3,Va4,Va5,Va6,Va7"
+               " --order 26 --weight inverse_magnitude --symmetric --reduce --out " +
+               Path("id.json") + " --json " + Path("fit.json"));
+  }
+};
+
+TEST_F(CliIdentifiedTest, AnIdentifiedPlantRunsThroughTheMainJob) {
+  // identify → run: the same verdict and nearly the same bandgap as the twin.
+  const Result fit = IdentifySeedLoop();
   ASSERT_EQ(fit.code, 0) << fit.err;
   EXPECT_NE(fit.out.find("G^qs declared"), std::string::npos) << fit.out;
   const auto report = nlohmann::json::parse(Slurp(Path("fit.json")));
-  EXPECT_LT(report["realized_states"].get<int>(), 30 * 7);
+  EXPECT_LT(report["realized_states"].get<int>(), 26 * 7);
   EXPECT_EQ(io::ReadPlantJson(Path("id.json")).state_space().num_states(),
             report["realized_states"].get<int>());
-  // One target keeps the study short: the identified plant has no modal form, so each design's
-  // gain limits take dense eigenvalue solves.
-  std::ofstream(Path("p.toml"))
-      << "[plant]\nfile = \"id.json\"\n[analysis]\ntargets_hz = [500.0]\n";
-  // Without the experiment, which `simulate` below runs on the identified plant: on a dense
-  // 174-state plant it is the longest stage.
+  // Without the experiment, which AnIdentifiedPlantRunsTheSampledDataExperiment runs: on a
+  // dense 168-state plant it is the longest stage.
   const Result r = Run("run " + Path("p.toml") + " --no-experiment --out " + Path("out"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;
   const auto identified = nlohmann::json::parse(Slurp(Path("out/summary.json")));
-  const Result t =
-      Run(std::string("run ") + METABEAM_SOURCE_DIR "/examples/seed.toml --no-experiment --out " +
-          Path("twin"));
+  // The twin at the same single target.
+  std::ofstream(Path("twin.toml"))
+      << metabeam::testing::WithTargets(Slurp(METABEAM_SOURCE_DIR "/examples/seed.toml"), "500.0");
+  const Result t = Run("run " + Path("twin.toml") + " --no-experiment --out " + Path("twin"));
   ASSERT_EQ(t.code, 0) << t.err;
   const auto twin = nlohmann::json::parse(Slurp(Path("twin/summary.json")));
   // The quasi-static gain is read from the fitted plateau (a few per cent off), and the gains
@@ -630,21 +638,32 @@ TEST_F(CliTest, AnIdentifiedPlantRunsThroughTheMainJob) {
               kIdentifiedAgreesDb);
   EXPECT_NEAR(identified["depth_db"].get<double>(), twin["depth_db"].get<double>(),
               kIdentifiedAgreesDb);
+}
 
-  // Every other command that takes a project or a plant takes the identified one too.
+TEST_F(CliIdentifiedTest, EveryCommandTakesAnIdentifiedPlant) {
+  const Result fit = IdentifySeedLoop();
+  ASSERT_EQ(fit.code, 0) << fit.err;
   const std::string p = Path("p.toml");
   const std::string loop_controller = " --gain 6.8 --zeta 0.1 --fc-hz 500";
   for (const std::string& args :
        {"modes " + p, "model " + p + " --out " + Path("again.json"),
         "design " + p + " --zeta-min 0.1 --zeta-max 0.1", "sweep " + p + " --gain 2,6.8 --zeta 0.1",
-        "cells " + p + " --fc-hz 500", "simulate " + p + " --duration 2",
-        "export " + p + " --format c-header --out " + Path("c.h"),
+        "cells " + p + " --fc-hz 500", "export " + p + " --format c-header --out " + Path("c.h"),
         "stability --plant " + Path("id.json") + loop_controller,
         "transmissibility --plant " + Path("id.json") + loop_controller +
             " --f-hz 100:1000:50 --out " + Path("t.csv")}) {
     const Result c = Run(args);
     EXPECT_EQ(c.code, 0) << args << "\n" << c.err;
   }
+}
+
+TEST_F(CliIdentifiedTest, AnIdentifiedPlantRunsTheSampledDataExperiment) {
+  const Result fit = IdentifySeedLoop();
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  // One Welch segment (8192 samples at 10 kHz) and a little more.
+  const Result c = Run("simulate " + Path("p.toml") + " --duration 1");
+  EXPECT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.out.find("depth"), std::string::npos) << c.out;
 }
 
 }  // namespace

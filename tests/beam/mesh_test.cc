@@ -11,7 +11,7 @@ namespace metabeam::beam {
 namespace {
 
 // Node coordinates are sums of element lengths of ~1e-3 m: a few ulps of the 0.4 m beam.
-constexpr double kCoordinateRoundOffM = 1e-15;
+constexpr double kMeshCoordinateRoundOffM = 1e-15;
 // A node "at" an edge: far below any element length, far above the coordinates' round-off.
 constexpr double kSameNodeM = 1e-12;
 // The uniform mesh's midpoint 4 × 0.05 m: one or two roundings of 0.2 m.
@@ -39,8 +39,10 @@ TEST(MeshTest, SeedMeshHasANodeAtEveryEdgeAndShortElements) {
   }
   ASSERT_EQ(mesh.ceramic_start.size(), 7u);
   for (int i = 0; i < 7; ++i) {
-    EXPECT_NEAR(mesh.x[mesh.ceramic_start[i]], spec.cell_centers[i] - 0.005, kCoordinateRoundOffM);
-    EXPECT_NEAR(mesh.x[mesh.ceramic_end[i]], spec.cell_centers[i] + 0.005, kCoordinateRoundOffM);
+    EXPECT_NEAR(mesh.x[mesh.ceramic_start[i]], spec.cell_centers[i] - 0.005,
+                kMeshCoordinateRoundOffM);
+    EXPECT_NEAR(mesh.x[mesh.ceramic_end[i]], spec.cell_centers[i] + 0.005,
+                kMeshCoordinateRoundOffM);
     for (int e = mesh.ceramic_start[i]; e < mesh.ceramic_end[i]; ++e)
       EXPECT_EQ(mesh.region[e], Region::kCeramic);
     EXPECT_EQ(mesh.region[mesh.ceramic_start[i] - 1], Region::kLaminate);

@@ -16,7 +16,7 @@ namespace {
 // The static gains are exact for Hermite elements, so only round-off remains: a Cholesky solve
 // of the seed mesh's stiffness, amplified by its condition (the mesh spans 2.5 mm elements and
 // stiff ceramic sections).
-constexpr double kStaticSolveTol = 1e-9;
+constexpr double kTwinStaticSolveTol = 1e-9;
 // z-coordinates of ~1 mm from layer thicknesses: a mirror image to a few ulps of 1e-3 m.
 constexpr double kMirrorRoundOffM = 1e-18;
 // The modal-sum plant against a dense solve of the series realization with its electrical
@@ -64,16 +64,16 @@ TEST(TwinTest, StaticCollocatedChargeGainIsTheClosedForm) {
   const double expected = -coupling * coupling * c.length / t.sections.ceramic.EI;
   const Eigen::MatrixXd& G0 = t.mechanical_static_gain;
   for (int i = 0; i < 7; ++i) {
-    EXPECT_NEAR(G0(i, i) / expected, 1.0, kStaticSolveTol) << "cell " << i + 1;
+    EXPECT_NEAR(G0(i, i) / expected, 1.0, kTwinStaticSolveTol) << "cell " << i + 1;
     for (int j = 0; j < 7; ++j) {
       if (j != i) {
-        EXPECT_LT(std::abs(G0(i, j)), kStaticSolveTol * std::abs(expected)) << i << "," << j;
+        EXPECT_LT(std::abs(G0(i, j)), kTwinStaticSolveTol * std::abs(expected)) << i << "," << j;
       }
     }
   }
   // The reduced model (kept modes plus the static correction) has the same static gain.
   const Eigen::MatrixXd reduced = t.mechanical.StaticGain().topLeftCorner(7, 7);
-  EXPECT_LT((reduced - G0).cwiseAbs().maxCoeff(), kStaticSolveTol * std::abs(expected));
+  EXPECT_LT((reduced - G0).cwiseAbs().maxCoeff(), kTwinStaticSolveTol * std::abs(expected));
 }
 
 TEST(TwinTest, QuasiStaticGainIsTheMechanicalGainTimesTheMidBandElectricalGains) {

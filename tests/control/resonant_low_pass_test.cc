@@ -6,9 +6,9 @@ namespace metabeam::control {
 namespace {
 
 // One complex division versus another: a few ulps of the value.
-constexpr double kDivisionRoundOff = 1e-14;
+constexpr double kLawDivisionRoundOff = 1e-14;
 // A 2-state realization solved by LU, relative to the value.
-constexpr double kRealizationTol = 1e-13;
+constexpr double kLawRealizationTol = 1e-13;
 
 TEST(ResonantLowPassTest, MatchesItsClosedFormAtDcAndAtTheTarget) {
   const ResonantLowPass c{-1.0, 3.0, 0.1, 2000.0};
@@ -17,7 +17,7 @@ TEST(ResonantLowPassTest, MatchesItsClosedFormAtDcAndAtTheTarget) {
   // At ω = ω_c: σ g/(2jζ).
   const std::complex<double> at_target = c.Evaluate({0.0, 2000.0});
   const std::complex<double> expected = -3.0 / std::complex<double>(0.0, 0.2);
-  EXPECT_LT(std::abs(at_target - expected), kDivisionRoundOff * std::abs(expected));
+  EXPECT_LT(std::abs(at_target - expected), kLawDivisionRoundOff * std::abs(expected));
 }
 
 TEST(ResonantLowPassTest, StateSpaceRealizationHasTheSameResponse) {
@@ -26,7 +26,7 @@ TEST(ResonantLowPassTest, StateSpaceRealizationHasTheSameResponse) {
   for (double w : {0.0, 10.0, 299.0, 300.0, 5000.0}) {
     const std::complex<double> s(0.0, w);
     EXPECT_LT(std::abs(ss.Evaluate(s)(0, 0) - c.Evaluate(s)),
-              kRealizationTol * std::abs(c.Evaluate(s)));
+              kLawRealizationTol * std::abs(c.Evaluate(s)));
   }
 }
 
@@ -34,7 +34,8 @@ TEST(ResonantLowPassTest, FastImaginaryAxisEvaluationMatchesTheComplexOne) {
   const ResonantLowPass c{-1.0, 4.0, 0.02, 3000.0};
   for (double w : {0.0, 1.0, 2999.0, 3000.0, 3001.0, 1e6}) {
     const std::complex<double> ref = c.Evaluate({0.0, w});
-    EXPECT_LT(std::abs(c.EvaluateAt(w) - ref), kDivisionRoundOff * std::abs(ref)) << "at ω = " << w;
+    EXPECT_LT(std::abs(c.EvaluateAt(w) - ref), kLawDivisionRoundOff * std::abs(ref))
+        << "at ω = " << w;
   }
 }
 

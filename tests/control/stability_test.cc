@@ -72,21 +72,40 @@ TEST(StabilityTest, SignRuleGivesTheQuasiStaticLimitOnMixedWiring) {
       AnalyzeStability(plant, ControllerBank::PerCell(laws).WithGainScaled(0.5 / g0)).stable);
 }
 
-TEST(StabilityTest, AnUndampedPlantIsNotCalledStable) {
-  // Poles exactly on the imaginary axis: round-off must not decide the verdict.
+// One mode at 10 rad/s with no damping: its poles lie exactly on the imaginary axis.
+lti::Plant UndampedPlant() {
   Eigen::VectorXd w(1), z(1);
   w << 10.0;
   z << 0.0;
-  const lti::Plant plant(
-      lti::ModalStateSpace(w, z, Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Ones(1, 1),
-                           Eigen::MatrixXd::Zero(1, 1)),
-      testing::SquareRoles(1));
+  return lti::Plant(lti::ModalStateSpace(w, z, Eigen::MatrixXd::Ones(1, 1),
+                                         Eigen::MatrixXd::Ones(1, 1), Eigen::MatrixXd::Zero(1, 1)),
+                    testing::SquareRoles(1));
+}
+
+TEST(StabilityTest, AnUndampedPlantIsNotCalledStable) {
+  // Poles exactly on the imaginary axis: round-off must not decide the verdict.
+  const lti::Plant plant = UndampedPlant();
   const ControllerBank bank = ControllerBank::Identical(1, {-1.0, 0.001, 0.1, 100.0});
   EXPECT_FALSE(AnalyzeStability(plant, bank.WithGainScaled(0.0)).stable);
   EXPECT_EQ(FindGainLimit(plant, bank).status, GainLimitStatus::kUnstableAtZero);
 }
 
-TEST(StabilityTest, BisectedLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) {
+TEST(StabilityTest, TheInstabilityIsNegativeExactlyWhenTheVerdictIsStable) {
+  const double g0 = 0.107;
+  const lti::Plant plant = testing::IdealCollocatedPlant(7, 20, 0.01, g0);
+  const ControllerBank bank = ControllerBank::Identical(7, {-1.0, 1.0, 0.1, 2.0 * M_PI * 500.0});
+  for (double scale : {0.0, 1.0, 5.0, 0.999 / g0, 1.001 / g0, 2.0 / g0}) {
+    const StabilityReport r = AnalyzeStability(plant, bank.WithGainScaled(scale));
+    EXPECT_EQ(r.Instability() < 0.0, r.stable) << "scale " << scale;
+    EXPECT_DOUBLE_EQ(r.Instability(), r.poles[0].real() + r.margin);
+  }
+  // An undamped pole sits on the axis: not stable, so the measure is not negative.
+  const lti::Plant undamped = UndampedPlant();
+  const ControllerBank one = ControllerBank::Identical(1, {-1.0, 0.0, 0.1, 100.0});
+  EXPECT_GE(AnalyzeStability(undamped, one).Instability(), 0.0);
+}
+
+TEST(StabilityTest, TheLimitOfAnIdealCollocatedPlantIsTheQuasiStaticLimit) {
   // Negative-imaginary theory: with G(0) = g0 I and C(0) = −g I, the positive-feedback loop is
   // stable exactly for g < 1/g0 (Lanzon & Petersen 2008, DC-gain condition).
   const double g0 = 0.107;
@@ -139,7 +158,7 @@ TEST(StabilityTest, TheOppositeSignIsUnstable) {
     EXPECT_GE(right.poles[i - 1].real(), right.poles[i].real());
 }
 
-TEST(StabilityTest, UnstableOpenLoopIsReportedNotBisected) {
+TEST(StabilityTest, UnstableOpenLoopIsReportedNotSearched) {
   Eigen::MatrixXd A(2, 2), B(2, 1), C(1, 2), D = Eigen::MatrixXd::Zero(1, 1);
   A << 0, 1, -100, 0.5;  // negative damping
   B << 0, 1;

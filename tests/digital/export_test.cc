@@ -26,16 +26,21 @@ namespace {
 
 using testing::kSeedFsHz;
 
-control::ResonantLowPass Law(double fc_hz, double gain = 6.9, double sign = -1.0,
-                             double zeta = 0.1) {
+control::ResonantLowPass ExportLaw(double fc_hz, double gain = 6.9, double sign = -1.0,
+                                   double zeta = 0.1) {
   return {sign, gain, zeta, 2 * std::numbers::pi * fc_hz};
 }
 
 // Seven cells from the seed's 40 Hz to 2.5 kHz, both loop signs; the gains keep every
 // coefficient inside Q3.13 (±4) so that the same bank serves the 16-bit formats.
 std::vector<control::ResonantLowPass> SevenLaws() {
-  return {Law(40.0),        Law(120.0, 6.9, 1.0), Law(300.0), Law(500.0), Law(800.0, 6.9, 1.0),
-          Law(1500.0, 4.0), Law(2500.0, 1.5, 1.0)};
+  return {ExportLaw(40.0),
+          ExportLaw(120.0, 6.9, 1.0),
+          ExportLaw(300.0),
+          ExportLaw(500.0),
+          ExportLaw(800.0, 6.9, 1.0),
+          ExportLaw(1500.0, 4.0),
+          ExportLaw(2500.0, 1.5, 1.0)};
 }
 
 FixedPointSpec Spec(FixedFormat coefficients, FixedFormat signals, Rounding rounding) {
@@ -334,7 +339,7 @@ TEST(ExportTest, JsonWritesNullForTheErrorBoundOfAnUnstableQuantization) {
   // With no fraction bits a2 ≈ 0.94 rounds to 1: the quantized poles sit on the unit circle.
   const FixedPointSpec spec = Spec({8, 0}, {16, 8}, Rounding::kNearest);
   const ControllerExport e =
-      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   ASSERT_FALSE(AnalyzeQuantization(e.cells[0].biquad, spec).stable);
   const nlohmann::json j = nlohmann::json::parse(ControllerExportJson(e));
   const nlohmann::json& q = j.at("cells")[0].at("quantization");
@@ -369,7 +374,7 @@ TEST(ExportTest, CHeaderRejectsAFormatWhoseAccumulatorExceeds64Bits) {
   // 48-bit signals and 29 coefficient fraction bits: the state term alone is 2^(47 + 29).
   const FixedPointSpec spec = Spec({32, 29}, {48, 40}, Rounding::kNearest);
   const ControllerExport e =
-      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   EXPECT_NO_THROW(ControllerExportJson(e));  // the library itself computes in 128 bits
   const std::string message = InvalidArgumentMessage([&] { ControllerExportCHeader(e); });
   EXPECT_NE(message.find("ControllerExportCHeader()"), std::string::npos) << message;
@@ -404,7 +409,7 @@ bool DocumentedBoundFits(const ControllerExport& e) {
 TEST(ExportTest, CHeaderAcceptsTheWidestSignalWordThatFitsAndNeverOverflowsThere) {
   // The seed cells at 500 Hz and 40 Hz in the default coefficient format; widen the signal word
   // (fraction = word − 5, the default's ±16 range) until the header refuses.
-  const std::vector<control::ResonantLowPass> laws = {Law(500.0), Law(40.0)};
+  const std::vector<control::ResonantLowPass> laws = {ExportLaw(500.0), ExportLaw(40.0)};
   int widest = 0;
   for (int word = 16; word <= 40; ++word) {
     const ControllerExport e =
@@ -471,7 +476,7 @@ TEST(ExportTest, CHeaderIsValidForOneAndSevenCells) {
 
 TEST(ExportTest, WideFormatsSelectSixtyFourBitTypes) {
   const ControllerExport e =
-      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
+      MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
                            Spec({40, 20}, {40, 12}, Rounding::kTruncate));
   const std::string h = ControllerExportCHeader(e);
   EXPECT_NE(h.find("static const int64_t metabeam_bank_coeffs_q"), std::string::npos);
@@ -483,8 +488,8 @@ TEST(ExportTest, WideFormatsSelectSixtyFourBitTypes) {
 TEST(ExportTest, SourceTextAppearsInBothOutputsAndCannotEndTheComment) {
   const std::string source = "examples/seed.toml, run 3";
   const ControllerExport e =
-      MakeControllerExport({Law(500.0), Law(40.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
-                           FixedPointSpec{}, source);
+      MakeControllerExport({ExportLaw(500.0), ExportLaw(40.0)}, kSeedFsHz,
+                           Discretization::kTustinPrewarp, 1, FixedPointSpec{}, source);
   EXPECT_NE(ControllerExportJson(e).find("\"source\": \"" + source + "\""), std::string::npos);
   EXPECT_NE(ControllerExportCHeader(e).find("Source:         " + source + "\n"), std::string::npos);
 
@@ -518,19 +523,19 @@ TEST(ExportTest, InvalidInputIsRejectedNamingTheField) {
             }).find("laws must not be empty"),
             std::string::npos);
   EXPECT_NE(InvalidArgumentMessage([&] {
-              MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, -1,
-                                   spec);
+              MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp,
+                                   -1, spec);
             }).find("delay_samples must be >= 0; got -1"),
             std::string::npos);
   EXPECT_NE(InvalidArgumentMessage([&] {
-              MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
+              MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
                                    Spec({32, 29}, {70, 27}, Rounding::kNearest));
             }).find("fixed.signals"),
             std::string::npos);
   // 7 V/V at 2.5 kHz gives b1 ≈ 6.4, beyond Q3.29's ±4.
   EXPECT_NE(InvalidArgumentMessage([&] {
-              MakeControllerExport({Law(2500.0, 7.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1,
-                                   spec);
+              MakeControllerExport({ExportLaw(2500.0, 7.0)}, kSeedFsHz,
+                                   Discretization::kTustinPrewarp, 1, spec);
             }).find("does not fit the coefficient format"),
             std::string::npos);
   ControllerExport empty;
@@ -538,13 +543,14 @@ TEST(ExportTest, InvalidInputIsRejectedNamingTheField) {
       InvalidArgumentMessage([&] { ControllerExportJson(empty); }).find("cells must not be empty"),
       std::string::npos);
   ControllerExport bad =
-      MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
+      MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   bad.cells[0].biquad.a2 = std::nan("");
   EXPECT_NE(InvalidArgumentMessage([&] {
               ControllerExportCHeader(bad);
             }).find("ControllerExportCHeader(): cells[0].biquad.a2 must be finite"),
             std::string::npos);
-  bad = MakeControllerExport({Law(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
+  bad =
+      MakeControllerExport({ExportLaw(500.0)}, kSeedFsHz, Discretization::kTustinPrewarp, 1, spec);
   bad.fs_hz = 0.0;
   EXPECT_NE(InvalidArgumentMessage([&] {
               ControllerExportJson(bad);

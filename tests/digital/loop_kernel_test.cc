@@ -7,6 +7,7 @@
 
 #include "metabeam/beam/twin.h"
 #include "testing/seed_rate.h"
+#include "testing/seed_twin.h"
 #include "testing/test_plants.h"
 #include "testing/tolerances.h"
 
@@ -24,10 +25,7 @@ constexpr double kDiscreteResponseTol = 1e-9;
 // and accumulating over the steps.
 constexpr double kRoutesAgree = testing::kLinearSolve;
 
-const beam::Twin& SeedTwin() {
-  static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
-  return twin;
-}
+using testing::SeedTwin;
 
 // Sensor samples of the kernel for the input sequence u (samples × n): y[k] = C x[k] + D u[k−1].
 Eigen::MatrixXd RunKernel(const LoopKernel& k, const Eigen::MatrixXd& u) {

@@ -9,13 +9,14 @@
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "testing/seed_rate.h"
+#include "testing/seed_twin.h"
 #include "testing/tolerances.h"
 
 namespace metabeam::digital {
 namespace {
 
 using testing::kSeedFsHz;
-constexpr double kPi = std::numbers::pi;
+constexpr double kLoopPi = std::numbers::pi;
 // The loop's run against the closed-loop recursion, the same arithmetic reordered over 3000
 // steps of a contracting recursion.
 constexpr double kRecursionTol = testing::kRoundOff;
@@ -39,10 +40,7 @@ constexpr double kOneSampleLimitShift = 0.1;
 // The digital limit is bisected on the spectral radius; 1e-4 either side is decisive.
 constexpr double kAroundTheLimit = 1e-4;
 
-const beam::Twin& SeedTwin() {
-  static const beam::Twin twin = beam::BuildTwin(beam::BeamSpec::Seed());
-  return twin;
-}
+using testing::SeedTwin;
 
 control::ControllerBank SeedBank(double fc_hz = 500.0) {
   control::ResonantBankSpec spec;
@@ -61,7 +59,7 @@ DigitalSpec Ideal(int delay) {
 
 std::vector<double> Sine(double f_hz, double amplitude, int samples) {
   std::vector<double> d(samples);
-  for (int k = 0; k < samples; ++k) d[k] = amplitude * std::sin(2 * kPi * f_hz * k / kSeedFsHz);
+  for (int k = 0; k < samples; ++k) d[k] = amplitude * std::sin(2 * kLoopPi * f_hz * k / kSeedFsHz);
   return d;
 }
 
@@ -125,17 +123,17 @@ TEST(SampledLoopTest, SteadySineMatchesThePrediction) {
   const int samples = 100000;  // 10 s, after a 1 s raised-cosine onset that barely excites
                                // the lightly damped first mode
   std::vector<double> d = Sine(f0, 0.1, samples);
-  for (int k = 0; k < 10000; ++k) d[k] *= 0.5 - 0.5 * std::cos(kPi * k / 10000);
+  for (int k = 0; k < 10000; ++k) d[k] *= 0.5 - 0.5 * std::cos(kLoopPi * k / 10000);
   const SimulationRecord rec = loop.Run(d);
   const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, f0));
   const analysis::Transmissibility t =
       PredictDigitalTransmissibility(loop.kernel(), loop.biquads(), 1, grid, 0);
-  const std::complex<double> lag = std::polar(1.0, -2 * kPi * f0 / kSeedFsHz);
+  const std::complex<double> lag = std::polar(1.0, -2 * kLoopPi * f0 / kSeedFsHz);
   for (int i = 0; i < 7; ++i) {
     std::complex<double> acc = 0.0;
     const int last = 2000;  // 100 periods
     for (int k = samples - last; k < samples; ++k)
-      acc += rec.sensors[i][k] * std::polar(1.0, -2 * kPi * f0 * k / kSeedFsHz);
+      acc += rec.sensors[i][k] * std::polar(1.0, -2 * kLoopPi * f0 * k / kSeedFsHz);
     // y = Im(0.1 T e^{jωk}) ⇒ Σ y e^{−jωk} = 0.1 T N/(2j).
     const std::complex<double> measured = acc * std::complex<double>(0, 2) / (0.1 * last);
     const std::complex<double> predicted = t.response(0, i) * lag;

@@ -28,7 +28,7 @@ import tempfile
 
 SKIPPED_DIRS = {"build", "out", "node_modules", ".git"}
 # Inputs for the fuzzers: mutated copies of project and data files, not documents.
-SKIPPED_PREFIXES = ("tests/fuzz/corpus/", "tests/fuzz/open_findings/")
+SKIPPED_PREFIXES = ("tests/fuzz/corpus/", "tests/fuzz/open_findings/", "tests/data/fuzz_findings/")
 THEORY = "docs/theory.md"
 SELF = "tests/docs/check_citations.py"
 

@@ -7,7 +7,9 @@ set(METABEAM_FUZZ_TARGETS project plant_json frf_csv uff58 uff58b mat5 mat73)
 
 add_library(metabeam_fuzz_support STATIC scratch_file.cc)
 target_link_libraries(metabeam_fuzz_support PUBLIC metabeam)
-target_include_directories(metabeam_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The mat73 target calls the reader's in-process entry (src/io/internal/mat5_check.h).
+target_include_directories(metabeam_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           ${PROJECT_SOURCE_DIR}/src)
 metabeam_warnings(metabeam_fuzz_support)
 
 if(METABEAM_FUZZ)

@@ -38,3 +38,14 @@ void ScratchFile::Append(const void* data, size_t size) {
 }
 
 }  // namespace metabeam::fuzz
+
+// LeakSanitizer's suppressions for every fuzz target and replay (this file is linked into each).
+//
+// HDF5 1.10.8 (Debian 12) loses the memory of an object header it fails to decode: its metadata
+// cache allocates the header's chunk and, when the header is corrupted, returns the error
+// without freeing it (56 bytes per chunk). Any reader of a corrupted v7.3 file through HDF5 meets
+// it: metabeam's check of the file before matio (src/io/mat73_check.cc) and matio itself. HDF5 is
+// built without frame pointers, so the fast unwinder's stack of such a leak ends at the first
+// HDF5 frame and the suppression can only name the library. metabeam's own HDF5 handles are
+// closed on every path by their owners in mat73_check.cc.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libhdf5_serial.so\n"; }

@@ -20,8 +20,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("metabeam_atomic") {}
+struct AtomicDir : testing::TempDir {
+  AtomicDir() : testing::TempDir("metabeam_atomic") {}
 };
 
 // The message of what `write` throws as `Expected`, or "" (with a failure) if it throws nothing.
@@ -37,7 +37,7 @@ std::string MessageOf(Write write) {
 }
 
 TEST(AtomicFileTest, WritesTheContentAndLeavesNoTemporary) {
-  TempDir dir;
+  AtomicDir dir;
   constexpr char kBytes[] = "line 1\nbinary \0\xFF bytes\n";
   const std::string content(kBytes, sizeof kBytes - 1);  // the NUL inside is content too
   WriteFileAtomically(dir / "out.txt", content);
@@ -49,7 +49,7 @@ TEST(AtomicFileTest, WritesTheContentAndLeavesNoTemporary) {
 }
 
 TEST(AtomicFileTest, ReplacesAnExistingTarget) {
-  TempDir dir;
+  AtomicDir dir;
   WriteFileAtomically(dir / "out.txt", "a first, longer content");
   WriteFileAtomically(dir / "out.txt", "second");
   EXPECT_EQ(ReadFile(dir / "out.txt"), "second");
@@ -57,7 +57,7 @@ TEST(AtomicFileTest, ReplacesAnExistingTarget) {
 }
 
 TEST(AtomicFileTest, AMissingFolderIsRefusedByPathAndOsError) {
-  TempDir dir;
+  AtomicDir dir;
   const std::string path = dir / "missing/f.txt";
   const std::string what =
       MessageOf<std::invalid_argument>([&] { WriteFileAtomically(path, "x"); });
@@ -67,7 +67,7 @@ TEST(AtomicFileTest, AMissingFolderIsRefusedByPathAndOsError) {
 }
 
 TEST(AtomicFileTest, ATargetThatIsAFolderIsRefusedAndKeptWithNoTemporaryLeft) {
-  TempDir dir;
+  AtomicDir dir;
   fs::create_directories(dir.path() / "target");
   WriteFileAtomically(dir / "target/keep.txt", "old");
   const std::string path = dir / "target";
@@ -81,7 +81,7 @@ TEST(AtomicFileTest, ATargetThatIsAFolderIsRefusedAndKeptWithNoTemporaryLeft) {
 }
 
 TEST(AtomicFileTest, AFailedWriteLeavesTheOldFileIntact) {
-  TempDir dir;
+  AtomicDir dir;
   WriteFileAtomically(dir / "out.txt", "old");
   // A folder where the temporary file would go makes the write fail before the target is
   // touched.
@@ -97,7 +97,7 @@ TEST(AtomicFileTest, TheTemporaryIsBesideTheTargetAndNamedAfterTheProcess) {
 }
 
 TEST(AtomicFileTest, CommitMovesACompleteTemporaryOverTheTarget) {
-  TempDir dir;
+  AtomicDir dir;
   WriteFileAtomically(dir / "out.bin", "old");
   const std::string tmp = TemporaryPathFor(dir / "out.bin");
   {
@@ -111,7 +111,7 @@ TEST(AtomicFileTest, CommitMovesACompleteTemporaryOverTheTarget) {
 }
 
 TEST(AtomicFileTest, AFailedCommitRemovesTheTemporaryAndKeepsTheTarget) {
-  TempDir dir;
+  AtomicDir dir;
   fs::create_directories(dir.path() / "target");
   const std::string tmp = dir / "t.tmp";
   {
@@ -131,7 +131,7 @@ TEST(AtomicFileTest, AFailedCommitRemovesTheTemporaryAndKeepsTheTarget) {
 }
 
 TEST(AtomicFileTest, ReadFileNamesAMissingFile) {
-  TempDir dir;
+  AtomicDir dir;
   const std::string what = MessageOf<std::invalid_argument>([&] { ReadFile(dir / "none.txt"); });
   EXPECT_NE(what.find("none.txt"), std::string::npos) << what;
 }
@@ -155,7 +155,7 @@ TEST(OutputTest, ACharacterDeviceIsWrittenThroughAndStaysADevice) {
 }
 
 TEST(OutputTest, AFifoWithAReaderIsWrittenThroughAndStaysAFifo) {
-  TempDir dir;
+  AtomicDir dir;
   const std::string fifo = dir / "pipe";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   // A reader that does not wait for a writer; the content fits the pipe's buffer.
@@ -171,7 +171,7 @@ TEST(OutputTest, AFifoWithAReaderIsWrittenThroughAndStaysAFifo) {
 }
 
 TEST(OutputTest, AFifoWithoutAReaderIsRefusedAtOnce) {
-  TempDir dir;
+  AtomicDir dir;
   const std::string fifo = dir / "pipe";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const std::string what =
@@ -182,7 +182,7 @@ TEST(OutputTest, AFifoWithoutAReaderIsRefusedAtOnce) {
 }
 
 TEST(OutputTest, ASymbolicLinkIsFollowedAndStaysALink) {
-  TempDir dir;
+  AtomicDir dir;
   fs::create_directories(dir.path() / "real");
   WriteFileAtomically(dir / "real/target.json", "old");
   fs::create_symlink(dir.path() / "real/target.json", dir.path() / "link.json");
@@ -197,7 +197,7 @@ TEST(OutputTest, ASymbolicLinkIsFollowedAndStaysALink) {
 }
 
 TEST(OutputTest, ADanglingSymbolicLinkIsRefusedAndNotCreated) {
-  TempDir dir;
+  AtomicDir dir;
   fs::create_symlink(dir.path() / "nowhere/target.json", dir.path() / "link.json");
   const std::string what =
       MessageOf<std::invalid_argument>([&] { WriteFileAtomically(dir / "link.json", "x"); });
@@ -209,7 +209,7 @@ TEST(OutputTest, ADanglingSymbolicLinkIsRefusedAndNotCreated) {
 }
 
 TEST(OutputTest, FoldersSocketsAndMissingFoldersAreRefusedByName) {
-  TempDir dir;
+  AtomicDir dir;
   fs::create_directories(dir.path() / "folder");
   std::string what = MessageOf<std::invalid_argument>([&] { CheckOutputPath(dir / "folder"); });
   EXPECT_TRUE(Contains(what, "'" + dir / "folder" + "'")) << what;
@@ -234,7 +234,7 @@ TEST(OutputTest, FoldersSocketsAndMissingFoldersAreRefusedByName) {
 }
 
 TEST(OutputTest, AnInputIsNeverOverwrittenThroughAnyName) {
-  TempDir dir;
+  AtomicDir dir;
   const ProtectInputs protect;
   WriteFileAtomically(dir / "project.toml", "[plant]\n");
   fs::create_hard_link(dir.path() / "project.toml", dir.path() / "hard.toml");
@@ -257,7 +257,7 @@ TEST(OutputTest, AnInputIsNeverOverwrittenThroughAnyName) {
 }
 
 TEST(OutputTest, AnOutputFolderIsCheckedBeforeItIsCreated) {
-  TempDir dir;
+  AtomicDir dir;
   EXPECT_NO_THROW(CheckOutputFolder(dir / "a/b/c", {"x.csv"}));
   EXPECT_EQ(dir.Entries(), 0);  // the check creates nothing
   WriteFileAtomically(dir / "file", "x");

@@ -29,8 +29,8 @@ constexpr double kUffAbscissaDigits = 5e-6;
 // are exact, so x_min + k·dx reproduces each frequency to round-off.
 constexpr double kUffEvenAbscissa = 1e-12;
 
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("metabeam_frf_file") {}
+struct FrfFileDir : testing::TempDir {
+  FrfFileDir() : testing::TempDir("metabeam_frf_file") {}
 };
 
 // The seed twin's response of every channel (7 sensors and the base and tip channels, from the
@@ -81,7 +81,7 @@ void ExpectSameResponse(const FrfMatrix& back, const FrfMatrix& written, double 
 }
 
 TEST(FrfFileTest, TwinFrfRoundTripsThroughEveryFormatToTheWrittenPrecision) {
-  TempDir dir;
+  FrfFileDir dir;
   // A log grid (uneven abscissa) and a linear one (even abscissa: UFF writes x_min and dx).
   const FrfMatrix uneven = TwinFrf(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 300));
   const FrfMatrix even = TwinFrf(lti::FrequencyGrid::LinearHz(2.0, 2000.0, 1000));
@@ -105,7 +105,7 @@ TEST(FrfFileTest, TwinFrfRoundTripsThroughEveryFormatToTheWrittenPrecision) {
 }
 
 TEST(FrfFileTest, ConversionsKeepNamesIdsUnitsAndTheAbscissa) {
-  TempDir dir;
+  FrfFileDir dir;
   const FrfMatrix m = TwinFrf(lti::FrequencyGrid::LinearHz(5.0, 500.0, 100));
   WriteFrfFile(m, dir / "a.uff");
   WriteFrfFile(ReadFrfFile(dir / "a.uff"), dir / "b.mat");

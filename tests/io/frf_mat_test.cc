@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <hdf5.h>
 #include <matio.h>
 
 #include <cmath>
@@ -33,8 +34,8 @@ constexpr double kUnitTolerance = 1e-14;
 constexpr double kChecksumTolerance = 1e-12;
 
 // A fresh folder per test and process.
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("metabeam_frf_mat") {}
+struct MatDir : testing::TempDir {
+  MatDir() : testing::TempDir("metabeam_frf_mat") {}
 };
 
 void WriteBytes(const std::string& path, const std::string& bytes) {
@@ -44,7 +45,7 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
 
 // The matrix of the round trips: 2 outputs × 3 inputs on an uneven grid, every entry distinct
 // and none a short decimal, with names, units, node and direction ids and a function type.
-FrfMatrix Sample() {
+FrfMatrix MatSample() {
   FrfMatrix m;
   m.response = testing::SampleResponse("Vs1", "w_tip");
   m.outputs = {{"Vs1", 101, 3, "V"}, {"w_tip", 102, -3, "m"}};
@@ -135,8 +136,8 @@ class Mat5 {
 using testing::InvalidArgumentMessage;
 
 // Writes `bytes` to `path`, reads it and expects a refusal naming the file and every `part`.
-void ExpectRefused(const std::string& path, const std::string& bytes,
-                   std::initializer_list<const char*> parts) {
+void ExpectMatRefused(const std::string& path, const std::string& bytes,
+                      std::initializer_list<const char*> parts) {
   WriteBytes(path, bytes);
   const std::string message = InvalidArgumentMessage([&] { ReadFrfMat(path); });
   EXPECT_NE(message.find(path), std::string::npos) << message;
@@ -173,23 +174,23 @@ bool Convert(const std::string& from, const std::string& to, mat_ft version,
 }
 
 TEST(FrfMatTest, RoundTripsA2x3MatrixBitForBit) {
-  TempDir dir;
-  const FrfMatrix m = Sample();
+  MatDir dir;
+  const FrfMatrix m = MatSample();
   const std::string path = dir / "m.mat";
   WriteFrfMat(m, path);
   ExpectIdentical(ReadFrfMat(path), m);
   EXPECT_EQ(dir.Entries(), 1);  // no temporary file is left behind
   // Writing over an existing file replaces it.
-  FrfMatrix other = Sample();
+  FrfMatrix other = MatSample();
   other.response(0, 0, 0) = {42.0, -42.0};
   WriteFrfMat(other, path);
   EXPECT_EQ(ReadFrfMat(path).response(0, 0, 0), std::complex<double>(42.0, -42.0));
 }
 
 TEST(FrfMatTest, WritesTheSameBytesForTheSameMatrix) {
-  TempDir dir;
-  WriteFrfMat(Sample(), dir / "a.mat");
-  WriteFrfMat(Sample(), dir / "b.mat");
+  MatDir dir;
+  WriteFrfMat(MatSample(), dir / "a.mat");
+  WriteFrfMat(MatSample(), dir / "b.mat");
   EXPECT_EQ(ReadFile(dir / "a.mat"), ReadFile(dir / "b.mat"));
   EXPECT_EQ(ReadFile(dir / "a.mat").substr(0, 19), "MATLAB 5.0 MAT-file");
 }
@@ -206,7 +207,7 @@ TEST(FrfMatTest, ReadsMatlabColumnMajorOrder) {
       }
     }
   }
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "hand.mat";
   WriteBytes(path, Mat5()
                        .Double("Frequency", {1, F}, {1, 2, 3, 4})
@@ -229,8 +230,8 @@ TEST(FrfMatTest, ReadsMatlabColumnMajorOrder) {
 TEST(FrfMatTest, WritesMatlabColumnMajorOrder) {
   // Read back with matio directly, not with ReadFrfMat, so that a transposition in both the
   // writer and the reader could not cancel out.
-  TempDir dir;
-  const FrfMatrix m = Sample();
+  MatDir dir;
+  const FrfMatrix m = MatSample();
   const std::string path = dir / "m.mat";
   WriteFrfMat(m, path);
   mat_t* mat = Mat_Open(path.c_str(), MAT_ACC_RDONLY);
@@ -265,8 +266,8 @@ TEST(FrfMatTest, WritesMatlabColumnMajorOrder) {
 
 TEST(FrfMatTest, StoresTextAsUtf16AsMatlabDoes) {
   // "µ" is one UTF-16 unit, U+1D6FC (mathematical italic alpha) a surrogate pair.
-  TempDir dir;
-  FrfMatrix m = Sample();
+  MatDir dir;
+  FrfMatrix m = MatSample();
   m.inputs[0].unit = "µV";
   m.outputs[1].name = "\U0001D6FC1";
   WriteFrfMat(m, dir / "u.mat");
@@ -292,7 +293,7 @@ TEST(FrfMatTest, StoresTextAsUtf16AsMatlabDoes) {
 }
 
 TEST(FrfMatTest, ConvertsRadPerSecondAndOtherUnitsToTheGrid) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "u.mat";
   const std::vector<double> w = {1.0, lti::kTwoPi, 100.0};
   for (const char* unit : {"rad/s", "rad/TimeUnit"}) {
@@ -322,21 +323,21 @@ TEST(FrfMatTest, ConvertsRadPerSecondAndOtherUnitsToTheGrid) {
                        .Char("TimeUnit", "seconds")
                        .Bytes());
   EXPECT_EQ(ReadFrfMat(path).response.grid().hz()[0], 3.0);
-  ExpectRefused(path,
-                Siso({3.0})
-                    .Double("ResponseData", {1, 1}, {1})
-                    .Char("FrequencyUnit", "rad/TimeUnit")
-                    .Char("TimeUnit", "milliseconds")
-                    .Bytes(),
-                {"TimeUnit", "milliseconds"});
-  ExpectRefused(
+  ExpectMatRefused(path,
+                   Siso({3.0})
+                       .Double("ResponseData", {1, 1}, {1})
+                       .Char("FrequencyUnit", "rad/TimeUnit")
+                       .Char("TimeUnit", "milliseconds")
+                       .Bytes(),
+                   {"TimeUnit", "milliseconds"});
+  ExpectMatRefused(
       path,
       Siso({3.0}).Double("ResponseData", {1, 1}, {1}).Char("FrequencyUnit", "furlongs").Bytes(),
       {"FrequencyUnit", "furlongs", "'Hz'"});
 }
 
 TEST(FrfMatTest, AcceptsRealDataAndTheRank2ShapesMatlabLeaves) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "s.mat";
   // 1×F and F×1 for one output and one input; real data read as zero imaginary parts.
   for (const std::vector<int32_t>& dims : {std::vector<int32_t>{1, 3}, {3, 1}, {1, 1, 3}}) {
@@ -357,7 +358,7 @@ TEST(FrfMatTest, AcceptsRealDataAndTheRank2ShapesMatlabLeaves) {
 }
 
 TEST(FrfMatTest, UsesDefaultsForAbsentOptionalVariables) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "d.mat";
   WriteBytes(path, Mat5()
                        .Double("Frequency", {2, 1}, {10, 20})
@@ -379,7 +380,7 @@ TEST(FrfMatTest, UsesDefaultsForAbsentOptionalVariables) {
 }
 
 TEST(FrfMatTest, ReadsBigEndianFiles) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "be.mat";
   WriteBytes(path, Mat5(true)
                        .Double("Frequency", {2, 1}, {10, 20.5})
@@ -393,131 +394,131 @@ TEST(FrfMatTest, ReadsBigEndianFiles) {
 }
 
 TEST(FrfMatTest, RefusesMissingVariablesAndWrongClasses) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "e.mat";
-  ExpectRefused(path, Mat5().Double("ResponseData", {1, 1, 1}, {1}).Bytes(),
-                {"'Frequency'", "missing"});
-  ExpectRefused(path, Mat5().Double("Frequency", {1, 1}, {1}).Bytes(),
-                {"'ResponseData'", "missing"});
-  ExpectRefused(
+  ExpectMatRefused(path, Mat5().Double("ResponseData", {1, 1, 1}, {1}).Bytes(),
+                   {"'Frequency'", "missing"});
+  ExpectMatRefused(path, Mat5().Double("Frequency", {1, 1}, {1}).Bytes(),
+                   {"'ResponseData'", "missing"});
+  ExpectMatRefused(
       path,
       Mat5().Single("Frequency", {2, 1}, {1, 2}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
       {"Frequency", "double", "single 2×1"});
-  ExpectRefused(path, Siso({1, 2}).Single("ResponseData", {1, 2}, {1, 2}).Bytes(),
-                {"ResponseData", "double", "single 1×2"});
-  ExpectRefused(path,
-                Mat5()
-                    .Double("Frequency", {2, 1}, {1, 2}, {0, 1})
-                    .Double("ResponseData", {1, 2}, {1, 2})
-                    .Bytes(),
-                {"Frequency", "real", "complex double 2×1"});
-  ExpectRefused(
+  ExpectMatRefused(path, Siso({1, 2}).Single("ResponseData", {1, 2}, {1, 2}).Bytes(),
+                   {"ResponseData", "double", "single 1×2"});
+  ExpectMatRefused(path,
+                   Mat5()
+                       .Double("Frequency", {2, 1}, {1, 2}, {0, 1})
+                       .Double("ResponseData", {1, 2}, {1, 2})
+                       .Bytes(),
+                   {"Frequency", "real", "complex double 2×1"});
+  ExpectMatRefused(
       path,
       Siso({1, 2}).Double("ResponseData", {1, 2}, {1, 2}).Double("InputName", {1, 1}, {3}).Bytes(),
       {"InputName", "cell array of char", "double 1×1"});
-  ExpectRefused(path,
-                Siso({1, 2})
-                    .Double("ResponseData", {1, 2}, {1, 2})
-                    .Double("FunctionType", {1, 1}, {3})
-                    .Bytes(),
-                {"FunctionType", "char"});
+  ExpectMatRefused(path,
+                   Siso({1, 2})
+                       .Double("ResponseData", {1, 2}, {1, 2})
+                       .Double("FunctionType", {1, 1}, {3})
+                       .Bytes(),
+                   {"FunctionType", "char"});
 }
 
 TEST(FrfMatTest, RefusesShapeMismatchesNamingBothShapes) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "e.mat";
-  ExpectRefused(
+  ExpectMatRefused(
       path,
       Siso({1, 2, 3, 4}).Double("ResponseData", {2, 3, 5}, std::vector<double>(30, 1.0)).Bytes(),
       {"ResponseData", "p×m×4", "2×3×5"});
-  ExpectRefused(path,
-                Siso({1, 2, 3}).Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0)).Bytes(),
-                {"ResponseData", "1×3", "got 2×3"});
-  ExpectRefused(path, Siso({1, 2}).Double("ResponseData", {1, 1, 1, 2}, {1, 2}).Bytes(),
-                {"ResponseData", "1×1×1×2"});
-  ExpectRefused(path,
-                Mat5()
-                    .Double("Frequency", {2, 2}, {1, 2, 3, 4})
-                    .Double("ResponseData", {1, 4}, {1, 2, 3, 4})
-                    .Bytes(),
-                {"Frequency", "vector", "2×2"});
-  ExpectRefused(
+  ExpectMatRefused(
+      path, Siso({1, 2, 3}).Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0)).Bytes(),
+      {"ResponseData", "1×3", "got 2×3"});
+  ExpectMatRefused(path, Siso({1, 2}).Double("ResponseData", {1, 1, 1, 2}, {1, 2}).Bytes(),
+                   {"ResponseData", "1×1×1×2"});
+  ExpectMatRefused(path,
+                   Mat5()
+                       .Double("Frequency", {2, 2}, {1, 2, 3, 4})
+                       .Double("ResponseData", {1, 4}, {1, 2, 3, 4})
+                       .Bytes(),
+                   {"Frequency", "vector", "2×2"});
+  ExpectMatRefused(
       path,
       Siso({1, 2}).Double("ResponseData", {1, 2}, {1, 2}).Cell("InputName", {"a", "b"}).Bytes(),
       {"InputName", "1 element", "got 2"});
-  ExpectRefused(path,
-                Siso({1})
-                    .Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0))
-                    .Cell("OutputUnit", {"V"})
-                    .Bytes(),
-                {"OutputUnit", "2 elements", "got 1"});
-  ExpectRefused(path,
-                Siso({1})
-                    .Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0))
-                    .Double("InputNode", {1, 2}, {1, 2})
-                    .Bytes(),
-                {"InputNode", "3 elements", "got 2"});
+  ExpectMatRefused(path,
+                   Siso({1})
+                       .Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0))
+                       .Cell("OutputUnit", {"V"})
+                       .Bytes(),
+                   {"OutputUnit", "2 elements", "got 1"});
+  ExpectMatRefused(path,
+                   Siso({1})
+                       .Double("ResponseData", {2, 3}, std::vector<double>(6, 1.0))
+                       .Double("InputNode", {1, 2}, {1, 2})
+                       .Bytes(),
+                   {"InputNode", "3 elements", "got 2"});
 }
 
 TEST(FrfMatTest, RefusesBadFrequenciesAndValues) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "e.mat";
   const double nan = std::nan(""), inf = HUGE_VAL;
-  ExpectRefused(path, Siso({1, 3, 2}).Double("ResponseData", {1, 3}, {1, 2, 3}).Bytes(),
-                {"Frequency", "strictly increasing", "Frequency(3) = 2 follows 3"});
-  ExpectRefused(path, Siso({1, 1}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
-                {"strictly increasing"});
-  ExpectRefused(path, Siso({-1, 1}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
-                {"Frequency(1)", ">= 0"});
-  ExpectRefused(path, Siso({1, nan}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
-                {"Frequency(2)", "finite"});
-  ExpectRefused(path, Siso({}).Double("ResponseData", {1, 0}, {}).Bytes(),
-                {"Frequency", "at least one"});
-  ExpectRefused(path,
-                Siso({1, 2, 3})
-                    .Double("ResponseData", {2, 1, 3}, {1, 2, 3, 4, 5, 6}, {0, 0, 0, 0, 0, inf})
-                    .Bytes(),
-                {"ResponseData(2,1,3)", "finite"});
-  ExpectRefused(
+  ExpectMatRefused(path, Siso({1, 3, 2}).Double("ResponseData", {1, 3}, {1, 2, 3}).Bytes(),
+                   {"Frequency", "strictly increasing", "Frequency(3) = 2 follows 3"});
+  ExpectMatRefused(path, Siso({1, 1}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
+                   {"strictly increasing"});
+  ExpectMatRefused(path, Siso({-1, 1}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
+                   {"Frequency(1)", ">= 0"});
+  ExpectMatRefused(path, Siso({1, nan}).Double("ResponseData", {1, 2}, {1, 2}).Bytes(),
+                   {"Frequency(2)", "finite"});
+  ExpectMatRefused(path, Siso({}).Double("ResponseData", {1, 0}, {}).Bytes(),
+                   {"Frequency", "at least one"});
+  ExpectMatRefused(path,
+                   Siso({1, 2, 3})
+                       .Double("ResponseData", {2, 1, 3}, {1, 2, 3, 4, 5, 6}, {0, 0, 0, 0, 0, inf})
+                       .Bytes(),
+                   {"ResponseData(2,1,3)", "finite"});
+  ExpectMatRefused(
       path,
       Siso({1}).Double("ResponseData", {1, 1}, {1}).Double("InputNode", {1, 1}, {1.5}).Bytes(),
       {"InputNode(1)", "integer", "1.5"});
-  ExpectRefused(
+  ExpectMatRefused(
       path,
       Siso({1}).Double("ResponseData", {1, 1}, {1}).Double("OutputDirection", {1, 1}, {9}).Bytes(),
       {"OutputDirection(1)", "[-6, 6]"});
-  ExpectRefused(path,
-                Siso({1}).Double("ResponseData", {1, 1}, {1}).Char("FunctionType", "bode").Bytes(),
-                {"FunctionType", "bode", "\"frf\""});
+  ExpectMatRefused(
+      path, Siso({1}).Double("ResponseData", {1, 1}, {1}).Char("FunctionType", "bode").Bytes(),
+      {"FunctionType", "bode", "\"frf\""});
 }
 
 TEST(FrfMatTest, RefusesFilesThatAreNotMatV5OrV73) {
-  TempDir dir;
+  MatDir dir;
   EXPECT_NE(
       InvalidArgumentMessage([&] { ReadFrfMat(dir / "missing.mat"); }).find(dir / "missing.mat"),
       std::string::npos);
   const std::string path = dir / "x.mat";
-  ExpectRefused(path, "", {"128-byte header"});
-  ExpectRefused(path, std::string(200, 'a'), {"endian", "MAT v4"});
+  ExpectMatRefused(path, "", {"128-byte header"});
+  ExpectMatRefused(path, std::string(200, 'a'), {"endian", "MAT v4"});
   std::string bytes = Siso({1}).Double("ResponseData", {1, 1}, {1}).Bytes();
   bytes[124] = 7;
-  ExpectRefused(path, bytes, {"version"});
+  ExpectMatRefused(path, bytes, {"version"});
   bytes = Siso({1}).Double("ResponseData", {1, 1}, {1}).Bytes();
   bytes[125] = 2;  // v7.3 header without HDF5 data
-  ExpectRefused(path, bytes, {"v7.3", "HDF5"});
+  ExpectMatRefused(path, bytes, {"v7.3", "HDF5"});
   bytes = Siso({1}).Double("ResponseData", {1, 1}, {1}).Bytes();
-  ExpectRefused(path, bytes.substr(0, bytes.size() - 8), {"truncated"});
+  ExpectMatRefused(path, bytes.substr(0, bytes.size() - 8), {"truncated"});
   // A dimension claiming more elements than the file holds is refused before matio allocates.
   bytes = Siso({1}).Double("ResponseData", {1, 1}, {1}).Bytes();
   const size_t dims = bytes.find(std::string("\x05\x00\x00\x00\x08\x00\x00\x00", 8), 128 + 8);
   ASSERT_NE(dims, std::string::npos);
   bytes[dims + 8 + 3] = 0x7F;
-  ExpectRefused(path, bytes, {"dimensions"});
+  ExpectMatRefused(path, bytes, {"dimensions"});
 }
 
 TEST(FrfMatTest, ReadsCompressedAndV73Files) {
-  TempDir dir;
-  const FrfMatrix m = Sample();
+  MatDir dir;
+  const FrfMatrix m = MatSample();
   WriteFrfMat(m, dir / "v5.mat");
   ASSERT_TRUE(Convert(dir / "v5.mat", dir / "v7.mat", MAT_FT_MAT5, MAT_COMPRESSION_ZLIB));
   ExpectIdentical(ReadFrfMat(dir / "v7.mat"), m);
@@ -529,10 +530,50 @@ TEST(FrfMatTest, ReadsCompressedAndV73Files) {
   EXPECT_NE(DescribeFrfMat(dir / "v73.mat").find("MAT v7.3"), std::string::npos);
 }
 
+// Replaces the variable `name` of the v7.3 file at `path` by a dataset of one element of
+// `element_bytes` bytes (a fixed-length string) that has no data in the file: HDF5 would allocate
+// the element for the read's conversion buffer. False if HDF5 refuses to make it.
+bool ReplaceByHugeElement(const std::string& path, const char* name, size_t element_bytes) {
+  const hid_t file = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (file < 0) return false;
+  bool ok = H5Ldelete(file, name, H5P_DEFAULT) >= 0;
+  const hid_t type = H5Tcopy(H5T_C_S1);
+  ok = ok && H5Tset_size(type, element_bytes) >= 0;
+  const hsize_t one = 1;
+  const hid_t space = H5Screate_simple(1, &one, nullptr);
+  const hid_t set =
+      ok ? H5Dcreate2(file, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT) : -1;
+  ok = ok && set >= 0;
+  if (set >= 0) H5Dclose(set);
+  H5Sclose(space);
+  H5Tclose(type);
+  H5Fclose(file);
+  return ok;
+}
+
+// A corrupted datatype in a v7.3 file (found by fuzzing: an element of 4 GiB in a cell of
+// channel names) is refused before matio reads it, naming the dataset.
+TEST(FrfMatTest, RefusesV73DatasetsWhoseElementsCannotBeInTheFile) {
+  MatDir dir;
+  WriteFrfMat(MatSample(), dir / "v5.mat");
+  if (!Convert(dir / "v5.mat", dir / "v73.mat", MAT_FT_MAT73, MAT_COMPRESSION_NONE)) {
+    GTEST_SKIP() << "this matio cannot write MAT v7.3 (built without HDF5); v7.3 not tested";
+  }
+  ASSERT_TRUE(ReplaceByHugeElement(dir / "v73.mat", "InputName", size_t{1} << 30));
+  for (const auto& read : std::vector<std::function<void()>>{
+           [&] { ReadFrfMat(dir / "v73.mat"); }, [&] { DescribeFrfMat(dir / "v73.mat"); }}) {
+    const std::string message = InvalidArgumentMessage(read);
+    for (const char* part : {"HDF5", "corrupted", "InputName", "1073741824 bytes"}) {
+      EXPECT_NE(message.find(part), std::string::npos) << part << "\n" << message;
+    }
+    EXPECT_NE(message.find(dir / "v73.mat"), std::string::npos) << message;
+  }
+}
+
 TEST(FrfMatTest, DescribesVariablesAndWhatWasUnderstood) {
-  TempDir dir;
+  MatDir dir;
   const std::string path = dir / "m.mat";
-  WriteFrfMat(Sample(), path);
+  WriteFrfMat(MatSample(), path);
   const std::string info = DescribeFrfMat(path);
   for (const char* part : {"MAT v5", "12 variables", "ResponseData", "complex double 2×3×6",
                            "Frequency", "double 6×1", "InputName", "cell 3×1",
@@ -552,20 +593,20 @@ TEST(FrfMatTest, DescribesVariablesAndWhatWasUnderstood) {
 }
 
 TEST(FrfMatTest, WriteRefusesInvalidMatricesAndPathsAndLeavesNoTemporary) {
-  TempDir dir;
-  FrfMatrix bad = Sample();
+  MatDir dir;
+  FrfMatrix bad = MatSample();
   bad.inputs.pop_back();
   std::string message = InvalidArgumentMessage([&] { WriteFrfMat(bad, dir / "bad.mat"); });
   EXPECT_NE(message.find(dir / "bad.mat"), std::string::npos) << message;
-  bad = Sample();
+  bad = MatSample();
   bad.response(2, 1, 1) = {std::nan(""), 0.0};
   EXPECT_NE(InvalidArgumentMessage([&] { WriteFrfMat(bad, dir / "bad.mat"); }).find("not finite"),
             std::string::npos);
   const std::string missing = dir / "no/such/folder.mat";
-  message = InvalidArgumentMessage([&] { WriteFrfMat(Sample(), missing); });
+  message = InvalidArgumentMessage([&] { WriteFrfMat(MatSample(), missing); });
   EXPECT_NE(message.find(missing), std::string::npos) << message;
   fs::create_directories(dir / "in_the_way");
-  message = InvalidArgumentMessage([&] { WriteFrfMat(Sample(), dir / "in_the_way"); });
+  message = InvalidArgumentMessage([&] { WriteFrfMat(MatSample(), dir / "in_the_way"); });
   EXPECT_NE(message.find(dir / "in_the_way"), std::string::npos) << message;
   EXPECT_TRUE(fs::is_directory(dir / "in_the_way"));
   EXPECT_EQ(dir.Entries(), 1);  // only the folder: no temporary files
@@ -624,8 +665,8 @@ void Fuzz(const std::string& original, const std::string& path, unsigned seed,
 }
 
 TEST(FrfMatTest, SurvivesTruncatedAndCorruptedFiles) {
-  TempDir dir;
-  WriteFrfMat(Sample(), dir / "m.mat");
+  MatDir dir;
+  WriteFrfMat(MatSample(), dir / "m.mat");
   const std::string original = ReadFile(dir / "m.mat");
   FuzzOutcome truncated, flipped;
   Fuzz(original, dir / "fuzz.mat", 20240611u, truncated, flipped);
@@ -638,8 +679,8 @@ TEST(FrfMatTest, SurvivesTruncatedAndCorruptedFiles) {
 }
 
 TEST(FrfMatTest, SurvivesTruncatedAndCorruptedCompressedFiles) {
-  TempDir dir;
-  WriteFrfMat(Sample(), dir / "m.mat");
+  MatDir dir;
+  WriteFrfMat(MatSample(), dir / "m.mat");
   ASSERT_TRUE(Convert(dir / "m.mat", dir / "z.mat", MAT_FT_MAT5, MAT_COMPRESSION_ZLIB));
   const std::string original = ReadFile(dir / "z.mat");
   FuzzOutcome truncated, flipped;
@@ -666,8 +707,8 @@ TEST(FrfMatTest, ScipyReadsTheWrittenFile) {
     GTEST_SKIP() << "python3 with scipy is not installed (Debian: python3-scipy); the check of "
                     "WriteFrfMat's output by an independent reader is skipped";
   }
-  TempDir dir;
-  const FrfMatrix m = Sample();
+  MatDir dir;
+  const FrfMatrix m = MatSample();
   WriteFrfMat(m, dir / "m.mat");
   const std::string command = fmt::format("{} '{}/tests/io/read_frf_mat.py' '{}' > '{}'", python,
                                           METABEAM_SOURCE_DIR, dir / "m.mat", dir / "out.txt");

@@ -21,12 +21,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("metabeam_input") {}
+struct InputDir : testing::TempDir {
+  InputDir() : testing::TempDir("metabeam_input") {}
 };
 
 template <typename Read>
-std::string MessageOf(Read read) {
+std::string InputMessageOf(Read read) {
   try {
     read();
   } catch (const std::invalid_argument& e) {
@@ -36,29 +36,29 @@ std::string MessageOf(Read read) {
   return "";
 }
 
-bool Contains(const std::string& text, const std::string& part) {
+bool InputContains(const std::string& text, const std::string& part) {
   return text.find(part) != std::string::npos;
 }
 
 TEST(InputTest, DevicesFifosAndFoldersAreRefusedWithoutReading) {
-  TempDir dir;
+  InputDir dir;
   const std::string fifo = dir / "pipe";
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   // None of these returns on its own if it is read: /dev/zero never ends, a FIFO without a
   // writer blocks.
-  std::string what = MessageOf([&] { ReadFile("/dev/zero"); });
-  EXPECT_TRUE(Contains(what, "'/dev/zero'")) << what;
-  EXPECT_TRUE(Contains(what, "a character device")) << what;
-  what = MessageOf([&] { ReadFile(fifo); });
-  EXPECT_TRUE(Contains(what, "'" + fifo + "'")) << what;
-  EXPECT_TRUE(Contains(what, "a FIFO")) << what;
-  what = MessageOf([&] { ReadFile(dir.path().string()); });
-  EXPECT_TRUE(Contains(what, "a folder")) << what;
+  std::string what = InputMessageOf([&] { ReadFile("/dev/zero"); });
+  EXPECT_TRUE(InputContains(what, "'/dev/zero'")) << what;
+  EXPECT_TRUE(InputContains(what, "a character device")) << what;
+  what = InputMessageOf([&] { ReadFile(fifo); });
+  EXPECT_TRUE(InputContains(what, "'" + fifo + "'")) << what;
+  EXPECT_TRUE(InputContains(what, "a FIFO")) << what;
+  what = InputMessageOf([&] { ReadFile(dir.path().string()); });
+  EXPECT_TRUE(InputContains(what, "a folder")) << what;
   EXPECT_THROW(CheckInputFile("/dev/urandom", kMaxFrfFileBytes), std::invalid_argument);
 }
 
 TEST(InputTest, EveryReaderRefusesADevice) {
-  TempDir dir;
+  InputDir dir;
   for (const auto& read : std::vector<std::function<void()>>{
            [] { ReadProject("/dev/zero"); }, [] { ReadPlantJson("/dev/zero"); },
            [] { ReadUff58("/dev/zero"); },
@@ -70,24 +70,24 @@ TEST(InputTest, EveryReaderRefusesADevice) {
              fs::create_symlink("/dev/zero", dir.path() / "zero.csv");
              ReadFrfFile(dir / "zero.csv", nullptr);
            }}) {
-    const std::string what = MessageOf(read);
-    EXPECT_TRUE(Contains(what, "a character device")) << what;
+    const std::string what = InputMessageOf(read);
+    EXPECT_TRUE(InputContains(what, "a character device")) << what;
   }
 }
 
 TEST(InputTest, AFileLargerThanTheCapIsRefusedNamingItsSizeAndTheCap) {
-  TempDir dir;
+  InputDir dir;
   const std::string big = dir / "big.toml";
   std::ofstream(big) << "0123456789A";  // 11 bytes
-  const std::string what = MessageOf([&] { ReadFile(big, 10); });
-  EXPECT_TRUE(Contains(what, big)) << what;
-  EXPECT_TRUE(Contains(what, "11 bytes")) << what;
-  EXPECT_TRUE(Contains(what, "10-byte")) << what;
+  const std::string what = InputMessageOf([&] { ReadFile(big, 10); });
+  EXPECT_TRUE(InputContains(what, big)) << what;
+  EXPECT_TRUE(InputContains(what, "11 bytes")) << what;
+  EXPECT_TRUE(InputContains(what, "10-byte")) << what;
   EXPECT_EQ(ReadFile(big, 11), "0123456789A");
 }
 
 TEST(InputTest, EveryFileReadIsRecordedByDeviceAndInode) {
-  TempDir dir;
+  InputDir dir;
   std::ofstream(dir / "a.txt") << "a";
   fs::create_hard_link(dir.path() / "a.txt", dir.path() / "b.txt");
   struct stat st {};

@@ -15,12 +15,12 @@ namespace metabeam::io {
 namespace {
 
 // A fresh folder per test and process.
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("metabeam_mat_arrays") {}
+struct ArraysDir : testing::TempDir {
+  ArraysDir() : testing::TempDir("metabeam_mat_arrays") {}
 };
 
 TEST(MatArraysTest, StoresRealComplexAndTextVariablesAsGiven) {
-  TempDir dir;
+  ArraysDir dir;
   MatArray real{"f_hz", {3, 1}, {1.0, 2.5, 1e-300}, {}, ""};
   // 2×1×2 complex, column-major: element (i, 0, k) at i + 2 k.
   MatArray cube{"G", {2, 1, 2}, {1.0, 2.0, 3.0, 4.0}, {-1.0, -2.0, -3.0, -4.0}, ""};
@@ -53,7 +53,7 @@ TEST(MatArraysTest, StoresRealComplexAndTextVariablesAsGiven) {
 }
 
 TEST(MatArraysTest, RefusesBadNamesRepeatedNamesAndMismatchedValuesByName) {
-  TempDir dir;
+  ArraysDir dir;
   const MatArray real{"f_hz", {3, 1}, {1.0, 2.5, 1e-300}, {}, ""};
   // Bad names, repeated names and values that do not fill the dimensions are refused by name,
   // and leave no file.
@@ -74,7 +74,7 @@ TEST(MatArraysTest, RefusesBadNamesRepeatedNamesAndMismatchedValuesByName) {
 }
 
 TEST(MatArraysTest, ReplacesAnExistingFileAndLeavesItWhenRefused) {
-  TempDir dir;
+  ArraysDir dir;
   WriteFileAtomically(dir / "a.mat", "old");
   WriteMatArrays({MatArray{"x", {1, 1}, {2.0}, {}, ""}}, dir / "a.mat");
   EXPECT_EQ(ReadFile(dir / "a.mat").substr(0, 19), "MATLAB 5.0 MAT-file");

@@ -15,7 +15,7 @@ namespace {
 const std::string kPlantProject = "[plant]\nfile = \"p.json\"\n";
 const std::string kBeamProject = "[beam]\nlength_mm = 400.0\n";
 
-std::string ErrorOf(const std::string& text) {
+std::string LimitsErrorOf(const std::string& text) {
   return testing::InvalidArgumentMessage([&] { ParseProject(text, "dir/p.toml"); });
 }
 
@@ -29,7 +29,7 @@ TEST(ProjectLimitsTest, EveryKeyGivenHasItsLineAndDefaultsHaveTheFile) {
 }
 
 TEST(ProjectLimitsTest, AnEmptyPlantFileNameIsRefusedAtItsLine) {
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"\"\n"),
+  EXPECT_EQ(LimitsErrorOf("[plant]\nfile = \"\"\n"),
             "dir/p.toml:2: plant.file must name a plant JSON file (metabeam.statespace/1); got "
             "\"\".");
 }
@@ -41,22 +41,24 @@ TEST(ProjectLimitsTest, AFolderIsNotReadAsAnEmptyProject) {
 }
 
 TEST(ProjectLimitsTest, AQuantityThatIsSubnormalInSiUnitsIsRefusedAtItsKey) {
-  const std::string message = ErrorOf(kBeamProject + "[patch.ceramic]\nthickness_mm = 1e-307\n");
+  const std::string message =
+      LimitsErrorOf(kBeamProject + "[patch.ceramic]\nthickness_mm = 1e-307\n");
   EXPECT_NE(message.find("dir/p.toml:4: patch.ceramic.thickness_mm is too small"),
             std::string::npos)
       << message;
 }
 
 TEST(ProjectLimitsTest, ElectricalPartsOutsideTheirPhysicalRangeAreRefusedAtTheirKey) {
-  EXPECT_EQ(
-      ErrorOf(kBeamProject + "[electrical.charge_amplifier]\nfeedback_capacitance_nf = 1e-200\n"),
-      "dir/p.toml:4: electrical.charge_amplifier.feedback_capacitance_nf must be in [1e-06, "
-      "1e+09] (1 fF to 1 F); got 1e-200.");
-  EXPECT_NE(ErrorOf(kBeamProject + "[electrical.charge_amplifier]\nfeedback_resistance_mohm = "
+  EXPECT_EQ(LimitsErrorOf(kBeamProject +
+                          "[electrical.charge_amplifier]\nfeedback_capacitance_nf = 1e-200\n"),
+            "dir/p.toml:4: electrical.charge_amplifier.feedback_capacitance_nf must be in [1e-06, "
+            "1e+09] (1 fF to 1 F); got 1e-200.");
+  EXPECT_NE(
+      LimitsErrorOf(kBeamProject + "[electrical.charge_amplifier]\nfeedback_resistance_mohm = "
                                    "1e200\n")
-                .find("dir/p.toml:4: electrical.charge_amplifier.feedback_resistance_mohm must "
-                      "be in"),
-            std::string::npos);
+          .find("dir/p.toml:4: electrical.charge_amplifier.feedback_resistance_mohm must "
+                "be in"),
+      std::string::npos);
   // 0 means no cable.
   EXPECT_NO_THROW(ParseProject(
       kBeamProject + "[electrical.charge_amplifier]\ncable_capacitance_nf = 0.0\n", "p.toml"));
@@ -64,7 +66,7 @@ TEST(ProjectLimitsTest, ElectricalPartsOutsideTheirPhysicalRangeAreRefusedAtThei
 
 TEST(ProjectLimitsTest, AnAmplifierLimitIsReportedAtItsOwnKeyNotAtTheDigitalTable) {
   const std::string message =
-      ErrorOf(kBeamProject + "[electrical.actuator_amplifier]\noutput_max_v = -5.0\n");
+      LimitsErrorOf(kBeamProject + "[electrical.actuator_amplifier]\noutput_max_v = -5.0\n");
   EXPECT_NE(message.find("dir/p.toml:4: electrical.actuator_amplifier.output_max_v"),
             std::string::npos)
       << message;

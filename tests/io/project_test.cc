@@ -15,7 +15,7 @@ void PrintTo(const BeamSpec& spec, std::ostream* os) {
 namespace metabeam::io {
 namespace {
 
-std::string ErrorOf(const std::string& text) {
+std::string ProjectErrorOf(const std::string& text) {
   try {
     ParseProject(text, "dir/p.toml");
   } catch (const std::invalid_argument& e) {
@@ -78,26 +78,30 @@ TEST(ProjectTest, DefaultsApplyAndPathsResolveAgainstTheProjectFolder) {
 }
 
 TEST(ProjectTest, ErrorsNameTheKeyTheLineAndTheValue) {
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x.json\"\n[controller]\nzeta = -0.1\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x.json\"\n[controller]\nzeta = -0.1\n"),
             "dir/p.toml:4: controller.zeta must be > 0; got -0.1.");
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x.json\"\n[controller]\nzetta = 0.1\n")
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = \"x.json\"\n[controller]\nzetta = 0.1\n")
                 .find("dir/p.toml:4: unknown key 'controller.zetta'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("[controller]\nzeta = 0.1\n").find("[plant]"), std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = 3\n").find("plant.file must be a string"), std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\npoints = 1\n")
+  EXPECT_NE(ProjectErrorOf("[controller]\nzeta = 0.1\n").find("[plant]"), std::string::npos);
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = 3\n").find("plant.file must be a string"),
+            std::string::npos);
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\npoints = 1\n")
                 .find("analysis.points must be in [2"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\nf_start_hz = 10.0\nf_stop_hz = 5.0\n")
-                .find("dir/p.toml:5: analysis.f_stop_hz must be > analysis.f_start_hz"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[controller]\nsign = 2\n").find("controller.sign"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[controller]\ngain = 1.0\ngain_fraction = 0.5\n")
+  EXPECT_NE(
+      ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\nf_start_hz = 10.0\nf_stop_hz = 5.0\n")
+          .find("dir/p.toml:5: analysis.f_stop_hz must be > analysis.f_start_hz"),
+      std::string::npos);
+  EXPECT_NE(
+      ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\nsign = 2\n").find("controller.sign"),
+      std::string::npos);
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\ngain = 1.0\ngain_fraction = 0.5\n")
                 .find("not both"),
             std::string::npos);
-  EXPECT_NE(ErrorOf("[plant\n").find("not valid TOML"), std::string::npos);
-  EXPECT_NE(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\nband = [1.2, 0.9]\n").find("analysis.band"),
+  EXPECT_NE(ProjectErrorOf("[plant\n").find("not valid TOML"), std::string::npos);
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\nband = [1.2, 0.9]\n")
+                .find("analysis.band"),
             std::string::npos);
 }
 
@@ -195,96 +199,96 @@ TEST(ProjectTest, AUniformLayoutTakesTheSeedValuesForWhatItOmits) {
 }
 
 TEST(ProjectTest, ExactlyOneOfPlantFileAndBeamIsRequired) {
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x.json\"\n[beam]\nlength_mm = 400.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x.json\"\n[beam]\nlength_mm = 400.0\n"),
             "dir/p.toml:3: [plant] (line 1) and [beam] are both given: a project takes either "
             "[plant] file = \"...\" (a plant file) or a [beam] table (a beam model), not both.");
-  EXPECT_EQ(ErrorOf("[analysis]\npoints = 100\n"),
+  EXPECT_EQ(ProjectErrorOf("[analysis]\npoints = 100\n"),
             "dir/p.toml: a project needs either [plant] file = \"...\" (a plant file) or a [beam] "
             "table (a beam model); found neither.");
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x.json\"\n\n[mesh]\nmax_element_mm = 1.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x.json\"\n\n[mesh]\nmax_element_mm = 1.0\n"),
             "dir/p.toml:4: [mesh] is allowed only with a [beam] table (a beam model); this "
             "project names a plant file in [plant].");
 }
 
 TEST(ProjectTest, BeamTypeErrorsNameTheKeyTheLineTheValueAndTheType) {
-  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = \"400\"\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\nlength_mm = \"400\"\n"),
             "dir/p.toml:2: beam.length_mm must be a number; got \"400\".");
-  EXPECT_EQ(ErrorOf("[beam]\n[patch.ceramic]\nlength_mm = 10.0\ncolour = \"grey\"\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[patch.ceramic]\nlength_mm = 10.0\ncolour = \"grey\"\n"),
             "dir/p.toml:4: unknown key 'patch.ceramic.colour' (expected one of: d31_c_per_n, "
             "density_kg_m3, length_mm, offset_mm, relative_permittivity, s11e_m2_per_n, "
             "thickness_mm, width_mm).");
-  EXPECT_EQ(ErrorOf("[beam]\n[modes]\ncount = 12.5\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[modes]\ncount = 12.5\n"),
             "dir/p.toml:3: modes.count must be \"auto\" or an integer; got 12.5.");
-  EXPECT_EQ(ErrorOf("[beam]\n[modes]\ncount = \"all\"\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[modes]\ncount = \"all\"\n"),
             "dir/p.toml:3: modes.count must be \"auto\"; got \"all\".");
-  EXPECT_EQ(ErrorOf("[beam]\n[modes]\nmin_per_cell = 3.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[modes]\nmin_per_cell = 3.0\n"),
             "dir/p.toml:3: modes.min_per_cell must be an integer; got 3.0.");
-  EXPECT_EQ(ErrorOf("[beam]\n[electrical]\nsensing = \"current\"\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[electrical]\nsensing = \"current\"\n"),
             "dir/p.toml:3: electrical.sensing must be \"charge_amplifier\" or \"voltage\"; got "
             "\"current\".");
-  EXPECT_EQ(ErrorOf("[beam]\n[patch]\nsensor_face = 1\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[patch]\nsensor_face = 1\n"),
             "dir/p.toml:3: patch.sensor_face must be \"top\" or \"bottom\"; got 1.");
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0,\n  \"80\"]\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncenters_mm = [30.0,\n  \"80\"]\n"),
             "dir/p.toml:4: cells.centers_mm[1] must be a number; got \"80\".");
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncount = 7.0\n"),
             "dir/p.toml:3: cells.count must be an integer; got 7.0.");
-  EXPECT_EQ(ErrorOf("[beam]\npatch = 3\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\npatch = 3\n"),
             "dir/p.toml:2: unknown key 'beam.patch' (expected one of: density_kg_m3, length_mm, "
             "thickness_mm, width_mm, youngs_modulus_gpa).");
-  EXPECT_EQ(ErrorOf("[beam]\n[damping]\nmodes = [{ mode = 1, zeta = 0.02 },\n"
-                    "  { mode = 1, zeta = 0.03 }]\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[damping]\nmodes = [{ mode = 1, zeta = 0.02 },\n"
+                           "  { mode = 1, zeta = 0.03 }]\n"),
             "dir/p.toml:4: damping.modes[1].mode repeats mode 1, already given at line 3.");
 }
 
 TEST(ProjectTest, BeamRangeErrorsComeFromValidateAtTheLineOfTheKey) {
-  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = 400.0\nthickness_mm = -2.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\nlength_mm = 400.0\nthickness_mm = -2.0\n"),
             "dir/p.toml:3: beam.thickness_mm must be > 0; got -2.");
-  EXPECT_EQ(ErrorOf("[beam]\n[patch.laminate]\nwidth_mm = 25.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[patch.laminate]\nwidth_mm = 25.0\n"),
             "dir/p.toml:3: patch.laminate.width_mm must be <= beam.width_mm (20): a patch wider "
             "than the beam; got 25.");
   // The laminate is not in the file: the message points at the beam width that it exceeds.
-  EXPECT_EQ(ErrorOf("[beam]\nwidth_mm = 12.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\nwidth_mm = 12.0\n"),
             "dir/p.toml:2: patch.laminate.width_mm must be <= beam.width_mm (12): a patch wider "
             "than the beam; got 13.");
-  EXPECT_EQ(ErrorOf("[beam]\n[patch.ceramic]\nwidth_mm = 14.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[patch.ceramic]\nwidth_mm = 14.0\n"),
             "dir/p.toml:3: patch.ceramic.width_mm must be <= patch.laminate.width_mm (13); got "
             "14.");
-  EXPECT_EQ(ErrorOf("[beam]\n[patch]\nactuator_face = \"bottom\"\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[patch]\nactuator_face = \"bottom\"\n"),
             "dir/p.toml:3: patch.sensor_face must differ from patch.actuator_face: each cell "
             "carries its actuator on one face and its sensor on the other.");
-  EXPECT_EQ(ErrorOf("[beam]\n[damping]\nzeta = 1.5\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[damping]\nzeta = 1.5\n"),
             "dir/p.toml:3: damping.zeta must be < 1 (an underdamped mode); got 1.5.");
 }
 
 TEST(ProjectTest, PatchPlacementErrorsNameTheCellAndItsLine) {
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 40.0, 90.0]\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 40.0, 90.0]\n"),
             "dir/p.toml:3: cells.centers_mm[1] overlaps cell 1: laminates of cells 1 and 2 span "
             "[22, 38] and [32, 48] mm; centres must be increasing and at least "
             "patch.laminate.length_mm (16) apart.");
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [5.0, 40.0]\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncenters_mm = [5.0, 40.0]\n"),
             "dir/p.toml:3: cells.centers_mm[0] puts the laminate of cell 1 over the clamp: it "
             "spans [-3, 13] mm and must start at x >= 0.");
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 395.0]\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncenters_mm = [30.0, 395.0]\n"),
             "dir/p.toml:3: cells.centers_mm[1] puts the laminate of cell 2 past the tip: it spans "
             "[387, 403] mm and must end at x <= beam.length_mm (400).");
   // Computed centres: reported at the key they come from, with how they were computed.
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7\npitch_mm = 10.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncount = 7\npitch_mm = 10.0\n"),
             "dir/p.toml:4: cells.centers_mm[1] overlaps cell 1: laminates of cells 1 and 2 span "
             "[22, 38] and [32, 48] mm; centres must be increasing and at least "
             "patch.laminate.length_mm (16) apart. The centres are cells.first_center_mm + i × "
             "cells.pitch_mm, i = 0 … cells.count − 1.");
-  EXPECT_EQ(ErrorOf("[beam]\nlength_mm = 80.0\n[cells]\ncount = 2\npitch_mm = 50.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\nlength_mm = 80.0\n[cells]\ncount = 2\npitch_mm = 50.0\n"),
             "dir/p.toml:5: cells.centers_mm[1] puts the laminate of cell 2 past the tip: it spans "
             "[72, 88] mm and must end at x <= beam.length_mm (80). The centres are "
             "cells.first_center_mm + i × cells.pitch_mm, i = 0 … cells.count − 1.");
   // No [cells]: the seed's seven cells, reported at the beam length that no longer holds them.
-  EXPECT_NE(ErrorOf("[beam]\nlength_mm = 300.0\n")
+  EXPECT_NE(ProjectErrorOf("[beam]\nlength_mm = 300.0\n")
                 .find("dir/p.toml:2: cells.centers_mm[6] puts the laminate of cell 7 past the tip"),
             std::string::npos);
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncenters_mm = [30.0]\ncount = 1\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncenters_mm = [30.0]\ncount = 1\n"),
             "dir/p.toml:3: cells.centers_mm cannot be given with cells.count: give either "
             "centers_mm or count, pitch_mm and first_center_mm.");
-  EXPECT_EQ(ErrorOf("[beam]\n[cells]\ncount = 7\n[analysis]\nexcitation = 8\n"),
+  EXPECT_EQ(ProjectErrorOf("[beam]\n[cells]\ncount = 7\n[analysis]\nexcitation = 8\n"),
             "dir/p.toml:5: analysis.excitation must be a cell in 1…7; got 8.");
 }
 
@@ -301,17 +305,17 @@ TEST(ProjectTest, ControllerListsAndAnalysisTargets) {
   const Project d = ParseProject("[plant]\nfile = \"x.json\"\n", "dir/p.toml");
   EXPECT_EQ(d.analysis.targets_hz, (std::vector<double>{500.0, 250.0, 120.0, 40.0}));
   EXPECT_EQ(d.analysis.thresholds_db, (std::vector<double>{3.0, 6.0, 10.0}));
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1, -2]\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1, -2]\n"),
             "dir/p.toml:4: controller.gains[1] must be >= 0; got -2.");
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\nsign = [1, 0]\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\nsign = [1, 0]\n"),
             "dir/p.toml:4: controller.sign[1] must be 1 or -1; got 0.");
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1]\ngain = 1.0\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1]\ngain = 1.0\n"),
             "dir/p.toml:4: give one of controller.gains, controller.gain and "
             "controller.gain_fraction.");
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\ntargets_hz = []\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\ntargets_hz = []\n"),
             "dir/p.toml:4: analysis.targets_hz must be a non-empty array of numbers; got an "
             "empty array.");
-  EXPECT_EQ(ErrorOf("[plant]\nfile = \"x\"\n[analysis]\nthresholds_db = [3, -6]\n"),
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\nthresholds_db = [3, -6]\n"),
             "dir/p.toml:4: analysis.thresholds_db[1] must be > 0 dB; got -6.");
 }
 
@@ -402,33 +406,35 @@ TEST(ProjectTest, TheExperimentDefaultsAreTheSeedsAndABeamGivesTheAmplifier) {
 
 TEST(ProjectTest, ExperimentErrorsNameTheKeyTheLineAndTheValue) {
   const std::string head = "[plant]\nfile = \"x\"\n";
-  EXPECT_EQ(ErrorOf(head + "[digital]\ndelay_samples = -1\n"),
+  EXPECT_EQ(ProjectErrorOf(head + "[digital]\ndelay_samples = -1\n"),
             "dir/p.toml:4: digital.delay_samples must be an integer in [0, 20]; got -1.");
-  EXPECT_NE(ErrorOf(head + "[digital]\ndiscretization = \"bilinear\"\n")
+  EXPECT_NE(ProjectErrorOf(head + "[digital]\ndiscretization = \"bilinear\"\n")
                 .find("dir/p.toml:4: digital.discretization must be \"tustin_prewarp\""),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[digital]\nsignal_bits = 16\nsignal_fraction = 20\n")
+  EXPECT_NE(ProjectErrorOf(head + "[digital]\nsignal_bits = 16\nsignal_fraction = 20\n")
                 .find("digital.signal_fraction must be < digital.signal_bits (16); got 20."),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[digital]\nsignal_bits = 64\n").find("digital.signal_bits"),
+  EXPECT_NE(ProjectErrorOf(head + "[digital]\nsignal_bits = 64\n").find("digital.signal_bits"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[digital.adc]\nbits = 40\n").find("digital.adc.bits"),
+  EXPECT_NE(ProjectErrorOf(head + "[digital.adc]\nbits = 40\n").find("digital.adc.bits"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[digital.amplifier]\nbias_v = 400.0\n").find("min_v < bias_v < max_v"),
+  EXPECT_NE(
+      ProjectErrorOf(head + "[digital.amplifier]\nbias_v = 400.0\n").find("min_v < bias_v < max_v"),
+      std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[excitation]\nkind = \"sweep\"\n").find("excitation.kind"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[excitation]\nkind = \"sweep\"\n").find("excitation.kind"),
-            std::string::npos);
-  EXPECT_EQ(ErrorOf(head + "[excitation]\nf_hi_hz = 6000.0\n"),
+  EXPECT_EQ(ProjectErrorOf(head + "[excitation]\nf_hi_hz = 6000.0\n"),
             "dir/p.toml:4: excitation.f_hi_hz must be below the Nyquist frequency 5000 Hz; got "
             "6000.");
-  EXPECT_NE(ErrorOf(head + "[excitation]\nduration_s = 0.5\n").find("shorter than one Welch"),
+  EXPECT_NE(
+      ProjectErrorOf(head + "[excitation]\nduration_s = 0.5\n").find("shorter than one Welch"),
+      std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[estimation]\nwindow = \"hamming\"\n").find("estimation.window"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[estimation]\nwindow = \"hamming\"\n").find("estimation.window"),
-            std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[estimation]\ncoherence_threshold = 1.0\n")
+  EXPECT_NE(ProjectErrorOf(head + "[estimation]\ncoherence_threshold = 1.0\n")
                 .find("dir/p.toml:4: estimation.coherence_threshold must be in [0, 1)"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + "[digital]\nfsample = 1\n").find("unknown key 'digital.fsample'"),
+  EXPECT_NE(ProjectErrorOf(head + "[digital]\nfsample = 1\n").find("unknown key 'digital.fsample'"),
             std::string::npos);
 }
 

@@ -40,7 +40,7 @@ std::string ReadBytes(const std::string& path) {
 
 using testing::InvalidArgumentMessage;
 
-bool Contains(const std::string& s, const std::string& part) {
+bool UffContains(const std::string& s, const std::string& part) {
   return s.find(part) != std::string::npos;
 }
 
@@ -276,9 +276,9 @@ TEST(Uff58Test, ReadsThePsdSampleWithUnevenAbscissaAndLatin1Unit) {
   EXPECT_EQ(m.response(3200, 0, 0), std::complex<double>(2.634827E-10, 0.0));
 
   const std::string info = DescribeUff58(f);
-  EXPECT_TRUE(Contains(info, "power spectral density (type 9)")) << info;
-  EXPECT_TRUE(Contains(info, "3201 points; uneven, x 0…3200 Hz; complex single")) << info;
-  EXPECT_TRUE(Contains(info, "ordinate g\\xB2/Hz")) << info;
+  EXPECT_TRUE(UffContains(info, "power spectral density (type 9)")) << info;
+  EXPECT_TRUE(UffContains(info, "3201 points; uneven, x 0…3200 Hz; complex single")) << info;
+  EXPECT_TRUE(UffContains(info, "ordinate g\\xB2/Hz")) << info;
 }
 
 TEST(Uff58Test, CrlfLineEndsAndAByteOrderMarkReadAsPlainLf) {
@@ -320,10 +320,10 @@ TEST(Uff58Test, SkipsOtherDatasetsWithANote) {
   EXPECT_EQ(f.records[0].line, 7);
   ASSERT_EQ(f.notes.size(), 2u);
   EXPECT_EQ(f.notes[0], "dataset 151 at line 2 skipped.");
-  EXPECT_TRUE(Contains(f.notes[1], "dataset 2414b at line ")) << f.notes[1];
+  EXPECT_TRUE(UffContains(f.notes[1], "dataset 2414b at line ")) << f.notes[1];
   EXPECT_EQ(f.records[1].y, f.records[0].y);
   const std::string info = DescribeUff58(f);
-  EXPECT_TRUE(Contains(info, "note: dataset 151 at line 2 skipped.")) << info;
+  EXPECT_TRUE(UffContains(info, "note: dataset 151 at line 2 skipped.")) << info;
 }
 
 TEST(Uff58Test, ReadsTouchingFieldsByColumn) {
@@ -394,27 +394,27 @@ TEST(Uff58Test, WrittenRecordsReadBackToTheWrittenPrecision) {
 TEST(Uff58Test, WriterRejectsWhatTheFormatCannotHold) {
   Uff58Record r = MakeRecord(2, true);
   r.y[3] = {1.0, 0.5};
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] {
-                         FormatUff58({MakeRecord(6, true), r});
-                       }),
-                       "FormatUff58(): record 2: ordinate type 2 is real, but y[3]"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] {
+                            FormatUff58({MakeRecord(6, true), r});
+                          }),
+                          "FormatUff58(): record 2: ordinate type 2 is real, but y[3]"));
   r = MakeRecord(6, false);
   r.y[1] = {std::nan(""), 0.0};
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "must be finite"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "must be finite"));
   r = MakeRecord(6, false);
   r.response_entity = "ELEVEN CHAR";
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
-                       "response_entity must be at most 10"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                          "response_entity must be at most 10"));
   r = MakeRecord(6, false);
   r.reference_direction = 10000;
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
-                       "reference_direction must be in"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                          "reference_direction must be in"));
   r = MakeRecord(6, false);
   r.x.pop_back();
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "one x per y"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { FormatUff58({r}); }), "one x per y"));
   r = MakeRecord(3, false);
-  EXPECT_TRUE(Contains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
-                       "ordinate_type must be 2, 4, 5 or 6"));
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { FormatUff58({r}); }),
+                          "ordinate_type must be 2, 4, 5 or 6"));
 }
 
 TEST(Uff58Test, FrfMatrixRoundTripsThroughRecords) {
@@ -485,8 +485,8 @@ TEST(Uff58Test, AssemblyNamesTheMissingPair) {
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs.pop_back();  // output w_tip (102:+Z), input Va2 (2:S)
   const std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e, "no record holds response 102:+Z / reference 2:S")) << e;
-  EXPECT_TRUE(Contains(e, "(file lab.uff)")) << e;
+  EXPECT_TRUE(UffContains(e, "no record holds response 102:+Z / reference 2:S")) << e;
+  EXPECT_TRUE(UffContains(e, "(file lab.uff)")) << e;
 }
 
 TEST(Uff58Test, AssemblyNamesTheRecordWhoseAbscissaDiffers) {
@@ -495,13 +495,13 @@ TEST(Uff58Test, AssemblyNamesTheRecordWhoseAbscissaDiffers) {
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs[2].x[1] = 2.5;
   std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e, "record 3 (dataset at line 0) has the abscissa value 2.5 at point 2"))
+  EXPECT_TRUE(UffContains(e, "record 3 (dataset at line 0) has the abscissa value 2.5 at point 2"))
       << e;
   recs = FrfRecords(TwoByTwo(f));
   recs[3].x.push_back(4.0);
   recs[3].y.push_back(0.0);
   e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e, "record 4 (dataset at line 0) has 4 points, but record 1 has 3")) << e;
+  EXPECT_TRUE(UffContains(e, "record 4 (dataset at line 0) has 4 points, but record 1 has 3")) << e;
 }
 
 TEST(Uff58Test, AssemblyRejectsMixedFunctionTypesAndDuplicatePairs) {
@@ -510,20 +510,20 @@ TEST(Uff58Test, AssemblyRejectsMixedFunctionTypesAndDuplicatePairs) {
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
   recs[1].function_type = 6;
   std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e, "record 2 (dataset at line 0) is function type 6 (coherence)")) << e;
+  EXPECT_TRUE(UffContains(e, "record 2 (dataset at line 0) is function type 6 (coherence)")) << e;
   recs = FrfRecords(TwoByTwo(f));
   recs[3] = recs[0];
   e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e,
-                       "record 1 (dataset at line 0) and record 4 (dataset at line 0) both "
-                       "hold response 101:+Z / reference 1:S"))
+  EXPECT_TRUE(UffContains(e,
+                          "record 1 (dataset at line 0) and record 4 (dataset at line 0) both "
+                          "hold response 101:+Z / reference 1:S"))
       << e;
   recs = FrfRecords(TwoByTwo(f));
   for (auto& r : recs) r.function_type = 7;
   e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(Contains(e, "function type 7 (auto correlation), which has no FrfMatrix")) << e;
-  EXPECT_TRUE(
-      Contains(InvalidArgumentMessage([&] { AssembleFrfMatrix({}, "lab.uff"); }), "no dataset 58"));
+  EXPECT_TRUE(UffContains(e, "function type 7 (auto correlation), which has no FrfMatrix")) << e;
+  EXPECT_TRUE(UffContains(InvalidArgumentMessage([&] { AssembleFrfMatrix({}, "lab.uff"); }),
+                          "no dataset 58"));
 }
 
 TEST(Uff58Test, ReadsBigEndianBinary) {
@@ -591,43 +591,43 @@ TEST(Uff58Test, ErrorsNameTheSourceTheDatasetLineAndWhatWasExpected) {
   };
   // Ordinate type 3 on line 9 (record 7).
   std::string e = parse(edited(good, "         2         7", 10, "         3"));
-  EXPECT_TRUE(Contains(e, "record 7 field 1 (ordinate data type) must be 2 (real single)")) << e;
-  EXPECT_TRUE(Contains(e, "(file lab.uff, dataset 58 at line 2, line 9, columns 1-10)")) << e;
+  EXPECT_TRUE(UffContains(e, "record 7 field 1 (ordinate data type) must be 2 (real single)")) << e;
+  EXPECT_TRUE(UffContains(e, "(file lab.uff, dataset 58 at line 2, line 9, columns 1-10)")) << e;
   // Truncated data.
   e = parse(good.substr(0, good.rfind("    -1") - 14));
-  EXPECT_TRUE(Contains(e, "the file ends after 6 of the 7 data values that 7 points need")) << e;
+  EXPECT_TRUE(UffContains(e, "the file ends after 6 of the 7 data values that 7 points need")) << e;
   // The data stop early.
   std::string t = good;
   t.erase(t.find('\n', t.find("-1.23457E-120")) + 1, 14);
   e = parse(t);
-  EXPECT_TRUE(Contains(e, "closes with -1 after 6 of the 7 data values")) << e;
+  EXPECT_TRUE(UffContains(e, "closes with -1 after 6 of the 7 data values")) << e;
   // Text outside a dataset.
   e = parse("hello\n" + good);
-  EXPECT_TRUE(Contains(e,
-                       "expected the -1 in columns 1-6 that opens a dataset; got \"hello\" "
-                       "(file lab.uff, line 1)"))
+  EXPECT_TRUE(UffContains(e,
+                          "expected the -1 in columns 1-6 that opens a dataset; got \"hello\" "
+                          "(file lab.uff, line 1)"))
       << e;
   // A malformed integer field in record 6.
   e = parse(edited(good, "  101", 5, "  1x1"));
-  EXPECT_TRUE(Contains(e,
-                       "record 6 field 6 (response node) must be an integer; got \"       "
-                       "1x1\" (file lab.uff, dataset 58 at line 2, line 8, columns 42-51)"))
+  EXPECT_TRUE(UffContains(e,
+                          "record 6 field 6 (response node) must be an integer; got \"       "
+                          "1x1\" (file lab.uff, dataset 58 at line 2, line 8, columns 42-51)"))
       << e;
   // A header claiming 2^40 points, and binary data announced beyond the end of the file.
   e = parse(edited(good, "         2         7         1", 30, "2 1099511627776 1"));
-  EXPECT_TRUE(Contains(e, "record 7 announces 1099511627776 points")) << e;
+  EXPECT_TRUE(UffContains(e, "record 7 announces 1099511627776 points")) << e;
   const std::string bin = MakeBinary(MakeRecord(5, true), false);
   e = parse(edited(bin, "          56", 12, "549755813888"));  // 2^39 bytes, the most I12 holds
-  EXPECT_TRUE(Contains(e, "announces 549755813888 bytes of binary data")) << e;
-  EXPECT_TRUE(Contains(e, "dataset 58b at line 2, byte offset")) << e;
+  EXPECT_TRUE(UffContains(e, "announces 549755813888 bytes of binary data")) << e;
+  EXPECT_TRUE(UffContains(e, "dataset 58b at line 2, byte offset")) << e;
   e = parse(edited(bin, "          56", 12, "          48"));
-  EXPECT_TRUE(Contains(e,
-                       "record 7 announces 7 points of 8 bytes (complex single), which do "
-                       "not make the 48 bytes"))
+  EXPECT_TRUE(UffContains(e,
+                          "record 7 announces 7 points of 8 bytes (complex single), which do "
+                          "not make the 48 bytes"))
       << e;
-  EXPECT_TRUE(Contains(parse(""), "no UFF dataset found")) << parse("");
+  EXPECT_TRUE(UffContains(parse(""), "no UFF dataset found")) << parse("");
   EXPECT_TRUE(
-      Contains(InvalidArgumentMessage([] { ReadUff58("/nonexistent/x.uff"); }), "cannot open"));
+      UffContains(InvalidArgumentMessage([] { ReadUff58("/nonexistent/x.uff"); }), "cannot open"));
 }
 
 // Parses `bytes` and assembles what it can; returns true if it parsed, false if it threw
@@ -638,12 +638,12 @@ bool ParsesOrThrowsInvalidArgument(const std::string& bytes, const std::string& 
     try {
       if (!f.records.empty()) AssembleFrfMatrix(f.records, "fuzz.uff");
     } catch (const std::invalid_argument& e) {
-      EXPECT_TRUE(Contains(e.what(), "AssembleFrfMatrix(): ")) << what << ": " << e.what();
+      EXPECT_TRUE(UffContains(e.what(), "AssembleFrfMatrix(): ")) << what << ": " << e.what();
     }
     DescribeUff58(f);
     return true;
   } catch (const std::invalid_argument& e) {
-    EXPECT_TRUE(Contains(e.what(), "ParseUff58(): ") && Contains(e.what(), "fuzz.uff"))
+    EXPECT_TRUE(UffContains(e.what(), "ParseUff58(): ") && UffContains(e.what(), "fuzz.uff"))
         << what << ": " << e.what();
     return false;
   } catch (const std::exception& e) {
@@ -753,17 +753,17 @@ TEST(Uff58Test, DescribesEachDatasetOnOneLine) {
   f.notes.push_back("dataset 151 at line 12 skipped.");
   const std::string info = DescribeUff58(f);
   EXPECT_EQ(std::count(info.begin(), info.end(), '\n'), 3) << info;
-  EXPECT_TRUE(Contains(info,
-                       "1: dataset 58b at line 2: time response (type 1); response "
-                       "\"Mic 01\" 0:+X; reference \"NONE\" 0:S; 79292 points; even, "
-                       "x_min 0 s, dx 1.52588e-05 s; real single; ordinate Pa\n"))
+  EXPECT_TRUE(UffContains(info,
+                          "1: dataset 58b at line 2: time response (type 1); response "
+                          "\"Mic 01\" 0:+X; reference \"NONE\" 0:S; 79292 points; even, "
+                          "x_min 0 s, dx 1.52588e-05 s; real single; ordinate Pa\n"))
       << info;
-  EXPECT_TRUE(Contains(info,
-                       "2: dataset 58 at line 0: frequency response function (type 4); "
-                       "response \"w_tip\" 102:+Z; reference \"Va1\" 1:S; 3 points; even, "
-                       "x_min 1 Hz, dx 1 Hz; complex double; ordinate m / V\n"))
+  EXPECT_TRUE(UffContains(info,
+                          "2: dataset 58 at line 0: frequency response function (type 4); "
+                          "response \"w_tip\" 102:+Z; reference \"Va1\" 1:S; 3 points; even, "
+                          "x_min 1 Hz, dx 1 Hz; complex double; ordinate m / V\n"))
       << info;
-  EXPECT_TRUE(Contains(info, "note: dataset 151 at line 12 skipped.\n")) << info;
+  EXPECT_TRUE(UffContains(info, "note: dataset 151 at line 12 skipped.\n")) << info;
 }
 
 TEST(Uff58Test, FunctionCodesFollowTheSpec) {

@@ -30,9 +30,11 @@ HardModel MakeHardModel() {
 }
 
 FrequencyGrid HardGrid(const ModalStateSpace& modal) {
-  // A log grid plus points within 0.01 % of every resonance, where errors would show.
+  // A log grid plus points within 0.01 % of every resonance, where errors would show. (The
+  // direct route costs a dense 200-state complex LU per point, so the log grid is coarse: the
+  // hard points are the resonances.)
   std::vector<double> w;
-  const FrequencyGrid base = FrequencyGrid::Logarithmic(0.3, 3000.0, 600);
+  const FrequencyGrid base = FrequencyGrid::Logarithmic(0.3, 3000.0, 150);
   for (int k = 0; k < base.size(); ++k) w.push_back(base[k]);
   for (int r = 0; r < modal.num_modes(); ++r) w.push_back(modal.omega()[r] * (1.0 + 1e-4));
   std::sort(w.begin(), w.end());

@@ -9,7 +9,7 @@ namespace metabeam::lti {
 namespace {
 
 // A logarithm or an arg() of an exactly built value: a few ulps.
-constexpr double kRoundOff = 1e-13;
+constexpr double kResponseRoundOff = 1e-13;
 
 FrequencyResponse Filled() {
   FrequencyResponse h(FrequencyGrid::Linear(1.0, 4.0, 4), 2, 3);
@@ -49,9 +49,9 @@ TEST(FrequencyResponseTest, MagnitudeAndPhaseViews) {
   // A phase that winds down by 1 rad per point: unwrapping must remove the 2π jumps.
   for (int k = 0; k < 8; ++k) h(k, 0, 0) = std::polar(10.0, -1.0 * k);
   EXPECT_DOUBLE_EQ(h.Magnitude(0, 0)[5], 10.0);
-  EXPECT_NEAR(h.MagnitudeDb(0, 0)[5], 20.0, kRoundOff);
+  EXPECT_NEAR(h.MagnitudeDb(0, 0)[5], 20.0, kResponseRoundOff);
   const Eigen::VectorXd unwrapped = h.PhaseRad(0, 0, true);
-  for (int k = 0; k < 8; ++k) EXPECT_NEAR(unwrapped[k], -1.0 * k, kRoundOff * 10.0);
+  for (int k = 0; k < 8; ++k) EXPECT_NEAR(unwrapped[k], -1.0 * k, kResponseRoundOff * 10.0);
   EXPECT_LE(h.PhaseRad(0, 0).maxCoeff(), std::numbers::pi);
 }
 

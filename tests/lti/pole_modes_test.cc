@@ -12,7 +12,7 @@ namespace metabeam::lti {
 namespace {
 
 // |p|/2π and −Re p/|p| of O(100) numbers: a few ulps.
-constexpr double kRoundOff = 1e-12;
+constexpr double kPoleRoundOff = 1e-12;
 
 TEST(PoleModesTest, ListsEachPairOnceAndEachRealPoleByFrequency) {
   Eigen::VectorXcd poles(5);
@@ -21,13 +21,13 @@ TEST(PoleModesTest, ListsEachPairOnceAndEachRealPoleByFrequency) {
       std::complex<double>(-1.0, -10.0);
   const std::vector<PoleMode> modes = PolesAsModes(poles);
   ASSERT_EQ(modes.size(), 3u);
-  EXPECT_NEAR(modes[0].f_hz, std::abs(poles(3)) / kTwoPi, kRoundOff);
+  EXPECT_NEAR(modes[0].f_hz, std::abs(poles(3)) / kTwoPi, kPoleRoundOff);
   EXPECT_TRUE(modes[0].oscillatory);
-  EXPECT_NEAR(modes[1].f_hz, 50.0 / kTwoPi, kRoundOff);
+  EXPECT_NEAR(modes[1].f_hz, 50.0 / kTwoPi, kPoleRoundOff);
   EXPECT_FALSE(modes[1].oscillatory);
   EXPECT_STREQ(modes[1].kind(), "real");
   EXPECT_DOUBLE_EQ(modes[1].zeta, 1.0);
-  EXPECT_NEAR(modes[2].zeta, 2.0 / std::abs(poles(0)), kRoundOff);
+  EXPECT_NEAR(modes[2].zeta, 2.0 / std::abs(poles(0)), kPoleRoundOff);
   EXPECT_STREQ(modes[2].kind(), "pair");
 }
 

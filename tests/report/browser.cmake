@@ -1,11 +1,18 @@
-# The browser check of the HTML report: `metabeam run` on the seed project into a fresh folder,
-# then tests/report/check_report.mjs opens its report.html in headless Chromium (see README.md
-# beside this file). Exit code 77 means the check could not run here (no node, no Chromium that
-# launches), which CTest shows as skipped rather than passed.
+# The browser check of the HTML report: tests/report/check_report.mjs opens the report.html of
+# `metabeam run` on the seed project in headless Chromium (see README.md beside this file). The
+# report is the one example.seed_project writes (a CTest fixture, so running this test alone runs
+# that one first); without the examples the test runs the project itself into a fresh folder.
+# Exit code 77 means the check could not run here (no node, no Chromium that launches), which
+# CTest shows as skipped rather than passed.
 
 find_program(METABEAM_NODE_EXECUTABLE node DOC "Node.js, for the browser check of the HTML report")
 
-if(METABEAM_NODE_EXECUTABLE)
+if(METABEAM_NODE_EXECUTABLE AND METABEAM_BUILD_EXAMPLES)
+  add_test(NAME ReportBrowserCheck
+    COMMAND "${METABEAM_NODE_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tests/report/check_report.mjs"
+            "${METABEAM_SEED_REPORT_DIR}")
+  set_tests_properties(ReportBrowserCheck PROPERTIES FIXTURES_REQUIRED seed_report)
+elseif(METABEAM_NODE_EXECUTABLE)
   set(_report_dir "${CMAKE_CURRENT_BINARY_DIR}/report-browser-check")
   # The folder is emptied first so that a report left by an earlier run cannot pass for this one.
   # Paths go in as positional arguments, so none of them needs quoting inside the script.

@@ -19,19 +19,19 @@ namespace {
 constexpr double kCancelledCellDb = 1e-9;
 
 // The seed plant file with a coarse grid: a design in a fraction of a second.
-io::Project QuickProject() {
+io::Project DesignProject() {
   io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
   p.analysis.points = 600;
   return p;
 }
 
 const DesignSetup& QuickSetup() {
-  static const DesignSetup setup(QuickProject());
+  static const DesignSetup setup(DesignProject());
   return setup;
 }
 
 TEST(DesignStudyTest, TheObjectiveBandIsTheProjectsAnalysisBandUnlessGiven) {
-  io::Project p = QuickProject();
+  io::Project p = DesignProject();
   p.analysis.band_lo = 0.95;
   p.analysis.band_hi = 1.1;
   const DesignSetup setup(p);
@@ -72,7 +72,7 @@ TEST(DesignStudyTest, ABadTargetIsBadInput) {
 }
 
 TEST(DesignStudyTest, ExcitingTheLastCellIsRefusedNamingTheKey) {
-  io::Project p = QuickProject();
+  io::Project p = DesignProject();
   p.analysis.excitation = 7;
   try {
     const DesignSetup setup(p);
@@ -110,7 +110,7 @@ TEST(SweepStudyTest, TheBestPointIsTheStablePointWithTheDeepestPreferredBand) {
 }
 
 TEST(CellsStudyTest, AnUnstableDesignIsAnOutcomeNotAnError) {
-  io::Project p = QuickProject();
+  io::Project p = DesignProject();
   p.controller.bank.gain_fraction = 5.0;  // far above the limit
   const DesignSetup setup(p);
   const CellsResult r = AnalyzeCells(setup, 500.0);

@@ -41,6 +41,10 @@ struct StabilityReport {
   double margin = 0.0;
   /// One-line verdict, e.g. "stable; slowest pole decays at -0.61 1/s".
   std::string message;
+  /// The verdict as a number continuous in the loop's parameters: the largest real part of the
+  /// poles plus the margin, negative exactly when `stable` (−∞ for a loop without poles). The
+  /// gain-limit searches narrow their brackets on it.
+  double Instability() const;
 };
 
 /// Eigenvalues of the closed-loop A (balanced first) and the verdict: stable iff every pole has
@@ -62,7 +66,7 @@ struct GainLimitOptions {
   /// Largest gain scale tried before the limit is called unbounded (assumption: 1e6 covers any
   /// practical controller).
   double max_scale = 1e6;
-  /// Relative width of the final bisection bracket.
+  /// Relative width of the final bracket of the crossing (its stable end is returned).
   double relative_tolerance = 1e-10;
   /// Samples between 0 and the first unstable scale found by doubling, so a stability window
   /// below it is not missed.
@@ -72,8 +76,9 @@ struct GainLimitOptions {
 };
 
 /// The largest stable multiplier κ of all gains: the loop with gains κ g_i is stable for every
-/// κ in [0, scale_limit). Bracketed by doubling from 1, refined by a scan and by bisection on
-/// the eigenvalue verdict of AnalyzeStability.
+/// κ in [0, scale_limit). Bracketed by doubling from 1, refined by a scan and then by Brent's
+/// method on the largest real part of the closed-loop poles (plus AnalyzeStability's margin, so
+/// that the sign is that report's verdict).
 struct GainLimit {
   GainLimitStatus status = GainLimitStatus::kFound;
   double scale_limit = 0.0;      ///< κ* (multiplier on the given gains)

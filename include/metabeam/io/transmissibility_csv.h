@@ -15,4 +15,14 @@ namespace metabeam::io {
 std::string FormatTransmissibilityCsv(const analysis::Transmissibility& open_loop,
                                       const analysis::Transmissibility& closed_loop, int k);
 
+/// The header line of FormatTransmissibilityCsv, with its newline.
+std::string TransmissibilityCsvHeader();
+
+/// Appends FormatTransmissibilityCsv's rows (without the header) for these two to `out`: the
+/// rows of a piece of a grid, so that a long grid can be written piece by piece.
+/// @throws as FormatTransmissibilityCsv.
+void AppendTransmissibilityCsvRows(const analysis::Transmissibility& open_loop,
+                                   const analysis::Transmissibility& closed_loop, int k,
+                                   std::string* out);
+
 }  // namespace metabeam::io

@@ -50,4 +50,20 @@ TransmissibilityResult ComputeTransmissibility(const lti::Plant& plant,
                                                const lti::FrequencyGrid& grid, int excitation,
                                                analysis::ClosedLoopMethod method);
 
+/// How many frequencies WriteTransmissibilityCsv evaluates and writes at a time.
+inline constexpr int kTransmissibilityPiece = 4096;
+
+/// Writes `path` (atomically, as io::WriteFileAtomically) with io::FormatTransmissibilityCsv's
+/// text for x_k/x_j (k the 0-based sensor) of a stable loop on `grid`, evaluating and writing
+/// `piece` frequencies at a time: the memory is that of one piece whatever the grid's length, and
+/// the file is the one FormatTransmissibilityCsv gives for ComputeTransmissibility on the whole
+/// grid, byte for byte (each frequency is evaluated on its own). Check the stability first
+/// (AnalyzeLoop): an unstable loop has no steady-state transmissibility, and this does not look.
+/// @throws as ComputeTransmissibility and io::WriteFileAtomically; std::invalid_argument if k is
+///         not a cell or `piece` < 1. Nothing is left at `path` on failure.
+void WriteTransmissibilityCsv(const lti::Plant& plant, const control::ControllerBank& bank,
+                              const lti::FrequencyGrid& grid, int excitation, int k,
+                              analysis::ClosedLoopMethod method, const std::string& path,
+                              int piece = kTransmissibilityPiece);
+
 }  // namespace metabeam::study

@@ -12,6 +12,8 @@
 #include <cstddef>
 #include <string>
 
+#include "metabeam/lti/frf_matrix.h"
+
 namespace metabeam::io::internal {
 
 enum class MatVersion { kV5, kV73 };
@@ -31,5 +33,18 @@ struct FileFacts {
 // @throws std::invalid_argument naming the file if it cannot be read, is not a MAT v5 or v7.3
 //         file, or its structure is truncated or corrupted (naming the byte offset).
 FileFacts CheckMatFile(const std::string& path);
+
+// Checks every object of the HDF5 part of the v7.3 file at `path` that matio may read (through
+// links or object references): its elements must be of a size a MAT file uses and their total at
+// most `max_variable_bytes` (mat73_check.cc). The MAT reader calls it, in the child process that
+// reads a v7.3 file (frf_mat_read.cc), before matio reads anything.
+// @throws std::invalid_argument naming the file and the object otherwise.
+void CheckHdf5Part(const std::string& path, size_t max_variable_bytes);
+
+// ReadFrfMat and DescribeFrfMat in this process, whatever the version (frf_mat_read.cc). The
+// public functions read v7.3 files through these in a child process; the fuzz target calls them
+// directly, so that the fuzzer sees the coverage of the whole reader.
+lti::FrfMatrix ReadFrfMatInProcess(const std::string& path);
+std::string DescribeFrfMatInProcess(const std::string& path);
 
 }  // namespace metabeam::io::internal
