@@ -14,6 +14,12 @@ option(METABEAM_BUILD_TESTS "Build the unit tests" ON)
 option(METABEAM_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
 option(METABEAM_BUILD_EXAMPLES "Run the examples as tests" ON)
 option(METABEAM_WERROR "Treat warnings as errors" OFF)
+# The library, the CLI and each module's tests compile in batches of files (CMake's unity build):
+# the files share most of their template instantiations (Eigen's kernels, gtest), so a batch takes
+# a fraction of the time of its files one by one. The dev preset turns it off, so that every file
+# is compiled on its own there and a missing #include cannot hide behind an earlier file.
+option(METABEAM_UNITY_BUILD "Compile in batches of files (unity build); OFF compiles file by file"
+       ON)
 option(METABEAM_FUZZ "Build the libFuzzer targets of tests/fuzz (Clang; instruments everything)" OFF)
 if(METABEAM_FUZZ)
   # Every translation unit gets coverage instrumentation and the sanitizers, so that the fuzzers
@@ -126,6 +132,7 @@ add_library(metabeam
   src/sysid/welch.cc
 )
 add_library(metabeam::metabeam ALIAS metabeam)
+set_target_properties(metabeam PROPERTIES UNITY_BUILD ${METABEAM_UNITY_BUILD})
 # The report inlines Plotly.js (npm's plotly.js-dist-min, installed by scripts/install-deps.sh)
 # when it is written; METABEAM_PLOTLY_JS in the environment overrides this path.
 set(METABEAM_PLOTLY_JS "${PROJECT_SOURCE_DIR}/node_modules/plotly.js-dist-min/plotly.min.js"
@@ -164,7 +171,8 @@ add_executable(metabeam_cli
   apps/metabeam/cmd_frf.cc
   apps/metabeam/cmd_plant.cc
   apps/metabeam/cmd_run.cc)
-set_target_properties(metabeam_cli PROPERTIES OUTPUT_NAME metabeam)
+set_target_properties(metabeam_cli PROPERTIES OUTPUT_NAME metabeam
+                      UNITY_BUILD ${METABEAM_UNITY_BUILD})
 target_link_libraries(metabeam_cli PRIVATE metabeam CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
 metabeam_warnings(metabeam_cli)
 

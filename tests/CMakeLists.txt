@@ -4,9 +4,6 @@ include(GoogleTest)
 # The time a single test may take: the sanitizer trees run several times slower (CMakePresets.json).
 set(METABEAM_TEST_TIMEOUT 300 CACHE STRING "Timeout of each test, in seconds")
 
-option(METABEAM_UNITY_TESTS
-       "Compile each module's test files in batches (unity build); OFF compiles them one by one" ON)
-
 # One test executable per module, each test file mirroring a public header.
 function(metabeam_module_test name)
   add_executable(${name}_test ${ARGN})
@@ -17,9 +14,8 @@ function(metabeam_module_test name)
     METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     METABEAM_CLI="$<TARGET_FILE:metabeam_cli>")
   metabeam_warnings(${name}_test)
-  # A module's test files share most of their template instantiations (Eigen's kernels, gtest),
-  # so compiling them together in batches (CMake's unity build) takes a fraction of the time.
-  set_target_properties(${name}_test PROPERTIES UNITY_BUILD ${METABEAM_UNITY_TESTS})
+  # In batches unless METABEAM_UNITY_BUILD is off (the top-level CMakeLists.txt).
+  set_target_properties(${name}_test PROPERTIES UNITY_BUILD ${METABEAM_UNITY_BUILD})
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${METABEAM_TEST_TIMEOUT})
 endfunction()
 

@@ -593,9 +593,9 @@ TEST_F(CliTest, IdentifyWritesThePlantAndTheDocumentedReport) {
 // identified plant has no modal form, so each design's gain limits take dense eigenvalue
 // solves). Each of the three tests below starts from it; they are apart so that ctest runs them
 // side by side. --reduce: residue components that change no entry measurably are dropped, so
-// the plant keeps fewer than the column realization's 26 · 7 states. (26 poles are enough for
-// the band's depth to agree within kIdentifiedAgreesDb; the study's designs cost about half what
-// they cost on 30.)
+// the plant keeps fewer than the column realization's 22 · 7 states. (22 poles are enough for
+// the band to agree within kIdentifiedAgreesDb, 0.03 dB in mean and 0.16 dB in depth in release;
+// the dense eigenvalue solves of the study cost about 3/4 of what they cost on 26 poles.)
 class CliIdentifiedTest : public CliTest {
  protected:
   Result IdentifySeedLoop() const {
@@ -606,7 +606,7 @@ class CliIdentifiedTest : public CliTest {
         << "[plant]\nfile = \"id.json\"\n[analysis]\ntargets_hz = [500.0]\n";
     return Run("identify " + Path("frf.csv") +
                " --outputs Vs1,Vs2,Vs3,Vs4,Vs5,Vs6,Vs7 --inputs Va1,Va2,Va3,Va4,Va5,Va6,Va7"
-               " --order 26 --weight inverse_magnitude --symmetric --reduce --out " +
+               " --order 22 --weight inverse_magnitude --symmetric --reduce --out " +
                Path("id.json") + " --json " + Path("fit.json"));
   }
 };
@@ -617,11 +617,11 @@ TEST_F(CliIdentifiedTest, AnIdentifiedPlantRunsThroughTheMainJob) {
   ASSERT_EQ(fit.code, 0) << fit.err;
   EXPECT_NE(fit.out.find("G^qs declared"), std::string::npos) << fit.out;
   const auto report = nlohmann::json::parse(Slurp(Path("fit.json")));
-  EXPECT_LT(report["realized_states"].get<int>(), 26 * 7);
+  EXPECT_LT(report["realized_states"].get<int>(), 22 * 7);
   EXPECT_EQ(io::ReadPlantJson(Path("id.json")).state_space().num_states(),
             report["realized_states"].get<int>());
   // Without the experiment, which AnIdentifiedPlantRunsTheSampledDataExperiment runs: on a
-  // dense 168-state plant it is the longest stage.
+  // dense plant of about 150 states it is the longest stage.
   const Result r = Run("run " + Path("p.toml") + " --no-experiment --out " + Path("out"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("verdict     stable"), std::string::npos) << r.out;
