@@ -43,6 +43,7 @@ metabeam_module_test(beam
 metabeam_module_test(control
   control/controller_bank_test.cc
   control/crossing_test.cc
+  control/nyquist_test.cc
   control/resonant_bank_test.cc
   control/resonant_low_pass_test.cc
   control/stability_test.cc)

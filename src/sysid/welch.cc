@@ -17,8 +17,8 @@
 namespace metabeam::sysid {
 namespace {
 
-using internal::FftwArray;
-using internal::Plan;
+using metabeam::internal::FftwArray;
+using metabeam::internal::Plan;
 
 void CheckFinite(std::span<const double> x, const std::string& name) {
   for (std::size_t k = 0; k < x.size(); ++k) {
@@ -116,7 +116,7 @@ FrfEstimate EstimateH1(std::span<const double> reference,
   auto out = FftwArray<fftw_complex>(static_cast<std::size_t>(bins));
   Plan plan;
   {
-    std::lock_guard<std::mutex> lock(internal::FftwPlannerLock());
+    std::lock_guard<std::mutex> lock(metabeam::internal::FftwPlannerLock());
     plan.reset(fftw_plan_dft_r2c_1d(options.segment_length, in.get(), out.get(), FFTW_ESTIMATE));
   }
   if (!plan) throw std::runtime_error("EstimateH1(): FFTW could not plan the segment transform.");
