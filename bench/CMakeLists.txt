@@ -1,7 +1,8 @@
 find_package(benchmark REQUIRED)
 
 # One Google Benchmark program per source file bench/<name>.cc.
-foreach(name IN ITEMS closed_loop_bench twin_bench sweep_bench digital_bench identify_bench)
+foreach(name IN ITEMS closed_loop_bench twin_bench sweep_bench digital_bench identify_bench
+                     nyquist_bench)
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE metabeam benchmark::benchmark fmt::fmt)
   metabeam_warnings(${name})
