@@ -35,6 +35,25 @@ void CheckModeAccuracy(const BeamSpec& spec, const ModalBasis& basis) {
   if (bound <= kModeAccuracy) return;
   // The bound grows about like h⁻⁴ (docs/theory.md §2.10): the element length that would meet it.
   const double suggested = spec.mesh.max_element_length * std::pow(bound / kModeAccuracy, 0.25);
+  // Where the lowest modes are certain and the count comes from the cutoff, the cutoff asks for
+  // modes near the mesh's own limit (e.g. analysis.f_stop_hz = 1e12 keeps every mode): that
+  // key is the one to change, or the count.
+  Eigen::Index first = 0;
+  while (basis.relative_error[first] <= kModeAccuracy) ++first;
+  if (!spec.modes.count && first > 0) {
+    throw SpecError(
+        "analysis.f_stop_hz",
+        fmt::format("analysis.f_stop_hz = {:g} keeps the modes below modes.cutoff_factor × "
+                    "f_stop_hz = {:.6g} Hz, and mode {} ({:.6g} Hz) is certain only to ±{:.2g} % "
+                    "in ω², more than the {:g} % required (modes 1–{}, up to {:.6g} Hz, are "
+                    "certain); lower analysis.f_stop_hz or modes.cutoff_factor, set "
+                    "modes.count <= {}, or use elements of at least about {:.2g} mm.",
+                    spec.modes.frequency_of_interest_hz,
+                    spec.modes.cutoff_factor * spec.modes.frequency_of_interest_hz, first + 1,
+                    basis.omega(first) / (2.0 * std::numbers::pi),
+                    100.0 * basis.relative_error[first], 100.0 * kModeAccuracy, first,
+                    basis.omega(first - 1) / (2.0 * std::numbers::pi), first, suggested / 1e-3));
+  }
   throw SpecError(
       "mesh.max_element_mm",
       fmt::format("mesh.max_element_mm = {:g} makes the stiffness matrix too ill-conditioned for "

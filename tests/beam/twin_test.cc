@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "metabeam/beam/fe_model.h"
 #include "metabeam/control/stability.h"
@@ -267,6 +268,29 @@ TEST(TwinTest, AMeshTooFineToCertifyTheModesIsRefusedNamingTheKey) {
         << e.what();
   }
   spec.mesh.max_element_length = 1e-4;
+  EXPECT_NO_THROW(BuildTwin(spec));
+}
+
+TEST(TwinTest, ABandThatKeepsModesNoMeshResolvesIsRefusedAtTheBandsKey) {
+  // f_stop_hz = 1e12 keeps every mode of the seed mesh; its highest ones are not certain, and
+  // the cure is the band (or the count), not a finer mesh.
+  BeamSpec spec = BeamSpec::Seed();
+  spec.modes.frequency_of_interest_hz = 1e12;
+  int certain = 0;
+  try {
+    BuildTwin(spec);
+    ADD_FAILURE() << "f_stop_hz = 1e12 was accepted";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "analysis.f_stop_hz") << e.what();
+    const std::string what = e.what();
+    EXPECT_NE(what.find("analysis.f_stop_hz = 1e+12"), std::string::npos) << what;
+    const size_t at = what.find("modes.count <= ");
+    ASSERT_NE(at, std::string::npos) << what;
+    certain = std::stoi(what.substr(at + 15));
+  }
+  // The advice holds: that many modes are accepted.
+  ASSERT_GT(certain, 7);
+  spec.modes.count = certain;
   EXPECT_NO_THROW(BuildTwin(spec));
 }
 
