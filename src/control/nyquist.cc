@@ -102,17 +102,32 @@ Eigen::MatrixXcd TrackedLoci(const lti::FrequencyResponse& loop, const Eigen::Ma
   return loci;
 }
 
-// The value at u of the cubic through (u_i, y_i), i = 0…3 (Lagrange form).
-Complex Cubic(const double* u, const Complex* y, double x) {
-  Complex sum = 0.0;
-  for (int i = 0; i < 4; ++i) {
-    double w = 1.0;
-    for (int j = 0; j < 4; ++j)
-      if (j != i) w *= (x - u[j]) / (u[i] - u[j]);
-    sum += w * y[i];
+// The cubic through locus j at the grid points k − 1 … k + 2 (shifted to stay on the grid; the
+// grid has at least 4 points), in log ω, plus `offset`: value(x) is the locus at ω = e^x.
+struct LocusCubic {
+  double u[4];
+  Complex y[4];
+  LocusCubic(const lti::FrequencyResponse& loop, const Eigen::MatrixXcd& loci, int j, int k,
+             Complex offset) {
+    const Eigen::VectorXd& w = loop.grid().omega();
+    const int first = std::clamp(k - 1, 0, loop.num_frequencies() - 4);
+    for (int i = 0; i < 4; ++i) {
+      u[i] = std::log(w[first + i]);
+      y[i] = offset + loci(first + i, j);
+    }
   }
-  return sum;
-}
+  // Lagrange form.
+  Complex value(double x) const {
+    Complex sum = 0.0;
+    for (int i = 0; i < 4; ++i) {
+      double weight = 1.0;
+      for (int m = 0; m < 4; ++m)
+        if (m != i) weight *= (x - u[m]) / (u[i] - u[m]);
+      sum += weight * y[i];
+    }
+    return sum;
+  }
+};
 
 struct Crossing {
   double scale = std::numeric_limits<double>::infinity();
@@ -133,17 +148,11 @@ std::pair<double, Complex> LocateCrossing(const lti::FrequencyResponse& loop,
     const double t = f_lo / (f_lo - loci(k + 1, j).imag());
     return {lo + t * (hi - lo), loci(k, j) + t * (loci(k + 1, j) - loci(k, j))};
   }
-  const int first = std::clamp(k - 1, 0, f - 4);
-  double u[4];
-  Complex y[4];
-  for (int i = 0; i < 4; ++i) {
-    u[i] = std::log(w[first + i]);
-    y[i] = loci(first + i, j);
-  }
+  const LocusCubic cubic(loop, loci, j, k, 0.0);
   // The cubic passes through the grid values, so its imaginary part changes sign in [lo, hi]:
   // bisection down to round-off.
   for (int it = 0; it < 60 && hi - lo > 1e-15 * std::abs(hi); ++it) {
-    const double mid = 0.5 * (lo + hi), f_mid = Cubic(u, y, mid).imag();
+    const double mid = 0.5 * (lo + hi), f_mid = cubic.value(mid).imag();
     if ((f_mid < 0.0) == (f_lo < 0.0)) {
       lo = mid;
       f_lo = f_mid;
@@ -152,7 +161,7 @@ std::pair<double, Complex> LocateCrossing(const lti::FrequencyResponse& loop,
     }
   }
   const double x = 0.5 * (lo + hi);
-  return {x, Cubic(u, y, x)};
+  return {x, cubic.value(x)};
 }
 
 // Below the first frequency the loop is taken to keep its value there (a quasi-static plateau)
@@ -216,13 +225,7 @@ double FactorTurn(const lti::FrequencyResponse& loop, const Eigen::MatrixXcd& lo
     return 0.0;
   }
   const Eigen::VectorXd& w = loop.grid().omega();
-  const int first = std::clamp(k - 1, 0, f - 4);
-  double u[4];
-  Complex y[4];
-  for (int i = 0; i < 4; ++i) {
-    u[i] = std::log(w[first + i]);
-    y[i] = 1.0 + loci(first + i, j);
-  }
+  const LocusCubic cubic(loop, loci, j, k, 1.0);
   const double lo = std::log(w[k]), hi = std::log(w[k + 1]);
   // Steps of the parameter short enough that each chord stays below a quarter of the distance,
   // refined where the locus comes nearer.
@@ -233,7 +236,7 @@ double FactorTurn(const lti::FrequencyResponse& loop, const Eigen::MatrixXcd& lo
     double dx = (hi - lo) / 16.0;
     Complex next;
     for (;;) {
-      next = Cubic(u, y, std::min(hi, x + dx));
+      next = cubic.value(std::min(hi, x + dx));
       if (std::abs(next - prev) <= 0.25 * std::min(std::abs(prev), std::abs(next)) ||
           dx < 1e-12 * (hi - lo))
         break;
