@@ -73,6 +73,7 @@ add_library(metabeam
   src/beam/section.cc
   src/beam/twin.cc
   src/control/controller_bank.cc
+  src/control/loop_plant.cc
   src/control/nyquist.cc
   src/digital/biquad.cc
   src/digital/discrete_plant.cc

@@ -28,6 +28,8 @@ std::string GainLimitLine(const control::GainLimit& limit) {
   switch (limit.status) {
     case control::GainLimitStatus::kUnstableAtZero:
       return "gain limit: none (the open loop is unstable)";
+    case control::GainLimitStatus::kInsufficientData:
+      return "gain limit: insufficient data: " + limit.reason;
     case control::GainLimitStatus::kZeroGains:
       line = "gain limit: not searched (every gain is 0)";
       break;
@@ -37,6 +39,8 @@ std::string GainLimitLine(const control::GainLimit& limit) {
     case control::GainLimitStatus::kFound:
       line = fmt::format("gain limit: {:.6g}× the given gains", limit.scale_limit);
       if (limit.identical_gains) line += fmt::format(" (g = {:.6g})", limit.gain_limit);
+      line += fmt::format(", crossing at {:.6g} Hz ({})", limit.crossing_hz,
+                          limit.method == "nyquist" ? "characteristic loci" : "closed-loop poles");
       break;
   }
   if (limit.qs_limit.size() > 0) {
@@ -152,6 +156,8 @@ std::vector<std::string> ProjectInputs(const std::string& project_path,
                                        const io::Project& project) {
   std::vector<std::string> inputs = {project_path};
   if (!project.beam && !project.plant_file.empty()) inputs.push_back(project.plant_file);
+  if (project.measured_plant) inputs.push_back(project.measured_plant->frf);
+  if (!project.measured.closed_loop.empty()) inputs.push_back(project.measured.closed_loop);
   return inputs;
 }
 

@@ -27,7 +27,68 @@ namespace {
 void PrintNotes(const study::ProjectPlant& loaded) {
   if (loaded.twin)
     for (const auto& note : loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
+  for (const auto& note : loaded.notes) fmt::print(stderr, "note: {}\n", note);
 }
+
+// The loop of `stability` and `transmissibility`: a plant file (--plant) or a measured FRF
+// (--frf, with --sensors and --actuators naming its channels in cell order).
+struct LoopSource {
+  std::string plant_path, frf_path, sensors, actuators;
+  int unstable_poles = 0;
+  CLI::Option* sensors_option = nullptr;
+  CLI::Option* actuators_option = nullptr;
+  CLI::Option* unstable_option = nullptr;
+
+  void Add(CLI::App* cmd) {
+    CLI::Option* plant = cmd->add_option("--plant", plant_path,
+                                         "plant JSON file (metabeam.statespace/1)");
+    CLI::Option* frf = cmd->add_option(
+        "--frf", frf_path,
+        "measured open-loop FRF matrix (UFF58, MAT or CSV), sensors × actuators: the loop is "
+        "analysed on its grid, stability by the Nyquist criterion");
+    plant->excludes(frf);
+    sensors_option = cmd->add_option(
+        "--sensors", sensors, "with --frf: sensor channels in cell order, comma-separated");
+    actuators_option = cmd->add_option(
+        "--actuators", actuators, "with --frf: actuator channels in cell order, comma-separated");
+    unstable_option = cmd->add_option("--unstable-poles", unstable_poles,
+                                      "with --frf: open-loop poles in the right half-plane")
+                          ->capture_default_str();
+  }
+
+  std::string path() const { return frf_path.empty() ? plant_path : frf_path; }
+
+  control::LoopPlant Load() const {
+    if (plant_path.empty() && frf_path.empty())
+      throw std::invalid_argument("give the plant: --plant FILE or --frf FILE.");
+    if (frf_path.empty()) {
+      for (const CLI::Option* o : {sensors_option, actuators_option, unstable_option}) {
+        if (o->count() > 0)
+          throw std::invalid_argument(fmt::format("{} needs --frf.", o->get_name()));
+      }
+      return control::LoopPlant(io::ReadPlantJson(plant_path));
+    }
+    if (unstable_poles < 0) {
+      throw std::invalid_argument(
+          fmt::format("--unstable-poles must be >= 0; got {}.", unstable_poles));
+    }
+    control::NyquistOptions options;
+    options.open_loop_unstable_poles = unstable_poles;
+    study::MeasuredLoop loop =
+        study::ReadMeasuredLoop(frf_path, ParseNames(sensors), ParseNames(actuators), options);
+    for (const auto& note : loop.notes) fmt::print(stderr, "note: {}\n", note);
+    return std::move(loop.plant);
+  }
+
+  // The sizes for the resource estimates (a measured loop holds no states).
+  study::ModelSize Size(const control::LoopPlant& plant) const {
+    if (plant.has_state_space()) return study::SizeOfPlant(plant.model(), plant_path);
+    study::ModelSize size;
+    size.cells = size.inputs = size.outputs = plant.num_cells();
+    size.driver = fmt::format("measured FRF '{}'", frf_path);
+    return size;
+  }
+};
 
 struct ModesCommand {
   std::string project_path, json_path;
@@ -45,6 +106,21 @@ struct ModesCommand {
   int Run() const {
     const io::Project project = io::ReadProject(project_path);
     CheckOutputs({json_path}, ProjectInputs(project_path, project));
+    if (project.measured_plant && project.measured_plant->model == "none") {
+      throw std::invalid_argument(fmt::format(
+          "{}: modes needs a model: a measured plant with plant.model = \"none\" has no poles; "
+          "set plant.model = \"fit\", or fit one with metabeam identify.",
+          io::KeyPlace(project, "plant.model")));
+    }
+    if (project.measured_plant) {
+      const study::ProjectPlant loaded = study::LoadProjectPlant(project);
+      PrintNotes(loaded);
+      fmt::print("project     {}\n", project_path);
+      PrintPlantModes(loaded.plant.model(), loaded.description);
+      if (!json_path.empty())
+        WriteJsonFile(json_path, study::PlantModesJson(loaded.plant.model(), loaded.description));
+      return kExitOk;
+    }
     if (!project.beam) {
       // A plant file (e.g. identified from measured FRFs): its poles and quasi-static gain;
       // slope differences need the mode shapes of a beam model.
@@ -117,7 +193,7 @@ struct ModelCommand {
       PrintModelLine(*loaded.twin);
     else
       fmt::print("plant       {}\n", loaded.description);
-    const lti::Plant& plant = loaded.plant;
+    const lti::Plant& plant = loaded.plant.model();
     const lti::StateSpace& ss = plant.state_space();
     if (f_hz.empty()) {
       io::WritePlantJson(plant, out);
@@ -139,7 +215,8 @@ struct ModelCommand {
 };
 
 struct TransmissibilityCommand {
-  std::string plant_path, f_hz, out, method = "full";
+  LoopSource source;
+  std::string f_hz, out, method = "full";
   ControllerOptions controller;
   int cell = 1, ratio = 0;
   CLI::Option* ratio_option = nullptr;  // given or not: the default is the last cell
@@ -147,13 +224,15 @@ struct TransmissibilityCommand {
 
   void Add(CLI::App& app, Action& run) {
     CLI::App* cmd = app.add_subcommand(
-        "transmissibility", "open- and closed-loop x_K/x_J of a plant file, written as CSV");
-    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+        "transmissibility",
+        "open- and closed-loop x_K/x_J of a plant file or a measured FRF, written as CSV");
+    source.Add(cmd);
     controller.Add(cmd);
     cmd->add_option("--cell", cell, "excited cell J (1-based)")->capture_default_str();
     ratio_option =
         cmd->add_option("--ratio", ratio, "sensor K of x_K/x_J (default: the last cell, x_n/x_J)");
-    cmd->add_option("--f-hz", f_hz, "frequency grid START:STOP:COUNT in Hz")->required();
+    cmd->add_option("--f-hz", f_hz,
+                    "frequency grid START:STOP:COUNT in Hz (with --plant; --frf uses its grid)");
     cmd->add_flag("--log", log, "logarithmic grid (default linear)");
     cmd->add_option("--method", method, "full (LU solve) or block (block elimination)")
         ->capture_default_str();
@@ -162,8 +241,16 @@ struct TransmissibilityCommand {
   }
 
   int Run() const {
-    CheckOutputs({out}, {plant_path});
-    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    CheckOutputs({out}, {source.path()});
+    if (!source.frf_path.empty() && !f_hz.empty()) {
+      throw std::invalid_argument(
+          "--f-hz does not go with --frf: a measured loop is known on its own grid only, and the "
+          "CSV is written there.");
+    }
+    if (source.frf_path.empty() && f_hz.empty())
+      throw std::invalid_argument("--f-hz is required with --plant.");
+    if (!source.frf_path.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
+    const control::LoopPlant plant = source.Load();
     const int n = plant.num_cells();
     if (cell < 1 || cell > n) {
       throw std::invalid_argument(fmt::format("--cell must be in 1…{}; got {}.", n, cell));
@@ -173,15 +260,23 @@ struct TransmissibilityCommand {
     if (k < 1 || k > n)
       throw std::invalid_argument(fmt::format("--ratio must be a cell in 1…{}; got {}.", n, k));
     const auto method_enum = analysis::ClosedLoopMethodFromString(method);
-    const lti::FrequencyGrid grid = ParseGridHz(f_hz, log);
-    CheckResources(study::EstimateTransmissibility(study::SizeOfPlant(plant, plant_path),
-                                                   grid.size(), fmt::format("--f-hz {}", f_hz)));
+    const lti::FrequencyGrid grid =
+        plant.measured() ? plant.measured()->grid() : ParseGridHz(f_hz, log);
+    CheckResources(study::EstimateTransmissibility(
+        source.Size(plant), grid.size(),
+        plant.measured() ? fmt::format("--frf {}", source.frf_path) : fmt::format("--f-hz {}", f_hz)));
     const control::ResonantBankSpec spec = controller.Spec(n);
     const control::ControllerBank bank =
         controller.Named([&] { return control::MakeResonantBank(plant, spec); });
     const study::LoopStability loop =
         controller.Named([&] { return study::AnalyzeLoop(plant, bank); });
     fmt::print("verdict: {}\n{}\n", loop.stability.message, GainLimitLine(loop.limit));
+    if (!loop.stability.decided) {
+      return ReportUnstable(fmt::format(
+          "the measured grid cannot decide the closed loop's stability ({}); extend the grid or "
+          "measure more points before trusting a closed-loop response.",
+          loop.stability.reason));
+    }
     if (!loop.stability.stable) {
       return ReportUnstable(fmt::format(
           "the closed loop is {}; an unstable loop has no steady-state transmissibility (lower "
@@ -199,14 +294,17 @@ struct TransmissibilityCommand {
 };
 
 struct StabilityCommand {
-  std::string plant_path, json_path;
+  LoopSource source;
+  std::string json_path;
   ControllerOptions controller;
   int poles = 8;
 
   void Add(CLI::App& app, Action& run) {
     CLI::App* cmd = app.add_subcommand(
-        "stability", "closed-loop poles, verdict and the largest stable gain of a plant file");
-    cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)")->required();
+        "stability",
+        "closed-loop verdict and the largest stable gain of a plant file (closed-loop poles) or "
+        "of a measured FRF (generalized Nyquist criterion)");
+    source.Add(cmd);
     controller.Add(cmd);
     cmd->add_option("--poles", poles, "how many poles nearest the imaginary axis to print")
         ->capture_default_str();
@@ -216,22 +314,32 @@ struct StabilityCommand {
 
   int Run() const {
     if (poles < 0) throw std::invalid_argument(fmt::format("--poles must be >= 0; got {}.", poles));
-    CheckOutputs({json_path}, {plant_path});
-    const lti::Plant plant = io::ReadPlantJson(plant_path);
+    CheckOutputs({json_path}, {source.path()});
+    const control::LoopPlant plant = source.Load();
     const control::ResonantBankSpec spec = controller.Spec(plant.num_cells());
     const control::ControllerBank bank =
         controller.Named([&] { return control::MakeResonantBank(plant, spec); });
-    CheckResources(study::EstimateLoop(study::SizeOfPlant(plant, plant_path)));
+    CheckResources(study::EstimateLoop(source.Size(plant)));
     const study::LoopStability loop =
         controller.Named([&] { return study::AnalyzeLoop(plant, bank); });
     const control::StabilityReport& report = loop.stability;
     fmt::print("verdict: {}\n", report.message);
+    if (!plant.has_state_space()) {
+      fmt::print("method: generalized Nyquist criterion on {} measured frequencies ({} "
+                 "open-loop unstable poles declared)\n",
+                 plant.measured()->num_frequencies(),
+                 plant.nyquist_options().open_loop_unstable_poles);
+    }
     const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));
-    fmt::print("closed-loop poles with the largest real parts ({} of {}):\n", shown,
-               report.poles.size());
-    fmt::print("{:>14} {:>15}    {:>13}   {:>14}\n", "Re (1/s)", "Im (rad/s)", "frequency",
-               "damping");
-    for (int i = 0; i < shown; ++i) fmt::print("{}\n", FormatPole(report.poles[i]));
+    if (plant.has_state_space()) {
+      fmt::print("closed-loop poles with the largest real parts ({} of {}):\n", shown,
+                 report.poles.size());
+    }
+    if (plant.has_state_space()) {
+      fmt::print("{:>14} {:>15}    {:>13}   {:>14}\n", "Re (1/s)", "Im (rad/s)", "frequency",
+                 "damping");
+      for (int i = 0; i < shown; ++i) fmt::print("{}\n", FormatPole(report.poles[i]));
+    }
     fmt::print("{}\n", GainLimitLine(loop.limit));
     fmt::print("quasi-static gains G_ii^qs (V/V):");
     for (int i = 0; i < static_cast<int>(loop.limit.qs_gain.size()); ++i)

@@ -46,7 +46,9 @@ struct RunCommand {
     const std::string plotly = report::LoadPlotlyJs();
     study::StudyOptions options;
     options.experiment = !no_experiment;
-    const int stages = 4 + (options.experiment ? 1 : 0);
+    const bool has_model = !project.measured_plant || project.measured_plant->model == "fit";
+    const int stages = 4 + (options.experiment && has_model ? 1 : 0) +
+                       (project.measured.closed_loop.empty() ? 0 : 1);
     int stage = 0;
     options.progress = [&](const std::string& what) {
       fmt::print(stderr, "[{}/{}] {} …\n", ++stage, stages + 1, what);
@@ -70,6 +72,7 @@ struct RunCommand {
     const study::Study s = study::RunStudy(project, options);
     if (s.twin)
       for (const auto& note : s.twin->notes) fmt::print(stderr, "note: {}\n", note);
+    for (const auto& note : s.notes) fmt::print(stderr, "note: {}\n", note);
     fmt::print(stderr, "[{}/{}] report …\n", ++stage, stages + 1);
     const report::WrittenReport written = report::WriteReport(s, dir, plotly);
     PrintRunSummary(s);
@@ -87,8 +90,14 @@ struct RunCommand {
     const auto& spec = s.project.controller.bank;
     const auto& ac = s.project.analysis;
     fmt::print("project     {}\n", project_path);
-    fmt::print("plant       {}; {} states{}\n", s.plant_description,
-               s.plant.state_space().num_states(), s.twin ? " with the electrical chain" : "");
+    if (s.plant.has_state_space()) {
+      fmt::print("plant       {}; {} states{}\n", s.plant_description,
+                 s.plant.model().state_space().num_states(),
+                 s.twin ? " with the electrical chain" : "");
+    } else {
+      fmt::print("plant       {}; no model (analysed on the measured grid)\n",
+                 s.plant_description);
+    }
     fmt::print("modes       {} from {:.4g} to {:.4g} Hz\n", s.mode_hz.size(),
                s.mode_hz.size() ? s.mode_hz(0) : 0.0,
                s.mode_hz.size() ? s.mode_hz(s.mode_hz.size() - 1) : 0.0);
@@ -150,6 +159,14 @@ struct RunCommand {
           e.cost.continuous_bandgap.depth_db);
     } else {
       fmt::print("experiment  {}\n", s.experiment_message);
+    }
+    if (s.measured_closed_loop) {
+      const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+      fmt::print(
+          "measured    closed loop vs prediction, {}: RMS {:.3f} dB, max {:.3f} dB over "
+          "{:.4g}–{:.4g} Hz ({} points); worst sensor RMS {:.3f} dB\n",
+          ratio, c.rms_db_error(n), c.max_db_error(n), c.band_hz.first, c.band_hz.second,
+          c.f_hz.size(), c.rms_db_error.head(n).maxCoeff());
     }
   }
 };

@@ -19,7 +19,7 @@ std::vector<control::ResonantLowPass> Laws(const Eigen::VectorXd& signs, const E
 }
 
 // The true limit along `g`: its status and the largest stable multiplier.
-control::GainLimit ScaleLimit(const lti::Plant& plant,
+control::GainLimit ScaleLimit(const control::LoopPlant& plant,
                               const std::vector<control::ResonantLowPass>& laws) {
   const control::GainLimit limit =
       control::FindGainLimit(plant, control::ControllerBank::PerCell(laws));
@@ -35,6 +35,7 @@ struct Candidate {
   double scale_limit = 0.0;
   double mean_db = 0.0;
   DesignEvaluator::Result result;
+  std::string reason;  // kInsufficientData: why the data cannot decide
 };
 
 }  // namespace
@@ -49,6 +50,8 @@ const char* ToString(DesignStatus status) {
       return "unbounded_limit";
     case DesignStatus::kNoStableDesign:
       return "no_stable_design";
+    case DesignStatus::kInsufficientData:
+      return "insufficient_data";
   }
   return "unknown";
 }
@@ -115,7 +118,7 @@ void DesignGoal::Validate(int cells) const {
 }
 
 DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal) {
-  const lti::Plant& plant = evaluator.plant();
+  const control::LoopPlant& plant = evaluator.plant();
   const int n = plant.num_cells();
   goal.Validate(n);
   const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : BandWindow{}.band_lo * goal.fc_hz;
@@ -138,6 +141,11 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
       c.status = DesignStatus::kUnboundedLimit;
       return c;
     }
+    if (limit.status == control::GainLimitStatus::kInsufficientData) {
+      c.status = DesignStatus::kInsufficientData;
+      c.reason = limit.reason;
+      return c;
+    }
     const double kappa = limit.scale_limit;
     c.gains = direction * (goal.margin * kappa);
     c.scale_limit = 1.0 / goal.margin;
@@ -156,6 +164,7 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   Candidate best;
   best.status = DesignStatus::kNoStableDesign;
   best.mean_db = std::numeric_limits<double>::infinity();
+  std::string undecided;  // why a measured grid could not decide a limit, if it could not
   const double l0 = std::log(goal.zeta_min), l1 = std::log(goal.zeta_max);
   const int points = goal.zeta_max > goal.zeta_min ? goal.zeta_points : 1;
   for (int k = 0; k < points; ++k) {
@@ -178,6 +187,7 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
       out.evaluations = evaluations;
       return out;
     }
+    if (c.status == DesignStatus::kInsufficientData) undecided = c.reason;
     if (c.mean_db < best.mean_db) {
       best = std::move(c);
       best_zeta = zeta;
@@ -230,6 +240,11 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   out.band_lo_hz = lo;
   out.band_hi_hz = hi;
   out.margin = goal.margin;
+  if ((!best.result.stable || !std::isfinite(best.mean_db)) && !undecided.empty()) {
+    out.status = DesignStatus::kInsufficientData;
+    out.message = fmt::format("the measured grid cannot decide the gain limit: {}", undecided);
+    return out;
+  }
   if (!best.result.stable || !std::isfinite(best.mean_db)) {
     out.status = DesignStatus::kNoStableDesign;
     out.message = "no stable design with valid bands at the margin; lower the margin";

@@ -6,7 +6,7 @@
 
 namespace metabeam::analysis {
 
-DesignAnalysis AnalyzeDesign(const lti::Plant& plant, const control::ControllerBank& bank,
+DesignAnalysis AnalyzeDesign(const control::LoopPlant& plant, const control::ControllerBank& bank,
                              const DesignAnalysisOptions& options) {
   if (options.excitation < 0 || options.excitation >= plant.num_cells()) {
     throw std::invalid_argument(

@@ -39,8 +39,21 @@ constexpr int kScanPoints = 16;
 // densely (every gain below the first unstable one g_u stable, no step between 0 and g_u larger
 // than g_u/kScanPoints), only the bracket is narrowed; otherwise FindGainLimit searches from
 // scratch.
-double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
+double PairLimit(const control::LoopPlant& plant, const SweepSpec& spec,
                  const std::vector<SweepPoint>& points, int p, int G, double zeta, double fc) {
+  // A measured plant's limit comes from its loci at once: nothing to narrow.
+  if (!plant.has_state_space()) {
+    const control::GainLimit limit =
+        control::FindGainLimit(plant, Bank(spec.signs, 1.0, zeta, fc));
+    switch (limit.status) {
+      case control::GainLimitStatus::kFound:
+        return limit.scale_limit;
+      case control::GainLimitStatus::kUnbounded:
+        return std::numeric_limits<double>::infinity();
+      default:
+        return 0.0;
+    }
+  }
   std::vector<std::pair<double, bool>> verdicts;
   for (int k = 0; k < G; ++k) {
     const SweepPoint& pt = points[static_cast<size_t>(p * G + k)];
@@ -59,7 +72,7 @@ double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
   }
   if (unstable > 0.0 && largest_step <= unstable / kScanPoints) {
     auto instability = [&](double g) {
-      return control::AnalyzeStability(plant, Bank(spec.signs, g, zeta, fc)).Instability();
+      return control::AnalyzeStability(plant.model(), Bank(spec.signs, g, zeta, fc)).Instability();
     };
     return internal::RefineCrossing(instability, stable_below, instability(stable_below), unstable,
                                     instability(unstable), kLimitTolerance);
@@ -80,7 +93,8 @@ double PairLimit(const lti::Plant& plant, const SweepSpec& spec,
 
 }  // namespace
 
-DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid grid, int excitation)
+DesignEvaluator::DesignEvaluator(const control::LoopPlant& plant, lti::FrequencyGrid grid,
+                                 int excitation)
     : plant_(plant),
       grid_(std::move(grid)),
       excitation_(excitation),
@@ -97,10 +111,12 @@ DesignEvaluator::DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid gri
   open_loop_ratio_ = ol.EndToEnd();
   open_loop_ratios_ = ol.ratio;
   open_loop_rms_ = ol.response.cwiseAbs2().rowwise().mean().cwiseSqrt();
-  const lti::ChannelRoles& roles = plant.roles();
+  // The tip path needs the disturbance and performance channels of a state-space plant.
+  const lti::ChannelRoles no_roles;
+  const lti::ChannelRoles& roles = plant.has_state_space() ? plant.model().roles() : no_roles;
   has_tip_ = !roles.disturbances.empty() && !roles.performance.empty();
   if (has_tip_) {
-    const lti::FrequencyResponse full = plant.FullResponse(grid_);
+    const lti::FrequencyResponse full = plant.model().FullResponse(grid_);
     const int z = roles.performance[0], w = roles.disturbances[0];
     P_zw_ = full.Channel(z, w);
     P_zu_.resize(grid_.size(), n);

@@ -47,7 +47,7 @@ void ResonantBankSpec::Validate() const {
   }
 }
 
-Eigen::VectorXd ResolveSigns(const lti::Plant& plant, const ResonantBankSpec& spec) {
+Eigen::VectorXd ResolveSigns(const LoopPlant& plant, const ResonantBankSpec& spec) {
   const int n = plant.num_cells();
   if (!spec.signs.empty()) {
     if (static_cast<int>(spec.signs.size()) != n) {
@@ -60,7 +60,7 @@ Eigen::VectorXd ResolveSigns(const lti::Plant& plant, const ResonantBankSpec& sp
   return DefaultSigns(plant);
 }
 
-ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec) {
+ControllerBank MakeResonantBank(const LoopPlant& plant, const ResonantBankSpec& spec) {
   spec.Validate();
   const int n = plant.num_cells();
   auto check_length = [n](const std::vector<double>& v, const char* key) {

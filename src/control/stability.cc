@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "internal/crossing.h"
+#include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/balance.h"
 #include "metabeam/lti/eigenvalues.h"
 
@@ -112,6 +113,10 @@ Eigen::VectorXd DefaultSigns(const lti::Plant& plant) {
     throw std::invalid_argument(fmt::format(
         "DefaultSigns(): {} The sign rule needs G(0), so give the sign explicitly.", e.what()));
   }
+  return SignRule(qs);
+}
+
+Eigen::VectorXd SignRule(const Eigen::VectorXd& qs) {
   Eigen::VectorXd sign(qs.size());
   for (Eigen::Index i = 0; i < qs.size(); ++i) {
     if (!(qs[i] != 0.0) || !std::isfinite(qs[i])) {
@@ -170,6 +175,8 @@ const char* ToString(GainLimitStatus status) {
       return "unstable_at_zero";
     case GainLimitStatus::kZeroGains:
       return "zero_gains";
+    case GainLimitStatus::kInsufficientData:
+      return "insufficient_data";
   }
   return "unknown";
 }
@@ -263,6 +270,9 @@ GainLimit FindGainLimit(const lti::Plant& plant, const ControllerBank& bank,
     f_lo = f;
   }
   lo = internal::RefineCrossing(abscissa, lo, f_lo, hi, f_hi, options.relative_tolerance);
+  // The pole nearest the axis at the limit is the one that crosses: its frequency.
+  const StabilityReport at_limit = AnalyzeStability(plant, bank.WithGainScaled(lo));
+  if (at_limit.poles.size() > 0) out.crossing_hz = std::abs(at_limit.poles[0].imag()) / lti::kTwoPi;
   return finish(lo, GainLimitStatus::kFound,
                 fmt::format("stable for gain scales below {:.9g}", lo));
 }

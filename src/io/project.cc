@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -61,7 +62,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
   TomlReader read(source);
   read.CheckKeys(root, "",
                  {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes",
-                  "controller", "analysis", "digital", "excitation", "estimation"});
+                  "controller", "analysis", "digital", "excitation", "estimation", "measured"});
   Project project;
   project.path = source;
   RecordKeyLines(root, "", project.key_lines);
@@ -92,21 +93,106 @@ Project ParseProject(const std::string& text, const std::string& source) {
       }
     }
     const toml::table* plant = plant_node->as_table();
-    if (!plant) read.Fail(plant_node, "the table [plant] with key 'file' is required.");
-    read.CheckKeys(*plant, "plant.", {"file"});
+    if (!plant) read.Fail(plant_node, "the table [plant] with key 'file' or 'frf' is required.");
+    read.CheckKeys(*plant, "plant.",
+                   {"file", "frf", "sensors", "actuators", "model", "unstable_poles"});
+    auto resolve = [&](const std::string& name) {
+      std::filesystem::path path(name);
+      if (path.is_relative()) path = std::filesystem::path(source).parent_path() / path;
+      return path.lexically_normal().string();
+    };
     const toml::node* file = plant->get("file");
-    if (!file || !file->is_string()) {
-      read.Fail(file ? file : plant_node, "plant.file must be a string naming a plant JSON file.");
+    const toml::node* frf = plant->get("frf");
+    if (file && frf) {
+      read.Fail(frf, fmt::format("plant.file (line {}) and plant.frf are both given: a plant is "
+                                 "a plant file or a measured FRF, not both.",
+                                 file->source().begin.line));
     }
-    if (file->value<std::string>().value().empty()) {
-      read.Fail(file, "plant.file must name a plant JSON file (metabeam.statespace/1); got \"\".");
+    if (frf) {
+      if (!frf->is_string() || frf->value<std::string>().value().empty()) {
+        read.Fail(frf, fmt::format("plant.frf must name an FRF file (UFF58, MAT or CSV); got {}.",
+                                   TomlReader::Describe(*frf)));
+      }
+      MeasuredPlantConfig m;
+      m.frf = resolve(frf->value<std::string>().value());
+      auto names = [&](const char* key, std::vector<std::string>& out) {
+        const toml::node* node = plant->get(key);
+        if (!node) return;
+        const toml::array* list = node->as_array();
+        if (!list || list->empty()) {
+          read.Fail(node, fmt::format("plant.{} must be a non-empty list of channel names; got {}.",
+                                      key, TomlReader::Describe(*node)));
+        }
+        for (size_t k = 0; k < list->size(); ++k) {
+          const toml::node& item = *list->get(k);
+          if (!item.is_string() || item.value<std::string>().value().empty()) {
+            read.Fail(&item, fmt::format("plant.{}[{}] must be a channel name; got {}.", key, k,
+                                         TomlReader::Describe(item)));
+          }
+          const std::string name = item.value<std::string>().value();
+          if (std::find(out.begin(), out.end(), name) != out.end())
+            read.Fail(&item, fmt::format("plant.{}[{}] = \"{}\" repeats a channel.", key, k, name));
+          out.push_back(name);
+        }
+      };
+      names("sensors", m.sensors);
+      names("actuators", m.actuators);
+      if (!m.sensors.empty() && !m.actuators.empty() && m.sensors.size() != m.actuators.size()) {
+        read.Fail(plant->get("actuators"),
+                  fmt::format("plant.actuators must name one actuator per sensor (one pair per "
+                              "cell): {} sensors, {} actuators.",
+                              m.sensors.size(), m.actuators.size()));
+      }
+      if (const toml::node* n = plant->get("model")) {
+        const auto v = n->value<std::string>();
+        if (!n->is_string() || (*v != "none" && *v != "fit")) {
+          read.Fail(n, fmt::format("plant.model must be \"none\" or \"fit\"; got {}.",
+                                   TomlReader::Describe(*n)));
+        }
+        m.model = *v;
+      }
+      if (const toml::node* n = plant->get("unstable_poles")) {
+        const auto v = n->value<int64_t>();
+        if (!n->is_integer() || *v < 0 || *v > 1000) {
+          read.Fail(n, fmt::format("plant.unstable_poles must be an integer count >= 0; got {}.",
+                                   TomlReader::Describe(*n)));
+        }
+        m.unstable_poles = static_cast<int>(*v);
+      }
+      project.measured_plant = std::move(m);
+    } else {
+      for (const char* key : {"sensors", "actuators", "model", "unstable_poles"}) {
+        if (const toml::node* n = plant->get(key))
+          read.Fail(n, fmt::format("plant.{} belongs to a measured plant (plant.frf).", key));
+      }
+      if (!file || !file->is_string()) {
+        read.Fail(file ? file : plant_node,
+                  "plant.file must be a string naming a plant JSON file (or give plant.frf).");
+      }
+      if (file->value<std::string>().value().empty()) {
+        read.Fail(file,
+                  "plant.file must name a plant JSON file (metabeam.statespace/1); got \"\".");
+      }
+      project.plant_file = resolve(file->value<std::string>().value());
     }
-    std::filesystem::path plant_path(file->value<std::string>().value());
-    if (plant_path.is_relative())
-      plant_path = std::filesystem::path(source).parent_path() / plant_path;
-    project.plant_file = plant_path.lexically_normal().string();
   } else {
     project.beam = ReadBeamSpec(read, root, centers_derived);
+  }
+
+  if (const toml::node* node = root.get("measured")) {
+    const toml::table* t = node->as_table();
+    if (!t) read.Fail(node, "measured must be a table.");
+    read.CheckKeys(*t, "measured.", {"closed_loop"});
+    if (const toml::node* n = t->get("closed_loop")) {
+      if (!n->is_string() || n->value<std::string>().value().empty()) {
+        read.Fail(n, fmt::format("measured.closed_loop must name an FRF file (UFF58, MAT or CSV); "
+                                 "got {}.",
+                                 TomlReader::Describe(*n)));
+      }
+      std::filesystem::path path(n->value<std::string>().value());
+      if (path.is_relative()) path = std::filesystem::path(source).parent_path() / path;
+      project.measured.closed_loop = path.lexically_normal().string();
+    }
   }
 
   if (const toml::node* node = root.get("controller")) {

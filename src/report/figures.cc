@@ -392,6 +392,29 @@ Figure Experiment(const Study& s) {
   return f;
 }
 
+Figure MeasuredClosedLoop(const Study& s) {
+  const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+  const int n = s.plant.num_cells();
+  const std::string ratio = RatioName(s);
+  Figure f = NewFigure("measured", "Measured closed loop against prediction");
+  f.caption = fmt::format(
+      "The closed loop with the project's controllers: {} measured ({}, points) and predicted "
+      "from the plant (line), as the seed paper's Fig. 5. Over {:.4g}–{:.4g} Hz ({} points; {}) "
+      "the prediction is {:.3f} dB RMS and {:.3f} dB at worst from the measurement for {}; "
+      "the worst sensor is {:.3f} dB RMS.",
+      ratio, c.file, c.band_hz.first, c.band_hz.second, c.f_hz.size(), c.note,
+      c.rms_db_error(n), c.max_db_error(n), ratio, c.rms_db_error.head(n).maxCoeff());
+  json measured = Line("measured", DbArray(c.measured_ratio), "#000000", "@fm");
+  measured["mode"] = "markers";
+  measured["marker"] = {{"size", 3}, {"color", "#000000"}};
+  f.data.push_back(measured);
+  f.data.push_back(Line("predicted", DbArray(c.predicted_ratio), kClosed, "@fm"));
+  f.layout = {{"xaxis", LogAxis("frequency (Hz)")},
+              {"yaxis", LinearAxis("|" + ratio + "| (dB)")},
+              {"height", 480}};
+  return f;
+}
+
 Figure Cells(const Study& s) {
   const int n = s.plant.num_cells();
   Figure f = NewFigure("cells", "Which cells matter");
@@ -535,8 +558,12 @@ Figures BuildFigures(const Study& s) {
     out.arrays["fe"] = Array(s.experiment->f_hz);
     out.figures.push_back(Experiment(s));
   }
+  if (s.measured_closed_loop) {
+    out.arrays["fm"] = Array(s.measured_closed_loop->f_hz);
+    out.figures.push_back(MeasuredClosedLoop(s));
+  }
   out.figures.push_back(Cells(s));
-  out.figures.push_back(Poles(s));
+  if (s.plant.has_state_space()) out.figures.push_back(Poles(s));
   for (Figure& f : out.figures) {
     f.layout["title"] = {{"text", f.title}};
     f.layout["hovermode"] = "closest";

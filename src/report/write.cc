@@ -129,7 +129,7 @@ const std::set<std::string>& NamesAReportWrites() {
       "controllers.h", "data.mat",       "plant_open.csv",    "plant_closed.csv",
       "bandgaps.csv",  "sweep_gain.csv", "sweep_damping.csv", "experiment.csv",
       "cells.csv",     "poles.csv",      "modes.csv",         "transmissibility.csv",
-      kMarker};
+      "measured_closed_loop.csv", kMarker};
   return names;
 }
 
@@ -198,10 +198,14 @@ json SummaryJson(const Study& s, const Figures& figures) {
   const int n = s.plant.num_cells();
   json j;
   j["project"] = s.project.path;
-  j["plant"] = s.twin ? json("beam model") : json(s.project.plant_file);
+  j["plant"] = s.twin                       ? json("beam model")
+               : s.project.measured_plant ? json(s.project.measured_plant->frf)
+                                          : json(s.project.plant_file);
   j["plant_description"] = s.plant_description;
   j["cells"] = n;
-  j["states"] = s.plant.state_space().num_states();
+  j["states"] = s.plant.has_state_space() ? json(s.plant.model().state_space().num_states())
+                                          : json(nullptr);
+  j["notes"] = s.notes;
   j["frequencies_hz"] = study::VectorJson(s.mode_hz);
   j["damping"] = study::VectorJson(s.mode_zeta);
   const auto& spec = s.project.controller.bank;
@@ -215,6 +219,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
   const control::GainLimit& L = s.baseline.limit;
   j["gain_limit_status"] = control::ToString(L.status);
   j["gain_scale_limit"] = study::GainScaleJson(L);
+  j["method"] = L.method;
+  j["crossing_hz"] = L.status == control::GainLimitStatus::kFound ? json(L.crossing_hz)
+                                                                   : json(nullptr);
+  if (!L.reason.empty()) j["gain_limit_reason"] = L.reason;
   j["qs_gain"] = study::VectorJson(L.qs_gain);
   j["qs_limit"] = study::VectorJson(L.qs_limit);
   j["poles"] = study::PolesJson(s.baseline.stability.poles);
@@ -346,7 +354,10 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
         fmt::format("cannot create the folder '{}': {}.", parent.string(), ec.message()));
   }
   std::vector<std::string> inputs;
-  for (const std::string& input : {s.project.path, s.project.plant_file})
+  for (const std::string& input :
+       {s.project.path, s.project.plant_file,
+        s.project.measured_plant ? s.project.measured_plant->frf : std::string(),
+        s.project.measured.closed_loop})
     if (!input.empty()) inputs.push_back(input);
   CheckReportDestination(dir, inputs);
   const std::string stem = target.filename().string();
@@ -406,6 +417,16 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       }
       for (const auto& k : keep) cols.push_back(&k);
       put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
+    }
+    if (s.measured_closed_loop) {
+      const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+      std::string csv = "f_hz,measured_re,measured_im,predicted_re,predicted_im\n";
+      for (Eigen::Index k = 0; k < c.f_hz.size(); ++k) {
+        csv += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", c.f_hz(k),
+                           c.measured_ratio(k).real(), c.measured_ratio(k).imag(),
+                           c.predicted_ratio(k).real(), c.predicted_ratio(k).imag());
+      }
+      put("measured_closed_loop.csv", csv);
     }
     if (s.experiment && s.experiment->stable()) {
       const auto& e = *s.experiment;
@@ -523,8 +544,10 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     out.files.push_back("data.mat");
 
     // The plant and the controller bank as the FPGA runs it.
-    io::WritePlantJson(s.plant, (tmp / "plant.json").string());
-    out.files.push_back("plant.json");
+    if (s.plant.has_state_space()) {
+      io::WritePlantJson(s.plant.model(), (tmp / "plant.json").string());
+      out.files.push_back("plant.json");
+    }
     const digital::DigitalSpec& d = s.project.experiment.digital;
     const digital::ControllerExport e = digital::MakeControllerExport(
         s.bank.laws(), d.fs_hz, d.method, d.delay_samples, d.fixed, s.project.path);

@@ -14,6 +14,7 @@
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/plant_json.h"
+#include "metabeam/study/identify.h"
 #include "metabeam/study/loop.h"
 #include "metabeam/sysid/experiment.h"
 
@@ -295,6 +296,20 @@ ModelSize SizeOfPlant(const lti::Plant& plant, const std::string& file) {
 
 ModelSize SizeOfProjectPlant(const io::Project& project, const ResourceBudget* budget) {
   if (project.beam) return SizeOfBeamModel(project, *project.beam, budget);
+  if (project.measured_plant) {
+    // The readers bound what they read (docs/reliability.md); the sizes are the file's.
+    const io::MeasuredPlantConfig& m = *project.measured_plant;
+    const Measurement read = ReadMeasurement(m.frf, m.sensors, m.actuators);
+    ModelSize size;
+    size.cells = static_cast<int>(std::min(read.matrix.outputs.size(), read.matrix.inputs.size()));
+    size.outputs = static_cast<int>(read.matrix.outputs.size());
+    size.inputs = static_cast<int>(read.matrix.inputs.size());
+    // A fitted model has at most the automatic order's largest count of poles per input.
+    size.states = m.model == "fit" ? sysid::VectorFitOptions{}.max_order * size.inputs : 0;
+    size.driver = fmt::format("measured FRF '{}' ({} × {} channels, {} points)", m.frf,
+                              size.outputs, size.inputs, read.matrix.response.num_frequencies());
+    return size;
+  }
   return SizeOfPlant(io::ReadPlantJson(project.plant_file), project.plant_file);
 }
 

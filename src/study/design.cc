@@ -26,8 +26,8 @@ DesignSetup::DesignSetup(io::Project project_in)
         fmt::format("{}: analysis.excitation must be a cell in 1…{} (not the last); got {}.",
                     project.path, n - 1, ac.excitation));
   }
-  evaluator = std::make_shared<const analysis::DesignEvaluator>(loaded.plant, io::AnalysisGrid(ac),
-                                                                ac.excitation - 1);
+  evaluator = std::make_shared<const analysis::DesignEvaluator>(
+      loaded.plant, ProjectGrid(project, loaded.plant, &loaded.notes), ac.excitation - 1);
   try {
     signs = control::ResolveSigns(loaded.plant, project.controller.bank);
   } catch (const std::invalid_argument& e) {

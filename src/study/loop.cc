@@ -12,13 +12,15 @@
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/lti/frequency_response.h"
+#include "metabeam/study/identify.h"
 #include "metabeam/study/json.h"
+#include "metabeam/sysid/quasi_static.h"
 
 namespace metabeam::study {
 
 using nlohmann::json;
 
-LoopStability AnalyzeLoop(const lti::Plant& plant, const control::ControllerBank& bank) {
+LoopStability AnalyzeLoop(const control::LoopPlant& plant, const control::ControllerBank& bank) {
   return {control::AnalyzeStability(plant, bank), control::FindGainLimit(plant, bank)};
 }
 
@@ -26,7 +28,15 @@ json StabilityJson(const LoopStability& loop) {
   const control::GainLimit& limit = loop.limit;
   json j;
   j["stable"] = loop.stability.stable;
+  j["status"] = !loop.stability.decided ? "insufficient_data"
+                : loop.stability.stable ? "stable"
+                                        : "unstable";
+  j["method"] = loop.stability.method;
+  if (!loop.stability.reason.empty()) j["reason"] = loop.stability.reason;
   j["gain_limit_status"] = control::ToString(limit.status);
+  j["crossing_hz"] =
+      limit.status == control::GainLimitStatus::kFound ? json(limit.crossing_hz) : json(nullptr);
+  if (!limit.reason.empty()) j["gain_limit_reason"] = limit.reason;
   j["gain_scale_limit"] = GainScaleJson(limit);
   j["gain_limit"] = limit.status == control::GainLimitStatus::kFound && limit.identical_gains
                         ? json(limit.gain_limit)
@@ -40,7 +50,7 @@ json StabilityJson(const LoopStability& loop) {
   return j;
 }
 
-TransmissibilityResult ComputeTransmissibility(const lti::Plant& plant,
+TransmissibilityResult ComputeTransmissibility(const control::LoopPlant& plant,
                                                const control::ControllerBank& bank,
                                                const lti::FrequencyGrid& grid, int excitation,
                                                analysis::ClosedLoopMethod method) {
@@ -57,7 +67,31 @@ TransmissibilityResult ComputeTransmissibility(const lti::Plant& plant,
   return r;
 }
 
-void WriteTransmissibilityCsv(const lti::Plant& plant, const control::ControllerBank& bank,
+MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::string>& sensors,
+                              const std::vector<std::string>& actuators,
+                              const control::NyquistOptions& options) {
+  Measurement m = ReadMeasurement(path, sensors, actuators);
+  const int p = static_cast<int>(m.matrix.outputs.size()),
+            q = static_cast<int>(m.matrix.inputs.size());
+  if (p != q) {
+    throw std::invalid_argument(fmt::format(
+        "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
+        "outputs and {} inputs{}.",
+        path, p, q,
+        sensors.empty() || actuators.empty()
+            ? "; name them in cell order (sensors and actuators)"
+            : ""));
+  }
+  std::vector<std::string> notes;
+  for (const std::string& note : m.notes) notes.push_back(fmt::format("{}: {}", path, note));
+  const sysid::QuasiStaticEstimate qs =
+      sysid::EstimateMeasuredQuasiStaticGain(m.matrix.response, path);
+  notes.push_back(fmt::format("{}: {}", path, qs.message));
+  return {control::LoopPlant::Measured(std::move(m.matrix.response), qs.gain, options, path),
+          std::move(notes)};
+}
+
+void WriteTransmissibilityCsv(const control::LoopPlant& plant, const control::ControllerBank& bank,
                               const lti::FrequencyGrid& grid, int excitation, int k,
                               analysis::ClosedLoopMethod method, const std::string& path,
                               int piece) {
@@ -82,7 +116,15 @@ void WriteTransmissibilityCsv(const lti::Plant& plant, const control::Controller
     };
     put(io::TransmissibilityCsvHeader());
     std::string rows;
-    for (int start = 0; start < grid.size(); start += piece) {
+    if (plant.measured()) {
+      const lti::FrequencyResponse G = plant.LoopResponse(grid);
+      io::AppendTransmissibilityCsvRows(
+          analysis::OpenLoopTransmissibility(G, excitation),
+          analysis::ClosedLoopTransmissibility(G, bank, excitation, method), k, &rows);
+      put(rows);
+      rows.clear();
+    }
+    for (int start = 0; !plant.measured() && start < grid.size(); start += piece) {
       const int count = std::min(piece, grid.size() - start);
       const lti::FrequencyGrid part(grid.omega().segment(start, count));
       const lti::FrequencyResponse G = plant.LoopResponse(part);

@@ -6,11 +6,15 @@
 #include <utility>
 
 #include "metabeam/io/plant_json.h"
+#include "metabeam/study/identify.h"
+#include "metabeam/study/loop.h"
 #include "metabeam/sysid/experiment.h"
+#include "metabeam/sysid/quasi_static.h"
 
 namespace metabeam::study {
 
-control::ControllerBank MakeProjectBank(const io::Project& project, const lti::Plant& plant) {
+control::ControllerBank MakeProjectBank(const io::Project& project,
+                                        const control::LoopPlant& plant) {
   try {
     return control::MakeResonantBank(plant, project.controller.bank);
   } catch (const std::invalid_argument& e) {
@@ -43,14 +47,89 @@ std::string DescribeTwin(const beam::Twin& twin) {
                      twin.num_dofs);
 }
 
+namespace {
+
+ProjectPlant LoadMeasuredPlant(const io::Project& project, const io::MeasuredPlantConfig& config) {
+  const std::string place = io::KeyPlace(project, "plant.frf");
+  auto described = [&](const lti::FrequencyResponse& r) {
+    const Eigen::VectorXd hz = r.grid().hz();
+    return fmt::format("measured FRF {}: {} cells, {} points ({:.4g}–{:.4g} Hz)", config.frf,
+                       r.num_outputs(), r.num_frequencies(), hz(0), hz(hz.size() - 1));
+  };
+  try {
+    if (config.model == "none") {
+      control::NyquistOptions options;
+      options.open_loop_unstable_poles = config.unstable_poles;
+      MeasuredLoop loop = ReadMeasuredLoop(config.frf, config.sensors, config.actuators, options);
+      std::string description = described(*loop.plant.measured());
+      return {std::move(loop.plant), std::nullopt, std::move(description), std::move(loop.notes)};
+    }
+    Measurement m = ReadMeasurement(config.frf, config.sensors, config.actuators);
+    if (m.matrix.outputs.size() != m.matrix.inputs.size()) {
+      throw std::invalid_argument(fmt::format(
+          "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
+          "outputs and {} inputs.",
+          config.frf, m.matrix.outputs.size(), m.matrix.inputs.size()));
+    }
+    std::vector<std::string> notes;
+    for (const std::string& note : m.notes) notes.push_back(fmt::format("{}: {}", config.frf, note));
+    std::string description = described(m.matrix.response);
+    Identification id = IdentifyPlant(m.matrix, sysid::VectorFitOptions{});
+    const sysid::VectorFitReport& r = id.fit.report;
+    notes.push_back(fmt::format("{}: fitted by vector fitting: {} poles, worst RMS relative "
+                                "error per entry {:.3g}",
+                                config.frf, r.order, r.worst_rms_rel_error));
+    if (id.quasi_static)
+      notes.push_back(fmt::format("{}: {}", config.frf, id.quasi_static->message));
+    description += fmt::format(", fitted ({} poles)", r.order);
+    return {control::LoopPlant(std::move(id.plant)), std::nullopt, std::move(description),
+            std::move(notes)};
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: plant.frf: {}", place, e.what()));
+  }
+}
+
+}  // namespace
+
 ProjectPlant LoadProjectPlant(const io::Project& project) {
   if (project.beam) {
     beam::Twin twin = BuildProjectTwin(project, *project.beam);
     std::string description = DescribeTwin(twin);
     lti::Plant plant = twin.plant;
-    return {std::move(plant), std::move(twin), std::move(description)};
+    return {control::LoopPlant(std::move(plant)), std::move(twin), std::move(description), {}};
   }
-  return {io::ReadPlantJson(project.plant_file), std::nullopt, project.plant_file};
+  if (project.measured_plant) return LoadMeasuredPlant(project, *project.measured_plant);
+  return {control::LoopPlant(io::ReadPlantJson(project.plant_file)), std::nullopt,
+          project.plant_file,
+          {}};
+}
+
+lti::FrequencyGrid ProjectGrid(const io::Project& project, const control::LoopPlant& plant,
+                               std::vector<std::string>* notes) {
+  if (!plant.measured()) return io::AnalysisGrid(project.analysis);
+  const lti::FrequencyGrid& grid = plant.measured()->grid();
+  if (notes) {
+    std::string given;
+    for (const char* key : {"analysis.f_start_hz", "analysis.f_stop_hz", "analysis.points",
+                            "analysis.spacing"}) {
+      if (project.key_lines.count(key)) given += fmt::format("{}{}", given.empty() ? "" : ", ", key);
+    }
+    if (!given.empty()) {
+      const Eigen::VectorXd hz = grid.hz();
+      notes->push_back(fmt::format(
+          "{}: {} not used: a measured plant is analysed on its measured grid ({} points, "
+          "{:.4g}–{:.4g} Hz), not resampled",
+          project.path, given, grid.size(), hz(0), hz(hz.size() - 1)));
+    }
+  }
+  return grid;
+}
+
+std::string NeedsModelNote(const std::string& what) {
+  return fmt::format(
+      "{} skipped: the plant is a measured FRF without a model (plant.model = \"none\"); set "
+      "plant.model = \"fit\" to run it on a fitted model",
+      what);
 }
 
 io::Project ExperimentProject(io::Project project) {

@@ -14,6 +14,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/control/resonant_bank.h"
+#include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/pole_modes.h"
@@ -96,9 +97,84 @@ void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& gr
           "{}: analysis.targets_hz[{}] = {:g} Hz: its depth window and band ({:g}–{:g} Hz) need "
           "points of the analysis grid {:g}–{:g} Hz; choose a target inside the grid or widen "
           "it.",
-          project.path, k, fc, lo, hi, ac.f_start_hz, ac.f_stop_hz));
+          project.path, k, fc, lo, hi, hz(0), hz(hz.size() - 1)));
     }
   }
+}
+
+ClosedLoopComparison CompareClosedLoop(const std::string& path, const control::LoopPlant& plant,
+                                       const control::ControllerBank& bank, int excitation) {
+  const int n = plant.num_cells();
+  // The plant's channel names, from its response at one frequency (a measured plant: its own).
+  const lti::FrequencyResponse names =
+      plant.measured() ? *plant.measured()
+                       : plant.LoopResponse(lti::FrequencyGrid(Eigen::VectorXd::Ones(1)));
+  std::vector<std::string> notes;
+  const io::FrfMatrix all = io::ReadFrfFile(path, &notes);
+  const std::vector<std::string> inputs =
+      all.inputs.size() == 1 ? std::vector<std::string>{all.inputs[0].name}
+                             : std::vector<std::string>{names.input_names()[excitation]};
+  io::FrfMatrix m;
+  try {
+    m = io::SelectChannels(all, names.output_names(), inputs);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format(
+        "{}: measured.closed_loop must hold the plant's sensors ({}…) as outputs and the "
+        "disturbance at {} as its input: {}",
+        path, names.output_names()[0], names.input_names()[excitation], e.what()));
+  }
+  const lti::FrequencyGrid& grid = m.response.grid();
+  const int F = grid.size();
+  if (plant.measured()) {
+    const Eigen::VectorXd& a = plant.measured()->grid().omega();
+    const bool same = a.size() == F && ((a - grid.omega()).cwiseAbs().array() <=
+                                        1e-9 * grid.omega().cwiseAbs().array())
+                                           .all();
+    if (!same) {
+      throw std::invalid_argument(fmt::format(
+          "{}: the measured closed loop's grid ({} points, {:.6g}–{:.6g} Hz) is not the measured "
+          "plant's ({} points, {:.6g}–{:.6g} Hz); a plant known only on its grid predicts there "
+          "only: measure both with the same frequency lines.",
+          path, F, grid.hz()(0), grid.hz()(F - 1), a.size(), a(0) / lti::kTwoPi,
+          a(a.size() - 1) / lti::kTwoPi));
+    }
+  }
+  ClosedLoopComparison c;
+  c.file = path;
+  c.f_hz = grid.hz();
+  c.measured.resize(F, n);
+  for (int k = 0; k < F; ++k) {
+    for (int i = 0; i < n; ++i) {
+      const std::complex<double> v = m.response(k, i, 0);
+      if (!std::isfinite(v.real()) || !std::isfinite(v.imag()) || v == 0.0) {
+        throw std::invalid_argument(fmt::format("{}: {}/{} at {:.9g} Hz is {}{:+}j: not a finite, "
+                                                "non-zero response.",
+                                                path, m.outputs[static_cast<size_t>(i)].name,
+                                                m.inputs[0].name, c.f_hz(k), v.real(), v.imag()));
+      }
+      c.measured(k, i) = v;
+    }
+  }
+  const lti::FrequencyResponse G =
+      plant.measured() ? *plant.measured() : plant.LoopResponse(grid);
+  const analysis::Transmissibility t =
+      analysis::ClosedLoopTransmissibility(G, bank, excitation, analysis::ClosedLoopMethod::kFullSolve);
+  c.predicted = t.response;
+  c.predicted_ratio = t.EndToEnd();
+  c.measured_ratio = c.measured.col(n - 1).cwiseQuotient(c.measured.col(excitation));
+  c.band_hz = {c.f_hz(0), c.f_hz(F - 1)};
+  c.note = "the file holds no coherence: every measured frequency is compared";
+  c.rms_db_error.resize(n + 1);
+  c.max_db_error.resize(n + 1);
+  auto errors = [&](const Eigen::VectorXcd& predicted, const Eigen::VectorXcd& measured, int at) {
+    const Eigen::ArrayXd db =
+        20.0 * (predicted.cwiseAbs().array() / measured.cwiseAbs().array()).log10();
+    c.rms_db_error(at) = std::sqrt(db.square().mean());
+    c.max_db_error(at) = db.abs().maxCoeff();
+  };
+  for (int i = 0; i < n; ++i) errors(c.predicted.col(i), c.measured.col(i), i);
+  errors(c.predicted_ratio, c.measured_ratio, n);
+  return c;
 }
 
 Study RunStudy(const io::Project& project, const StudyOptions& options) {
@@ -107,14 +183,17 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   ProjectPlant loaded = first.Run("plant", [&] { return LoadProjectPlant(project); });
   control::ControllerBank project_bank = MakeProjectBank(project, loaded.plant);
   Study s(project, std::move(loaded.plant), std::move(project_bank));
+  s.notes = std::move(loaded.notes);
   s.design_goal = options.design;
   s.timings = std::move(timings);
   s.twin = std::move(loaded.twin);
   s.plant_description = std::move(loaded.description);
   Stages stages(options, &s.timings);
   const io::AnalysisConfig& ac = project.analysis;
-  s.open_loop_poles = s.plant.state_space().Poles();
-  if (s.twin) {
+  if (s.plant.has_state_space()) s.open_loop_poles = s.plant.model().state_space().Poles();
+  if (!s.plant.has_state_space()) {
+    s.notes.push_back(NeedsModelNote("the open-loop poles and the closed-loop poles"));
+  } else if (s.twin) {
     s.mode_hz = s.twin->frequencies_hz;
     s.mode_zeta = s.twin->damping;
   } else {
@@ -133,7 +212,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
         "got {}.",
         project.path, n - 1, ac.excitation));
   }
-  s.grid = io::AnalysisGrid(ac);
+  s.grid = ProjectGrid(project, s.plant, &s.notes);
   CheckTargetsOnGrid(project, s.grid);
 
   // The project's own controller: verdict, true gain limit, transmissibility, closed loop.
@@ -207,13 +286,23 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     }
   });
 
+  if (!project.measured.closed_loop.empty()) {
+    stages.Run("the measured closed loop against its prediction", [&] {
+      s.measured_closed_loop =
+          CompareClosedLoop(project.measured.closed_loop, s.plant, s.bank, ac.excitation - 1);
+    });
+  }
+
   if (!options.experiment) {
     s.experiment_message = "not run";
+  } else if (!s.plant.has_state_space()) {
+    s.experiment_message = NeedsModelNote("the sampled-data experiment");
+    s.notes.push_back(s.experiment_message);
   } else if (!s.baseline.stability.stable) {
     s.experiment_message = "not run: the project's controller is unstable";
   } else {
     stages.Run("sampled-data experiment", [&] {
-      lti::Plant plant = s.plant;
+      lti::Plant plant = s.plant.model();
       if (project.beam) {
         const beam::BeamSpec spec =
             sysid::ExperimentBeamSpec(*project.beam, project.experiment.digital.fs_hz);

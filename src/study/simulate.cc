@@ -33,6 +33,12 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
   spec.record_commands = options.record_commands;
   spec.Validate();
   ProjectPlant loaded = LoadProjectPlant(project);
+  if (!loaded.plant.has_state_space()) {
+    throw std::invalid_argument(fmt::format(
+        "{}: the sampled-data experiment needs a state-space model, and a measured plant with "
+        "plant.model = \"none\" has none; set plant.model = \"fit\" to simulate a fitted model.",
+        io::KeyPlace(project, "plant.model")));
+  }
   control::ControllerBank bank = MakeProjectBank(project, loaded.plant);
   if (spec.excitation_cell >= loaded.plant.num_cells()) {
     throw std::invalid_argument(fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.",
@@ -43,7 +49,7 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
 }
 
 sysid::ExperimentResult RunSimulation(const SimulationSetup& setup) {
-  return sysid::RunExperiment(setup.loaded.plant, setup.bank, setup.spec);
+  return sysid::RunExperiment(setup.loaded.plant.model(), setup.bank, setup.spec);
 }
 
 QuantizationSummary SummarizeQuantization(const sysid::ExperimentResult& r) {

@@ -11,6 +11,55 @@
 
 namespace metabeam::sysid {
 
+QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
+                                double f_hi_hz) {
+  const int n = loop.num_outputs();
+  if (n < 1 || loop.num_inputs() != n) {
+    throw std::invalid_argument(fmt::format(
+        "ReadPlateau(): the loop response must be square; got {}×{}.", n, loop.num_inputs()));
+  }
+  const Eigen::VectorXd hz = loop.grid().hz();
+  auto score_at = [&](int k) {
+    double score = 0.0;
+    for (int i = 0; i < n; ++i) score += std::abs(loop(k, i, i).imag()) / std::abs(loop(k, i, i));
+    return score;
+  };
+  int best = -1;
+  double best_score = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < loop.num_frequencies(); ++k) {
+    if (hz(k) < f_lo_hz || hz(k) > f_hi_hz) continue;
+    const double score = score_at(k);
+    if (score < best_score) {
+      best_score = score;
+      best = k;
+    }
+  }
+  if (best < 0) {
+    throw std::invalid_argument(fmt::format(
+        "ReadPlateau(): no frequency of the response lies in {:.6g}–{:.6g} Hz.", f_lo_hz, f_hi_hz));
+  }
+  // Re G averaged over the window's points within ±10 % of the best one: a measured point's
+  // noise averages down, and a plateau is flat over that span.
+  QuasiStaticEstimate e;
+  e.f_hz = hz(best);
+  e.gain = Eigen::MatrixXd::Zero(n, n);
+  int count = 0;
+  for (int k = 0; k < loop.num_frequencies(); ++k) {
+    if (hz(k) < f_lo_hz || hz(k) > f_hi_hz || hz(k) < e.f_hz / kPlateauSpan ||
+        hz(k) > e.f_hz * kPlateauSpan)
+      continue;
+    e.gain += loop.Matrix(k).real();
+    ++count;
+  }
+  e.gain /= count;
+  e.needed = true;
+  e.message = fmt::format(
+      "G^qs read as Re G on the plateau at {:.4g} Hz ({} points), where the collocated entries are "
+      "most nearly real",
+      e.f_hz, count);
+  return e;
+}
+
 QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo_hz,
                                             double f_hi_hz) {
   if (!(f_lo_hz > 0.0) || !(f_hi_hz > f_lo_hz)) {
@@ -19,20 +68,7 @@ QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo
   }
   const int n = plant.num_cells();
   const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(f_lo_hz, f_hi_hz, 400);
-  const lti::FrequencyResponse G = plant.LoopResponse(grid);
-  int best = 0;
-  double best_score = std::numeric_limits<double>::infinity();
-  for (int k = 0; k < grid.size(); ++k) {
-    double score = 0.0;
-    for (int i = 0; i < n; ++i) score += std::abs(G(k, i, i).imag()) / std::abs(G(k, i, i));
-    if (score < best_score) {
-      best_score = score;
-      best = k;
-    }
-  }
-  QuasiStaticEstimate e;
-  e.f_hz = grid.hz()(best);
-  e.gain = G.Matrix(best).real();
+  QuasiStaticEstimate e = ReadPlateau(plant.LoopResponse(grid), f_lo_hz, f_hi_hz);
   // G(0) from the state space; a pole at 0 leaves it undefined, which also calls for G^qs.
   double dc_ratio = std::numeric_limits<double>::infinity();
   try {
@@ -65,6 +101,42 @@ std::optional<QuasiStaticEstimate> EstimatePlateauGain(const lti::Plant& plant,
   }
   if (!(0.5 * first > f_lo_hz)) return std::nullopt;
   return EstimateQuasiStaticGain(plant, f_lo_hz, 0.5 * first);
+}
+
+double FirstResonanceHz(const lti::FrequencyResponse& loop) {
+  const int n = std::min(loop.num_outputs(), loop.num_inputs());
+  const Eigen::VectorXd hz = loop.grid().hz();
+  const int F = loop.num_frequencies();
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(F);
+  for (int k = 0; k < F; ++k)
+    for (int i = 0; i < n; ++i) sum(k) += std::abs(loop(k, i, i));
+  for (int k = 1; k + 1 < F; ++k) {
+    if (!(sum(k) >= sum(k - 1) && sum(k) >= sum(k + 1))) continue;
+    double low = sum(k);
+    for (int j = k; j >= 0 && hz(j) >= 0.5 * hz(k); --j) low = std::min(low, sum(j));
+    if (sum(k) >= kResonanceRise * low) return hz(k);
+  }
+  return hz(F - 1);
+}
+
+QuasiStaticEstimate EstimateMeasuredQuasiStaticGain(const lti::FrequencyResponse& loop,
+                                                    const std::string& source) {
+  const Eigen::VectorXd hz = loop.grid().hz();
+  if (loop.num_frequencies() < 2 || loop.num_outputs() != loop.num_inputs()) {
+    throw std::invalid_argument(
+        fmt::format("{}: G^qs needs a square loop response on at least 2 frequencies.", source));
+  }
+  const double first = FirstResonanceHz(loop);
+  if (!(0.5 * first >= hz(0))) {
+    throw std::invalid_argument(fmt::format(
+        "{}: the measurement starts at {:.4g} Hz, above half its first resonance ({:.4g} Hz): the "
+        "low-frequency plateau that gives G^qs was not measured; measure down to {:.3g} Hz or "
+        "below.",
+        source, hz(0), first, 0.25 * first));
+  }
+  QuasiStaticEstimate e = ReadPlateau(loop, hz(0), 0.5 * first);
+  e.message += fmt::format(", below the first resonance near {:.4g} Hz", first);
+  return e;
 }
 
 }  // namespace metabeam::sysid

@@ -58,8 +58,9 @@ enum class DesignStatus {
   kUnstableAtZero,  ///< the open loop is unstable: no gain gives a stable design
   kUnboundedLimit,  ///< the gain limit is unbounded along the gains: a margin has no meaning
   kNoStableDesign,  ///< no candidate at the margin was stable with valid bands
+  kInsufficientData,  ///< a measured plant's grid cannot decide the gain limit (see message)
 };
-/// "designed", "unstable_at_zero", "unbounded_limit", "no_stable_design".
+/// "designed", "unstable_at_zero", "unbounded_limit", "no_stable_design", "insufficient_data".
 const char* ToString(DesignStatus status);
 
 /// A design and what it achieves.

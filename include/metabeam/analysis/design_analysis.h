@@ -8,6 +8,7 @@
 #include "metabeam/analysis/bandgap.h"
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/lti/plant.h"
 
@@ -40,7 +41,7 @@ struct DesignAnalysis {
 /// end-to-end ratio and its summary near f_c.
 /// @throws std::invalid_argument if the excitation is out of range or is the last cell (x_n/x_n
 ///         is 1), or the window/band hold no grid point; as the functions it calls otherwise.
-DesignAnalysis AnalyzeDesign(const lti::Plant& plant, const control::ControllerBank& bank,
+DesignAnalysis AnalyzeDesign(const control::LoopPlant& plant, const control::ControllerBank& bank,
                              const DesignAnalysisOptions& options);
 
 }  // namespace metabeam::analysis

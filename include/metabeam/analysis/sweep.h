@@ -11,6 +11,7 @@
 #include "metabeam/analysis/bandgap.h"
 #include "metabeam/analysis/closed_loop_engine.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/lti/plant.h"
 
 namespace metabeam::analysis {
@@ -21,7 +22,7 @@ class DesignEvaluator {
  public:
   /// @param excitation the excited cell (0-based, not the last one).
   /// @throws std::invalid_argument if the excitation is out of range or the last cell.
-  DesignEvaluator(const lti::Plant& plant, lti::FrequencyGrid grid, int excitation = 0);
+  DesignEvaluator(const control::LoopPlant& plant, lti::FrequencyGrid grid, int excitation = 0);
 
   /// The metrics of one design.
   struct Result {
@@ -42,7 +43,7 @@ class DesignEvaluator {
     Eigen::MatrixXd ratio_attenuation_db;
   };
 
-  /// Stability by the closed-loop eigenvalues, then, if stable, both metrics around
+  /// Stability (the closed-loop eigenvalues, or the Nyquist criterion for a measured plant), then, if stable, both metrics around
   /// `options.fc_hz`. Thread-safe.
   Result Evaluate(const control::ControllerBank& bank, const BandgapOptions& options,
                   bool keep_curve = false) const;
@@ -51,10 +52,10 @@ class DesignEvaluator {
   const Eigen::VectorXcd& open_loop_ratio() const { return open_loop_ratio_; }
   bool has_tip() const { return has_tip_; }
   int excitation() const { return excitation_; }
-  const lti::Plant& plant() const { return plant_; }
+  const control::LoopPlant& plant() const { return plant_; }
 
  private:
-  lti::Plant plant_;
+  control::LoopPlant plant_;
   lti::FrequencyGrid grid_;
   int excitation_ = 0;
   lti::FrequencyResponse G_;

@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "metabeam/control/controller_bank.h"
-#include "metabeam/lti/plant.h"
+#include "metabeam/control/loop_plant.h"
 
 namespace metabeam::control {
 
@@ -42,11 +42,11 @@ struct ResonantBankSpec {
 /// the sign rule σ_i = −sign(G_ii^qs) (control::DefaultSigns).
 /// @throws std::invalid_argument if `signs` does not have one entry per cell, or the sign rule
 ///         needs a G_ii^qs that is zero or undefined.
-Eigen::VectorXd ResolveSigns(const lti::Plant& plant, const ResonantBankSpec& spec);
+Eigen::VectorXd ResolveSigns(const LoopPlant& plant, const ResonantBankSpec& spec);
 
 /// The bank of `spec` for `plant`: cell i gets ResonantLowPass{σ_i, g_i, ζ, 2π f_c}.
 /// @throws std::invalid_argument if the spec is invalid, or if G_ii^qs is needed (for the
 ///         gain fraction or the sign rule) and is zero or undefined.
-ControllerBank MakeResonantBank(const lti::Plant& plant, const ResonantBankSpec& spec);
+ControllerBank MakeResonantBank(const LoopPlant& plant, const ResonantBankSpec& spec);
 
 }  // namespace metabeam::control

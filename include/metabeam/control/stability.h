@@ -28,6 +28,8 @@ lti::StateSpace CloseLoop(const lti::Plant& plant, const ControllerBank& bank);
 /// @throws std::invalid_argument if a quasi-static gain is zero or not finite, or G(0) does not
 ///         exist (a pole at s = 0): the sign must then be given.
 Eigen::VectorXd DefaultSigns(const lti::Plant& plant);
+/// The sign rule on given quasi-static collocated gains G_ii^qs. @throws as DefaultSigns.
+Eigen::VectorXd SignRule(const Eigen::VectorXd& qs);
 
 /// The verdict on one closed loop.
 struct StabilityReport {
@@ -41,6 +43,12 @@ struct StabilityReport {
   double margin = 0.0;
   /// One-line verdict, e.g. "stable; slowest pole decays at -0.61 1/s".
   std::string message;
+  /// How the verdict was reached: "eigenvalues" (the poles above) or "nyquist" (the generalized
+  /// Nyquist criterion on a measured response: no poles, see LoopPlant).
+  std::string method = "eigenvalues";
+  /// False when a measured response cannot decide (`reason` says why; `stable` is then false).
+  bool decided = true;
+  std::string reason;
   /// The verdict as a number continuous in the loop's parameters: the largest real part of the
   /// poles plus the margin, negative exactly when `stable` (−∞ for a loop without poles). The
   /// gain-limit searches narrow their brackets on it.
@@ -57,8 +65,9 @@ enum class GainLimitStatus {
   kUnbounded,       ///< still stable at the largest scale tried (options.max_scale)
   kUnstableAtZero,  ///< the open loop (scale 0) is already unstable
   kZeroGains,       ///< every gain is 0: no direction to search (an open-loop baseline)
+  kInsufficientData,  ///< a measured response cannot decide (GainLimit::reason says why)
 };
-/// "found", "unbounded", "unstable_at_zero", "zero_gains".
+/// "found", "unbounded", "unstable_at_zero", "zero_gains", "insufficient_data".
 const char* ToString(GainLimitStatus status);
 
 /// Options of FindGainLimit().
@@ -87,6 +96,13 @@ struct GainLimit {
   Eigen::VectorXd qs_gain;       ///< G_ii^qs, V/V
   Eigen::VectorXd qs_limit;      ///< 1/|G_ii^qs|, the quasi-static gain limit per cell
   std::string message;
+  /// "eigenvalues" (the closed-loop poles) or "nyquist" (the characteristic loci of a measured
+  /// response).
+  std::string method = "eigenvalues";
+  /// With kFound, the frequency at which the loop goes unstable at the limit (Hz): the
+  /// crossing pole's |Im p|/2π, or the loci's crossing; 0 for a real pole through s = 0.
+  double crossing_hz = 0.0;
+  std::string reason;  ///< why the data cannot decide (kInsufficientData)
 };
 
 /// Finds the gain limit of `bank` on `plant`. The bank's gains set the direction of the search

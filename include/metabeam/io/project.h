@@ -2,11 +2,19 @@
 /// @file
 /// Project files (TOML): what `metabeam run` reads. docs/project-file.md lists every key.
 ///
-/// A project names its plant in one of two ways, exactly one of which must be present:
+/// A project names its plant in one of three ways, exactly one of which must be present:
 ///
 /// ```toml
 /// [plant]
 /// file = "seed_plant.json"      # a metabeam.statespace/1 plant, relative to the project file
+/// ```
+/// or a measured open-loop FRF matrix (docs/measured-data.md):
+/// ```toml
+/// [plant]
+/// frf = "rig/open_loop.uff"     # UFF58/58b, MAT or CSV: sensors × actuators
+/// sensors = ["Vs1", "Vs2"]      # cell order (default: the file's outputs in order)
+/// actuators = ["Va1", "Va2"]    # (default: the file's inputs in order)
+/// model = "none"                # or "fit": vector fit a state-space model first
 /// ```
 /// or describes the beam model (beam/beam_spec.h; file units in the key names, SI in the struct):
 /// ```toml
@@ -87,11 +95,35 @@ struct AnalysisConfig {
   analysis::BandWindow window() const { return {window_lo, window_hi, band_lo, band_hi}; }
 };
 
+/// [plant] frf = "...": a plant known by its measured open-loop FRF matrix.
+struct MeasuredPlantConfig {
+  /// The FRF file (UFF58/58b, MAT or CSV), resolved against the project's folder.
+  std::string frf;
+  /// The sensor and actuator channel names in cell order; empty: the file's outputs and inputs
+  /// in their order.
+  std::vector<std::string> sensors, actuators;
+  /// "none": analyse on the measured grid with no model; "fit": vector fit a model first.
+  std::string model = "none";
+  /// Open-loop poles of G C in the right half-plane (a structure on a rig: none).
+  int unstable_poles = 0;
+};
+
+/// [measured]: measurements to compare the predictions with.
+struct MeasuredConfig {
+  /// The sensors' response to the disturbance injected at [analysis] excitation's actuator
+  /// with the project's controllers on, resolved against the project's folder; empty: none.
+  std::string closed_loop;
+};
+
 /// A parsed project.
 struct Project {
   std::string path;  ///< the project file as given
-  /// plant.file resolved against the project's folder; empty when the project has a [beam].
+  /// plant.file resolved against the project's folder; empty when the project has a [beam]
+  /// or a measured plant.
   std::string plant_file;
+  /// [plant] frf: a measured plant (then plant_file is empty and beam unset).
+  std::optional<MeasuredPlantConfig> measured_plant;
+  MeasuredConfig measured;
   /// The beam model, in SI units, validated (`BeamSpec::Validate()`); unset when the project
   /// names a plant file. `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
   std::optional<beam::BeamSpec> beam;

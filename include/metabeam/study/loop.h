@@ -6,9 +6,11 @@
 
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
@@ -21,11 +23,15 @@ struct LoopStability {
   control::GainLimit limit;
 };
 
+/// The eigenvalue route for a state-space plant, the Nyquist route for a measured one.
 /// @throws as control::AnalyzeStability and control::FindGainLimit.
-LoopStability AnalyzeLoop(const lti::Plant& plant, const control::ControllerBank& bank);
+LoopStability AnalyzeLoop(const control::LoopPlant& plant, const control::ControllerBank& bank);
 
-/// The JSON `stability --json` writes: stable, gain_limit_status, gain_scale_limit, gain_limit
-/// (identical gains only), qs_gain, qs_limit, poles, unstable_poles.
+/// The JSON `stability --json` writes: stable, status ("stable", "unstable" or
+/// "insufficient_data"), method ("eigenvalues" or "nyquist"), reason (when the data cannot
+/// decide), gain_limit_status, gain_scale_limit, gain_limit (identical gains only), crossing_hz
+/// (the frequency at which the loop goes unstable at the limit), qs_gain, qs_limit, poles,
+/// unstable_poles (empty for a measured plant).
 nlohmann::json StabilityJson(const LoopStability& loop);
 
 /// Whether a transmissibility exists: only a stable loop has a steady-state response.
@@ -45,10 +51,24 @@ struct TransmissibilityResult {
 /// `excitation` (0-based), by `method`.
 /// @throws std::invalid_argument if the excitation is not a cell; std::runtime_error if a
 ///         ratio has no value (x_j is 0 on the grid) or a closed-loop pole lies on the grid.
-TransmissibilityResult ComputeTransmissibility(const lti::Plant& plant,
+TransmissibilityResult ComputeTransmissibility(const control::LoopPlant& plant,
                                                const control::ControllerBank& bank,
                                                const lti::FrequencyGrid& grid, int excitation,
                                                analysis::ClosedLoopMethod method);
+
+/// A loop known by its measured FRF: the file read, its channels selected (sensors ×
+/// actuators in cell order; empty lists: the file's outputs and inputs in order), G^qs read on
+/// the measured plateau (sysid::EstimateMeasuredQuasiStaticGain).
+struct MeasuredLoop {
+  control::LoopPlant plant;
+  std::vector<std::string> notes;  ///< the readers' assumptions and how G^qs was read
+};
+/// @throws std::invalid_argument naming the file and the channel: unreadable, a channel not in
+///         the file, a loop that is not square, frequencies that repeat or do not increase,
+///         a value that is not finite, or no measured plateau.
+MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::string>& sensors,
+                              const std::vector<std::string>& actuators,
+                              const control::NyquistOptions& options = {});
 
 /// How many frequencies WriteTransmissibilityCsv evaluates and writes at a time.
 inline constexpr int kTransmissibilityPiece = 4096;
@@ -57,11 +77,12 @@ inline constexpr int kTransmissibilityPiece = 4096;
 /// text for x_k/x_j (k the 0-based sensor) of a stable loop on `grid`, evaluating and writing
 /// `piece` frequencies at a time: the memory is that of one piece whatever the grid's length, and
 /// the file is the one FormatTransmissibilityCsv gives for ComputeTransmissibility on the whole
-/// grid, byte for byte (each frequency is evaluated on its own). Check the stability first
+/// grid, byte for byte (each frequency is evaluated on its own). A measured plant is written on
+/// its own grid (`grid` must be it), already in memory. Check the stability first
 /// (AnalyzeLoop): an unstable loop has no steady-state transmissibility, and this does not look.
 /// @throws as ComputeTransmissibility and io::WriteFileAtomically; std::invalid_argument if k is
 ///         not a cell or `piece` < 1. Nothing is left at `path` on failure.
-void WriteTransmissibilityCsv(const lti::Plant& plant, const control::ControllerBank& bank,
+void WriteTransmissibilityCsv(const control::LoopPlant& plant, const control::ControllerBank& bank,
                               const lti::FrequencyGrid& grid, int excitation, int k,
                               analysis::ClosedLoopMethod method, const std::string& path,
                               int piece = kTransmissibilityPiece);

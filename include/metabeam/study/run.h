@@ -14,6 +14,7 @@
 #include "metabeam/analysis/design.h"
 #include "metabeam/analysis/design_analysis.h"
 #include "metabeam/beam/twin.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_response.h"
@@ -67,16 +68,39 @@ struct StageTime {
   double seconds = 0.0;
 };
 
+/// The measured closed loop ([measured] closed_loop) against its prediction from the plant
+/// with the project's controllers (seed paper Fig. 5).
+struct ClosedLoopComparison {
+  std::string file;
+  /// The frequencies compared (the file's, inside band_hz), Hz.
+  Eigen::VectorXd f_hz;
+  /// The sensors' response to d at the excited cell's actuator (F×n): measured and predicted.
+  Eigen::MatrixXcd measured, predicted;
+  /// x_n/x_e from both.
+  Eigen::VectorXcd measured_ratio, predicted_ratio;
+  /// Per sensor (n entries) then x_n/x_e (the last entry): the RMS and the largest |dB error|,
+  /// 20 log10 |predicted/measured|, over the band.
+  Eigen::VectorXd rms_db_error, max_db_error;
+  std::pair<double, double> band_hz;
+  std::string note;  ///< how the band was chosen
+};
+
 /// Everything a report shows.
 struct Study {
-  Study(io::Project project_in, lti::Plant plant_in, control::ControllerBank bank_in)
+  Study(io::Project project_in, control::LoopPlant plant_in, control::ControllerBank bank_in)
       : project(std::move(project_in)), plant(std::move(plant_in)), bank(std::move(bank_in)) {}
 
   io::Project project;
-  lti::Plant plant;
+  /// The plant: a state-space model, or a measured response (then the poles, the modes and the
+  /// experiment are left out, and `notes` says so).
+  control::LoopPlant plant;
+  /// What the run decided that a reader should know, one line each (the plant's notes, what
+  /// was skipped and why).
+  std::vector<std::string> notes;
+  std::optional<ClosedLoopComparison> measured_closed_loop;
   std::optional<beam::Twin> twin;  ///< set for a beam model
   std::string plant_description;
-  lti::FrequencyGrid grid;  ///< the [analysis] grid
+  lti::FrequencyGrid grid;  ///< the [analysis] grid, or a measured plant's grid
   /// The modes: natural frequencies and damping of the beam model, or the plant's poles as
   /// modes (oscillatory pairs and real poles, by frequency) for a plant file.
   Eigen::VectorXd mode_hz, mode_zeta;
@@ -116,5 +140,14 @@ Study RunStudy(const io::Project& project, const StudyOptions& options = {});
 /// Checks that each of the project's targets has grid points in its depth window and band
 /// (else its metrics do not exist). @throws std::invalid_argument naming the target.
 void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid);
+
+/// Compares the measured closed loop in `path` (outputs: the plant's sensors, by name when the
+/// plant names them, else in order; one input, the excited cell's actuator) with the prediction
+/// y = (I + G C)⁻¹ G e_j from `plant` and `bank` on the file's grid (a measured plant's grid
+/// must be the file's). The band is the whole file's grid.
+/// @throws std::invalid_argument naming the file and the channel if the channels do not
+///         match, the grids differ or a value is not finite.
+ClosedLoopComparison CompareClosedLoop(const std::string& path, const control::LoopPlant& plant,
+                                       const control::ControllerBank& bank, int excitation);
 
 }  // namespace metabeam::study

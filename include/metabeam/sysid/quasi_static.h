@@ -20,6 +20,16 @@ struct QuasiStaticEstimate {
   std::string message;   ///< one line saying what was decided and why
 };
 
+/// Reads the plateau of a square loop response on its own grid, between f_lo_hz and f_hi_hz:
+/// the frequency where the collocated entries are most nearly real, Σ_i |Im G_ii| / |G_ii|
+/// smallest, and G^qs = Re G averaged over the points within a factor kPlateauSpan of it (so
+/// that a measurement's noise averages down). The one reading of the plateau, for a model's
+/// response (EstimateQuasiStaticGain) and for a measured one (EstimateMeasuredQuasiStaticGain).
+/// `needed` is set.
+/// @throws std::invalid_argument if the response is not square or no point lies in the range.
+QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
+                                double f_hi_hz);
+
 /// Looks for the plateau on a log grid over [f_lo_hz, f_hi_hz] (the measured band below the
 /// first lightly damped pole): the frequency where the collocated entries are most nearly
 /// real, Σ_i |Im G_ii| / |G_ii| smallest. The estimate is needed when max_i |G_ii(0)| is below
@@ -41,6 +51,25 @@ QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo
 std::optional<QuasiStaticEstimate> EstimatePlateauGain(const lti::Plant& plant,
                                                        const Eigen::VectorXcd& poles,
                                                        double f_lo_hz, double f_hi_hz);
+
+/// The first resonance of a measured loop response: the lowest local maximum of Σ_i |G_ii| that
+/// stands kResonanceRise times above the smallest value of the octave below it; the last
+/// frequency if there is none.
+double FirstResonanceHz(const lti::FrequencyResponse& loop);
+
+/// G^qs of a plant known only by its measured square loop response: ReadPlateau on
+/// [f_first_point, FirstResonanceHz / 2]. `source` names the file in messages.
+/// @throws std::invalid_argument if the response is not square or the measurement starts above
+///         half its first resonance (the plateau was not measured).
+QuasiStaticEstimate EstimateMeasuredQuasiStaticGain(const lti::FrequencyResponse& loop,
+                                                    const std::string& source);
+
+/// ReadPlateau averages over the points within this factor of the plateau's frequency
+/// (assumption: a plateau is flat to well under 1 % over ±10 %).
+inline constexpr double kPlateauSpan = 1.1;
+/// FirstResonanceHz's rise of a resonance over the octave below it (assumption: a lightly
+/// damped mode's peak stands far above it, a first-order high-pass rises at most 2× an octave).
+inline constexpr double kResonanceRise = 3.0;
 
 /// A pole with less damping than this is "lightly damped" for EstimatePlateauGain: structural
 /// modes (ζ ≈ 0.01) are, the sensor's high-pass and fitted real poles are not (assumption).
