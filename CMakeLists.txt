@@ -182,8 +182,8 @@ if(METABEAM_BUILD_TESTS)
   # Where example.seed_project writes the seed project's report (the README's main job).
   set(METABEAM_SEED_REPORT_DIR "${PROJECT_BINARY_DIR}/examples/seed-report")
   add_subdirectory(tests)
-  # The examples run as tests: the seed project end to end, and the committed example plant
-  # against the script that generates it.
+  # The examples run as tests: the seed project end to end, and the committed example plant and
+  # rig measurement against the scripts that generate them.
   if(METABEAM_BUILD_EXAMPLES)
     # Into a fresh folder, which the browser check then opens (tests/report/browser.cmake): the
     # folder is emptied first so that a report left by an earlier run cannot pass for this one.
@@ -198,6 +198,24 @@ if(METABEAM_BUILD_TESTS)
       add_test(NAME example.seed_plant_is_generated
                COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/examples/check_seed_plant.py
                        ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/examples)
+      # The synthetic rig measurement of examples/rig/ against make_rig.py run with this build's
+      # metabeam. It needs numpy (python3-numpy, scripts/install-deps.sh) and Python 3.11's
+      # tomllib, which the interpreter found may lack (e.g. a pyenv shim in front of Debian's):
+      # the first of it and Debian's python3 that has both runs it; with neither, the check
+      # reports itself skipped.
+      set(METABEAM_NUMPY_PYTHON ${Python3_EXECUTABLE})
+      foreach(_candidate ${Python3_EXECUTABLE} /usr/bin/python3)
+        execute_process(COMMAND ${_candidate} -c "import numpy, tomllib"
+                        RESULT_VARIABLE _python_rc OUTPUT_QUIET ERROR_QUIET)
+        if(_python_rc EQUAL 0)
+          set(METABEAM_NUMPY_PYTHON ${_candidate})
+          break()
+        endif()
+      endforeach()
+      add_test(NAME example.rig_is_generated
+               COMMAND ${METABEAM_NUMPY_PYTHON} ${PROJECT_SOURCE_DIR}/tests/examples/check_rig.py
+                       $<TARGET_FILE:metabeam_cli>)
+      set_tests_properties(example.rig_is_generated PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
     endif()
   endif()
 endif()
