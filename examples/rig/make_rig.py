@@ -7,7 +7,7 @@ METABEAM is the metabeam binary. The files are written into DIR (default: the fo
 script). The "rig" is metabeam's own beam model of rig_beam.toml, a beam that differs from the
 seed's (examples/rig/README.md says how):
 
-1. `METABEAM model rig_beam.toml --f-hz 1:2000:3000 --log --out full.csv --json modes.json`
+1. `METABEAM model rig_beam.toml --f-hz 0.1:2000:3000 --log --out full.csv --json modes.json`
    gives the response of every channel of the twin (docs/frf-files.md, "CSV") and its
    quasi-static gains G^qs (docs/theory.md §3.5).
 2. The 7×7 loop block G (sensors Vs1..Vs7 × actuators Va1..Va7, docs/theory.md §1.3) is kept.
@@ -47,10 +47,13 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 PROJECT = os.path.join(HERE, "rig_beam.toml")
 
-# The measurement grid: 3000 logarithmic points from 1 Hz to 2 kHz. It holds every target's
-# window and band of the seed's [analysis] (checked below); about 900 points per decade leave
-# 6 points per half-power bandwidth of the least damped mode (0.8 %).
-F_START_HZ, F_STOP_HZ, POINTS = 1.0, 2000.0, 3000
+# The measurement grid: 3000 logarithmic points from 0.1 Hz to 2 kHz. It starts below the charge
+# amplifier's 0.4 Hz high-pass corner, which has taken the loop down there by a factor 3.8 from
+# 1 Hz (to 0.17 at the gain limit), so that the stability test from data (docs/theory.md §4.7)
+# decides the gain limit too. It holds every target's window and band of the seed's [analysis]
+# (checked below); about 700 points per decade leave 4.8 points per half-power bandwidth of the
+# least damped mode (0.8 %).
+F_START_HZ, F_STOP_HZ, POINTS = 0.1, 2000.0, 3000
 GRID = f"{F_START_HZ:g}:{F_STOP_HZ:g}:{POINTS}"
 
 CELLS = 7
@@ -65,11 +68,12 @@ OPEN_SEED, CLOSED_SEED = 58, 59
 
 # --verify: the closed loop computed here against `metabeam transmissibility`. From the same
 # response (the plant file's) the two differ by the round-off of a 7×7 solve; the twin's own
-# response differs from its plant file's in the smallest cross-couplings (x_7/x_1 is 3e-5 at
-# 1 Hz, where the modal sum nearly cancels its static correction) by up to about 3e-8 of the
-# entry, and x_k/x_j inherits that.
+# response differs from its plant file's by round-off, about 1e-11 of the largest entry at each
+# frequency; in the smallest cross-couplings (x_7/x_1 is 7e-7 at 0.1 Hz, where the modal sum
+# nearly cancels its static correction) that is up to about 1e-5 of the entry, and x_k/x_j
+# inherits up to 2.5e-6 of it.
 VERIFY_TOLERANCE = 1e-10
-TWIN_TOLERANCE = 1e-7
+TWIN_TOLERANCE = 2e-5
 
 
 def run(metabeam, *args, cwd):
