@@ -4,10 +4,19 @@
 
 #include <cmath>
 #include <limits>
+#include <list>
+#include <mutex>
 #include <stdexcept>
 #include <utility>
 
 namespace metabeam::control {
+
+// The eigenvalues of G diag(d) for the gain directions d (normalized to max |d_i| = 1) used
+// last, newest first.
+struct LoopPlant::LociCache {
+  std::mutex mutex;
+  std::list<std::pair<Eigen::VectorXd, std::shared_ptr<const Eigen::MatrixXcd>>> entries;
+};
 
 LoopPlant::LoopPlant(lti::Plant plant) : plant_(std::move(plant)) {}
 
@@ -58,6 +67,47 @@ LoopPlant LoopPlant::Measured(lti::FrequencyResponse loop, Eigen::MatrixXd qs,
   out.qs_ = std::move(qs);
   out.nyquist_ = options;
   out.source_ = std::move(source);
+  out.cache_ = std::make_shared<LociCache>();
+  return out;
+}
+
+std::shared_ptr<const Eigen::MatrixXcd> LoopPlant::LoopEigenvalues(
+    const ControllerBank& bank) const {
+  if (!measured_ || bank.size() != num_cells()) return nullptr;
+  const ResonantLowPass& first = bank[0];
+  const int n = bank.size();
+  Eigen::VectorXd d(n);
+  for (int i = 0; i < n; ++i) {
+    const ResonantLowPass& law = bank[i];
+    if (law.zeta != first.zeta || law.omega_c != first.omega_c) return nullptr;
+    d(i) = law.sign * law.gain;
+  }
+  const double scale = d.cwiseAbs().maxCoeff();
+  if (!(scale > 0.0) || !std::isfinite(scale)) return nullptr;
+  d /= scale;
+  std::shared_ptr<const Eigen::MatrixXcd> base;
+  {
+    const std::lock_guard<std::mutex> lock(cache_->mutex);
+    for (auto it = cache_->entries.begin(); it != cache_->entries.end(); ++it) {
+      if (it->first == d) {
+        base = it->second;
+        cache_->entries.splice(cache_->entries.begin(), cache_->entries, it);
+        break;
+      }
+    }
+  }
+  if (!base) {
+    base = std::make_shared<const Eigen::MatrixXcd>(control::LoopEigenvalues(*measured_, d));
+    const std::lock_guard<std::mutex> lock(cache_->mutex);
+    cache_->entries.emplace_front(d, base);
+    if (static_cast<int>(cache_->entries.size()) > kLociCacheSize) cache_->entries.pop_back();
+  }
+  // C = h(jω) diag(scale d), h the unit-gain law.
+  const ResonantLowPass unit{1.0, 1.0, first.zeta, first.omega_c};
+  const Eigen::VectorXd& omega = measured_->grid().omega();
+  auto out = std::make_shared<Eigen::MatrixXcd>(base->rows(), base->cols());
+  for (Eigen::Index k = 0; k < base->rows(); ++k)
+    out->row(k) = base->row(k) * (scale * unit.EvaluateAt(omega(k)));
   return out;
 }
 
@@ -103,7 +153,9 @@ Eigen::VectorXd DefaultSigns(const LoopPlant& plant) {
 
 StabilityReport AnalyzeStability(const LoopPlant& plant, const ControllerBank& bank) {
   if (plant.has_state_space()) return AnalyzeStability(plant.model(), bank);
-  const NyquistReport n = NyquistStability(*plant.measured(), bank, plant.nyquist_options());
+  const auto eigenvalues = plant.LoopEigenvalues(bank);
+  const NyquistReport n =
+      NyquistStability(*plant.measured(), bank, plant.nyquist_options(), eigenvalues.get());
   StabilityReport r;
   r.method = "nyquist";
   r.decided = n.decided;
@@ -119,7 +171,8 @@ GainLimit FindGainLimit(const LoopPlant& plant, const ControllerBank& bank,
   options.Validate();
   NyquistOptions nyquist = plant.nyquist_options();
   nyquist.max_scale = options.max_scale;
-  const NyquistGainLimit n = FindNyquistGainLimit(*plant.measured(), bank, nyquist);
+  const auto eigenvalues = plant.LoopEigenvalues(bank);
+  const NyquistGainLimit n = FindNyquistGainLimit(*plant.measured(), bank, nyquist, eigenvalues.get());
   GainLimit out;
   out.method = "nyquist";
   out.qs_gain = plant.QuasiStaticGains();

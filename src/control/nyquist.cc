@@ -68,20 +68,33 @@ double Hz(const lti::FrequencyResponse& loop, int k) {
 
 // The eigenvalues of L over the grid, F×n, each column one locus: the eigenvalues at k + 1 are
 // assigned to the loci by nearest distance (pairs taken in increasing distance).
-Eigen::MatrixXcd TrackedLoci(const lti::FrequencyResponse& loop, const Eigen::MatrixXcd& c) {
+// `given`: the eigenvalues of L at every frequency (F×n, any order within a row), or null to
+// compute them.
+Eigen::MatrixXcd TrackedLoci(const lti::FrequencyResponse& loop, const Eigen::MatrixXcd& c,
+                             const Eigen::MatrixXcd* given) {
   const int f = loop.num_frequencies(), n = static_cast<int>(c.cols());
+  if (given && (given->rows() != f || given->cols() != n)) {
+    throw std::invalid_argument(
+        fmt::format("Nyquist: the given loop eigenvalues are {}×{}; the loop needs {}×{}.",
+                    given->rows(), given->cols(), f, n));
+  }
   Eigen::MatrixXcd loci(f, n);
   Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver;
   std::vector<std::pair<double, std::pair<int, int>>> pairs;
   pairs.reserve(static_cast<size_t>(n) * n);
   std::vector<char> used_locus(n), used_value(n);
+  Eigen::VectorXcd values(n);
   for (int k = 0; k < f; ++k) {
-    solver.compute(LoopAt(loop, c, k), /*computeEigenvectors=*/false);
-    if (solver.info() != Eigen::Success) {
-      throw std::runtime_error(fmt::format(
-          "Nyquist: the eigenvalues of G C at {:.6g} Hz did not converge", Hz(loop, k)));
+    if (given) {
+      values = given->row(k).transpose();
+    } else {
+      solver.compute(LoopAt(loop, c, k), /*computeEigenvectors=*/false);
+      if (solver.info() != Eigen::Success) {
+        throw std::runtime_error(fmt::format(
+            "Nyquist: the eigenvalues of G C at {:.6g} Hz did not converge", Hz(loop, k)));
+      }
+      values = solver.eigenvalues();
     }
-    const Eigen::VectorXcd& values = solver.eigenvalues();
     if (k == 0) {
       loci.row(0) = values.transpose();
       continue;
@@ -281,12 +294,33 @@ void NyquistOptions::Validate() const {
   positive(max_scale, "max_scale");
 }
 
+Eigen::MatrixXcd LoopEigenvalues(const lti::FrequencyResponse& loop, const Eigen::VectorXd& d) {
+  const int f = loop.num_frequencies(), n = loop.num_inputs();
+  if (loop.num_outputs() != n || d.size() != n) {
+    throw std::invalid_argument(fmt::format(
+        "LoopEigenvalues(): need a square loop and one scale per input; got {}×{} and {}.",
+        loop.num_outputs(), n, d.size()));
+  }
+  Eigen::MatrixXcd out(f, n);
+  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> solver;
+  for (int k = 0; k < f; ++k) {
+    solver.compute(loop.Matrix(k) * d.asDiagonal(), /*computeEigenvectors=*/false);
+    if (solver.info() != Eigen::Success) {
+      throw std::runtime_error(fmt::format(
+          "Nyquist: the eigenvalues of G D at {:.6g} Hz did not converge", Hz(loop, k)));
+    }
+    out.row(k) = solver.eigenvalues().transpose();
+  }
+  return out;
+}
+
 NyquistReport NyquistStability(const lti::FrequencyResponse& loop, const ControllerBank& bank,
-                               const NyquistOptions& options) {
+                               const NyquistOptions& options,
+                               const Eigen::MatrixXcd* loop_eigenvalues) {
   options.Validate();
   CheckLoop(loop, bank);
   const int f = loop.num_frequencies(), n = bank.size();
-  const Eigen::MatrixXcd loci = TrackedLoci(loop, bank.Evaluate(loop.grid()));
+  const Eigen::MatrixXcd loci = TrackedLoci(loop, bank.Evaluate(loop.grid()), loop_eigenvalues);
   NyquistReport report;
   auto undecided = [&](std::string reason) {
     report.decided = false;
@@ -357,7 +391,8 @@ const char* ToString(NyquistLimitStatus status) {
 }
 
 NyquistGainLimit FindNyquistGainLimit(const lti::FrequencyResponse& loop,
-                                      const ControllerBank& bank, const NyquistOptions& options) {
+                                      const ControllerBank& bank, const NyquistOptions& options,
+                                      const Eigen::MatrixXcd* loop_eigenvalues) {
   options.Validate();
   CheckLoop(loop, bank);
   NyquistGainLimit result;
@@ -385,7 +420,7 @@ NyquistGainLimit FindNyquistGainLimit(const lti::FrequencyResponse& loop,
   }
   const int f = loop.num_frequencies();
   const Eigen::MatrixXcd c = bank.Evaluate(loop.grid());
-  const Eigen::MatrixXcd loci = TrackedLoci(loop, c);
+  const Eigen::MatrixXcd loci = TrackedLoci(loop, c, loop_eigenvalues);
 
   Crossing best;
   // ω → 0: a locus that starts on the negative real axis crosses −1/κ there (a real pole

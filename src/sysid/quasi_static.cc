@@ -110,11 +110,20 @@ double FirstResonanceHz(const lti::FrequencyResponse& loop) {
   Eigen::VectorXd sum = Eigen::VectorXd::Zero(F);
   for (int k = 0; k < F; ++k)
     for (int i = 0; i < n; ++i) sum(k) += std::abs(loop(k, i, i));
-  for (int k = 1; k + 1 < F; ++k) {
-    if (!(sum(k) >= sum(k - 1) && sum(k) >= sum(k + 1))) continue;
-    double low = sum(k);
-    for (int j = k; j >= 0 && hz(j) >= 0.5 * hz(k); --j) low = std::min(low, sum(j));
-    if (sum(k) >= kResonanceRise * low) return hz(k);
+  // The first frequency whose neighbourhood (±kPeakSpan in frequency) spans more than
+  // kResonanceRise between its smallest and largest Σ|G_ii|: a lightly damped mode changes the
+  // sum that fast, a high-pass flank or a plateau's noise does not.
+  for (int k = 0; k < F; ++k) {
+    double lo = sum(k), hi = sum(k);
+    for (int j = k; j >= 0 && hz(j) >= hz(k) / kPeakSpan; --j) {
+      lo = std::min(lo, sum(j));
+      hi = std::max(hi, sum(j));
+    }
+    for (int j = k; j < F && hz(j) <= hz(k) * kPeakSpan; ++j) {
+      lo = std::min(lo, sum(j));
+      hi = std::max(hi, sum(j));
+    }
+    if (hi > kResonanceRise * lo) return hz(k);
   }
   return hz(F - 1);
 }

@@ -9,6 +9,7 @@
 /// measured grid for a measured one.
 
 #include <Eigen/Dense>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -57,13 +58,23 @@ class LoopPlant {
   Eigen::VectorXd QuasiStaticGains() const;
   Eigen::MatrixXd QuasiStaticLoopGain() const;
 
+  /// The eigenvalues of G(jω_k) C(jω_k) on the measured grid (F×n, unordered) for a bank whose
+  /// laws share ζ and ω_c (C = h(jω) diag(σ_i g_i)): h times the eigenvalues of G diag(σ_i g_i),
+  /// the latter computed once per gain direction and kept (the last kLociCacheSize directions;
+  /// thread-safe). Null for a state-space plant, or a bank whose laws differ in ζ or ω_c, or
+  /// whose gains are all 0.
+  std::shared_ptr<const Eigen::MatrixXcd> LoopEigenvalues(const ControllerBank& bank) const;
+  static constexpr int kLociCacheSize = 32;
+
  private:
+  struct LociCache;
   LoopPlant() = default;
   std::optional<lti::Plant> plant_;
   std::optional<lti::FrequencyResponse> measured_;
   Eigen::MatrixXd qs_;
   NyquistOptions nyquist_;
   std::string source_;
+  std::shared_ptr<LociCache> cache_;
 };
 
 /// The sign rule σ_i = −sign(G_ii^qs) on the plant's quasi-static gains (DefaultSigns).

@@ -56,8 +56,17 @@ struct NyquistReport {
 /// limit agree.
 /// @throws std::invalid_argument if the shapes do not match the bank, the grid starts at 0 Hz,
 ///         a value is not finite, or the options are invalid.
+/// `loop_eigenvalues`, if given, are the eigenvalues of G(jω_k) C(jω_k) at every frequency (F×n,
+/// any order within a row), e.g. h(jω_k) × LoopEigenvalues(loop, d) for a bank whose laws are
+/// d_i h(s): then no eigenvalue problem is solved here.
 NyquistReport NyquistStability(const lti::FrequencyResponse& loop, const ControllerBank& bank,
-                               const NyquistOptions& options = {});
+                               const NyquistOptions& options = {},
+                               const Eigen::MatrixXcd* loop_eigenvalues = nullptr);
+
+/// The eigenvalues of G(jω_k) diag(d) at every frequency of `loop` (F×n, unordered).
+/// @throws std::invalid_argument if the loop is not square or d has the wrong length;
+///         std::runtime_error if an eigenvalue problem does not converge.
+Eigen::MatrixXcd LoopEigenvalues(const lti::FrequencyResponse& loop, const Eigen::VectorXd& d);
 
 /// Outcome of the data route's gain-limit search.
 enum class NyquistLimitStatus {
@@ -89,6 +98,7 @@ struct NyquistGainLimit {
 /// @throws std::invalid_argument as NyquistStability() does.
 NyquistGainLimit FindNyquistGainLimit(const lti::FrequencyResponse& loop,
                                       const ControllerBank& bank,
-                                      const NyquistOptions& options = {});
+                                      const NyquistOptions& options = {},
+                                      const Eigen::MatrixXcd* loop_eigenvalues = nullptr);
 
 }  // namespace metabeam::control

@@ -52,9 +52,9 @@ std::optional<QuasiStaticEstimate> EstimatePlateauGain(const lti::Plant& plant,
                                                        const Eigen::VectorXcd& poles,
                                                        double f_lo_hz, double f_hi_hz);
 
-/// The first resonance of a measured loop response: the lowest local maximum of Σ_i |G_ii| that
-/// stands kResonanceRise times above the smallest value of the octave below it; the last
-/// frequency if there is none.
+/// Where the first resonance of a measured loop response begins: the lowest frequency whose
+/// neighbourhood (a factor kPeakSpan either side) holds values of Σ_i |G_ii| more than
+/// kResonanceRise apart; the last frequency if there is none.
 double FirstResonanceHz(const lti::FrequencyResponse& loop);
 
 /// G^qs of a plant known only by its measured square loop response: ReadPlateau on
@@ -67,9 +67,14 @@ QuasiStaticEstimate EstimateMeasuredQuasiStaticGain(const lti::FrequencyResponse
 /// ReadPlateau averages over the points within this factor of the plateau's frequency
 /// (assumption: a plateau is flat to well under 1 % over ±10 %).
 inline constexpr double kPlateauSpan = 1.1;
-/// FirstResonanceHz's rise of a resonance over the octave below it (assumption: a lightly
-/// damped mode's peak stands far above it, a first-order high-pass rises at most 2× an octave).
-inline constexpr double kResonanceRise = 3.0;
+/// FirstResonanceHz's spread of a resonance within its neighbourhood (assumption: a mode with
+/// ζ ≲ 0.02 moves Σ|G_ii| by more even where it adds only a few per cent to the static
+/// collocated gain, as the first mode does; a first-order high-pass flank moves it by ≈ 10 %, a
+/// measurement's noise of ≲ 2 % less).
+inline constexpr double kResonanceRise = 1.2;
+/// FirstResonanceHz's neighbourhood, a frequency factor either side (assumption: a few
+/// half-power bandwidths of a mode with ζ ≈ 0.01).
+inline constexpr double kPeakSpan = 1.05;
 
 /// A pole with less damping than this is "lightly damped" for EstimatePlateauGain: structural
 /// modes (ζ ≈ 0.01) are, the sensor's high-pass and fitted real poles are not (assumption).
