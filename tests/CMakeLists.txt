@@ -43,6 +43,7 @@ metabeam_module_test(beam
 metabeam_module_test(control
   control/controller_bank_test.cc
   control/crossing_test.cc
+  control/loop_plant_test.cc
   control/nyquist_test.cc
   control/resonant_bank_test.cc
   control/resonant_low_pass_test.cc
@@ -106,7 +107,8 @@ metabeam_module_test(report report/report_test.cc)
 
 metabeam_module_test(reference reference/reference_test.cc)
 
-metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc apps/cli_limits_test.cc)
+metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc apps/cli_limits_test.cc
+                     apps/cli_measured_test.cc)
 add_dependencies(cli_test metabeam_cli)
 target_sources(cli_test PRIVATE apps/cli_determinism_test.cc)
 

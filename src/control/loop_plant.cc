@@ -37,14 +37,6 @@ LoopPlant LoopPlant::Measured(lti::FrequencyResponse loop, Eigen::MatrixXd qs,
         "{:g} Hz.",
         source, hz.size(), hz.size() > 0 ? hz(0) : 0.0));
   }
-  for (Eigen::Index k = 1; k < hz.size(); ++k) {
-    if (!(hz(k) > hz(k - 1))) {
-      throw std::invalid_argument(
-          fmt::format("{}: the frequencies must increase strictly; point {} ({:.9g} Hz) follows "
-                      "{:.9g} Hz.",
-                      source, k + 1, hz(k), hz(k - 1)));
-    }
-  }
   for (int k = 0; k < loop.num_frequencies(); ++k) {
     for (int j = 0; j < n; ++j) {
       for (int i = 0; i < n; ++i) {

@@ -271,6 +271,19 @@ json SummaryJson(const Study& s, const Figures& figures) {
   } else {
     j["experiment"] = {{"status", s.experiment_message}};
   }
+  if (s.measured_closed_loop) {
+    const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+    json sensors = json::array();
+    for (int i = 0; i < n; ++i)
+      sensors.push_back({{"rms_db_error", c.rms_db_error(i)}, {"max_db_error", c.max_db_error(i)}});
+    j["measured"]["closed_loop"] = {{"file", c.file},
+                                    {"rms_db_error", c.rms_db_error(n)},
+                                    {"max_db_error", c.max_db_error(n)},
+                                    {"band_hz", {c.band_hz.first, c.band_hz.second}},
+                                    {"points", c.f_hz.size()},
+                                    {"sensors", sensors},
+                                    {"note", c.note}};
+  }
   json figs = json::array();
   for (const Figure& f : figures.figures)
     figs.push_back({{"key", f.key}, {"title", f.title}, {"traces", f.traces()}});

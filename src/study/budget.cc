@@ -299,7 +299,17 @@ ModelSize SizeOfProjectPlant(const io::Project& project, const ResourceBudget* b
   if (project.measured_plant) {
     // The readers bound what they read (docs/reliability.md); the sizes are the file's.
     const io::MeasuredPlantConfig& m = *project.measured_plant;
-    const Measurement read = ReadMeasurement(m.frf, m.sensors, m.actuators);
+    Measurement read;
+    try {
+      read = ReadMeasurement(m.frf, m.sensors, m.actuators);
+    } catch (const std::invalid_argument& e) {
+      // As LoadProjectPlant places it: at the key, with the file.
+      const std::string what = e.what();
+      throw std::invalid_argument(
+          fmt::format("{}: plant.frf: {}", io::KeyPlace(project, "plant.frf"),
+                      what.find(m.frf) != std::string::npos ? what
+                                                            : fmt::format("{}: {}", m.frf, what)));
+    }
     ModelSize size;
     size.cells = static_cast<int>(std::min(read.matrix.outputs.size(), read.matrix.inputs.size()));
     size.outputs = static_cast<int>(read.matrix.outputs.size());

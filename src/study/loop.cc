@@ -70,7 +70,15 @@ TransmissibilityResult ComputeTransmissibility(const control::LoopPlant& plant,
 MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::string>& sensors,
                               const std::vector<std::string>& actuators,
                               const control::NyquistOptions& options) {
-  Measurement m = ReadMeasurement(path, sensors, actuators);
+  Measurement m;
+  try {
+    m = ReadMeasurement(path, sensors, actuators);
+  } catch (const std::invalid_argument& e) {
+    // The channel selection's messages name the channel; the readers' name the file too.
+    const std::string what = e.what();
+    if (what.find(path) != std::string::npos) throw;
+    throw std::invalid_argument(fmt::format("{}: {}", path, what));
+  }
   const int p = static_cast<int>(m.matrix.outputs.size()),
             q = static_cast<int>(m.matrix.inputs.size());
   if (p != q) {

@@ -12,7 +12,10 @@
 namespace metabeam::sysid {
 
 QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
-                                double f_hi_hz) {
+                                double f_hi_hz, double span) {
+  if (!(span >= 1.0)) {
+    throw std::invalid_argument(fmt::format("ReadPlateau(): span must be >= 1; got {}.", span));
+  }
   const int n = loop.num_outputs();
   if (n < 1 || loop.num_inputs() != n) {
     throw std::invalid_argument(fmt::format(
@@ -38,15 +41,14 @@ QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_
     throw std::invalid_argument(fmt::format(
         "ReadPlateau(): no frequency of the response lies in {:.6g}–{:.6g} Hz.", f_lo_hz, f_hi_hz));
   }
-  // Re G averaged over the window's points within ±10 % of the best one: a measured point's
-  // noise averages down, and a plateau is flat over that span.
+  // Re G averaged over the window's points within a factor `span` of the best one: a measured
+  // point's noise averages down, and a plateau is flat over that span.
   QuasiStaticEstimate e;
   e.f_hz = hz(best);
   e.gain = Eigen::MatrixXd::Zero(n, n);
   int count = 0;
   for (int k = 0; k < loop.num_frequencies(); ++k) {
-    if (hz(k) < f_lo_hz || hz(k) > f_hi_hz || hz(k) < e.f_hz / kPlateauSpan ||
-        hz(k) > e.f_hz * kPlateauSpan)
+    if (hz(k) < f_lo_hz || hz(k) > f_hi_hz || hz(k) < e.f_hz / span || hz(k) > e.f_hz * span)
       continue;
     e.gain += loop.Matrix(k).real();
     ++count;
@@ -54,9 +56,9 @@ QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_
   e.gain /= count;
   e.needed = true;
   e.message = fmt::format(
-      "G^qs read as Re G on the plateau at {:.4g} Hz ({} points), where the collocated entries are "
-      "most nearly real",
-      e.f_hz, count);
+      "G^qs read as Re G on the plateau at {:.4g} Hz{}, where the collocated entries are most "
+      "nearly real",
+      e.f_hz, count > 1 ? fmt::format(" (mean of {} points)", count) : std::string());
   return e;
 }
 
@@ -68,7 +70,7 @@ QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo
   }
   const int n = plant.num_cells();
   const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(f_lo_hz, f_hi_hz, 400);
-  QuasiStaticEstimate e = ReadPlateau(plant.LoopResponse(grid), f_lo_hz, f_hi_hz);
+  QuasiStaticEstimate e = ReadPlateau(plant.LoopResponse(grid), f_lo_hz, f_hi_hz, 1.0);
   // G(0) from the state space; a pole at 0 leaves it undefined, which also calls for G^qs.
   double dc_ratio = std::numeric_limits<double>::infinity();
   try {
@@ -143,7 +145,7 @@ QuasiStaticEstimate EstimateMeasuredQuasiStaticGain(const lti::FrequencyResponse
         "below.",
         source, hz(0), first, 0.25 * first));
   }
-  QuasiStaticEstimate e = ReadPlateau(loop, hz(0), 0.5 * first);
+  QuasiStaticEstimate e = ReadPlateau(loop, hz(0), 0.5 * first, kPlateauSpan);
   e.message += fmt::format(", below the first resonance near {:.4g} Hz", first);
   return e;
 }

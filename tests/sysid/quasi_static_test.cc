@@ -3,7 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
+#include <random>
+#include <string>
 
+#include "testing/errors.h"
+#include "testing/seed_twin.h"
 #include "testing/test_plants.h"
 #include "testing/tolerances.h"
 
@@ -120,6 +125,69 @@ TEST(QuasiStaticTest, AnEmptyOrNonPositiveRangeThrowsInvalidArgument) {
   EXPECT_THROW(EstimateQuasiStaticGain(plant, -1.0, 10.0), std::invalid_argument);
   EXPECT_THROW(EstimateQuasiStaticGain(plant, 10.0, 10.0), std::invalid_argument);
   EXPECT_THROW(EstimateQuasiStaticGain(plant, 10.0, 1.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace metabeam::sysid
+
+namespace metabeam::sysid {
+namespace {
+
+// The seed twin's collocated loop as a rig measures it: 3000 log points from `start_hz`.
+lti::FrequencyResponse SeedMeasurement(double start_hz) {
+  return testing::SeedTwin().plant.LoopResponse(
+      lti::FrequencyGrid::LogarithmicHz(start_hz, 2000.0, 3000));
+}
+
+TEST(MeasuredQuasiStaticTest, TheFirstResonanceIsFoundBelowTheTwinsFirstMode) {
+  // The seed's first mode is at 10.22 Hz; its rise begins within a few of its bandwidths.
+  const double f = FirstResonanceHz(SeedMeasurement(0.1));
+  const double first = testing::SeedTwin().frequencies_hz(0);
+  EXPECT_LT(f, first);
+  EXPECT_GT(f, 0.8 * first);
+}
+
+TEST(MeasuredQuasiStaticTest, ThePlateauOfTheTwinsMeasurementGivesItsQuasiStaticGain) {
+  // The charge amplifier's high-pass makes G(0) = 0; the plateau between its 0.4 Hz corner
+  // and the first mode holds G^qs to a few per cent (as EstimateQuasiStaticGain promises for
+  // the model).
+  const Eigen::MatrixXd truth = testing::SeedTwin().plant.QuasiStaticLoopGain();
+  const QuasiStaticEstimate e = EstimateMeasuredQuasiStaticGain(SeedMeasurement(0.1), "seed.uff");
+  EXPECT_TRUE(e.needed);
+  EXPECT_GT(e.f_hz, 1.0);
+  EXPECT_LT(e.f_hz, 5.2);
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(e.gain(i, i) / truth(i, i), 1.0, 0.04) << "cell " << i;
+  EXPECT_LT((e.gain - truth).norm() / truth.norm(), 0.04);
+  // The model's reading and the measurement's are one function: on the same points they agree.
+  const QuasiStaticEstimate model = EstimateQuasiStaticGain(testing::SeedTwin().plant, 0.1, 5.0);
+  EXPECT_NEAR(model.gain(0, 0) / e.gain(0, 0), 1.0, 0.01);
+}
+
+TEST(MeasuredQuasiStaticTest, OnePercentNoiseMovesTheMeasuredQuasiStaticGainByLessThanOnePercent) {
+  lti::FrequencyResponse noisy = SeedMeasurement(0.1);
+  std::mt19937 rng(15);
+  std::normal_distribution<double> normal(0.0, 0.01 / std::sqrt(2.0));
+  for (int k = 0; k < noisy.num_frequencies(); ++k)
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i) {
+        const std::complex<double> v = noisy(k, i, j);
+        noisy(k, i, j) = v + std::abs(v) * std::complex<double>(normal(rng), normal(rng));
+      }
+  const QuasiStaticEstimate clean = EstimateMeasuredQuasiStaticGain(SeedMeasurement(0.1), "a");
+  const QuasiStaticEstimate e = EstimateMeasuredQuasiStaticGain(noisy, "a");
+  for (int i = 0; i < 7; ++i) EXPECT_NEAR(e.gain(i, i) / clean.gain(i, i), 1.0, 0.01);
+}
+
+TEST(MeasuredQuasiStaticTest, AMeasurementThatStartsAboveThePlateauIsRefused) {
+  const std::string message = testing::InvalidArgumentMessage(
+      [] { EstimateMeasuredQuasiStaticGain(SeedMeasurement(8.0), "rig.uff"); });
+  EXPECT_NE(message.find("rig.uff"), std::string::npos) << message;
+  EXPECT_NE(message.find("plateau"), std::string::npos) << message;
+  const std::string square = testing::InvalidArgumentMessage([] {
+    EstimateMeasuredQuasiStaticGain(
+        lti::FrequencyResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 10.0, 4), 2, 3), "rig.uff");
+  });
+  EXPECT_NE(square.find("square"), std::string::npos) << square;
 }
 
 }  // namespace

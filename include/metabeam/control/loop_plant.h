@@ -31,7 +31,7 @@ class LoopPlant {
   /// the Nyquist route assumes (`options`, e.g. the count of open-loop unstable poles).
   /// `source` names where the data came from, for messages.
   /// @throws std::invalid_argument if the response is not square, holds a value that is not
-  ///         finite, its grid is not strictly increasing from a positive frequency, `qs` is not
+  ///         finite, its grid has fewer than 2 points or starts at 0 Hz, `qs` is not
   ///         n×n or not finite, or the options are invalid.
   static LoopPlant Measured(lti::FrequencyResponse loop, Eigen::MatrixXd qs,
                             NyquistOptions options = {}, std::string source = "measured FRF");

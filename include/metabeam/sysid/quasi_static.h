@@ -22,13 +22,14 @@ struct QuasiStaticEstimate {
 
 /// Reads the plateau of a square loop response on its own grid, between f_lo_hz and f_hi_hz:
 /// the frequency where the collocated entries are most nearly real, Σ_i |Im G_ii| / |G_ii|
-/// smallest, and G^qs = Re G averaged over the points within a factor kPlateauSpan of it (so
-/// that a measurement's noise averages down). The one reading of the plateau, for a model's
-/// response (EstimateQuasiStaticGain) and for a measured one (EstimateMeasuredQuasiStaticGain).
-/// `needed` is set.
-/// @throws std::invalid_argument if the response is not square or no point lies in the range.
+/// smallest, and G^qs = Re G averaged over the points within a factor `span` of it (1: that
+/// point alone, for a model; kPlateauSpan for a measurement, whose noise then averages down).
+/// The one reading of the plateau, for a model's response (EstimateQuasiStaticGain) and for a
+/// measured one (EstimateMeasuredQuasiStaticGain). `needed` is set.
+/// @throws std::invalid_argument if the response is not square, no point lies in the range or
+///         span < 1.
 QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
-                                double f_hi_hz);
+                                double f_hi_hz, double span);
 
 /// Looks for the plateau on a log grid over [f_lo_hz, f_hi_hz] (the measured band below the
 /// first lightly damped pole): the frequency where the collocated entries are most nearly
