@@ -15,6 +15,7 @@
 
 #include "bench_summary.h"
 #include "metabeam/beam/twin.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/control/nyquist.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
@@ -66,6 +67,22 @@ void BM_NyquistVerdict(benchmark::State& state) {
 }
 BENCHMARK(BM_NyquistVerdict)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same limit through a measured plant (control::LoopPlant), as `run` and `stability --frf`
+// compute it: the eigenvalues of G diag(σ g) are kept per gain direction, so after the first
+// call a bank of identical laws costs the loci's tracking only.
+void BM_MeasuredPlantGainLimit(benchmark::State& state) {
+  const control::ControllerBank bank = Bank();
+  const control::LoopPlant plant = control::LoopPlant::Measured(
+      Loop(), Twin().plant.QuasiStaticLoopGain(), {}, "seed twin");
+  double scale = 0.0;
+  for (auto _ : state) {
+    scale = control::FindGainLimit(plant, bank).scale_limit;
+    benchmark::DoNotOptimize(scale);
+  }
+  state.counters["scale_limit"] = scale;
+}
+BENCHMARK(BM_MeasuredPlantGainLimit)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_EigenvalueGainLimit(benchmark::State& state) {
   const control::ControllerBank bank = Bank();
   double scale = 0.0;
@@ -95,6 +112,8 @@ int main(int argc, char** argv) {
                1e3 * data, 1e3 * kTargetSeconds, data <= kTargetSeconds ? "ok" : "over");
   }
   if (verdict > 0.0) fmt::print("  verdict from the FRF (Nyquist)     {:8.2f} ms\n", 1e3 * verdict);
+  if (const double kept = real("BM_MeasuredPlantGainLimit"); kept > 0.0)
+    fmt::print("  gain limit, measured plant (kept)  {:8.2f} ms\n", 1e3 * kept);
   if (eigen > 0.0) {
     fmt::print("  gain limit from the eigenvalues    {:8.2f} ms   (baseline)\n", 1e3 * eigen);
     if (data > 0.0) fmt::print("  baseline / data route              {:8.2f}×\n", eigen / data);

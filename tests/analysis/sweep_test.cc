@@ -8,6 +8,7 @@
 
 #include "metabeam/analysis/attenuation.h"
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/lti/frequency_evaluation.h"
 #include "testing/test_plants.h"
@@ -130,6 +131,29 @@ TEST(SweepTest, EvaluatorMatchesTheDirectClosedLoopComputation) {
   EXPECT_EQ(r.strain.depth_db, m.depth_db);
   EXPECT_EQ(r.strain.f_depth_hz, m.f_depth_hz);
   EXPECT_LT(r.strain.depth_db, kHalfLimitDepthDb);
+}
+
+TEST(SweepTest, AMeasuredLoopGivesTheStateSpaceRoutesCurvesOnTheSameGrid) {
+  // The loop known only by its response on a grid fine and wide enough for the Nyquist route:
+  // the same G, so the same curves to round-off, and the same verdict.
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(0.01, 2e5, 4000);
+  const control::LoopPlant measured = control::LoopPlant::Measured(
+      TipPlant().LoopResponse(grid), TipPlant().QuasiStaticLoopGain(), {}, "tip.uff");
+  const DesignEvaluator data(measured, grid), model(TipPlant(), grid);
+  EXPECT_FALSE(data.has_tip());  // a measured loop has no disturbance or performance channel
+  for (double fraction : {0.3, 0.8}) {
+    const double fc = 300.0;
+    const control::ControllerBank bank = Identical(fraction / kG0, 0.1, fc);
+    const DesignEvaluator::Result a = data.Evaluate(bank, At(fc), true);
+    const DesignEvaluator::Result b = model.Evaluate(bank, At(fc), true);
+    ASSERT_TRUE(b.stable);
+    ASSERT_TRUE(a.stable) << fraction;
+    EXPECT_LT(testing::EntrywiseRelative(a.closed_loop_ratio, b.closed_loop_ratio), 1e-12);
+    EXPECT_LT((a.attenuation_db - b.attenuation_db).cwiseAbs().maxCoeff(), 1e-10);
+    EXPECT_LT((a.rms_attenuation_db - b.rms_attenuation_db).cwiseAbs().maxCoeff(), 1e-10);
+  }
+  // Beyond the limit (1/g0 here: the ideal collocated loop goes unstable through s = 0).
+  EXPECT_FALSE(data.Evaluate(Identical(1.1 / kG0, 0.1, 300.0), At(300.0)).stable);
 }
 
 TEST(SweepTest, TipMetricIsTheClosedLoopStateSpaceModelsTipChannel) {

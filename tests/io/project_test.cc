@@ -4,6 +4,7 @@
 
 #include <ostream>
 #include <string>
+#include <vector>
 
 namespace metabeam::beam {
 // gtest shows a BeamSpec by its size; SpecDiff below names the groups that differ.
@@ -75,6 +76,55 @@ TEST(ProjectTest, DefaultsApplyAndPathsResolveAgainstTheProjectFolder) {
   EXPECT_EQ(p.controller.bank.gain_fraction, 0.5);
   EXPECT_EQ(p.analysis.f_stop_hz, 2000.0);
   EXPECT_EQ(p.analysis.window_lo, 0.85);
+}
+
+TEST(ProjectTest, AMeasuredPlantNamesItsFileChannelsAndModel) {
+  const Project p = ParseProject(
+      "[plant]\nfrf = \"rig/open.uff\"\nsensors = [\"Vs1\", \"Vs2\"]\n"
+      "actuators = [\"Va1\", \"Va2\"]\nmodel = \"fit\"\nunstable_poles = 1\n"
+      "[measured]\nclosed_loop = \"rig/closed.uff\"\n",
+      "dir/p.toml");
+  ASSERT_TRUE(p.measured_plant);
+  EXPECT_FALSE(p.beam);
+  EXPECT_TRUE(p.plant_file.empty());
+  EXPECT_EQ(p.measured_plant->frf, "dir/rig/open.uff");
+  EXPECT_EQ(p.measured_plant->sensors, (std::vector<std::string>{"Vs1", "Vs2"}));
+  EXPECT_EQ(p.measured_plant->actuators, (std::vector<std::string>{"Va1", "Va2"}));
+  EXPECT_EQ(p.measured_plant->model, "fit");
+  EXPECT_EQ(p.measured_plant->unstable_poles, 1);
+  EXPECT_EQ(p.measured.closed_loop, "dir/rig/closed.uff");
+  // Defaults: the file's channels in order, no model.
+  const Project d = ParseProject("[plant]\nfrf = \"open.csv\"\n", "p.toml");
+  EXPECT_TRUE(d.measured_plant->sensors.empty());
+  EXPECT_EQ(d.measured_plant->model, "none");
+  EXPECT_EQ(d.measured_plant->unstable_poles, 0);
+  EXPECT_TRUE(d.measured.closed_loop.empty());
+}
+
+TEST(ProjectTest, AMeasuredPlantsErrorsNameTheKeyAndTheLine) {
+  auto error = [](const std::string& text) { return ProjectErrorOf(text); };
+  auto holds = [](const std::string& message, const std::string& part) {
+    return message.find(part) != std::string::npos;
+  };
+  std::string e = error("[plant]\nfile = \"p.json\"\nfrf = \"o.uff\"\n");
+  EXPECT_TRUE(holds(e, "dir/p.toml:3") && holds(e, "plant.file (line 2) and plant.frf")) << e;
+  e = error("[plant]\nfrf = \"o.uff\"\nmodel = \"modal\"\n");
+  EXPECT_TRUE(holds(e, "dir/p.toml:3") && holds(e, "plant.model must be \"none\" or \"fit\"")) << e;
+  e = error("[plant]\nfrf = 3\n");
+  EXPECT_TRUE(holds(e, "dir/p.toml:2") && holds(e, "plant.frf must name an FRF file")) << e;
+  e = error("[plant]\nfrf = \"o.uff\"\nsensors = [\"Vs1\", \"Vs1\"]\n");
+  EXPECT_TRUE(holds(e, "plant.sensors[1] = \"Vs1\" repeats")) << e;
+  e = error("[plant]\nfrf = \"o.uff\"\nsensors = [\"Vs1\", \"Vs2\"]\nactuators = [\"Va1\"]\n");
+  EXPECT_TRUE(holds(e, "dir/p.toml:4") && holds(e, "2 sensors, 1 actuators")) << e;
+  e = error("[plant]\nfile = \"p.json\"\nsensors = [\"Vs1\"]\n");
+  EXPECT_TRUE(holds(e, "plant.sensors belongs to a measured plant")) << e;
+  e = error("[plant]\nfrf = \"o.uff\"\nunstable_poles = -1\n");
+  EXPECT_TRUE(holds(e, "plant.unstable_poles must be an integer count >= 0")) << e;
+  e = error("[plant]\nfrf = \"o.uff\"\n[measured]\nclosed_loop = 1\n");
+  EXPECT_TRUE(holds(e, "dir/p.toml:4") && holds(e, "measured.closed_loop must name an FRF file"))
+      << e;
+  e = error("[plant]\nfrf = \"o.uff\"\n[measured]\nopen_loop = \"x\"\n");
+  EXPECT_TRUE(holds(e, "unknown key 'measured.open_loop'")) << e;
 }
 
 TEST(ProjectTest, ErrorsNameTheKeyTheLineAndTheValue) {
