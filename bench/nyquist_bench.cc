@@ -72,8 +72,8 @@ BENCHMARK(BM_NyquistVerdict)->Unit(benchmark::kMillisecond)->UseRealTime();
 // call a bank of identical laws costs the loci's tracking only.
 void BM_MeasuredPlantGainLimit(benchmark::State& state) {
   const control::ControllerBank bank = Bank();
-  const control::LoopPlant plant = control::LoopPlant::Measured(
-      Loop(), Twin().plant.QuasiStaticLoopGain(), {}, "seed twin");
+  const control::LoopPlant plant =
+      control::LoopPlant::Measured(Loop(), Twin().plant.QuasiStaticLoopGain(), {}, "seed twin");
   double scale = 0.0;
   for (auto _ : state) {
     scale = control::FindGainLimit(plant, bank).scale_limit;

@@ -40,15 +40,15 @@ struct LoopSource {
   CLI::Option* unstable_option = nullptr;
 
   void Add(CLI::App* cmd) {
-    CLI::Option* plant = cmd->add_option("--plant", plant_path,
-                                         "plant JSON file (metabeam.statespace/1)");
+    CLI::Option* plant =
+        cmd->add_option("--plant", plant_path, "plant JSON file (metabeam.statespace/1)");
     CLI::Option* frf = cmd->add_option(
         "--frf", frf_path,
         "measured open-loop FRF matrix (UFF58, MAT or CSV), sensors × actuators: the loop is "
         "analysed on its grid, stability by the Nyquist criterion");
     plant->excludes(frf);
-    sensors_option = cmd->add_option(
-        "--sensors", sensors, "with --frf: sensor channels in cell order, comma-separated");
+    sensors_option = cmd->add_option("--sensors", sensors,
+                                     "with --frf: sensor channels in cell order, comma-separated");
     actuators_option = cmd->add_option(
         "--actuators", actuators, "with --frf: actuator channels in cell order, comma-separated");
     unstable_option = cmd->add_option("--unstable-poles", unstable_poles,
@@ -262,9 +262,10 @@ struct TransmissibilityCommand {
     const auto method_enum = analysis::ClosedLoopMethodFromString(method);
     const lti::FrequencyGrid grid =
         plant.measured() ? plant.measured()->grid() : ParseGridHz(f_hz, log);
-    CheckResources(study::EstimateTransmissibility(
-        source.Size(plant), grid.size(),
-        plant.measured() ? fmt::format("--frf {}", source.frf_path) : fmt::format("--f-hz {}", f_hz)));
+    CheckResources(study::EstimateTransmissibility(source.Size(plant), grid.size(),
+                                                   plant.measured()
+                                                       ? fmt::format("--frf {}", source.frf_path)
+                                                       : fmt::format("--f-hz {}", f_hz)));
     const control::ResonantBankSpec spec = controller.Spec(n);
     const control::ControllerBank bank =
         controller.Named([&] { return control::MakeResonantBank(plant, spec); });
@@ -325,10 +326,10 @@ struct StabilityCommand {
     const control::StabilityReport& report = loop.stability;
     fmt::print("verdict: {}\n", report.message);
     if (!plant.has_state_space()) {
-      fmt::print("method: generalized Nyquist criterion on {} measured frequencies ({} "
-                 "open-loop unstable poles declared)\n",
-                 plant.measured()->num_frequencies(),
-                 plant.nyquist_options().open_loop_unstable_poles);
+      fmt::print(
+          "method: generalized Nyquist criterion on {} measured frequencies ({} "
+          "open-loop unstable poles declared)\n",
+          plant.measured()->num_frequencies(), plant.nyquist_options().open_loop_unstable_poles);
     }
     const int shown = std::min<int>(poles, static_cast<int>(report.poles.size()));
     if (plant.has_state_space()) {

@@ -95,8 +95,7 @@ struct RunCommand {
                  s.plant.model().state_space().num_states(),
                  s.twin ? " with the electrical chain" : "");
     } else {
-      fmt::print("plant       {}; no model (analysed on the measured grid)\n",
-                 s.plant_description);
+      fmt::print("plant       {}; no model (analysed on the measured grid)\n", s.plant_description);
     }
     fmt::print("modes       {} from {:.4g} to {:.4g} Hz\n", s.mode_hz.size(),
                s.mode_hz.size() ? s.mode_hz(0) : 0.0,

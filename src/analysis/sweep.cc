@@ -43,8 +43,7 @@ double PairLimit(const control::LoopPlant& plant, const SweepSpec& spec,
                  const std::vector<SweepPoint>& points, int p, int G, double zeta, double fc) {
   // A measured plant's limit comes from its loci at once: nothing to narrow.
   if (!plant.has_state_space()) {
-    const control::GainLimit limit =
-        control::FindGainLimit(plant, Bank(spec.signs, 1.0, zeta, fc));
+    const control::GainLimit limit = control::FindGainLimit(plant, Bank(spec.signs, 1.0, zeta, fc));
     switch (limit.status) {
       case control::GainLimitStatus::kFound:
         return limit.scale_limit;

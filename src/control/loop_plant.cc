@@ -113,9 +113,7 @@ const lti::Plant& LoopPlant::model() const {
   return *plant_;
 }
 
-int LoopPlant::num_cells() const {
-  return plant_ ? plant_->num_cells() : measured_->num_outputs();
-}
+int LoopPlant::num_cells() const { return plant_ ? plant_->num_cells() : measured_->num_outputs(); }
 
 lti::FrequencyResponse LoopPlant::LoopResponse(const lti::FrequencyGrid& grid) const {
   if (plant_) return plant_->LoopResponse(grid);
@@ -164,7 +162,8 @@ GainLimit FindGainLimit(const LoopPlant& plant, const ControllerBank& bank,
   NyquistOptions nyquist = plant.nyquist_options();
   nyquist.max_scale = options.max_scale;
   const auto eigenvalues = plant.LoopEigenvalues(bank);
-  const NyquistGainLimit n = FindNyquistGainLimit(*plant.measured(), bank, nyquist, eigenvalues.get());
+  const NyquistGainLimit n =
+      FindNyquistGainLimit(*plant.measured(), bank, nyquist, eigenvalues.get());
   GainLimit out;
   out.method = "nyquist";
   out.qs_gain = plant.QuasiStaticGains();

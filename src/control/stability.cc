@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "internal/crossing.h"
-#include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/balance.h"
 #include "metabeam/lti/eigenvalues.h"
+#include "metabeam/lti/frequency_grid.h"
 
 namespace metabeam::control {
 

@@ -402,8 +402,8 @@ Figure MeasuredClosedLoop(const Study& s) {
       "from the plant (line), as the seed paper's Fig. 5. Over {:.4g}–{:.4g} Hz ({} points; {}) "
       "the prediction is {:.3f} dB RMS and {:.3f} dB at worst from the measurement for {}; "
       "the worst sensor is {:.3f} dB RMS.",
-      ratio, c.file, c.band_hz.first, c.band_hz.second, c.f_hz.size(), c.note,
-      c.rms_db_error(n), c.max_db_error(n), ratio, c.rms_db_error.head(n).maxCoeff());
+      ratio, c.file, c.band_hz.first, c.band_hz.second, c.f_hz.size(), c.note, c.rms_db_error(n),
+      c.max_db_error(n), ratio, c.rms_db_error.head(n).maxCoeff());
   json measured = Line("measured", DbArray(c.measured_ratio), "#000000", "@fm");
   measured["mode"] = "markers";
   measured["marker"] = {{"size", 3}, {"color", "#000000"}};

@@ -127,6 +127,8 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
   for (Eigen::Index r = 0; r < s.mode_hz.size(); ++r)
     modes.rows.push_back({std::to_string(r + 1), Num(s.mode_hz(r), 6), Num(s.mode_zeta(r), 4)});
   if (!s.twin) modes.note = "Real poles have ζ = 1; a plant file has no mode shapes.";
+  if (!s.plant.has_state_space())
+    modes.note = "A measured plant without a model has no poles: see the notes above.";
   tables.push_back(modes);
 
   Table limits;
@@ -134,9 +136,16 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
   limits.title = "Gain limits of the project's controller";
   const control::GainLimit& L = s.baseline.limit;
   limits.note = fmt::format(
-      "{}. The true limit is the largest κ·g_i with a stable closed loop (closed-loop "
-      "eigenvalues); the quasi-static limit 1/|G_ii^qs| ignores the dynamics.",
-      s.baseline.stability.message);
+      "{}. The true limit is the largest κ·g_i with a stable closed loop ({}); the quasi-static "
+      "limit 1/|G_ii^qs| ignores the dynamics.{}",
+      s.baseline.stability.message,
+      L.method == "nyquist"
+          ? "the generalized Nyquist criterion on the measured response: characteristic loci"
+          : "closed-loop eigenvalues",
+      L.status == control::GainLimitStatus::kFound
+          ? fmt::format(" At the limit the loop goes unstable at {:.5g} Hz.", L.crossing_hz)
+      : L.reason.empty() ? std::string()
+                         : " " + L.reason + ".");
   limits.columns = {"cell",      "G_ii^qs (V/V)",    "1/|G_ii^qs|",
                     "g_i (V/V)", "true limit (V/V)", "true / quasi-static"};
   for (int i = 0; i < n; ++i) {
@@ -286,6 +295,16 @@ footer { margin: 3em 0 2em; font-size: 0.85em; color: #666; }
                                  s.project.controller.bank.fc_hz, s.project.controller.bank.zeta,
                                  s.bank[0].gain));
   fact("verdict", s.baseline.stability.message);
+  for (const std::string& note : s.notes) fact("note", note);
+  if (s.measured_closed_loop) {
+    const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+    const int n = s.plant.num_cells();
+    fact("measured closed loop",
+         fmt::format("x{}/x{} predicted within {:.3f} dB RMS ({:.3f} dB at worst) of {} over "
+                     "{:.4g}–{:.4g} Hz",
+                     n, s.project.analysis.excitation, c.rms_db_error(n), c.max_db_error(n), c.file,
+                     c.band_hz.first, c.band_hz.second));
+  }
   if (s.baseline.limit.status == control::GainLimitStatus::kFound)
     fact("gain limit", fmt::format("{:.4g}× the project's gains", s.baseline.limit.scale_limit));
   if (s.baseline.has_response) {

@@ -124,12 +124,24 @@ constexpr const char* kManifestPrefix = "file: ";
 // The names a report wrote before the marker listed them: a folder with an old marker is
 // replaced only if it holds nothing else.
 const std::set<std::string>& NamesAReportWrites() {
-  static const std::set<std::string> names = {
-      "report.html",   "summary.json",   "plant.json",        "controllers.json",
-      "controllers.h", "data.mat",       "plant_open.csv",    "plant_closed.csv",
-      "bandgaps.csv",  "sweep_gain.csv", "sweep_damping.csv", "experiment.csv",
-      "cells.csv",     "poles.csv",      "modes.csv",         "transmissibility.csv",
-      "measured_closed_loop.csv", kMarker};
+  static const std::set<std::string> names = {"report.html",
+                                              "summary.json",
+                                              "plant.json",
+                                              "controllers.json",
+                                              "controllers.h",
+                                              "data.mat",
+                                              "plant_open.csv",
+                                              "plant_closed.csv",
+                                              "bandgaps.csv",
+                                              "sweep_gain.csv",
+                                              "sweep_damping.csv",
+                                              "experiment.csv",
+                                              "cells.csv",
+                                              "poles.csv",
+                                              "modes.csv",
+                                              "transmissibility.csv",
+                                              "measured_closed_loop.csv",
+                                              kMarker};
   return names;
 }
 
@@ -198,13 +210,13 @@ json SummaryJson(const Study& s, const Figures& figures) {
   const int n = s.plant.num_cells();
   json j;
   j["project"] = s.project.path;
-  j["plant"] = s.twin                       ? json("beam model")
+  j["plant"] = s.twin                     ? json("beam model")
                : s.project.measured_plant ? json(s.project.measured_plant->frf)
                                           : json(s.project.plant_file);
   j["plant_description"] = s.plant_description;
   j["cells"] = n;
-  j["states"] = s.plant.has_state_space() ? json(s.plant.model().state_space().num_states())
-                                          : json(nullptr);
+  j["states"] =
+      s.plant.has_state_space() ? json(s.plant.model().state_space().num_states()) : json(nullptr);
   j["notes"] = s.notes;
   j["frequencies_hz"] = study::VectorJson(s.mode_hz);
   j["damping"] = study::VectorJson(s.mode_zeta);
@@ -220,8 +232,8 @@ json SummaryJson(const Study& s, const Figures& figures) {
   j["gain_limit_status"] = control::ToString(L.status);
   j["gain_scale_limit"] = study::GainScaleJson(L);
   j["method"] = L.method;
-  j["crossing_hz"] = L.status == control::GainLimitStatus::kFound ? json(L.crossing_hz)
-                                                                   : json(nullptr);
+  j["crossing_hz"] =
+      L.status == control::GainLimitStatus::kFound ? json(L.crossing_hz) : json(nullptr);
   if (!L.reason.empty()) j["gain_limit_reason"] = L.reason;
   j["qs_gain"] = study::VectorJson(L.qs_gain);
   j["qs_limit"] = study::VectorJson(L.qs_limit);

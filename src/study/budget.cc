@@ -305,10 +305,9 @@ ModelSize SizeOfProjectPlant(const io::Project& project, const ResourceBudget* b
     } catch (const std::invalid_argument& e) {
       // As LoadProjectPlant places it: at the key, with the file.
       const std::string what = e.what();
-      throw std::invalid_argument(
-          fmt::format("{}: plant.frf: {}", io::KeyPlace(project, "plant.frf"),
-                      what.find(m.frf) != std::string::npos ? what
-                                                            : fmt::format("{}: {}", m.frf, what)));
+      throw std::invalid_argument(fmt::format(
+          "{}: plant.frf: {}", io::KeyPlace(project, "plant.frf"),
+          what.find(m.frf) != std::string::npos ? what : fmt::format("{}: {}", m.frf, what)));
     }
     ModelSize size;
     size.cells = static_cast<int>(std::min(read.matrix.outputs.size(), read.matrix.inputs.size()));

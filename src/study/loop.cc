@@ -86,9 +86,8 @@ MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::st
         "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
         "outputs and {} inputs{}.",
         path, p, q,
-        sensors.empty() || actuators.empty()
-            ? "; name them in cell order (sensors and actuators)"
-            : ""));
+        sensors.empty() || actuators.empty() ? "; name them in cell order (sensors and actuators)"
+                                             : ""));
   }
   std::vector<std::string> notes;
   for (const std::string& note : m.notes) notes.push_back(fmt::format("{}: {}", path, note));

@@ -72,13 +72,15 @@ ProjectPlant LoadMeasuredPlant(const io::Project& project, const io::MeasuredPla
           config.frf, m.matrix.outputs.size(), m.matrix.inputs.size()));
     }
     std::vector<std::string> notes;
-    for (const std::string& note : m.notes) notes.push_back(fmt::format("{}: {}", config.frf, note));
+    for (const std::string& note : m.notes)
+      notes.push_back(fmt::format("{}: {}", config.frf, note));
     std::string description = described(m.matrix.response);
     Identification id = IdentifyPlant(m.matrix, sysid::VectorFitOptions{});
     const sysid::VectorFitReport& r = id.fit.report;
-    notes.push_back(fmt::format("{}: fitted by vector fitting: {} poles, worst RMS relative "
-                                "error per entry {:.3g}",
-                                config.frf, r.order, r.worst_rms_rel_error));
+    notes.push_back(
+        fmt::format("{}: fitted by vector fitting: {} poles, worst RMS relative "
+                    "error per entry {:.3g}",
+                    config.frf, r.order, r.worst_rms_rel_error));
     if (id.quasi_static)
       notes.push_back(fmt::format("{}: {}", config.frf, id.quasi_static->message));
     description += fmt::format(", fitted ({} poles)", r.order);
@@ -99,7 +101,8 @@ ProjectPlant LoadProjectPlant(const io::Project& project) {
     return {control::LoopPlant(std::move(plant)), std::move(twin), std::move(description), {}};
   }
   if (project.measured_plant) return LoadMeasuredPlant(project, *project.measured_plant);
-  return {control::LoopPlant(io::ReadPlantJson(project.plant_file)), std::nullopt,
+  return {control::LoopPlant(io::ReadPlantJson(project.plant_file)),
+          std::nullopt,
           project.plant_file,
           {}};
 }
@@ -110,9 +113,10 @@ lti::FrequencyGrid ProjectGrid(const io::Project& project, const control::LoopPl
   const lti::FrequencyGrid& grid = plant.measured()->grid();
   if (notes) {
     std::string given;
-    for (const char* key : {"analysis.f_start_hz", "analysis.f_stop_hz", "analysis.points",
-                            "analysis.spacing"}) {
-      if (project.key_lines.count(key)) given += fmt::format("{}{}", given.empty() ? "" : ", ", key);
+    for (const char* key :
+         {"analysis.f_start_hz", "analysis.f_stop_hz", "analysis.points", "analysis.spacing"}) {
+      if (project.key_lines.count(key))
+        given += fmt::format("{}{}", given.empty() ? "" : ", ", key);
     }
     if (!given.empty()) {
       const Eigen::VectorXd hz = grid.hz();

@@ -127,9 +127,9 @@ ClosedLoopComparison CompareClosedLoop(const std::string& path, const control::L
   const int F = grid.size();
   if (plant.measured()) {
     const Eigen::VectorXd& a = plant.measured()->grid().omega();
-    const bool same = a.size() == F && ((a - grid.omega()).cwiseAbs().array() <=
-                                        1e-9 * grid.omega().cwiseAbs().array())
-                                           .all();
+    const bool same =
+        a.size() == F &&
+        ((a - grid.omega()).cwiseAbs().array() <= 1e-9 * grid.omega().cwiseAbs().array()).all();
     if (!same) {
       throw std::invalid_argument(fmt::format(
           "{}: the measured closed loop's grid ({} points, {:.6g}–{:.6g} Hz) is not the measured "
@@ -147,18 +147,18 @@ ClosedLoopComparison CompareClosedLoop(const std::string& path, const control::L
     for (int i = 0; i < n; ++i) {
       const std::complex<double> v = m.response(k, i, 0);
       if (!std::isfinite(v.real()) || !std::isfinite(v.imag()) || v == 0.0) {
-        throw std::invalid_argument(fmt::format("{}: {}/{} at {:.9g} Hz is {}{:+}j: not a finite, "
-                                                "non-zero response.",
-                                                path, m.outputs[static_cast<size_t>(i)].name,
-                                                m.inputs[0].name, c.f_hz(k), v.real(), v.imag()));
+        throw std::invalid_argument(
+            fmt::format("{}: {}/{} at {:.9g} Hz is {}{:+}j: not a finite, "
+                        "non-zero response.",
+                        path, m.outputs[static_cast<size_t>(i)].name, m.inputs[0].name, c.f_hz(k),
+                        v.real(), v.imag()));
       }
       c.measured(k, i) = v;
     }
   }
-  const lti::FrequencyResponse G =
-      plant.measured() ? *plant.measured() : plant.LoopResponse(grid);
-  const analysis::Transmissibility t =
-      analysis::ClosedLoopTransmissibility(G, bank, excitation, analysis::ClosedLoopMethod::kFullSolve);
+  const lti::FrequencyResponse G = plant.measured() ? *plant.measured() : plant.LoopResponse(grid);
+  const analysis::Transmissibility t = analysis::ClosedLoopTransmissibility(
+      G, bank, excitation, analysis::ClosedLoopMethod::kFullSolve);
   c.predicted = t.response;
   c.predicted_ratio = t.EndToEnd();
   c.measured_ratio = c.measured.col(n - 1).cwiseQuotient(c.measured.col(excitation));

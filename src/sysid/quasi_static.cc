@@ -11,8 +11,8 @@
 
 namespace metabeam::sysid {
 
-QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
-                                double f_hi_hz, double span) {
+QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz, double f_hi_hz,
+                                double span) {
   if (!(span >= 1.0)) {
     throw std::invalid_argument(fmt::format("ReadPlateau(): span must be >= 1; got {}.", span));
   }

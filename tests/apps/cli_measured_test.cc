@@ -101,8 +101,8 @@ TEST_F(CliMeasuredTest, StabilityFromTheFrfAgreesWithTheEigenvalueRouteAndSaysHo
   EXPECT_NE(data.out.find("generalized Nyquist criterion on 3000 measured frequencies"),
             std::string::npos)
       << data.out;
-  const Result eigen = Run("stability --plant " + Source("examples/seed_plant.json") +
-                           kController + " --json " + Path("eigen.json"));
+  const Result eigen = Run("stability --plant " + Source("examples/seed_plant.json") + kController +
+                           " --json " + Path("eigen.json"));
   ASSERT_EQ(eigen.code, 0) << eigen.err;
   const nlohmann::json d = Json("data.json"), e = Json("eigen.json");
   EXPECT_EQ(d["method"], "nyquist");
@@ -122,8 +122,8 @@ TEST_F(CliMeasuredTest, StabilityFromTheFrfAgreesWithTheEigenvalueRouteAndSaysHo
 TEST_F(CliMeasuredTest, TransmissibilityFromTheFrfIsThePlantFilesOnTheMeasuredGrid) {
   // 2000 points resolve the loci near −1 (500 do not: the verdict is then undecided).
   const std::string frf = Measure("1:2000:2000");
-  const Result data = Run("transmissibility --frf " + frf + kController + " --out " +
-                          Path("data.csv"));
+  const Result data =
+      Run("transmissibility --frf " + frf + kController + " --out " + Path("data.csv"));
   ASSERT_EQ(data.code, 0) << data.err;
   const Result eigen = Run("transmissibility --plant " + Source("examples/seed_plant.json") +
                            kController + " --f-hz 1:2000:2000 --log --out " + Path("plant.csv"));
@@ -134,15 +134,17 @@ TEST_F(CliMeasuredTest, TransmissibilityFromTheFrfIsThePlantFilesOnTheMeasuredGr
   double worst = 0.0;
   for (size_t k = 0; k < a.size(); ++k) {
     EXPECT_NEAR(a[k][0] / b[k][0], 1.0, 1e-15);
-    const double ol = std::hypot(a[k][1] - b[k][1], a[k][2] - b[k][2]) / std::hypot(b[k][1], b[k][2]);
-    const double cl = std::hypot(a[k][3] - b[k][3], a[k][4] - b[k][4]) / std::hypot(b[k][3], b[k][4]);
+    const double ol =
+        std::hypot(a[k][1] - b[k][1], a[k][2] - b[k][2]) / std::hypot(b[k][1], b[k][2]);
+    const double cl =
+        std::hypot(a[k][3] - b[k][3], a[k][4] - b[k][4]) / std::hypot(b[k][3], b[k][4]);
     worst = std::max({worst, ol, cl});
   }
   // The same G (printed to 17 digits), the same solve.
   EXPECT_LT(worst, 1e-12);
   // A measured loop has its own grid only.
-  const Result grid = Run("transmissibility --frf " + frf + kController +
-                          " --f-hz 1:10:5 --out " + Path("x.csv"));
+  const Result grid =
+      Run("transmissibility --frf " + frf + kController + " --f-hz 1:10:5 --out " + Path("x.csv"));
   EXPECT_EQ(grid.code, 2);
   EXPECT_NE(grid.err.find("--f-hz does not go with --frf"), std::string::npos) << grid.err;
 }
@@ -221,8 +223,8 @@ TEST_F(CliMeasuredTest, RunOnTheRigExampleComparesTheMeasuredClosedLoopWithItsPr
     std::ofstream f(Path("rig.toml"));
     f << text;
   }
-  const Result r = Run("run " + Path("rig.toml") + " --out " + Path("out") + " --json " +
-                       Path("summary.json"));
+  const Result r =
+      Run("run " + Path("rig.toml") + " --out " + Path("out") + " --json " + Path("summary.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("no model (analysed on the measured grid)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("measured    closed loop vs prediction"), std::string::npos) << r.out;

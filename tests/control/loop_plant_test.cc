@@ -104,9 +104,10 @@ TEST(LoopPlantTest, CachedLociGiveTheDirectRoutesVerdictAndLimit) {
     // A second call finds the direction in the cache: the same values.
     const auto again = measured.LoopEigenvalues(bank.WithGainScaled(3.0));
     ASSERT_TRUE(again);
-    EXPECT_LT((*again - 3.0 * *cached).cwiseAbs().maxCoeff(), 1e-12 * cached->cwiseAbs().maxCoeff());
-    const NyquistReport verdict = NyquistStability(SeedLoop(), bank.WithGainScaled(0.5 * direct.scale_limit),
-                                                   {}, nullptr);
+    EXPECT_LT((*again - 3.0 * *cached).cwiseAbs().maxCoeff(),
+              1e-12 * cached->cwiseAbs().maxCoeff());
+    const NyquistReport verdict =
+        NyquistStability(SeedLoop(), bank.WithGainScaled(0.5 * direct.scale_limit), {}, nullptr);
     EXPECT_TRUE(AnalyzeStability(measured, bank.WithGainScaled(0.5 * direct.scale_limit)).stable);
     EXPECT_TRUE(verdict.stable);
   }
@@ -120,11 +121,10 @@ TEST(LoopPlantTest, CachedLociGiveTheDirectRoutesVerdictAndLimit) {
 TEST(LoopPlantTest, AMeasuredPlantHasValuesOnItsOwnGridOnlyAndNoModel) {
   const LoopPlant measured = MeasuredSeed();
   EXPECT_EQ(measured.LoopResponse(SeedLoop().grid()).num_frequencies(), 3000);
-  ExpectRefused(
-      [&] { measured.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 10)); },
-      {"seed.uff", "measured grid only", "3000 points"});
+  ExpectRefused([&] { measured.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 10)); },
+                {"seed.uff", "measured grid only", "3000 points"});
   ExpectRefused([&] { measured.model(); },
-                                 {"seed.uff", "without a state-space model", "plant.model"});
+                {"seed.uff", "without a state-space model", "plant.model"});
   EXPECT_EQ(measured.QuasiStaticLoopGain(), testing::SeedTwin().plant.QuasiStaticLoopGain());
   EXPECT_EQ(DefaultSigns(measured), DefaultSigns(testing::SeedTwin().plant));
 }
@@ -133,20 +133,18 @@ TEST(LoopPlantTest, MeasuredDataThatCannotBeALoopIsRefusedNamingTheSourceAndTheC
   const Eigen::MatrixXd qs = testing::SeedTwin().plant.QuasiStaticLoopGain();
   const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 5);
   // Not square.
-  ExpectRefused(
-      [&] { LoopPlant::Measured(lti::FrequencyResponse(grid, 7, 6), qs, {}, "rig.uff"); },
-      {"rig.uff", "7 sensors × 6 actuators"});
+  ExpectRefused([&] { LoopPlant::Measured(lti::FrequencyResponse(grid, 7, 6), qs, {}, "rig.uff"); },
+                {"rig.uff", "7 sensors × 6 actuators"});
   // A value that is not finite.
   lti::FrequencyResponse nan(grid, 2, 2, {"Va1", "Va2"}, {"Vs1", "Vs2"});
   nan(3, 1, 0) = {std::numeric_limits<double>::quiet_NaN(), 0.0};
-  ExpectRefused(
-      [&] { LoopPlant::Measured(nan, Eigen::MatrixXd::Identity(2, 2), {}, "rig.uff"); },
-      {"rig.uff", "Vs2/Va1", "not finite"});
+  ExpectRefused([&] { LoopPlant::Measured(nan, Eigen::MatrixXd::Identity(2, 2), {}, "rig.uff"); },
+                {"rig.uff", "Vs2/Va1", "not finite"});
   // G^qs of the wrong size.
   ExpectRefused(
       [&] {
-        LoopPlant::Measured(lti::FrequencyResponse(grid, 2, 2), Eigen::MatrixXd::Identity(3, 3),
-                            {}, "rig.uff");
+        LoopPlant::Measured(lti::FrequencyResponse(grid, 2, 2), Eigen::MatrixXd::Identity(3, 3), {},
+                            "rig.uff");
       },
       {"rig.uff", "2×2", "3×3"});
 }

@@ -54,10 +54,10 @@ struct DesignGoal {
 
 /// Whether the design helper found a design. Only kDesigned carries laws and metrics.
 enum class DesignStatus {
-  kDesigned,        ///< a stable design at the margin
-  kUnstableAtZero,  ///< the open loop is unstable: no gain gives a stable design
-  kUnboundedLimit,  ///< the gain limit is unbounded along the gains: a margin has no meaning
-  kNoStableDesign,  ///< no candidate at the margin was stable with valid bands
+  kDesigned,          ///< a stable design at the margin
+  kUnstableAtZero,    ///< the open loop is unstable: no gain gives a stable design
+  kUnboundedLimit,    ///< the gain limit is unbounded along the gains: a margin has no meaning
+  kNoStableDesign,    ///< no candidate at the margin was stable with valid bands
   kInsufficientData,  ///< a measured plant's grid cannot decide the gain limit (see message)
 };
 /// "designed", "unstable_at_zero", "unbounded_limit", "no_stable_design", "insufficient_data".

@@ -43,8 +43,8 @@ class DesignEvaluator {
     Eigen::MatrixXd ratio_attenuation_db;
   };
 
-  /// Stability (the closed-loop eigenvalues, or the Nyquist criterion for a measured plant), then, if stable, both metrics around
-  /// `options.fc_hz`. Thread-safe.
+  /// Stability (the closed-loop eigenvalues, or the Nyquist criterion for a measured plant), then,
+  /// if stable, both metrics around `options.fc_hz`. Thread-safe.
   Result Evaluate(const control::ControllerBank& bank, const BandgapOptions& options,
                   bool keep_curve = false) const;
 

@@ -61,10 +61,10 @@ StabilityReport AnalyzeStability(const lti::Plant& plant, const ControllerBank& 
 
 /// Outcome of the search for the largest stable gain scale.
 enum class GainLimitStatus {
-  kFound,           ///< the loop is stable for scales in [0, scale_limit)
-  kUnbounded,       ///< still stable at the largest scale tried (options.max_scale)
-  kUnstableAtZero,  ///< the open loop (scale 0) is already unstable
-  kZeroGains,       ///< every gain is 0: no direction to search (an open-loop baseline)
+  kFound,             ///< the loop is stable for scales in [0, scale_limit)
+  kUnbounded,         ///< still stable at the largest scale tried (options.max_scale)
+  kUnstableAtZero,    ///< the open loop (scale 0) is already unstable
+  kZeroGains,         ///< every gain is 0: no direction to search (an open-loop baseline)
   kInsufficientData,  ///< a measured response cannot decide (GainLimit::reason says why)
 };
 /// "found", "unbounded", "unstable_at_zero", "zero_gains", "insufficient_data".

@@ -28,8 +28,8 @@ struct QuasiStaticEstimate {
 /// measured one (EstimateMeasuredQuasiStaticGain). `needed` is set.
 /// @throws std::invalid_argument if the response is not square, no point lies in the range or
 ///         span < 1.
-QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz,
-                                double f_hi_hz, double span);
+QuasiStaticEstimate ReadPlateau(const lti::FrequencyResponse& loop, double f_lo_hz, double f_hi_hz,
+                                double span);
 
 /// Looks for the plateau on a log grid over [f_lo_hz, f_hi_hz] (the measured band below the
 /// first lightly damped pole): the frequency where the collocated entries are most nearly
