@@ -68,6 +68,7 @@ metabeam_module_test(digital
   digital/sampled_loop_test.cc)
 
 metabeam_module_test(sysid
+  sysid/auto_order_test.cc
   sysid/experiment_test.cc
   sysid/quasi_static_test.cc
   sysid/vector_fit_test.cc

@@ -96,8 +96,21 @@ struct IdentifyCommand {
     fmt::print("fit         {} poles, {} iterations, {} in {:.2f} s\n", rep.order, rep.iterations,
                sysid::ToString(rep.status), id.seconds);
     fmt::print(
-        "error       worst relative RMS error per entry {:.3g} ({} unstable poles flipped)\n",
-        rep.worst_rms_rel_error, rep.flipped_poles);
+        "error       worst relative RMS error per entry {:.3g}, weighted {:.3g} ({} unstable poles "
+        "flipped)\n",
+        rep.worst_rms_rel_error, rep.weighted_rel_error, rep.flipped_poles);
+    if (rep.noise_level > 0.0)
+      fmt::print("noise       {:.3g}, estimated from the data (weighted as the fit)\n",
+                 rep.noise_level);
+    if (!rep.tried_orders.empty()) {
+      fmt::print("orders tried ({}):\n{:>6} {:>14} {:>14}\n", sysid::ToString(rep.order_stop),
+                 "poles", "weighted error", "worst entry");
+      for (size_t n = 0; n < rep.tried_orders.size(); ++n) {
+        fmt::print("{:>6} {:>14.4g} {:>14.4g}{}\n", rep.tried_orders[n],
+                   rep.tried_weighted_errors[n], rep.tried_errors[n],
+                   rep.tried_orders[n] == rep.order ? "  chosen" : "");
+      }
+    }
     fmt::print("poles in the band:\n{:>6} {:>14} {:>10}\n", "pole", "f (Hz)", "zeta");
     int shown = 0;
     for (const auto& [f_hz, zeta] : id.poles_in_band)

@@ -53,8 +53,12 @@ json IdentifyJson(const sysid::VectorFitReport& r) {
   j["pole_frequency_hz"] = VectorJson(r.pole_frequency_hz);
   j["pole_damping"] = VectorJson(r.pole_damping);
   j["rms_rel_error"] = MatrixRowsJson(r.rms_rel_error);
+  j["weighted_rel_error"] = r.weighted_rel_error;
+  j["noise_level"] = r.noise_level;
+  j["order_stop"] = sysid::ToString(r.order_stop);
   j["tried_orders"] = r.tried_orders;
   j["tried_errors"] = r.tried_errors;
+  j["tried_weighted_errors"] = r.tried_weighted_errors;
   j["realized_states"] = r.realized_states;
   j["rank_tolerance"] = r.rank_tolerance;
   j["realized_worst_rms_rel_error"] = r.realized_worst_rms_rel_error;

@@ -32,11 +32,33 @@ lti::Plant MakePlant(const PoleResidueModel& model, lti::StateSpace realization)
   return lti::Plant(std::move(realization), roles);
 }
 
+// What stopped the automatic search, in words.
+const char* StopPhrase(OrderStop stop) {
+  switch (stop) {
+    case OrderStop::kFixed:
+      return "given";
+    case OrderStop::kNoiseLevel:
+      return "stopped at the noise level";
+    case OrderStop::kPatience:
+      return "stopped when more poles no longer helped";
+    case OrderStop::kRoundOff:
+      return "stopped at round-off";
+    case OrderStop::kMaxOrder:
+      return "stopped at the largest order allowed";
+  }
+  return "?";
+}
+
 std::string Message(const VectorFitReport& r, bool automatic, bool has_e) {
+  std::string order = fmt::format("order {}", r.order);
+  if (automatic && !r.tried_orders.empty()) {
+    order += fmt::format(" (automatic: {}–{} tried, {})", r.tried_orders.front(),
+                         r.tried_orders.back(), StopPhrase(r.order_stop));
+  }
   std::string text = fmt::format(
-      "{} after {} iteration(s); order {}{}; worst RMS relative error {:.3g}, weighted {:.3g}",
-      ToString(r.status), r.iterations, r.order, automatic ? " (automatic)" : "",
-      r.worst_rms_rel_error, r.weighted_rel_error);
+      "{} after {} iteration(s); {}; worst RMS relative error {:.3g}, weighted {:.3g}",
+      ToString(r.status), r.iterations, order, r.worst_rms_rel_error, r.weighted_rel_error);
+  if (r.noise_level > 0.0) text += fmt::format("; noise level {:.3g}", r.noise_level);
   if (r.flipped_poles > 0) text += fmt::format("; {} unstable pole(s) flipped", r.flipped_poles);
   if (has_e) text += "; the plant leaves out the fitted s E term";
   return text + ".";
@@ -86,6 +108,32 @@ FitStatus FitStatusFromString(const std::string& name) {
       name));
 }
 
+const char* ToString(OrderStop stop) {
+  switch (stop) {
+    case OrderStop::kFixed:
+      return "fixed";
+    case OrderStop::kNoiseLevel:
+      return "noise_level";
+    case OrderStop::kPatience:
+      return "patience";
+    case OrderStop::kRoundOff:
+      return "round_off";
+    case OrderStop::kMaxOrder:
+      return "max_order";
+  }
+  return "?";
+}
+
+OrderStop OrderStopFromString(const std::string& name) {
+  for (OrderStop s : {OrderStop::kFixed, OrderStop::kNoiseLevel, OrderStop::kPatience,
+                      OrderStop::kRoundOff, OrderStop::kMaxOrder})
+    if (name == ToString(s)) return s;
+  throw std::invalid_argument(fmt::format(
+      "OrderStopFromString(): unknown stop \"{}\"; expected fixed, noise_level, patience, "
+      "round_off or max_order.",
+      name));
+}
+
 void VectorFitOptions::Validate(int num_frequencies, int num_outputs, int num_inputs) const {
   constexpr const char* kWhere = "VectorFitOptions::Validate()";
   if (num_frequencies < 1 || num_outputs < 1 || num_inputs < 1) {
@@ -116,6 +164,18 @@ void VectorFitOptions::Validate(int num_frequencies, int num_outputs, int num_in
   if (iterations < 0) {
     throw std::invalid_argument(
         fmt::format("{}: iterations must be >= 0; got {}.", kWhere, iterations));
+  }
+  if (order_patience < 1) {
+    throw std::invalid_argument(
+        fmt::format("{}: order_patience must be >= 1; got {}.", kWhere, order_patience));
+  }
+  if (!(order_improvement > 0.0) || !(order_improvement < 1.0)) {
+    throw std::invalid_argument(fmt::format("{}: order_improvement must lie in (0, 1); got {}.",
+                                            kWhere, order_improvement));
+  }
+  if (!(order_tolerance >= 0.0) || !std::isfinite(order_tolerance)) {
+    throw std::invalid_argument(fmt::format("{}: order_tolerance must be finite and >= 0; got {}.",
+                                            kWhere, order_tolerance));
   }
   if (!(realization_growth >= 0.0) || !std::isfinite(realization_growth)) {
     throw std::invalid_argument(fmt::format(
@@ -162,8 +222,10 @@ void VectorFitOptions::Validate(int num_frequencies, int num_outputs, int num_in
 VectorFitResult VectorFit(const lti::FrequencyResponse& G, const VectorFitOptions& options) {
   const internal::Problem pb = internal::MakeProblem(G, options);
   const bool automatic = options.order == 0;
-  internal::OrderFit chosen = automatic ? internal::FitAutomaticOrder(pb, options)
+  const internal::NoiseEstimate noise = internal::EstimateNoise(pb);
+  internal::OrderFit chosen = automatic ? internal::FitAutomaticOrder(pb, noise, options)
                                         : internal::FitOrder(pb, options.order, options);
+  chosen.report.noise_level = noise.weighted;
   const bool has_e = chosen.model.E.cwiseAbs().maxCoeff() > 0.0;
   chosen.report.message = Message(chosen.report, automatic, has_e);
   lti::Plant plant = MakePlant(

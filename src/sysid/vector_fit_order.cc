@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstddef>
 #include <limits>
 #include <stdexcept>
 #include <utility>
@@ -22,11 +23,15 @@ constexpr double kStartDamping = 0.01;
 // kInverseMagnitude floors |G| at this fraction of the entry's largest |G| (finite weights at
 // exact zeros of the data).
 constexpr double kMagnitudeFloor = 1e-12;
-// Automatic order: start with two pairs, grow by a pair, accept an order that lowers the worst
-// RMS relative error by more than 10 %, stop after two misses in a row or below round-off.
+// Automatic order: start with two pairs and grow by a pair (structural responses are pairs; a
+// real pole, such as the charge amplifier's, comes from a pair that relocation splits).
 constexpr int kAutoStartOrder = 4;
-constexpr double kAutoImprovement = 0.10;
-constexpr int kAutoPatience = 2;
+// The noise-level stop asks every entry to be within this factor of its own noise estimate. A
+// per-entry estimate from ~10³ points scatters by several per cent and is biased up by what
+// remains of the resonances, while an entry whose modes are not fitted yet is many times its
+// noise (at least 9 times on tests/data/identify before the floor): the check is there to
+// catch such an entry, which the weighted error of uniform weights barely sees.
+constexpr double kEntryNoiseMargin = 1.5;
 // A weighted relative error below this is a fit to round-off (double precision data carry
 // ~1e-16; the seed twin's exact data fit to ~1e-13): relocation stops, automatic order stops.
 constexpr double kExactFit = 1e-10;
@@ -97,7 +102,105 @@ PoleList StartingPoles(const Problem& pb, int N) {
   return poles;
 }
 
+// Lagrange weights c of the cubic through x[k−2], x[k−1], x[k+1], x[k+2], evaluated at x[k];
+// false if two of the nodes coincide.
+bool CubicNeighbourWeights(const VectorXcd& s, Eigen::Index k, double c[4]) {
+  const double x = s[k].imag();
+  const double nodes[4] = {s[k - 2].imag(), s[k - 1].imag(), s[k + 1].imag(), s[k + 2].imag()};
+  for (int a = 0; a < 4; ++a) {
+    double w = 1.0;
+    for (int b = 0; b < 4; ++b) {
+      if (b == a) continue;
+      const double gap = nodes[a] - nodes[b];
+      if (gap == 0.0) return false;
+      w *= (x - nodes[b]) / gap;
+    }
+    c[a] = w;
+  }
+  return true;
+}
+
+// The median of `v`, which it reorders.
+double MedianInPlace(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// The median absolute deviation of log v over v's positive values (infinite if there are none):
+// how unequal the values are, whatever their scale.
+double LogSpread(const std::vector<double>& v, std::vector<double>& scratch) {
+  scratch.clear();
+  for (double x : v)
+    if (x > 0.0) scratch.push_back(std::log(x));
+  if (scratch.empty()) return std::numeric_limits<double>::infinity();
+  const double center = MedianInPlace(scratch);
+  for (double& x : scratch) x = std::abs(x - center);
+  return MedianInPlace(scratch);
+}
+
+// A fit at the noise level: the weighted error at most the weighted noise, and no entry far
+// above its own noise (all-zero entries, whose error is absolute, are left out).
+bool AtNoiseLevel(const Problem& pb, const VectorFitReport& r, const NoiseEstimate& noise) {
+  if (!(noise.weighted > 0.0) || r.weighted_rel_error > noise.weighted) return false;
+  for (int j = 0; j < pb.m; ++j)
+    for (int i = 0; i < pb.p; ++i) {
+      const int e = i + pb.p * j;
+      if (!(pb.H.col(e).cwiseAbs().maxCoeff() > 0.0)) continue;
+      if (r.rms_rel_error(i, j) > kEntryNoiseMargin * noise.entry[e]) return false;
+    }
+  return true;
+}
+
 }  // namespace
+
+NoiseEstimate EstimateNoise(const Problem& pb) {
+  NoiseEstimate out;
+  out.entry = VectorXd::Zero(pb.P);
+  constexpr int kStencil = 2;  // neighbours on each side
+  if (pb.F < 2 * kStencil + 1 || !(pb.data_norm2 > 0.0)) return out;
+  // The weights depend on the grid only.
+  MatrixXd c(4, pb.F);
+  std::vector<char> usable(pb.F, 0);
+  for (int k = kStencil; k < pb.F - kStencil; ++k)
+    usable[k] = CubicNeighbourWeights(pb.s, k, &c(0, k));
+  // For complex Gaussian noise |r|²/E|r|² is a unit exponential variable, whose median is ln 2.
+  const double median_of_unit = std::log(2.0);
+  std::vector<double> proportional, constant, scratch;
+  proportional.reserve(pb.F);
+  constant.reserve(pb.F);
+  scratch.reserve(pb.F);
+  double weighted_noise2 = 0.0;
+  for (int e = 0; e < pb.P; ++e) {
+    proportional.clear();
+    constant.clear();
+    const auto h = pb.H.col(e);
+    for (int k = kStencil; k < pb.F - kStencil; ++k) {
+      if (!usable[k]) continue;
+      const int at[4] = {k - 2, k - 1, k + 1, k + 2};
+      Complex r = h[k];
+      double magnitude2 = std::norm(h[k]), gain2 = 1.0;
+      for (int a = 0; a < 4; ++a) {
+        r -= c(a, k) * h[at[a]];
+        magnitude2 += c(a, k) * c(a, k) * std::norm(h[at[a]]);
+        gain2 += c(a, k) * c(a, k);
+      }
+      if (!(magnitude2 > 0.0)) continue;  // a stretch of zeros holds no noise to measure
+      proportional.push_back(std::norm(r) / magnitude2);
+      constant.push_back(std::norm(r) / gain2);
+    }
+    const double data2 = h.squaredNorm();
+    if (proportional.empty() || !(data2 > 0.0)) continue;
+    const bool relative = LogSpread(proportional, scratch) <= LogSpread(constant, scratch);
+    const double level2 = MedianInPlace(relative ? proportional : constant) / median_of_unit;
+    const auto w2 = pb.W.col(e).array().square();
+    const double noise2 = relative ? level2 * data2 : level2 * pb.F;
+    out.entry[e] = std::sqrt(noise2 / data2);
+    weighted_noise2 += relative ? level2 * (w2 * h.array().abs2()).sum() : level2 * w2.sum();
+  }
+  out.weighted = std::sqrt(weighted_noise2 / pb.data_norm2);
+  return out;
+}
 
 OrderFit FitOrder(const Problem& pb, int N, const VectorFitOptions& options) {
   PoleList poles = StartingPoles(pb, N);
@@ -254,33 +357,66 @@ Problem MakeProblem(const lti::FrequencyResponse& G, const VectorFitOptions& opt
   return pb;
 }
 
-OrderFit FitAutomaticOrder(const Problem& pb, const VectorFitOptions& options) {
-  const int extra = pb.constant_columns();
-  OrderFit chosen;
+OrderFit FitAutomaticOrder(const Problem& pb, const NoiseEstimate& noise,
+                           const VectorFitOptions& options) {
   // Fresh starting poles at every order: a warm start would carry the previous order's
   // misplaced poles along.
-  const int top = std::min(options.max_order, 2 * pb.F - extra);
-  std::vector<int> tried;
-  std::vector<double> errors;
-  double accepted_error = std::numeric_limits<double>::infinity();
-  int misses = 0;
+  const int top = std::min(options.max_order, 2 * pb.F - pb.constant_columns());
+  std::vector<OrderFit> fits;
+  double best_weighted = std::numeric_limits<double>::infinity();
+  double best_worst = std::numeric_limits<double>::infinity();
+  int stalls = 0;
+  OrderStop stop = OrderStop::kMaxOrder;
+  const double keep = 1.0 - options.order_improvement;
   for (int N = std::min(kAutoStartOrder, top); N <= top; N += 2) {
-    OrderFit fit = FitOrder(pb, N, options);
-    tried.push_back(N);
-    errors.push_back(fit.report.worst_rms_rel_error);
-    if (tried.size() == 1 ||
-        fit.report.worst_rms_rel_error < (1.0 - kAutoImprovement) * accepted_error) {
-      accepted_error = fit.report.worst_rms_rel_error;
-      chosen = std::move(fit);
-      misses = 0;
-    } else {
-      ++misses;
+    fits.push_back(FitOrder(pb, N, options));
+    const VectorFitReport& r = fits.back().report;
+    // Against the best of all lower orders, not the last one: a slow drift down past the floor
+    // (more poles fitting more noise) must not count as progress step after step.
+    const bool improved =
+        r.weighted_rel_error < keep * best_weighted || r.worst_rms_rel_error < keep * best_worst;
+    best_weighted = std::min(best_weighted, r.weighted_rel_error);
+    best_worst = std::min(best_worst, r.worst_rms_rel_error);
+    stalls = improved ? 0 : stalls + 1;
+    if (r.worst_rms_rel_error < kExactFit) {
+      stop = OrderStop::kRoundOff;
+      break;
     }
-    if (accepted_error < kExactFit || misses >= kAutoPatience) break;
+    if (options.stop_at_noise && AtNoiseLevel(pb, r, noise)) {
+      stop = OrderStop::kNoiseLevel;
+      break;
+    }
+    if (stalls >= options.order_patience) {
+      stop = OrderStop::kPatience;
+      break;
+    }
   }
-  chosen.report.tried_orders = std::move(tried);
-  chosen.report.tried_errors = std::move(errors);
-  return chosen;
+  // The smallest order as good as the best: past the floor, more poles only fit the noise, and
+  // each pole costs states in every later analysis.
+  const double accept = 1.0 + options.order_tolerance;
+  size_t chosen = fits.size() - 1;
+  for (size_t n = 0; n < fits.size(); ++n) {
+    const VectorFitReport& r = fits[n].report;
+    if (r.weighted_rel_error <= accept * best_weighted &&
+        r.worst_rms_rel_error <= accept * best_worst) {
+      chosen = n;
+      break;
+    }
+  }
+  OrderFit out = std::move(fits[chosen]);
+  VectorFitReport& rep = out.report;
+  rep.order_stop = stop;
+  rep.tried_orders.reserve(fits.size());
+  rep.tried_errors.reserve(fits.size());
+  rep.tried_weighted_errors.reserve(fits.size());
+  for (size_t n = 0; n < fits.size(); ++n) {
+    // fits[chosen] was moved from; its figures are in `rep`.
+    const VectorFitReport& r = n == chosen ? rep : fits[n].report;
+    rep.tried_orders.push_back(r.order);
+    rep.tried_errors.push_back(r.worst_rms_rel_error);
+    rep.tried_weighted_errors.push_back(r.weighted_rel_error);
+  }
+  return out;
 }
 
 }  // namespace metabeam::sysid::internal

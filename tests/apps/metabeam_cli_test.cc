@@ -11,6 +11,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "apps/cli_projects.h"
 
@@ -578,14 +580,53 @@ TEST_F(CliTest, IdentifyWritesThePlantAndTheDocumentedReport) {
           Path("id.json") + " --json " + Path("fit.json"));
   ASSERT_EQ(fit.code, 0) << fit.err;
   const auto j = nlohmann::json::parse(Slurp(Path("fit.json")));
-  for (const char* key : {"poles", "rms_rel_error", "order", "iterations", "converged"})
+  for (const char* key : {"poles", "rms_rel_error", "order", "iterations", "converged",
+                          "weighted_rel_error", "noise_level", "order_stop"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["order"].get<int>(), 30);
+  EXPECT_EQ(j["order_stop"].get<std::string>(), "fixed");
+  EXPECT_TRUE(j["tried_orders"].empty());
   EXPECT_LT(j["worst_rms_rel_error"].get<double>(), 1e-3);
   EXPECT_TRUE(fs::exists(Path("id.json")));
   ExpectBadInput("identify " + Path("frf.csv") + " --order -3 --out " + Path("x.json"), "--order");
   ExpectBadInput("identify " + Path("frf.csv") + " --outputs Vs9 --out " + Path("x.json"),
                  "no output named 'Vs9'");
+}
+
+TEST_F(CliTest, IdentifyPrintsEveryOrderTheAutomaticSearchTried) {
+  // Two cells of the seed twin on a coarse grid: a search of a fraction of a second (the
+  // search itself is tested on a measurement in tests/sysid/auto_order_test.cc).
+  const Result model = Run(std::string("model ") + METABEAM_SOURCE_DIR "/examples/seed.toml" +
+                           " --f-hz 5:2000:300 --log --out " + Path("frf.csv"));
+  ASSERT_EQ(model.code, 0) << model.err;
+  const Result fit = Run("identify " + Path("frf.csv") +
+                         " --outputs Vs1,Vs2 --inputs Va1,Va2 --order auto --out " +
+                         Path("id.json") + " --json " + Path("fit.json"));
+  ASSERT_EQ(fit.code, 0) << fit.err;
+  const auto j = nlohmann::json::parse(Slurp(Path("fit.json")));
+  const auto orders = j["tried_orders"].get<std::vector<int>>();
+  const auto worst = j["tried_errors"].get<std::vector<double>>();
+  const auto weighted = j["tried_weighted_errors"].get<std::vector<double>>();
+  ASSERT_FALSE(orders.empty());
+  EXPECT_EQ(worst.size(), orders.size());
+  EXPECT_EQ(weighted.size(), orders.size());
+  EXPECT_GT(j["noise_level"].get<double>(), 0.0);
+  const std::string stop = j["order_stop"].get<std::string>();
+  EXPECT_NE(fit.out.find("orders tried (" + stop + "):"), std::string::npos) << fit.out;
+  EXPECT_NE(fit.out.find("noise       "), std::string::npos) << fit.out;
+  // One line per order tried, in the order tried, the chosen one marked.
+  size_t at = fit.out.find("orders tried");
+  for (int order : orders) {
+    const std::string number = std::to_string(order);
+    const std::string row = "\n" + std::string(6 - number.size(), ' ') + number + " ";
+    at = fit.out.find(row, at);
+    ASSERT_NE(at, std::string::npos) << "no line for order " << order << " in\n" << fit.out;
+  }
+  const std::string chosen = std::to_string(j["order"].get<int>());
+  const size_t mark = fit.out.find("  chosen\n");
+  ASSERT_NE(mark, std::string::npos) << fit.out;
+  const size_t line = fit.out.rfind('\n', mark);
+  EXPECT_EQ(fit.out.substr(line + 1, 6), std::string(6 - chosen.size(), ' ') + chosen) << fit.out;
 }
 
 // Measured 7×7 loop FRFs (the twin's, as a lab would record them) → identify → id.json and

@@ -34,6 +34,13 @@ constexpr double kTransmissibilityDb = 0.5;
 // The charge amplifier's high-pass pole, found from 1 % noisy data over 1 Hz–2 kHz: its effect
 // in the band is a phase lead of 22° at 1 Hz, so its location is known to a few percent.
 constexpr double kHighPassTolerance = 0.05;
+// The noise-level estimate of 2000 points per entry: the median of 2000 unit exponential
+// variables has a relative standard deviation of 1/(ln 2 · √2000) = 3.2 %, 1.6 % in the level,
+// and four entries are averaged; 5 % is three of those deviations.
+constexpr double kNoiseEstimateTolerance = 0.05;
+// A smooth response sampled 2000 times over three decades is a cubic over five points to
+// about (Δω/ω)⁴ ≈ 1e-10 relative; 1e-6 is the bound.
+constexpr double kSmoothResidual = 1e-6;
 // Residues of a symmetric fit are one solution written twice: exactly equal.
 constexpr double kSymmetric = 0.0;
 // A symmetric fit of 1 % noisy data follows the model to about the noise level; the symmetry
@@ -360,12 +367,67 @@ TEST(VectorFitTest, AutomaticOrderFindsTheOrderOfASyntheticModel) {
   EXPECT_LT(exact.report.worst_rms_rel_error, kExactRecovery);
   ASSERT_FALSE(exact.report.tried_orders.empty());
   EXPECT_EQ(exact.report.tried_orders.back(), 10);  // stops as soon as the fit is exact
-  // With 1 % noise the error stalls at the noise level once the order is reached.
+  EXPECT_EQ(exact.report.order_stop, OrderStop::kRoundOff);
+  // With 1 % noise the error reaches the noise level once the order is reached, and the search
+  // stops there.
   lti::FrequencyResponse noisy = truth.Evaluate(grid);
   AddNoise(noisy, kNoiseLevel, 21);
   const VectorFitResult fit = VectorFit(noisy, options);
   EXPECT_EQ(fit.report.order, 10) << fit.report.message;
-  EXPECT_GT(fit.report.tried_orders.back(), 10);
+  EXPECT_EQ(fit.report.order_stop, OrderStop::kNoiseLevel) << fit.report.message;
+  EXPECT_EQ(fit.report.tried_orders.back(), 10);
+}
+
+TEST(VectorFitTest, TheNoiseLevelIsReadFromTheDataAlone) {
+  // A smooth 2 × 2 response (a real pole and a constant, no resonance) on a fine grid: over
+  // five points it is a cubic to far below the noise, so the estimate sees the noise alone.
+  // Its magnitude falls by a factor of about 10 over the band, from the pole's plateau to D,
+  // so noise proportional to |G| and noise of one level differ.
+  const PoleResidueModel truth = RandomModel({{-300.0, 0.0}}, 2, 2, 8, 0.05);
+  const lti::FrequencyGrid grid = Grid(10.0, 1e4, 2000);
+  const lti::FrequencyResponse exact = truth.Evaluate(grid);
+  lti::FrequencyResponse noisy = exact;
+  AddNoise(noisy, kNoiseLevel, 33);
+  VectorFitOptions options;
+  options.order = 1;
+  const VectorFitResult fit = VectorFit(noisy, options);
+  // With uniform weights the level is ‖noise‖ / ‖data‖, computed here from the noise drawn.
+  auto realized_level = [&exact](const lti::FrequencyResponse& data) {
+    double noise2 = 0.0, data2 = 0.0;
+    for (size_t k = 0; k < data.data().size(); ++k) {
+      noise2 += std::norm(data.data()[k] - exact.data()[k]);
+      data2 += std::norm(data.data()[k]);
+    }
+    return std::sqrt(noise2 / data2);
+  };
+  const double realized = realized_level(noisy);
+  EXPECT_NEAR(fit.report.noise_level, realized, kNoiseEstimateTolerance * realized);
+  // The fit at the model's order follows the model, so its error is the noise.
+  EXPECT_NEAR(fit.report.weighted_rel_error, realized, kNoiseEstimateTolerance * realized);
+  EXPECT_EQ(fit.report.order_stop, OrderStop::kFixed);
+  EXPECT_TRUE(fit.report.tried_orders.empty());
+  // Noise of one RMS at every frequency (1 % of the entry's RMS), which the residuals, alike
+  // in absolute and not in relative terms, tell apart from noise proportional to |G|.
+  lti::FrequencyResponse flat = exact;
+  std::mt19937 rng(34);
+  std::normal_distribution<double> normal;
+  for (int j = 0; j < 2; ++j)
+    for (int i = 0; i < 2; ++i) {
+      double rms2 = 0.0;
+      for (int k = 0; k < grid.size(); ++k) rms2 += std::norm(exact(k, i, j)) / grid.size();
+      const double sigma = kNoiseLevel * std::sqrt(rms2 / 2.0);
+      for (int k = 0; k < grid.size(); ++k)
+        flat(k, i, j) += Complex(sigma * normal(rng), sigma * normal(rng));
+    }
+  const double flat_realized = realized_level(flat);
+  EXPECT_NEAR(VectorFit(flat, options).report.noise_level, flat_realized,
+              kNoiseEstimateTolerance * flat_realized);
+  // Noise-free data: only the cubic's own error remains.
+  EXPECT_LT(VectorFit(exact, options).report.noise_level, kSmoothResidual);
+  // Fewer than five frequencies: no estimate.
+  lti::FrequencyResponse four(Grid(10.0, 1e4, 4), 1, 1);
+  for (int k = 0; k < 4; ++k) four(k, 0, 0) = noisy(k, 0, 0);
+  EXPECT_EQ(VectorFit(four, options).report.noise_level, 0.0);
 }
 
 TEST(VectorFitTest, InverseMagnitudeWeightsLowerTheRelativeErrorOfALargeDynamicRange) {
@@ -519,6 +581,17 @@ TEST(VectorFitTest, ValidateErrorsNameTheField) {
   o.weight = FitWeight::kUniform;
   EXPECT_NE(message(o).find("user_weights is set"), std::string::npos) << message(o);
   o = {};
+  o.order_patience = 0;
+  EXPECT_NE(message(o).find("order_patience"), std::string::npos) << message(o);
+  o = {};
+  o.order_improvement = 1.0;
+  EXPECT_NE(message(o).find("order_improvement"), std::string::npos) << message(o);
+  o = {};
+  o.order_tolerance = -0.1;
+  EXPECT_NE(message(o).find("order_tolerance"), std::string::npos) << message(o);
+  o.order_tolerance = std::nan("");
+  EXPECT_NE(message(o).find("order_tolerance"), std::string::npos) << message(o);
+  o = {};
   o.realization_growth = -0.1;
   EXPECT_NE(message(o).find("realization_growth"), std::string::npos) << message(o);
   o = {};
@@ -538,9 +611,14 @@ TEST(VectorFitTest, EnumSpellingsRoundTrip) {
     EXPECT_EQ(FitWeightFromString(ToString(w)), w);
   for (FitStatus s : {FitStatus::kConverged, FitStatus::kMaxIterations, FitStatus::kIllConditioned})
     EXPECT_EQ(FitStatusFromString(ToString(s)), s);
+  for (OrderStop s : {OrderStop::kFixed, OrderStop::kNoiseLevel, OrderStop::kPatience,
+                      OrderStop::kRoundOff, OrderStop::kMaxOrder})
+    EXPECT_EQ(OrderStopFromString(ToString(s)), s);
   EXPECT_STREQ(ToString(FitWeight::kInverseMagnitude), "inverse_magnitude");
+  EXPECT_STREQ(ToString(OrderStop::kNoiseLevel), "noise_level");
   EXPECT_THROW(FitWeightFromString("relative"), std::invalid_argument);
   EXPECT_THROW(FitStatusFromString("done"), std::invalid_argument);
+  EXPECT_THROW(OrderStopFromString("noise"), std::invalid_argument);
 }
 
 }  // namespace

@@ -70,18 +70,25 @@ FitWeight FitWeightFromString(const std::string& name);
 /// How the fit is run.
 ///
 // clang-format off
-/// | field        | meaning                                                         | default   |
-/// |--------------|-----------------------------------------------------------------|-----------|
-/// | order        | N, the number of poles (a complex pair counts 2); 0 = automatic | 0         |
-/// | max_order    | automatic: the largest N tried                                  | 80        |
-/// | iterations   | relaxed pole-relocation iterations at most (0: starting poles)  | 30        |
-/// | tolerance    | stop when the poles' relative change, or the relative change of |           |
-/// |              | the weighted RMS error, between two iterations falls below      | 1e-4      |
-/// | weight       | the weights w_ij(ω_k)                                           | kUniform  |
-/// | user_weights | F × (p·m), column i + p·j for entry (i, j); w ≥ 0; kUser only   | empty     |
-/// | symmetric    | reciprocal plants (p = m): R_r, D, E symmetric                  | false     |
-/// | fit_d        | fit the constant term D                                         | true      |
-/// | fit_e        | fit the proportional term s E (not realizable; see VectorFit)   | false     |
+/// | field             | meaning                                                       | default  |
+/// |-------------------|---------------------------------------------------------------|----------|
+/// | order             | N, the number of poles (a pair counts 2); 0 = automatic       | 0        |
+/// | max_order         | automatic: the largest N tried                                | 80       |
+/// | iterations        | relaxed pole relocations at most (0: the starting poles)      | 30       |
+/// | tolerance         | stop when the poles' relative change, or the relative change  |          |
+/// |                   | of the weighted RMS error, between two iterations falls below | 1e-4     |
+/// | weight            | the weights w_ij(ω_k)                                         | kUniform |
+/// | user_weights      | F × (p·m), column i + p·j per entry (i, j); w ≥ 0; kUser only | empty    |
+/// | symmetric         | reciprocal plants (p = m): R_r, D, E symmetric                | false    |
+/// | fit_d             | fit the constant term D                                       | true     |
+/// | fit_e             | fit the proportional term s E (not realizable; see VectorFit) | false    |
+/// | order_patience    | automatic: orders in a row without an improvement that end    |          |
+/// |                   | the search (see below)                                        | 3        |
+/// | order_improvement | automatic: what an improvement is: an error more than this    |          |
+/// |                   | fraction below the smallest of the lower orders               | 0.05     |
+/// | order_tolerance   | automatic: the order returned is the smallest whose errors    |          |
+/// |                   | lie within this fraction of the smallest ones tried           | 0.05     |
+/// | stop_at_noise     | automatic: stop once the fit reaches the data's noise level   | true     |
 // clang-format on
 ///
 /// Starting poles, as Gustavsen & Semlyen 1999 recommend for resonant responses: ⌊N/2⌋ complex
@@ -97,11 +104,31 @@ FitWeight FitWeightFromString(const std::string& name);
 /// round-off: exact data, whose extra poles are undetermined). The returned poles are the last
 /// ones, or the best seen if an earlier set fitted better.
 ///
-/// Automatic order: N = 4, 6, 8, … (complex pairs), each fitted from fresh starting poles; an
-/// order is accepted when its worst per-entry RMS relative error is more than 10 % below the
-/// last accepted one's. The search stops after two orders in a row that are not accepted, when
-/// the accepted error falls below 1e-10 (the data are fitted to round-off), or at max_order; the
-/// last accepted order is returned.
+/// Automatic order (docs/theory.md §9.6): N = 4, 6, 8, … (complex pairs), each fitted from fresh
+/// starting poles, until the first of
+///
+/// 1. the fit reaches the noise level (stop_at_noise): its weighted_rel_error is at most the
+///    data's estimated noise_level, and every entry's rms_rel_error at most 1.5 × that entry's
+///    own noise estimate (see VectorFitReport::noise_level);
+/// 2. order_patience orders in a row improve on neither error: an order improves when its
+///    weighted_rel_error, or its worst_rms_rel_error, is more than order_improvement below the
+///    smallest of the lower orders tried. The errors of a resonant response fall in steps (a
+///    mode is found or it is not), with plateaus of a pair or two between them, so one order
+///    without progress says little; several in a row say the floor is reached;
+/// 3. the worst error falls below 1e-10 (the data are fitted to round-off);
+/// 4. max_order, or the order whose unknowns fill the 2F real equations.
+///
+/// Then the smallest order tried whose weighted and worst errors both lie within
+/// (1 + order_tolerance) of the smallest ones tried is returned: past the floor, more poles
+/// only fit the noise, and each pole costs states in every later analysis. Rule 2 alone is the
+/// weaker one: on few entries (a 2×2 response) extra poles can fit the noise by more than
+/// order_improvement a pair, so keep stop_at_noise unless the noise estimate is wrong for the
+/// data. The cost is that of the fits tried (at most max_order/2 − 1), each about what a fit at
+/// that order given costs. On the 7×7×1500 rig measurement of tests/data/identify (a
+/// charge-amplified metabeam, 12 modes in the band, 1 % noise) the search stops at the noise
+/// level at 30 poles with uniform weights, 0.37 % from the noiseless response, and at 26 with
+/// kInverseMagnitude and `symmetric`, 0.07 %, where keeping an order only when it beats the last
+/// kept one by 10 % stops at 4 poles (95 %), on the plateau before the first modes are found.
 struct VectorFitOptions {
   int order = 0;
   int max_order = 80;
@@ -112,6 +139,10 @@ struct VectorFitOptions {
   bool symmetric = false;
   bool fit_d = true;
   bool fit_e = false;
+  int order_patience = 3;
+  double order_improvement = 0.05;
+  double order_tolerance = 0.05;
+  bool stop_at_noise = true;
   /// 0 (the default): the plant is the full column realization. > 0: the plant may drop each
   /// residue's smallest singular components (PoleResidueModel::ToStateSpace(double)), with
   /// the largest rank tolerance among 1e-1, 1e-2, …, 1e-12 for which no entry's response
@@ -128,7 +159,8 @@ struct VectorFitOptions {
   /// Checks the options against a response of F ≥ 1 frequencies, p ≥ 1 outputs and m ≥ 1
   /// inputs: order ≥ 0 with no more real unknowns per entry than the 2F real equations
   /// (order + fit_d + fit_e ≤ 2F; the automatic search stops at that order too); max_order ≥ 1;
-  /// iterations ≥ 0; 0 < tolerance < 1; realization_growth finite and ≥ 0; user_weights F × (p·m),
+  /// iterations ≥ 0; 0 < tolerance < 1; order_patience ≥ 1; 0 < order_improvement < 1;
+  /// order_tolerance finite and ≥ 0; realization_growth finite and ≥ 0; user_weights F × (p·m),
   /// finite, ≥ 0, every column with a positive entry, and set only with kUser; symmetric only for p
   /// = m.
   /// @throws std::invalid_argument naming the field and its value, e.g.
@@ -150,20 +182,66 @@ const char* ToString(FitStatus status);
 /// @throws std::invalid_argument naming the accepted values.
 FitStatus FitStatusFromString(const std::string& name);
 
+/// Why the automatic order search ended (the numbered rules at VectorFitOptions).
+enum class OrderStop {
+  kFixed,       ///< the order was given: nothing was searched
+  kNoiseLevel,  ///< the fit reached the estimated noise level (rule 1)
+  kPatience,    ///< order_patience orders in a row brought no improvement (rule 2)
+  kRoundOff,    ///< the data were fitted to round-off (rule 3)
+  kMaxOrder,    ///< the largest order allowed was tried (rule 4)
+};
+/// "fixed", "noise_level", "patience", "round_off", "max_order".
+const char* ToString(OrderStop stop);
+/// @throws std::invalid_argument naming the accepted values.
+OrderStop OrderStopFromString(const std::string& name);
+
 /// What a fit found and how well it matches the data.
 ///
 // clang-format off
-/// | member            | shape | meaning                                                 | unit  |
-/// |-------------------|-------|---------------------------------------------------------|-------|
-/// | poles             | N     | a_r by increasing |a_r|; pairs as a_r (Im > 0), conj a_r | rad/s |
-/// | pole_frequency_hz | N     | |a_r| / 2π                                              | Hz    |
-/// | pole_damping      | N     | −Re a_r / |a_r| (1 for a real pole)                     | 1     |
-/// | rms_rel_error     | p×m   | ‖Ĝ_ij − G_ij‖₂ / ‖G_ij‖₂ over the grid, unweighted       | 1     |
-/// | tried_orders      | K     | automatic order: the orders fitted, in the order tried  |       |
-/// | tried_errors      | K     | their worst_rms_rel_error                               | 1     |
+/// | member                | shape | meaning                                                  | unit  |
+/// |-----------------------|-------|----------------------------------------------------------|-------|
+/// | poles                 | N     | a_r by increasing |a_r|; pairs as a_r (Im > 0), conj a_r | rad/s |
+/// | pole_frequency_hz     | N     | |a_r| / 2π                                               | Hz    |
+/// | pole_damping          | N     | −Re a_r / |a_r| (1 for a real pole)                      | 1     |
+/// | rms_rel_error         | p×m   | ‖Ĝ_ij − G_ij‖₂ / ‖G_ij‖₂ over the grid, unweighted       | 1     |
+/// | tried_orders          | K     | automatic order: the orders fitted, in the order tried   |       |
+/// | tried_errors          | K     | their worst_rms_rel_error                                | 1     |
+/// | tried_weighted_errors | K     | their weighted_rel_error                                 | 1     |
 // clang-format on
 ///
 /// An entry whose data are all zero gets its absolute error ‖Ĝ_ij‖₂ instead.
+///
+/// The noise level is read from the data alone, for any order (docs/theory.md §9.6). Per
+/// entry, at every frequency with two neighbours on each side, the residual
+/// r_k = G_k − Σ_j c_j G_{k+j} (j = ±1, ±2) of the cubic through the four neighbours (Lagrange
+/// weights c_j at ω_k) is noise alone where the response is smooth on the grid's scale. Two
+/// models of complex Gaussian noise are weighed against each other:
+///
+// clang-format off
+/// | noise at ω_k           | normalized residual u_k                         | level      |
+/// |------------------------|-------------------------------------------------|------------|
+/// | ν_ij |G_k| (relative)  | |r_k|² / (|G_k|² + Σ_j c_j² |G_{k+j}|²)         | ν̂² = m/ln 2 |
+/// | σ_ij (one level)       | |r_k|² / (1 + Σ_j c_j²)                         | σ̂² = m/ln 2 |
+// clang-format on
+///
+/// Under the right model u_k is the level times a unit exponential variable, whose median is
+/// ln 2; m is the median of u_k. The entry takes the model whose u_k are the more alike (the
+/// smaller median absolute deviation of log u_k): noise proportional to the response is what an
+/// H1 estimate at a given coherence has, noise of one level what a sensor floor adds. The
+/// median passes over the points near resonances and anti-resonances, where the response itself
+/// is not a cubic over five points; what remains of them biases the level up, by about 4 % at
+/// 4.5 points per half-power bandwidth (the 1500 points of tests/data/identify) and 20 % at
+/// 1.5 points. Below about one point per bandwidth the response's own residual takes over (on
+/// the noiseless rig model: 5e-4 at 0.9 points, 3e-3 at 0.6, 5e-2 at 0.4), and noise_level is
+/// an upper bound of the noise: there, set stop_at_noise = false. noise_level, comparable with
+/// weighted_rel_error, weighs the entries as the fit does, with n_ij,k² = ν̂_ij² |G_ij(jω_k)|²
+/// or σ̂_ij²:
+///
+///     noise_level = sqrt(Σ_ij Σ_k w_ij(ω_k)² n_ij,k² / Σ_ij Σ_k w_ij(ω_k)² |G_ij(jω_k)|²),
+///
+/// and the noise-level stop compares each entry's rms_rel_error with its own
+/// sqrt(Σ_k n_ij,k²) / ‖G_ij‖₂. noise_level is 0 when the grid has fewer than 5 frequencies
+/// (no estimate) or the data are all zero.
 struct VectorFitReport {
   FitStatus status = FitStatus::kMaxIterations;
   bool converged() const { return status == FitStatus::kConverged; }
@@ -179,8 +257,13 @@ struct VectorFitReport {
   /// Unstable poles reflected into the left half plane in the relocation that gave the
   /// returned poles (an unstable plant's data, or a spurious unstable zero of σ).
   int flipped_poles = 0;
+  /// The estimated relative RMS noise of the data, weighted as the fit weighs the entries (see
+  /// above): a fit that follows the model and not the noise has weighted_rel_error about this.
+  double noise_level = 0.0;
+  OrderStop order_stop = OrderStop::kFixed;  ///< why the automatic order search ended
   std::vector<int> tried_orders;
   std::vector<double> tried_errors;
+  std::vector<double> tried_weighted_errors;
   /// The realization of the plant: its number of states, the rank tolerance it was built with
   /// (0: the full column realization) and its worst per-entry RMS relative error (E left out
   /// on both sides, so this differs from worst_rms_rel_error only by the truncation, unless

@@ -83,9 +83,20 @@ struct OrderFit {
 // Relaxed pole relocation from fresh starting poles at order N, then the final residues.
 OrderFit FitOrder(const Problem& pb, int N, const VectorFitOptions& options);
 
-// The automatic order search of VectorFitOptions (order 0), with tried_orders and tried_errors
-// filled in.
-OrderFit FitAutomaticOrder(const Problem& pb, const VectorFitOptions& options);
+// The noise of the data (VectorFitReport::noise_level): per entry, ν̂_e, the relative RMS noise
+// (0 for an all-zero entry, and for every entry when the grid has fewer than 5 frequencies),
+// and the level weighted as the fit weighs the entries.
+struct NoiseEstimate {
+  VectorXd entry;  // P
+  double weighted = 0.0;
+};
+
+NoiseEstimate EstimateNoise(const Problem& pb);
+
+// The automatic order search of VectorFitOptions (order 0), with tried_orders, tried_errors,
+// tried_weighted_errors and order_stop filled in.
+OrderFit FitAutomaticOrder(const Problem& pb, const NoiseEstimate& noise,
+                           const VectorFitOptions& options);
 
 // The realization of the plant for VectorFitOptions::realization_growth; fills the report's
 // realized_states, rank_tolerance and realized_worst_rms_rel_error.
