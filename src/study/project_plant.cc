@@ -47,6 +47,13 @@ std::string DescribeTwin(const beam::Twin& twin) {
                      twin.num_dofs);
 }
 
+sysid::VectorFitOptions MeasuredPlantFitOptions() {
+  sysid::VectorFitOptions o;
+  o.weight = sysid::FitWeight::kInverseMagnitude;
+  o.symmetric = true;
+  return o;
+}
+
 namespace {
 
 ProjectPlant LoadMeasuredPlant(const io::Project& project, const io::MeasuredPlantConfig& config) {
@@ -75,7 +82,7 @@ ProjectPlant LoadMeasuredPlant(const io::Project& project, const io::MeasuredPla
     for (const std::string& note : m.notes)
       notes.push_back(fmt::format("{}: {}", config.frf, note));
     std::string description = described(m.matrix.response);
-    Identification id = IdentifyPlant(m.matrix, sysid::VectorFitOptions{});
+    Identification id = IdentifyPlant(m.matrix, MeasuredPlantFitOptions());
     const sysid::VectorFitReport& r = id.fit.report;
     notes.push_back(
         fmt::format("{}: fitted by vector fitting: {} poles, worst RMS relative "

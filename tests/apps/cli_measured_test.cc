@@ -252,6 +252,22 @@ TEST_F(CliMeasuredTest, RunOnTheRigExampleComparesTheMeasuredClosedLoopWithItsPr
   EXPECT_NE(html.find("Measured closed loop against prediction"), std::string::npos);
 }
 
+TEST_F(CliMeasuredTest, WithModelFitTheMeasurementIsFittedAndHasPoles) {
+  // Three cells of the seed plant file's response: a fit small enough for every build tree.
+  const std::string frf = Measure("1:2000:400");
+  {
+    std::ofstream f(Path("fit.toml"));
+    f << "[plant]\nfrf = \"" << frf << "\"\nsensors = [\"Vs1\", \"Vs2\", \"Vs3\"]\n"
+      << "actuators = [\"Va1\", \"Va2\", \"Va3\"]\nmodel = \"fit\"\n";
+  }
+  const Result r = Run("modes " + Path("fit.toml") + " --json " + Path("m.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("fitted ("), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("fitted by vector fitting"), std::string::npos) << r.err;
+  const nlohmann::json j = Json("m.json");
+  EXPECT_FALSE(j["frequencies_hz"].empty()) << j.dump();
+}
+
 TEST_F(CliMeasuredTest, AProjectsMeasuredFileWhoseChannelsDoNotMatchIsRefusedAtItsKey) {
   const std::string frf = Measure("1:2000:200");
   {

@@ -14,6 +14,7 @@
 #include "metabeam/control/loop_plant.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/plant.h"
+#include "metabeam/sysid/vector_fit.h"
 
 namespace metabeam::study {
 
@@ -55,6 +56,12 @@ ProjectPlant LoadProjectPlant(const io::Project& project);
 /// The project as the sampled-data experiment needs it: a beam model keeps its modes up to
 /// modes.cutoff_factor × f_s (sysid::ExperimentBeamSpec); a plant file is used as it is.
 io::Project ExperimentProject(io::Project project);
+
+/// How plant.model = "fit" fits a measured loop: the automatic order, weights 1/|G_ij| (each
+/// entry fitted to its own relative accuracy, so the small cross-couplings that set x_n/x_1 in
+/// a bandgap count as much as the collocated entries) and symmetric residues (collocated piezo
+/// pairs are reciprocal, G_ij = G_ji; assumption, see docs/measured-data.md).
+sysid::VectorFitOptions MeasuredPlantFitOptions();
 
 /// The analysis grid of a project on `plant`: a measured plant's own grid (a project that also
 /// sets [analysis] f_start_hz, f_stop_hz, points or spacing gets a note in `notes`, if given),
