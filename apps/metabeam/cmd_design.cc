@@ -34,6 +34,7 @@ study::DesignSetup LoadSetup(io::Project project) {
   study::DesignSetup setup(std::move(project));
   if (setup.loaded.twin)
     for (const auto& note : setup.loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
+  for (const auto& note : setup.loaded.notes) fmt::print(stderr, "note: {}\n", note);
   return setup;
 }
 

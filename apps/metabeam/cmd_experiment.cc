@@ -224,6 +224,7 @@ struct ExportCommand {
     const study::ProjectPlant loaded = study::LoadProjectPlant(project);
     if (loaded.twin)
       for (const auto& note : loaded.twin->notes) fmt::print(stderr, "note: {}\n", note);
+    for (const auto& note : loaded.notes) fmt::print(stderr, "note: {}\n", note);
     const digital::ControllerExport e = study::ExportProjectBank(project, loaded);
     io::WriteFileAtomically(out_path, format == "json" ? digital::ControllerExportJson(e)
                                                        : digital::ControllerExportCHeader(e));
