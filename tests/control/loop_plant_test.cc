@@ -17,25 +17,25 @@ namespace metabeam::control {
 namespace {
 
 // `f` throws std::invalid_argument whose message holds every one of `parts`.
-void ExpectRefused(const std::function<void()>& f, const std::vector<std::string>& parts) {
+void ExpectLoopRefused(const std::function<void()>& f, const std::vector<std::string>& parts) {
   const std::string message = testing::InvalidArgumentMessage(f);
   for (const std::string& part : parts) EXPECT_NE(message.find(part), std::string::npos) << message;
 }
 
 // The seed twin's loop on the grid a rig would measure it on (3000 log points), known only by
 // its response, with the twin's G^qs.
-const lti::FrequencyResponse& SeedLoop() {
+const lti::FrequencyResponse& MeasuredSeedLoop() {
   static const lti::FrequencyResponse loop =
       testing::SeedTwin().plant.LoopResponse(lti::FrequencyGrid::LogarithmicHz(0.01, 2e4, 3000));
   return loop;
 }
 
 LoopPlant MeasuredSeed() {
-  return LoopPlant::Measured(SeedLoop(), testing::SeedTwin().plant.QuasiStaticLoopGain(), {},
-                             "seed.uff");
+  return LoopPlant::Measured(MeasuredSeedLoop(), testing::SeedTwin().plant.QuasiStaticLoopGain(),
+                             {}, "seed.uff");
 }
 
-ControllerBank SeedBank(double fc_hz, double gain = 1.0) {
+ControllerBank LoopSeedBank(double fc_hz, double gain = 1.0) {
   const Eigen::VectorXd sign = DefaultSigns(testing::SeedTwin().plant);
   std::vector<ResonantLowPass> laws;
   for (int i = 0; i < sign.size(); ++i) laws.push_back({sign[i], gain, 0.1, lti::kTwoPi * fc_hz});
@@ -45,7 +45,7 @@ ControllerBank SeedBank(double fc_hz, double gain = 1.0) {
 TEST(LoopPlantTest, AStateSpacePlantKeepsTheEigenvalueRoute) {
   const LoopPlant plant(testing::SeedTwin().plant);
   ASSERT_TRUE(plant.has_state_space());
-  const ControllerBank bank = SeedBank(500.0);
+  const ControllerBank bank = LoopSeedBank(500.0);
   const StabilityReport report = AnalyzeStability(plant, bank);
   EXPECT_EQ(report.method, "eigenvalues");
   EXPECT_GT(report.poles.size(), 0);
@@ -62,7 +62,7 @@ TEST(LoopPlantTest, TheMeasuredRouteAgreesWithTheEigenvalueRouteOnTheTwinAtTheSe
   ASSERT_FALSE(measured.has_state_space());
   EXPECT_EQ(measured.num_cells(), 7);
   for (double fc : {500.0, 250.0, 120.0, 40.0}) {
-    const ControllerBank bank = SeedBank(fc);
+    const ControllerBank bank = LoopSeedBank(fc);
     const GainLimit eigen = FindGainLimit(testing::SeedTwin().plant, bank);
     const GainLimit data = FindGainLimit(measured, bank);
     ASSERT_EQ(eigen.status, GainLimitStatus::kFound);
@@ -86,8 +86,8 @@ TEST(LoopPlantTest, TheMeasuredRouteAgreesWithTheEigenvalueRouteOnTheTwinAtTheSe
 TEST(LoopPlantTest, CachedLociGiveTheDirectRoutesVerdictAndLimit) {
   const LoopPlant measured = MeasuredSeed();
   // Identical laws, one cell off, and unequal gains: each a gain direction of its own.
-  std::vector<ControllerBank> banks = {SeedBank(250.0)};
-  std::vector<ResonantLowPass> laws = SeedBank(250.0).laws();
+  std::vector<ControllerBank> banks = {LoopSeedBank(250.0)};
+  std::vector<ResonantLowPass> laws = LoopSeedBank(250.0).laws();
   laws[3].gain = 0.0;
   banks.push_back(ControllerBank::PerCell(laws));
   laws[3].gain = 2.0;
@@ -96,8 +96,8 @@ TEST(LoopPlantTest, CachedLociGiveTheDirectRoutesVerdictAndLimit) {
   for (const ControllerBank& bank : banks) {
     const auto cached = measured.LoopEigenvalues(bank);
     ASSERT_TRUE(cached);
-    const NyquistGainLimit direct = FindNyquistGainLimit(SeedLoop(), bank);
-    const NyquistGainLimit fast = FindNyquistGainLimit(SeedLoop(), bank, {}, cached.get());
+    const NyquistGainLimit direct = FindNyquistGainLimit(MeasuredSeedLoop(), bank);
+    const NyquistGainLimit fast = FindNyquistGainLimit(MeasuredSeedLoop(), bank, {}, cached.get());
     ASSERT_EQ(direct.status, NyquistLimitStatus::kFound);
     ASSERT_EQ(fast.status, NyquistLimitStatus::kFound);
     EXPECT_NEAR(fast.scale_limit / direct.scale_limit, 1.0, 1e-9);
@@ -106,25 +106,26 @@ TEST(LoopPlantTest, CachedLociGiveTheDirectRoutesVerdictAndLimit) {
     ASSERT_TRUE(again);
     EXPECT_LT((*again - 3.0 * *cached).cwiseAbs().maxCoeff(),
               1e-12 * cached->cwiseAbs().maxCoeff());
-    const NyquistReport verdict =
-        NyquistStability(SeedLoop(), bank.WithGainScaled(0.5 * direct.scale_limit), {}, nullptr);
+    const NyquistReport verdict = NyquistStability(
+        MeasuredSeedLoop(), bank.WithGainScaled(0.5 * direct.scale_limit), {}, nullptr);
     EXPECT_TRUE(AnalyzeStability(measured, bank.WithGainScaled(0.5 * direct.scale_limit)).stable);
     EXPECT_TRUE(verdict.stable);
   }
   // Laws that differ in ζ have no common h(jω): no cached route.
-  laws = SeedBank(250.0).laws();
+  laws = LoopSeedBank(250.0).laws();
   laws[2].zeta = 0.2;
   EXPECT_FALSE(measured.LoopEigenvalues(ControllerBank::PerCell(laws)));
-  EXPECT_FALSE(LoopPlant(testing::SeedTwin().plant).LoopEigenvalues(SeedBank(250.0)));
+  EXPECT_FALSE(LoopPlant(testing::SeedTwin().plant).LoopEigenvalues(LoopSeedBank(250.0)));
 }
 
 TEST(LoopPlantTest, AMeasuredPlantHasValuesOnItsOwnGridOnlyAndNoModel) {
   const LoopPlant measured = MeasuredSeed();
-  EXPECT_EQ(measured.LoopResponse(SeedLoop().grid()).num_frequencies(), 3000);
-  ExpectRefused([&] { measured.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 10)); },
-                {"seed.uff", "measured grid only", "3000 points"});
-  ExpectRefused([&] { measured.model(); },
-                {"seed.uff", "without a state-space model", "plant.model"});
+  EXPECT_EQ(measured.LoopResponse(MeasuredSeedLoop().grid()).num_frequencies(), 3000);
+  ExpectLoopRefused(
+      [&] { measured.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 10)); },
+      {"seed.uff", "measured grid only", "3000 points"});
+  ExpectLoopRefused([&] { measured.model(); },
+                    {"seed.uff", "without a state-space model", "plant.model"});
   EXPECT_EQ(measured.QuasiStaticLoopGain(), testing::SeedTwin().plant.QuasiStaticLoopGain());
   EXPECT_EQ(DefaultSigns(measured), DefaultSigns(testing::SeedTwin().plant));
 }
@@ -133,15 +134,17 @@ TEST(LoopPlantTest, MeasuredDataThatCannotBeALoopIsRefusedNamingTheSourceAndTheC
   const Eigen::MatrixXd qs = testing::SeedTwin().plant.QuasiStaticLoopGain();
   const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 100.0, 5);
   // Not square.
-  ExpectRefused([&] { LoopPlant::Measured(lti::FrequencyResponse(grid, 7, 6), qs, {}, "rig.uff"); },
-                {"rig.uff", "7 sensors × 6 actuators"});
+  ExpectLoopRefused(
+      [&] { LoopPlant::Measured(lti::FrequencyResponse(grid, 7, 6), qs, {}, "rig.uff"); },
+      {"rig.uff", "7 sensors × 6 actuators"});
   // A value that is not finite.
   lti::FrequencyResponse nan(grid, 2, 2, {"Va1", "Va2"}, {"Vs1", "Vs2"});
   nan(3, 1, 0) = {std::numeric_limits<double>::quiet_NaN(), 0.0};
-  ExpectRefused([&] { LoopPlant::Measured(nan, Eigen::MatrixXd::Identity(2, 2), {}, "rig.uff"); },
-                {"rig.uff", "Vs2/Va1", "not finite"});
+  ExpectLoopRefused(
+      [&] { LoopPlant::Measured(nan, Eigen::MatrixXd::Identity(2, 2), {}, "rig.uff"); },
+      {"rig.uff", "Vs2/Va1", "not finite"});
   // G^qs of the wrong size.
-  ExpectRefused(
+  ExpectLoopRefused(
       [&] {
         LoopPlant::Measured(lti::FrequencyResponse(grid, 2, 2), Eigen::MatrixXd::Identity(3, 3), {},
                             "rig.uff");
