@@ -180,6 +180,12 @@ struct ModelCommand {
     const io::Project project = io::ReadProject(project_path);
     if (f_hz.empty() && log) throw std::invalid_argument("--log needs --f-hz.");
     CheckOutputs({out, json_path}, ProjectInputs(project_path, project));
+    if (project.measured_plant && project.measured_plant->model == "none") {
+      throw std::invalid_argument(fmt::format(
+          "{}: model needs a model: a measured plant with plant.model = \"none\" has none; set "
+          "plant.model = \"fit\", or fit one with metabeam identify.",
+          io::KeyPlace(project, "plant.model")));
+    }
     {
       const study::ModelSize size = ProjectSize(project);
       CheckResources(f_hz.empty() ? study::EstimateModel(size)

@@ -97,9 +97,12 @@ struct RunCommand {
     } else {
       fmt::print("plant       {}; no model (analysed on the measured grid)\n", s.plant_description);
     }
-    fmt::print("modes       {} from {:.4g} to {:.4g} Hz\n", s.mode_hz.size(),
-               s.mode_hz.size() ? s.mode_hz(0) : 0.0,
-               s.mode_hz.size() ? s.mode_hz(s.mode_hz.size() - 1) : 0.0);
+    if (s.mode_hz.size() > 0) {
+      fmt::print("modes       {} from {:.4g} to {:.4g} Hz\n", s.mode_hz.size(), s.mode_hz(0),
+                 s.mode_hz(s.mode_hz.size() - 1));
+    } else {
+      fmt::print("modes       none: the plant has no model\n");
+    }
     std::vector<double> gains;
     for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
     const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());

@@ -79,8 +79,8 @@ Project ParseProject(const std::string& text, const std::string& source) {
   }
   if (!plant_node && !beam_node) {
     read.Fail(nullptr,
-              "a project needs either [plant] file = \"...\" (a plant file) or a [beam] table (a "
-              "beam model); found neither.");
+              "a project needs [plant] file = \"...\" (a plant file), [plant] frf = \"...\" (a "
+              "measured FRF) or a [beam] table (a beam model); found none.");
   }
 
   bool centers_derived = true;
@@ -88,7 +88,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
     for (const std::string& name : kBeamTables) {
       if (const toml::node* node = root.get(name)) {
         read.Fail(node, fmt::format("[{}] is allowed only with a [beam] table (a beam model); "
-                                    "this project names a plant file in [plant].",
+                                    "this project names its plant in [plant].",
                                     name));
       }
     }
@@ -154,8 +154,9 @@ Project ParseProject(const std::string& text, const std::string& source) {
       if (const toml::node* n = plant->get("unstable_poles")) {
         const auto v = n->value<int64_t>();
         if (!n->is_integer() || *v < 0 || *v > 1000) {
-          read.Fail(n, fmt::format("plant.unstable_poles must be an integer count >= 0; got {}.",
-                                   TomlReader::Describe(*n)));
+          read.Fail(n,
+                    fmt::format("plant.unstable_poles must be an integer count in 0…1000; got {}.",
+                                TomlReader::Describe(*n)));
         }
         m.unstable_poles = static_cast<int>(*v);
       }

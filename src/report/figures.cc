@@ -468,8 +468,7 @@ Figure Cells(const Study& s) {
       slopes ? " Right: the slope difference |θ| the modes nearest each target impose across "
                "each cell's ceramic, summed and normalized to the largest: a cell a mode does "
                "not strain cannot act on it."
-             : " (The plant file has no mode shapes, so the modal slope differences are not "
-               "shown.)");
+             : " (The plant has no mode shapes, so the modal slope differences are not shown.)");
   json x = LinearAxis("cell");
   x["dtick"] = 1;
   json y = LinearAxis("attenuation lost (dB)");

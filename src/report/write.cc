@@ -227,6 +227,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
   for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
   j["gain"] = gains;
   j["stable"] = s.baseline.stability.stable;
+  j["status"] = !s.baseline.stability.decided ? "insufficient_data"
+                : s.baseline.stability.stable ? "stable"
+                                              : "unstable";
+  if (!s.baseline.stability.reason.empty()) j["reason"] = s.baseline.stability.reason;
   j["verdict"] = s.baseline.stability.message;
   const control::GainLimit& L = s.baseline.limit;
   j["gain_limit_status"] = control::ToString(L.status);
@@ -473,7 +477,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       }
       put("cells.csv", csv);
     }
-    {
+    if (s.plant.has_state_space()) {
       std::string csv = "set,re,im\n";
       for (const auto& p : s.open_loop_poles)
         csv += fmt::format("open,{:.17g},{:.17g}\n", p.real(), p.imag());

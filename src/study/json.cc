@@ -28,7 +28,8 @@ json PolesJson(const Eigen::VectorXcd& poles) {
 
 json GainScaleJson(const control::GainLimit& limit) {
   const bool none = limit.status == control::GainLimitStatus::kUnstableAtZero ||
-                    limit.status == control::GainLimitStatus::kZeroGains;
+                    limit.status == control::GainLimitStatus::kZeroGains ||
+                    limit.status == control::GainLimitStatus::kInsufficientData;
   return none ? json(nullptr) : json(limit.scale_limit);
 }
 

@@ -286,7 +286,12 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     }
   });
 
-  if (!project.measured.closed_loop.empty()) {
+  if (!project.measured.closed_loop.empty() && !s.baseline.stability.stable) {
+    s.notes.push_back(fmt::format(
+        "{}: measured.closed_loop not compared: the project's controller is {}, so there is no "
+        "steady state to predict",
+        project.path, s.baseline.stability.decided ? "unstable" : "undecided by the data"));
+  } else if (!project.measured.closed_loop.empty()) {
     stages.Run("the measured closed loop against its prediction", [&] {
       s.measured_closed_loop =
           CompareClosedLoop(project.measured.closed_loop, s.plant, s.bank, ac.excitation - 1);

@@ -119,7 +119,7 @@ TEST(ProjectTest, AMeasuredPlantsErrorsNameTheKeyAndTheLine) {
   e = error("[plant]\nfile = \"p.json\"\nsensors = [\"Vs1\"]\n");
   EXPECT_TRUE(holds(e, "plant.sensors belongs to a measured plant")) << e;
   e = error("[plant]\nfrf = \"o.uff\"\nunstable_poles = -1\n");
-  EXPECT_TRUE(holds(e, "plant.unstable_poles must be an integer count >= 0")) << e;
+  EXPECT_TRUE(holds(e, "plant.unstable_poles must be an integer count in 0…1000")) << e;
   e = error("[plant]\nfrf = \"o.uff\"\n[measured]\nclosed_loop = 1\n");
   EXPECT_TRUE(holds(e, "dir/p.toml:4") && holds(e, "measured.closed_loop must name an FRF file"))
       << e;
@@ -253,11 +253,11 @@ TEST(ProjectTest, ExactlyOneOfPlantFileAndBeamIsRequired) {
             "dir/p.toml:3: [plant] (line 1) and [beam] are both given: a project takes either "
             "[plant] file = \"...\" (a plant file) or a [beam] table (a beam model), not both.");
   EXPECT_EQ(ProjectErrorOf("[analysis]\npoints = 100\n"),
-            "dir/p.toml: a project needs either [plant] file = \"...\" (a plant file) or a [beam] "
-            "table (a beam model); found neither.");
+            "dir/p.toml: a project needs [plant] file = \"...\" (a plant file), [plant] frf = "
+            "\"...\" (a measured FRF) or a [beam] table (a beam model); found none.");
   EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x.json\"\n\n[mesh]\nmax_element_mm = 1.0\n"),
             "dir/p.toml:4: [mesh] is allowed only with a [beam] table (a beam model); this "
-            "project names a plant file in [plant].");
+            "project names its plant in [plant].");
 }
 
 TEST(ProjectTest, BeamTypeErrorsNameTheKeyTheLineTheValueAndTheType) {
