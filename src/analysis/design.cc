@@ -217,7 +217,8 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
       }
     }
   }
-  if (goal.per_cell) {
+  // Per cell only from a design that exists (its gains are the start).
+  if (goal.per_cell && std::isfinite(best.mean_db) && best.gains.size() == n) {
     for (int pass = 0; pass < 2; ++pass) {
       bool improved = false;
       for (int i = 0; i < n; ++i) {

@@ -65,7 +65,7 @@ LoopPlant LoopPlant::Measured(lti::FrequencyResponse loop, Eigen::MatrixXd qs,
 
 std::shared_ptr<const Eigen::MatrixXcd> LoopPlant::LoopEigenvalues(
     const ControllerBank& bank) const {
-  if (!measured_ || bank.size() != num_cells()) return nullptr;
+  if (!measured_ || !cache_ || bank.size() != num_cells()) return nullptr;
   const ResonantLowPass& first = bank[0];
   const int n = bank.size();
   Eigen::VectorXd d(n);

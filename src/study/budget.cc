@@ -42,9 +42,18 @@ double GainLimitEigenSolves() {
 
 std::string Count(double x) { return fmt::format("{:.10g}", x); }
 
-// The analysis grid's frequencies, as a driver.
-std::string PointsDriver(const io::Project& project) {
+// The analysis grid's frequencies, as a driver: analysis.points, or a measured plant's grid.
+std::string PointsDriver(const io::Project& project, const ModelSize& size) {
+  if (size.grid_points > 0) return size.driver;
   return ProjectDriver(project, "analysis.points", fmt::format("{}", project.analysis.points));
+}
+
+// A measured plant is analysed on its own grid: the estimates count its frequencies.
+io::Project OnPlantGrid(const io::Project& project, const ModelSize& size) {
+  if (size.grid_points <= 0) return project;
+  io::Project p = project;
+  p.analysis.points = size.grid_points;
+  return p;
 }
 
 // The loop response on F frequencies and what DesignEvaluator keeps of it: G (n × n) and the
@@ -317,6 +326,7 @@ ModelSize SizeOfProjectPlant(const io::Project& project, const ResourceBudget* b
     size.states = m.model == "fit" ? sysid::VectorFitOptions{}.max_order * size.inputs : 0;
     size.driver = fmt::format("measured FRF '{}' ({} × {} channels, {} points)", m.frf,
                               size.outputs, size.inputs, read.matrix.response.num_frequencies());
+    if (m.model == "none") size.grid_points = read.matrix.response.num_frequencies();
     return size;
   }
   return SizeOfPlant(io::ReadPlantJson(project.plant_file), project.plant_file);
@@ -409,11 +419,12 @@ ResourceEstimate EstimateTransmissibility(const ModelSize& size, double frequenc
   return e;
 }
 
-ResourceEstimate EstimateDesign(const io::Project& project, const ModelSize& size, double targets,
+ResourceEstimate EstimateDesign(const io::Project& given, const ModelSize& size, double targets,
                                 const std::string& targets_driver) {
+  const io::Project project = OnPlantGrid(given, size);
   ResourceEstimate e = EstimateModel(size);
   e.command = "the design";
-  e.Add(LoopResponseTerm(size, project.analysis.points, PointsDriver(project)));
+  e.Add(LoopResponseTerm(size, project.analysis.points, PointsDriver(project, size)));
   // Per target: the gain limits (twice, with and without the sensor high-pass) and the
   // design's evaluations on the grid.
   ResourceTerm per_target =
@@ -429,12 +440,13 @@ ResourceEstimate EstimateDesign(const io::Project& project, const ModelSize& siz
   return e;
 }
 
-ResourceEstimate EstimateSweep(const io::Project& project, const ModelSize& size, double gains,
+ResourceEstimate EstimateSweep(const io::Project& given, const ModelSize& size, double gains,
                                double zetas, double targets, bool curves,
                                const std::string& points_driver) {
+  const io::Project project = OnPlantGrid(given, size);
   ResourceEstimate e = EstimateModel(size);
   e.command = "the sweep";
-  e.Add(LoopResponseTerm(size, project.analysis.points, PointsDriver(project)));
+  e.Add(LoopResponseTerm(size, project.analysis.points, PointsDriver(project, size)));
   const double points = gains * zetas * targets;
   double each = DesignResultBytes(project);
   // The CSV and JSON text of a point's row: about 10 numbers a band column group.
@@ -488,8 +500,9 @@ ResourceEstimate EstimateSimulation(const io::Project& project, const ModelSize&
   return e;
 }
 
-ResourceEstimate EstimateRun(const io::Project& project, const ModelSize& size,
+ResourceEstimate EstimateRun(const io::Project& given, const ModelSize& size,
                              const std::optional<ModelSize>& experiment_size) {
+  const io::Project project = OnPlantGrid(given, size);
   ResourceEstimate e =
       EstimateDesign(project, size, static_cast<double>(project.analysis.targets_hz.size()),
                      ProjectDriver(project, "analysis.targets_hz",
@@ -497,8 +510,8 @@ ResourceEstimate EstimateRun(const io::Project& project, const ModelSize& size,
   e.command = "the run";
   // The report's figures keep a curve per target and per swept point.
   const double curves = static_cast<double>(project.analysis.targets_hz.size()) * 12.0;
-  e.Add(TableTerm(curves, project.analysis.points * kComplexBytes * 4.0, PointsDriver(project),
-                  "the report's curves"));
+  e.Add(TableTerm(curves, project.analysis.points * kComplexBytes * 4.0,
+                  PointsDriver(project, size), "the report's curves"));
   if (experiment_size) {
     const ResourceEstimate sim = EstimateSimulation(
         project, *experiment_size, project.experiment.excitation.duration_s, true, false,

@@ -231,6 +231,25 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
       s.loop_closed = analysis::ClosedLoopResponse(s.loop_open, s.bank);
   });
 
+  // Early, so that a wrong file fails the run before the designs.
+  if (!project.measured.closed_loop.empty() && !s.baseline.stability.stable) {
+    s.notes.push_back(fmt::format(
+        "{}: measured.closed_loop not compared: the project's controller is {}, so there is no "
+        "steady state to predict",
+        project.path, s.baseline.stability.decided ? "unstable" : "undecided by the data"));
+  } else if (!project.measured.closed_loop.empty()) {
+    stages.Run("the measured closed loop against its prediction", [&] {
+      try {
+        s.measured_closed_loop =
+            CompareClosedLoop(project.measured.closed_loop, s.plant, s.bank, ac.excitation - 1);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(fmt::format("{}: measured.closed_loop: {}",
+                                                io::KeyPlace(project, "measured.closed_loop"),
+                                                e.what()));
+      }
+    });
+  }
+
   const analysis::DesignEvaluator evaluator(s.plant, s.grid, ac.excitation - 1);
   // The designs keep the project's signs: the bank has them resolved (controller.sign, a list
   // per cell, or the sign rule).
@@ -285,18 +304,6 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
       s.damping_sweep.push_back(curve(control::ControllerBank::PerCell(laws), zeta));
     }
   });
-
-  if (!project.measured.closed_loop.empty() && !s.baseline.stability.stable) {
-    s.notes.push_back(fmt::format(
-        "{}: measured.closed_loop not compared: the project's controller is {}, so there is no "
-        "steady state to predict",
-        project.path, s.baseline.stability.decided ? "unstable" : "undecided by the data"));
-  } else if (!project.measured.closed_loop.empty()) {
-    stages.Run("the measured closed loop against its prediction", [&] {
-      s.measured_closed_loop =
-          CompareClosedLoop(project.measured.closed_loop, s.plant, s.bank, ac.excitation - 1);
-    });
-  }
 
   if (!options.experiment) {
     s.experiment_message = "not run";

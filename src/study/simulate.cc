@@ -32,13 +32,13 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
   if (options.amplitude_v) spec.excitation.amplitude_v = *options.amplitude_v;
   spec.record_commands = options.record_commands;
   spec.Validate();
-  ProjectPlant loaded = LoadProjectPlant(project);
-  if (!loaded.plant.has_state_space()) {
+  if (project.measured_plant && project.measured_plant->model == "none") {
     throw std::invalid_argument(fmt::format(
         "{}: the sampled-data experiment needs a state-space model, and a measured plant with "
         "plant.model = \"none\" has none; set plant.model = \"fit\" to simulate a fitted model.",
         io::KeyPlace(project, "plant.model")));
   }
+  ProjectPlant loaded = LoadProjectPlant(project);
   control::ControllerBank bank = MakeProjectBank(project, loaded.plant);
   if (spec.excitation_cell >= loaded.plant.num_cells()) {
     throw std::invalid_argument(fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.",

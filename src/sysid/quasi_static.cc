@@ -70,7 +70,9 @@ QuasiStaticEstimate EstimateQuasiStaticGain(const lti::Plant& plant, double f_lo
   }
   const int n = plant.num_cells();
   const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(f_lo_hz, f_hi_hz, 400);
-  QuasiStaticEstimate e = ReadPlateau(plant.LoopResponse(grid), f_lo_hz, f_hi_hz, 1.0);
+  // The grid's ends, through exp(log f), may fall an ulp outside [f_lo, f_hi]: keep them.
+  QuasiStaticEstimate e =
+      ReadPlateau(plant.LoopResponse(grid), f_lo_hz * (1.0 - 1e-12), f_hi_hz * (1.0 + 1e-12), 1.0);
   // G(0) from the state space; a pole at 0 leaves it undefined, which also calls for G^qs.
   double dc_ratio = std::numeric_limits<double>::infinity();
   try {

@@ -286,6 +286,26 @@ TEST_F(CliMeasuredTest, AProjectsMeasuredFileWhoseChannelsDoNotMatchIsRefusedAtI
   ExpectRefused(Run("simulate " + Path("q.toml") + " --out " + Path("sim.csv")),
                 {"q.toml", "plant.model = \"fit\""});
   ExpectRefused(Run("modes " + Path("q.toml")), {"q.toml", "plant.model = \"fit\""});
+  // A measured closed loop on another grid than the measured plant's: refused at its key,
+  // before the designs.
+  std::string rig = Slurp(Source("examples/rig.toml"));
+  rig.replace(rig.find("rig/open_loop.uff"), std::string("rig/open_loop.uff").size(),
+              Source("examples/rig/open_loop.uff"));
+  const std::string closed = "closed_loop = \"rig/closed_loop.uff\"";
+  ASSERT_NE(rig.find(closed), std::string::npos);
+  rig.replace(rig.find(closed), closed.size(), "closed_loop = \"" + frf + "\"");
+  {
+    std::ofstream f(Path("rig.toml"));
+    f << rig;
+  }
+  // (`run` prints its stages on stderr before the error line.)
+  const Result bad = Run("run " + Path("rig.toml") + " --out " + Path("out"));
+  EXPECT_EQ(bad.code, 2) << bad.err;
+  const std::string last = bad.err.substr(bad.err.rfind("metabeam: "));
+  for (const char* part : {"rig.toml:", "measured.closed_loop", "not the measured plant's"})
+    EXPECT_NE(last.find(part), std::string::npos) << bad.err;
+  EXPECT_EQ(bad.err.find("designs at"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(Path("out")));
 }
 
 }  // namespace

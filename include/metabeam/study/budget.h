@@ -101,6 +101,9 @@ struct ModelSize {
   int states = 0;   ///< S
   int dofs = 0;     ///< D, beam models only (0 for a plant file)
   int modes = 0;    ///< N, beam models only
+  /// A measured plant without a model: its grid's frequencies, which replace analysis.points
+  /// in the estimates (0 otherwise).
+  int grid_points = 0;
   /// The input that sets S, with its place: "seed.toml:18: cells.count = 7" or
   /// "plant file 'p.json' (5000 states)".
   std::string driver;

@@ -141,8 +141,8 @@ Study RunStudy(const io::Project& project, const StudyOptions& options = {});
 /// (else its metrics do not exist). @throws std::invalid_argument naming the target.
 void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid);
 
-/// Compares the measured closed loop in `path` (outputs: the plant's sensors, by name when the
-/// plant names them, else in order; one input, the excited cell's actuator) with the prediction
+/// Compares the measured closed loop in `path` (outputs: the plant's sensors, matched by name;
+/// one input, or the one named as the excited cell's actuator) with the prediction
 /// y = (I + G C)⁻¹ G e_j from `plant` and `bank` on the file's grid (a measured plant's grid
 /// must be the file's). The band is the whole file's grid.
 /// @throws std::invalid_argument naming the file and the channel if the channels do not
