@@ -45,6 +45,8 @@ pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 # The serial HDF5 that matio reads v7.3 files with; metabeam checks those files with it first.
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-serial)
 find_package(ZLIB REQUIRED)
+# Nonlinear least squares and its covariance, for calibrating the beam model (sysid/calibration).
+find_package(Ceres 2.0 REQUIRED)
 
 # Warnings are set per target so that consumers of the library do not inherit them.
 function(metabeam_warnings target)
@@ -107,6 +109,7 @@ add_library(metabeam
   src/io/project.cc
   src/io/project_beam.cc
   src/io/project_experiment.cc
+  src/io/project_text.cc
   src/io/temporary_paths.cc
   src/io/transmissibility_csv.cc
   src/io/uff58_describe.cc
@@ -114,6 +117,7 @@ add_library(metabeam
   src/io/uff58_read.cc
   src/io/uff58_write.cc
   src/study/budget.cc
+  src/study/calibrate.cc
   src/study/design.cc
   src/study/identify.cc
   src/study/json.cc
@@ -125,6 +129,7 @@ add_library(metabeam
   src/report/figures.cc
   src/report/html.cc
   src/report/write.cc
+  src/sysid/calibration.cc
   src/sysid/experiment.cc
   src/sysid/pole_residue_model.cc
   src/sysid/quasi_static.cc
@@ -156,7 +161,7 @@ target_include_directories(metabeam PUBLIC
 target_link_libraries(metabeam PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
                       PRIVATE fmt::fmt tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
                       Spectra::Spectra PkgConfig::FFTW3 PkgConfig::MATIO PkgConfig::HDF5
-                      ZLIB::ZLIB)
+                      ZLIB::ZLIB Ceres::ceres)
 # metabeam parallelizes across frequencies and sweep points itself; Eigen's own OpenMP GEMM
 # threads only slow down the small dense products of the model build (about 4× for the seed
 # twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
@@ -170,6 +175,7 @@ add_executable(metabeam_cli
   apps/metabeam/cli_output.cc
   apps/metabeam/cmd_design.cc
   apps/metabeam/cmd_experiment.cc
+  apps/metabeam/cmd_calibrate.cc
   apps/metabeam/cmd_frf.cc
   apps/metabeam/cmd_plant.cc
   apps/metabeam/cmd_run.cc)
@@ -266,17 +272,18 @@ else()
   set(METABEAM_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
 endif()
 set(_metabeam_pc_public "eigen3 >= 3.4, nlohmann_json >= 3.10")
-set(_metabeam_pc_private "fmt, tomlplusplus, fftw3, matio, hdf5-serial, zlib")
+set(_metabeam_pc_private "fmt, tomlplusplus, fftw3, matio, hdf5-serial, zlib, libglog")
+# Ceres Solver ships no pkg-config file; its library is named directly.
 if(METABEAM_IS_STATIC)
   set(METABEAM_PC_REQUIRES "${_metabeam_pc_public}, ${_metabeam_pc_private}")
   set(METABEAM_PC_REQUIRES_PRIVATE "")
-  set(METABEAM_PC_LIBS "${OpenMP_CXX_FLAGS}")
+  set(METABEAM_PC_LIBS "${OpenMP_CXX_FLAGS} -lceres")
   set(METABEAM_PC_LIBS_PRIVATE "")
 else()
   set(METABEAM_PC_REQUIRES "${_metabeam_pc_public}")
   set(METABEAM_PC_REQUIRES_PRIVATE "${_metabeam_pc_private}")
   set(METABEAM_PC_LIBS "")
-  set(METABEAM_PC_LIBS_PRIVATE "${OpenMP_CXX_FLAGS}")
+  set(METABEAM_PC_LIBS_PRIVATE "${OpenMP_CXX_FLAGS} -lceres")
 endif()
 configure_file(cmake/metabeam.pc.in ${CMAKE_CURRENT_BINARY_DIR}/metabeam.pc @ONLY)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/metabeam.pc

@@ -16,7 +16,7 @@ packages=(
   build-essential cmake pkg-config git clang-format python3
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspectra-dev libfftw3-dev libmatio-dev libhdf5-dev
-  zlib1g-dev
+  zlib1g-dev libceres-dev
   python3-numpy python3-scipy
 )
 for arg in "$@"; do

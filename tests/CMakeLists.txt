@@ -70,6 +70,7 @@ metabeam_module_test(digital
 
 metabeam_module_test(sysid
   sysid/auto_order_test.cc
+  sysid/calibration_test.cc
   sysid/experiment_test.cc
   sysid/quasi_static_test.cc
   sysid/vector_fit_test.cc
@@ -88,6 +89,7 @@ metabeam_module_test(io
   io/plant_json_test.cc
   io/project_limits_test.cc
   io/project_test.cc
+  io/project_text_test.cc
   io/temporary_paths_test.cc
   io/text_test.cc
   io/transmissibility_csv_test.cc
@@ -109,7 +111,7 @@ metabeam_module_test(report report/report_test.cc)
 metabeam_module_test(reference reference/reference_test.cc)
 
 metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc apps/cli_limits_test.cc
-                     apps/cli_measured_test.cc)
+                     apps/cli_measured_test.cc apps/cli_calibrate_test.cc)
 add_dependencies(cli_test metabeam_cli)
 target_sources(cli_test PRIVATE apps/cli_determinism_test.cc)
 

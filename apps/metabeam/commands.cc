@@ -9,6 +9,7 @@ void AddCommands(CLI::App& app, Action& run) {
   AddFrfCommands(app, run);
   AddModelCommands(app, run);
   AddLoopCommands(app, run);
+  AddCalibrateCommand(app, run);
 }
 
 }  // namespace metabeam::cli

@@ -19,5 +19,6 @@ void AddExperimentCommands(CLI::App& app, Action& run);  // simulate, export
 void AddFrfCommands(CLI::App& app, Action& run);         // identify, convert
 void AddModelCommands(CLI::App& app, Action& run);       // modes, model
 void AddLoopCommands(CLI::App& app, Action& run);        // transmissibility, stability
+void AddCalibrateCommand(CLI::App& app, Action& run);    // calibrate
 
 }  // namespace metabeam::cli

@@ -158,6 +158,19 @@ void BeamSpec::Validate() const {
     }
   }
 
+  if (!cell_coupling.empty() && cell_coupling.size() != cell_centers.size()) {
+    Fail("cells.coupling", fmt::format("must have one entry per cell ({}); got {}.",
+                                       cell_centers.size(), cell_coupling.size()));
+  }
+  for (size_t i = 0; i < cell_coupling.size(); ++i) {
+    const double k = cell_coupling[i];
+    if (!(std::isfinite(k) && k > 0.0 && k <= kMaxCoupling)) {
+      Fail(fmt::format("cells.coupling[{}]", i),
+           fmt::format("must be in (0, {:g}] (1: the patch as its datasheet gives it); got {}.",
+                       kMaxCoupling, k));
+    }
+  }
+
   Positive("damping.zeta", damping.zeta);
   if (damping.zeta >= 1.0)
     Fail("damping.zeta", fmt::format("must be < 1 (an underdamped mode); got {}.", damping.zeta));

@@ -215,8 +215,9 @@ FeModel AssembleFeModel(const BeamSpec& spec) {
   model.sensor_rows.resize(n, dofs);
   for (int i = 0; i < n; ++i) {
     const int a = mesh.ceramic_start[i], b = mesh.ceramic_end[i];
-    model.actuator_loads.col(i) = MomentPair(dofs, a, b, e31b * s.actuator_z);
-    model.sensor_rows.row(i) = MomentPair(dofs, a, b, e31b * s.sensor_z).transpose();
+    const double k = spec.coupling(i);
+    model.actuator_loads.col(i) = MomentPair(dofs, a, b, k * e31b * s.actuator_z);
+    model.sensor_rows.row(i) = MomentPair(dofs, a, b, k * e31b * s.sensor_z).transpose();
   }
   return model;
 }

@@ -102,8 +102,10 @@ beam::BeamSpec ReadBeamSpec(const TomlReader& read, const toml::table& root,
 
   // Seed defaults for the uniform layout: 7 cells at 30 + 50 (i − 1) mm.
   centers_derived = true;
-  if (const toml::table* c =
-          read.Table(root, "cells", {"count", "pitch_mm", "first_center_mm", "centers_mm"})) {
+  if (const toml::table* c = read.Table(
+          root, "cells", {"count", "pitch_mm", "first_center_mm", "centers_mm", "coupling"})) {
+    if (const toml::node* n = c->get("coupling"))
+      spec.cell_coupling = read.NumberList(*n, "cells.coupling");
     if (const toml::node* list = c->get("centers_mm")) {
       for (const char* other : {"count", "pitch_mm", "first_center_mm"}) {
         if (c->get(other)) {

@@ -294,5 +294,50 @@ TEST(TwinTest, ABandThatKeepsModesNoMeshResolvesIsRefusedAtTheBandsKey) {
   EXPECT_NO_THROW(BuildTwin(spec));
 }
 
+TEST(TwinTest, CellCouplingScalesRowAndColumnOfTheLoop) {
+  // cells.coupling: a factor c_i on cell i's actuator load and sensor row, so that every
+  // G_ij(jω) scales by c_i c_j and nothing else changes (the modes are those of the structure).
+  BeamSpec spec = BeamSpec::Seed();
+  const Twin nominal = BuildTwin(spec);
+  spec.cell_coupling = {1.0, 0.9, 1.0, 1.0, 1.2, 1.0, 0.5};
+  const Twin scaled = BuildTwin(spec);
+  EXPECT_EQ((nominal.frequencies_hz - scaled.frequencies_hz).cwiseAbs().maxCoeff(), 0.0);
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, 200);
+  const lti::FrequencyResponse a = nominal.plant.LoopResponse(grid);
+  const lti::FrequencyResponse b = scaled.plant.LoopResponse(grid);
+  double worst = 0.0;
+  for (int k = 0; k < grid.size(); ++k)
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i) {
+        const std::complex<double> expected = a(k, i, j) * spec.coupling(i) * spec.coupling(j);
+        worst = std::max(worst, std::abs(b(k, i, j) - expected) / std::abs(expected));
+      }
+  EXPECT_LT(worst, 1e-10);
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(scaled.quasi_static_gain(i, j),
+                  nominal.quasi_static_gain(i, j) * spec.coupling(i) * spec.coupling(j),
+                  1e-12 * std::abs(nominal.quasi_static_gain(i, i)));
+}
+
+TEST(TwinTest, CellCouplingIsCheckedAtItsKey) {
+  BeamSpec spec = BeamSpec::Seed();
+  spec.cell_coupling = {1.0, 1.0};
+  try {
+    spec.Validate();
+    FAIL() << "two factors for seven cells";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "cells.coupling");
+  }
+  spec.cell_coupling.assign(7, 1.0);
+  spec.cell_coupling[2] = 0.0;
+  try {
+    spec.Validate();
+    FAIL() << "a zero factor";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(e.field(), "cells.coupling[2]");
+  }
+}
+
 }  // namespace
 }  // namespace metabeam::beam

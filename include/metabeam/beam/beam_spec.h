@@ -177,11 +177,21 @@ struct ModeSelection {
   bool operator==(const ModeSelection&) const = default;
 };
 
+/// The largest per-cell coupling factor `cells.coupling` accepts: ten times the datasheet's
+/// coupling is far outside any patch's tolerance (assumption) and catches a unit slip.
+inline constexpr double kMaxCoupling = 10.0;
+
 /// A complete metabeam.
 struct BeamSpec {
   HostBeam beam;
   /// Cell (patch) centres along the beam, m, strictly increasing.
   std::vector<double> cell_centers;
+  /// Per cell, a factor on the electromechanical coupling of its patch pair (project key
+  /// `cells.coupling`): cell i's actuator load Θ_a and sensor row Θ_s are both scaled by it,
+  /// so G_ij scales by coupling_i · coupling_j. Empty means 1 in every cell; 1 is a patch as
+  /// its datasheet values give it, below 1 a weaker or partly debonded one (assumption: a
+  /// patch's defect scales its coupling and leaves its stiffness and mass, docs/theory.md §2.4).
+  std::vector<double> cell_coupling;
   PatchSpec patch;
   DampingSpec damping;
   ElectricalSpec electrical;
@@ -189,6 +199,8 @@ struct BeamSpec {
   ModeSelection modes;
 
   int num_cells() const { return static_cast<int>(cell_centers.size()); }
+  /// The coupling factor of cell i (0-based): cell_coupling[i], or 1 when it is empty.
+  double coupling(int i) const { return cell_coupling.empty() ? 1.0 : cell_coupling[i]; }
 
   /// The seed configuration (docs/theory.md §10): seven cells centred at 30 + 50 (i − 1) mm.
   static BeamSpec Seed();

@@ -1,0 +1,250 @@
+// Calibration of the beam model against FRFs the twin itself synthesized with known parameters:
+// recovery without noise, the uncertainty against the scatter over noise seeds, the
+// identifiability warning, the measured peaks, and the refusals of bad free sets and bounds.
+
+#include "metabeam/sysid/calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <complex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "metabeam/beam/twin.h"
+#include "metabeam/lti/frequency_grid.h"
+
+namespace metabeam::sysid {
+namespace {
+
+// The measurement grid of these tests: fewer points than a rig's, the same band of modes.
+lti::FrequencyGrid CalibrationGrid() { return lti::FrequencyGrid::LogarithmicHz(3.0, 1800.0, 400); }
+
+// The seed with the changes a rig might have: stiffer, cells shifted, uneven damping, cell 4's
+// patch 10 % weaker.
+beam::BeamSpec TrueRig() {
+  beam::BeamSpec rig = beam::BeamSpec::Seed();
+  rig.beam.youngs_modulus *= 1.03;
+  rig.cell_centers = beam::BeamSpec::UniformCenters(7, 0.031, 0.050);
+  rig.damping.per_mode = {{1, 0.015}, {3, 0.008}};
+  rig.cell_coupling = {1, 1, 1, 0.9, 1, 1, 1};
+  return rig;
+}
+
+lti::FrequencyResponse Synthesize(const beam::BeamSpec& spec, double noise, unsigned seed) {
+  lti::FrequencyResponse G = beam::BuildTwin(spec).plant.LoopResponse(CalibrationGrid());
+  if (noise > 0.0) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> normal;
+    for (int k = 0; k < G.num_frequencies(); ++k)
+      for (int j = 0; j < G.num_inputs(); ++j)
+        for (int i = 0; i < G.num_outputs(); ++i) {
+          // Complex noise relative to the entry: H (1 + noise (a + jb)/√2).
+          const std::complex<double> e(normal(rng), normal(rng));
+          G(k, i, j) *= 1.0 + noise * e / std::sqrt(2.0);
+        }
+  }
+  return G;
+}
+
+double TrueValue(const beam::BeamSpec& rig, const CalibrationParameter& p) {
+  if (p.group == "beam.youngs_modulus_gpa") return rig.beam.youngs_modulus;
+  if (p.group == "beam.thickness_mm") return rig.beam.thickness;
+  if (p.group == "cells.first_center_mm") return rig.cell_centers[0];
+  if (p.group == "cells.coupling") return rig.coupling(p.index);
+  if (p.group == "damping.modes") {
+    for (const auto& [mode, zeta] : rig.damping.per_mode)
+      if (mode == p.index) return zeta;
+    return rig.damping.zeta;
+  }
+  ADD_FAILURE() << "no true value for " << p.key;
+  return 0.0;
+}
+
+std::vector<CalibrationParameter> Parameters(const std::vector<std::string>& groups) {
+  const beam::BeamSpec seed = beam::BeamSpec::Seed();
+  const Eigen::VectorXd f = CalibrationGrid().hz();
+  return MakeCalibrationParameters(seed, beam::BuildTwin(seed), groups, {},
+                                   {f.minCoeff(), f.maxCoeff()});
+}
+
+TEST(CalibrationTest, NoiselessDataGiveBackEveryParameter) {
+  const beam::BeamSpec rig = TrueRig();
+  const std::vector<CalibrationParameter> p = Parameters(DefaultFreeGroups());
+  const CalibrationResult r = Calibrate(beam::BeamSpec::Seed(), p, Synthesize(rig, 0.0, 0));
+  EXPECT_TRUE(r.converged) << r.termination;
+  ASSERT_EQ(r.values.size(), static_cast<Eigen::Index>(p.size()));
+  for (size_t k = 0; k < p.size(); ++k) {
+    const double truth = TrueValue(rig, p[k]);
+    EXPECT_NEAR(r.values[static_cast<Eigen::Index>(k)] / truth, 1.0, 1e-6) << p[k].key;
+  }
+  EXPECT_LT(r.sigma, 1e-7);
+  // The calibrated spec is the rig's.
+  EXPECT_NEAR(r.calibrated.cell_centers[6], rig.cell_centers[6], 1e-9);
+  EXPECT_NEAR(r.calibrated.coupling(3), 0.9, 1e-6);
+  // The modal stage paired the modes in the band and brought them to the peaks.
+  ASSERT_GE(r.pairs.size(), 7u);
+  for (const ModePair& m : r.pairs) EXPECT_NEAR(m.model_hz / m.measured_hz, 1.0, 2e-3) << m.mode;
+}
+
+TEST(CalibrationTest, UncertaintyMatchesTheScatterOverNoiseSeeds) {
+  // The rig's changes that these parameters can follow (the damping stays nominal), so that
+  // the misfit is the noise alone.
+  beam::BeamSpec rig = TrueRig();
+  rig.damping.per_mode.clear();
+  const std::vector<CalibrationParameter> p =
+      Parameters({"beam.youngs_modulus_gpa", "cells.first_center_mm", "cells.coupling"});
+  const int seeds = 20, count = static_cast<int>(p.size());
+  Eigen::MatrixXd z(seeds, count);  // (value − truth)/σ per seed
+  Eigen::VectorXd sd_reported = Eigen::VectorXd::Zero(count);
+  Eigen::MatrixXd values(seeds, count);
+  for (int s = 0; s < seeds; ++s) {
+    const CalibrationResult r =
+        Calibrate(beam::BeamSpec::Seed(), p, Synthesize(rig, 0.01, 100 + s));
+    ASSERT_TRUE(r.converged) << r.termination;
+    EXPECT_NEAR(r.sigma, 0.01 / std::sqrt(2.0), 0.001);
+    for (int k = 0; k < count; ++k) {
+      const double u = r.standard_uncertainty[k];
+      ASSERT_TRUE(u > 0.0) << p[k].key;
+      z(s, k) = (r.values[k] - TrueValue(rig, p[k])) / u;
+      values(s, k) = r.values[k];
+      sd_reported[k] += u / seeds;
+      EXPECT_LT(std::abs(z(s, k)), 3.0) << p[k].key << " seed " << s;
+    }
+  }
+  // The scatter of the estimates over the seeds against the uncertainty reported: their ratio
+  // has a sampling spread of about 1/√(2·19) = 16 %; 0.6…1.6 holds it with room.
+  for (int k = 0; k < count; ++k) {
+    const double mean = values.col(k).mean();
+    const double scatter = std::sqrt((values.col(k).array() - mean).square().sum() / (seeds - 1));
+    EXPECT_GT(scatter / sd_reported[k], 0.6) << p[k].key;
+    EXPECT_LT(scatter / sd_reported[k], 1.6) << p[k].key;
+  }
+}
+
+TEST(CalibrationTest, ThicknessAndModulusTogetherAreReportedInseparable) {
+  beam::BeamSpec rig = beam::BeamSpec::Seed();
+  rig.beam.thickness *= 1.02;
+  rig.beam.youngs_modulus *= 1.03;
+  const std::vector<CalibrationParameter> p =
+      Parameters({"beam.thickness_mm", "beam.youngs_modulus_gpa"});
+  const CalibrationResult r = Calibrate(beam::BeamSpec::Seed(), p, Synthesize(rig, 0.01, 7));
+  EXPECT_GT(std::abs(r.correlation(0, 1)), 0.95);
+  bool warned = false;
+  for (const std::string& w : r.warnings) {
+    if (w.find("beam.thickness_mm and beam.youngs_modulus_gpa cannot be separated") !=
+            std::string::npos &&
+        w.find("what the data determine is beam.thickness_mm × beam.youngs_modulus_gpa^") !=
+            std::string::npos)
+      warned = true;
+  }
+  EXPECT_TRUE(warned);
+}
+
+TEST(CalibrationTest, MeasuredPeaksAreTheTwinsResonances) {
+  const beam::BeamSpec rig = TrueRig();
+  const beam::Twin twin = beam::BuildTwin(rig);
+  const lti::FrequencyResponse G = Synthesize(rig, 0.0, 0);
+  const std::vector<MeasuredPeak> peaks = FindMeasuredPeaks(G);
+  const std::vector<ModePair> pairs = PairModes(twin, peaks, {3.0, 1800.0});
+  ASSERT_GE(pairs.size(), 7u);
+  for (const ModePair& m : pairs) {
+    // The one-mode fit's resonance against the twin's natural frequency: what is left is the
+    // neighbouring modes' curvature over the window.
+    EXPECT_NEAR(m.measured_hz / m.model_hz, 1.0, 1e-3) << "mode " << m.mode;
+    EXPECT_GT(m.mac, 0.99) << "mode " << m.mode;
+  }
+}
+
+TEST(CalibrationTest, MacIsTheSquaredCosine) {
+  Eigen::VectorXd a(3), b(3);
+  a << 1, 0, 0;
+  b << 1, 1, 0;
+  EXPECT_NEAR(Mac(a, b), 0.5, 1e-15);
+  EXPECT_NEAR(Mac(a, -a), 1.0, 1e-15);
+  EXPECT_EQ(Mac(a, Eigen::VectorXd::Zero(3)), 0.0);
+}
+
+TEST(CalibrationTest, ParametersCarryPhysicalBounds) {
+  const std::vector<CalibrationParameter> p =
+      Parameters({"cells.centers_mm", "patch.ceramic.thickness_mm", "cells.coupling"});
+  const beam::BeamSpec seed = beam::BeamSpec::Seed();
+  const double half = seed.patch.laminate.length / 2;
+  for (const CalibrationParameter& q : p) {
+    EXPECT_LE(q.lower, q.start) << q.key;
+    EXPECT_GE(q.upper, q.start) << q.key;
+    if (q.group == "cells.centers_mm") {
+      // Each cell inside its own slot: on the beam and clear of its neighbours.
+      EXPECT_GE(q.lower, half - 1e-12) << q.key;
+      EXPECT_LE(q.upper, seed.beam.length - half + 1e-12) << q.key;
+      if (q.index > 0) {
+        EXPECT_GE(q.lower - half, seed.cell_centers[q.index - 1] + half - 1e-12);
+      }
+    }
+    if (q.group == "patch.ceramic.thickness_mm") {
+      EXPECT_LE(q.upper, seed.patch.laminate.thickness - seed.patch.ceramic.offset + 1e-15);
+    }
+    if (q.group == "cells.coupling") {
+      EXPECT_GT(q.lower, 0.0);
+    }
+  }
+}
+
+TEST(CalibrationTest, BadFreeSetsAndBoundsAreRefused) {
+  const beam::BeamSpec seed = beam::BeamSpec::Seed();
+  const beam::Twin twin = beam::BuildTwin(seed);
+  auto make = [&](const std::vector<std::string>& groups,
+                  const std::vector<ParameterBound>& bounds) {
+    return MakeCalibrationParameters(seed, twin, groups, bounds, {3.0, 1800.0});
+  };
+  auto message = [&](const std::vector<std::string>& groups,
+                     const std::vector<ParameterBound>& bounds) -> std::string {
+    try {
+      make(groups, bounds);
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(message({"beam.stiffness"}, {}).find("unknown parameter 'beam.stiffness'"),
+            std::string::npos);
+  EXPECT_NE(message({"beam.thickness_mm", "beam.thickness_mm"}, {}).find("twice"),
+            std::string::npos);
+  EXPECT_NE(message({"cells.pitch_mm", "cells.centers_mm"}, {}).find("cannot both be free"),
+            std::string::npos);
+  EXPECT_NE(message({"beam.thickness_mm"}, {{"beam.thickness_mm", -1e-3, 3e-3}})
+                .find("leaves the physical range"),
+            std::string::npos);
+  EXPECT_NE(message({"beam.thickness_mm"}, {{"beam.thickness_mm", 2.1e-3, 3e-3}})
+                .find("does not hold the start value"),
+            std::string::npos);
+  EXPECT_NE(
+      message({"beam.thickness_mm"}, {{"beam.density_kg_m3", 2000, 3000}}).find("is not free"),
+      std::string::npos);
+  EXPECT_NE(
+      message({"cells.coupling"}, {{"cells.coupling", 0.5, 20}}).find("leaves the physical range"),
+      std::string::npos);
+  beam::BeamSpec uneven = seed;
+  uneven.cell_centers[3] += 0.002;
+  EXPECT_THROW(
+      MakeCalibrationParameters(uneven, twin, {"cells.first_center_mm"}, {}, {3.0, 1800.0}),
+      std::invalid_argument);
+  // A narrower bound that holds the start is taken.
+  const auto p = make({"beam.thickness_mm"}, {{"beam.thickness_mm", 1.9e-3, 2.2e-3}});
+  EXPECT_DOUBLE_EQ(p[0].lower, 1.9e-3);
+  EXPECT_DOUBLE_EQ(p[0].upper, 2.2e-3);
+}
+
+TEST(CalibrationTest, UniformLayoutHasTheShortestPitch) {
+  const auto layout = UniformLayout(beam::BeamSpec::UniformCenters(7, 0.030, 0.050));
+  ASSERT_TRUE(layout);
+  EXPECT_EQ(layout->first, 0.030);
+  EXPECT_EQ(layout->second, 0.050);
+  std::vector<double> uneven = beam::BeamSpec::UniformCenters(7, 0.030, 0.050);
+  uneven[2] += 1e-4;
+  EXPECT_FALSE(UniformLayout(uneven));
+}
+
+}  // namespace
+}  // namespace metabeam::sysid
