@@ -126,6 +126,7 @@ add_library(metabeam
   src/study/project_plant.cc
   src/study/run.cc
   src/study/simulate.cc
+  src/report/calibration.cc
   src/report/figures.cc
   src/report/html.cc
   src/report/write.cc

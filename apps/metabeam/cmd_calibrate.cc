@@ -12,13 +12,15 @@
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
+#include "metabeam/report/calibration.h"
 #include "metabeam/study/calibrate.h"
 
 namespace metabeam::cli {
 namespace {
 
 struct CalibrateCommand {
-  std::string project_path, measured, free, sensors, actuators, out_path, json_path, date;
+  std::string project_path, measured, free, sensors, actuators, out_path, json_path, date,
+      report_dir;
   std::vector<std::string> bounds;
   bool no_modal = false, verbose = false;
   int max_iterations = sysid::CalibrationOptions{}.max_iterations;
@@ -50,6 +52,10 @@ struct CalibrateCommand {
                     "the actuator channels in cell order (default: the file's inputs in order)");
     cmd->add_option("--out", out_path, "the calibrated project file (TOML)")->required();
     cmd->add_option("--json", json_path, "also write the calibration report as JSON");
+    cmd->add_option("--report", report_dir,
+                    "also write an HTML report into this folder: the FRFs before and after, the "
+                    "modes, the MAC matrix, the residual per entry, the parameters and their "
+                    "correlation");
     cmd->add_option("--max-iterations", max_iterations, "solver iterations per stage")
         ->capture_default_str();
     cmd->add_flag("--no-modal-stage", no_modal,
@@ -70,6 +76,11 @@ struct CalibrateCommand {
     std::vector<std::string> inputs = ProjectInputs(project_path, project);
     inputs.push_back(measured);
     CheckOutputs({out_path, json_path}, inputs);
+    std::string plotly_js;
+    if (!report_dir.empty()) {
+      report::CheckReportDestination(report_dir, inputs);
+      plotly_js = report::LoadPlotlyJs();
+    }
 
     study::CalibrateRequest request;
     request.measured = measured;
@@ -127,6 +138,11 @@ struct CalibrateCommand {
     if (!json_path.empty()) {
       WriteJsonFile(json_path, study::CalibrationJson(c, request));
       fmt::print("wrote       {}\n", json_path);
+    }
+    if (!report_dir.empty()) {
+      const report::WrittenReport written =
+          report::WriteCalibrationReport(c, request, report_dir, plotly_js, inputs);
+      fmt::print("wrote       {}/report.html ({} files)\n", written.dir, written.files.size());
     }
     return kExitOk;
   }

@@ -29,8 +29,8 @@ using internal::ReadExperiment;
 using internal::TomlReader;
 
 // The beam model's tables other than [beam]; they are allowed only with [beam].
-const std::vector<std::string> kBeamTables = {"cells",      "patch", "damping",
-                                              "electrical", "mesh",  "modes"};
+const std::vector<std::string> kBeamTables = {"cells", "patch", "damping",    "electrical",
+                                              "mesh",  "modes", "calibration"};
 
 // Records the line of every key under `table` (full names such as "analysis.points"); array
 // elements are not keys of their own.
@@ -60,9 +60,10 @@ Project ParseProject(const std::string& text, const std::string& source) {
         fmt::format("{}:{}: not valid TOML: {}", source, e.source().begin.line, e.description()));
   }
   TomlReader read(source);
-  read.CheckKeys(root, "",
-                 {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes",
-                  "controller", "analysis", "digital", "excitation", "estimation", "measured"});
+  read.CheckKeys(
+      root, "",
+      {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes", "controller",
+       "analysis", "digital", "excitation", "estimation", "measured", "calibration"});
   Project project;
   project.path = source;
   RecordKeyLines(root, "", project.key_lines);
@@ -178,6 +179,46 @@ Project ParseProject(const std::string& text, const std::string& source) {
     }
   } else {
     project.beam = ReadBeamSpec(read, root, centers_derived);
+  }
+
+  if (const toml::table* t =
+          read.Table(root, "calibration", {"measured", "date", "free", "sigma"})) {
+    CalibrationSource c;
+    auto read_string = [&](const char* key, std::string& out) {
+      const toml::node* n = t->get(key);
+      if (!n) return;
+      if (!n->is_string() || n->value<std::string>().value().empty()) {
+        read.Fail(n, fmt::format("calibration.{} must be a non-empty string; got {}.", key,
+                                 TomlReader::Describe(*n)));
+      }
+      out = n->value<std::string>().value();
+    };
+    read_string("measured", c.measured);
+    read_string("date", c.date);
+    if (const toml::node* n = t->get("free")) {
+      const toml::array* arr = n->as_array();
+      if (!arr) {
+        read.Fail(n, fmt::format("calibration.free must be an array of keys; got {}.",
+                                 TomlReader::Describe(*n)));
+      }
+      for (size_t k = 0; k < arr->size(); ++k) {
+        const toml::node& item = *arr->get(k);
+        if (!item.is_string()) {
+          read.Fail(&item, fmt::format("calibration.free[{}] must be a key; got {}.", k,
+                                       TomlReader::Describe(item)));
+        }
+        c.free.push_back(item.value<std::string>().value());
+      }
+    }
+    if (const toml::node* n = t->get("sigma")) c.sigma = read.Number(*n, "calibration.sigma");
+    if (c.measured.empty()) {
+      read.Fail(t->get("date") ? t->get("date") : root.get("calibration"),
+                "calibration.measured must name the file the model was calibrated against.");
+    }
+    std::filesystem::path path(c.measured);
+    if (path.is_relative()) path = std::filesystem::path(source).parent_path() / path;
+    c.measured = path.lexically_normal().string();
+    project.calibration = std::move(c);
   }
 
   if (const toml::node* node = root.get("measured")) {

@@ -277,6 +277,14 @@ std::string ProjectText(const Project& project, const ProjectTextOptions& option
   w.Header(options.header);
   if (project.beam) {
     WriteBeam(w, *project.beam, options);
+    if (project.calibration) {
+      const CalibrationSource& c = *project.calibration;
+      w.Table("calibration");
+      w.String("measured", RelativePath(c.measured, options.base_dir));
+      if (!c.date.empty()) w.String("date", c.date);
+      w.Strings("free", c.free);
+      if (c.sigma > 0.0) w.Number("sigma", c.sigma);
+    }
   } else if (project.measured_plant) {
     const MeasuredPlantConfig& m = *project.measured_plant;
     w.Table("plant");

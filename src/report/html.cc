@@ -258,11 +258,11 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
   return tables;
 }
 
-std::string RenderHtml(const Study& s, const Figures& figures, const std::vector<Table>& tables,
+std::string RenderPage(const Page& page, const Figures& figures, const std::vector<Table>& tables,
                        const std::string& plotly_js) {
   std::string h;
   h.reserve(plotly_js.size() + (1u << 22));
-  const std::string title = fmt::format("metabeam report: {}", s.project.path);
+  const std::string& title = page.title;
   h += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   h += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
   h += "<title>" + Escape(title) + "</title>\n";
@@ -287,34 +287,8 @@ footer { margin: 3em 0 2em; font-size: 0.85em; color: #666; }
 )";
   h += "<script>\n" + plotly_js + "\n</script>\n</head>\n<body>\n";
   h += "<h1>" + Escape(title) + "</h1>\n<dl class=\"facts\">\n";
-  auto fact = [&](const std::string& k, const std::string& v) {
+  for (const auto& [k, v] : page.facts)
     h += "<dt>" + Escape(k) + "</dt><dd>" + Escape(v) + "</dd>\n";
-  };
-  fact("plant", s.plant_description);
-  fact("controller", fmt::format("resonant low-pass, f_c = {:g} Hz, ζ = {:g}, g_1 = {:.5g} V/V",
-                                 s.project.controller.bank.fc_hz, s.project.controller.bank.zeta,
-                                 s.bank[0].gain));
-  fact("verdict", s.baseline.stability.message);
-  for (const std::string& note : s.notes) fact("note", note);
-  if (s.measured_closed_loop) {
-    const study::ClosedLoopComparison& c = *s.measured_closed_loop;
-    const int n = s.plant.num_cells();
-    fact("measured closed loop",
-         fmt::format("x{}/x{} predicted within {:.3f} dB RMS ({:.3f} dB at worst) of {} over "
-                     "{:.4g}–{:.4g} Hz",
-                     n, s.project.analysis.excitation, c.rms_db_error(n), c.max_db_error(n), c.file,
-                     c.band_hz.first, c.band_hz.second));
-  }
-  if (s.baseline.limit.status == control::GainLimitStatus::kFound)
-    fact("gain limit", fmt::format("{:.4g}× the project's gains", s.baseline.limit.scale_limit));
-  if (s.baseline.has_response) {
-    fact("bandgap", fmt::format("x{}/x{} depth {:.2f} dB at {:.1f} Hz; mean {:.2f} dB over "
-                                "{:.0f}–{:.0f} Hz",
-                                s.plant.num_cells(), s.project.analysis.excitation,
-                                s.baseline.summary.depth_db, s.baseline.summary.f_depth_hz,
-                                s.baseline.summary.mean_db, s.baseline.summary.band_lo_hz,
-                                s.baseline.summary.band_hi_hz));
-  }
   h += "</dl>\n<nav>";
   for (const Figure& f : figures.figures)
     h += "<a href=\"#fig-" + f.key + "\">" + Escape(f.title) + "</a> ";
@@ -347,10 +321,8 @@ footer { margin: 3em 0 2em; font-size: 0.85em; color: #666; }
     }
     h += "</tbody></table>\n";
   }
-  h += "</section>\n<footer>Written by metabeam run. Time per stage:";
-  for (const StageTime& t : s.timings)
-    h += fmt::format(" {} {:.2f} s;", Escape(t.stage), t.seconds);
-  h += " Plotly.js is inlined: the page needs no network.</footer>\n";
+  h += "</section>\n<footer>" + Escape(page.footer) +
+       " Plotly.js is inlined: the page needs no network.</footer>\n";
 
   json specs = json::array();
   for (const Figure& f : figures.figures)
@@ -382,6 +354,51 @@ footer { margin: 3em 0 2em; font-size: 0.85em; color: #666; }
 </html>
 )";
   return h;
+}
+
+std::string RenderHtml(const Study& s, const Figures& figures, const std::vector<Table>& tables,
+                       const std::string& plotly_js) {
+  Page page;
+  page.title = fmt::format("metabeam report: {}", s.project.path);
+  auto fact = [&](const std::string& k, const std::string& v) { page.facts.emplace_back(k, v); };
+  fact("plant", s.plant_description);
+  if (s.project.calibration) {
+    const io::CalibrationSource& c = *s.project.calibration;
+    std::string free;
+    for (const std::string& k : c.free) free += (free.empty() ? "" : ", ") + k;
+    fact("calibration",
+         fmt::format("the beam model was calibrated against {}{}{} (free: {}{})", c.measured,
+                     c.date.empty() ? "" : " on ", c.date, free,
+                     c.sigma > 0.0 ? fmt::format("; RMS log misfit {:.3g}", c.sigma) : ""));
+  }
+  fact("controller", fmt::format("resonant low-pass, f_c = {:g} Hz, ζ = {:g}, g_1 = {:.5g} V/V",
+                                 s.project.controller.bank.fc_hz, s.project.controller.bank.zeta,
+                                 s.bank[0].gain));
+  fact("verdict", s.baseline.stability.message);
+  for (const std::string& note : s.notes) fact("note", note);
+  if (s.measured_closed_loop) {
+    const study::ClosedLoopComparison& c = *s.measured_closed_loop;
+    const int n = s.plant.num_cells();
+    fact("measured closed loop",
+         fmt::format("x{}/x{} predicted within {:.3f} dB RMS ({:.3f} dB at worst) of {} over "
+                     "{:.4g}–{:.4g} Hz",
+                     n, s.project.analysis.excitation, c.rms_db_error(n), c.max_db_error(n), c.file,
+                     c.band_hz.first, c.band_hz.second));
+  }
+  if (s.baseline.limit.status == control::GainLimitStatus::kFound)
+    fact("gain limit", fmt::format("{:.4g}× the project's gains", s.baseline.limit.scale_limit));
+  if (s.baseline.has_response) {
+    fact("bandgap", fmt::format("x{}/x{} depth {:.2f} dB at {:.1f} Hz; mean {:.2f} dB over "
+                                "{:.0f}–{:.0f} Hz",
+                                s.plant.num_cells(), s.project.analysis.excitation,
+                                s.baseline.summary.depth_db, s.baseline.summary.f_depth_hz,
+                                s.baseline.summary.mean_db, s.baseline.summary.band_lo_hz,
+                                s.baseline.summary.band_hi_hz));
+  }
+  page.footer = "Written by metabeam run. Time per stage:";
+  for (const StageTime& t : s.timings)
+    page.footer += fmt::format(" {} {:.2f} s;", t.stage, t.seconds);
+  return RenderPage(page, figures, tables, plotly_js);
 }
 
 std::string LoadPlotlyJs() {

@@ -214,6 +214,13 @@ json SummaryJson(const Study& s, const Figures& figures) {
                : s.project.measured_plant ? json(s.project.measured_plant->frf)
                                           : json(s.project.plant_file);
   j["plant_description"] = s.plant_description;
+  if (s.project.calibration) {
+    const io::CalibrationSource& c = *s.project.calibration;
+    j["calibration"] = {{"measured", c.measured},
+                        {"date", c.date},
+                        {"free", c.free},
+                        {"sigma", c.sigma > 0.0 ? json(c.sigma) : json(nullptr)}};
+  }
   j["cells"] = n;
   j["states"] =
       s.plant.has_state_space() ? json(s.plant.model().state_space().num_states()) : json(nullptr);
@@ -370,7 +377,17 @@ void CheckReportDestination(const std::string& dir, const std::vector<std::strin
   }
 }
 
-WrittenReport WriteReport(const Study& s, const std::string& dir, const std::string& plotly_js) {
+void ReportFolder::Put(const std::string& name, const std::string& text) {
+  io::WriteFileAtomically((dir_ / name).string(), text);
+  files_.push_back(name);
+}
+
+std::string ReportFolder::Path(const std::string& name) const { return (dir_ / name).string(); }
+
+void ReportFolder::Add(const std::string& name) { files_.push_back(name); }
+
+WrittenReport WriteReportFolder(const std::string& dir, const std::vector<std::string>& inputs,
+                                const std::function<void(ReportFolder&)>& fill) {
   const auto start = std::chrono::steady_clock::now();
   WrittenReport out;
   out.dir = dir;
@@ -382,12 +399,6 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
     throw std::invalid_argument(
         fmt::format("cannot create the folder '{}': {}.", parent.string(), ec.message()));
   }
-  std::vector<std::string> inputs;
-  for (const std::string& input :
-       {s.project.path, s.project.plant_file,
-        s.project.measured_plant ? s.project.measured_plant->frf : std::string(),
-        s.project.measured.closed_loop})
-    if (!input.empty()) inputs.push_back(input);
   CheckReportDestination(dir, inputs);
   const std::string stem = target.filename().string();
   RemoveStaleSiblings(parent, stem);
@@ -401,19 +412,70 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
         fmt::format("cannot create the folder '{}': {}.", tmp.string(), ec.message()));
   }
   try {
-    auto put = [&](const std::string& name, const std::string& text) {
-      io::WriteFileAtomically((tmp / name).string(), text);
-      out.files.push_back(name);
-    };
+    ReportFolder folder(tmp);
+    fill(folder);
+    out.files = folder.files_;
+    // Last: the marker and the manifest of every file written, itself included.
+    std::vector<std::string> manifest = out.files;
+    manifest.push_back(kMarker);
+    io::WriteFileAtomically((tmp / kMarker).string(), MarkerText(manifest));
+    out.files.push_back(kMarker);
+  } catch (...) {
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+  // Swap the finished folder in. With an earlier report there, the two are exchanged in one
+  // step (renameat2 RENAME_EXCHANGE), so that `dir` is at every moment the old report or the new
+  // one; the old one, now at the temporary name, is then removed.
+  if (fs::exists(target)) {
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) == 0) {
+      fs::remove_all(tmp, ec);
+    } else {
+      // A file system without the exchange: move the old report aside first.
+      const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
+      const io::TemporaryPathGuard old_guard(old.string());
+      fs::rename(target, old, ec);
+      if (!ec) fs::rename(tmp, target, ec);
+      if (ec) {
+        if (!fs::exists(target) && fs::exists(old)) fs::rename(old, target);
+        fs::remove_all(tmp);
+        throw std::invalid_argument(
+            fmt::format("cannot replace '{}': {}.", target.string(), ec.message()));
+      }
+      fs::remove_all(old, ec);
+    }
+    SyncFolder(parent);
+  } else {
+    fs::rename(tmp, target, ec);
+    if (ec) {
+      fs::remove_all(tmp);
+      throw std::invalid_argument(
+          fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
+    }
+    SyncFolder(parent);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+WrittenReport WriteReport(const Study& s, const std::string& dir, const std::string& plotly_js) {
+  std::vector<std::string> inputs;
+  for (const std::string& input :
+       {s.project.path, s.project.plant_file,
+        s.project.measured_plant ? s.project.measured_plant->frf : std::string(),
+        s.project.measured.closed_loop})
+    if (!input.empty()) inputs.push_back(input);
+  json summary;
+  WrittenReport out = WriteReportFolder(dir, inputs, [&](ReportFolder& folder) {
     const Figures figures = BuildFigures(s);
     const std::string project_text = io::ReadFile(s.project.path, io::kMaxProjectFileBytes);
     const std::vector<Table> tables = BuildTables(s, project_text);
 
     // The data behind each figure.
     const Eigen::VectorXd f = s.grid.hz();
-    put("plant_open.csv", io::FormatFrfCsv(s.loop_open));
+    folder.Put("plant_open.csv", io::FormatFrfCsv(s.loop_open));
     if (s.loop_closed.num_frequencies() > 0)
-      put("plant_closed.csv", io::FormatFrfCsv(s.loop_closed));
+      folder.Put("plant_closed.csv", io::FormatFrfCsv(s.loop_closed));
     const Eigen::VectorXcd open_ratio =
         analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
             .EndToEnd();
@@ -429,7 +491,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
         names.push_back(fmt::format("closed_db_fc{:g}", t.fc_hz));
       }
       for (const auto& k : keep) cols.push_back(&k);
-      put("bandgaps.csv", Columns(names, cols));
+      folder.Put("bandgaps.csv", Columns(names, cols));
     }
     for (int side = 0; side < 2; ++side) {
       const auto& curves = side == 0 ? s.gain_sweep : s.damping_sweep;
@@ -445,7 +507,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
                                   : fmt::format("closed_db_zeta{:g}", c.value));
       }
       for (const auto& k : keep) cols.push_back(&k);
-      put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
+      folder.Put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
     }
     if (s.measured_closed_loop) {
       const study::ClosedLoopComparison& c = *s.measured_closed_loop;
@@ -455,7 +517,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
                            c.measured_ratio(k).real(), c.measured_ratio(k).imag(),
                            c.predicted_ratio(k).real(), c.predicted_ratio(k).imag());
       }
-      put("measured_closed_loop.csv", csv);
+      folder.Put("measured_closed_loop.csv", csv);
     }
     if (s.experiment && s.experiment->stable()) {
       const auto& e = *s.experiment;
@@ -463,9 +525,9 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       const int column = s.project.experiment.excitation_cell == n - 1 ? 0 : n - 1;
       const Eigen::VectorXd est = DbOf(e.estimated.col(column)), dig = DbOf(e.digital.col(column)),
                             con = DbOf(e.continuous.col(column)), coh = e.coherence.col(column);
-      put("experiment.csv",
-          Columns({"f_hz", "estimated_db", "digital_db", "continuous_db", "coherence"},
-                  {&e.f_hz, &est, &dig, &con, &coh}));
+      folder.Put("experiment.csv",
+                 Columns({"f_hz", "estimated_db", "digital_db", "continuous_db", "coherence"},
+                         {&e.f_hz, &est, &dig, &con, &coh}));
     }
     {
       std::string csv = "fc_hz,cell,lost_db\n";
@@ -475,7 +537,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
           csv += fmt::format("{:.17g},{},{}\n", t.fc_hz, c.cell,
                              c.stable ? fmt::format("{:.17g}", c.lost_db) : "nan");
       }
-      put("cells.csv", csv);
+      folder.Put("cells.csv", csv);
     }
     if (s.plant.has_state_space()) {
       std::string csv = "set,re,im\n";
@@ -486,13 +548,13 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
         for (const auto& p : t.stability.poles)
           csv += fmt::format("fc{:g},{:.17g},{:.17g}\n", t.fc_hz, p.real(), p.imag());
       }
-      put("poles.csv", csv);
+      folder.Put("poles.csv", csv);
     }
-    put("modes.csv", Columns({"f_hz", "zeta"}, {&s.mode_hz, &s.mode_zeta}));
+    folder.Put("modes.csv", Columns({"f_hz", "zeta"}, {&s.mode_hz, &s.mode_zeta}));
     if (s.baseline.has_response) {
-      put("transmissibility.csv",
-          io::FormatTransmissibilityCsv(s.baseline.open_loop, s.baseline.closed_loop,
-                                        s.plant.num_cells() - 1));
+      folder.Put("transmissibility.csv",
+                 io::FormatTransmissibilityCsv(s.baseline.open_loop, s.baseline.closed_loop,
+                                               s.plant.num_cells() - 1));
     }
 
     // Every array in one MAT file.
@@ -569,62 +631,25 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       arrays.push_back(Complex("experiment_continuous", e.continuous));
       arrays.push_back(Real("experiment_coherence", e.coherence));
     }
-    io::WriteMatArrays(arrays, (tmp / "data.mat").string());
-    out.files.push_back("data.mat");
+    io::WriteMatArrays(arrays, folder.Path("data.mat"));
+    folder.Add("data.mat");
 
     // The plant and the controller bank as the FPGA runs it.
     if (s.plant.has_state_space()) {
-      io::WritePlantJson(s.plant.model(), (tmp / "plant.json").string());
-      out.files.push_back("plant.json");
+      io::WritePlantJson(s.plant.model(), folder.Path("plant.json"));
+      folder.Add("plant.json");
     }
     const digital::DigitalSpec& d = s.project.experiment.digital;
     const digital::ControllerExport e = digital::MakeControllerExport(
         s.bank.laws(), d.fs_hz, d.method, d.delay_samples, d.fixed, s.project.path);
-    put("controllers.json", digital::ControllerExportJson(e));
-    put("controllers.h", digital::ControllerExportCHeader(e));
+    folder.Put("controllers.json", digital::ControllerExportJson(e));
+    folder.Put("controllers.h", digital::ControllerExportCHeader(e));
 
-    out.summary = SummaryJson(s, figures);
-    put("summary.json", out.summary.dump(2) + "\n");
-    put("report.html", RenderHtml(s, figures, tables, plotly_js));
-    // Last: the marker and the manifest of every file written, itself included.
-    std::vector<std::string> manifest = out.files;
-    manifest.push_back(kMarker);
-    put(kMarker, MarkerText(manifest));
-  } catch (...) {
-    fs::remove_all(tmp, ec);
-    throw;
-  }
-  // Swap the finished folder in. With an earlier report there, the two are exchanged in one
-  // step (renameat2 RENAME_EXCHANGE), so that `dir` is at every moment the old report or the new
-  // one; the old one, now at the temporary name, is then removed.
-  if (fs::exists(target)) {
-    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) == 0) {
-      fs::remove_all(tmp, ec);
-    } else {
-      // A file system without the exchange: move the old report aside first.
-      const fs::path old = parent / fmt::format("{}.old-{}", stem, ::getpid());
-      const io::TemporaryPathGuard old_guard(old.string());
-      fs::rename(target, old, ec);
-      if (!ec) fs::rename(tmp, target, ec);
-      if (ec) {
-        if (!fs::exists(target) && fs::exists(old)) fs::rename(old, target);
-        fs::remove_all(tmp);
-        throw std::invalid_argument(
-            fmt::format("cannot replace '{}': {}.", target.string(), ec.message()));
-      }
-      fs::remove_all(old, ec);
-    }
-    SyncFolder(parent);
-  } else {
-    fs::rename(tmp, target, ec);
-    if (ec) {
-      fs::remove_all(tmp);
-      throw std::invalid_argument(
-          fmt::format("cannot write '{}': {}.", target.string(), ec.message()));
-    }
-    SyncFolder(parent);
-  }
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summary = SummaryJson(s, figures);
+    folder.Put("summary.json", summary.dump(2) + "\n");
+    folder.Put("report.html", RenderHtml(s, figures, tables, plotly_js));
+  });
+  out.summary = std::move(summary);
   return out;
 }
 

@@ -27,22 +27,22 @@ std::string Today() {
   return buf;
 }
 
-double InFileUnits(const sysid::CalibrationParameter& p, double si) {
+double ParameterInFileUnits(const sysid::CalibrationParameter& p, double si) {
   return si / std::pow(10.0, p.exponent);
 }
 
 std::string Shown(const sysid::CalibrationParameter& p, double si) {
-  return fmt::format("{:.6g}", InFileUnits(p, si));
+  return fmt::format("{:.6g}", ParameterInFileUnits(p, si));
 }
 
 // "2.0312 ± 0.0021 (start 2, 1.6 %)" for the comment of a key.
 std::string ValueComment(const sysid::CalibrationResult& r, int k) {
   const sysid::CalibrationParameter& p = r.parameters[k];
   const double u = r.standard_uncertainty[k];
-  return fmt::format(
-      "{} ± {} (start {})", Shown(p, r.values[k]),
-      std::isfinite(u) ? fmt::format("{:.3g}", InFileUnits(p, u)) : std::string("undetermined"),
-      Shown(p, p.start));
+  return fmt::format("{} ± {} (start {})", Shown(p, r.values[k]),
+                     std::isfinite(u) ? fmt::format("{:.3g}", ParameterInFileUnits(p, u))
+                                      : std::string("undetermined"),
+                     Shown(p, p.start));
 }
 
 // The project key a group's comment goes to: the list key for per-cell or per-mode groups.
@@ -141,10 +141,16 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
 
   out.calibrated = project;
   out.calibrated.beam = r.calibrated;
+  io::CalibrationSource source;
+  source.measured = request.measured;
+  source.date = request.date.empty() ? Today() : request.date;
+  source.free = free;
+  source.sigma = r.sigma;
+  out.calibrated.calibration = source;
   out.calibrated_twin = BuildProjectTwin(out.calibrated, r.calibrated);
 
   io::ProjectTextOptions text;
-  const std::string date = request.date.empty() ? Today() : request.date;
+  const std::string& date = source.date;
   text.header = {
       fmt::format("metabeam project: {}, calibrated against {} on {}.",
                   std::filesystem::path(project.path).filename().string(),
@@ -168,9 +174,10 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
     } else {
       std::string& line = lists[par.group];
       const double u = r.standard_uncertainty[static_cast<Eigen::Index>(k)];
-      const std::string entry = par.group == "damping.modes"
-                                    ? fmt::format("mode {} ±{:.3g}", par.index, InFileUnits(par, u))
-                                    : fmt::format("±{:.3g}", InFileUnits(par, u));
+      const std::string entry =
+          par.group == "damping.modes"
+              ? fmt::format("mode {} ±{:.3g}", par.index, ParameterInFileUnits(par, u))
+              : fmt::format("±{:.3g}", ParameterInFileUnits(par, u));
       line += (line.empty() ? "" : ", ") + entry;
     }
   }
@@ -200,14 +207,16 @@ json CalibrationJson(const Calibration& c, const CalibrateRequest& request) {
   json parameters = json::array();
   for (int k = 0; k < p; ++k) {
     const sysid::CalibrationParameter& par = r.parameters[k];
-    parameters.push_back({{"key", par.key},
-                          {"group", par.group},
-                          {"unit", par.unit},
-                          {"start", InFileUnits(par, par.start)},
-                          {"value", InFileUnits(par, r.values[k])},
-                          {"uncertainty", number(InFileUnits(par, r.standard_uncertainty[k]))},
-                          {"lower", InFileUnits(par, par.lower)},
-                          {"upper", InFileUnits(par, par.upper)}});
+    parameters.push_back(
+        {{"key", par.key},
+         {"group", par.group},
+         {"unit", par.unit},
+         {"start", ParameterInFileUnits(par, par.start)},
+         {"value", ParameterInFileUnits(par, r.values[k])},
+         {"uncertainty", number(ParameterInFileUnits(par, r.standard_uncertainty[k]))},
+         {"lower", ParameterInFileUnits(par, par.lower)},
+         {"upper", ParameterInFileUnits(par, par.upper)},
+         {"scale", par.log_scale ? "log" : "linear"}});
   }
   json correlation = json::array();
   for (int a = 0; a < p; ++a) {

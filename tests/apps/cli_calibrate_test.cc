@@ -7,8 +7,10 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "apps/cli_projects.h"
 
@@ -62,8 +64,17 @@ TEST_F(CliCalibrateTest, TheSeedCalibratedToTheRigIsAProjectEveryCommandReads) {
   const std::string rig = Measure();
   const Result r = Run("calibrate " + CalibrationSource("examples/seed.toml") + " --measured " +
                        rig + kLoopChannels + " --out " + Path("cal.toml") + " --json " +
-                       Path("cal.json") + " --date 2026-01-02");
+                       Path("cal.json") + " --date 2026-01-02 --report " + Path("report"));
   ASSERT_EQ(r.code, 0) << r.err;
+  // The page and its JSON, with the figure index the browser check reads.
+  EXPECT_TRUE(fs::exists(dir_ / "report" / "report.html"));
+  const nlohmann::json page = nlohmann::json::parse(Slurp(dir_ / "report" / "calibration.json"));
+  std::vector<std::string> keys;
+  for (const auto& f : page["report"]["figures"]) keys.push_back(f["key"]);
+  EXPECT_EQ(keys, (std::vector<std::string>{"collocated", "transfer", "modes", "mac", "residual",
+                                            "parameters", "correlation"}));
+  const std::string html = Slurp(dir_ / "report" / "report.html");
+  EXPECT_NE(html.find("id=\"plot-mac\""), std::string::npos);
   const std::string text = Slurp(dir_ / "cal.toml");
   EXPECT_NE(text.find("calibrated against rig.csv on 2026-01-02"), std::string::npos);
   EXPECT_NE(text.find("youngs_modulus_gpa = "), std::string::npos);
@@ -85,6 +96,29 @@ TEST_F(CliCalibrateTest, TheSeedCalibratedToTheRigIsAProjectEveryCommandReads) {
   for (const auto& m : j["modes"]["pairs"])
     EXPECT_LT(std::abs(m["error_percent"].get<double>()), 0.3) << m.dump();
   EXPECT_EQ(Run("modes " + Path("cal.toml")).code, 0);
+  // The calibrated project names its source, and its report says so.
+  EXPECT_NE(text.find("[calibration]"), std::string::npos);
+  const Result run = Run("run " + Path("cal.toml") + " --out " + Path("run"));
+  ASSERT_EQ(run.code, 0) << run.err;
+  const nlohmann::json summary = nlohmann::json::parse(Slurp(dir_ / "run" / "summary.json"));
+  EXPECT_EQ(fs::path(summary["calibration"]["measured"].get<std::string>()).filename(), "rig.csv")
+      << summary["calibration"].dump();
+  EXPECT_EQ(summary["calibration"]["date"], "2026-01-02");
+  EXPECT_NE(Slurp(dir_ / "run" / "report.html").find("calibrated against"), std::string::npos);
+}
+
+TEST_F(CliCalibrateTest, AReportFolderThatIsNotAReportIsRefusedBeforeTheFit) {
+  const std::string rig = Measure();
+  fs::create_directories(dir_ / "notes");
+  std::ofstream(dir_ / "notes" / "mine.txt") << "keep me\n";
+  const Result r =
+      Run("calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
+          kLoopChannels + " --out " + Path("cal.toml") + " --report " + Path("notes"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("notes"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("calibrating "), std::string::npos) << r.err;  // refused before the fit
+  EXPECT_FALSE(fs::exists(Path("cal.toml")));
+  EXPECT_EQ(Slurp(dir_ / "notes" / "mine.txt"), "keep me\n");
 }
 
 TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {

@@ -260,6 +260,33 @@ TEST(ProjectTest, ExactlyOneOfPlantFileAndBeamIsRequired) {
             "project names its plant in [plant].");
 }
 
+TEST(ProjectTest, TheCalibrationTableNamesTheSourceOfABeamModel) {
+  const Project p = ParseProject(
+      "[beam]\n[calibration]\nmeasured = \"rig/open.uff\"\ndate = \"2026-12-01\"\n"
+      "free = [\"beam.youngs_modulus_gpa\", \"cells.coupling\"]\nsigma = 0.005\n",
+      "dir/p.toml");
+  ASSERT_TRUE(p.calibration.has_value());
+  EXPECT_EQ(p.calibration->measured, "dir/rig/open.uff");  // resolved against the project
+  EXPECT_EQ(p.calibration->date, "2026-12-01");
+  EXPECT_EQ(p.calibration->free,
+            (std::vector<std::string>{"beam.youngs_modulus_gpa", "cells.coupling"}));
+  EXPECT_EQ(p.calibration->sigma, 0.005);
+  EXPECT_FALSE(ParseProject("[beam]\n", "p.toml").calibration.has_value());
+
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x.json\"\n[calibration]\nmeasured = \"o.uff\"\n"),
+            "dir/p.toml:3: [calibration] is allowed only with a [beam] table (a beam model); this "
+            "project names its plant in [plant].");
+  std::string e = ProjectErrorOf("[beam]\n[calibration]\ndate = \"2026-12-01\"\n");
+  EXPECT_NE(e.find("calibration.measured must name the file"), std::string::npos) << e;
+  e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = 3\n");
+  EXPECT_NE(e.find("dir/p.toml:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("calibration.measured must be a non-empty string"), std::string::npos) << e;
+  e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = \"o.uff\"\nfree = [1]\n");
+  EXPECT_NE(e.find("calibration.free[0] must be a key"), std::string::npos) << e;
+  e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = \"o.uff\"\nwhen = \"today\"\n");
+  EXPECT_NE(e.find("unknown key 'calibration.when'"), std::string::npos) << e;
+}
+
 TEST(ProjectTest, BeamTypeErrorsNameTheKeyTheLineTheValueAndTheType) {
   EXPECT_EQ(ProjectErrorOf("[beam]\nlength_mm = \"400\"\n"),
             "dir/p.toml:2: beam.length_mm must be a number; got \"400\".");

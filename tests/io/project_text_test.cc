@@ -73,7 +73,15 @@ TEST(ProjectTextTest, EveryChangedValueReadsBackBitForBit) {
   b.modes.count = 30;
   p.controller.bank.gains = {1, 2, 3, 4, 5, 6, 7.25};
   p.controller.bank.signs = {-1, -1, -1, 1, -1, -1, -1};
+  p.calibration = CalibrationSource{
+      "rig/open_loop.uff", "2026-12-22", {"beam.youngs_modulus_gpa", "cells.coupling"}, 0.0049944};
   ExpectSameProject(p, ParseProject(ProjectText(p), "copy.toml"));
+  const Project back = ParseProject(ProjectText(p), "copy.toml");
+  ASSERT_TRUE(back.calibration.has_value());
+  EXPECT_EQ(back.calibration->measured, "rig/open_loop.uff");
+  EXPECT_EQ(back.calibration->date, "2026-12-22");
+  EXPECT_EQ(back.calibration->free, p.calibration->free);
+  EXPECT_EQ(back.calibration->sigma, 0.0049944);
 
   ProjectTextOptions uniform;
   uniform.uniform_cells = std::pair{0.0309876543210987, 0.050};

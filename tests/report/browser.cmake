@@ -32,3 +32,24 @@ set_tests_properties(ReportBrowserCheck PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 300
   LABELS browser)
+
+# The page of `metabeam calibrate --report`: the seed twin calibrated to the example rig's
+# measured FRFs, written into a fresh folder and opened the same way.
+if(METABEAM_NODE_EXECUTABLE)
+  set(_report_dir "${CMAKE_CURRENT_BINARY_DIR}/calibration-browser-check")
+  add_test(NAME CalibrationReportBrowserCheck
+    COMMAND sh -c [[rm -rf "$1" "$1.toml" && "$2" calibrate "$3" --measured "$4" --out "$1.toml" --report "$1" && exec "$5" "$6" "$1"]] sh
+            "${_report_dir}"
+            "$<TARGET_FILE:metabeam_cli>"
+            "${PROJECT_SOURCE_DIR}/examples/seed.toml"
+            "${PROJECT_SOURCE_DIR}/examples/rig/open_loop.uff"
+            "${METABEAM_NODE_EXECUTABLE}"
+            "${PROJECT_SOURCE_DIR}/tests/report/check_report.mjs")
+  unset(_report_dir)
+else()
+  add_test(NAME CalibrationReportBrowserCheck COMMAND sh -c "echo 'SKIPPED: node not found'; exit 77")
+endif()
+set_tests_properties(CalibrationReportBrowserCheck PROPERTIES
+  SKIP_RETURN_CODE 77
+  TIMEOUT 300
+  LABELS browser)

@@ -1,7 +1,7 @@
-// Browser check of the HTML report that `metabeam run` writes: opens REPORT_DIR/report.html in
-// Debian's headless Chromium, checks that it works offline, draws every figure that
-// REPORT_DIR/summary.json lists with the trace counts the summary's own numbers imply, and saves a
-// full-page screenshot to REPORT_DIR/report.png.
+// Browser check of the HTML report that `metabeam run` (or `metabeam calibrate --report`) writes:
+// opens REPORT_DIR/report.html in Debian's headless Chromium, checks that it works offline, draws
+// every figure that REPORT_DIR/summary.json (or calibration.json) lists with the trace counts the
+// file's own numbers imply, and saves a full-page screenshot to REPORT_DIR/report.png.
 //
 //   node tests/report/check_report.mjs REPORT_DIR
 //
@@ -71,11 +71,37 @@ function LaunchFailure(error) {
   return [lines[0], ...why].join('; ');
 }
 
+// The trace counts of a calibration page, from calibration.json's own numbers: three traces
+// (measured, before, calibrated) per collocated entry and per transfer entry G_i1 (i > 1), two
+// for the modes and the residual maps, one each for the MAC and the correlation, and one or two
+// for the parameters (factors on a log scale, positions on a linear one).
+function CheckCalibrationFigures(report, byKey) {
+  const n = Array.isArray(report.rms_log_error) ? report.rms_log_error.length : NaN;
+  const parameters = Array.isArray(report.parameters) ? report.parameters : [];
+  const kinds = new Set(parameters.map((p) => p.scale));
+  const expected = {
+    collocated: 3 * n, transfer: 3 * (n - 1), modes: 2, mac: 1, residual: 2,
+    parameters: kinds.size, correlation: 1,
+  };
+  Check('calibration.json rms_log_error is an n×n matrix', Number.isInteger(n) && n > 0 &&
+    report.rms_log_error.every((row) => Array.isArray(row) && row.length === n), `n = ${n}`);
+  for (const [key, traces] of Object.entries(expected)) {
+    const f = byKey.get(key);
+    Check(`figure ${key} has ${traces} traces`, f !== undefined && f.traces === traces,
+      f ? `report.figures says ${f.traces}` : `no figure with key "${key}" in report.figures`);
+  }
+}
+
 // The checks that need no browser, so that a broken summary fails even where Chromium is missing.
 // Returns the figures to look for on the page.
 function CheckSummary(reportDir) {
   const htmlPath = path.join(reportDir, 'report.html');
-  const summaryPath = path.join(reportDir, 'summary.json');
+  // A folder of `metabeam run` has summary.json; one of `metabeam calibrate --report` has
+  // calibration.json, with the same report.figures index.
+  const calibrationPath = path.join(reportDir, 'calibration.json');
+  const isCalibration = !fs.existsSync(path.join(reportDir, 'summary.json')) &&
+    fs.existsSync(calibrationPath);
+  const summaryPath = isCalibration ? calibrationPath : path.join(reportDir, 'summary.json');
   Check(`${htmlPath} exists`, fs.existsSync(htmlPath));
   let summary = null;
   try {
@@ -99,8 +125,12 @@ function CheckSummary(reportDir) {
   Check('summary.json figure keys are unique', duplicates.length === 0,
     duplicates.length ? `repeated: ${[...new Set(duplicates)].join(', ')}` : keys.join(', '));
 
-  // Trace counts derived from the summary's own numbers, independently of report.figures.
   const byKey = new Map(figures.map((f) => [f.key, f]));
+  if (isCalibration) {
+    CheckCalibrationFigures(summary, byKey);
+    return figures;
+  }
+  // Trace counts derived from the summary's own numbers, independently of report.figures.
   const n = summary.cells;
   const plant = byKey.get('plant');
   const plantCheck = 'figure plant has 2·n² traces';
@@ -193,7 +223,7 @@ async function CheckPage(browser, reportDir, figures) {
     const plotIds = await page.evaluate(() => [...document.querySelectorAll('.mb-plot')].map((el) => el.id));
     const expectedIds = figures.map((f) => `plot-${f.key}`);
     const unlisted = plotIds.filter((id) => !expectedIds.includes(id));
-    Check('every .mb-plot on the page is listed in summary.json', unlisted.length === 0,
+    Check("every .mb-plot on the page is listed in the JSON's report.figures", unlisted.length === 0,
       unlisted.length ? `not listed: ${unlisted.join(', ')}` : `${plotIds.length} plots`);
 
     for (const figure of figures) {
@@ -203,7 +233,12 @@ async function CheckPage(browser, reportDir, figures) {
         if (!el) return null;
         const svgs = el.querySelectorAll('svg.main-svg');
         let drawn = 0;
-        for (const svg of svgs) drawn += svg.querySelectorAll('g.trace').length;
+        // Plotly draws a line or marker trace as g.trace and a heatmap as g.hm; a trace shown
+        // only in the legend (visible: "legendonly") is not drawn until it is clicked.
+        for (const svg of svgs) drawn += svg.querySelectorAll('g.trace, g.hm').length;
+        const shown = Array.isArray(el.data)
+          ? el.data.filter((t) => t.visible !== 'legendonly' && t.visible !== false).length
+          : null;
         const wrapper = el.closest('figure');
         return {
           tag: el.tagName.toLowerCase(),
@@ -214,6 +249,7 @@ async function CheckPage(browser, reportDir, figures) {
           data: Array.isArray(el.data) ? el.data.length : null,
           svgs: svgs.length,
           drawn,
+          shown,
         };
       }, id);
       if (!Check(`${figure.key}: <div class="mb-plot" id="${id}"> exists`,
@@ -231,9 +267,11 @@ async function CheckPage(browser, reportDir, figures) {
           : 'no enclosing <figure>');
       Check(`${figure.key}: Plotly data has ${figure.traces} traces`, found.data === figure.traces,
         found.data === null ? 'element has no Plotly data array' : `got ${found.data}`);
-      Check(`${figure.key}: Plotly drew ${figure.traces} g.trace in svg.main-svg`,
-        found.svgs > 0 && found.drawn === figure.traces,
-        found.svgs === 0 ? 'no svg.main-svg in the element' : `got ${found.drawn}`);
+      const shown = found.shown ?? figure.traces;
+      Check(`${figure.key}: Plotly drew its ${shown} shown traces in svg.main-svg`,
+        found.svgs > 0 && shown > 0 && found.drawn === shown,
+        found.svgs === 0 ? 'no svg.main-svg in the element'
+          : `got ${found.drawn}; ${figure.traces - shown} more in the legend only`);
     }
   }
 

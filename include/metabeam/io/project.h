@@ -115,6 +115,16 @@ struct MeasuredConfig {
   std::string closed_loop;
 };
 
+/// [calibration]: where a calibrated beam model came from (`metabeam calibrate` writes it;
+/// docs/calibration.md). Allowed only with [beam]; it changes no number, it names the source.
+struct CalibrationSource {
+  /// The measured FRF file, resolved against the project's folder.
+  std::string measured;
+  std::string date;               ///< YYYY-MM-DD
+  std::vector<std::string> free;  ///< the free parameters' keys
+  double sigma = 0.0;             ///< the RMS log misfit at the solution (0: not given)
+};
+
 /// A parsed project.
 struct Project {
   std::string path;  ///< the project file as given
@@ -124,6 +134,8 @@ struct Project {
   /// [plant] frf: a measured plant (then plant_file is empty and beam unset).
   std::optional<MeasuredPlantConfig> measured_plant;
   MeasuredConfig measured;
+  /// [calibration]: set when the beam model was calibrated against a measurement.
+  std::optional<CalibrationSource> calibration;
   /// The beam model, in SI units, validated (`BeamSpec::Validate()`); unset when the project
   /// names a plant file. `modes.frequency_of_interest_hz` is `analysis.f_stop_hz`.
   std::optional<beam::BeamSpec> beam;

@@ -4,8 +4,11 @@
 /// the data behind every figure (CSV and one MAT file), the plant, the controller bank and a
 /// summary, written into one folder at once.
 
+#include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "metabeam/study/run.h"
@@ -55,6 +58,17 @@ struct Table {
 /// names).
 std::vector<Table> BuildTables(const Study& study, const std::string& project_text);
 
+/// A page's heading, its facts (label, text) under it, and its footer line.
+struct Page {
+  std::string title;
+  std::vector<std::pair<std::string, std::string>> facts;
+  std::string footer;
+};
+/// A self-contained HTML page of figures and tables, as RenderHtml's (same style, same
+/// script, Plotly.js inlined; `document.body.dataset.rendered` is "true" once all are drawn).
+std::string RenderPage(const Page& page, const Figures& figures, const std::vector<Table>& tables,
+                       const std::string& plotly_js);
+
 /// The page: one HTML file with Plotly.js (`plotly_js`, its minified source) and every figure's
 /// data inlined, so that it works offline. Each figure is `<div class="mb-plot"
 /// id="plot-<key>">`; when all are drawn the page sets `document.body.dataset.rendered` to
@@ -88,6 +102,32 @@ struct WrittenReport {
   double seconds = 0.0;            ///< time spent writing
   nlohmann::json summary;          ///< what summary.json holds
 };
+
+/// The folder a report is being written into (WriteReportFolder), before it takes its place.
+class ReportFolder {
+ public:
+  /// Writes the file `name` with `text` (atomically) and lists it in the manifest.
+  void Put(const std::string& name, const std::string& text);
+  /// The path of `name` for a writer that writes by path itself (e.g. a MAT file); call
+  /// Add(name) once it is written.
+  std::string Path(const std::string& name) const;
+  void Add(const std::string& name);
+
+ private:
+  explicit ReportFolder(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  friend WrittenReport WriteReportFolder(const std::string&, const std::vector<std::string>&,
+                                         const std::function<void(ReportFolder&)>&);
+  std::filesystem::path dir_;
+  std::vector<std::string> files_;
+};
+
+/// Writes a report folder the way WriteReport does, with the files `fill` puts into it: `dir`
+/// checked by CheckReportDestination against `inputs`, the files written into a temporary
+/// folder beside it, the marker with the manifest last, and the folder swapped in at once (a
+/// failure, `fill`'s exceptions included, leaves `dir` as it was).
+/// @throws std::invalid_argument naming the path, or what `fill` throws.
+WrittenReport WriteReportFolder(const std::string& dir, const std::vector<std::string>& inputs,
+                                const std::function<void(ReportFolder&)>& fill);
 
 /// Writes the report into `dir`: report.html, summary.json, plant.json, the exported bank of the
 /// project's controllers (controllers.json and controllers.h, at [digital]'s rate and formats),
