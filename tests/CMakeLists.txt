@@ -101,6 +101,7 @@ target_link_libraries(io_test PRIVATE PkgConfig::HDF5)
 
 metabeam_module_test(study
   study/budget_test.cc
+  study/calibrate_test.cc
   study/design_test.cc
   study/identify_test.cc
   study/loop_test.cc

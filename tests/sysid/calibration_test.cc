@@ -51,7 +51,15 @@ lti::FrequencyResponse Synthesize(const beam::BeamSpec& spec, double noise, unsi
 double TrueValue(const beam::BeamSpec& rig, const CalibrationParameter& p) {
   if (p.group == "beam.youngs_modulus_gpa") return rig.beam.youngs_modulus;
   if (p.group == "beam.thickness_mm") return rig.beam.thickness;
+  if (p.group == "beam.density_kg_m3") return rig.beam.density;
   if (p.group == "cells.first_center_mm") return rig.cell_centers[0];
+  if (p.group == "cells.pitch_mm") return rig.cell_centers[1] - rig.cell_centers[0];
+  if (p.group == "cells.centers_mm") return rig.cell_centers[p.index];
+  if (p.group == "damping.zeta") return rig.damping.zeta;
+  if (p.group == "patch.laminate.thickness_mm") return rig.patch.laminate.thickness;
+  if (p.group == "patch.ceramic.thickness_mm") return rig.patch.ceramic.thickness;
+  if (p.group == "electrical.charge_amplifier.feedback_capacitance_nf")
+    return rig.electrical.charge_amplifier.feedback_capacitance;
   if (p.group == "cells.coupling") return rig.coupling(p.index);
   if (p.group == "damping.modes") {
     for (const auto& [mode, zeta] : rig.damping.per_mode)
@@ -86,6 +94,47 @@ TEST(CalibrationTest, NoiselessDataGiveBackEveryParameter) {
   // The modal stage paired the modes in the band and brought them to the peaks.
   ASSERT_GE(r.pairs.size(), 7u);
   for (const ModePair& m : r.pairs) EXPECT_NEAR(m.model_hz / m.measured_hz, 1.0, 2e-3) << m.mode;
+}
+
+// Every other group, each moved within its plausible range, in sets the FRF can separate:
+// the frequencies fix h/√ρ, the static gains the stiffness, the residues the positions.
+TEST(CalibrationTest, NoiselessDataGiveBackTheOtherGroups) {
+  struct Case {
+    std::vector<std::string> groups;
+    void (*perturb)(beam::BeamSpec&);
+  };
+  const Case cases[] = {
+      {{"beam.thickness_mm", "cells.pitch_mm", "damping.zeta",
+        "electrical.charge_amplifier.feedback_capacitance_nf"},
+       [](beam::BeamSpec& b) {
+         b.beam.thickness *= 1.02;
+         b.cell_centers = beam::BeamSpec::UniformCenters(7, 0.030, 0.0505);
+         b.damping.zeta = 0.012;
+         b.electrical.charge_amplifier.feedback_capacitance *= 0.95;
+       }},
+      {{"beam.density_kg_m3", "cells.centers_mm", "patch.laminate.thickness_mm",
+        "patch.ceramic.thickness_mm"},
+       [](beam::BeamSpec& b) {
+         b.beam.density *= 0.98;
+         const double shift[7] = {0.4e-3, -0.3e-3, 0.8e-3, 0.0, -0.6e-3, 0.2e-3, 1.0e-3};
+         for (int i = 0; i < 7; ++i) b.cell_centers[i] += shift[i];
+         b.patch.laminate.thickness *= 1.04;
+         b.patch.ceramic.thickness *= 0.95;
+       }},
+  };
+  for (const Case& c : cases) {
+    beam::BeamSpec rig = beam::BeamSpec::Seed();
+    c.perturb(rig);
+    const std::vector<CalibrationParameter> p = Parameters(c.groups);
+    const CalibrationResult r = Calibrate(beam::BeamSpec::Seed(), p, Synthesize(rig, 0.0, 0));
+    EXPECT_TRUE(r.converged) << c.groups[0] << ": " << r.termination;
+    ASSERT_EQ(r.values.size(), static_cast<Eigen::Index>(p.size()));
+    for (size_t k = 0; k < p.size(); ++k) {
+      const double truth = TrueValue(rig, p[k]);
+      EXPECT_NEAR(r.values[static_cast<Eigen::Index>(k)] / truth, 1.0, 1e-6) << p[k].key;
+    }
+    EXPECT_LT(r.sigma, 1e-7) << c.groups[0];
+  }
 }
 
 TEST(CalibrationTest, UncertaintyMatchesTheScatterOverNoiseSeeds) {
