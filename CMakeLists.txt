@@ -224,6 +224,14 @@ if(METABEAM_BUILD_TESTS)
                COMMAND ${METABEAM_NUMPY_PYTHON} ${PROJECT_SOURCE_DIR}/tests/examples/check_rig.py
                        $<TARGET_FILE:metabeam_cli>)
       set_tests_properties(example.rig_is_generated PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+      # examples/rig_calibrated.toml against the `metabeam calibrate` command in its header,
+      # and `metabeam run` on it.
+      add_test(NAME example.rig_calibrated_is_generated
+               COMMAND ${METABEAM_NUMPY_PYTHON}
+                       ${PROJECT_SOURCE_DIR}/tests/examples/check_rig_calibrated.py
+                       $<TARGET_FILE:metabeam_cli>)
+      set_tests_properties(example.rig_calibrated_is_generated PROPERTIES SKIP_RETURN_CODE 77
+                           TIMEOUT 300)
     endif()
   endif()
 endif()

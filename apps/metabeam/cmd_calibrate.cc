@@ -67,6 +67,31 @@ struct CalibrateCommand {
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
   }
 
+  // The command line that makes this calibration again, every option that changes the result
+  // spelled out (the date too).
+  std::string Command(const study::CalibrateRequest& request) const {
+    auto quote = [](const std::string& a) {
+      if (!a.empty() && a.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ"
+                                            "0123456789_-+=.,:/@%") == std::string::npos)
+        return a;
+      std::string q = "'";
+      for (char ch : a) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+      return q + "'";
+    };
+    std::string cmd =
+        "metabeam calibrate " + quote(project_path) + " --measured " + quote(measured);
+    if (!free.empty()) cmd += " --free " + quote(free);
+    for (const std::string& b : bounds) cmd += " --bound " + quote(b);
+    if (!sensors.empty()) cmd += " --sensors " + quote(sensors);
+    if (!actuators.empty()) cmd += " --actuators " + quote(actuators);
+    if (max_iterations != sysid::CalibrationOptions{}.max_iterations)
+      cmd += fmt::format(" --max-iterations {}", max_iterations);
+    if (no_modal) cmd += " --no-modal-stage";
+    cmd += " --out " + quote(out_path);
+    cmd += " --date " + quote(request.date);
+    return cmd;
+  }
+
   int Run() const {
     if (max_iterations < 1 || max_iterations > 10000) {
       throw std::invalid_argument(
@@ -89,7 +114,8 @@ struct CalibrateCommand {
     request.free = ParseNames(free);
     request.bounds = bounds;
     request.out = out_path;
-    request.date = date;
+    request.date = date.empty() ? study::TodayUtc() : date;
+    request.command = Command(request);
     request.options.max_iterations = max_iterations;
     request.options.modal_stage = !no_modal;
     request.options.progress = verbose;

@@ -14,11 +14,8 @@
 #include "metabeam/study/project_plant.h"
 
 namespace metabeam::study {
-namespace {
 
-using nlohmann::json;
-
-std::string Today() {
+std::string TodayUtc() {
   const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::tm tm{};
   gmtime_r(&now, &tm);
@@ -26,6 +23,10 @@ std::string Today() {
   std::strftime(buf, sizeof buf, "%Y-%m-%d", &tm);
   return buf;
 }
+
+namespace {
+
+using nlohmann::json;
 
 double ParameterInFileUnits(const sysid::CalibrationParameter& p, double si) {
   return si / std::pow(10.0, p.exponent);
@@ -143,7 +144,7 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
   out.calibrated.beam = r.calibrated;
   io::CalibrationSource source;
   source.measured = request.measured;
-  source.date = request.date.empty() ? Today() : request.date;
+  source.date = request.date.empty() ? TodayUtc() : request.date;
   source.free = free;
   source.sigma = r.sigma;
   out.calibrated.calibration = source;
@@ -163,6 +164,11 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
       "by `metabeam calibrate` (docs/calibration.md). Each calibrated key carries",
       "its value ± its standard uncertainty and its start value in a comment.",
   };
+  if (!request.command.empty()) {
+    text.header.push_back("");
+    text.header.push_back("Made with:");
+    text.header.push_back("  " + request.command);
+  }
   for (const std::string& w : r.warnings) text.header.push_back("warning: " + w);
   // One comment per key: the scalar keys get theirs; list keys (cells.coupling,
   // cells.centers_mm, damping.modes) list every entry's uncertainty.

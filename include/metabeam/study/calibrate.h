@@ -30,6 +30,9 @@ struct CalibrateRequest {
   std::string out;
   /// "calibrated against FILE on DATE": the date (YYYY-MM-DD); empty: today (UTC).
   std::string date;
+  /// The command that made the calibration, written into the project's header so that it can
+  /// be made again (empty: none written).
+  std::string command;
   sysid::CalibrationOptions options;
 };
 
@@ -44,6 +47,9 @@ struct Calibration {
   lti::FrequencyResponse measured;  ///< the selected channels, in cell order
   std::vector<std::string> notes;   ///< what the readers assumed, one line each
 };
+
+/// Today's date in UTC, YYYY-MM-DD (the default of CalibrateRequest::date).
+std::string TodayUtc();
 
 /// Parses "KEY=LO:HI" (file units) into a bound in SI units.
 /// @throws std::invalid_argument naming the text.
