@@ -124,6 +124,13 @@ TEST_F(CliCalibrateTest, AReportFolderThatIsNotAReportIsRefusedBeforeTheFit) {
 TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {
   const std::string rig = Measure();
   const std::string out = " --out " + Path("cal.toml") + " --json " + Path("cal.json");
+  // The same data declared as a time response (metabeam's FRF CSV carries the function type).
+  ASSERT_EQ(Run("convert " + rig + " " + Path("tagged.csv")).code, 0);
+  std::string tagged = Slurp(dir_ / "tagged.csv");
+  const size_t at = tagged.find("# function: frf\n");
+  ASSERT_NE(at, std::string::npos);
+  tagged.replace(at, std::string("# function: frf").size(), "# function: time_response");
+  std::ofstream(dir_ / "time.csv") << tagged;
   struct Case {
     std::string args, message;
   };
@@ -148,6 +155,12 @@ TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {
       {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " +
            Path("missing.uff") + kLoopChannels,
        "missing.uff"},
+      {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + Path("time.csv") +
+           kLoopChannels,
+       "calibrate needs an open-loop FRF matrix; the file holds time_response data"},
+      {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
+           kLoopChannels + " --max-iterations 0",
+       "--max-iterations must be in 1…10000; got 0"},
   };
   for (const Case& c : cases) {
     const Result r = Run(c.args + out);
