@@ -78,6 +78,73 @@ FrfMatrix AssembleFrfMatrix(const std::vector<Uff58Record>& records, const std::
     throw std::invalid_argument(fmt::format("AssembleFrfMatrix(): {} (file {}).", what, source));
   };
   if (records.empty()) fail("there are no dataset 58 records to assemble");
+  // FRF records with coherence records beside them: the matrix of the FRFs, with the coherence
+  // of each pair.
+  {
+    std::vector<Uff58Record> frf, coherence;
+    bool other = false;
+    for (const Uff58Record& r : records) {
+      if (r.function_type == Uff58FunctionCode(FunctionType::kFrf)) {
+        frf.push_back(r);
+      } else if (r.function_type == Uff58FunctionCode(FunctionType::kCoherence)) {
+        coherence.push_back(r);
+      } else {
+        other = true;
+      }
+    }
+    if (!other && !frf.empty() && !coherence.empty()) {
+      FrfMatrix result = AssembleFrfMatrix(frf, source);
+      const FrfMatrix c = AssembleFrfMatrix(coherence, source + ", its coherence records");
+      const auto same = [](const ChannelInfo& a, const ChannelInfo& b) {
+        return a.node == b.node && a.direction == b.direction;
+      };
+      const auto order = [&](const std::vector<ChannelInfo>& want,
+                             const std::vector<ChannelInfo>& have, const char* side) {
+        std::vector<int> index;
+        for (const ChannelInfo& w : want) {
+          const auto it = std::find_if(have.begin(), have.end(),
+                                       [&](const ChannelInfo& h) { return same(w, h); });
+          if (it == have.end()) {
+            fail(fmt::format(
+                "no coherence record holds {} {}: coherence beside an FRF needs a record for "
+                "every pair of the FRF's",
+                side, DofLabel(w.node, w.direction)));
+          }
+          index.push_back(static_cast<int>(it - have.begin()));
+        }
+        if (have.size() != want.size()) {
+          fail(fmt::format("the coherence records hold {} {}s and the FRF records {}", have.size(),
+                           side, want.size()));
+        }
+        return index;
+      };
+      const std::vector<int> oi = order(result.outputs, c.outputs, "response");
+      const std::vector<int> ii = order(result.inputs, c.inputs, "reference");
+      const lti::FrequencyResponse& g = result.response;
+      const Eigen::VectorXd fr = g.grid().hz(), fc = c.response.grid().hz();
+      if (fr.size() != fc.size() ||
+          !((fr - fc).cwiseAbs().array() <= kAbscissaTolerance * fr.cwiseAbs().maxCoeff()).all()) {
+        fail(
+            fmt::format("the coherence records have {} points and the FRF records {}, or another "
+                        "abscissa; both must share one",
+                        fc.size(), fr.size()));
+      }
+      lti::FrequencyResponse gamma(g.grid(), g.num_outputs(), g.num_inputs(), g.input_names(),
+                                   g.output_names());
+      for (int k = 0; k < g.num_frequencies(); ++k)
+        for (int j = 0; j < g.num_inputs(); ++j)
+          for (int i = 0; i < g.num_outputs(); ++i)
+            gamma(k, i, j) =
+                c.response(k, oi[static_cast<size_t>(i)], ii[static_cast<size_t>(j)]).real();
+      result.coherence = std::move(gamma);
+      try {
+        result.Validate();
+      } catch (const std::invalid_argument& e) {
+        fail(e.what());
+      }
+      return result;
+    }
+  }
   const Uff58Record& first = records.front();
   for (size_t i = 1; i < records.size(); ++i) {
     if (records[i].function_type != first.function_type) {

@@ -65,6 +65,27 @@ void FrfMatrix::Validate() const {
       }
     }
   }
+  if (coherence) {
+    const FrequencyResponse& c = *coherence;
+    if (c.num_outputs() != p || c.num_inputs() != m || c.num_frequencies() != F ||
+        !(c.grid().omega().array() == response.grid().omega().array()).all()) {
+      throw std::invalid_argument(fmt::format(
+          "FrfMatrix: the coherence is {}×{} at {} frequencies; it must be the response's {}×{} "
+          "on the response's grid.",
+          c.num_outputs(), c.num_inputs(), c.num_frequencies(), p, m));
+    }
+    for (int k = 0; k < F; ++k)
+      for (int j = 0; j < m; ++j)
+        for (int i = 0; i < p; ++i) {
+          const double g = c(k, i, j).real();
+          if (!(g >= 0.0 && g <= 1.0)) {
+            throw std::invalid_argument(fmt::format(
+                "FrfMatrix: the coherence of entry ({}, {}) at {} Hz is {}; coherence lies in "
+                "[0, 1].",
+                i + 1, j + 1, f(k), g));
+          }
+        }
+  }
 }
 
 namespace {
@@ -121,6 +142,15 @@ FrfMatrix SelectChannels(const FrfMatrix& m, const std::vector<std::string>& out
     for (size_t a = 0; a < o.size(); ++a)
       for (size_t b = 0; b < i.size(); ++b)
         s.response(f, static_cast<int>(a), static_cast<int>(b)) = m.response(f, o[a], i[b]);
+  if (m.coherence) {
+    s.coherence = FrequencyResponse(m.response.grid(), static_cast<int>(o.size()),
+                                    static_cast<int>(i.size()), in_names, out_names);
+    for (int f = 0; f < F; ++f)
+      for (size_t a = 0; a < o.size(); ++a)
+        for (size_t b = 0; b < i.size(); ++b)
+          (*s.coherence)(f, static_cast<int>(a), static_cast<int>(b)) =
+              (*m.coherence)(f, o[a], i[b]);
+  }
   return s;
 }
 

@@ -137,7 +137,19 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
   const std::vector<sysid::CalibrationParameter> parameters = sysid::MakeCalibrationParameters(
       spec, *out.start_twin, free, bounds, {f.minCoeff(), f.maxCoeff()});
 
-  out.result = sysid::Calibrate(spec, parameters, out.measured, request.options);
+  sysid::CalibrationOptions options = request.options;
+  if (m.matrix.coherence && options.weights.size() == 0) {
+    options.weights = sysid::CoherenceWeights(*m.matrix.coherence);
+    const Eigen::Index full = (options.weights >= 1.0).count();
+    out.coherence_weighted = true;
+    out.notes.push_back(fmt::format(
+        "{}: the bins are weighted by the file's coherence ({:.1f} % at full weight, γ² ≥ {:g}; "
+        "{} of {} at weight 0)",
+        request.measured,
+        100.0 * static_cast<double>(full) / static_cast<double>(options.weights.size()),
+        sysid::kCoherenceFull, (options.weights == 0.0).count(), options.weights.size()));
+  }
+  out.result = sysid::Calibrate(spec, parameters, out.measured, options);
   const sysid::CalibrationResult& r = out.result;
 
   out.calibrated = project;
@@ -289,6 +301,7 @@ json CalibrationJson(const Calibration& c, const CalibrateRequest& request) {
       {"iterations_modal", r.iterations_modal},
       {"iterations", r.iterations},
       {"twin_evaluations", r.twin_evaluations},
+      {"coherence_weighted", c.coherence_weighted},
       {"seconds", r.seconds},
       {"converged", r.converged},
       {"termination", r.termination},

@@ -643,6 +643,27 @@ std::string CombinationText(const CalibrationParameter& a, const CalibrationPara
 
 }  // namespace
 
+Eigen::ArrayXd CoherenceWeights(const lti::FrequencyResponse& coherence) {
+  const int F = coherence.num_frequencies(), p = coherence.num_outputs(),
+            m = coherence.num_inputs();
+  Eigen::ArrayXd w(static_cast<Eigen::Index>(F) * p * m);
+  Eigen::Index q = 0;
+  const double full = kCoherenceFull / (1.0 - kCoherenceFull);
+  for (int k = 0; k < F; ++k)
+    for (int j = 0; j < m; ++j)
+      for (int i = 0; i < p; ++i) {
+        const double g = coherence(k, i, j).real();
+        if (!(g >= 0.0 && g <= 1.0)) {
+          throw std::invalid_argument(fmt::format(
+              "calibrate: the coherence of entry ({}, {}) at {:.6g} Hz is {}; coherence lies in "
+              "[0, 1].",
+              i + 1, j + 1, coherence.grid()[k] / (2 * std::numbers::pi), g));
+        }
+        w[q++] = g >= kCoherenceFull ? 1.0 : std::sqrt(g / (1.0 - g) / full);
+      }
+  return w;
+}
+
 CalibrationResult Calibrate(const beam::BeamSpec& start,
                             const std::vector<CalibrationParameter>& parameters,
                             const lti::FrequencyResponse& measured,
@@ -657,6 +678,19 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
   }
   if (parameters.empty()) throw std::invalid_argument("calibrate: no free parameters.");
   const int F = measured.num_frequencies();
+  const Eigen::Index values = static_cast<Eigen::Index>(F) * n * n;
+  if (options.weights.size() != 0 && options.weights.size() != values) {
+    throw std::invalid_argument(fmt::format("calibrate: {} weights for {} measured values.",
+                                            options.weights.size(), values));
+  }
+  if (options.weights.size() != 0 &&
+      !(options.weights.isFinite().all() && (options.weights >= 0.0).all() &&
+        (options.weights > 0.0).any())) {
+    throw std::invalid_argument(
+        "calibrate: the weights must be finite and ≥ 0, and not all 0 (a coherence of 0 "
+        "everywhere leaves nothing to fit).");
+  }
+  const bool weighted = options.weights.size() != 0;
   for (int k = 0; k < F; ++k) {
     if (!measured.Matrix(k).allFinite() || (measured.Matrix(k).array().abs() == 0.0).any()) {
       throw std::invalid_argument(fmt::format(
@@ -770,8 +804,9 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
           if (!(std::isfinite(ratio.real()) && std::isfinite(ratio.imag()) && ratio != 0.0))
             return false;
           const std::complex<double> l = std::log(ratio);
-          r[q++] = l.real();
-          r[q++] = l.imag();
+          const double w = weighted ? options.weights[static_cast<Eigen::Index>(q / 2)] : 1.0;
+          r[q++] = w * l.real();
+          r[q++] = w * l.imag();
         }
       }
     }
@@ -786,7 +821,8 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
         for (int k = 0; k < F; ++k) {
           for (int j = 0; j < n; ++j) {
             for (int i = 0; i < n; ++i) {
-              J[row * p + col] = (i == par.index) + (j == par.index);
+              const double w = weighted ? options.weights[static_cast<Eigen::Index>(row / 2)] : 1.0;
+              J[row * p + col] = w * ((i == par.index) + (j == par.index));
               J[(row + 1) * p + col] = 0.0;
               row += 2;
             }
@@ -804,7 +840,9 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
                                               std::complex<double>(0.0, -2 * wr * w * zr) * h * h;
           for (int j = 0; j < n; ++j) {
             for (int i = 0; i < n; ++i) {
-              const std::complex<double> d = factor * c(i, m) * b(j, m) / G(k, i, j);
+              const double wt =
+                  weighted ? options.weights[static_cast<Eigen::Index>(row / 2)] : 1.0;
+              const std::complex<double> d = wt * factor * c(i, m) * b(j, m) / G(k, i, j);
               J[row * p + col] = d.real();
               J[(row + 1) * p + col] = d.imag();
               row += 2;
@@ -834,10 +872,12 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
   result.iterations = static_cast<int>(summary.iterations.size()) - 1;
   result.cost_start = summary.initial_cost;
   result.cost = summary.final_cost;
-  result.residuals = N;
+  // A value of weight 0 (coherence 0) carries no information: it is not counted.
+  result.residuals = weighted ? 2 * static_cast<int>((options.weights > 0.0).count()) : N;
   result.converged = summary.termination_type == ceres::CONVERGENCE;
   result.termination = summary.message;
-  result.sigma = N > p ? std::sqrt(2 * summary.final_cost / (N - p)) : kNaN;
+  result.sigma =
+      result.residuals > p ? std::sqrt(2 * summary.final_cost / (result.residuals - p)) : kNaN;
 
   result.values = model.Values(x.data());
   result.calibrated = ApplyParameters(start, parameters, result.values);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -479,6 +480,49 @@ TEST(Uff58Test, FrfMatrixRoundTripsThroughRecords) {
   EXPECT_EQ(zback.outputs[1].name, "w_tip");
 }
 
+// Coherence records beside FRF records, in another order: each pair's coherence lands at its
+// FRF entry, matched by node and direction.
+TEST(Uff58Test, CoherenceBesideTheFrfIsKeptPerEntry) {
+  Eigen::VectorXd f(4);
+  f << 1.0, 2.0, 3.0, 4.0;
+  const FrfMatrix frf = TwoByTwo(f);
+  FrfMatrix coherence = TwoByTwo(f);
+  coherence.function = FunctionType::kCoherence;
+  for (int k = 0; k < 4; ++k)
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j) coherence.response(k, i, j) = 0.5 + 0.1 * k + 0.02 * i + 0.01 * j;
+  std::vector<Uff58Record> recs = FrfRecords(coherence);
+  std::reverse(recs.begin(), recs.end());
+  for (const Uff58Record& r : FrfRecords(frf)) recs.push_back(r);
+  const FrfMatrix back =
+      AssembleFrfMatrix(ParseUff58(FormatUff58(recs), "coh.uff").records, "coh.uff");
+  EXPECT_EQ(back.function, FunctionType::kFrf);
+  ASSERT_TRUE(back.coherence.has_value());
+  EXPECT_EQ(back.outputs[0].name, "Vs1");
+  for (int k = 0; k < 4; ++k)
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j) {
+        EXPECT_NEAR((*back.coherence)(k, i, j).real(), 0.5 + 0.1 * k + 0.02 * i + 0.01 * j, 1e-12);
+        EXPECT_NEAR(std::abs(back.response(k, i, j) - frf.response(k, i, j)), 0.0, 1e-12);
+      }
+  // Selecting channels selects the coherence with them.
+  const FrfMatrix one = lti::SelectChannels(back, {"w_tip"}, {"Va2"});
+  ASSERT_TRUE(one.coherence.has_value());
+  EXPECT_NEAR((*one.coherence)(2, 0, 0).real(), 0.5 + 0.2 + 0.02 + 0.01, 1e-12);
+
+  // Coherence for one pair only, or above 1: refused, naming the file.
+  std::vector<Uff58Record> partial = FrfRecords(frf);
+  partial.push_back(FrfRecords(coherence)[0]);
+  std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(partial, "lab.uff"); });
+  EXPECT_TRUE(UffContains(e, "no coherence record holds response 102:+Z")) << e;
+  EXPECT_TRUE(UffContains(e, "(file lab.uff)")) << e;
+  coherence.response(1, 1, 0) = 1.5;
+  std::vector<Uff58Record> high = FrfRecords(frf);
+  for (const Uff58Record& r : FrfRecords(coherence)) high.push_back(r);
+  e = InvalidArgumentMessage([&] { AssembleFrfMatrix(high, "lab.uff"); });
+  EXPECT_TRUE(UffContains(e, "the coherence of entry (2, 1) at 2 Hz is 1.5")) << e;
+}
+
 TEST(Uff58Test, AssemblyNamesTheMissingPair) {
   Eigen::VectorXd f(3);
   f << 1.0, 2.0, 3.0;
@@ -508,9 +552,10 @@ TEST(Uff58Test, AssemblyRejectsMixedFunctionTypesAndDuplicatePairs) {
   Eigen::VectorXd f(3);
   f << 1.0, 2.0, 3.0;
   std::vector<Uff58Record> recs = FrfRecords(TwoByTwo(f));
-  recs[1].function_type = 6;
+  recs[1].function_type = 2;
   std::string e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });
-  EXPECT_TRUE(UffContains(e, "record 2 (dataset at line 0) is function type 6 (coherence)")) << e;
+  EXPECT_TRUE(UffContains(e, "record 2 (dataset at line 0) is function type 2 (auto spectrum)"))
+      << e;
   recs = FrfRecords(TwoByTwo(f));
   recs[3] = recs[0];
   e = InvalidArgumentMessage([&] { AssembleFrfMatrix(recs, "lab.uff"); });

@@ -5,15 +5,21 @@
 
 #include "metabeam/study/calibrate.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <complex>
 #include <string>
+#include <vector>
 
 #include "metabeam/control/loop_plant.h"
 #include "metabeam/control/resonant_bank.h"
+#include "metabeam/io/atomic_file.h"
 #include "metabeam/io/project.h"
+#include "metabeam/io/uff58.h"
 #include "metabeam/study/project_plant.h"
+#include "testing/temp_dir.h"
 
 namespace metabeam::study {
 namespace {
@@ -111,6 +117,52 @@ TEST(CalibrateProjectTest, TheCalibratedGainLimitIsTheMeasuredOne) {
         << on_data.scale_limit << ", start " << on_start.scale_limit;
     EXPECT_GT(std::abs(on_start.scale_limit / on_data.scale_limit - 1.0), 0.02)
         << "f_c = " << law.fc_hz << " Hz: the start was already within the tolerance";
+  }
+}
+
+// A UFF58 file with coherence records beside the FRFs: the calibration weights the bins by it
+// and says so, and a band the coherence marks as bad (here spoiled by 40 %) does not move the
+// modes.
+TEST(CalibrateProjectTest, TheFilesCoherenceWeightsTheBins) {
+  const io::Project rig_project = io::ReadProject(RigSource("examples/rig/rig_beam.toml"));
+  const beam::Twin rig = BuildProjectTwin(rig_project, *rig_project.beam);
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(3.0, 1800.0, 600);
+  lti::FrfMatrix frf, coherence;
+  frf.response = rig.plant.LoopResponse(grid);
+  for (int i = 0; i < 7; ++i) {
+    frf.outputs.push_back({fmt::format("Vs{}", i + 1), 101 + i, 0, "V"});
+    frf.inputs.push_back({fmt::format("Va{}", i + 1), 1 + i, 0, "V"});
+  }
+  coherence = frf;
+  coherence.function = lti::FunctionType::kCoherence;
+  const Eigen::VectorXd f = grid.hz();
+  for (int k = 0; k < grid.size(); ++k) {
+    const bool spoiled = f(k) > 150.0 && f(k) < 260.0;
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i) {
+        if (spoiled) frf.response(k, i, j) *= std::complex<double>(1.4, 0.2);
+        coherence.response(k, i, j) = spoiled ? 0.0 : 0.999;
+      }
+  }
+  std::vector<io::Uff58Record> records = io::FrfRecords(frf);
+  for (const io::Uff58Record& r : io::FrfRecords(coherence)) records.push_back(r);
+  const testing::TempDir dir("metabeam_calibrate_coherence");
+  io::WriteFileAtomically(dir / "rig.uff", io::FormatUff58(records));
+
+  CalibrateRequest request;
+  request.measured = dir / "rig.uff";
+  request.out = dir / "calibrated.toml";
+  request.date = "2026-12-24";
+  const Calibration c = CalibrateProject(io::ReadProject(RigSource("examples/seed.toml")), request);
+  EXPECT_TRUE(c.coherence_weighted);
+  bool noted = false;
+  for (const std::string& note : c.notes)
+    noted = noted || note.find("weighted by the file's coherence") != std::string::npos;
+  EXPECT_TRUE(noted);
+  EXPECT_TRUE(CalibrationJson(c, request)["coherence_weighted"].get<bool>());
+  for (int r = 0; r < 8; ++r) {
+    EXPECT_LT(std::abs(c.calibrated_twin->frequencies_hz(r) / rig.frequencies_hz(r) - 1.0), 3e-3)
+        << "mode " << r + 1;
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <random>
@@ -170,6 +171,65 @@ TEST(CalibrationTest, UncertaintyMatchesTheScatterOverNoiseSeeds) {
     EXPECT_GT(scatter / sd_reported[k], 0.6) << p[k].key;
     EXPECT_LT(scatter / sd_reported[k], 1.6) << p[k].key;
   }
+}
+
+TEST(CalibrationTest, CoherenceWeightsFollowTheRandomErrorOfAnFrfEstimate) {
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::LogarithmicHz(1.0, 10.0, 5);
+  lti::FrequencyResponse c(grid, 1, 1);
+  const double g[5] = {1.0, 0.995, 0.99, 0.5, 0.0};
+  for (int k = 0; k < 5; ++k) c(k, 0, 0) = g[k];
+  const Eigen::ArrayXd w = CoherenceWeights(c);
+  ASSERT_EQ(w.size(), 5);
+  EXPECT_EQ(w[0], 1.0);
+  EXPECT_EQ(w[1], 1.0);
+  EXPECT_NEAR(w[2], 1.0, 1e-12);
+  // σ ∝ √(1 − γ²)/γ: at γ² = 0.5 the error is √(0.5/0.5)/√(0.01/0.99) = 9.95 times a full bin's.
+  EXPECT_NEAR(w[3], std::sqrt(0.01 / 0.99), 1e-12);
+  EXPECT_EQ(w[4], 0.0);
+  c(2, 0, 0) = 1.2;
+  EXPECT_THROW(CoherenceWeights(c), std::invalid_argument);
+}
+
+// A band spoiled by a disturbance (the values 40 % off over 150–260 Hz, modes 3 and 4 among
+// them), with the coherence saying so: weighted, the fit ignores the band; unweighted, it is
+// pulled off.
+TEST(CalibrationTest, LowCoherenceBinsDoNotPullTheFit) {
+  const beam::BeamSpec rig = TrueRig();
+  lti::FrequencyResponse H = Synthesize(rig, 0.0, 0);
+  lti::FrequencyResponse coherence(H.grid(), 7, 7);
+  const Eigen::VectorXd f = H.grid().hz();
+  for (int k = 0; k < H.num_frequencies(); ++k) {
+    const bool spoiled = f(k) > 150.0 && f(k) < 260.0;
+    for (int j = 0; j < 7; ++j)
+      for (int i = 0; i < 7; ++i) {
+        if (spoiled) H(k, i, j) *= std::complex<double>(1.4, 0.2);
+        coherence(k, i, j) = spoiled ? 0.0 : 0.999;
+      }
+  }
+  const std::vector<CalibrationParameter> p =
+      Parameters({"beam.youngs_modulus_gpa", "cells.first_center_mm", "cells.coupling"});
+  CalibrationOptions weighted;
+  weighted.weights = CoherenceWeights(coherence);
+  CalibrationOptions plain;
+  // The modal stage reads the peaks, spoiled band included; both start from the FRF stage.
+  weighted.modal_stage = plain.modal_stage = false;
+  beam::BeamSpec start = beam::BeamSpec::Seed();
+  start.damping.per_mode = rig.damping.per_mode;
+  start.beam.youngs_modulus *= 1.02;  // within the start's reach of the modes without stage 1
+  const CalibrationResult a = Calibrate(start, p, H, weighted);
+  const CalibrationResult b = Calibrate(start, p, H, plain);
+  double worst_weighted = 0.0, worst_plain = 0.0;
+  for (size_t k = 0; k < p.size(); ++k) {
+    const double truth = TrueValue(rig, p[k]);
+    worst_weighted =
+        std::max(worst_weighted, std::abs(a.values[static_cast<Eigen::Index>(k)] / truth - 1.0));
+    worst_plain =
+        std::max(worst_plain, std::abs(b.values[static_cast<Eigen::Index>(k)] / truth - 1.0));
+  }
+  EXPECT_LT(worst_weighted, 1e-6);
+  EXPECT_GT(worst_plain, 1e-3);
+  EXPECT_LT(a.sigma, 1e-7);  // the spoiled values, of weight 0, are not counted
+  EXPECT_LT(a.residuals, b.residuals);
 }
 
 TEST(CalibrationTest, ThicknessAndModulusTogetherAreReportedInseparable) {

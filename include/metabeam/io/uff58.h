@@ -205,9 +205,15 @@ std::string FormatUff58(const std::vector<Uff58Record>& records);
 ///
 /// Two records share an abscissa when they have as many points and each point agrees to
 /// 1e-9 of the largest |x|.
+///
+/// FRF records (type 4) with coherence records (type 6) beside them, and nothing else, give the
+/// matrix of the FRFs with `coherence` set: each pair's coherence record, matched by node and
+/// direction, on the same abscissa; the coherence records must cover every pair.
 /// @param source the file name used in messages.
 /// @throws std::invalid_argument (naming the source and the records by index and line) if there
-///         are no records, the function types differ (naming the first record of another type),
+///         are no records, the function types differ (naming the first record of another type;
+///         FRF with coherence excepted), the coherence does not cover every FRF pair or lies
+///         outside [0, 1],
 ///         the type has no FrfMatrix counterpart, the abscissa unit is not one of the above, an
 ///         abscissa differs from the first record's (naming the first such record and point),
 ///         the abscissa is not finite, ≥ 0 and strictly increasing, a value is not finite, two

@@ -4,6 +4,7 @@
 /// each channel and of what the ordinate is. The UFF58, MAT and CSV readers return it, their
 /// writers take it, and identification fits it; it lives here, below every module that uses it.
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -51,8 +52,13 @@ struct FrfMatrix {
   std::vector<ChannelInfo> outputs;
   std::vector<ChannelInfo> inputs;
   FunctionType function = FunctionType::kFrf;
+  /// The ordinary coherence γ²_ij of every entry on the response's grid (real parts, in [0, 1];
+  /// the same shape and channels as `response`), when the file holds it beside an FRF: a UFF58
+  /// file with coherence records (function type 6) for every pair of its FRF records.
+  std::optional<FrequencyResponse> coherence;
   /// @throws std::invalid_argument if the channel lists do not match the response's shape,
-  ///         the abscissa is not strictly increasing and finite, or a value is not finite.
+  ///         the abscissa is not strictly increasing and finite, a value is not finite, or the
+  ///         coherence has another shape or grid or a value outside [0, 1].
   void Validate() const;
 };
 

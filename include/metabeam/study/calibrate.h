@@ -45,7 +45,9 @@ struct Calibration {
   /// The twins of the start and the calibrated model (always set by CalibrateProject).
   std::optional<beam::Twin> start_twin, calibrated_twin;
   lti::FrequencyResponse measured;  ///< the selected channels, in cell order
-  std::vector<std::string> notes;   ///< what the readers assumed, one line each
+  /// Whether the file held coherence, which then weighted the bins (sysid::CoherenceWeights).
+  bool coherence_weighted = false;
+  std::vector<std::string> notes;  ///< what the readers assumed, one line each
 };
 
 /// Today's date in UTC, YYYY-MM-DD (the default of CalibrateRequest::date).

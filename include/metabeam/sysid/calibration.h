@@ -117,7 +117,22 @@ struct CalibrationOptions {
   double correlation_warning = 0.95;
   int threads = 0;        ///< 0: OpenMP's default
   bool progress = false;  ///< print one line per iteration to stderr
+  /// A weight per measured value (CoherenceWeights), frequency outer, then actuator j, then
+  /// sensor i; each multiplies that value's two residuals. Empty: every value weighs 1.
+  Eigen::ArrayXd weights;
 };
+
+/// The coherence above which a bin counts fully: with the random error of an FRF estimate
+/// proportional to √(1 − γ²)/|γ| (Bendat & Piersol, Random Data, 4th ed., ch. 9: the random
+/// error of frequency response function estimates), a bin of
+/// coherence γ² weighs min(1, √(γ²(1 − γ²_full) / ((1 − γ²) γ²_full))): 1 at γ² ≥ 0.99, 0.1 at
+/// γ² = 0.5, 0 at γ² = 0. (Assumption: γ²_full = 0.99, the coherence of a clean rig
+/// measurement away from antiresonances.)
+inline constexpr double kCoherenceFull = 0.99;
+
+/// The weights of CalibrationOptions::weights from the ordinary coherence of every entry (its
+/// real parts, in [0, 1]), in that order.
+Eigen::ArrayXd CoherenceWeights(const lti::FrequencyResponse& coherence);
 
 /// What Calibrate found.
 struct CalibrationResult {
