@@ -99,6 +99,8 @@ TEST(CalibrationTest, NoiselessDataGiveBackEveryParameter) {
 
 // Every other group, each moved within its plausible range, in sets the FRF can separate:
 // the frequencies fix h/√ρ, the static gains the stiffness, the residues the positions.
+// Without noise each comes back to 1e-6; with 1 % noise (one fixed seed) each lies within 3
+// standard uncertainties of the truth.
 TEST(CalibrationTest, NoiselessDataGiveBackTheOtherGroups) {
   struct Case {
     std::vector<std::string> groups;
@@ -135,16 +137,24 @@ TEST(CalibrationTest, NoiselessDataGiveBackTheOtherGroups) {
       EXPECT_NEAR(r.values[static_cast<Eigen::Index>(k)] / truth, 1.0, 1e-6) << p[k].key;
     }
     EXPECT_LT(r.sigma, 1e-7) << c.groups[0];
+
+    const CalibrationResult noisy = Calibrate(beam::BeamSpec::Seed(), p, Synthesize(rig, 0.01, 31));
+    EXPECT_TRUE(noisy.converged) << c.groups[0] << ": " << noisy.termination;
+    EXPECT_NEAR(noisy.sigma, 0.01 / std::sqrt(2.0), 0.001) << c.groups[0];
+    for (size_t k = 0; k < p.size(); ++k) {
+      const auto e = static_cast<Eigen::Index>(k);
+      const double u = noisy.standard_uncertainty[e];
+      ASSERT_TRUE(u > 0.0) << p[k].key;
+      EXPECT_LT(std::abs(noisy.values[e] - TrueValue(rig, p[k])), 3 * u) << p[k].key;
+    }
   }
 }
 
 TEST(CalibrationTest, UncertaintyMatchesTheScatterOverNoiseSeeds) {
-  // The rig's changes that these parameters can follow (the damping stays nominal), so that
-  // the misfit is the noise alone.
-  beam::BeamSpec rig = TrueRig();
-  rig.damping.per_mode.clear();
-  const std::vector<CalibrationParameter> p =
-      Parameters({"beam.youngs_modulus_gpa", "cells.first_center_mm", "cells.coupling"});
+  // The default set on the rig, every change of which it can follow, so that the misfit is
+  // the noise alone.
+  const beam::BeamSpec rig = TrueRig();
+  const std::vector<CalibrationParameter> p = Parameters(DefaultFreeGroups());
   const int seeds = 20, count = static_cast<int>(p.size());
   Eigen::MatrixXd z(seeds, count);  // (value − truth)/σ per seed
   Eigen::VectorXd sd_reported = Eigen::VectorXd::Zero(count);
