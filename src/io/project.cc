@@ -195,6 +195,10 @@ Project ParseProject(const std::string& text, const std::string& source) {
     };
     read_string("measured", c.measured);
     read_string("date", c.date);
+    if (!c.date.empty() && !IsIsoDate(c.date)) {
+      read.Fail(t->get("date"),
+                fmt::format("calibration.date must be a date YYYY-MM-DD; got \"{}\".", c.date));
+    }
     if (const toml::node* n = t->get("free")) {
       const toml::array* arr = n->as_array();
       if (!arr) {
@@ -401,6 +405,18 @@ Project ParseProject(const std::string& text, const std::string& source) {
 
   ReadExperiment(read, root, project);
   return project;
+}
+
+bool IsIsoDate(const std::string& text) {
+  if (text.size() != 10 || text[4] != '-' || text[7] != '-') return false;
+  for (size_t k : {0, 1, 2, 3, 5, 6, 8, 9})
+    if (text[k] < '0' || text[k] > '9') return false;
+  const int year = std::stoi(text.substr(0, 4)), month = std::stoi(text.substr(5, 2)),
+            day = std::stoi(text.substr(8, 2));
+  if (month < 1 || month > 12 || day < 1) return false;
+  const bool leap = (year % 4 == 0 && year % 100 != 0) || year % 400 == 0;
+  const int days[12] = {31, leap ? 29 : 28, 31, 30, 31, 30, 31, 31, 30, 31, 30, 31};
+  return day <= days[month - 1];
 }
 
 Project ReadProject(const std::string& path) {

@@ -100,6 +100,10 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
         io::KeyPlace(project, project.measured_plant ? "plant.frf" : "plant.file"),
         project.measured_plant ? "a measured FRF (plant.frf)" : "a plant file (plant.file)"));
   }
+  if (!request.date.empty() && !io::IsIsoDate(request.date)) {
+    throw std::invalid_argument(fmt::format(
+        "calibrate: the date must be YYYY-MM-DD (a calendar day); got \"{}\".", request.date));
+  }
   Calibration out;
   out.project = project;
   const beam::BeamSpec& spec = *project.beam;

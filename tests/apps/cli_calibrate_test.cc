@@ -159,6 +159,9 @@ TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {
            kLoopChannels,
        "calibrate needs an open-loop FRF matrix; the file holds time_response data"},
       {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
+           kLoopChannels + " --date 24.12.2026",
+       "the date must be YYYY-MM-DD (a calendar day); got \"24.12.2026\""},
+      {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
            kLoopChannels + " --max-iterations 0",
        "--max-iterations must be in 1…10000; got 0"},
   };

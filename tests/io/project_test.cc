@@ -260,6 +260,14 @@ TEST(ProjectTest, ExactlyOneOfPlantFileAndBeamIsRequired) {
             "project names its plant in [plant].");
 }
 
+TEST(ProjectTest, IsoDatesAreCalendarDays) {
+  for (const char* good : {"2026-12-24", "2024-02-29", "2000-02-29", "1999-01-31"})
+    EXPECT_TRUE(IsIsoDate(good)) << good;
+  for (const char* bad : {"2026-13-01", "2026-00-10", "2026-04-31", "2025-02-29", "1900-02-29",
+                          "2026-1-01", "26-12-24", "2026/12/24", "", "2026-12-24T00", "abcd-ef-gh"})
+    EXPECT_FALSE(IsIsoDate(bad)) << bad;
+}
+
 TEST(ProjectTest, TheCalibrationTableNamesTheSourceOfABeamModel) {
   const Project p = ParseProject(
       "[beam]\n[calibration]\nmeasured = \"rig/open.uff\"\ndate = \"2026-12-01\"\n"
@@ -283,6 +291,10 @@ TEST(ProjectTest, TheCalibrationTableNamesTheSourceOfABeamModel) {
   EXPECT_NE(e.find("calibration.measured must be a non-empty string"), std::string::npos) << e;
   e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = \"o.uff\"\nfree = [1]\n");
   EXPECT_NE(e.find("calibration.free[0] must be a key"), std::string::npos) << e;
+  e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = \"o.uff\"\ndate = \"2026-02-30\"\n");
+  EXPECT_NE(e.find("dir/p.toml:4: calibration.date must be a date YYYY-MM-DD; got \"2026-02-30\""),
+            std::string::npos)
+      << e;
   e = ProjectErrorOf("[beam]\n[calibration]\nmeasured = \"o.uff\"\nwhen = \"today\"\n");
   EXPECT_NE(e.find("unknown key 'calibration.when'"), std::string::npos) << e;
 }

@@ -155,6 +155,10 @@ struct Project {
 /// left at its default.
 std::string KeyPlace(const Project& project, const std::string& key);
 
+/// Whether `text` is a calendar date YYYY-MM-DD (a real day: months 01–12, days in the month,
+/// 29 February in leap years only), the form of calibration.date.
+bool IsIsoDate(const std::string& text);
+
 /// Parses project text; `source` names the file in messages and anchors relative paths.
 /// @throws std::invalid_argument naming the key, its line, the value and what was expected,
 ///         e.g. "seed.toml:12: controller.zeta must be > 0; got -0.1.". A beam model that fails
