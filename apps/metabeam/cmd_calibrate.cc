@@ -103,7 +103,7 @@ struct CalibrateCommand {
     CheckOutputs({out_path, json_path}, inputs);
     std::string plotly_js;
     if (!report_dir.empty()) {
-      report::CheckReportDestination(report_dir, inputs);
+      report::CheckReportDestination(report_dir, inputs, {out_path, json_path});
       plotly_js = report::LoadPlotlyJs();
     }
 
@@ -159,16 +159,18 @@ struct CalibrateCommand {
     }
     for (const std::string& w : r.warnings) fmt::print("warning     {}\n", w);
 
+    // The report folder first (built whole and swapped in at once): if it fails, neither the
+    // project nor the JSON has been written.
+    if (!report_dir.empty()) {
+      const report::WrittenReport written =
+          report::WriteCalibrationReport(c, request, report_dir, plotly_js, inputs);
+      fmt::print("wrote       {}/report.html ({} files)\n", written.dir, written.files.size());
+    }
     io::WriteFileAtomically(out_path, c.text);
     fmt::print("wrote       {}\n", out_path);
     if (!json_path.empty()) {
       WriteJsonFile(json_path, study::CalibrationJson(c, request));
       fmt::print("wrote       {}\n", json_path);
-    }
-    if (!report_dir.empty()) {
-      const report::WrittenReport written =
-          report::WriteCalibrationReport(c, request, report_dir, plotly_js, inputs);
-      fmt::print("wrote       {}/report.html ({} files)\n", written.dir, written.files.size());
     }
     return kExitOk;
   }

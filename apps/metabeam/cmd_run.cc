@@ -59,7 +59,7 @@ struct RunCommand {
             : out_dir;
     // Before any work: every output, checked against every input.
     const std::vector<std::string> inputs = ProjectInputs(project_path, project);
-    report::CheckReportDestination(dir, inputs);
+    report::CheckReportDestination(dir, inputs, {json_path});
     CheckOutputs({json_path}, inputs);
     {
       const study::ModelSize size = ProjectSize(project);

@@ -93,8 +93,10 @@ FrfMatrix AssembleFrfMatrix(const std::vector<Uff58Record>& records, const std::
       }
     }
     if (!other && !frf.empty() && !coherence.empty()) {
-      FrfMatrix result = AssembleFrfMatrix(frf, source);
-      const FrfMatrix c = AssembleFrfMatrix(coherence, source + ", its coherence records");
+      // The records are numbered among their own kind in the messages; the lines are the file's.
+      FrfMatrix result = AssembleFrfMatrix(frf, source + ", its FRF records counted alone");
+      const FrfMatrix c =
+          AssembleFrfMatrix(coherence, source + ", its coherence records counted alone");
       const auto same = [](const ChannelInfo& a, const ChannelInfo& b) {
         return a.node == b.node && a.direction == b.direction;
       };

@@ -318,24 +318,36 @@ json SummaryJson(const Study& s, const Figures& figures) {
   return j;
 }
 
-void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs) {
+void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs,
+                            const std::vector<std::string>& outputs) {
   // Only a report (or an empty folder) is replaced: `--out ~` must not delete a home folder.
   const fs::path target = ResolveReportFolder(dir);
   std::error_code ec;
   // The folder beside which the temporary report is made must exist or be creatable.
   io::CheckOutputFolder(target.parent_path().string());
-  for (const std::string& input : inputs) {
-    if (input.empty()) continue;
-    const fs::path in = fs::weakly_canonical(input, ec);
-    if (ec) continue;
+  const auto inside = [&](const std::string& path) {
+    if (path.empty()) return false;
+    const fs::path in = fs::weakly_canonical(path, ec);
+    if (ec) return false;
     const fs::path out = fs::weakly_canonical(target, ec);
-    if (ec) continue;
+    if (ec) return false;
     const auto [o, i] = std::mismatch(out.begin(), out.end(), in.begin(), in.end());
-    if (o == out.end()) {
+    return o == out.end();
+  };
+  for (const std::string& input : inputs) {
+    if (inside(input)) {
       throw std::invalid_argument(fmt::format(
           "cannot write the report into '{}': the input '{}' is inside it; choose another "
           "folder.",
           dir, input));
+    }
+  }
+  for (const std::string& output : outputs) {
+    if (inside(output)) {
+      throw std::invalid_argument(fmt::format(
+          "cannot write the report into '{}': the output '{}' would be inside it, and the report "
+          "replaces the folder whole; write it elsewhere.",
+          dir, output));
     }
   }
   if (!fs::exists(fs::symlink_status(target, ec))) return;

@@ -165,6 +165,16 @@ Calibration CalibrateProject(const io::Project& project, const CalibrateRequest&
   source.sigma = r.sigma;
   out.calibrated.calibration = source;
   out.calibrated_twin = BuildProjectTwin(out.calibrated, r.calibrated);
+  // The fit kept the start's mode count; the written project (modes.count as the project set
+  // it, e.g. "auto") may keep another for the calibrated values.
+  if (out.calibrated_twin->frequencies_hz.size() != out.start_twin->frequencies_hz.size()) {
+    out.result.warnings.push_back(fmt::format(
+        "the calibrated model keeps {} modes where the fit used the start's {} (modes.count = "
+        "\"auto\" counts them for the calibrated values): its FRF differs slightly from the one "
+        "fitted; set [modes] count = {} to keep the fitted one.",
+        out.calibrated_twin->frequencies_hz.size(), out.start_twin->frequencies_hz.size(),
+        out.start_twin->frequencies_hz.size()));
+  }
 
   io::ProjectTextOptions text;
   const std::string& date = source.date;

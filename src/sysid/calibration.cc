@@ -136,7 +136,18 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
   const std::optional<std::pair<double, double>> uniform = UniformLayout(spec.cell_centers);
 
   std::vector<CalibrationParameter> out;
-  auto add = [&](const Group& g, std::string key, double start, double lo, double hi, int index) {
+  // Each parameter's physical range, which a user's bound must stay inside: (lo, hi) open for
+  // factors (> 0), closed for positions; and what it means, for the message.
+  struct Physical {
+    double lo, hi;
+    std::string text;
+  };
+  std::vector<Physical> physical;
+  const double inf = std::numeric_limits<double>::infinity();
+  auto add = [&](const Group& g, std::string key, double start, double lo, double hi, int index,
+                 Physical range = {0.0, std::numeric_limits<double>::infinity(),
+                                   "the value must be > 0"}) {
+    physical.push_back(std::move(range));
     CalibrationParameter p;
     p.key = std::move(key);
     p.group = g.key;
@@ -169,11 +180,20 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
       const auto [first, pitch] = *uniform;
       if (key == "cells.first_center_mm") {
         // Every laminate stays on the beam: [half, L − half − (n − 1) pitch].
-        add(g, key, first, half, L - half - (n - 1) * pitch, -1);
+        const double hi = L - half - (n - 1) * pitch;
+        add(g, key, first, half, hi, -1,
+            {half, hi,
+             fmt::format("every laminate on the beam at the pitch {:g} mm: {:g} … {:g} mm",
+                         pitch / kMm, half / kMm, hi / kMm)});
       } else {
         // Neighbours stay clear of each other, the last cell stays on the beam.
-        const double hi = n > 1 ? (L - half - first) / (n - 1) : pitch * 2;
-        add(g, key, pitch, spec.patch.laminate.length, hi, -1);
+        const double hi = n > 1 ? (L - half - first) / (n - 1) : inf;
+        const double lo = spec.patch.laminate.length;
+        add(g, key, pitch, lo, n > 1 ? hi : pitch * 2, -1,
+            {lo, hi,
+             fmt::format("neighbouring laminates clear of each other and the last on the beam: "
+                         "{:g} … {:g} mm",
+                         lo / kMm, hi / kMm)});
       }
     } else if (key == "cells.centers_mm") {
       // Each cell keeps to its own slot, bounded by the midpoints between the start centres,
@@ -182,19 +202,22 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
         const double c = spec.cell_centers[i];
         const double lo_slot = i == 0 ? 0.0 : 0.5 * (spec.cell_centers[i - 1] + c);
         const double hi_slot = i == n - 1 ? L : 0.5 * (spec.cell_centers[i + 1] + c);
-        add(g, fmt::format("cells.centers_mm[{}]", i), c, lo_slot + half, hi_slot - half, i);
+        add(g, fmt::format("cells.centers_mm[{}]", i), c, lo_slot + half, hi_slot - half, i,
+            {lo_slot + half, hi_slot - half, "each centre inside its own slot"});
       }
     } else if (key == "cells.coupling") {
       for (int i = 0; i < n; ++i)
-        add(g, fmt::format("cells.coupling[{}]", i), spec.coupling(i), 0.05, beam::kMaxCoupling, i);
+        add(g, fmt::format("cells.coupling[{}]", i), spec.coupling(i), 0.05, beam::kMaxCoupling, i,
+            {0.0, beam::kMaxCoupling, fmt::format("0 < coupling <= {:g}", beam::kMaxCoupling)});
     } else if (key == "damping.zeta") {
-      add(g, key, spec.damping.zeta, 1e-4, 0.3, -1);
+      add(g, key, spec.damping.zeta, 1e-4, 0.3, -1, {0.0, 1.0, "0 < zeta < 1"});
     } else if (key == "damping.modes") {
       int count = 0;
       for (int r = 0; r < twin.frequencies_hz.size(); ++r) {
         const double f = twin.frequencies_hz(r);
         if (f < band_hz.first || f > band_hz.second) continue;
-        add(g, fmt::format("damping.modes[mode={}]", r + 1), twin.damping(r), 1e-4, 0.3, r + 1);
+        add(g, fmt::format("damping.modes[mode={}]", r + 1), twin.damping(r), 1e-4, 0.3, r + 1,
+            {0.0, 1.0, "0 < zeta < 1"});
         ++count;
       }
       if (count == 0) {
@@ -205,13 +228,21 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
       }
     } else if (key == "patch.laminate.thickness_mm") {
       const beam::PatchSpec& p = spec.patch;
-      add(g, key, p.laminate.thickness,
-          std::max(p.laminate.thickness / 2, p.ceramic.offset + p.ceramic.thickness),
-          p.laminate.thickness * 2, -1);
+      const double lo = p.ceramic.offset + p.ceramic.thickness;
+      add(g, key, p.laminate.thickness, std::max(p.laminate.thickness / 2, lo),
+          p.laminate.thickness * 2, -1,
+          {lo, inf,
+           fmt::format("the ceramic inside the laminate: at least offset + ceramic = {:g} mm",
+                       lo / kMm)});
     } else if (key == "patch.ceramic.thickness_mm") {
       const beam::PatchSpec& p = spec.patch;
+      const double hi = p.laminate.thickness - p.ceramic.offset;
       add(g, key, p.ceramic.thickness, p.ceramic.thickness / 2,
-          std::min(p.ceramic.thickness * 2, p.laminate.thickness - p.ceramic.offset), -1);
+          std::min(p.ceramic.thickness * 2, hi), -1,
+          {0.0, hi,
+           fmt::format("the ceramic inside the laminate: above 0 and at most laminate − offset = "
+                       "{:g} mm",
+                       hi / kMm)});
     } else if (key == "electrical.charge_amplifier.feedback_capacitance_nf") {
       if (spec.electrical.sensing != beam::Sensing::kChargeAmplifier) {
         throw std::invalid_argument(
@@ -229,7 +260,15 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
       throw std::invalid_argument(fmt::format(
           "calibrate: --bound {}: the parameter is not free (add it to --free).", b.group));
     }
-    for (CalibrationParameter& p : out) {
+    if (b.group == "cells.centers_mm") {
+      throw std::invalid_argument(
+          "calibrate: --bound cells.centers_mm: each centre is bounded by its own slot (between "
+          "the midpoints to its neighbours), which keeps the laminates apart; one range for "
+          "every centre cannot. Free cells.first_center_mm and cells.pitch_mm to bound the "
+          "layout.");
+    }
+    for (size_t k = 0; k < out.size(); ++k) {
+      CalibrationParameter& p = out[k];
       if (p.group != b.group) continue;
       const auto shown = [&](double v) { return FileValue(p, v); };
       if (!(std::isfinite(b.lower) && std::isfinite(b.upper) && b.lower < b.upper)) {
@@ -239,23 +278,17 @@ std::vector<CalibrationParameter> MakeCalibrationParameters(
       }
       // The default bounds are the physical range (with the factor-of-2 trust region of the
       // materials): a user's bound may narrow it and widen the trust region, not leave the
-      // physics.
-      const bool physical_low = p.log_scale ? b.lower > 0.0 : b.lower >= half - 1e-12;
+      // physics. Factors' ranges are open at 0 (and at 1 for damping), positions' closed.
+      const Physical& range = physical[k];
+      const double slack = 1e-12 * std::max(1.0, std::abs(range.hi));
+      const bool open = p.log_scale;
+      const bool physical_low = open ? b.lower > range.lo : b.lower >= range.lo - slack;
       const bool physical_high =
-          p.group == "cells.coupling"
-              ? b.upper <= beam::kMaxCoupling
-              : (p.group.rfind("damping.", 0) == 0 ? b.upper < 1.0
-                                                   : (p.log_scale || b.upper <= L - half + 1e-12));
+          (p.group.rfind("damping.", 0) == 0) ? b.upper < range.hi : b.upper <= range.hi + slack;
       if (!physical_low || !physical_high) {
-        throw std::invalid_argument(fmt::format(
-            "calibrate: --bound {}: {} … {} leaves the physical range ({}).", b.group,
-            shown(b.lower), shown(b.upper),
-            p.log_scale ? (p.group == "cells.coupling"
-                               ? fmt::format("0 < coupling <= {:g}", beam::kMaxCoupling)
-                               : (p.group.rfind("damping.", 0) == 0 ? "0 < zeta < 1"
-                                                                    : "the value must be > 0"))
-                        : fmt::format("the laminates on the beam: {} … {} mm", half / kMm,
-                                      (L - half) / kMm)));
+        throw std::invalid_argument(
+            fmt::format("calibrate: --bound {}: {} … {} leaves the physical range ({}).", b.group,
+                        shown(b.lower), shown(b.upper), range.text));
       }
       if (!(b.lower <= p.start && p.start <= b.upper)) {
         throw std::invalid_argument(
@@ -889,7 +922,7 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
   {
     ceres::Covariance::Options co;
     co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = -1;
+    co.null_space_rank = 0;  // fail on a rank-deficient Jacobian rather than drop directions
     co.num_threads = 1;
     ceres::Covariance covariance(co);
     std::vector<std::pair<const double*, const double*>> blocks = {{x.data(), x.data()}};
@@ -898,8 +931,48 @@ CalibrationResult Calibrate(const beam::BeamSpec& start,
       covariance.GetCovarianceBlock(x.data(), x.data(), c.data());
       cov_x = c * (result.sigma * result.sigma);
     } else {
-      result.warnings.push_back(
-          "the covariance could not be computed: the Jacobian at the solution is rank deficient.");
+      // Rank deficient: the directions of JᵀJ whose eigenvalue is below the reciprocal
+      // condition number Ceres uses (1e-14 of the largest) are not determined by the data. A
+      // parameter with weight in one of them is undetermined (NaN); the others keep the
+      // covariance of the determined directions.
+      std::vector<double> r(static_cast<size_t>(N));
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(N, p);
+      const double* xs[] = {x.data()};
+      double* js[] = {J.data()};
+      if (cost->Evaluate(xs, r.data(), js)) {
+        const Eigen::MatrixXd A = J.transpose() * J;
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+        const Eigen::VectorXd& lambda = es.eigenvalues();
+        const Eigen::MatrixXd& V = es.eigenvectors();
+        const double floor = co.min_reciprocal_condition_number * lambda.maxCoeff();
+        Eigen::MatrixXd pinv = Eigen::MatrixXd::Zero(p, p);
+        std::vector<bool> undetermined(static_cast<size_t>(p), false);
+        for (int i = 0; i < p; ++i) {
+          if (lambda[i] > floor) {
+            pinv += V.col(i) * V.col(i).transpose() / lambda[i];
+          } else {
+            for (int k = 0; k < p; ++k)
+              if (std::abs(V(k, i)) > 1e-6) undetermined[static_cast<size_t>(k)] = true;
+          }
+        }
+        cov_x = pinv * (result.sigma * result.sigma);
+        std::string names;
+        for (int k = 0; k < p; ++k) {
+          if (!undetermined[static_cast<size_t>(k)]) continue;
+          cov_x.row(k).setConstant(kNaN);
+          cov_x.col(k).setConstant(kNaN);
+          names += (names.empty() ? "" : ", ") + parameters[k].key;
+        }
+        result.warnings.push_back(fmt::format(
+            "these data do not determine {} (the Jacobian at the solution is rank deficient: "
+            "the FRF does not change, or changes only in a combination, when they move); free "
+            "fewer parameters or bound them by another measurement.",
+            names));
+      } else {
+        result.warnings.push_back(
+            "the covariance could not be computed: the Jacobian at the solution is rank "
+            "deficient.");
+      }
     }
   }
   for (int k = 0; k < p; ++k) {

@@ -119,6 +119,15 @@ TEST_F(CliCalibrateTest, AReportFolderThatIsNotAReportIsRefusedBeforeTheFit) {
   EXPECT_EQ(r.err.find("calibrating "), std::string::npos) << r.err;  // refused before the fit
   EXPECT_FALSE(fs::exists(Path("cal.toml")));
   EXPECT_EQ(Slurp(dir_ / "notes" / "mine.txt"), "keep me\n");
+
+  // The project written into the report folder would be lost with it: refused up front.
+  fs::create_directories(dir_ / "fresh");
+  const Result inside =
+      Run("calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
+          kLoopChannels + " --out " + Path("fresh/cal.toml") + " --report " + Path("fresh"));
+  EXPECT_EQ(inside.code, 2) << inside.err;
+  EXPECT_NE(inside.err.find("would be inside it"), std::string::npos) << inside.err;
+  EXPECT_TRUE(fs::is_empty(dir_ / "fresh"));
 }
 
 TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {

@@ -258,6 +258,9 @@ TEST_F(CliFilesTest, EveryOutputIsCheckedBeforeTheRunStarts) {
   fs::copy(dir_ / "seed_plant.json", dir_ / "rep/seed_plant.json",
            fs::copy_options::overwrite_existing);
   ExpectRefused("run " + Path("rep/p.toml") + " --out " + Path("rep"), {"inside"});
+  // So would a JSON summary written into it.
+  ExpectRefused(run + " --json " + Path("rep/again.json"), {"would be inside it"});
+  EXPECT_EQ(Slurp(Path("rep/summary.json")), before);
 }
 
 // Starts `run` into rep/, sends `sig` once its temporary report folder exists, and returns the

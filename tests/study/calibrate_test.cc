@@ -164,6 +164,24 @@ TEST(CalibrateProjectTest, TheFilesCoherenceWeightsTheBins) {
     EXPECT_LT(std::abs(c.calibrated_twin->frequencies_hz(r) / rig.frequencies_hz(r) - 1.0), 3e-3)
         << "mode " << r + 1;
   }
+  // The same file without its coherence: the spoiled band pulls the fit, and the calibrated
+  // twin ends farther from the rig's true FRF.
+  io::WriteFileAtomically(dir / "plain.uff", io::FormatUff58(io::FrfRecords(frf)));
+  CalibrateRequest plain = request;
+  plain.measured = dir / "plain.uff";
+  const Calibration u = CalibrateProject(io::ReadProject(RigSource("examples/seed.toml")), plain);
+  EXPECT_FALSE(u.coherence_weighted);
+  const lti::FrequencyResponse truth = rig.plant.LoopResponse(grid);
+  auto error = [&](const Calibration& k) {
+    const lti::FrequencyResponse G = k.calibrated_twin->plant.LoopResponse(grid);
+    double sum = 0.0;
+    for (int q = 0; q < grid.size(); ++q)
+      for (int j = 0; j < 7; ++j)
+        for (int i = 0; i < 7; ++i) sum += std::norm(std::log(G(q, i, j) / truth(q, i, j)));
+    return std::sqrt(sum / (grid.size() * 49.0));
+  };
+  const double weighted = error(c), unweighted = error(u);
+  EXPECT_LT(weighted, 0.5 * unweighted) << "weighted " << weighted << ", plain " << unweighted;
 }
 
 }  // namespace

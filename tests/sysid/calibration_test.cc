@@ -261,6 +261,48 @@ TEST(CalibrationTest, ThicknessAndModulusTogetherAreReportedInseparable) {
   EXPECT_TRUE(warned);
 }
 
+// A parameter the FRF does not depend on (damping.zeta when every mode of the model has its own
+// damping) is reported undetermined, and the others keep their uncertainty.
+TEST(CalibrationTest, AParameterTheDataDoNotDetermineIsNamed) {
+  beam::BeamSpec start = beam::BeamSpec::Seed();
+  const beam::Twin twin = beam::BuildTwin(start);
+  for (int m = 1; m <= twin.frequencies_hz.size(); ++m) start.damping.per_mode.push_back({m, 0.01});
+  beam::BeamSpec rig = start;
+  rig.beam.youngs_modulus *= 1.03;
+  const Eigen::VectorXd f = CalibrationGrid().hz();
+  const std::vector<CalibrationParameter> p = MakeCalibrationParameters(
+      start, beam::BuildTwin(start), {"beam.youngs_modulus_gpa", "damping.zeta"}, {},
+      {f.minCoeff(), f.maxCoeff()});
+  const CalibrationResult r = Calibrate(start, p, Synthesize(rig, 0.01, 5));
+  ASSERT_EQ(p[0].group, "beam.youngs_modulus_gpa");
+  EXPECT_TRUE(std::isfinite(r.standard_uncertainty[0]) && r.standard_uncertainty[0] > 0.0);
+  EXPECT_LT(std::abs(r.values[0] - rig.beam.youngs_modulus), 3 * r.standard_uncertainty[0]);
+  EXPECT_TRUE(std::isnan(r.standard_uncertainty[1]));
+  bool warned = false;
+  for (const std::string& w : r.warnings)
+    warned = warned || w.find("these data do not determine damping.zeta (") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
+// Scaling every weight by one factor changes neither the estimates nor their uncertainty: the
+// residuals and every Jacobian column (numeric and closed-form) carry the weights alike.
+TEST(CalibrationTest, AUniformWeightChangesNothing) {
+  const beam::BeamSpec rig = TrueRig();
+  const lti::FrequencyResponse H = Synthesize(rig, 0.01, 9);
+  const std::vector<CalibrationParameter> p = Parameters(DefaultFreeGroups());
+  CalibrationOptions half;
+  half.weights =
+      Eigen::ArrayXd::Constant(static_cast<Eigen::Index>(H.num_frequencies()) * 7 * 7, 0.5);
+  const CalibrationResult a = Calibrate(beam::BeamSpec::Seed(), p, H);
+  const CalibrationResult b = Calibrate(beam::BeamSpec::Seed(), p, H, half);
+  EXPECT_NEAR(b.sigma / a.sigma, 0.5, 1e-6);
+  for (size_t k = 0; k < p.size(); ++k) {
+    const auto e = static_cast<Eigen::Index>(k);
+    EXPECT_NEAR(b.values[e] / a.values[e], 1.0, 1e-7) << p[k].key;
+    EXPECT_NEAR(b.standard_uncertainty[e] / a.standard_uncertainty[e], 1.0, 1e-4) << p[k].key;
+  }
+}
+
 TEST(CalibrationTest, MeasuredPeaksAreTheTwinsResonances) {
   const beam::BeamSpec rig = TrueRig();
   const beam::Twin twin = beam::BuildTwin(rig);
@@ -344,6 +386,21 @@ TEST(CalibrationTest, BadFreeSetsAndBoundsAreRefused) {
   EXPECT_NE(
       message({"cells.coupling"}, {{"cells.coupling", 0.5, 20}}).find("leaves the physical range"),
       std::string::npos);
+  // Each group's own physical range: laminates apart and on the beam, the ceramic inside.
+  EXPECT_NE(message({"cells.pitch_mm"}, {{"cells.pitch_mm", 0.010, 0.052}})
+                .find("leaves the physical range (neighbouring laminates clear of each other"),
+            std::string::npos)
+      << message({"cells.pitch_mm"}, {{"cells.pitch_mm", 0.010, 0.052}});
+  EXPECT_NE(message({"cells.first_center_mm"}, {{"cells.first_center_mm", 0.02, 0.2}})
+                .find("every laminate on the beam at the pitch 50 mm: 8 … 92 mm"),
+            std::string::npos)
+      << message({"cells.first_center_mm"}, {{"cells.first_center_mm", 0.02, 0.2}});
+  EXPECT_NE(message({"patch.ceramic.thickness_mm"}, {{"patch.ceramic.thickness_mm", 1e-4, 4e-4}})
+                .find("at most laminate − offset = 0.35 mm"),
+            std::string::npos);
+  EXPECT_NE(message({"cells.centers_mm"}, {{"cells.centers_mm", 0.01, 0.39}})
+                .find("each centre is bounded by its own slot"),
+            std::string::npos);
   beam::BeamSpec uneven = seed;
   uneven.cell_centers[3] += 0.002;
   EXPECT_THROW(

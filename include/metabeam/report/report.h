@@ -90,10 +90,12 @@ nlohmann::json SummaryJson(const Study& study, const Figures& figures);
 /// nearest existing ancestor is a writable folder), is empty, or is an earlier report holding
 /// nothing but the files that report wrote (the manifest in its marker `.metabeam-report`; for
 /// a marker without a manifest, nothing but names a report writes), and none of `inputs` (the
-/// command's input files) is inside it. A symbolic link is followed to its folder.
+/// command's input files) or `outputs` (its other output files) is inside it. A symbolic link is
+/// followed to its folder.
 /// @throws std::invalid_argument naming `dir` otherwise, and listing the entries a new report
 ///         would delete.
-void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs = {});
+void CheckReportDestination(const std::string& dir, const std::vector<std::string>& inputs = {},
+                            const std::vector<std::string>& outputs = {});
 
 /// What WriteReport wrote.
 struct WrittenReport {

@@ -83,7 +83,10 @@ struct MeasuredPeak {
 };
 /// The resonances of `measured`: local maxima of Σ_ij |H_ij|² that stand at least
 /// kCalibrationPeakProminence above the lowest value within ±kCalibrationPeakSpan of their
-/// frequency, refined by a parabola in log f through the three highest bins.
+/// frequency, each refined by a one-mode rational fit over the bins above half its height (a
+/// shared second-order denominator, a complex second-order numerator per entry, reweighted as
+/// Sanathanan–Koerner); the shape is the dominant eigenvector of the symmetric part of Im H at
+/// the peak.
 std::vector<MeasuredPeak> FindMeasuredPeaks(const lti::FrequencyResponse& measured);
 inline constexpr double kCalibrationPeakProminence = 1.5;
 inline constexpr double kCalibrationPeakSpan = 0.03;
@@ -162,8 +165,9 @@ struct CalibrationResult {
 
 /// Fits the free parameters of `start` to `measured` (the n×n loop, sensors × actuators in
 /// cell order, on any grid). The twin keeps the mode count of `start` throughout.
-/// @throws std::invalid_argument if `measured` is not n×n for the model's n cells, or the
-///         parameters are invalid; std::runtime_error if the start model cannot be built.
+/// @throws std::invalid_argument if `measured` is not n×n for the model's n cells, has a zero
+///         or non-finite entry, the weights do not fit it, or the parameters are invalid;
+///         beam::SpecError (an std::invalid_argument) if the start model cannot be built.
 CalibrationResult Calibrate(const beam::BeamSpec& start,
                             const std::vector<CalibrationParameter>& parameters,
                             const lti::FrequencyResponse& measured,
