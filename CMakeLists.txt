@@ -167,6 +167,15 @@ target_link_libraries(metabeam PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
 # threads only slow down the small dense products of the model build (about 4× for the seed
 # twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
 target_compile_definitions(metabeam PUBLIC EIGEN_DONT_PARALLELIZE)
+# Under AddressSanitizer Eigen stops trusting glibc's 16-byte-aligned malloc (it tests
+# __SANITIZE_ADDRESS__) and allocates with its own offset scheme, while the Ceres library, built
+# without the sanitizer, allocates and frees with plain malloc and free. Both instantiate the
+# same Eigen templates, the linker keeps one copy of each, and a block allocated one way is then
+# freed the other (a "bad-free" inside Ceres' covariance). ASan's malloc is 16-byte aligned on
+# x86-64 as glibc's is, so the sanitized build keeps glibc's assumption and both sides agree.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
+  target_compile_definitions(metabeam PUBLIC EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
 metabeam_warnings(metabeam)
 
 add_executable(metabeam_cli
