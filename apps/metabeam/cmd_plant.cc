@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -16,6 +17,7 @@
 #include "metabeam/io/frf_csv.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
+#include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/study/budget.h"
 #include "metabeam/study/loop.h"
 #include "metabeam/study/modes.h"
@@ -357,6 +359,105 @@ struct StabilityCommand {
   }
 };
 
+// The paper's §4 mechanism: x_k/x_1 = 1/D_k, D_k = α_k − c β_k (docs/theory.md §5).
+struct DecomposeCommand {
+  LoopSource source;
+  std::string project_path, f_hz, out;
+  ControllerOptions controller;
+  int ratio = 0;
+  CLI::Option* ratio_option = nullptr;
+  bool log = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "decompose",
+        "the α/β/D decomposition of x_K/x_1 (x_K/x_1 = 1/D, D = α − C β; paper §4) of a plant "
+        "file, a measured FRF or a project's plant, written as CSV");
+    CLI::Option* project =
+        cmd->add_option("project", project_path, "project file (TOML) whose plant to use");
+    source.Add(cmd);
+    project->excludes(cmd->get_option("--plant"));
+    project->excludes(cmd->get_option("--frf"));
+    controller.Add(cmd);
+    ratio_option = cmd->add_option("--ratio", ratio, "sensor K of x_K/x_1, 2…n (default: n)");
+    cmd->add_option("--f-hz", f_hz,
+                    "frequency grid START:STOP:COUNT in Hz (default: a project's analysis grid; "
+                    "--frf uses its own grid)");
+    cmd->add_flag("--log", log, "logarithmic grid (default linear)");
+    cmd->add_option("--out", out,
+                    "CSV file to write: f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im")
+        ->required();
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    std::vector<std::string> inputs = {source.path()};
+    std::optional<io::Project> project;
+    if (!project_path.empty()) {
+      project = io::ReadProject(project_path);
+      inputs = ProjectInputs(project_path, *project);
+    }
+    CheckOutputs({out}, inputs);
+    if (!f_hz.empty() && (!source.frf_path.empty() || (project && project->measured_plant))) {
+      throw std::invalid_argument(
+          "--f-hz does not go with a measured FRF: a measured loop is known on its own grid "
+          "only, and the CSV is written there.");
+    }
+    if (log && f_hz.empty()) throw std::invalid_argument("--log needs --f-hz.");
+    if (!project && source.frf_path.empty() && f_hz.empty())
+      throw std::invalid_argument("--f-hz is required with --plant.");
+    std::optional<control::LoopPlant> loaded;
+    if (project) {
+      for (const CLI::Option* o :
+           {source.sensors_option, source.actuators_option, source.unstable_option}) {
+        if (o->count() > 0) {
+          throw std::invalid_argument(fmt::format(
+              "{} needs --frf; a project names its channels in [plant].", o->get_name()));
+        }
+      }
+      CheckResources(study::EstimateModel(ProjectSize(*project)));
+      study::ProjectPlant p = study::LoadProjectPlant(*project);
+      for (const auto& note : p.notes) fmt::print(stderr, "note: {}\n", note);
+      loaded = std::move(p.plant);
+    } else {
+      loaded = source.Load();
+    }
+    const control::LoopPlant& plant = *loaded;
+    const int n = plant.num_cells();
+    if (n < 2) {
+      throw std::invalid_argument(
+          fmt::format("decompose needs at least 2 cells; the plant has {}.", n));
+    }
+    const int k = ratio_option->count() > 0 ? ratio : n;
+    if (k < 2 || k > n)
+      throw std::invalid_argument(fmt::format("--ratio must be a cell in 2…{}; got {}.", n, k));
+    const lti::FrequencyGrid grid =
+        plant.measured()
+            ? plant.measured()->grid()
+            : (f_hz.empty() ? study::ProjectGrid(*project, plant) : ParseGridHz(f_hz, log));
+    CheckResources(study::EstimateTransmissibility(
+        project ? ProjectSize(*project) : source.Size(plant), grid.size(),
+        f_hz.empty() ? std::string("the analysis grid") : fmt::format("--f-hz {}", f_hz)));
+    const control::ControllerBank bank =
+        controller.Named([&] { return control::MakeResonantBank(plant, controller.Spec(n)); });
+    const study::LoopStability loop =
+        controller.Named([&] { return study::AnalyzeLoop(plant, bank); });
+    fmt::print("verdict: {}\n{}\n", loop.stability.message, GainLimitLine(loop.limit));
+    if (!loop.stability.decided || !loop.stability.stable) {
+      return ReportUnstable(fmt::format(
+          "the closed loop is {}; x_k/x_1 = 1/D_k is a steady-state ratio only for a stable loop "
+          "(lower --gain or flip --sign).",
+          loop.stability.decided ? loop.stability.message : "undecided on the measured grid"));
+    }
+    const analysis::Decomposition d =
+        controller.Named([&] { return analysis::Decompose(plant.LoopResponse(grid), bank); });
+    io::WriteFileAtomically(out, io::FormatDecompositionCsv(d, k - 1));
+    fmt::print("wrote {}: α, β and D of x{}/x1 at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k,
+               grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
+    return kExitOk;
+  }
+};
+
 }  // namespace
 
 void AddModelCommands(CLI::App& app, Action& run) {
@@ -370,8 +471,10 @@ void AddModelCommands(CLI::App& app, Action& run) {
 void AddLoopCommands(CLI::App& app, Action& run) {
   static TransmissibilityCommand transmissibility;
   static StabilityCommand stability;
+  static DecomposeCommand decompose;
   transmissibility.Add(app, run);
   stability.Add(app, run);
+  decompose.Add(app, run);
 }
 
 }  // namespace metabeam::cli

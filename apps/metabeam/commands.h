@@ -18,7 +18,7 @@ void AddDesignCommands(CLI::App& app, Action& run);      // design, sweep, cells
 void AddExperimentCommands(CLI::App& app, Action& run);  // simulate, export
 void AddFrfCommands(CLI::App& app, Action& run);         // identify, convert
 void AddModelCommands(CLI::App& app, Action& run);       // modes, model
-void AddLoopCommands(CLI::App& app, Action& run);        // transmissibility, stability
+void AddLoopCommands(CLI::App& app, Action& run);        // transmissibility, stability, decompose
 void AddCalibrateCommand(CLI::App& app, Action& run);    // calibrate
 
 }  // namespace metabeam::cli

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <complex>
 #include <stdexcept>
 
 namespace metabeam::io {
@@ -31,6 +32,25 @@ std::string FormatTransmissibilityCsv(const analysis::Transmissibility& ol,
                                       const analysis::Transmissibility& cl, int k) {
   std::string out = TransmissibilityCsvHeader();
   AppendTransmissibilityCsvRows(ol, cl, k, &out);
+  return out;
+}
+
+std::string FormatDecompositionCsv(const analysis::Decomposition& d, int k) {
+  const int n = static_cast<int>(d.D.cols()) + 1;
+  if (k < 1 || k >= n) {
+    throw std::invalid_argument(fmt::format(
+        "FormatDecompositionCsv(): the sensor must be in 2…{} (α, β and D are of x_k/x_1); got "
+        "{}.",
+        n, k + 1));
+  }
+  std::string out = "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im\n";
+  const Eigen::VectorXd f = d.grid.hz();
+  for (Eigen::Index i = 0; i < f.size(); ++i) {
+    const std::complex<double> a = d.alpha(i, k - 1), b = d.beta(i, k - 1), D = d.D(i, k - 1);
+    fmt::format_to(std::back_inserter(out),
+                   "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", f[i], a.real(),
+                   a.imag(), b.real(), b.imag(), D.real(), D.imag());
+  }
   return out;
 }
 

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <complex>
+
 #include "testing/test_plants.h"
 
 namespace metabeam::analysis {
@@ -139,6 +142,32 @@ TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
   EXPECT_LT(std::abs(d0.alpha(100, 2) - s.G(100, 0, 0) / s.G(100, 3, 0)),
             kMethodsAgree * std::abs(d0.alpha(100, 2)));
   EXPECT_THROW(Decompose(s.G, s.mixed), std::invalid_argument);
+}
+
+// With no coupling among cells 2…n (G22 diagonal), η_i = g21_i/(1 + c G_ii) and the
+// decomposition has closed forms: α_k = G11 (1 + c G_kk)/G_k1 and
+// β_k = (1 + c G_kk)/G_k1 · Σ_i G_1i G_i1/(1 + c G_ii) over i = 2…n (docs/theory.md §5).
+TEST(ClosedLoopTest, DecompositionWithoutInterCellCouplingHasClosedForms) {
+  const LoopSetup s = MakeSetup();
+  lti::FrequencyResponse G = s.G;
+  for (int k = 0; k < G.num_frequencies(); ++k)
+    for (int i = 1; i < 7; ++i)
+      for (int j = 1; j < 7; ++j)
+        if (i != j) G(k, i, j) = 0.0;
+  const Decomposition d = Decompose(G, s.identical);
+  double worst = 0.0;
+  for (int k = 0; k < G.num_frequencies(); k += 7) {
+    const std::complex<double> c = d.c[k];
+    std::complex<double> sum = 0.0;
+    for (int i = 1; i < 7; ++i) sum += G(k, 0, i) * G(k, i, 0) / (1.0 + c * G(k, i, i));
+    for (int a = 1; a < 7; ++a) {
+      const std::complex<double> scale = (1.0 + c * G(k, a, a)) / G(k, a, 0);
+      const std::complex<double> alpha = G(k, 0, 0) * scale, beta = sum * scale;
+      worst = std::max({worst, std::abs(d.alpha(k, a - 1) - alpha) / std::abs(alpha),
+                        std::abs(d.beta(k, a - 1) - beta) / std::abs(beta)});
+    }
+  }
+  EXPECT_LT(worst, kMethodsAgree);
 }
 
 TEST(ClosedLoopTest, RejectsBadShapes) {

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <complex>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -120,6 +121,68 @@ TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
     EXPECT_NEAR(std::stod(block.rows[r][3]), re, scale);
     EXPECT_NEAR(std::stod(block.rows[r][4]), im, scale);
   }
+}
+
+// x_k/x_1 = 1/D_k: the decomposition's D against the full solve of `transmissibility`, and
+// D = α − c β with c the resonant law, on the seed plant file and on the seed project.
+TEST_F(CliTest, DecomposeInvertsToTheFullSolve) {
+  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
+  const Result d = Run("decompose --plant " + Plant() + law +
+                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("d.csv"));
+  ASSERT_EQ(d.code, 0) << d.err;
+  EXPECT_NE(d.out.find("verdict: stable"), std::string::npos) << d.out;
+  const Result t = Run("transmissibility --plant " + Plant() + law +
+                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("t.csv"));
+  ASSERT_EQ(t.code, 0) << t.err;
+  const Csv dc = ReadCsv("d.csv"), tc = ReadCsv("t.csv");
+  EXPECT_EQ(dc.header, "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im");
+  ASSERT_EQ(dc.rows.size(), 300u);
+  ASSERT_EQ(tc.rows.size(), 300u);
+  double worst = 0.0;
+  for (size_t r = 0; r < dc.rows.size(); ++r) {
+    ASSERT_EQ(dc.rows[r].size(), 7u);
+    EXPECT_EQ(dc.rows[r][0], tc.rows[r][0]);
+    const std::complex<double> D(std::stod(dc.rows[r][5]), std::stod(dc.rows[r][6]));
+    const std::complex<double> T(std::stod(tc.rows[r][3]), std::stod(tc.rows[r][4]));
+    worst = std::max(worst, std::abs(1.0 / D - T) / std::abs(T));
+    // c = −g/((jω/ω_c)² + 2ζ jω/ω_c + 1) with the sign rule's σ = −1 on the seed.
+    const double f = std::stod(dc.rows[r][0]);
+    const std::complex<double> s(0.0, f / 500.0);
+    const std::complex<double> c = -4.66 / (s * s + 0.2 * s + 1.0);
+    const std::complex<double> a(std::stod(dc.rows[r][1]), std::stod(dc.rows[r][2]));
+    const std::complex<double> b(std::stod(dc.rows[r][3]), std::stod(dc.rows[r][4]));
+    EXPECT_LT(std::abs(a - c * b - D), 1e-12 * std::abs(D) + 1e-12 * std::abs(a)) << f;
+  }
+  EXPECT_LT(worst, 1e-10);
+
+  // The project form, on its own analysis grid; the last cell by default.
+  const Result p = Run("decompose " + std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml" +
+                       law + " --out " + Path("p.csv"));
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(p.out.find("x7/x1 at 4000 frequencies"), std::string::npos) << p.out;
+}
+
+TEST_F(CliTest, DecomposeRefusesBadInputAndWritesNothing) {
+  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
+  const std::string seed = std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml";
+  ExpectBadInput(
+      "decompose --plant " + Plant() + law + " --f-hz 1:2000:30 --ratio 1 --out " + Path("d.csv"),
+      "--ratio must be a cell in 2…7; got 1.");
+  ExpectBadInput("decompose --plant " + Plant() + law + " --out " + Path("d.csv"),
+                 "--f-hz is required with --plant.");
+  ExpectBadInput("decompose " + seed + " --plant " + Plant() + law + " --out " + Path("d.csv"),
+                 "excludes --plant");
+  ExpectBadInput("decompose " + seed + law + " --sensors Vs1 --out " + Path("d.csv"),
+                 "--sensors needs --frf");
+  ExpectBadInput("decompose " + seed + law + " --log --out " + Path("d.csv"),
+                 "--log needs --f-hz.");
+  const Result unstable =
+      Run("decompose --plant " + Plant() +
+          " --gain 50 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:30 --out " + Path("d.csv"));
+  EXPECT_EQ(unstable.code, 4) << unstable.err;
+  EXPECT_NE(unstable.err.find("steady-state ratio only for a stable loop"), std::string::npos)
+      << unstable.err;
+  EXPECT_FALSE(fs::exists(Path("d.csv")));
 }
 
 TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
