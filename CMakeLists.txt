@@ -131,6 +131,8 @@ add_library(metabeam
   src/report/html.cc
   src/report/write.cc
   src/sysid/calibration.cc
+  src/sysid/calibration_parameters.cc
+  src/sysid/calibration_peaks.cc
   src/sysid/experiment.cc
   src/sysid/pole_residue_model.cc
   src/sysid/quasi_static.cc
