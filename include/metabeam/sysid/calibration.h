@@ -134,7 +134,9 @@ struct CalibrationOptions {
 inline constexpr double kCoherenceFull = 0.99;
 
 /// The weights of CalibrationOptions::weights from the ordinary coherence of every entry (its
-/// real parts, in [0, 1]), in that order.
+/// real parts, in [0, 1]), in that order: F·p·m values for an F-frequency p×m coherence.
+/// @throws std::invalid_argument naming the entry, the frequency and the value of a coherence
+///         outside [0, 1].
 Eigen::ArrayXd CoherenceWeights(const lti::FrequencyResponse& coherence);
 
 /// What Calibrate found.
