@@ -112,7 +112,8 @@ metabeam_module_test(report report/report_test.cc)
 metabeam_module_test(reference reference/reference_test.cc)
 
 metabeam_module_test(cli apps/metabeam_cli_test.cc apps/cli_files_test.cc apps/cli_limits_test.cc
-                     apps/cli_measured_test.cc apps/cli_calibrate_test.cc)
+                     apps/cli_measured_test.cc apps/cli_calibrate_test.cc
+                     apps/cli_paper_test.cc)
 add_dependencies(cli_test metabeam_cli)
 target_sources(cli_test PRIVATE apps/cli_determinism_test.cc)
 

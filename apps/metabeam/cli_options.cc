@@ -167,23 +167,31 @@ void ControllerOptions::Add(CLI::App* cmd) {
   cmd->add_option("--gain", gain, "controller gain g (V/V): one value, or one per cell a,b,c")
       ->required();
   cmd->add_option("--zeta", zeta, "controller damping ζ: one value, or one per cell")->required();
-  AddNumberOption(cmd, "--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+  cmd->add_option("--fc-hz", fc_hz, "targeted frequency f_c (Hz): one value, or one per cell")
+      ->required();
   cmd->add_option("--sign", sign,
                   "loop sign σ: auto (σ_i = −sign G_ii^qs), +1, −1, or one per cell")
       ->capture_default_str();
 }
 
 std::string ControllerOptions::Describe() const {
-  return fmt::format("--gain {} --zeta {} --fc-hz {:g}{}", gain, zeta, fc_hz,
+  return fmt::format("--gain {} --zeta {} --fc-hz {}{}", gain, zeta, fc_hz,
                      sign == "auto" ? std::string() : " --sign " + sign);
 }
 
 control::ResonantBankSpec ControllerOptions::Spec(int n) const {
-  if (!(fc_hz > 0.0) || !std::isfinite(fc_hz)) {
-    throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
-  }
   control::ResonantBankSpec spec;
-  spec.fc_hz = fc_hz;
+  const std::vector<double> fcs = ParseList(fc_hz, "--fc-hz");
+  for (double f : fcs) {
+    if (!(f > 0.0) || !std::isfinite(f))
+      throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", f));
+  }
+  if (fcs.size() == 1) {
+    spec.fc_hz = fcs[0];
+  } else {
+    spec.fcs_hz = PerCell(fcs, n, "--fc-hz");
+    spec.fc_hz = spec.ReferenceFcHz();
+  }
   spec.gains = PerCell(ParseList(gain, "--gain"), n, "--gain");
   spec.zetas = PerCell(ParseList(zeta, "--zeta"), n, "--zeta");
   if (sign != "auto") spec.signs = PerCell(ParseList(sign, "--sign"), n, "--sign");

@@ -64,11 +64,11 @@ std::vector<std::string> ParseNames(const std::string& text);
 
 /// The controller options shared by `transmissibility` and `stability`.
 struct ControllerOptions {
-  std::string gain, zeta, sign = "auto";
-  double fc_hz = 0.0;
+  std::string gain, zeta, fc_hz, sign = "auto";
 
   void Add(CLI::App* cmd);
-  /// The bank spec for a plant of n cells: one value or one per cell for the gain, ζ and sign;
+  /// The bank spec for a plant of n cells: one value or one per cell for the gain, ζ, f_c and
+  /// sign;
   /// sign "auto" leaves the sign rule to control::MakeResonantBank.
   control::ResonantBankSpec Spec(int n) const;
   /// Runs `work` (a loop analysis with these controllers) and prefixes a bad-input error with

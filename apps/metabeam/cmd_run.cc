@@ -106,8 +106,9 @@ struct RunCommand {
     std::vector<double> gains;
     for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
     const auto [g_min, g_max] = std::minmax_element(gains.begin(), gains.end());
-    fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz, zeta = {:.3g}, ", spec.fc_hz,
-               spec.zeta);
+    fmt::print("controller  resonant low-pass, f_c = {:.6g} Hz{}, zeta = {:.3g}{}, ",
+               spec.ReferenceFcHz(), spec.fcs_hz.empty() ? "" : " (geometric mean over cells)",
+               spec.ReferenceZeta(), spec.zetas.empty() ? "" : " (mean over cells)");
     if (spec.gain) {
       fmt::print("g = {:.6g}", *spec.gain);
     } else {
@@ -123,8 +124,8 @@ struct RunCommand {
       fmt::print(
           "{:<11} depth {:.2f} dB at {:.1f} Hz (window {:.0f}–{:.0f} Hz); mean {:.2f} dB "
           "over {:.0f}–{:.0f} Hz\n",
-          ratio, m.depth_db, m.f_depth_hz, ac.window_lo * spec.fc_hz, ac.window_hi * spec.fc_hz,
-          m.mean_db, m.band_lo_hz, m.band_hi_hz);
+          ratio, m.depth_db, m.f_depth_hz, ac.window_lo * spec.ReferenceFcHz(),
+          ac.window_hi * spec.ReferenceFcHz(), m.mean_db, m.band_lo_hz, m.band_hi_hz);
     } else {
       fmt::print("{:<11} no bandgap: the loop is unstable\n", ratio);
     }

@@ -42,9 +42,38 @@ void ResonantBankSpec::Validate() const {
   for (size_t k = 0; k < zetas.size(); ++k) {
     if (!std::isfinite(zetas[k]) || !(zetas[k] > 0.0)) {
       throw std::invalid_argument(
-          fmt::format("controller.zetas[{}] must be > 0; got {}.", k, zetas[k]));
+          fmt::format("controller.zeta[{}] must be > 0; got {}.", k, zetas[k]));
     }
   }
+  for (size_t k = 0; k < fcs_hz.size(); ++k) {
+    if (!std::isfinite(fcs_hz[k]) || !(fcs_hz[k] > 0.0)) {
+      throw std::invalid_argument(
+          fmt::format("controller.fc_hz[{}] must be > 0; got {}.", k, fcs_hz[k]));
+    }
+  }
+}
+
+double ResonantBankSpec::ReferenceFcHz() const {
+  if (fcs_hz.empty()) return fc_hz;
+  double log_sum = 0.0;
+  for (double f : fcs_hz) log_sum += std::log(f);
+  return std::exp(log_sum / static_cast<double>(fcs_hz.size()));
+}
+
+double ResonantBankSpec::ReferenceZeta() const {
+  if (zetas.empty()) return zeta;
+  double sum = 0.0;
+  for (double z : zetas) sum += z;
+  return sum / static_cast<double>(zetas.size());
+}
+
+bool ResonantBankSpec::CommonLaw() const {
+  auto same = [](const std::vector<double>& v) {
+    for (double x : v)
+      if (x != v.front()) return false;
+    return true;
+  };
+  return same(fcs_hz) && same(zetas);
 }
 
 Eigen::VectorXd ResolveSigns(const LoopPlant& plant, const ResonantBankSpec& spec) {
@@ -71,7 +100,8 @@ ControllerBank MakeResonantBank(const LoopPlant& plant, const ResonantBankSpec& 
   };
   check_length(spec.gains, "gains");
   check_length(spec.signs, "sign");
-  check_length(spec.zetas, "zetas");
+  check_length(spec.zetas, "zeta");
+  check_length(spec.fcs_hz, "fc_hz");
   Eigen::VectorXd qs, signs;
   if (!spec.gain && spec.gains.empty()) {
     try {
@@ -98,7 +128,8 @@ ControllerBank MakeResonantBank(const LoopPlant& plant, const ResonantBankSpec& 
     const double g = !spec.gains.empty() ? spec.gains[i]
                      : spec.gain         ? *spec.gain
                                          : spec.gain_fraction / std::abs(qs[i]);
-    laws.push_back({sigma, g, zeta, lti::kTwoPi * spec.fc_hz});
+    const double fc = spec.fcs_hz.empty() ? spec.fc_hz : spec.fcs_hz[i];
+    laws.push_back({sigma, g, zeta, lti::kTwoPi * fc});
   }
   return ControllerBank::PerCell(std::move(laws));
 }

@@ -255,10 +255,26 @@ Project ParseProject(const std::string& text, const std::string& source) {
                       TomlReader::Describe(*n)));
       }
     }
-    if (const toml::node* n = t->get("fc_hz"))
-      read.Positive(*n, "controller.fc_hz", c.fc_hz = read.Number(*n, "controller.fc_hz"));
-    if (const toml::node* n = t->get("zeta"))
-      read.Positive(*n, "controller.zeta", c.zeta = read.Number(*n, "controller.zeta"));
+    // One value for every cell, or one per cell (the paper's f_c,i and ζ_ci).
+    auto scalar_or_list = [&](const char* key, double* one, std::vector<double>* per_cell) {
+      const toml::node* n = t->get(key);
+      if (!n) return;
+      const std::string name = std::string("controller.") + key;
+      if (!n->is_array()) {
+        read.Positive(*n, name, *one = read.Number(*n, name));
+        return;
+      }
+      *per_cell = read.NumberList(*n, name);
+      if (per_cell->empty()) read.Fail(n, fmt::format("{} must not be an empty list.", name));
+      for (size_t k = 0; k < per_cell->size(); ++k) {
+        const double v = (*per_cell)[k];
+        if (!(v > 0.0) || !std::isfinite(v))
+          read.Fail(n, fmt::format("{}[{}] must be > 0; got {}.", name, k, v));
+      }
+    };
+    scalar_or_list("fc_hz", &c.fc_hz, &c.fcs_hz);
+    scalar_or_list("zeta", &c.zeta, &c.zetas);
+
     if (const toml::node* n = t->get("gain_fraction")) {
       read.Positive(*n, "controller.gain_fraction",
                     c.gain_fraction = read.Number(*n, "controller.gain_fraction"));

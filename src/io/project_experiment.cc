@@ -186,7 +186,7 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
       }
     }
   }
-  x.fc_hz = project.controller.bank.fc_hz;
+  x.fc_hz = project.controller.bank.ReferenceFcHz();
   try {
     x.Validate();
   } catch (const std::invalid_argument& e) {

@@ -180,8 +180,14 @@ void WriteBeam(Writer& w, const beam::BeamSpec& spec, const ProjectTextOptions& 
 void WriteController(Writer& w, const control::ResonantBankSpec& c) {
   w.Table("controller");
   w.String("law", "resonant_low_pass");
-  w.Number("fc_hz", c.fc_hz);
-  w.Number("zeta", c.zeta);
+  if (!c.fcs_hz.empty())
+    w.Numbers("fc_hz", c.fcs_hz);
+  else
+    w.Number("fc_hz", c.fc_hz);
+  if (!c.zetas.empty())
+    w.Numbers("zeta", c.zetas);
+  else
+    w.Number("zeta", c.zeta);
   if (!c.gains.empty())
     w.Numbers("gains", c.gains);
   else if (c.gain)

@@ -130,7 +130,8 @@ Figure PlantGrid(const Study& s) {
       n,
       closed ? fmt::format(" and closed by the project's controllers (red; resonant low-pass at "
                            "f_c = {:g} Hz, ζ = {:g})",
-                           s.project.controller.bank.fc_hz, s.project.controller.bank.zeta)
+                           s.project.controller.bank.ReferenceFcHz(),
+                           s.project.controller.bank.ReferenceZeta())
              : std::string("; the project's controllers give an unstable loop, so no closed loop "
                            "is shown"));
   json layout = {{"grid", {{"rows", n}, {"columns", n}, {"pattern", "independent"}}},
@@ -306,7 +307,7 @@ Figure Sweeps(const Study& s) {
   Figure f = NewFigure("sweeps", "Effect of the controller gain and damping");
   const std::string ratio = RatioName(s);
   const Eigen::VectorXd open_db = OpenRatioDb(s);
-  const double fc = s.project.controller.bank.fc_hz;
+  const double fc = s.project.controller.bank.ReferenceFcHz();
   int unstable = 0;
   for (int side = 0; side < 2; ++side) {
     const auto& curves = side == 0 ? s.gain_sweep : s.damping_sweep;
@@ -337,7 +338,7 @@ Figure Sweeps(const Study& s) {
       "limit ({2:.4g} V/V for cell 1 at ζ = {3:g}). Right: the damping ζ at the project's gains. "
       "Higher gain deepens and widens the gap until the loop nears instability; lower damping "
       "deepens it over a narrower band.{4}",
-      ratio, fc, s.sweep_gain_limit, s.project.controller.bank.zeta,
+      ratio, fc, s.sweep_gain_limit, s.project.controller.bank.ReferenceZeta(),
       unstable > 0 ? fmt::format(" {} unstable setting(s) are not drawn.", unstable) : "");
   json x = LogAxis("frequency (Hz)");
   x["domain"] = json::array({0.0, 0.47});

@@ -372,8 +372,8 @@ std::string RenderHtml(const Study& s, const Figures& figures, const std::vector
                      c.sigma > 0.0 ? fmt::format("; RMS log misfit {:.3g}", c.sigma) : ""));
   }
   fact("controller", fmt::format("resonant low-pass, f_c = {:g} Hz, ζ = {:g}, g_1 = {:.5g} V/V",
-                                 s.project.controller.bank.fc_hz, s.project.controller.bank.zeta,
-                                 s.bank[0].gain));
+                                 s.project.controller.bank.ReferenceFcHz(),
+                                 s.project.controller.bank.ReferenceZeta(), s.bank[0].gain));
   fact("verdict", s.baseline.stability.message);
   for (const std::string& note : s.notes) fact("note", note);
   if (s.measured_closed_loop) {

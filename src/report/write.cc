@@ -228,8 +228,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
   j["frequencies_hz"] = study::VectorJson(s.mode_hz);
   j["damping"] = study::VectorJson(s.mode_zeta);
   const auto& spec = s.project.controller.bank;
-  j["fc_hz"] = spec.fc_hz;
-  j["zeta"] = spec.zeta;
+  j["fc_hz"] = spec.ReferenceFcHz();
+  j["zeta"] = spec.ReferenceZeta();
+  if (!spec.fcs_hz.empty()) j["fc_hz_per_cell"] = spec.fcs_hz;
+  if (!spec.zetas.empty()) j["zeta_per_cell"] = spec.zetas;
   std::vector<double> gains;
   for (const auto& law : s.bank.laws()) gains.push_back(law.gain);
   j["gain"] = gains;

@@ -143,7 +143,7 @@ SweepResult RunProjectSweep(const DesignSetup& setup, const SweepOptions& option
   out.spec.zetas = options.zetas;
   out.spec.fcs_hz = options.fcs_hz.empty() ? setup.project.analysis.targets_hz : options.fcs_hz;
   out.spec.signs = setup.signs;
-  out.spec.bandgap = setup.BandgapAt(setup.project.controller.bank.fc_hz);
+  out.spec.bandgap = setup.BandgapAt(setup.project.controller.bank.ReferenceFcHz());
   out.spec.keep_curves = options.keep_curves;
   const auto t0 = std::chrono::steady_clock::now();
   out.points = analysis::RunSweep(*setup.evaluator, out.spec, options.threads, options.progress);
@@ -283,6 +283,7 @@ CellsResult AnalyzeCells(const DesignSetup& setup, double fc_hz) {
   out.fc_hz = fc_hz;
   out.spec = setup.project.controller.bank;
   out.spec.fc_hz = fc_hz;
+  out.spec.fcs_hz.clear();
   out.laws = control::MakeResonantBank(setup.loaded.plant, out.spec).laws();
   const io::AnalysisConfig& ac = setup.project.analysis;
   out.band_lo_hz = ac.band_lo * fc_hz;

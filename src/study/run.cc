@@ -220,7 +220,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     analysis::DesignAnalysisOptions o;
     o.grid = s.grid;
     o.excitation = ac.excitation - 1;
-    o.fc_hz = project.controller.bank.fc_hz;
+    o.fc_hz = project.controller.bank.ReferenceFcHz();
     o.window_lo = ac.window_lo;
     o.window_hi = ac.window_hi;
     o.band_lo = ac.band_lo;
@@ -279,7 +279,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   });
 
   stages.Run("gain and damping sweeps", [&] {
-    const double fc = project.controller.bank.fc_hz;
+    const double fc = project.controller.bank.ReferenceFcHz();
     const analysis::BandgapOptions bandgap = io::BandgapOptionsFor(ac, fc);
     const control::GainLimit& limit = s.baseline.limit;
     if (limit.status != control::GainLimitStatus::kFound) return;

@@ -236,7 +236,7 @@ TEST_F(CliLimitsTest, AnOverflowingGainIsTracedToTheOptions) {
                                          {"--gain 1e308", "cell 1", "lower the gain"});
   EXPECT_EQ(err.find("StateSpace()"), std::string::npos) << err;
   ExpectBadInput(StabilityArgs(Path("seed_plant.json"), "1", "1e300"),
-                 {"--fc-hz 1e+300", "beyond the range"});
+                 {"--fc-hz 1e300", "beyond the range"});
 }
 
 TEST_F(CliLimitsTest, ATinyFeedbackCapacitanceIsRefusedAtItsKey) {

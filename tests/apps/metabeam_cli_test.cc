@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/cli_fixture.h"
 #include "apps/cli_projects.h"
 
 namespace {
@@ -35,60 +36,7 @@ constexpr double kIdentifiedAgreesDb = 0.5;
 using metabeam::testing::Result;
 using metabeam::testing::Slurp;
 
-class CliTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    // Named after the test and the process, so that concurrent suites (two build trees, or the
-    // release and sanitizer runs) never share a folder.
-    dir_ = fs::temp_directory_path() /
-           ("metabeam_cli_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
-            std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  Result Run(const std::string& args) const {
-    const std::string cmd = std::string(METABEAM_CLI) + " " + args + " >" +
-                            (dir_ / "stdout").string() + " 2>" + (dir_ / "stderr").string();
-    const int status = std::system(cmd.c_str());
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(dir_ / "stdout"),
-            Slurp(dir_ / "stderr")};
-  }
-
-  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
-
-  // The header and the rows (fields as text) of a CSV file in the test folder.
-  struct Csv {
-    std::string header;
-    std::vector<std::vector<std::string>> rows;
-  };
-  Csv ReadCsv(const std::string& name) const {
-    Csv csv;
-    std::ifstream in(Path(name));
-    std::getline(in, csv.header);
-    for (std::string line; std::getline(in, line);) {
-      std::vector<std::string> fields;
-      std::stringstream ss(line);
-      for (std::string x; std::getline(ss, x, ',');) fields.push_back(x);
-      csv.rows.push_back(std::move(fields));
-    }
-    return csv;
-  }
-
-  // Runs `args` and expects exit code 2 with `needle` in the one-line message.
-  void ExpectBadInput(const std::string& args, const std::string& needle) const {
-    const Result r = Run(args);
-    EXPECT_EQ(r.code, 2) << args;
-    EXPECT_NE(r.err.find(needle), std::string::npos) << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-  }
-
-  static std::string Plant() { return METABEAM_SOURCE_DIR "/examples/seed_plant.json"; }
-
-  fs::path dir_;
-};
+using metabeam::testing::CliTest;
 
 TEST_F(CliTest, TransmissibilityWritesTheCsvAndPrintsTheVerdict) {
   const Result r =
@@ -125,66 +73,6 @@ TEST_F(CliTest, BlockAndFullMethodsWriteTheSameRatio) {
 
 // x_k/x_1 = 1/D_k: the decomposition's D against the full solve of `transmissibility`, and
 // D = α − c β with c the resonant law, on the seed plant file and on the seed project.
-TEST_F(CliTest, DecomposeInvertsToTheFullSolve) {
-  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
-  const Result d = Run("decompose --plant " + Plant() + law +
-                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("d.csv"));
-  ASSERT_EQ(d.code, 0) << d.err;
-  EXPECT_NE(d.out.find("verdict: stable"), std::string::npos) << d.out;
-  const Result t = Run("transmissibility --plant " + Plant() + law +
-                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("t.csv"));
-  ASSERT_EQ(t.code, 0) << t.err;
-  const Csv dc = ReadCsv("d.csv"), tc = ReadCsv("t.csv");
-  EXPECT_EQ(dc.header, "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im");
-  ASSERT_EQ(dc.rows.size(), 300u);
-  ASSERT_EQ(tc.rows.size(), 300u);
-  double worst = 0.0;
-  for (size_t r = 0; r < dc.rows.size(); ++r) {
-    ASSERT_EQ(dc.rows[r].size(), 7u);
-    EXPECT_EQ(dc.rows[r][0], tc.rows[r][0]);
-    const std::complex<double> D(std::stod(dc.rows[r][5]), std::stod(dc.rows[r][6]));
-    const std::complex<double> T(std::stod(tc.rows[r][3]), std::stod(tc.rows[r][4]));
-    worst = std::max(worst, std::abs(1.0 / D - T) / std::abs(T));
-    // c = −g/((jω/ω_c)² + 2ζ jω/ω_c + 1) with the sign rule's σ = −1 on the seed.
-    const double f = std::stod(dc.rows[r][0]);
-    const std::complex<double> s(0.0, f / 500.0);
-    const std::complex<double> c = -4.66 / (s * s + 0.2 * s + 1.0);
-    const std::complex<double> a(std::stod(dc.rows[r][1]), std::stod(dc.rows[r][2]));
-    const std::complex<double> b(std::stod(dc.rows[r][3]), std::stod(dc.rows[r][4]));
-    EXPECT_LT(std::abs(a - c * b - D), 1e-12 * std::abs(D) + 1e-12 * std::abs(a)) << f;
-  }
-  EXPECT_LT(worst, 1e-10);
-
-  // The project form, on its own analysis grid; the last cell by default.
-  const Result p = Run("decompose " + std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml" +
-                       law + " --out " + Path("p.csv"));
-  ASSERT_EQ(p.code, 0) << p.err;
-  EXPECT_NE(p.out.find("x7/x1 at 4000 frequencies"), std::string::npos) << p.out;
-}
-
-TEST_F(CliTest, DecomposeRefusesBadInputAndWritesNothing) {
-  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
-  const std::string seed = std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml";
-  ExpectBadInput(
-      "decompose --plant " + Plant() + law + " --f-hz 1:2000:30 --ratio 1 --out " + Path("d.csv"),
-      "--ratio must be a cell in 2…7; got 1.");
-  ExpectBadInput("decompose --plant " + Plant() + law + " --out " + Path("d.csv"),
-                 "--f-hz is required with --plant.");
-  ExpectBadInput("decompose " + seed + " --plant " + Plant() + law + " --out " + Path("d.csv"),
-                 "excludes --plant");
-  ExpectBadInput("decompose " + seed + law + " --sensors Vs1 --out " + Path("d.csv"),
-                 "--sensors needs --frf");
-  ExpectBadInput("decompose " + seed + law + " --log --out " + Path("d.csv"),
-                 "--log needs --f-hz.");
-  const Result unstable =
-      Run("decompose --plant " + Plant() +
-          " --gain 50 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:30 --out " + Path("d.csv"));
-  EXPECT_EQ(unstable.code, 4) << unstable.err;
-  EXPECT_NE(unstable.err.find("steady-state ratio only for a stable loop"), std::string::npos)
-      << unstable.err;
-  EXPECT_FALSE(fs::exists(Path("d.csv")));
-}
-
 TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
   const Result r = Run("stability --plant " + Plant() +
                        " --gain 4.66 --zeta 0.1 --fc-hz 500 --json " + Path("s.json"));

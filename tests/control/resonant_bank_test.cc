@@ -94,5 +94,31 @@ TEST(ResonantBankTest, PerCellDampingOverridesTheCommonOne) {
   EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
 }
 
+TEST(ResonantBankTest, PerCellCornerFrequenciesOverrideTheCommonOne) {
+  const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
+  ResonantBankSpec spec;
+  spec.fcs_hz = {100.0, 400.0, 1600.0};
+  EXPECT_FALSE(spec.CommonLaw());
+  // The geometric mean: (100 · 400 · 1600)^(1/3) = 400.
+  EXPECT_NEAR(spec.ReferenceFcHz(), 400.0, 1e-12);
+  const ControllerBank bank = MakeResonantBank(plant, spec);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_DOUBLE_EQ(bank[i].omega_c, lti::kTwoPi * spec.fcs_hz[static_cast<size_t>(i)]);
+  EXPECT_FALSE(bank.IsIdentical());
+  spec.fcs_hz = {100.0, 400.0};
+  try {
+    MakeResonantBank(plant, spec);
+    ADD_FAILURE() << "a list of the wrong length was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "controller.fc_hz must have one entry per cell (3); got 2.");
+  }
+  spec.fcs_hz = {100.0, -1.0, 5.0};
+  EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
+  spec.fcs_hz = {250.0, 250.0, 250.0};
+  spec.zetas = {0.1, 0.1, 0.1};
+  EXPECT_TRUE(spec.CommonLaw());
+  EXPECT_NEAR(spec.ReferenceZeta(), 0.1, 1e-15);
+}
+
 }  // namespace
 }  // namespace metabeam::control

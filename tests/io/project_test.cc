@@ -401,6 +401,18 @@ TEST(ProjectTest, ControllerListsAndAnalysisTargets) {
   EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\ngains = [1]\ngain = 1.0\n"),
             "dir/p.toml:4: give one of controller.gains, controller.gain and "
             "controller.gain_fraction.");
+  // ζ and f_c: one value, or one per cell (the paper's ζ_ci).
+  const Project per_cell = ParseProject(
+      "[plant]\nfile = \"x.json\"\n[controller]\nfc_hz = [300, 300, 600]\nzeta = [0.1, 0.2, 0.3]\n",
+      "dir/p.toml");
+  EXPECT_EQ(per_cell.controller.bank.fcs_hz, (std::vector<double>{300.0, 300.0, 600.0}));
+  EXPECT_EQ(per_cell.controller.bank.zetas, (std::vector<double>{0.1, 0.2, 0.3}));
+  EXPECT_NEAR(per_cell.controller.bank.ReferenceZeta(), 0.2, 1e-15);
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\nfc_hz = [300, 0]\n"),
+            "dir/p.toml:4: controller.fc_hz[1] must be > 0; got 0.");
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[controller]\nzeta = [0.1, \"a\"]\n")
+                .rfind("dir/p.toml:4: controller.zeta", 0),
+            0u);
   EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\ntargets_hz = []\n"),
             "dir/p.toml:4: analysis.targets_hz must be a non-empty array of numbers; got an "
             "empty array.");

@@ -73,6 +73,9 @@ TEST(ProjectTextTest, EveryChangedValueReadsBackBitForBit) {
   b.modes.count = 30;
   p.controller.bank.gains = {1, 2, 3, 4, 5, 6, 7.25};
   p.controller.bank.signs = {-1, -1, -1, 1, -1, -1, -1};
+  p.controller.bank.fcs_hz = {300, 300, 300, 612.5, 612.5, 612.5, 612.5};
+  p.controller.bank.zetas = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.3000000000000001};
+  p.experiment.fc_hz = p.controller.bank.ReferenceFcHz();  // derived from [controller]
   p.calibration = CalibrationSource{
       "rig/open_loop.uff", "2026-12-22", {"beam.youngs_modulus_gpa", "cells.coupling"}, 0.0049944};
   ExpectSameProject(p, ParseProject(ProjectText(p), "copy.toml"));

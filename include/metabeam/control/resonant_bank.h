@@ -16,6 +16,7 @@ namespace metabeam::control {
 /// | field         | meaning                                         | default (source)       |
 /// |---------------|-------------------------------------------------|------------------------|
 /// | fc_hz         | targeted frequency f_c, Hz                      | 500 (docs/theory.md §10, A) |
+/// | fcs_hz        | one f_c,i per cell (overrides fc_hz)            | unset                  |
 /// | zeta          | controller damping ζ                            | 0.1 (docs/theory.md §10, A) |
 /// | gain_fraction | g_i = gain_fraction / abs(G_ii^qs)              | 0.5 (docs/theory.md §10, A) |
 /// | gain          | one absolute gain g for every cell (overrides)  | unset                  |
@@ -33,6 +34,14 @@ struct ResonantBankSpec {
   std::vector<double> gains;
   std::vector<double> signs;
   std::vector<double> zetas;
+  std::vector<double> fcs_hz;
+  /// The frequency the band metrics refer to: fc_hz, or with one f_c per cell their geometric
+  /// mean (docs/theory.md §5.4; assumption: a graded array's band centre on a log scale).
+  double ReferenceFcHz() const;
+  /// zeta, or with one ζ per cell their mean (what a summary line shows).
+  double ReferenceZeta() const;
+  /// Whether every cell has the same law shape (one ζ and one f_c).
+  bool CommonLaw() const;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
   bool operator==(const ResonantBankSpec&) const = default;
@@ -44,7 +53,7 @@ struct ResonantBankSpec {
 ///         needs a G_ii^qs that is zero or undefined.
 Eigen::VectorXd ResolveSigns(const LoopPlant& plant, const ResonantBankSpec& spec);
 
-/// The bank of `spec` for `plant`: cell i gets ResonantLowPass{σ_i, g_i, ζ, 2π f_c}.
+/// The bank of `spec` for `plant`: cell i gets ResonantLowPass{σ_i, g_i, ζ_i, 2π f_c,i}.
 /// @throws std::invalid_argument if the spec is invalid, or if G_ii^qs is needed (for the
 ///         gain fraction or the sign rule) and is zero or undefined.
 ControllerBank MakeResonantBank(const LoopPlant& plant, const ResonantBankSpec& spec);

@@ -1,0 +1,155 @@
+// End-to-end tests of the analyses of the paper's mechanism and of graded arrays: the α/β/D
+// decomposition, per-cell laws in project files and on the command line.
+
+#include <gtest/gtest.h>
+
+#include <complex>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "apps/cli_fixture.h"
+#include "apps/cli_projects.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using metabeam::testing::CliTest;
+using metabeam::testing::Result;
+using metabeam::testing::Slurp;
+
+TEST_F(CliTest, DecomposeInvertsToTheFullSolve) {
+  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
+  const Result d = Run("decompose --plant " + Plant() + law +
+                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("d.csv"));
+  ASSERT_EQ(d.code, 0) << d.err;
+  EXPECT_NE(d.out.find("verdict: stable"), std::string::npos) << d.out;
+  const Result t = Run("transmissibility --plant " + Plant() + law +
+                       " --ratio 5 --f-hz 1:2000:300 --log --out " + Path("t.csv"));
+  ASSERT_EQ(t.code, 0) << t.err;
+  const Csv dc = ReadCsv("d.csv"), tc = ReadCsv("t.csv");
+  EXPECT_EQ(dc.header, "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im");
+  ASSERT_EQ(dc.rows.size(), 300u);
+  ASSERT_EQ(tc.rows.size(), 300u);
+  double worst = 0.0;
+  for (size_t r = 0; r < dc.rows.size(); ++r) {
+    ASSERT_EQ(dc.rows[r].size(), 7u);
+    EXPECT_EQ(dc.rows[r][0], tc.rows[r][0]);
+    const std::complex<double> D(std::stod(dc.rows[r][5]), std::stod(dc.rows[r][6]));
+    const std::complex<double> T(std::stod(tc.rows[r][3]), std::stod(tc.rows[r][4]));
+    worst = std::max(worst, std::abs(1.0 / D - T) / std::abs(T));
+    // c = −g/((jω/ω_c)² + 2ζ jω/ω_c + 1) with the sign rule's σ = −1 on the seed.
+    const double f = std::stod(dc.rows[r][0]);
+    const std::complex<double> s(0.0, f / 500.0);
+    const std::complex<double> c = -4.66 / (s * s + 0.2 * s + 1.0);
+    const std::complex<double> a(std::stod(dc.rows[r][1]), std::stod(dc.rows[r][2]));
+    const std::complex<double> b(std::stod(dc.rows[r][3]), std::stod(dc.rows[r][4]));
+    EXPECT_LT(std::abs(a - c * b - D), 1e-12 * std::abs(D) + 1e-12 * std::abs(a)) << f;
+  }
+  EXPECT_LT(worst, 1e-10);
+
+  // The project form, on its own analysis grid; the last cell by default.
+  const Result p = Run("decompose " + std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml" +
+                       law + " --out " + Path("p.csv"));
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(p.out.find("x7/x1 at 4000 frequencies"), std::string::npos) << p.out;
+}
+
+TEST_F(CliTest, DecomposeRefusesBadInputAndWritesNothing) {
+  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 500";
+  const std::string seed = std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml";
+  ExpectBadInput(
+      "decompose --plant " + Plant() + law + " --f-hz 1:2000:30 --ratio 1 --out " + Path("d.csv"),
+      "--ratio must be a cell in 2…7; got 1.");
+  ExpectBadInput("decompose --plant " + Plant() + law + " --out " + Path("d.csv"),
+                 "--f-hz is required with --plant.");
+  ExpectBadInput("decompose " + seed + " --plant " + Plant() + law + " --out " + Path("d.csv"),
+                 "excludes --plant");
+  ExpectBadInput("decompose " + seed + law + " --sensors Vs1 --out " + Path("d.csv"),
+                 "--sensors needs --frf");
+  ExpectBadInput("decompose " + seed + law + " --log --out " + Path("d.csv"),
+                 "--log needs --f-hz.");
+  const Result unstable =
+      Run("decompose --plant " + Plant() +
+          " --gain 50 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:30 --out " + Path("d.csv"));
+  EXPECT_EQ(unstable.code, 4) << unstable.err;
+  EXPECT_NE(unstable.err.find("steady-state ratio only for a stable loop"), std::string::npos)
+      << unstable.err;
+  EXPECT_FALSE(fs::exists(Path("d.csv")));
+}
+
+// The seed project with its [controller] table's f_c and ζ replaced by `fc` and `zeta` (TOML
+// values: a number or a list).
+std::string SeedWithLaw(const std::string& fc, const std::string& zeta) {
+  std::string toml = Slurp(METABEAM_SOURCE_DIR "/examples/seed.toml");
+  auto replace = [&](const std::string& key, const std::string& value) {
+    const size_t table = toml.find("\n[controller]\n");
+    const size_t at = toml.find("\n" + key + " = ", table);
+    if (table == std::string::npos || at == std::string::npos)
+      throw std::logic_error("the seed has no controller." + key);
+    const size_t end = toml.find('\n', at + 1);
+    toml = toml.substr(0, at + 1) + key + " = " + value + toml.substr(end);
+  };
+  replace("fc_hz", fc);
+  replace("zeta", zeta);
+  return toml;
+}
+
+TEST_F(CliTest, PerCellCornerFrequenciesReachTheExport) {
+  const std::string fcs = "[300.0, 300.0, 300.0, 600.0, 600.0, 600.0, 600.0]";
+  std::ofstream(Path("graded.toml")) << SeedWithLaw(fcs, "[0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.2]");
+  std::ofstream(Path("low.toml")) << SeedWithLaw("300.0", "0.1");
+  std::ofstream(Path("high.toml")) << SeedWithLaw("600.0", "0.2");
+  for (const char* name : {"graded", "low", "high"}) {
+    const Result r = Run(std::string("export ") + Path(std::string(name) + ".toml") +
+                         " --format json --out " + Path(std::string(name) + ".json"));
+    ASSERT_EQ(r.code, 0) << name << ": " << r.err;
+  }
+  const auto graded = nlohmann::json::parse(Slurp(Path("graded.json")));
+  const auto low = nlohmann::json::parse(Slurp(Path("low.json")));
+  const auto high = nlohmann::json::parse(Slurp(Path("high.json")));
+  ASSERT_EQ(graded["cells"].size(), 7u);
+  // Cells 1–3 are the 300 Hz, ζ = 0.1 law and cells 4–7 the 600 Hz, ζ = 0.2 law, exactly as
+  // the uniform projects discretize them (same gain fraction and sign rule per cell).
+  for (int i = 0; i < 7; ++i) {
+    const auto& want = (i < 3 ? low : high)["cells"][i];
+    EXPECT_EQ(graded["cells"][i]["double"], want["double"]) << "cell " << i + 1;
+    EXPECT_EQ(graded["cells"][i]["fixed"], want["fixed"]) << "cell " << i + 1;
+  }
+  EXPECT_NE(graded["cells"][0]["double"], graded["cells"][3]["double"]);
+}
+
+TEST_F(CliTest, PerCellLawsOnTheCommandLineMatchTheProjectFile) {
+  // Per-cell f_c given as a list on the command line and as the same law written as one value.
+  const std::string plant = Plant();
+  const Result a =
+      Run("transmissibility --plant " + plant +
+          " --gain 4.66 --zeta 0.1 --fc-hz 500,500,500,500,500,500,500 --f-hz 1:2000:400 --out " +
+          Path("a.csv"));
+  const Result b =
+      Run("transmissibility --plant " + plant +
+          " --gain 4.66 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:400 --out " + Path("b.csv"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_EQ(Slurp(Path("a.csv")), Slurp(Path("b.csv")));
+  ExpectBadInput("transmissibility --plant " + plant + " --gain 4.66 --zeta 0.1 --fc-hz 500,300 " +
+                     "--f-hz 1:2000:400 --out " + Path("c.csv"),
+                 "--fc-hz must give one value or one per cell (7); got 2.");
+  ExpectBadInput("transmissibility --plant " + plant + " --gain 4.66 --zeta 0.1 --fc-hz 500,0,1," +
+                     "1,1,1,1 --f-hz 1:2000:400 --out " + Path("c.csv"),
+                 "--fc-hz must be > 0; got 0.");
+  EXPECT_FALSE(fs::exists(Path("c.csv")));
+}
+
+TEST_F(CliTest, APerCellListOfTheWrongLengthNamesTheKey) {
+  std::ofstream(Path("bad.toml")) << SeedWithLaw("[300.0, 600.0]", "0.1");
+  const Result r = Run("run " + Path("bad.toml") + " --out " + Path("out"));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("controller.fc_hz must have one entry per cell (7); got 2."),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(Path("out")));
+}
+
+}  // namespace
