@@ -127,6 +127,7 @@ add_library(metabeam
   src/study/run.cc
   src/study/simulate.cc
   src/report/calibration.cc
+  src/report/figure_kit.cc
   src/report/figures.cc
   src/report/html.cc
   src/report/write.cc

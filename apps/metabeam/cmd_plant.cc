@@ -452,6 +452,12 @@ struct DecomposeCommand {
     const analysis::Decomposition d =
         controller.Named([&] { return analysis::Decompose(plant.LoopResponse(grid), bank); });
     io::WriteFileAtomically(out, io::FormatDecompositionCsv(d, k - 1));
+    if (!d.has_beta()) {
+      fmt::print(
+          "note: cells 2…{} have different controllers, so β_k is not defined (C2 ≠ c I); the "
+          "columns cbeta_re, cbeta_im hold the controllers' term (Cβ)_k = α_k − D_k instead\n",
+          n);
+    }
     fmt::print("wrote {}: α, β and D of x{}/x1 at {} frequencies ({:.6g}–{:.6g} Hz)\n", out, k,
                grid.size(), grid[0] / lti::kTwoPi, grid[grid.size() - 1] / lti::kTwoPi);
     return kExitOk;

@@ -176,33 +176,58 @@ Decomposition Decompose(const lti::FrequencyResponse& G, const control::Controll
     throw std::invalid_argument(fmt::format(
         "Decompose(): the bank must have one controller per cell ({}); got {}.", n, bank.size()));
   }
-  if (!bank.IsIdenticalFrom(1)) {
-    throw std::invalid_argument(
-        "Decompose(): cells 2…n must have identical controllers (C2 = c I); they differ.");
-  }
-  Decomposition d{G.grid(), Eigen::VectorXcd(F), Eigen::MatrixXcd(F, r), Eigen::MatrixXcd(F, r),
+  const bool identical = bank.IsIdenticalFrom(1);
+  Decomposition d{G.grid(),
+                  identical ? Eigen::VectorXcd(F) : Eigen::VectorXcd(),
+                  Eigen::MatrixXcd(F, r),
+                  identical ? Eigen::MatrixXcd(F, r) : Eigen::MatrixXcd(),
+                  Eigen::MatrixXcd(F, r),
                   Eigen::MatrixXcd(F, r)};
   Eigen::MatrixXcd M(r, r);
-  Eigen::VectorXcd rhs(r), eta(r);
+  Eigen::VectorXcd rhs(r), eta(r), c2(r);
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(r);
   for (int k = 0; k < F; ++k) {
     const auto Gk = G.Matrix(k);
-    const Complex c = bank[1].EvaluateAt(G.grid()[k]);
-    d.c[k] = c;
-    M = c * Gk.bottomRightCorner(r, r);
+    for (int i = 0; i < r; ++i) c2[i] = bank[i + 1].EvaluateAt(G.grid()[k]);
+    if (identical) d.c[k] = c2[0];
+    // I + G22 C2: column j of G22 times c_{j+2}.
+    M = Gk.bottomRightCorner(r, r) * c2.asDiagonal();
     M.diagonal().array() += 1.0;
     lu.compute(M);
     if (internal::HasUnusablePivot(lu)) ThrowSingular(G.grid(), k);
     rhs = Gk.col(0).tail(r);
     eta = lu.solve(rhs);
-    const Complex coupling = (Gk.row(0).tail(r).transpose().array() * eta.array()).sum();
+    const Complex controllers =
+        (Gk.row(0).tail(r).transpose().array() * c2.array() * eta.array()).sum();
+    const Complex coupling =
+        identical ? (Gk.row(0).tail(r).transpose().array() * eta.array()).sum() : Complex();
     for (int a = 0; a < r; ++a) {
       d.alpha(k, a) = Gk(0, 0) / eta[a];
-      d.beta(k, a) = coupling / eta[a];
-      d.D(k, a) = d.alpha(k, a) - c * d.beta(k, a);
+      d.c_beta(k, a) = controllers / eta[a];
+      if (identical) d.beta(k, a) = coupling / eta[a];
+      d.D(k, a) = d.alpha(k, a) - d.c_beta(k, a);
     }
   }
   return d;
+}
+
+lti::FrequencyResponse ScaleCellCoupling(const lti::FrequencyResponse& G, double factor) {
+  CheckPlant(G, 0, "ScaleCellCoupling");
+  if (!std::isfinite(factor)) {
+    throw std::invalid_argument(
+        fmt::format("ScaleCellCoupling(): the factor must be finite; got {}.", factor));
+  }
+  const int n = G.num_inputs(), F = G.num_frequencies();
+  lti::FrequencyResponse out = G;
+  for (int k = 0; k < F; ++k) {
+    auto Mk = out.Matrix(k);
+    for (int j = 1; j < n; ++j) {
+      for (int i = 1; i < n; ++i) {
+        if (i != j) Mk(i, j) *= factor;
+      }
+    }
+  }
+  return out;
 }
 
 }  // namespace metabeam::analysis

@@ -43,10 +43,14 @@ std::string FormatDecompositionCsv(const analysis::Decomposition& d, int k) {
         "{}.",
         n, k + 1));
   }
-  std::string out = "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im\n";
+  // β_k exists for C2 = c I only; otherwise the controllers' term (Cβ)_k takes its columns.
+  const bool beta = d.has_beta();
+  std::string out = beta ? "f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im\n"
+                         : "f_hz,alpha_re,alpha_im,cbeta_re,cbeta_im,d_re,d_im\n";
   const Eigen::VectorXd f = d.grid.hz();
   for (Eigen::Index i = 0; i < f.size(); ++i) {
-    const std::complex<double> a = d.alpha(i, k - 1), b = d.beta(i, k - 1), D = d.D(i, k - 1);
+    const std::complex<double> a = d.alpha(i, k - 1),
+                               b = beta ? d.beta(i, k - 1) : d.c_beta(i, k - 1), D = d.D(i, k - 1);
     fmt::format_to(std::back_inserter(out),
                    "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}\n", f[i], a.real(),
                    a.imag(), b.real(), b.imag(), D.real(), D.imag());

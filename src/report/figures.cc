@@ -9,115 +9,13 @@
 
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/report/report.h"
+#include "report/internal/figure_kit.h"
 
 namespace metabeam::report {
 namespace {
 
 using nlohmann::json;
-
-// A figure with its key and title; the caller adds the caption, traces and layout.
-Figure NewFigure(std::string key, std::string title) {
-  Figure f;
-  f.key = std::move(key);
-  f.title = std::move(title);
-  return f;
-}
-
-// Plotly's default palette (category10), so that colours match across figures.
-constexpr const char* kPalette[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd",
-                                    "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"};
-constexpr const char* kOpen = "#1f77b4";    // open loop: blue (the paper's plant figure)
-constexpr const char* kClosed = "#d62728";  // closed loop: red
-
-const char* Colour(size_t k) { return kPalette[k % std::size(kPalette)]; }
-
-// Values rounded for the page: dB to 1e-3, which no plot resolves, keeps the page small.
-double Round(double v, double step) { return std::round(v / step) * step; }
-
-double Db(std::complex<double> z) { return 20.0 * std::log10(std::abs(z)); }
-
-json DbArray(const Eigen::VectorXcd& z) {
-  json a = json::array();
-  for (Eigen::Index k = 0; k < z.size(); ++k) {
-    const double v = Db(z(k));
-    a.push_back(std::isfinite(v) ? json(Round(v, 1e-3)) : json(nullptr));
-  }
-  return a;
-}
-
-json Array(const Eigen::VectorXd& v, double step = 0.0) {
-  json a = json::array();
-  for (Eigen::Index k = 0; k < v.size(); ++k) {
-    if (!std::isfinite(v(k))) {
-      a.push_back(nullptr);
-    } else {
-      a.push_back(step > 0.0 ? Round(v(k), step) : v(k));
-    }
-  }
-  return a;
-}
-
-// Phase in degrees, unwrapped along the grid so that lines do not jump at ±180°.
-json PhaseArray(const Eigen::VectorXcd& z) {
-  json a = json::array();
-  double previous = 0.0, offset = 0.0;
-  for (Eigen::Index k = 0; k < z.size(); ++k) {
-    const double p = std::arg(z(k)) * 180.0 / std::numbers::pi;
-    if (k > 0) {
-      const double d = p + offset - previous;
-      if (d > 180.0) offset -= 360.0 * std::round(d / 360.0);
-      if (d < -180.0) offset += 360.0 * std::round(-d / 360.0);
-    }
-    previous = p + offset;
-    a.push_back(Round(previous, 1e-2));
-  }
-  return a;
-}
-
-json Line(const std::string& name, json y, const std::string& colour, const std::string& x = "@f",
-          const std::string& dash = "solid", double width = 1.5) {
-  return json{{"type", "scatter"},
-              {"mode", "lines"},
-              {"name", name},
-              {"x", x},
-              {"y", std::move(y)},
-              {"line", {{"color", colour}, {"width", width}, {"dash", dash}}},
-              {"hovertemplate", "%{x:.4g} Hz<br>%{y:.2f}<extra>" + name + "</extra>"}};
-}
-
-json LogAxis(const std::string& title) {
-  return json{{"type", "log"}, {"title", {{"text", title}}}, {"exponentformat", "power"}};
-}
-
-json LinearAxis(const std::string& title) { return json{{"title", {{"text", title}}}}; }
-
-// The log-axis range (in decades) f_c/3 … 3 f_c, clipped to the grid: where a bandgap shows.
-json RangeAround(double fc, const lti::FrequencyGrid& grid) {
-  const Eigen::VectorXd f = grid.hz();
-  const double lo = std::max(f(0), fc / 3.0), hi = std::min(f(f.size() - 1), 3.0 * fc);
-  return json::array({std::log10(lo), std::log10(hi)});
-}
-
-std::string AxisName(const char* axis, int k) {
-  return k == 1 ? std::string(axis) : fmt::format("{}{}", axis, k);
-}
-
-// x_n/x_e open loop on the analysis grid.
-Eigen::VectorXcd OpenRatio(const Study& s) {
-  return analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
-      .EndToEnd();
-}
-
-Eigen::VectorXd OpenRatioDb(const Study& s) {
-  const Eigen::VectorXcd open = OpenRatio(s);
-  Eigen::VectorXd v(open.size());
-  for (Eigen::Index k = 0; k < open.size(); ++k) v(k) = Db(open(k));
-  return v;
-}
-
-std::string RatioName(const Study& s) {
-  return fmt::format("x{}/x{}", s.plant.num_cells(), s.project.analysis.excitation);
-}
+using namespace internal;  // NOLINT(google-build-using-namespace): the figures' own kit
 
 Figure PlantGrid(const Study& s) {
   const int n = s.plant.num_cells();

@@ -134,14 +134,36 @@ TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
     for (int a = 0; a < 6; ++a) {
       ASSERT_LT(std::abs(1.0 / d.D(k, a) - t.ratio(k, a + 1)),
                 kMethodsAgree * std::abs(t.ratio(k, a + 1)));
-      ASSERT_EQ(d.D(k, a), d.alpha(k, a) - d.c[k] * d.beta(k, a));
+      ASSERT_EQ(d.D(k, a), d.alpha(k, a) - d.c_beta(k, a));
+      ASSERT_LT(std::abs(d.c_beta(k, a) - d.c[k] * d.beta(k, a)),
+                kMethodsAgree * std::abs(d.c_beta(k, a)));
     }
   // Open loop (c → 0): D_k = α_k = G11/G_k1.
   const Decomposition d0 =
       Decompose(s.G, control::ControllerBank::Identical(7, {-1.0, 0.0, 0.1, 1.0}));
   EXPECT_LT(std::abs(d0.alpha(100, 2) - s.G(100, 0, 0) / s.G(100, 3, 0)),
             kMethodsAgree * std::abs(d0.alpha(100, 2)));
-  EXPECT_THROW(Decompose(s.G, s.mixed), std::invalid_argument);
+  // Different controllers on cells 2…n: no β_k, but D_k = α_k − (Cβ)_k still inverts.
+  const Decomposition m = Decompose(s.G, s.mixed);
+  EXPECT_FALSE(m.has_beta());
+  EXPECT_TRUE(d.has_beta());
+  const Transmissibility tm = ClosedLoopTransmissibility(s.G, s.mixed);
+  for (int k = 0; k < s.G.num_frequencies(); ++k)
+    for (int a = 0; a < 6; ++a)
+      ASSERT_LT(std::abs(1.0 / m.D(k, a) - tm.ratio(k, a + 1)),
+                kMethodsAgree * std::abs(tm.ratio(k, a + 1)));
+}
+
+TEST(ClosedLoopTest, ScalingTheCouplingTouchesOnlyTheOffDiagonalOfG22) {
+  const LoopSetup s = MakeSetup();
+  const lti::FrequencyResponse half = ScaleCellCoupling(s.G, 0.5);
+  for (int k = 0; k < s.G.num_frequencies(); k += 11)
+    for (int i = 0; i < 7; ++i)
+      for (int j = 0; j < 7; ++j) {
+        const bool coupling = i > 0 && j > 0 && i != j;
+        ASSERT_EQ(half(k, i, j), coupling ? 0.5 * s.G(k, i, j) : s.G(k, i, j)) << i << j;
+      }
+  EXPECT_THROW(ScaleCellCoupling(s.G, std::nan("")), std::invalid_argument);
 }
 
 // With no coupling among cells 2…n (G22 diagonal), η_i = g21_i/(1 + c G_ii) and the
@@ -149,11 +171,7 @@ TEST(ClosedLoopTest, DecompositionInvertsToTheTransmissibility) {
 // β_k = (1 + c G_kk)/G_k1 · Σ_i G_1i G_i1/(1 + c G_ii) over i = 2…n (docs/theory.md §5).
 TEST(ClosedLoopTest, DecompositionWithoutInterCellCouplingHasClosedForms) {
   const LoopSetup s = MakeSetup();
-  lti::FrequencyResponse G = s.G;
-  for (int k = 0; k < G.num_frequencies(); ++k)
-    for (int i = 1; i < 7; ++i)
-      for (int j = 1; j < 7; ++j)
-        if (i != j) G(k, i, j) = 0.0;
+  const lti::FrequencyResponse G = ScaleCellCoupling(s.G, 0.0);
   const Decomposition d = Decompose(G, s.identical);
   double worst = 0.0;
   for (int k = 0; k < G.num_frequencies(); k += 7) {

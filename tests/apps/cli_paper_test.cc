@@ -3,9 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <complex>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -54,6 +57,33 @@ TEST_F(CliTest, DecomposeInvertsToTheFullSolve) {
                        law + " --out " + Path("p.csv"));
   ASSERT_EQ(p.code, 0) << p.err;
   EXPECT_NE(p.out.find("x7/x1 at 4000 frequencies"), std::string::npos) << p.out;
+}
+
+TEST_F(CliTest, DecomposeOfDifferentControllersWritesTheControllersTerm) {
+  // A graded bank (one f_c per cell): β_k does not exist, (Cβ)_k = α_k − D_k takes its columns,
+  // and 1/D_k is still the full solve.
+  const std::string law = " --gain 4.66 --zeta 0.1 --fc-hz 300,350,400,450,500,550,600";
+  const Result d =
+      Run("decompose --plant " + Plant() + law + " --f-hz 1:2000:200 --log --out " + Path("d.csv"));
+  ASSERT_EQ(d.code, 0) << d.err;
+  EXPECT_NE(d.out.find("β_k is not defined"), std::string::npos) << d.out;
+  const Result t = Run("transmissibility --plant " + Plant() + law +
+                       " --f-hz 1:2000:200 --log --out " + Path("t.csv"));
+  ASSERT_EQ(t.code, 0) << t.err;
+  const Csv dc = ReadCsv("d.csv"), tc = ReadCsv("t.csv");
+  EXPECT_EQ(dc.header, "f_hz,alpha_re,alpha_im,cbeta_re,cbeta_im,d_re,d_im");
+  ASSERT_EQ(dc.rows.size(), tc.rows.size());
+  double worst = 0.0, identity = 0.0;
+  for (size_t r = 0; r < dc.rows.size(); ++r) {
+    const std::complex<double> a(std::stod(dc.rows[r][1]), std::stod(dc.rows[r][2]));
+    const std::complex<double> cb(std::stod(dc.rows[r][3]), std::stod(dc.rows[r][4]));
+    const std::complex<double> D(std::stod(dc.rows[r][5]), std::stod(dc.rows[r][6]));
+    const std::complex<double> T(std::stod(tc.rows[r][3]), std::stod(tc.rows[r][4]));
+    worst = std::max(worst, std::abs(1.0 / D - T) / std::abs(T));
+    identity = std::max(identity, std::abs(a - cb - D) / (std::abs(a) + std::abs(D)));
+  }
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_LT(identity, 1e-14);
 }
 
 TEST_F(CliTest, DecomposeRefusesBadInputAndWritesNothing) {

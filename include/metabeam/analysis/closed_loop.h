@@ -74,26 +74,39 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
 lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
                                           const control::ControllerBank& bank);
 
-/// The α/β/D decomposition of docs/theory.md §5 (paper §4), excitation at cell 1, for
-/// identical controllers c on cells 2…n (c_1 cancels from the ratios and may differ):
+/// The α/β/D decomposition of docs/theory.md §5 (paper §4), excitation at cell 1:
 ///
-///     x_k/x_1 = 1/D_k,   D_k = α_k − c β_k,
-///     α_k = G11/(e_{k−1}ᵀ η),   β_k = g12ᵀ η/(e_{k−1}ᵀ η),   η = (I + c G22)⁻¹ g21.
+///     x_k/x_1 = 1/D_k,   D_k = α_k − (Cβ)_k,   η = (I + G22 C2)⁻¹ g21,
+///     α_k = G11/(e_{k−1}ᵀ η),   (Cβ)_k = g12ᵀ C2 η/(e_{k−1}ᵀ η),
 ///
-/// | member | shape   | meaning                                   |
-/// |--------|---------|-------------------------------------------|
-/// | c      | F       | the common controller C(jω) of cells 2…n  |
-/// | alpha  | F×(n−1) | α_k, column k−2 for sensor k = 2…n        |
-/// | beta   | F×(n−1) | β_k                                       |
-/// | D      | F×(n−1) | D_k = α_k − c β_k; large |D_k| = attenuation|
+/// with C2 = diag(c_2 … c_n) (c_1 cancels from the ratios and may be anything). With identical
+/// controllers c on cells 2…n, C2 = c I and (Cβ)_k = c β_k, β_k = g12ᵀ η/(e_{k−1}ᵀ η): the
+/// paper's form.
+///
+/// | member | shape   | meaning                                                     |
+/// |--------|---------|-------------------------------------------------------------|
+/// | c      | F       | the common controller C(jω) of cells 2…n (identical only)   |
+/// | alpha  | F×(n−1) | α_k, column k−2 for sensor k = 2…n                          |
+/// | beta   | F×(n−1) | β_k (identical controllers on cells 2…n only, else empty)   |
+/// | c_beta | F×(n−1) | (Cβ)_k, the controllers' term                               |
+/// | D      | F×(n−1) | D_k = α_k − (Cβ)_k; large |D_k| = attenuation                |
 struct Decomposition {
   lti::FrequencyGrid grid;
   Eigen::VectorXcd c;
-  Eigen::MatrixXcd alpha, beta, D;
+  Eigen::MatrixXcd alpha, beta, c_beta, D;
+  /// Whether β_k exists (cells 2…n have one controller).
+  bool has_beta() const { return beta.size() > 0; }
 };
 
-/// @throws std::invalid_argument if n < 2, G is not n×n, or cells 2…n have different
-///         controllers (the decomposition needs C2 = c I).
+/// @throws std::invalid_argument if n < 2, G is not n×n or the bank does not have one controller
+///         per cell; std::runtime_error if I + G22 C2 is singular at a frequency.
 Decomposition Decompose(const lti::FrequencyResponse& G, const control::ControllerBank& bank);
+
+/// G with the inter-cell coupling among cells 2…n scaled: the off-diagonal entries of G22 (rows
+/// and columns 2…n) multiplied by `factor`, everything else kept (the paper's §4 argument on
+/// how coupling through G22 shapes β_k; ×0 leaves each cell's own loop). The result is a
+/// frequency-domain construction, not a physical plant.
+/// @throws std::invalid_argument if G is not square or `factor` is not finite.
+lti::FrequencyResponse ScaleCellCoupling(const lti::FrequencyResponse& G, double factor);
 
 }  // namespace metabeam::analysis

@@ -27,7 +27,9 @@ void AppendTransmissibilityCsvRows(const analysis::Transmissibility& open_loop,
 
 /// CSV of the α/β/D decomposition (analysis::Decompose) for sensor `k` (0-based, 1…n−1):
 /// header `f_hz,alpha_re,alpha_im,beta_re,beta_im,d_re,d_im` and one row per grid point, with
-/// 17 significant digits. D_k = α_k − c β_k, so x_k/x_1 = 1/D_k.
+/// 17 significant digits. D_k = α_k − c β_k, so x_k/x_1 = 1/D_k. Where cells 2…n have different
+/// controllers β_k does not exist, and the header is
+/// `f_hz,alpha_re,alpha_im,cbeta_re,cbeta_im,d_re,d_im` with the controllers' term (Cβ)_k.
 /// @throws std::invalid_argument if k is not a sensor 2…n (naming it 1-based).
 std::string FormatDecompositionCsv(const analysis::Decomposition& d, int k);
 
