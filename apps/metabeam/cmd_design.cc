@@ -226,7 +226,7 @@ struct SweepCommand {
 };
 
 struct CellsCommand {
-  std::string project_path, json_path;
+  std::string project_path, json_path, metric = "ratio";
   double fc_hz = 0.0;
 
   void Add(CLI::App& app, Action& run) {
@@ -234,6 +234,10 @@ struct CellsCommand {
         "cells", "which cells matter: the attenuation lost when each controller is switched off");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     AddNumberOption(cmd, "--fc-hz", fc_hz, "targeted frequency f_c (Hz)")->required();
+    cmd->add_option("--metric", metric,
+                    "rank the cells by: ratio (x_n/x_e), response (x_n per d_e), tip "
+                    "(w_tip/a_base) or rms (all sensors)")
+        ->capture_default_str();
     cmd->add_option("--json", json_path, "also write the results as JSON");
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
   }
@@ -241,6 +245,12 @@ struct CellsCommand {
   int Run() const {
     if (!(fc_hz > 0.0))
       throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc_hz));
+    analysis::Metric rank_by;
+    try {
+      rank_by = analysis::MetricFromString(metric);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--metric: ") + e.what());
+    }
     io::Project project = io::ReadProject(project_path);
     CheckOutputs({json_path}, ProjectInputs(project_path, project));
     const study::ModelSize size = ProjectSize(project);
@@ -264,26 +274,50 @@ struct CellsCommand {
           "lose (lower controller.gain_fraction).",
           fc_hz));
     }
-    fmt::print("all on      mean {:.2f} dB over {:.1f}–{:.1f} Hz (strain x{}/x{})", imp.mean_db,
+    const size_t chosen = static_cast<size_t>(rank_by);
+    if (!imp.has_metric[chosen]) {
+      throw std::invalid_argument(fmt::format(
+          "--metric {}: the plant has no base input and tip output (a plant file or a measured "
+          "plant); choose ratio, response or rms.",
+          metric));
+    }
+    const char* what[analysis::kMetricCount] = {"x_n/x_e", "x_n per d_e", "w_tip/a_base",
+                                                "RMS of all sensors per d_e"};
+    fmt::print("all on      mean attenuation over {:.1f}–{:.1f} Hz (n = {}, e = {}):\n",
                r.band_lo_hz, r.band_hi_hz, n, ac.excitation);
-    if (imp.has_tip) fmt::print(", {:.2f} dB (tip w_tip/a_base)", imp.tip_mean_db);
-    fmt::print("\n\n");
+    for (int m = 0; m < analysis::kMetricCount; ++m) {
+      if (!imp.has_metric[static_cast<size_t>(m)]) continue;
+      fmt::print("            {:<9} {:>+8.2f} dB  ({})\n",
+                 ToString(static_cast<analysis::Metric>(m)),
+                 imp.metric_mean_db[static_cast<size_t>(m)], what[m]);
+    }
+    fmt::print("\nattenuation lost (dB) when each controller is switched off, ranked by {}:\n",
+               metric);
     const beam::Twin* twin = setup.loaded.twin ? &*setup.loaded.twin : nullptr;
-    fmt::print("{:>5} {:>12} {:>12} {:>14}", "cell", "lost (dB)", "mean off", "tip lost (dB)");
+    fmt::print("{:>5}", "cell");
+    for (int m = 0; m < analysis::kMetricCount; ++m)
+      if (imp.has_metric[static_cast<size_t>(m)])
+        fmt::print(" {:>10}", ToString(static_cast<analysis::Metric>(m)));
     for (int m : r.modes_near)
       fmt::print(" {:>16}", fmt::format("dθ mode {} ({:.0f} Hz)", m + 1, twin->frequencies_hz(m)));
     fmt::print("\n");
-    for (const analysis::CellContribution& c : imp.cells) {
-      if (c.stable) {
-        fmt::print("{:>5} {:>+12.2f} {:>12.2f} {:>14}", c.cell, c.lost_db, c.mean_db,
-                   imp.has_tip ? fmt::format("{:+.2f}", c.tip_lost_db) : std::string("-"));
-      } else {
-        fmt::print("{:>5} {:>12} {:>12} {:>14}", c.cell, "unstable", "-", "-");
+    std::vector<int> order = imp.Ranking(rank_by);
+    for (const analysis::CellContribution& c : imp.cells)
+      if (!c.stable) order.push_back(c.cell);
+    for (int cell : order) {
+      const analysis::CellContribution& c = imp.cells[static_cast<size_t>(cell - 1)];
+      fmt::print("{:>5}", c.cell);
+      for (int m = 0; m < analysis::kMetricCount; ++m) {
+        if (!imp.has_metric[static_cast<size_t>(m)]) continue;
+        if (c.stable)
+          fmt::print(" {:>+10.2f}", c.metric_lost_db[static_cast<size_t>(m)]);
+        else
+          fmt::print(" {:>10}", "unstable");
       }
       for (int m : r.modes_near) fmt::print(" {:>+16.3e}", twin->slope_difference(m, c.cell - 1));
       fmt::print("\n");
     }
-    if (!json_path.empty()) WriteJsonFile(json_path, study::CellsJson(setup, r));
+    if (!json_path.empty()) WriteJsonFile(json_path, study::CellsJson(setup, r, rank_by));
     return kExitOk;
   }
 };

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -283,6 +284,12 @@ CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
   out.has_tip = all.tip.has_value();
   if (out.has_tip)
     out.tip_mean_db = MeanAttenuationDb(evaluator.grid(), all.tip_attenuation_db, lo, hi);
+  for (int m = 0; m < kMetricCount; ++m) {
+    const Eigen::VectorXd& a = all.AttenuationDb(static_cast<Metric>(m));
+    out.has_metric[static_cast<size_t>(m)] = a.size() > 0;
+    if (a.size() > 0)
+      out.metric_mean_db[static_cast<size_t>(m)] = MeanAttenuationDb(evaluator.grid(), a, lo, hi);
+  }
   for (size_t i = 0; i < laws.size(); ++i) {
     std::vector<control::ResonantLowPass> off = laws;
     off[i].gain = 0.0;
@@ -298,9 +305,35 @@ CellImportance AnalyzeCellImportance(const DesignEvaluator& evaluator,
         c.tip_mean_db = MeanAttenuationDb(evaluator.grid(), r.tip_attenuation_db, lo, hi);
         c.tip_lost_db = c.tip_mean_db - out.tip_mean_db;
       }
+      for (int m = 0; m < kMetricCount; ++m) {
+        const size_t at = static_cast<size_t>(m);
+        if (!out.has_metric[at]) continue;
+        c.metric_mean_db[at] =
+            MeanAttenuationDb(evaluator.grid(), r.AttenuationDb(static_cast<Metric>(m)), lo, hi);
+        c.metric_lost_db[at] = c.metric_mean_db[at] - out.metric_mean_db[at];
+      }
     }
     out.cells.push_back(c);
   }
+  return out;
+}
+
+std::vector<int> CellImportance::Ranking(Metric metric) const {
+  const size_t at = static_cast<size_t>(metric);
+  if (!has_metric[at]) {
+    throw std::invalid_argument(fmt::format(
+        "CellImportance: the plant has no {} metric (the tip needs a beam model's base input and "
+        "tip output).",
+        ToString(metric)));
+  }
+  std::vector<const CellContribution*> stable;
+  for (const CellContribution& c : cells)
+    if (c.stable) stable.push_back(&c);
+  std::stable_sort(stable.begin(), stable.end(), [at](const auto* a, const auto* b) {
+    return a->metric_lost_db[at] > b->metric_lost_db[at];
+  });
+  std::vector<int> out;
+  for (const auto* c : stable) out.push_back(c->cell);
   return out;
 }
 

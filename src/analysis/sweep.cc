@@ -110,6 +110,7 @@ DesignEvaluator::DesignEvaluator(const control::LoopPlant& plant, lti::Frequency
   open_loop_ratio_ = ol.EndToEnd();
   open_loop_ratios_ = ol.ratio;
   open_loop_rms_ = ol.response.cwiseAbs2().rowwise().mean().cwiseSqrt();
+  open_loop_response_ = ol.response.col(ol.response.cols() - 1);
   // The tip path needs the disturbance and performance channels of a state-space plant.
   const lti::ChannelRoles no_roles;
   const lti::ChannelRoles& roles = plant.has_state_space() ? plant.model().roles() : no_roles;
@@ -172,6 +173,41 @@ Eigen::VectorXcd DesignEvaluator::TipClosedLoop(const control::ControllerBank& b
   return closed;
 }
 
+const char* ToString(Metric metric) {
+  switch (metric) {
+    case Metric::kRatio:
+      return "ratio";
+    case Metric::kResponse:
+      return "response";
+    case Metric::kTip:
+      return "tip";
+    case Metric::kRms:
+      return "rms";
+  }
+  return "?";
+}
+
+Metric MetricFromString(const std::string& name) {
+  for (int m = 0; m < kMetricCount; ++m)
+    if (name == ToString(static_cast<Metric>(m))) return static_cast<Metric>(m);
+  throw std::invalid_argument(
+      fmt::format("the metric must be ratio, response, tip or rms; got '{}'.", name));
+}
+
+const Eigen::VectorXd& DesignEvaluator::Result::AttenuationDb(Metric metric) const {
+  switch (metric) {
+    case Metric::kRatio:
+      return attenuation_db;
+    case Metric::kResponse:
+      return response_attenuation_db;
+    case Metric::kTip:
+      return tip_attenuation_db;
+    case Metric::kRms:
+      return rms_attenuation_db;
+  }
+  return attenuation_db;
+}
+
 DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank& bank,
                                                   const BandgapOptions& options,
                                                   bool keep_curve) const {
@@ -187,21 +223,25 @@ DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank&
   bool all_off = true;
   for (const auto& law : bank.laws()) all_off = all_off && law.gain == 0.0;
   thread_local Transmissibility t;
-  Eigen::VectorXcd cl;
+  Eigen::VectorXcd cl, response;
   Eigen::VectorXd rms;
   if (all_off) {
     cl = open_loop_ratio_;
     rms = open_loop_rms_;
+    response = open_loop_response_;
   } else {
     engine_.Evaluate(bank, &t);
     cl = t.EndToEnd();
     rms = t.response.cwiseAbs2().rowwise().mean().cwiseSqrt();
+    response = t.response.col(t.response.cols() - 1);
   }
   const Eigen::VectorXd hz = grid_.hz();
   r.attenuation_db = AttenuationDb(open_loop_ratio_, cl);
   r.strain = ComputeBandgapMetrics(hz, r.attenuation_db, options, report.poles);
   r.rms_attenuation_db = (rms.array() / open_loop_rms_.array()).log10() * 20.0;
   r.rms = ComputeBandgapMetrics(hz, r.rms_attenuation_db, options, report.poles);
+  r.response_attenuation_db = AttenuationDb(open_loop_response_, response);
+  r.response = ComputeBandgapMetrics(hz, r.response_attenuation_db, options, report.poles);
   if (keep_curve) {
     r.closed_loop_ratio = cl;
     r.ratio_attenuation_db.resize(grid_.size(), plant_.num_cells());

@@ -295,7 +295,7 @@ CellsResult AnalyzeCells(const DesignSetup& setup, double fc_hz) {
   return out;
 }
 
-json CellsJson(const DesignSetup& setup, const CellsResult& r) {
+json CellsJson(const DesignSetup& setup, const CellsResult& r, analysis::Metric rank_by) {
   const analysis::CellImportance& imp = r.importance;
   json j;
   j["status"] = analysis::ToString(imp.status);
@@ -308,12 +308,28 @@ json CellsJson(const DesignSetup& setup, const CellsResult& r) {
   j["band_hz"] = {r.band_lo_hz, r.band_hi_hz};
   j["mean_db"] = imp.mean_db;
   if (imp.has_tip) j["tip_mean_db"] = imp.tip_mean_db;
+  j["metric"] = analysis::ToString(rank_by);
+  j["metric_mean_db"] = json::object();
+  for (int m = 0; m < analysis::kMetricCount; ++m) {
+    if (imp.has_metric[static_cast<size_t>(m)])
+      j["metric_mean_db"][analysis::ToString(static_cast<analysis::Metric>(m))] =
+          imp.metric_mean_db[static_cast<size_t>(m)];
+  }
+  if (imp.status == analysis::CellImportanceStatus::kAnalyzed &&
+      imp.has_metric[static_cast<size_t>(rank_by)])
+    j["ranking"] = imp.Ranking(rank_by);
   j["cells"] = json::array();
   for (const analysis::CellContribution& c : imp.cells) {
     json e{{"cell", c.cell}, {"stable", c.stable}};
     e["mean_db_off"] = c.stable ? json(c.mean_db) : json(nullptr);
     e["lost_db"] = c.stable ? json(c.lost_db) : json(nullptr);
     if (imp.has_tip) e["tip_lost_db"] = c.stable ? json(c.tip_lost_db) : json(nullptr);
+    e["lost_db_by_metric"] = json::object();
+    for (int m = 0; m < analysis::kMetricCount; ++m) {
+      if (!imp.has_metric[static_cast<size_t>(m)]) continue;
+      e["lost_db_by_metric"][analysis::ToString(static_cast<analysis::Metric>(m))] =
+          c.stable ? json(c.metric_lost_db[static_cast<size_t>(m)]) : json(nullptr);
+    }
     j["cells"].push_back(e);
   }
   if (!r.modes_near.empty()) {

@@ -183,3 +183,51 @@ TEST_F(CliTest, APerCellListOfTheWrongLengthNamesTheKey) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(CliTest, CellsRanksTheCellsByEachMetric) {
+  const std::string seed = METABEAM_SOURCE_DIR "/examples/seed.toml";
+  const Result r = Run("cells " + seed + " --fc-hz 40 --metric rms --json " + Path("c.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("ranked by rms"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("c.json")));
+  EXPECT_EQ(j["metric"], "rms");
+  for (const char* m : {"ratio", "response", "tip", "rms"})
+    EXPECT_TRUE(j["metric_mean_db"].contains(m)) << m;
+  // The excited cell's controller cancels from x_n/x_1 (docs/theory.md §5): switching it off
+  // changes the ratio by nothing but round-off, while the response and RMS metrics, where it
+  // acts, lose decibels.
+  const auto& cell1 = j["cells"][0]["lost_db_by_metric"];
+  EXPECT_LT(std::abs(cell1["ratio"].get<double>()), 1e-9);
+  EXPECT_GT(cell1["response"].get<double>(), 1.0);
+  EXPECT_GT(cell1["rms"].get<double>(), 1.0);
+  // The ranking is the cells by their rms loss, largest first.
+  const auto ranking = j["ranking"].get<std::vector<int>>();
+  ASSERT_EQ(ranking.size(), 7u);
+  EXPECT_EQ(ranking[0], 1);
+  for (size_t k = 1; k < ranking.size(); ++k) {
+    EXPECT_GE(j["cells"][ranking[k - 1] - 1]["lost_db_by_metric"]["rms"].get<double>(),
+              j["cells"][ranking[k] - 1]["lost_db_by_metric"]["rms"].get<double>());
+  }
+  // The legacy fields are the ratio and tip metrics.
+  EXPECT_EQ(j["cells"][3]["lost_db"], j["cells"][3]["lost_db_by_metric"]["ratio"]);
+  EXPECT_EQ(j["cells"][3]["tip_lost_db"], j["cells"][3]["lost_db_by_metric"]["tip"]);
+}
+
+TEST_F(CliTest, CellsRefusesAnUnknownMetricAndATipWithoutABeam) {
+  const std::string seed = METABEAM_SOURCE_DIR "/examples/seed.toml";
+  ExpectBadInput("cells " + seed + " --fc-hz 40 --metric strain --json " + Path("c.json"),
+                 "--metric: the metric must be ratio, response, tip or rms; got 'strain'.");
+  EXPECT_FALSE(fs::exists(Path("c.json")));
+  const std::string plant_file = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+  ExpectBadInput("cells " + plant_file + " --fc-hz 500 --metric tip --json " + Path("c.json"),
+                 "--metric tip: the plant has no base input and tip output");
+  EXPECT_FALSE(fs::exists(Path("c.json")));
+  const Result ok =
+      Run("cells " + plant_file + " --fc-hz 500 --metric response --json " + Path("c.json"));
+  ASSERT_EQ(ok.code, 0) << ok.err;
+  EXPECT_FALSE(nlohmann::json::parse(Slurp(Path("c.json")))["metric_mean_db"].contains("tip"));
+}
+
+}  // namespace

@@ -2,6 +2,7 @@
 /// @file
 /// Controller design for a targeted bandgap, and which cells matter (seed paper §3).
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -92,6 +93,9 @@ struct CellContribution {
   double lost_db = 0.0;  ///< mean with it off − mean with all on (> 0: attenuation lost)
   /// The same for the tip metric (w_tip/a_base), if the plant has those channels.
   double tip_mean_db = 0.0, tip_lost_db = 0.0;
+  /// The mean with it off and the loss, per Metric (index static_cast<int>(metric)); entries of
+  /// a metric the plant lacks are 0.
+  std::array<double, kMetricCount> metric_mean_db{}, metric_lost_db{};
 };
 
 /// Whether the cell importance could be measured.
@@ -109,8 +113,14 @@ struct CellImportance {
   double mean_db = 0.0;  ///< all controllers on
   bool has_tip = false;
   double tip_mean_db = 0.0;  ///< all on, tip metric
+  /// All on, per Metric; has_metric says which the plant has (the tip needs a beam model).
+  std::array<double, kMetricCount> metric_mean_db{};
+  std::array<bool, kMetricCount> has_metric{};
   double band_lo_hz = 0.0, band_hi_hz = 0.0;
   std::vector<CellContribution> cells;
+  /// The stable cells, most important first by `metric` (the largest loss when switched off;
+  /// ties by cell number), 1-based. @throws std::invalid_argument if the plant lacks the metric.
+  std::vector<int> Ranking(Metric metric) const;
 };
 
 /// Switches each controller off in turn (gain 0) and measures the mean attenuation over

@@ -16,6 +16,21 @@
 
 namespace metabeam::analysis {
 
+/// The quantity whose attenuation A(ω) = 20 log10 |closed/open| a design is judged by
+/// (docs/theory.md §6.4). Only the ratio is blind to the excited cell's own controller, which
+/// cancels from x_n/x_e.
+enum class Metric {
+  kRatio,     ///< the end-to-end sensor ratio x_n/x_e (the paper's transmissibility)
+  kResponse,  ///< the end sensor's response x_n per disturbance d_e at the excited actuator
+  kTip,       ///< the tip displacement per base acceleration, w_tip/a_base (a beam model)
+  kRms,       ///< the RMS over all sensors of the response per d_e
+};
+inline constexpr int kMetricCount = 4;
+/// "ratio", "response", "tip", "rms".
+const char* ToString(Metric metric);
+/// The metric named `name`. @throws std::invalid_argument naming the value and the choices.
+Metric MetricFromString(const std::string& name);
+
 /// The plant data every evaluation reuses: G(jω) of the loop block, the engine, the open-loop
 /// end-to-end ratio, and, if the plant has a base input and a tip output, the tip channels.
 class DesignEvaluator {
@@ -37,6 +52,12 @@ class DesignEvaluator {
     /// RMS metric: A(ω) of the RMS over all sensors, sqrt(Σ_k |x_k|²/n), per excitation.
     Eigen::VectorXd rms_attenuation_db;
     BandgapMetrics rms;
+    /// Response metric: A(ω) of x_n per d_e, the end sensor's response to the disturbance.
+    Eigen::VectorXd response_attenuation_db;
+    BandgapMetrics response;
+    /// A(ω) of `metric` (empty for the tip metric of a plant without those channels, or an
+    /// unstable design).
+    const Eigen::VectorXd& AttenuationDb(Metric metric) const;
     /// The closed-loop end-to-end ratio and the attenuation of every x_k/x_j (F×n), kept if
     /// asked.
     Eigen::VectorXcd closed_loop_ratio;
@@ -61,8 +82,9 @@ class DesignEvaluator {
   lti::FrequencyResponse G_;
   ClosedLoopEngine engine_;
   Eigen::VectorXcd open_loop_ratio_;
-  Eigen::MatrixXcd open_loop_ratios_;  // F×n: every x_k/x_j
-  Eigen::VectorXd open_loop_rms_;      // F: RMS of the sensor responses
+  Eigen::MatrixXcd open_loop_ratios_;    // F×n: every x_k/x_j
+  Eigen::VectorXd open_loop_rms_;        // F: RMS of the sensor responses
+  Eigen::VectorXcd open_loop_response_;  // F: x_n per d_e
   bool has_tip_ = false;
   Eigen::VectorXcd P_zw_;  // w_tip / a_base (open loop)
   Eigen::MatrixXcd P_zu_;  // F×n: w_tip / Va_j

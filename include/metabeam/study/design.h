@@ -143,6 +143,8 @@ struct CellsResult {
 CellsResult AnalyzeCells(const DesignSetup& setup, double fc_hz);
 
 /// The JSON `cells --json` writes.
-nlohmann::json CellsJson(const DesignSetup& setup, const CellsResult& cells);
+/// `rank_by` names the metric of the "ranking" (most important cell first).
+nlohmann::json CellsJson(const DesignSetup& setup, const CellsResult& cells,
+                         analysis::Metric rank_by = analysis::Metric::kRatio);
 
 }  // namespace metabeam::study
