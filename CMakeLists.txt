@@ -123,14 +123,17 @@ add_library(metabeam
   src/study/json.cc
   src/study/loop.cc
   src/study/modes.cc
+  src/study/paper.cc
   src/study/project_plant.cc
   src/study/run.cc
   src/study/simulate.cc
   src/report/calibration.cc
   src/report/figure_kit.cc
   src/report/figures.cc
+  src/report/figures_paper.cc
   src/report/html.cc
   src/report/write.cc
+  src/report/write_paper.cc
   src/sysid/calibration.cc
   src/sysid/calibration_parameters.cc
   src/sysid/calibration_peaks.cc

@@ -105,7 +105,8 @@ metabeam_module_test(study
   study/design_test.cc
   study/identify_test.cc
   study/loop_test.cc
-  study/run_test.cc)
+  study/run_test.cc
+  study/paper_test.cc)
 
 metabeam_module_test(report report/report_test.cc)
 

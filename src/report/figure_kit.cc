@@ -7,6 +7,7 @@
 #include <complex>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
 
@@ -116,6 +117,29 @@ Eigen::VectorXd OpenRatioDb(const Study& s) {
 
 std::string RatioName(const Study& s) {
   return fmt::format("x{}/x{}", s.plant.num_cells(), s.project.analysis.excitation);
+}
+
+std::string Columns(const std::vector<std::string>& names,
+                    const std::vector<const Eigen::VectorXd*>& columns) {
+  std::string out;
+  for (size_t c = 0; c < names.size(); ++c) out += (c ? "," : "") + names[c];
+  out += "\n";
+  const Eigen::Index rows = columns.empty() ? 0 : columns[0]->size();
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    for (size_t c = 0; c < columns.size(); ++c) {
+      const double v = (*columns[c])(r);
+      out += c ? "," : "";
+      out += std::isfinite(v) ? fmt::format("{:.17g}", v) : std::string("nan");
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+Eigen::VectorXd DbOf(const Eigen::VectorXcd& z) {
+  Eigen::VectorXd v(z.size());
+  for (Eigen::Index k = 0; k < z.size(); ++k) v(k) = 20.0 * std::log10(std::abs(z(k)));
+  return v;
 }
 
 }  // namespace metabeam::report::internal

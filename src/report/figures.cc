@@ -10,6 +10,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/report/report.h"
 #include "report/internal/figure_kit.h"
+#include "report/internal/figures_paper.h"
 
 namespace metabeam::report {
 namespace {
@@ -462,6 +463,10 @@ Figures BuildFigures(const Study& s) {
   }
   out.figures.push_back(Cells(s));
   if (s.plant.has_state_space()) out.figures.push_back(Poles(s));
+  if (s.paper.mechanism) out.figures.push_back(MechanismFigure(s));
+  if (!s.paper.gain_study.empty()) out.figures.push_back(GainStudyFigure(s));
+  if (!s.paper.dips.empty()) out.figures.push_back(HighPassDipFigure(s));
+  if (!s.paper.trend.empty()) out.figures.push_back(TrendFigure(s));
   for (Figure& f : out.figures) {
     f.layout["title"] = {{"text", f.title}};
     f.layout["hovermode"] = "closest";

@@ -29,6 +29,8 @@
 #include "metabeam/io/transmissibility_csv.h"
 #include "metabeam/report/report.h"
 #include "metabeam/study/json.h"
+#include "report/internal/figure_kit.h"
+#include "report/internal/figures_paper.h"
 
 namespace metabeam::report {
 namespace {
@@ -36,31 +38,9 @@ namespace {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
+using internal::Columns;
+using internal::DbOf;
 using study::BandgapJson;
-
-// A CSV of columns of equal length with a header.
-std::string Columns(const std::vector<std::string>& names,
-                    const std::vector<const Eigen::VectorXd*>& columns) {
-  std::string out;
-  for (size_t c = 0; c < names.size(); ++c) out += (c ? "," : "") + names[c];
-  out += "\n";
-  const Eigen::Index rows = columns.empty() ? 0 : columns[0]->size();
-  for (Eigen::Index r = 0; r < rows; ++r) {
-    for (size_t c = 0; c < columns.size(); ++c) {
-      const double v = (*columns[c])(r);
-      out += c ? "," : "";
-      out += std::isfinite(v) ? fmt::format("{:.17g}", v) : std::string("nan");
-    }
-    out += "\n";
-  }
-  return out;
-}
-
-Eigen::VectorXd DbOf(const Eigen::VectorXcd& z) {
-  Eigen::VectorXd v(z.size());
-  for (Eigen::Index k = 0; k < z.size(); ++k) v(k) = 20.0 * std::log10(std::abs(z(k)));
-  return v;
-}
 
 io::MatArray Real(const std::string& name, const Eigen::MatrixXd& m) {
   io::MatArray a;
@@ -141,6 +121,10 @@ const std::set<std::string>& NamesAReportWrites() {
                                               "modes.csv",
                                               "transmissibility.csv",
                                               "measured_closed_loop.csv",
+                                              "mechanism.csv",
+                                              "gain_study.csv",
+                                              "highpass_dip.csv",
+                                              "trend.csv",
                                               kMarker};
   return names;
 }
@@ -309,6 +293,10 @@ json SummaryJson(const Study& s, const Figures& figures) {
                                     {"sensors", sensors},
                                     {"note", c.note}};
   }
+  j["paper"] = study::PaperStudyJson(
+      s.paper, s.project, s.grid,
+      analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
+          .EndToEnd());
   json figs = json::array();
   for (const Figure& f : figures.figures)
     figs.push_back({{"key", f.key}, {"title", f.title}, {"traces", f.traces()}});
@@ -523,6 +511,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       for (const auto& k : keep) cols.push_back(&k);
       folder.Put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
     }
+    internal::PutPaperData(s, folder);
     if (s.measured_closed_loop) {
       const study::ClosedLoopComparison& c = *s.measured_closed_loop;
       std::string csv = "f_hz,measured_re,measured_im,predicted_re,predicted_im\n";

@@ -305,6 +305,22 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     }
   });
 
+  if (options.paper) {
+    stages.Run("the paper's mechanism, gain study and trends", [&] {
+      PaperStudyInputs in;
+      in.project = &project;
+      in.plant = &s.plant;
+      in.bank = &s.bank;
+      in.bank_stable = s.baseline.stability.stable;
+      in.grid = &s.grid;
+      in.twin = &s.twin;
+      in.evaluator = &evaluator;
+      in.margin = options.design.margin;
+      s.paper = RunPaperStudy(in);
+      for (const std::string& note : s.paper.notes) s.notes.push_back(note);
+    });
+  }
+
   if (!options.experiment) {
     s.experiment_message = "not run";
   } else if (!s.plant.has_state_space()) {

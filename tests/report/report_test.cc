@@ -40,8 +40,9 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
     EXPECT_FALSE(fig.caption.empty()) << fig.key;
   }
   // No experiment in this study: no experiment figure.
+  // A plant file: no beam model, so no high-pass dip and no trend (they move the high-pass).
   EXPECT_EQ(keys, (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells",
-                                            "poles"}));
+                                            "poles", "mechanism", "gain_study"}));
   const int n = 7;
   EXPECT_EQ(f.figures[0].traces(), 2 * n * n);  // open and closed per entry
   EXPECT_EQ(f.figures[1].traces(), 4 * n);      // magnitude and phase, open and closed
@@ -49,6 +50,10 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   EXPECT_EQ(f.figures[3].traces(), 2 + 5 + 5);  // open loop per side and every stable curve
   EXPECT_EQ(f.figures[4].traces(), 2);          // lost attenuation per target (no slopes)
   EXPECT_EQ(f.figures[5].traces(), 1 + 2);      // open-loop poles and one set per target
+  EXPECT_EQ(f.figures[6].traces(), 4 * 4 + 1);  // α, Cβ, D and 1/D per coupling; the open loop
+  // Two targets (120 Hz below the project's 500 Hz) × three configurations × three metrics (no
+  // tip without a beam model).
+  EXPECT_EQ(f.figures[7].traces(), 2 * 3 * 3);
   EXPECT_EQ(f.arrays["f"].size(), static_cast<size_t>(s.grid.size()));
 }
 
@@ -89,11 +94,13 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   const std::string marker = io::ReadFile(dir + "/.metabeam-report");
   std::ofstream(dir + "/.metabeam-report") << marker << "file: experiment.csv\n";
   const WrittenReport w = WriteReport(s, dir, plotly);
-  EXPECT_EQ(w.files.size(), 16u);  // no experiment here: no experiment.csv
-  for (const char* name : {"report.html", "summary.json", "plant.json", "controllers.json",
-                           "controllers.h", "data.mat", "plant_open.csv", "plant_closed.csv",
-                           "bandgaps.csv", "sweep_gain.csv", "sweep_damping.csv", "cells.csv",
-                           "poles.csv", "modes.csv", "transmissibility.csv", ".metabeam-report"})
+  // No experiment here: no experiment.csv; a plant file: no highpass_dip.csv, no trend.csv.
+  EXPECT_EQ(w.files.size(), 18u);
+  for (const char* name :
+       {"report.html", "summary.json", "plant.json", "controllers.json", "controllers.h",
+        "data.mat", "plant_open.csv", "plant_closed.csv", "bandgaps.csv", "sweep_gain.csv",
+        "sweep_damping.csv", "cells.csv", "poles.csv", "modes.csv", "transmissibility.csv",
+        "mechanism.csv", "gain_study.csv", ".metabeam-report"})
     EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
   EXPECT_FALSE(fs::exists(dir + "/experiment.csv"));  // the report was replaced, not merged
   EXPECT_EQ(tmp.Entries(), 1);                        // no temporary or old folder left beside it

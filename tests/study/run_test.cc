@@ -78,7 +78,8 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   for (const StageTime& t : s.timings) stages.push_back(t.stage);
   EXPECT_EQ(stages,
             (std::vector<std::string>{"plant", "stability and the project's controller",
-                                      "designs at f_c = 500, 120 Hz", "gain and damping sweeps"}));
+                                      "designs at f_c = 500, 120 Hz", "gain and damping sweeps",
+                                      "the paper's mechanism, gain study and trends"}));
 }
 
 TEST(StudyTest, DesignsKeepThePerCellSignsOfTheProject) {

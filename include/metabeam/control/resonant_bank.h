@@ -36,7 +36,7 @@ struct ResonantBankSpec {
   std::vector<double> zetas;
   std::vector<double> fcs_hz;
   /// The frequency the band metrics refer to: fc_hz, or with one f_c per cell their geometric
-  /// mean (docs/theory.md §5.4; assumption: a graded array's band centre on a log scale).
+  /// mean (docs/theory.md §5.6; assumption: a graded array's band centre on a log scale).
   double ReferenceFcHz() const;
   /// zeta, or with one ζ per cell their mean (what a summary line shows).
   double ReferenceZeta() const;

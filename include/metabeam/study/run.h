@@ -19,6 +19,7 @@
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_response.h"
 #include "metabeam/lti/plant.h"
+#include "metabeam/study/paper.h"
 #include "metabeam/sysid/experiment.h"
 
 namespace metabeam::study {
@@ -37,6 +38,8 @@ struct StudyOptions {
   analysis::DesignGoal design;
   /// Run the sampled-data experiment ([digital], [excitation], [estimation]).
   bool experiment = true;
+  /// Run the analyses behind the paper's explanations (study/paper.h).
+  bool paper = true;
 };
 
 /// The design at one target of [analysis] targets_hz and what it achieves.
@@ -121,6 +124,9 @@ struct Study {
   /// The sweeps, at the project's f_c.
   std::vector<SweepCurve> gain_sweep, damping_sweep;
   double sweep_gain_limit = 0.0;  ///< the true limit of cell 1 at the project's ζ
+
+  /// The mechanism, the per-cell gain study, the high-pass dip and the trend (study/paper.h).
+  PaperStudy paper;
 
   /// The experiment, if run: with the beam model's modes to modes.cutoff_factor × f_s.
   std::optional<sysid::ExperimentResult> experiment;

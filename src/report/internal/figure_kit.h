@@ -6,6 +6,7 @@
 #include <complex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "metabeam/report/report.h"
 
@@ -45,5 +46,11 @@ Eigen::VectorXcd OpenRatio(const Study& s);
 Eigen::VectorXd OpenRatioDb(const Study& s);
 // "x7/x1".
 std::string RatioName(const Study& s);
+
+// A CSV of columns of equal length with a header, 17 significant digits, "nan" where not finite.
+std::string Columns(const std::vector<std::string>& names,
+                    const std::vector<const Eigen::VectorXd*>& columns);
+// 20 log10 |z| per entry.
+Eigen::VectorXd DbOf(const Eigen::VectorXcd& z);
 
 }  // namespace metabeam::report::internal

@@ -1,0 +1,263 @@
+// The figures of the paper's explanations (study/paper.h): the α/β/D mechanism with the
+// coupling scaled, the per-cell gain study, the high-pass dip and the attenuation against the
+// target frequency.
+
+#include "report/internal/figures_paper.h"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "metabeam/analysis/closed_loop.h"
+#include "report/internal/figure_kit.h"
+
+namespace metabeam::report::internal {
+namespace {
+
+using nlohmann::json;
+
+// Axes for a rows × cols grid of subplots, numbered row by row from 1; each x axis is
+// logarithmic unless `log_x` is false. Titles go above each subplot as annotations.
+void SubplotGrid(Figure* f, int rows, int cols, const std::vector<std::string>& titles,
+                 const std::string& x_title, const std::vector<std::string>& y_titles,
+                 bool log_x = true) {
+  const double gap_x = 0.07, gap_y = 0.12;
+  const double w = (1.0 - gap_x * (cols - 1)) / cols, h = (1.0 - gap_y * (rows - 1)) / rows;
+  json annotations = json::array();
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) {
+      const int k = r * cols + c + 1;
+      const double x0 = c * (w + gap_x), y1 = 1.0 - r * (h + gap_y);
+      json x = log_x ? LogAxis(r == rows - 1 ? x_title : "") : LinearAxis(x_title);
+      x["domain"] = json::array({x0, x0 + w});
+      x["anchor"] = AxisName("y", k);
+      json y = LinearAxis(c == 0 || y_titles.size() > 1
+                              ? y_titles[static_cast<size_t>(y_titles.size() > 1 ? k - 1 : 0)]
+                              : "");
+      y["domain"] = json::array({y1 - h, y1});
+      y["anchor"] = AxisName("x", k);
+      f->layout[k == 1 ? "xaxis" : fmt::format("xaxis{}", k)] = x;
+      f->layout[k == 1 ? "yaxis" : fmt::format("yaxis{}", k)] = y;
+      if (static_cast<size_t>(k - 1) < titles.size()) {
+        annotations.push_back({{"text", titles[static_cast<size_t>(k - 1)]},
+                               {"xref", "paper"},
+                               {"yref", "paper"},
+                               {"x", x0 + w / 2},
+                               {"y", y1 + 0.01},
+                               {"xanchor", "center"},
+                               {"yanchor", "bottom"},
+                               {"showarrow", false}});
+      }
+    }
+  }
+  f->layout["annotations"] = annotations;
+  f->layout["height"] = 300 * rows + 160;
+}
+
+// A trace on subplot k.
+json On(json trace, int k) {
+  trace["xaxis"] = AxisName("x", k);
+  trace["yaxis"] = AxisName("y", k);
+  return trace;
+}
+
+void RangeAll(Figure* f, int panels, const std::vector<double>& fc,
+              const lti::FrequencyGrid& grid) {
+  for (int k = 1; k <= panels; ++k)
+    f->layout[k == 1 ? "xaxis" : fmt::format("xaxis{}", k)]["range"] =
+        RangeAround(fc[static_cast<size_t>(k - 1)], grid);
+}
+
+const char* kDash[] = {"dot", "dashdot", "solid", "dash"};
+
+}  // namespace
+
+Figure MechanismFigure(const Study& s) {
+  const study::MechanismStudy& m = *s.paper.mechanism;
+  Figure f = NewFigure("mechanism", "The mechanism: α, Cβ and D, with the coupling scaled");
+  const std::string ratio = fmt::format("x{}/x1", m.sensor);
+  const Eigen::VectorXcd open = OpenRatio(s);
+  const char* term_colour[] = {"#1f77b4", "#2ca02c", "#d62728"};
+  std::string means;
+  for (size_t c = 0; c < m.cases.size(); ++c) {
+    const study::CouplingCase& k = m.cases[c];
+    const std::string factor = fmt::format("coupling ×{:g}", k.factor);
+    const char* dash = kDash[c % std::size(kDash)];
+    const Eigen::VectorXcd* terms[] = {&k.alpha, &k.c_beta, &k.D};
+    const char* names[] = {"|α|", "|Cβ|", "|D|"};
+    for (int t = 0; t < 3; ++t) {
+      json line = On(Line(fmt::format("{} {}", names[t], factor), DbArray(*terms[t]),
+                          term_colour[t], "@f", dash, k.factor == 1.0 ? 2.0 : 1.2),
+                     1);
+      line["legendgroup"] = factor;
+      f.data.push_back(line);
+    }
+    const Eigen::VectorXcd T = k.D.cwiseInverse();
+    json t = On(Line(fmt::format("|{}| = 1/|D| {}", ratio, factor), DbArray(T), Colour(c + 3), "@f",
+                     dash, k.factor == 1.0 ? 2.0 : 1.2),
+                2);
+    t["legendgroup"] = factor;
+    f.data.push_back(t);
+    const Eigen::VectorXd a = study::CouplingAttenuationDb(m, k, open);
+    means +=
+        fmt::format("{}×{:g}: {:+.2f} dB", means.empty() ? "" : ", ", k.factor,
+                    analysis::MeanAttenuationDb(s.grid, a, s.project.analysis.band_lo * m.fc_hz,
+                                                s.project.analysis.band_hi * m.fc_hz));
+  }
+  f.data.push_back(On(Line(ratio + " open loop", DbArray(open), "#444444", "@f", "solid", 1.0), 2));
+  SubplotGrid(&f, 1, 2, {"the terms of D = α − Cβ", "x_n/x_1 = 1/D"}, "frequency (Hz)",
+              {"dB", "dB"});
+  RangeAll(&f, 2, {m.fc_hz, m.fc_hz}, s.grid);
+  f.caption = fmt::format(
+      "Paper §4: x_{0}/x_1 = 1/D_{0} with D_{0} = α_{0} − (Cβ)_{0}, for the project's "
+      "controller at f_c = {1:g} Hz (left: the terms; right: the ratio, open loop grey). "
+      "Line styles: the off-diagonal entries of G22 (the coupling among cells 2…{0}) scaled "
+      "×0, ×0.5, ×1 (the plant, thick) and ×2; G11, g12 and g21 are kept, so the open loop is "
+      "the same. Mean attenuation over the band {2:.0f}–{3:.0f} Hz: {4}. The scaled plants are "
+      "a frequency-domain construction: their stability is not checked.",
+      m.sensor, m.fc_hz, s.project.analysis.band_lo * m.fc_hz, s.project.analysis.band_hi * m.fc_hz,
+      means);
+  return f;
+}
+
+Figure GainStudyFigure(const Study& s) {
+  Figure f = NewFigure("gain_study", "Which cells' gain matters (paper Fig. 8)");
+  const std::vector<study::GainStudyTarget>& targets = s.paper.gain_study;
+  const int rows = static_cast<int>(targets.size());
+  const analysis::Metric metrics[] = {analysis::Metric::kRatio, analysis::Metric::kResponse,
+                                      analysis::Metric::kTip, analysis::Metric::kRms};
+  const char* what[] = {"x_n/x_e", "x_n per d_e", "w_tip/a_base", "RMS of the sensors"};
+  std::vector<std::string> titles;
+  std::vector<double> fcs;
+  std::string table;
+  for (int r = 0; r < rows; ++r) {
+    const study::GainStudyTarget& t = targets[static_cast<size_t>(r)];
+    for (int c = 0; c < 4; ++c) {
+      titles.push_back(fmt::format("{} at f_c = {:g} Hz", what[c], t.fc_hz));
+      fcs.push_back(t.fc_hz);
+    }
+    if (!t.found) continue;
+    for (size_t k = 0; k < t.cases.size(); ++k) {
+      const study::GainStudyCase& gc = t.cases[k];
+      if (!gc.stable) continue;
+      for (int c = 0; c < 4; ++c) {
+        const Eigen::VectorXd& a = gc.attenuation_db[static_cast<size_t>(metrics[c])];
+        if (a.size() == 0) continue;
+        json line = On(Line(gc.label, Array(a, 1e-3), Colour(k), "@f"), r * 4 + c + 1);
+        line["legendgroup"] = gc.label;
+        line["showlegend"] = r == 0 && c == 0;
+        f.data.push_back(line);
+      }
+      table += fmt::format(
+          "{}{:g} Hz, {}: {:+.1f} / {:+.1f} / {} / {:+.1f} dB", table.empty() ? "" : "; ", t.fc_hz,
+          gc.label, gc.mean_db[0], gc.mean_db[1],
+          gc.attenuation_db[2].size() ? fmt::format("{:+.1f}", gc.mean_db[2]) : std::string("–"),
+          gc.mean_db[3]);
+    }
+  }
+  SubplotGrid(&f, rows, 4, titles, "frequency (Hz)", {"A (dB)"});
+  RangeAll(&f, rows * 4, fcs, s.grid);
+  f.caption = fmt::format(
+      "The project's gain rule at each f_c, scaled to {:g} of the true limit of all cells, with "
+      "the controllers on in cell {} only, in the other cells only, and in all cells. "
+      "Attenuation A = 20 log10 |closed/open| of four quantities: the end-to-end ratio, the end "
+      "sensor's response to the disturbance, the tip per base acceleration, and the RMS over "
+      "the sensors. Cell {}'s controller cancels from the ratio, so only the other three can "
+      "show whether its gain matters. Mean over each band (ratio / response / tip / RMS): {}.",
+      s.design_goal.margin, s.project.analysis.excitation, s.project.analysis.excitation, table);
+  return f;
+}
+
+Figure HighPassDipFigure(const Study& s) {
+  Figure f =
+      NewFigure("highpass_dip", "The collocated loop near 0 dB, with and without the high-pass");
+  const std::vector<study::HighPassDip>& dips = s.paper.dips;
+  const int cols = static_cast<int>(dips.size());
+  std::vector<std::string> titles;
+  std::vector<double> fcs;
+  const int e = s.project.analysis.excitation;
+  for (int c = 0; c < cols; ++c) {
+    const study::HighPassDip& d = dips[static_cast<size_t>(c)];
+    titles.push_back(fmt::format("f_c = {:g} Hz", d.fc_hz));
+    fcs.push_back(d.fc_hz / 3.0);
+    const Eigen::VectorXcd one = Eigen::VectorXcd::Ones(d.loop.size());
+    const Eigen::VectorXcd dip = (one + d.loop).cwiseInverse(),
+                           dip_ideal = (one + d.loop_ideal).cwiseInverse();
+    struct Trace {
+      std::string name;
+      const Eigen::VectorXcd* z;
+      const char* colour;
+      const char* dash;
+    };
+    const Trace traces[] = {{"|L| with the high-pass", &d.loop, kOpen, "solid"},
+                            {"|L| ideal sensor", &d.loop_ideal, kOpen, "dash"},
+                            {"|1/(1+L)| with the high-pass", &dip, kClosed, "solid"},
+                            {"|1/(1+L)| ideal sensor", &dip_ideal, kClosed, "dash"}};
+    for (const Trace& t : traces) {
+      json line = On(Line(t.name, DbArray(*t.z), t.colour, "@f", t.dash), c + 1);
+      line["legendgroup"] = t.name;
+      line["showlegend"] = c == 0;
+      f.data.push_back(line);
+    }
+  }
+  SubplotGrid(&f, 1, cols, titles, "frequency (Hz)", {"dB"});
+  for (int c = 1; c <= cols; ++c) {
+    const std::string key = c == 1 ? "xaxis" : fmt::format("xaxis{}", c);
+    const Eigen::VectorXd hz = s.grid.hz();
+    f.layout[key]["range"] = json::array(
+        {std::log10(hz(0)), std::log10(std::min(hz(hz.size() - 1), 3.0 * dips[c - 1].fc_hz))});
+  }
+  f.caption = fmt::format(
+      "Paper §4: the loop of cell {0} alone, L = G_{0}{0} C_{0} (the controller with its sign "
+      "and the gain rule's gain at each f_c), with the charge amplifier's {1:.3g} Hz high-pass "
+      "(solid) and with an ideal sensor (dashed: R_f × 1e6). Where |L| approaches 0 dB the "
+      "collocated response 1/(1+L) dips; below the plateau the high-pass takes |L| towards 0 "
+      "and the dip vanishes, while the ideal sensor keeps it.",
+      e, dips.empty() ? 0.0 : dips[0].high_pass_hz);
+  return f;
+}
+
+Figure TrendFigure(const Study& s) {
+  Figure f = NewFigure("trend", "Attenuation against the target frequency");
+  const std::vector<study::TrendCurve>& curves = s.paper.trend;
+  for (size_t c = 0; c < curves.size(); ++c) {
+    json x = json::array(), depth = json::array(), mean = json::array(), width = json::array();
+    for (const study::TrendPoint& p : curves[c].points) {
+      x.push_back(p.fc_hz);
+      depth.push_back(p.stable ? json(Round(p.depth_db, 1e-3)) : json(nullptr));
+      mean.push_back(p.stable ? json(Round(p.mean_db, 1e-3)) : json(nullptr));
+      width.push_back(p.stable ? json(Round(p.width_hz, 1e-3)) : json(nullptr));
+    }
+    const json* ys[] = {&depth, &mean, &width};
+    for (int k = 0; k < 3; ++k) {
+      json line{
+          {"type", "scatter"},
+          {"mode", "lines+markers"},
+          {"name", curves[c].label},
+          {"x", x},
+          {"y", *ys[k]},
+          {"legendgroup", curves[c].label},
+          {"showlegend", k == 0},
+          {"line", {{"color", Colour(c)}}},
+          {"hovertemplate", "f_c %{x:.4g} Hz<br>%{y:.2f}<extra>" + curves[c].label + "</extra>"}};
+      f.data.push_back(On(line, k + 1));
+    }
+  }
+  SubplotGrid(
+      &f, 1, 3,
+      {"depth", "mean over the band", fmt::format("{:g} dB band width", s.paper.threshold_db)},
+      "target f_c (Hz)", {"dB", "dB", "Hz"});
+  f.caption = fmt::format(
+      "Paper §3: the designed band at {} targets from 1.3 × the first mode to 1 kHz: identical "
+      "controllers at the project's ζ along its gain rule, at {:g} of the true gain limit, on "
+      "the model, on the same beam with the sensor's high-pass corner raised ×{:g}, and with an "
+      "ideal sensor. Depth over the window, mean attenuation over the band, and the width of "
+      "the {:g} dB band (0: none reaches it).",
+      curves.empty() ? 0 : curves[0].points.size(), s.design_goal.margin,
+      study::kRaisedHighPassFactor, s.paper.threshold_db);
+  return f;
+}
+
+}  // namespace metabeam::report::internal

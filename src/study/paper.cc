@@ -1,0 +1,313 @@
+#include "metabeam/study/paper.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <stdexcept>
+#include <utility>
+
+#include "metabeam/analysis/bandgap.h"
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/analysis/design.h"
+#include "metabeam/control/resonant_bank.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/study/project_plant.h"
+
+namespace metabeam::study {
+namespace {
+
+// The project's law shape and gain rule at `fc_hz` for every cell (one f_c, the project's ζ).
+control::ControllerBank RuleBankAt(const io::Project& project, const control::LoopPlant& plant,
+                                   double fc_hz) {
+  control::ResonantBankSpec spec = project.controller.bank;
+  spec.fc_hz = fc_hz;
+  spec.fcs_hz.clear();
+  return control::MakeResonantBank(plant, spec);
+}
+
+// The mean of A over the band for each metric the evaluation has.
+void FillMetrics(const analysis::DesignEvaluator::Result& r, const lti::FrequencyGrid& grid,
+                 double lo, double hi, GainStudyCase* c) {
+  for (int m = 0; m < analysis::kMetricCount; ++m) {
+    const Eigen::VectorXd& a = r.AttenuationDb(static_cast<analysis::Metric>(m));
+    c->attenuation_db[static_cast<size_t>(m)] = a;
+    if (a.size() > 0)
+      c->mean_db[static_cast<size_t>(m)] = analysis::MeanAttenuationDb(grid, a, lo, hi);
+  }
+}
+
+GainStudyTarget StudyGains(const PaperStudyInputs& in, double fc_hz) {
+  const io::Project& project = *in.project;
+  const io::AnalysisConfig& ac = project.analysis;
+  GainStudyTarget t;
+  t.fc_hz = fc_hz;
+  t.band_lo_hz = ac.band_lo * fc_hz;
+  t.band_hi_hz = ac.band_hi * fc_hz;
+  const control::ControllerBank rule = RuleBankAt(project, *in.plant, fc_hz);
+  const control::GainLimit limit = control::FindGainLimit(*in.plant, rule);
+  if (limit.status != control::GainLimitStatus::kFound) {
+    t.message = fmt::format("no finite gain limit at f_c = {:g} Hz ({})", fc_hz,
+                            control::ToString(limit.status));
+    return t;
+  }
+  t.found = true;
+  t.scale = in.margin * limit.scale_limit;
+  const control::ControllerBank all = rule.WithGainScaled(t.scale);
+  t.gains.resize(all.size());
+  for (int i = 0; i < all.size(); ++i) t.gains(i) = all[i].gain;
+  const int n = all.size(), e = ac.excitation;
+  std::vector<int> others;
+  for (int i = 1; i <= n; ++i)
+    if (i != e) others.push_back(i);
+  std::vector<int> every(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) every[static_cast<size_t>(i)] = i + 1;
+  const analysis::BandgapOptions options = io::BandgapOptionsFor(ac, fc_hz);
+  const std::vector<std::pair<std::string, std::vector<int>>> configurations = {
+      {fmt::format("cell {} only", e), {e}},
+      {fmt::format("the other cells only"), others},
+      {"all cells", every}};
+  for (const auto& [label, cells] : configurations) {
+    std::vector<control::ResonantLowPass> laws = all.laws();
+    for (int i = 0; i < n; ++i)
+      if (std::find(cells.begin(), cells.end(), i + 1) == cells.end()) laws[i].gain = 0.0;
+    GainStudyCase c;
+    c.label = label;
+    c.cells = cells;
+    const analysis::DesignEvaluator::Result r =
+        in.evaluator->Evaluate(control::ControllerBank::PerCell(laws), options);
+    c.stable = r.stable;
+    if (r.stable) FillMetrics(r, *in.grid, t.band_lo_hz, t.band_hi_hz, &c);
+    t.cases.push_back(std::move(c));
+  }
+  return t;
+}
+
+MechanismStudy StudyMechanism(const PaperStudyInputs& in) {
+  MechanismStudy m;
+  m.fc_hz = in.project->controller.bank.ReferenceFcHz();
+  const int n = in.plant->num_cells();
+  m.sensor = n;
+  const lti::FrequencyResponse G = in.plant->LoopResponse(*in.grid);
+  for (double factor : kCouplingFactors) {
+    const analysis::Decomposition d =
+        analysis::Decompose(analysis::ScaleCellCoupling(G, factor), *in.bank);
+    m.cases.push_back({factor, d.alpha.col(n - 2), d.c_beta.col(n - 2), d.D.col(n - 2)});
+  }
+  return m;
+}
+
+HighPassDip StudyDip(const PaperStudyInputs& in, const lti::Plant& ideal, double fc_hz) {
+  HighPassDip dip;
+  dip.fc_hz = fc_hz;
+  const int e = in.project->analysis.excitation - 1;
+  const control::ControllerBank bank = RuleBankAt(*in.project, *in.plant, fc_hz);
+  const lti::FrequencyResponse G = in.plant->LoopResponse(*in.grid);
+  const lti::FrequencyResponse Gi = control::LoopPlant(ideal).LoopResponse(*in.grid);
+  const int F = in.grid->size();
+  dip.loop.resize(F);
+  dip.loop_ideal.resize(F);
+  for (int k = 0; k < F; ++k) {
+    const std::complex<double> c = bank[e].EvaluateAt((*in.grid)[k]);
+    dip.loop(k) = G(k, e, e) * c;
+    dip.loop_ideal(k) = Gi(k, e, e) * c;
+  }
+  dip.high_pass_hz = (*in.twin)->sensor.high_pass_corner_hz();
+  return dip;
+}
+
+// The trend's designs on one version of the plant: identical laws at the project's ζ along the
+// gain rule, scaled to the margin of their true limit.
+TrendCurve StudyTrend(const PaperStudyInputs& in, const lti::Plant& plant, std::string label,
+                      double high_pass_hz, const std::vector<double>& targets, int preferred) {
+  TrendCurve curve;
+  curve.label = std::move(label);
+  curve.high_pass_hz = high_pass_hz;
+  const io::AnalysisConfig& ac = in.project->analysis;
+  const control::LoopPlant loop(plant);
+  const analysis::DesignEvaluator evaluator(loop, *in.grid, ac.excitation - 1);
+  const int count = static_cast<int>(targets.size());
+  curve.points.resize(targets.size());
+  std::vector<std::exception_ptr> failures(targets.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int t = 0; t < count; ++t) {
+    try {
+      TrendPoint& p = curve.points[static_cast<size_t>(t)];
+      p.fc_hz = targets[static_cast<size_t>(t)];
+      const control::ControllerBank rule = RuleBankAt(*in.project, loop, p.fc_hz);
+      const control::GainLimit limit = control::FindGainLimit(loop, rule);
+      if (limit.status != control::GainLimitStatus::kFound) continue;
+      const analysis::DesignEvaluator::Result r = evaluator.Evaluate(
+          rule.WithGainScaled(in.margin * limit.scale_limit), io::BandgapOptionsFor(ac, p.fc_hz));
+      p.stable = r.stable;
+      if (!r.stable) continue;
+      p.depth_db = r.strain.depth_db;
+      p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, ac.band_lo * p.fc_hz,
+                                              ac.band_hi * p.fc_hz);
+      const analysis::Band& b = r.strain.bands[static_cast<size_t>(preferred)];
+      p.width_hz = b.found ? b.f_hi_hz - b.f_lo_hz : 0.0;
+    } catch (...) {
+      failures[static_cast<size_t>(t)] = std::current_exception();
+    }
+  }
+  for (const auto& failure : failures)
+    if (failure) std::rethrow_exception(failure);
+  return curve;
+}
+
+// The trend's targets: log-spaced from 1.3 × the first mode to 1 kHz, kept where their window
+// and band lie on the grid.
+std::vector<double> TrendTargets(const PaperStudyInputs& in, double first_mode_hz) {
+  const io::AnalysisConfig& ac = in.project->analysis;
+  const Eigen::VectorXd hz = in.grid->hz();
+  const double lo = 1.3 * first_mode_hz, hi = 1000.0;
+  std::vector<double> out;
+  if (!(hi > lo) || in.trend_points < 2) return out;
+  for (int k = 0; k < in.trend_points; ++k) {
+    const double fc = lo * std::pow(hi / lo, static_cast<double>(k) / (in.trend_points - 1));
+    const double a = std::min(ac.window_lo, ac.band_lo) * fc,
+                 b = std::max(ac.window_hi, ac.band_hi) * fc;
+    if (a >= hz(0) && b <= hz(hz.size() - 1)) out.push_back(fc);
+  }
+  return out;
+}
+
+}  // namespace
+
+Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy&, const CouplingCase& c,
+                                      const Eigen::VectorXcd& open_ratio) {
+  // 20 log10 |1/D| − 20 log10 |open| = −20 log10 |D · open|.
+  return -20.0 * (c.D.array() * open_ratio.array()).abs().log10();
+}
+
+nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& project,
+                              const lti::FrequencyGrid& grid, const Eigen::VectorXcd& open_ratio) {
+  using nlohmann::json;
+  const io::AnalysisConfig& ac = project.analysis;
+  auto nullable = [](double v) { return std::isfinite(v) ? json(v) : json(nullptr); };
+  json j = json::object();
+  if (paper.mechanism) {
+    const MechanismStudy& m = *paper.mechanism;
+    const double lo = ac.band_lo * m.fc_hz, hi = ac.band_hi * m.fc_hz;
+    const Eigen::VectorXd hz = grid.hz();
+    Eigen::Index at = 0;
+    (hz.array() - m.fc_hz).abs().minCoeff(&at);
+    json cases = json::array();
+    for (const CouplingCase& c : m.cases) {
+      const Eigen::VectorXd a = CouplingAttenuationDb(m, c, open_ratio);
+      cases.push_back({{"factor", c.factor},
+                       {"mean_db", nullable(analysis::MeanAttenuationDb(grid, a, lo, hi))},
+                       {"alpha_db_at_fc", 20.0 * std::log10(std::abs(c.alpha(at)))},
+                       {"c_beta_db_at_fc", 20.0 * std::log10(std::abs(c.c_beta(at)))},
+                       {"d_db_at_fc", 20.0 * std::log10(std::abs(c.D(at)))}});
+    }
+    j["mechanism"] = {
+        {"fc_hz", m.fc_hz}, {"sensor", m.sensor}, {"band_hz", {lo, hi}}, {"cases", cases}};
+  }
+  json gains = json::array();
+  for (const GainStudyTarget& t : paper.gain_study) {
+    json e = {{"fc_hz", t.fc_hz}, {"band_hz", {t.band_lo_hz, t.band_hi_hz}}, {"found", t.found}};
+    if (!t.found) {
+      e["message"] = t.message;
+    } else {
+      e["scale"] = t.scale;
+      e["gains"] = std::vector<double>(t.gains.data(), t.gains.data() + t.gains.size());
+      json cases = json::array();
+      for (const GainStudyCase& c : t.cases) {
+        json means = json::object();
+        for (int m = 0; m < analysis::kMetricCount; ++m) {
+          if (c.stable && c.attenuation_db[static_cast<size_t>(m)].size() > 0)
+            means[analysis::ToString(static_cast<analysis::Metric>(m))] =
+                c.mean_db[static_cast<size_t>(m)];
+        }
+        cases.push_back(
+            {{"label", c.label}, {"cells", c.cells}, {"stable", c.stable}, {"mean_db", means}});
+      }
+      e["cases"] = cases;
+    }
+    gains.push_back(e);
+  }
+  j["gain_study"] = gains;
+  json trend = json::array();
+  for (const TrendCurve& c : paper.trend) {
+    json points = json::array();
+    for (const TrendPoint& p : c.points) {
+      points.push_back({{"fc_hz", p.fc_hz},
+                        {"stable", p.stable},
+                        {"depth_db", p.stable ? json(p.depth_db) : json(nullptr)},
+                        {"mean_db", p.stable ? json(p.mean_db) : json(nullptr)},
+                        {"width_hz", p.stable ? json(p.width_hz) : json(nullptr)}});
+    }
+    trend.push_back({{"label", c.label}, {"high_pass_hz", c.high_pass_hz}, {"points", points}});
+  }
+  j["trend"] = trend;
+  j["trend_threshold_db"] = paper.threshold_db;
+  return j;
+}
+
+double LowTarget(const io::Project& project) {
+  const double fc = project.controller.bank.ReferenceFcHz();
+  double low = 0.0;
+  for (double t : project.analysis.targets_hz)
+    if (t < fc && (low == 0.0 || t < low)) low = t;
+  return low;
+}
+
+PaperStudy RunPaperStudy(const PaperStudyInputs& in) {
+  PaperStudy out;
+  const io::Project& project = *in.project;
+  const io::AnalysisConfig& ac = project.analysis;
+  const int n = in.plant->num_cells();
+  out.threshold_db = ac.thresholds_db[analysis::PreferredBandIndex(ac.thresholds_db)];
+
+  // α/β/D: the decomposition is of x_k/x_1.
+  if (ac.excitation != 1) {
+    out.notes.push_back(fmt::format(
+        "the α/β/D figure is left out: the decomposition is of x_k/x_1, and analysis.excitation "
+        "is cell {}",
+        ac.excitation));
+  } else if (!in.bank_stable) {
+    out.notes.push_back(
+        "the α/β/D figure is left out: the project's controller is unstable, so x_n/x_1 = 1/D_n "
+        "is no steady-state ratio");
+  } else if (n >= 2) {
+    out.mechanism = StudyMechanism(in);
+  }
+
+  // The per-cell gain study at a low target and at the project's.
+  std::vector<double> targets;
+  if (const double low = LowTarget(project); low > 0.0) targets.push_back(low);
+  targets.push_back(project.controller.bank.ReferenceFcHz());
+  for (double fc : targets) out.gain_study.push_back(StudyGains(in, fc));
+
+  // The high-pass dip and the trend need the beam model, to remove or move the high-pass.
+  if (!in.twin->has_value()) {
+    out.notes.push_back(
+        "the high-pass dip and the attenuation-against-target figures need a beam model (the "
+        "sensor's high-pass is moved on the model); a plant file or measured plant has none");
+    return out;
+  }
+  const beam::Twin& twin = **in.twin;
+  const beam::Twin ideal = BuildProjectTwin(project, WithoutSensorHighPass(twin.spec));
+  for (double fc : targets) out.dips.push_back(StudyDip(in, ideal.plant, fc));
+
+  beam::BeamSpec raised_spec = twin.spec;
+  raised_spec.electrical.charge_amplifier.feedback_resistance /= kRaisedHighPassFactor;
+  raised_spec.electrical.voltage_mode.input_resistance /= kRaisedHighPassFactor;
+  const beam::Twin raised = BuildProjectTwin(project, raised_spec);
+  const std::vector<double> trend_targets = TrendTargets(in, twin.frequencies_hz(0));
+  const int preferred = analysis::PreferredBandIndex(ac.thresholds_db);
+  const double hp = twin.sensor.high_pass_corner_hz();
+  out.trend.push_back(StudyTrend(in, twin.plant, fmt::format("the model (high-pass {:.3g} Hz)", hp),
+                                 hp, trend_targets, preferred));
+  out.trend.push_back(
+      StudyTrend(in, raised.plant,
+                 fmt::format("high-pass raised to {:.3g} Hz", raised.sensor.high_pass_corner_hz()),
+                 raised.sensor.high_pass_corner_hz(), trend_targets, preferred));
+  out.trend.push_back(
+      StudyTrend(in, ideal.plant, "no high-pass (ideal sensor)", 0.0, trend_targets, preferred));
+  return out;
+}
+
+}  // namespace metabeam::study

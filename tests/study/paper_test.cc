@@ -1,0 +1,137 @@
+// The analyses behind the paper's explanations (study/paper.h) on the seed beam: each against a
+// closed form or the full solve, and the seed's findings the docs quote asserted.
+
+#include "metabeam/study/paper.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <complex>
+#include <numbers>
+
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/io/project.h"
+#include "metabeam/study/run.h"
+
+namespace metabeam::study {
+namespace {
+
+// The seed beam on a coarser grid, two targets (the project's 500 Hz and 40 Hz), no experiment.
+const Study& SeedStudy() {
+  static const Study s = [] {
+    io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed.toml");
+    p.analysis.points = 1500;
+    p.analysis.targets_hz = {500.0, 40.0};
+    StudyOptions o;
+    o.experiment = false;
+    return RunStudy(p, o);
+  }();
+  return s;
+}
+
+constexpr size_t kRatio = static_cast<size_t>(analysis::Metric::kRatio);
+constexpr size_t kResponse = static_cast<size_t>(analysis::Metric::kResponse);
+constexpr size_t kTip = static_cast<size_t>(analysis::Metric::kTip);
+constexpr size_t kRms = static_cast<size_t>(analysis::Metric::kRms);
+
+TEST(PaperStudyTest, TheUnscaledCouplingInvertsToTheFullSolve) {
+  const Study& s = SeedStudy();
+  ASSERT_TRUE(s.paper.mechanism.has_value());
+  const MechanismStudy& m = *s.paper.mechanism;
+  ASSERT_EQ(m.cases.size(), kCouplingFactors.size());
+  const CouplingCase& plant = m.cases[2];
+  ASSERT_EQ(plant.factor, 1.0);
+  const analysis::Transmissibility t = analysis::ClosedLoopTransmissibility(s.loop_open, s.bank);
+  double worst = 0.0;
+  for (int k = 0; k < s.grid.size(); ++k) {
+    const std::complex<double> T = t.ratio(k, 6);
+    worst = std::max(worst, std::abs(1.0 / plant.D(k) - T) / std::abs(T));
+    ASSERT_LT(std::abs(plant.alpha(k) - plant.c_beta(k) - plant.D(k)),
+              1e-14 * (std::abs(plant.alpha(k)) + std::abs(plant.D(k))));
+  }
+  EXPECT_LT(worst, 1e-10);
+  // On the seed, the coupling among cells 2…7 deepens the band: the mean attenuation over the
+  // band grows from ×0 to ×1 (docs/theory.md §5.6).
+  const Eigen::VectorXcd open = analysis::OpenLoopTransmissibility(s.loop_open, 0).EndToEnd();
+  auto mean = [&](const CouplingCase& c) {
+    return analysis::MeanAttenuationDb(s.grid, CouplingAttenuationDb(m, c, open), 450.0, 625.0);
+  };
+  EXPECT_LT(mean(m.cases[2]), mean(m.cases[1]));
+  EXPECT_LT(mean(m.cases[1]), mean(m.cases[0]));
+}
+
+TEST(PaperStudyTest, TheExcitedCellsGainActsOnEveryMetricButTheRatio) {
+  const Study& s = SeedStudy();
+  ASSERT_EQ(s.paper.gain_study.size(), 2u);
+  const GainStudyTarget& low = s.paper.gain_study[0];
+  EXPECT_EQ(low.fc_hz, 40.0);
+  EXPECT_EQ(s.paper.gain_study[1].fc_hz, 500.0);
+  for (const GainStudyTarget& t : s.paper.gain_study) {
+    ASSERT_TRUE(t.found) << t.message;
+    ASSERT_EQ(t.cases.size(), 3u);
+    for (const GainStudyCase& c : t.cases) ASSERT_TRUE(c.stable) << c.label;
+    // Cell 1 alone: c_1 cancels from x_n/x_1 exactly (docs/theory.md §5.3), at every frequency.
+    EXPECT_LT(t.cases[0].attenuation_db[kRatio].cwiseAbs().maxCoeff(), 1e-9) << t.fc_hz;
+    // ... but the response and the RMS see it.
+    EXPECT_LT(t.cases[0].mean_db[kResponse], -1.0) << t.fc_hz;
+    EXPECT_LT(t.cases[0].mean_db[kRms], -1.0) << t.fc_hz;
+    EXPECT_EQ(t.cases[0].attenuation_db[kTip].size(), s.grid.size());
+  }
+  // The paper's statement at a low target, in the RMS metric: cell 1's gain does almost all of
+  // it, the other cells' gain is nearly redundant.
+  const GainStudyCase &only1 = low.cases[0], &others = low.cases[1], &all = low.cases[2];
+  EXPECT_GT(only1.mean_db[kRms] / all.mean_db[kRms], 0.9);
+  EXPECT_GT(others.mean_db[kRms], 0.1 * all.mean_db[kRms]);
+  // In the ratio metric it is the reverse: the other cells do all of it.
+  EXPECT_NEAR(others.mean_db[kRatio], all.mean_db[kRatio], 1e-9);
+}
+
+TEST(PaperStudyTest, TheHighPassIsTheOnlyDifferenceOfTheDipsLoops) {
+  const Study& s = SeedStudy();
+  ASSERT_EQ(s.paper.dips.size(), 2u);
+  // L/L_ideal = [jωτ/(1 + jωτ)] / [jωτ'/(1 + jωτ')], τ = R_f C_f and τ' = 1e6 τ: the charge
+  // amplifier's high-pass against the ideal sensor's (docs/theory.md §3.1).
+  const double tau = 1.0 / (2 * std::numbers::pi * s.paper.dips[0].high_pass_hz);
+  const double tau_ideal = 1e6 * tau;
+  double worst = 0.0;
+  for (const HighPassDip& d : s.paper.dips) {
+    for (int k = 0; k < s.grid.size(); ++k) {
+      const std::complex<double> jw(0.0, s.grid[k]);
+      const std::complex<double> want =
+          (jw * tau / (1.0 + jw * tau)) / (jw * tau_ideal / (1.0 + jw * tau_ideal));
+      worst = std::max(worst, std::abs(d.loop(k) / d.loop_ideal(k) - want) / std::abs(want));
+    }
+  }
+  EXPECT_LT(worst, 1e-8);
+  // At the grid's first point (1 Hz) the high-pass has cost a visible part of the loop gain.
+  EXPECT_LT(std::abs(s.paper.dips[1].loop(0)), 0.95 * std::abs(s.paper.dips[1].loop_ideal(0)));
+}
+
+TEST(PaperStudyTest, AttenuationDiminishesTowardLowFrequencies) {
+  const Study& s = SeedStudy();
+  ASSERT_EQ(s.paper.trend.size(), 3u);
+  const TrendCurve &model = s.paper.trend[0], &raised = s.paper.trend[1], &ideal = s.paper.trend[2];
+  const size_t n = model.points.size();
+  ASSERT_GE(n, 15u);
+  for (const TrendCurve* c : {&model, &raised, &ideal}) {
+    ASSERT_EQ(c->points.size(), n);
+    for (const TrendPoint& p : c->points) ASSERT_TRUE(p.stable) << c->label << " " << p.fc_hz;
+  }
+  // The depth: the lowest third of the targets is shallower on average than the highest third.
+  auto third = [&](const TrendCurve& c, bool low) {
+    double sum = 0.0;
+    const size_t k = n / 3;
+    for (size_t i = 0; i < k; ++i) sum += c.points[low ? i : n - 1 - i].depth_db;
+    return sum / static_cast<double>(k);
+  };
+  EXPECT_GT(third(model, true), third(model, false) + 6.0);
+  // At every target below the second mode, raising the high-pass corner costs attenuation and
+  // an ideal sensor gains it: the high-pass is what takes the low-frequency attenuation away.
+  for (size_t i = 0; i < n && model.points[i].fc_hz < 60.0; ++i) {
+    EXPECT_GT(raised.points[i].mean_db, model.points[i].mean_db) << model.points[i].fc_hz;
+    EXPECT_LT(ideal.points[i].mean_db, model.points[i].mean_db) << model.points[i].fc_hz;
+  }
+}
+
+}  // namespace
+}  // namespace metabeam::study
