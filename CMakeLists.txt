@@ -218,8 +218,8 @@ if(METABEAM_BUILD_TESTS)
                          FIXTURES_SETUP seed_report)
     find_package(Python3 COMPONENTS Interpreter)
     if(Python3_Interpreter_FOUND)
-      add_test(NAME example.seed_plant_is_generated
-               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/examples/check_seed_plant.py
+      add_test(NAME example.ideal_plant_is_generated
+               COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/tests/examples/check_ideal_plant.py
                        ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/examples)
       # The synthetic rig measurement of examples/rig/ against make_rig.py run with this build's
       # metabeam. It needs numpy (python3-numpy, scripts/install-deps.sh) and Python 3.11's

@@ -26,7 +26,7 @@ using namespace metabeam;
 
 constexpr int kFrequencies = 2000;
 constexpr int kSweepSettings = 64;
-const char* kPlantPath = METABEAM_SOURCE_DIR "/examples/seed_plant.json";
+const char* kPlantPath = METABEAM_SOURCE_DIR "/examples/ideal_plant.json";
 
 struct Fixture {
   lti::FrequencyResponse G;

@@ -158,7 +158,7 @@ TEST_F(CliCalibrateTest, BadInputIsOneLineAndWritesNothing) {
       {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " + rig +
            " --sensors Vs1,Vs2 --actuators Va1,Va2",
        "calibrate needs 7 sensors × 7 actuators"},
-      {"calibrate " + CalibrationSource("examples/seed_plant_file.toml") + " --measured " + rig +
+      {"calibrate " + CalibrationSource("examples/ideal_plant_file.toml") + " --measured " + rig +
            kLoopChannels,
        "calibrate needs a beam model"},
       {"calibrate " + CalibrationSource("examples/seed.toml") + " --measured " +

@@ -107,8 +107,8 @@ TEST_F(CliDeterminismTest, RunTwiceWritesIdenticalDataFiles) {
   // The plant-file project with its sampled-data experiment (random excitation, parallel
   // segments), designs at two targets (designed in parallel) and the sweeps.
   std::ofstream(Path("two.toml")) << metabeam::testing::WithTargets(
-      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0, 120.0");
-  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
+      Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml"), "500.0, 120.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/ideal_plant.json", Path("ideal_plant.json"));
   const std::string project = Path("two.toml").string();
   ASSERT_EQ(Run("", "run " + project + " --out " + Path("a").string()), 0) << Err();
   ASSERT_EQ(Run("", "run " + project + " --out " + Path("b").string()), 0) << Err();

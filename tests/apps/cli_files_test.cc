@@ -49,8 +49,8 @@ class CliFilesTest : public ::testing::Test {
     fs::copy(METABEAM_SOURCE_DIR "/examples/seed.toml", dir_ / "seed.toml");
     // One design target: these tests are about files and signals, not the study.
     std::ofstream(dir_ / "plant_project.toml") << metabeam::testing::WithTargets(
-        Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
-    fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", dir_ / "seed_plant.json");
+        Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml"), "500.0");
+    fs::copy(METABEAM_SOURCE_DIR "/examples/ideal_plant.json", dir_ / "ideal_plant.json");
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -159,13 +159,13 @@ TEST_F(CliFilesTest, AnOutputThatIsAnInputIsRefusedNamingBoth) {
                 {"the input '" + Path("seed.toml") + "'"});
   EXPECT_EQ(Slurp(Path("seed.toml")), before);
   // The plant file of a project, and --plant.
-  const std::string plant = Slurp(Path("seed_plant.json"));
-  ExpectRefused("model " + Path("plant_project.toml") + " --out " + Path("seed_plant.json"),
-                {"the input '" + Path("seed_plant.json") + "'"});
-  ExpectRefused("stability --plant " + Path("seed_plant.json") +
-                    " --gain 1 --zeta 0.1 --fc-hz 500 --json " + Path("seed_plant.json"),
-                {"the input '" + Path("seed_plant.json") + "'"});
-  EXPECT_EQ(Slurp(Path("seed_plant.json")), plant);
+  const std::string plant = Slurp(Path("ideal_plant.json"));
+  ExpectRefused("model " + Path("plant_project.toml") + " --out " + Path("ideal_plant.json"),
+                {"the input '" + Path("ideal_plant.json") + "'"});
+  ExpectRefused("stability --plant " + Path("ideal_plant.json") +
+                    " --gain 1 --zeta 0.1 --fc-hz 500 --json " + Path("ideal_plant.json"),
+                {"the input '" + Path("ideal_plant.json") + "'"});
+  EXPECT_EQ(Slurp(Path("ideal_plant.json")), plant);
   // A measurement file.
   ASSERT_EQ(
       Run("model " + Path("plant_project.toml") + " --f-hz 10:1000:20 --out " + Path("frf.csv"))
@@ -255,7 +255,7 @@ TEST_F(CliFilesTest, EveryOutputIsCheckedBeforeTheRunStarts) {
   EXPECT_EQ(Slurp(Path("rep/summary.json")), before);
   // A project inside the report folder would be deleted with it.
   fs::copy(dir_ / "plant_project.toml", dir_ / "rep/p.toml");
-  fs::copy(dir_ / "seed_plant.json", dir_ / "rep/seed_plant.json",
+  fs::copy(dir_ / "ideal_plant.json", dir_ / "rep/ideal_plant.json",
            fs::copy_options::overwrite_existing);
   ExpectRefused("run " + Path("rep/p.toml") + " --out " + Path("rep"), {"inside"});
   // So would a JSON summary written into it.

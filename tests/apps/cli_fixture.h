@@ -68,7 +68,7 @@ class CliTest : public ::testing::Test {
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
 
-  static std::string Plant() { return METABEAM_SOURCE_DIR "/examples/seed_plant.json"; }
+  static std::string Plant() { return METABEAM_SOURCE_DIR "/examples/ideal_plant.json"; }
 
   std::filesystem::path dir_;
 };

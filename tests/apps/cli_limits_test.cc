@@ -49,7 +49,7 @@ class CliLimitsTest : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     const fs::path examples = fs::path(METABEAM_SOURCE_DIR) / "examples";
-    for (const char* name : {"seed.toml", "seed_plant_file.toml", "seed_plant.json"})
+    for (const char* name : {"seed.toml", "ideal_plant_file.toml", "ideal_plant.json"})
       fs::copy_file(examples / name, dir_ / name);
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -121,7 +121,7 @@ class CliLimitsTest : public ::testing::Test {
   // The seed plant file with `edit` applied, written as `name`.
   template <class Edit>
   std::string PlantVariant(const std::string& name, Edit edit) const {
-    nlohmann::json j = nlohmann::json::parse(Slurp(dir_ / "seed_plant.json"));
+    nlohmann::json j = nlohmann::json::parse(Slurp(dir_ / "ideal_plant.json"));
     edit(j);
     std::ofstream(dir_ / name) << j.dump();
     return Path(name);
@@ -139,7 +139,7 @@ class CliLimitsTest : public ::testing::Test {
 
 TEST_F(CliLimitsTest, DesignRefusesAnAnalysisGridBeyondTheBudgetNamingTheKeyAndItsLine) {
   const std::string project =
-      Variant("seed_plant_file.toml", "points.toml", "points", "points = 10000000");
+      Variant("ideal_plant_file.toml", "points.toml", "points", "points = 10000000");
   const int line = LineOf(project, "points =");
   ExpectBadInput("design " + project + " --fc-hz 500 --max-memory 1G",
                  {project + ":" + std::to_string(line) + ": analysis.points = 10000000",
@@ -148,7 +148,7 @@ TEST_F(CliLimitsTest, DesignRefusesAnAnalysisGridBeyondTheBudgetNamingTheKeyAndI
 
 TEST_F(CliLimitsTest, TheBudgetCanBeSetByTheEnvironmentAndTheOptionWins) {
   const std::string project =
-      Variant("seed_plant_file.toml", "points.toml", "points", "points = 2000000");
+      Variant("ideal_plant_file.toml", "points.toml", "points", "points = 2000000");
   ExpectBadInput("design " + project + " --fc-hz 500",
                  {"analysis.points = 2000000", "METABEAM_MAX_MEMORY=500M"},
                  "METABEAM_MAX_MEMORY=500M");
@@ -159,30 +159,30 @@ TEST_F(CliLimitsTest, TheBudgetCanBeSetByTheEnvironmentAndTheOptionWins) {
 }
 
 TEST_F(CliLimitsTest, AMalformedBudgetIsRefusedNamingItsSource) {
-  ExpectBadInput("modes " + Path("seed_plant_file.toml") + " --max-memory 8X",
+  ExpectBadInput("modes " + Path("ideal_plant_file.toml") + " --max-memory 8X",
                  {"--max-memory", "'8X'"});
-  ExpectBadInput("modes " + Path("seed_plant_file.toml"), {"METABEAM_MAX_MEMORY", "'lots'"},
+  ExpectBadInput("modes " + Path("ideal_plant_file.toml"), {"METABEAM_MAX_MEMORY", "'lots'"},
                  "METABEAM_MAX_MEMORY=lots");
 }
 
 TEST_F(CliLimitsTest, ModelRefusesAResponseGridBeyondTheBudgetNamingTheOption) {
-  ExpectBadInput("model " + Path("seed_plant_file.toml") + " --out " + Path("r.csv") +
+  ExpectBadInput("model " + Path("ideal_plant_file.toml") + " --out " + Path("r.csv") +
                      " --f-hz 1:2000:10000000 --max-memory 1G",
                  {"--f-hz 1:2000:10000000", "needs about", "1 GB"});
   EXPECT_FALSE(fs::exists(Path("r.csv")));
 }
 
 TEST_F(CliLimitsTest, SweepRefusesAGridOfPointsBeyondTheBudgetInsteadOfRunningOutOfMemory) {
-  ExpectBadInput("sweep " + Path("seed_plant_file.toml") +
+  ExpectBadInput("sweep " + Path("ideal_plant_file.toml") +
                      " --gain 1:12:10000 --zeta 0.02:0.5:10000 --fc-hz 500 --max-memory 8G",
                  {"--gain 1:12:10000 × --zeta 0.02:0.5:10000", "100000000 points", "8 GB"});
 }
 
 TEST_F(CliLimitsTest, SimulateRefusesARecordBeyondTheBudgetFromTheOptionOrTheFile) {
-  ExpectBadInput("simulate " + Path("seed_plant_file.toml") + " --duration 100000 --max-memory 1G",
+  ExpectBadInput("simulate " + Path("ideal_plant_file.toml") + " --duration 100000 --max-memory 1G",
                  {"--duration 100000", "digital.fs_hz = 10000", "samples"});
   const std::string project =
-      Appended("seed_plant_file.toml", "long.toml", "[excitation]\nduration_s = 100000.0\n");
+      Appended("ideal_plant_file.toml", "long.toml", "[excitation]\nduration_s = 100000.0\n");
   ExpectBadInput("simulate " + project + " --max-memory 1G",
                  {project + ":" + std::to_string(LineOf(project, "duration_s =")) +
                   ": excitation.duration_s = 100000"});
@@ -216,7 +216,7 @@ TEST_F(CliLimitsTest, TheSeedProjectRunsWithinTheDefaultBudget) {
 // ---- B: NaN and inf on the command line ------------------------------------------------------
 
 TEST_F(CliLimitsTest, EveryNumericOptionRefusesNanAndInfNamingTheOption) {
-  const std::string seed = Path("seed_plant_file.toml"), plant = Path("seed_plant.json");
+  const std::string seed = Path("ideal_plant_file.toml"), plant = Path("ideal_plant.json");
   ExpectBadInput("simulate " + seed + " --amplitude nan", {"--amplitude", "finite", "nan"});
   ExpectBadInput("simulate " + seed + " --duration nan", {"--duration", "finite"});
   ExpectBadInput("simulate " + seed + " --duration inf", {"--duration", "finite"});
@@ -232,10 +232,10 @@ TEST_F(CliLimitsTest, EveryNumericOptionRefusesNanAndInfNamingTheOption) {
 // ---- C: messages that name the option, key or file -------------------------------------------
 
 TEST_F(CliLimitsTest, AnOverflowingGainIsTracedToTheOptions) {
-  const std::string err = ExpectBadInput(StabilityArgs(Path("seed_plant.json"), "1e308"),
+  const std::string err = ExpectBadInput(StabilityArgs(Path("ideal_plant.json"), "1e308"),
                                          {"--gain 1e308", "cell 1", "lower the gain"});
   EXPECT_EQ(err.find("StateSpace()"), std::string::npos) << err;
-  ExpectBadInput(StabilityArgs(Path("seed_plant.json"), "1", "1e300"),
+  ExpectBadInput(StabilityArgs(Path("ideal_plant.json"), "1", "1e300"),
                  {"--fc-hz 1e300", "beyond the range"});
 }
 
@@ -256,7 +256,7 @@ TEST_F(CliLimitsTest, APlantEntryTooLargeToCloseTheLoopIsRefusedWithTheFileAndFi
 
 TEST_F(CliLimitsTest, AWrongLengthGainListIsPlacedAtItsKey) {
   const std::string project =
-      Variant("seed_plant_file.toml", "gains.toml", "gain_fraction", "gains = [1.0, 2.0]");
+      Variant("ideal_plant_file.toml", "gains.toml", "gain_fraction", "gains = [1.0, 2.0]");
   ExpectBadInput("simulate " + project,
                  {project + ":" + std::to_string(LineOf(project, "gains =")) +
                   ": controller.gains must have one entry per cell (7); got 2."});
@@ -280,7 +280,7 @@ TEST_F(CliLimitsTest, AFolderGivenAsTheProjectIsNamed) {
 }
 
 TEST_F(CliLimitsTest, AnEmptyPlantFileNameIsRefusedAtItsKey) {
-  const std::string project = Variant("seed_plant_file.toml", "empty.toml", "file", "file = \"\"");
+  const std::string project = Variant("ideal_plant_file.toml", "empty.toml", "file", "file = \"\"");
   ExpectBadInput("modes " + project, {project + ":" + std::to_string(LineOf(project, "file =")) +
                                       ": plant.file must name a plant JSON file"});
 }
@@ -288,7 +288,7 @@ TEST_F(CliLimitsTest, AnEmptyPlantFileNameIsRefusedAtItsKey) {
 // ---- D: the smaller ones ---------------------------------------------------------------------
 
 TEST_F(CliLimitsTest, ARatioOfZeroIsRefusedRatherThanTakenAsTheDefault) {
-  ExpectBadInput("transmissibility --plant " + Path("seed_plant.json") +
+  ExpectBadInput("transmissibility --plant " + Path("ideal_plant.json") +
                      " --gain 1 --zeta 0.1 --fc-hz 500 --f-hz 1:2000:100 --ratio 0 --out " +
                      Path("t.csv"),
                  {"--ratio must be a cell in 1…7; got 0."});
@@ -310,7 +310,7 @@ TEST_F(CliLimitsTest, ASubnormalQuasiStaticGainIsRefusedWithTheFileAndField) {
 
 TEST_F(CliLimitsTest, AnExperimentWithNoComparableBinSaysSoAndFails) {
   const std::string project =
-      Appended("seed_plant_file.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
+      Appended("ideal_plant_file.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
   const Result r = Run("simulate " + project + " --duration 2");
   EXPECT_EQ(r.code, 3) << r.err;
   EXPECT_NE(r.err.find("no bin could be compared"), std::string::npos) << r.err;
@@ -320,7 +320,7 @@ TEST_F(CliLimitsTest, AnExperimentWithNoComparableBinSaysSoAndFails) {
 TEST_F(CliLimitsTest, TheMainJobDoesNotQuoteAComparisonWithoutBins) {
   // One design target: the test is about the experiment's summary line.
   std::ofstream(Path("one.toml")) << metabeam::testing::WithTargets(
-      Slurp(Path("seed_plant_file.toml")), "500.0");
+      Slurp(Path("ideal_plant_file.toml")), "500.0");
   const std::string project =
       Appended("one.toml", "loud.toml", "[excitation]\namplitude_v = 1e300\n");
   const Result r = Run("run " + project + " --out " + Path("out"));

@@ -57,7 +57,7 @@ class CliMeasuredTest : public ::testing::Test {
   // The seed plant file's 7×7 response as a measurement (metabeam's FRF CSV, 17 digits) on a
   // log grid START:STOP:COUNT.
   std::string Measure(const std::string& grid, const std::string& name = "g.csv") const {
-    const Result r = Run("model " + Source("examples/seed_plant_file.toml") + " --f-hz " + grid +
+    const Result r = Run("model " + Source("examples/ideal_plant_file.toml") + " --f-hz " + grid +
                          " --log --out " + Path(name));
     EXPECT_EQ(r.code, 0) << r.err;
     return Path(name);
@@ -101,7 +101,7 @@ TEST_F(CliMeasuredTest, StabilityFromTheFrfAgreesWithTheEigenvalueRouteAndSaysHo
   EXPECT_NE(data.out.find("generalized Nyquist criterion on 3000 measured frequencies"),
             std::string::npos)
       << data.out;
-  const Result eigen = Run("stability --plant " + Source("examples/seed_plant.json") + kController +
+  const Result eigen = Run("stability --plant " + Source("examples/ideal_plant.json") + kController +
                            " --json " + Path("eigen.json"));
   ASSERT_EQ(eigen.code, 0) << eigen.err;
   const nlohmann::json d = Json("data.json"), e = Json("eigen.json");
@@ -125,7 +125,7 @@ TEST_F(CliMeasuredTest, TransmissibilityFromTheFrfIsThePlantFilesOnTheMeasuredGr
   const Result data =
       Run("transmissibility --frf " + frf + kController + " --out " + Path("data.csv"));
   ASSERT_EQ(data.code, 0) << data.err;
-  const Result eigen = Run("transmissibility --plant " + Source("examples/seed_plant.json") +
+  const Result eigen = Run("transmissibility --plant " + Source("examples/ideal_plant.json") +
                            kController + " --f-hz 1:2000:2000 --log --out " + Path("plant.csv"));
   ASSERT_EQ(eigen.code, 0) << eigen.err;
   const auto a = Rows("data.csv"), b = Rows("plant.csv");
@@ -201,7 +201,7 @@ TEST_F(CliMeasuredTest, DataThatCannotBeALoopIsRefusedNamingTheFileAndTheChannel
   write("nan.csv", nan);
   ExpectRefused(Run("stability --frf " + Path("nan.csv") + kController + out), {"nan.csv"});
   // --sensors without --frf.
-  ExpectRefused(Run("stability --plant " + Source("examples/seed_plant.json") + " --sensors Vs1" +
+  ExpectRefused(Run("stability --plant " + Source("examples/ideal_plant.json") + " --sensors Vs1" +
                     kController),
                 {"--sensors needs --frf"});
   EXPECT_FALSE(fs::exists(Path("s.json")));

@@ -220,7 +220,7 @@ TEST_F(CliTest, CellsRefusesAnUnknownMetricAndATipWithoutABeam) {
   ExpectBadInput("cells " + seed + " --fc-hz 40 --metric strain --json " + Path("c.json"),
                  "--metric: the metric must be ratio, response, tip or rms; got 'strain'.");
   EXPECT_FALSE(fs::exists(Path("c.json")));
-  const std::string plant_file = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+  const std::string plant_file = METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml";
   ExpectBadInput("cells " + plant_file + " --fc-hz 500 --metric tip --json " + Path("c.json"),
                  "--metric tip: the plant has no base input and tip output");
   EXPECT_FALSE(fs::exists(Path("c.json")));

@@ -25,7 +25,7 @@ using namespace metabeam;  // NOLINT(google-build-using-namespace): test file
 
 // Full solve and block elimination agree to 1e-11 (closed_loop_test); the CSV keeps 17 digits.
 constexpr double kMethodsAgree = 1e-11;
-// 1/G^qs = 9.32788 is printed by make_seed_plant.py to 6 digits.
+// 1/G^qs = 9.32788 is printed by make_ideal_plant.py to 6 digits.
 constexpr double kPrintedDigits = 1e-4;
 // gain_limit = gain_scale_limit × the given gain, both printed to 17 digits.
 constexpr double kProductRoundOff = 1e-9;
@@ -84,7 +84,7 @@ TEST_F(CliTest, StabilityJsonHasTheDocumentedKeys) {
   EXPECT_TRUE(j["stable"].get<bool>());
   EXPECT_EQ(j["qs_gain"].size(), 7u);
   EXPECT_EQ(j["poles"].size(), 54u);  // 40 plant states + 2 per controller
-  // The ideal plant's limit is its quasi-static limit 1/G^qs = 9.32788 (make_seed_plant.py).
+  // The ideal plant's limit is its quasi-static limit 1/G^qs = 9.32788 (make_ideal_plant.py).
   EXPECT_NEAR(j["gain_limit"].get<double>(), 9.32788, kPrintedDigits);
   EXPECT_NEAR(j["gain_scale_limit"].get<double>() * 4.66, j["gain_limit"].get<double>(),
               kProductRoundOff);
@@ -196,29 +196,29 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
 TEST_F(CliTest, RunAcceptsAPlantFileProjectAndWritesToOutByDefault) {
   // Without --out the report goes to out/<project name> under the working folder. (One design
   // target: the test is about where the report goes.)
-  std::ofstream(Path("seed_plant_file.toml")) << metabeam::testing::WithTargets(
-      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
-  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
+  std::ofstream(Path("ideal_plant_file.toml")) << metabeam::testing::WithTargets(
+      Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml"), "500.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/ideal_plant.json", Path("ideal_plant.json"));
   const std::string cmd = "cd " + Path("") + " && " + METABEAM_CLI + " run " +
-                          Path("seed_plant_file.toml") + " >" + Path("o.txt") + " 2>" +
+                          Path("ideal_plant_file.toml") + " >" + Path("o.txt") + " 2>" +
                           Path("e.txt");
   ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(Path("e.txt"));
-  EXPECT_NE(Slurp(Path("o.txt")).find("seed_plant.json; 40 states"), std::string::npos)
+  EXPECT_NE(Slurp(Path("o.txt")).find("ideal_plant.json; 40 states"), std::string::npos)
       << Slurp(Path("o.txt"));
-  EXPECT_TRUE(fs::exists(Path("out/seed_plant_file/report.html")));
+  EXPECT_TRUE(fs::exists(Path("out/ideal_plant_file/report.html")));
 }
 
 TEST_F(CliTest, AFailedRunLeavesTheEarlierReportAsItWas) {
   std::ofstream(Path("one.toml")) << metabeam::testing::WithTargets(
-      Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml"), "500.0");
-  fs::copy(METABEAM_SOURCE_DIR "/examples/seed_plant.json", Path("seed_plant.json"));
+      Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml"), "500.0");
+  fs::copy(METABEAM_SOURCE_DIR "/examples/ideal_plant.json", Path("ideal_plant.json"));
   ASSERT_EQ(Run("run " + Path("one.toml") + " --out " + Path("out") + " --no-experiment").code, 0);
   fs::remove(Path("one.toml"));
-  fs::remove(Path("seed_plant.json"));
+  fs::remove(Path("ideal_plant.json"));
   const std::string before = Slurp(Path("out/summary.json"));
   // The same plant, excited at its last cell: refused after the plant is built.
   std::ofstream(Path("bad.toml")) << "[plant]\nfile = \"" METABEAM_SOURCE_DIR
-                                     "/examples/seed_plant.json\"\n[analysis]\nexcitation = 7\n";
+                                     "/examples/ideal_plant.json\"\n[analysis]\nexcitation = 7\n";
   const Result bad = Run("run " + Path("bad.toml") + " --out " + Path("out"));
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("analysis.excitation must be a cell in 1…6"), std::string::npos)
@@ -308,12 +308,12 @@ TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
 
 TEST_F(CliTest, DesignHonoursTheProjectsAnalysisBand) {
   // The objective's band comes from [analysis] band unless --band is given.
-  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml");
   const std::string key = "band = [0.9, 1.25]";
   ASSERT_NE(text.find(key), std::string::npos);
   text.replace(text.find(key), key.size(), "band = [0.95, 1.1]");
   std::ofstream(Path("p.toml")) << text;
-  fs::copy_file(Plant(), Path("seed_plant.json"));
+  fs::copy_file(Plant(), Path("ideal_plant.json"));
   const Result r = Run("design " + Path("p.toml") + " --fc-hz 500 --json " + Path("d.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   const auto j = nlohmann::json::parse(Slurp(Path("d.json")));
@@ -331,12 +331,12 @@ TEST_F(CliTest, DesignHonoursTheProjectsAnalysisBand) {
 
 TEST_F(CliTest, CellsAndDesignOnAnUnstableLoopExitWithFour) {
   // cells: the project's controllers far above their limit have no attenuation to lose.
-  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  std::string text = Slurp(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml");
   const std::string key = "gain_fraction = 0.5";
   ASSERT_NE(text.find(key), std::string::npos);
   text.replace(text.find(key), key.size(), "gain_fraction = 5.0");
   std::ofstream(Path("hot.toml")) << text;
-  fs::copy_file(Plant(), Path("seed_plant.json"));
+  fs::copy_file(Plant(), Path("ideal_plant.json"));
   const Result cells = Run("cells " + Path("hot.toml") + " --fc-hz 500 --json " + Path("c.json"));
   EXPECT_EQ(cells.code, 4) << cells.err;
   EXPECT_NE(cells.err.find("unstable"), std::string::npos) << cells.err;
@@ -397,13 +397,13 @@ TEST_F(CliTest, CellsShowsTheAttenuationLostPerCellBesideTheModalSlopes) {
 }
 
 TEST_F(CliTest, ModesAndModelReadAPlantFile) {
-  const std::string project = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+  const std::string project = METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml";
   const Result m = Run("modes " + project + " --json " + Path("modes.json"));
   ASSERT_EQ(m.code, 0) << m.err;
   EXPECT_NE(m.out.find("poles of the plant as modes"), std::string::npos) << m.out;
   EXPECT_NE(m.out.find("quasi-static loop gain"), std::string::npos) << m.out;
   const auto j = nlohmann::json::parse(Slurp(Path("modes.json")));
-  const lti::Plant plant = io::ReadPlantJson(METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  const lti::Plant plant = io::ReadPlantJson(METABEAM_SOURCE_DIR "/examples/ideal_plant.json");
   // One entry per pole pair or real pole, ascending, and the plant's own G^qs.
   const auto f = j["frequencies_hz"].get<std::vector<double>>();
   ASSERT_FALSE(f.empty());

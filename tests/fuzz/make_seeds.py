@@ -58,14 +58,14 @@ def main() -> None:
     examples = source / "examples"
     (corpus / "project").mkdir(parents=True, exist_ok=True)
     shutil.copy(examples / "seed.toml", corpus / "project" / "seed.toml")
-    shutil.copy(examples / "seed_plant_file.toml", corpus / "project" / "seed_plant_file.toml")
+    shutil.copy(examples / "ideal_plant_file.toml", corpus / "project" / "ideal_plant_file.toml")
     write(corpus / "project" / "edge_empty.toml", "")
     write(corpus / "project" / "edge_plant_only.toml", '[plant]\nfile = "p.json"\n')
     write(corpus / "project" / "edge_analysis.toml",
           '[plant]\nfile = "p.json"\n[analysis]\nf_start_hz = 1e-300\nf_stop_hz = 1e308\n'
           'points = 2\nspacing = "linear"\ntargets_hz = [1e308, 5e-324]\n')
     (corpus / "plant_json").mkdir(parents=True, exist_ok=True)
-    shutil.copy(examples / "seed_plant.json", corpus / "plant_json" / "seed_plant.json")
+    shutil.copy(examples / "ideal_plant.json", corpus / "plant_json" / "ideal_plant.json")
     write(corpus / "plant_json" / "edge_static_gain.json",
           '{"format": "metabeam.statespace/1", "A": [], "B": [], "C": [], "D": [[1]]}')
     write(corpus / "plant_json" / "edge_one_state.json",

@@ -56,7 +56,7 @@ TEST(PlantJsonTest, RoundTripsADeclaredQuasiStaticGain) {
 }
 
 TEST(PlantJsonTest, ReadsTheCommittedExample) {
-  const lti::Plant plant = ReadPlantJson(METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  const lti::Plant plant = ReadPlantJson(METABEAM_SOURCE_DIR "/examples/ideal_plant.json");
   EXPECT_EQ(plant.num_cells(), 7);
   EXPECT_EQ(plant.state_space().num_states(), 40);
   EXPECT_EQ(plant.state_space().input_names()[6], "Va7");

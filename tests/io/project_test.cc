@@ -59,8 +59,8 @@ std::string SpecDiff(const beam::BeamSpec& got, const beam::BeamSpec& want) {
 // ---- the plant-file form ---------------------------------------------------------------------
 
 TEST(ProjectTest, ReadsThePlantFileExample) {
-  const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
-  EXPECT_EQ(p.plant_file, METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  const Project p = ReadProject(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml");
+  EXPECT_EQ(p.plant_file, METABEAM_SOURCE_DIR "/examples/ideal_plant.json");
   EXPECT_FALSE(p.beam.has_value());
   EXPECT_EQ(p.controller.bank.fc_hz, 500.0);
   EXPECT_EQ(p.controller.bank.zeta, 0.1);

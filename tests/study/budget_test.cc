@@ -13,7 +13,7 @@ namespace metabeam::study {
 namespace {
 
 const std::string kSeed = METABEAM_SOURCE_DIR "/examples/seed.toml";
-const std::string kSeedPlantFile = METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml";
+const std::string kSeedPlantFile = METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml";
 
 // Sizes parse by decimal multiples; their doubles are exact for these values.
 constexpr double kExact = 0.0;
@@ -76,7 +76,7 @@ TEST(BudgetTest, CheckBudgetNamesTheDriverTheEstimateAndTheBudget) {
   const std::string message = testing::InvalidArgumentMessage([&] {
     CheckBudget(e, {1e9, "--max-memory 1G"});
   });
-  EXPECT_NE(message.find(kSeedPlantFile + ":20: analysis.points = 10000000 needs about"),
+  EXPECT_NE(message.find(kSeedPlantFile + ":23: analysis.points = 10000000 needs about"),
             std::string::npos)
       << message;
   EXPECT_NE(message.find("more than the budget of 1 GB (--max-memory 1G)"), std::string::npos)

@@ -20,7 +20,7 @@ constexpr double kCancelledCellDb = 1e-9;
 
 // The seed plant file with a coarse grid: a design in a fraction of a second.
 io::Project DesignProject() {
-  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml");
   p.analysis.points = 600;
   return p;
 }

@@ -18,7 +18,7 @@ namespace metabeam::study {
 namespace {
 
 lti::Plant SeedPlant() {
-  return io::ReadPlantJson(METABEAM_SOURCE_DIR "/examples/seed_plant.json");
+  return io::ReadPlantJson(METABEAM_SOURCE_DIR "/examples/ideal_plant.json");
 }
 
 control::ControllerBank Bank(const lti::Plant& plant, double gain_fraction) {

@@ -8,7 +8,7 @@
 namespace metabeam::testing {
 
 inline io::Project QuickProject() {
-  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed_plant_file.toml");
+  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/ideal_plant_file.toml");
   p.analysis.points = 600;
   p.analysis.targets_hz = {120.0, 500.0};  // studied high to low
   return p;

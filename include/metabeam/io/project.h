@@ -6,7 +6,7 @@
 ///
 /// ```toml
 /// [plant]
-/// file = "seed_plant.json"      # a metabeam.statespace/1 plant, relative to the project file
+/// file = "ideal_plant.json"      # a metabeam.statespace/1 plant, relative to the project file
 /// ```
 /// or a measured open-loop FRF matrix (docs/measured-data.md):
 /// ```toml
