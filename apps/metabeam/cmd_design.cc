@@ -3,7 +3,9 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -39,9 +41,10 @@ study::DesignSetup LoadSetup(io::Project project) {
 }
 
 struct DesignCommand {
-  std::string project_path, json_path, band, fcs;
+  std::string project_path, json_path, band, fcs, max_spillover = "";
   analysis::DesignGoal goal;  // margin, ζ range, per cell: the library's defaults
   bool per_cell = false;
+  CLI::Option *margin_option = nullptr, *zeta_min_option = nullptr, *zeta_max_option = nullptr;
 
   void Add(CLI::App& app, Action& run) {
     CLI::App* cmd = app.add_subcommand(
@@ -49,15 +52,21 @@ struct DesignCommand {
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     cmd->add_option("--fc-hz", fcs,
                     "targeted frequency f_c (Hz), or a list a,b,c (default: analysis.targets_hz)");
-    AddNumberOption(cmd, "--margin", goal.margin, "fraction of the true gain limit")
-        ->capture_default_str();
+    margin_option = AddNumberOption(cmd, "--margin", goal.margin,
+                                    "fraction of the true gain limit (default: design.margin)");
+    margin_option->capture_default_str();
+    cmd->add_option("--max-spillover-db", max_spillover,
+                    "largest spillover a design may have, dB, or none (default: "
+                    "design.max_spillover_db, +6)");
     cmd->add_option("--band", band,
                     "band LO:HI in Hz for the objective (default: the project's analysis.band × "
                     "f_c)");
-    AddNumberOption(cmd, "--zeta-min", goal.zeta_min, "smallest controller damping")
-        ->capture_default_str();
-    AddNumberOption(cmd, "--zeta-max", goal.zeta_max, "largest controller damping")
-        ->capture_default_str();
+    zeta_min_option =
+        AddNumberOption(cmd, "--zeta-min", goal.zeta_min, "smallest controller damping");
+    zeta_min_option->capture_default_str();
+    zeta_max_option =
+        AddNumberOption(cmd, "--zeta-max", goal.zeta_max, "largest controller damping");
+    zeta_max_option->capture_default_str();
     cmd->add_flag("--per-cell", per_cell, "tune one gain per cell (default: identical gains)");
     cmd->add_option("--json", json_path, "also write the results as JSON");
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
@@ -73,7 +82,23 @@ struct DesignCommand {
       if (!(fc > 0.0)) throw std::invalid_argument(fmt::format("--fc-hz must be > 0; got {}.", fc));
     if (!(goal.margin > 0.0 && goal.margin < 1.0))
       throw std::invalid_argument(fmt::format("--margin must be in (0, 1); got {}.", goal.margin));
-    options.goal = goal;
+    // The project's [design] first, then what the command line gives.
+    options.goal = io::ApplyDesignConfig(project.design, goal);
+    if (margin_option->count() > 0) options.goal.margin = goal.margin;
+    if (zeta_min_option->count() > 0) options.goal.zeta_min = goal.zeta_min;
+    if (zeta_max_option->count() > 0) options.goal.zeta_max = goal.zeta_max;
+    if (!max_spillover.empty()) {
+      if (max_spillover == "none") {
+        options.goal.max_spillover_db = std::numeric_limits<double>::infinity();
+      } else {
+        const double v = ParseNumber(max_spillover, "--max-spillover-db");
+        if (!(v > 0.0)) {
+          throw std::invalid_argument(
+              fmt::format("--max-spillover-db must be > 0 dB or none; got {}.", max_spillover));
+        }
+        options.goal.max_spillover_db = v;
+      }
+    }
     options.goal.per_cell = per_cell;
     if (!band.empty()) options.band_hz = ParseBandHz(band, "--band");
     const size_t targets =
@@ -127,6 +152,12 @@ struct DesignCommand {
     fmt::print(" V/V; true limit {:.6g}× these gains\n", d.scale_limit);
     fmt::print("achieved    mean {:.2f} dB over the band ({} designs evaluated)\n", d.mean_db,
                d.evaluations);
+    fmt::print(
+        "spillover   {:+.2f} dB at {:.1f} Hz over {:.1f}–{:.1f} Hz (limit {}){}\n", d.spillover_db,
+        d.f_spillover_hz, t.goal.spillover_lo * t.fc_hz, t.goal.spillover_hi * t.fc_hz,
+        std::isfinite(t.goal.max_spillover_db) ? fmt::format("{:+g} dB", t.goal.max_spillover_db)
+                                               : std::string("none"),
+        d.spillover_limited ? "; the gains were lowered below the margin to meet it" : "");
     const study::CellOneLimits& L = t.limits;
     if (L.quasi_static_limit) {
       const double qs = *L.quasi_static_limit;

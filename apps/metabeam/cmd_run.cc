@@ -143,10 +143,12 @@ struct RunCommand {
                   : fmt::format("no {:g} dB band", b.threshold_db);
       fmt::print(
           "target      {:g} Hz: zeta {:.3g}{}, g {:.4g} ({:.2f} of the limit); depth {:.2f} dB at "
-          "{:.1f} Hz; {}; mean {:.2f} dB over {:.0f}–{:.0f} Hz\n",
+          "{:.1f} Hz; {}; mean {:.2f} dB over {:.0f}–{:.0f} Hz; spillover {:+.2f} dB at {:.0f} "
+          "Hz{}\n",
           t.fc_hz, t.design.zeta, t.zeta_at_bound ? " (search bound)" : "", t.design.gains(0),
           t.design.margin, m.depth_db, m.f_depth_hz, band, t.design.mean_db, t.design.band_lo_hz,
-          t.design.band_hi_hz);
+          t.design.band_hi_hz, t.design.spillover_db, t.design.f_spillover_hz,
+          t.design.spillover_limited ? " (gain lowered to meet the limit)" : "");
     }
     if (s.experiment && s.experiment->stable() && s.experiment->end_to_end.coherent_bins == 0) {
       // No coherent bin: the comparison has no result to quote.

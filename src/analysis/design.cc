@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <tuple>
 
 #include "metabeam/control/stability.h"
 
@@ -35,6 +36,8 @@ struct Candidate {
   Eigen::VectorXd gains;
   double scale_limit = 0.0;
   double mean_db = 0.0;
+  double spillover_db = 0.0, f_spillover_hz = 0.0;
+  bool spillover_limited = false;
   DesignEvaluator::Result result;
   std::string reason;  // kInsufficientData: why the data cannot decide
 };
@@ -105,6 +108,16 @@ void DesignGoal::Validate(int cells) const {
   if (zeta_points < 1)
     throw std::invalid_argument(
         fmt::format("DesignGoal: zeta_points must be >= 1; got {}.", zeta_points));
+  if (std::isnan(max_spillover_db)) {
+    throw std::invalid_argument(
+        fmt::format("DesignGoal: max_spillover_db must be a number; got {}.", max_spillover_db));
+  }
+  if (!(spillover_lo >= 0.0 && spillover_hi > spillover_lo)) {
+    throw std::invalid_argument(
+        fmt::format("DesignGoal: the spillover range must satisfy 0 <= lo < hi (× f_c); got "
+                    "[{}, {}].",
+                    spillover_lo, spillover_hi));
+  }
   if (signs.size() != cells) {
     throw std::invalid_argument(fmt::format(
         "DesignGoal: signs must have one entry per cell ({}); got {}.", cells, signs.size()));
@@ -116,6 +129,21 @@ void DesignGoal::Validate(int cells) const {
                       band_hi_hz));
     }
   }
+}
+
+std::pair<double, double> SpilloverDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& a_db,
+                                      double band_lo_hz, double band_hi_hz, double range_lo_hz,
+                                      double range_hi_hz) {
+  double worst = -std::numeric_limits<double>::infinity(), where = 0.0;
+  for (int k = 0; k < grid.size(); ++k) {
+    const double f = grid[k] / (2 * M_PI);
+    if (f < range_lo_hz || f > range_hi_hz || (f >= band_lo_hz && f <= band_hi_hz)) continue;
+    if (a_db(k) > worst) {
+      worst = a_db(k);
+      where = f;
+    }
+  }
+  return std::isfinite(worst) ? std::pair{worst, where} : std::pair{0.0, 0.0};
 }
 
 DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal) {
@@ -148,16 +176,49 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
       return c;
     }
     const double kappa = limit.scale_limit;
-    c.gains = direction * (goal.margin * kappa);
-    c.scale_limit = 1.0 / goal.margin;
-    c.result = evaluator.Evaluate(
-        control::ControllerBank::PerCell(Laws(goal.signs, c.gains, zeta, goal.fc_hz)), options);
-    ++evaluations;
-    bool valid = c.result.stable;
-    for (const Band& b : c.result.strain.bands) valid = valid && (!b.found || b.valid());
-    c.mean_db = valid ? MeanAttenuationDb(evaluator.grid(), c.result.attenuation_db, lo, hi)
-                      : std::numeric_limits<double>::infinity();
-    return c;
+    // The candidate at a fraction of the limit: its metrics, the objective (valid bands only),
+    // and its spillover.
+    auto at_fraction = [&](double fraction) {
+      Candidate f;
+      f.gains = direction * (fraction * kappa);
+      f.scale_limit = 1.0 / fraction;
+      f.result = evaluator.Evaluate(
+          control::ControllerBank::PerCell(Laws(goal.signs, f.gains, zeta, goal.fc_hz)), options);
+      ++evaluations;
+      bool valid = f.result.stable;
+      for (const Band& b : f.result.strain.bands) valid = valid && (!b.found || b.valid());
+      f.mean_db = valid ? MeanAttenuationDb(evaluator.grid(), f.result.attenuation_db, lo, hi)
+                        : std::numeric_limits<double>::infinity();
+      if (f.result.stable) {
+        std::tie(f.spillover_db, f.f_spillover_hz) =
+            SpilloverDb(evaluator.grid(), f.result.attenuation_db, lo, hi,
+                        goal.spillover_lo * goal.fc_hz, goal.spillover_hi * goal.fc_hz);
+      }
+      return f;
+    };
+    c = at_fraction(goal.margin);
+    if (!c.result.stable || c.spillover_db <= goal.max_spillover_db) return c;
+    // Lower the gains to the largest fraction whose spillover meets the limit: 12 bisection
+    // steps leave the fraction within 0.03 % of the margin (assumption: spillover grows with
+    // the gain, as the closed loop's resonances sharpen).
+    double ok = 0.0, bad = goal.margin;
+    Candidate best_ok;
+    for (int step = 0; step < 12; ++step) {
+      const double mid = 0.5 * (ok + bad);
+      Candidate f = at_fraction(mid);
+      if (f.result.stable && f.spillover_db <= goal.max_spillover_db) {
+        ok = mid;
+        best_ok = std::move(f);
+      } else {
+        bad = mid;
+      }
+    }
+    if (ok == 0.0) {
+      c.mean_db = std::numeric_limits<double>::infinity();  // no gain meets the limit
+      return c;
+    }
+    best_ok.spillover_limited = true;
+    return best_ok;
   };
 
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
@@ -257,7 +318,11 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   out.gains = best.gains;
   out.laws = Laws(goal.signs, best.gains, best_zeta, goal.fc_hz);
   out.scale_limit = best.scale_limit;
+  out.margin = 1.0 / best.scale_limit;
   out.mean_db = best.mean_db;
+  out.spillover_db = best.spillover_db;
+  out.f_spillover_hz = best.f_spillover_hz;
+  out.spillover_limited = best.spillover_limited;
   out.result = std::move(best.result);
   return out;
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -63,7 +64,7 @@ Project ParseProject(const std::string& text, const std::string& source) {
   read.CheckKeys(
       root, "",
       {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes", "controller",
-       "analysis", "digital", "excitation", "estimation", "measured", "calibration"});
+       "analysis", "design", "digital", "excitation", "estimation", "measured", "calibration"});
   Project project;
   project.path = source;
   RecordKeyLines(root, "", project.key_lines);
@@ -419,8 +420,70 @@ Project ParseProject(const std::string& text, const std::string& source) {
     }
   }
 
+  if (const toml::node* node = root.get("design")) {
+    const toml::table* t = node->as_table();
+    if (!t) read.Fail(node, "design must be a table.");
+    read.CheckKeys(*t, "design.", {"margin", "zeta_range", "max_spillover_db", "spillover_range"});
+    DesignConfig& d = project.design;
+    if (const toml::node* n = t->get("margin")) {
+      d.margin = read.Number(*n, "design.margin");
+      if (!(*d.margin > 0.0 && *d.margin < 1.0))
+        read.Fail(n, fmt::format("design.margin must be in (0, 1); got {}.", *d.margin));
+    }
+    if (const toml::node* n = t->get("zeta_range")) {
+      d.zeta_range = read.Range(*n, "design.zeta_range");
+      if (!(d.zeta_range->first > 0.0))
+        read.Fail(n, fmt::format("design.zeta_range[0] must be > 0; got {}.", d.zeta_range->first));
+    }
+    if (const toml::node* n = t->get("max_spillover_db")) {
+      // A number of dB, or "none" for no limit.
+      if (n->is_string()) {
+        if (n->value<std::string>().value() != "none") {
+          read.Fail(n, fmt::format("design.max_spillover_db must be a number (dB) or \"none\"; "
+                                   "got \"{}\".",
+                                   n->value<std::string>().value()));
+        }
+        d.max_spillover_db = std::numeric_limits<double>::infinity();
+      } else {
+        d.max_spillover_db = read.Number(*n, "design.max_spillover_db");
+        if (!(*d.max_spillover_db > 0.0)) {
+          read.Fail(n, fmt::format("design.max_spillover_db must be > 0 dB (or \"none\"); got {}.",
+                                   *d.max_spillover_db));
+        }
+      }
+    }
+    if (const toml::node* n = t->get("spillover_range")) {
+      const toml::array* arr = n->as_array();
+      if (arr && arr->size() == 2 && arr->get(0) && arr->get(1)) {
+        // [lo, hi] × f_c; hi may be "inf" for the top of the grid.
+        const double lo = read.Number(*arr->get(0), "design.spillover_range[0]");
+        const double hi =
+            arr->get(1)->is_string() && arr->get(1)->value<std::string>().value() == "inf"
+                ? std::numeric_limits<double>::infinity()
+                : read.Number(*arr->get(1), "design.spillover_range[1]");
+        if (!(lo >= 0.0 && hi > lo)) {
+          read.Fail(n, fmt::format("design.spillover_range must satisfy 0 <= lo < hi (× f_c); "
+                                   "got [{}, {}].",
+                                   lo, hi));
+        }
+        d.spillover_range = std::pair{lo, hi};
+      } else {
+        read.Fail(n, fmt::format("design.spillover_range must be [lo, hi] (× f_c); got {}.",
+                                 TomlReader::Describe(*n)));
+      }
+    }
+  }
+
   ReadExperiment(read, root, project);
   return project;
+}
+
+analysis::DesignGoal ApplyDesignConfig(const DesignConfig& d, analysis::DesignGoal base) {
+  if (d.margin) base.margin = *d.margin;
+  if (d.zeta_range) std::tie(base.zeta_min, base.zeta_max) = *d.zeta_range;
+  if (d.max_spillover_db) base.max_spillover_db = *d.max_spillover_db;
+  if (d.spillover_range) std::tie(base.spillover_lo, base.spillover_hi) = *d.spillover_range;
+  return base;
 }
 
 bool IsIsoDate(const std::string& text) {

@@ -467,6 +467,7 @@ Figures BuildFigures(const Study& s) {
   if (!s.paper.gain_study.empty()) out.figures.push_back(GainStudyFigure(s));
   if (!s.paper.dips.empty()) out.figures.push_back(HighPassDipFigure(s));
   if (!s.paper.trend.empty()) out.figures.push_back(TrendFigure(s));
+  if (s.paper.trade_off) out.figures.push_back(TradeOffFigure(s));
   for (Figure& f : out.figures) {
     f.layout["title"] = {{"text", f.title}};
     f.layout["hovermode"] = "closest";

@@ -260,4 +260,72 @@ Figure TrendFigure(const Study& s) {
   return f;
 }
 
+Figure TradeOffFigure(const Study& s) {
+  const study::TradeOff& t = *s.paper.trade_off;
+  Figure f = NewFigure("trade_off", "Mean attenuation against spillover, over ζ and gain");
+  const size_t G = t.fractions.size();
+  for (size_t z = 0; z < t.zetas.size(); ++z) {
+    json x = json::array(), y = json::array(), text = json::array();
+    for (size_t g = 0; g < G; ++g) {
+      const study::TradeOffPoint& p = t.points[z * G + g];
+      x.push_back(p.stable ? json(Round(p.spillover_db, 1e-3)) : json(nullptr));
+      y.push_back(p.stable ? json(Round(p.mean_db, 1e-3)) : json(nullptr));
+      text.push_back(fmt::format("{:g} of the limit", p.fraction));
+    }
+    f.data.push_back({{"type", "scatter"},
+                      {"mode", "lines+markers"},
+                      {"name", fmt::format("ζ = {:g}", t.zetas[z])},
+                      {"x", x},
+                      {"y", y},
+                      {"text", text},
+                      {"line", {{"color", Colour(z)}}},
+                      {"hovertemplate",
+                       "spillover %{x:.2f} dB<br>mean %{y:.2f} dB<br>%{text}"
+                       "<extra>ζ = " +
+                           fmt::format("{:g}", t.zetas[z]) + "</extra>"}});
+  }
+  // The chosen design at the project's f_c, if it is one of the targets.
+  std::string chosen;
+  for (const TargetStudy& target : s.targets) {
+    if (!target.stable || std::abs(target.fc_hz - t.fc_hz) > 1e-9 * t.fc_hz) continue;
+    f.data.push_back({{"type", "scatter"},
+                      {"mode", "markers"},
+                      {"name", "the design"},
+                      {"x", json::array({Round(target.design.spillover_db, 1e-3)})},
+                      {"y", json::array({Round(target.design.mean_db, 1e-3)})},
+                      {"marker", {{"symbol", "star"}, {"size", 14}, {"color", "#000000"}}}});
+    chosen = fmt::format(
+        " The star is the design at f_c = {:g} Hz: ζ = {:.3g} at {:.2f} of the limit, mean "
+        "{:+.2f} dB, spillover {:+.2f} dB at {:.1f} Hz.",
+        target.fc_hz, target.design.zeta, target.design.margin, target.design.mean_db,
+        target.design.spillover_db, target.design.f_spillover_hz);
+  }
+  json shapes = json::array();
+  if (std::isfinite(t.max_spillover_db)) {
+    shapes.push_back({{"type", "line"},
+                      {"xref", "x"},
+                      {"yref", "paper"},
+                      {"x0", t.max_spillover_db},
+                      {"x1", t.max_spillover_db},
+                      {"y0", 0},
+                      {"y1", 1},
+                      {"line", {{"color", "#444444"}, {"width", 1}, {"dash", "dash"}}}});
+  }
+  f.layout = {{"xaxis", LinearAxis("spillover: max A outside the band (dB)")},
+              {"yaxis", LinearAxis("mean A over the band (dB)")},
+              {"shapes", shapes},
+              {"height", 520}};
+  f.caption = fmt::format(
+      "Identical controllers at f_c = {:g} Hz along the project's gain rule, at fractions "
+      "0.1 … 0.8 of the true limit (one line per ζ, gain rising along it). Spillover: the "
+      "largest A(ω) of the end-to-end ratio over {:.0f}–{:.0f} Hz outside the band; dashed: the "
+      "design limit {}.{}",
+      t.fc_hz, t.spillover_lo_hz, t.spillover_hi_hz,
+      std::isfinite(t.max_spillover_db)
+          ? fmt::format("{:+g} dB ([design] max_spillover_db)", t.max_spillover_db)
+          : std::string("(none)"),
+      chosen);
+  return f;
+}
+
 }  // namespace metabeam::report::internal

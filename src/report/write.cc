@@ -253,6 +253,9 @@ json SummaryJson(const Study& s, const Figures& figures) {
       e["scale_limit"] = t.design.scale_limit;
       e["mean_db"] = t.design.mean_db;
       e["band_hz"] = {t.design.band_lo_hz, t.design.band_hi_hz};
+      e["spillover_db"] = t.design.spillover_db;
+      e["f_spillover_hz"] = t.design.f_spillover_hz;
+      e["spillover_limited"] = t.design.spillover_limited;
       e["strain"] = BandgapJson(t.design.result.strain);
       e["slowest_pole"] =
           t.stability.poles.size() ? json(t.stability.poles.real().maxCoeff()) : json(nullptr);

@@ -122,6 +122,14 @@ json DesignJson(const TargetDesign& t, const Eigen::VectorXd& signs) {
   j["margin"] = d.margin;
   j["band_hz"] = {d.band_lo_hz, d.band_hi_hz};
   j["objective_mean_db"] = d.mean_db;
+  j["spillover_db"] = d.spillover_db;
+  j["f_spillover_hz"] = d.f_spillover_hz;
+  j["spillover_limited"] = d.spillover_limited;
+  j["max_spillover_db"] =
+      std::isfinite(t.goal.max_spillover_db) ? json(t.goal.max_spillover_db) : json(nullptr);
+  j["spillover_range_hz"] = {
+      t.goal.spillover_lo * t.fc_hz,
+      std::isfinite(t.goal.spillover_hi) ? json(t.goal.spillover_hi * t.fc_hz) : json(nullptr)};
   json limits;
   limits["quasi_static_limit"] =
       t.limits.quasi_static_limit ? json(*t.limits.quasi_static_limit) : json(nullptr);

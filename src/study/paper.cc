@@ -173,6 +173,56 @@ std::vector<double> TrendTargets(const PaperStudyInputs& in, double first_mode_h
   return out;
 }
 
+// The trade-off at the project's f_c (the grid of ζ and fractions: assumption, the design's
+// range of ζ and the gains from a tenth of the limit to the margin and beyond).
+TradeOff StudyTradeOff(const PaperStudyInputs& in) {
+  const io::Project& project = *in.project;
+  const io::AnalysisConfig& ac = project.analysis;
+  TradeOff t;
+  t.fc_hz = project.controller.bank.ReferenceFcHz();
+  t.max_spillover_db = in.goal->max_spillover_db;
+  t.spillover_lo_hz = in.goal->spillover_lo * t.fc_hz;
+  t.spillover_hi_hz = in.goal->spillover_hi * t.fc_hz;
+  t.zetas = {0.02, 0.035, 0.06, 0.1, 0.17, 0.3, 0.5};
+  t.fractions = {0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8};
+  const double lo = ac.band_lo * t.fc_hz, hi = ac.band_hi * t.fc_hz;
+  const analysis::BandgapOptions options = io::BandgapOptionsFor(ac, t.fc_hz);
+  const int Z = static_cast<int>(t.zetas.size()), G = static_cast<int>(t.fractions.size());
+  t.points.resize(static_cast<size_t>(Z * G));
+  std::vector<std::exception_ptr> failures(static_cast<size_t>(Z));
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int z = 0; z < Z; ++z) {
+    try {
+      control::ResonantBankSpec spec = project.controller.bank;
+      spec.fc_hz = t.fc_hz;
+      spec.fcs_hz.clear();
+      spec.zetas.clear();
+      spec.zeta = t.zetas[static_cast<size_t>(z)];
+      const control::ControllerBank rule = control::MakeResonantBank(*in.plant, spec);
+      const control::GainLimit limit = control::FindGainLimit(*in.plant, rule);
+      for (int g = 0; g < G; ++g) {
+        TradeOffPoint& p = t.points[static_cast<size_t>(z * G + g)];
+        p.zeta = spec.zeta;
+        p.fraction = t.fractions[static_cast<size_t>(g)];
+        if (limit.status != control::GainLimitStatus::kFound) continue;
+        const analysis::DesignEvaluator::Result r =
+            in.evaluator->Evaluate(rule.WithGainScaled(p.fraction * limit.scale_limit), options);
+        p.stable = r.stable;
+        if (!r.stable) continue;
+        p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, lo, hi);
+        p.spillover_db = analysis::SpilloverDb(*in.grid, r.attenuation_db, lo, hi,
+                                               t.spillover_lo_hz, t.spillover_hi_hz)
+                             .first;
+      }
+    } catch (...) {
+      failures[static_cast<size_t>(z)] = std::current_exception();
+    }
+  }
+  for (const auto& failure : failures)
+    if (failure) std::rethrow_exception(failure);
+  return t;
+}
+
 }  // namespace
 
 Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy&, const CouplingCase& c,
@@ -242,6 +292,21 @@ nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& projec
     trend.push_back({{"label", c.label}, {"high_pass_hz", c.high_pass_hz}, {"points", points}});
   }
   j["trend"] = trend;
+  if (paper.trade_off) {
+    const TradeOff& t = *paper.trade_off;
+    json points = json::array();
+    for (const TradeOffPoint& p : t.points) {
+      points.push_back({{"zeta", p.zeta},
+                        {"fraction", p.fraction},
+                        {"stable", p.stable},
+                        {"mean_db", p.stable ? json(p.mean_db) : json(nullptr)},
+                        {"spillover_db", p.stable ? json(p.spillover_db) : json(nullptr)}});
+    }
+    j["trade_off"] = {{"fc_hz", t.fc_hz},
+                      {"max_spillover_db", nullable(t.max_spillover_db)},
+                      {"spillover_range_hz", {t.spillover_lo_hz, nullable(t.spillover_hi_hz)}},
+                      {"points", points}};
+  }
   j["trend_threshold_db"] = paper.threshold_db;
   return j;
 }
@@ -280,6 +345,7 @@ PaperStudy RunPaperStudy(const PaperStudyInputs& in) {
   if (const double low = LowTarget(project); low > 0.0) targets.push_back(low);
   targets.push_back(project.controller.bank.ReferenceFcHz());
   for (double fc : targets) out.gain_study.push_back(StudyGains(in, fc));
+  if (in.goal) out.trade_off = StudyTradeOff(in);
 
   // The high-pass dip and the trend need the beam model, to remove or move the high-pass.
   if (!in.twin->has_value()) {

@@ -56,8 +56,8 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
                         const std::optional<beam::Twin>& twin) {
   TargetStudy t;
   t.fc_hz = fc_hz;
-  const analysis::DesignGoal goal =
-      io::DesignGoalFor(project.analysis, options.design, signs, fc_hz);
+  const analysis::DesignGoal goal = io::DesignGoalFor(
+      project.analysis, io::ApplyDesignConfig(project.design, options.design), signs, fc_hz);
   t.design = analysis::DesignController(evaluator, goal);
   t.status = t.design.status;
   if (!t.design.designed()) {
@@ -184,7 +184,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   control::ControllerBank project_bank = MakeProjectBank(project, loaded.plant);
   Study s(project, std::move(loaded.plant), std::move(project_bank));
   s.notes = std::move(loaded.notes);
-  s.design_goal = options.design;
+  s.design_goal = io::ApplyDesignConfig(project.design, options.design);
   s.timings = std::move(timings);
   s.twin = std::move(loaded.twin);
   s.plant_description = std::move(loaded.description);
@@ -315,7 +315,8 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
       in.grid = &s.grid;
       in.twin = &s.twin;
       in.evaluator = &evaluator;
-      in.margin = options.design.margin;
+      in.margin = s.design_goal.margin;
+      in.goal = &s.design_goal;
       s.paper = RunPaperStudy(in);
       for (const std::string& note : s.paper.notes) s.notes.push_back(note);
     });

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -150,6 +151,7 @@ TEST(DesignTest, CellImportanceAndTheModesNearTheTarget) {
 TEST(DesignTest, DesignHelperMeetsTheMarginAndBeatsTheDefaultDesign) {
   DesignGoal goal;
   goal.fc_hz = 500.0;
+  goal.max_spillover_db = std::numeric_limits<double>::infinity();  // the margin alone
   goal.signs = -Eigen::VectorXd::Ones(7);
   const DesignChoice d = DesignController(Evaluator(), goal);
   ASSERT_TRUE(d.result.stable);
@@ -329,6 +331,27 @@ TEST(DesignTest, AnUnstableOpenLoopIsAnOutcomeNotAnError) {
       25.0);
   EXPECT_EQ(c.status, CellImportanceStatus::kUnstableDesign);
   EXPECT_TRUE(c.cells.empty());
+}
+
+}  // namespace
+}  // namespace metabeam::analysis
+
+namespace metabeam::analysis {
+namespace {
+
+TEST(SpilloverTest, IsTheLargestValueInTheRangeOutsideTheBand) {
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::LinearHz(0.0, 100.0, 101);  // 1 Hz steps
+  Eigen::VectorXd a(101);
+  for (int k = 0; k <= 100; ++k) a(k) = -std::abs(k - 50.0) * 0.1;  // peak 0 dB at 50 Hz
+  a(30) = 4.0;   // inside the range, outside the band
+  a(55) = 9.0;   // inside the band: ignored
+  a(90) = 12.0;  // outside the range: ignored
+  const auto [db, hz] = SpilloverDb(grid, a, 45.0, 60.0, 20.0, 80.0);
+  EXPECT_EQ(db, 4.0);
+  EXPECT_NEAR(hz, 30.0, 1e-12);
+  const auto [none_db, none_hz] = SpilloverDb(grid, a, 10.0, 90.0, 20.0, 80.0);
+  EXPECT_EQ(none_db, 0.0);  // no point outside the band inside the range
+  EXPECT_EQ(none_hz, 0.0);
 }
 
 }  // namespace

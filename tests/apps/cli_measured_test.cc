@@ -101,8 +101,8 @@ TEST_F(CliMeasuredTest, StabilityFromTheFrfAgreesWithTheEigenvalueRouteAndSaysHo
   EXPECT_NE(data.out.find("generalized Nyquist criterion on 3000 measured frequencies"),
             std::string::npos)
       << data.out;
-  const Result eigen = Run("stability --plant " + Source("examples/ideal_plant.json") + kController +
-                           " --json " + Path("eigen.json"));
+  const Result eigen = Run("stability --plant " + Source("examples/ideal_plant.json") +
+                           kController + " --json " + Path("eigen.json"));
   ASSERT_EQ(eigen.code, 0) << eigen.err;
   const nlohmann::json d = Json("data.json"), e = Json("eigen.json");
   EXPECT_EQ(d["method"], "nyquist");

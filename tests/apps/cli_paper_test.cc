@@ -231,3 +231,42 @@ TEST_F(CliTest, CellsRefusesAnUnknownMetricAndATipWithoutABeam) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(CliTest, DesignHonoursTheSpilloverLimitFromTheProjectAndTheCommandLine) {
+  const std::string seed = METABEAM_SOURCE_DIR "/examples/seed.toml";
+  const Result strict = Run("design " + seed + " --fc-hz 500 --json " + Path("strict.json"));
+  ASSERT_EQ(strict.code, 0) << strict.err;
+  EXPECT_NE(strict.out.find("spillover   "), std::string::npos) << strict.out;
+  EXPECT_NE(strict.out.find("(limit +6 dB)"), std::string::npos) << strict.out;
+  const Result none =
+      Run("design " + seed + " --fc-hz 500 --max-spillover-db none --json " + Path("none.json"));
+  ASSERT_EQ(none.code, 0) << none.err;
+  const auto s = nlohmann::json::parse(Slurp(Path("strict.json")));
+  const auto n = nlohmann::json::parse(Slurp(Path("none.json")));
+  EXPECT_LE(s["spillover_db"].get<double>(), 6.0);
+  EXPECT_EQ(s["max_spillover_db"], 6.0);
+  EXPECT_TRUE(n["max_spillover_db"].is_null());
+  EXPECT_LE(n["objective_mean_db"].get<double>(), s["objective_mean_db"].get<double>());
+  EXPECT_GT(n["spillover_db"].get<double>(), 6.0);  // the seed's unlimited design spills over
+  // The project's [design] table sets the default; the command line overrides it.
+  std::ofstream(Path("loose.toml")) << Slurp(seed) << "\n[design]\nmax_spillover_db = \"none\"\n";
+  const Result loose =
+      Run("design " + Path("loose.toml") + " --fc-hz 500 --json " + Path("l.json"));
+  ASSERT_EQ(loose.code, 0) << loose.err;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(Path("l.json")))["objective_mean_db"],
+            n["objective_mean_db"]);
+  const Result back = Run("design " + Path("loose.toml") +
+                          " --fc-hz 500 --max-spillover-db 6 --json " + Path("b.json"));
+  ASSERT_EQ(back.code, 0) << back.err;
+  EXPECT_EQ(nlohmann::json::parse(Slurp(Path("b.json")))["objective_mean_db"],
+            s["objective_mean_db"]);
+  ExpectBadInput("design " + seed + " --fc-hz 500 --max-spillover-db -2 --json " + Path("x.json"),
+                 "--max-spillover-db must be > 0 dB or none; got -2.");
+  ExpectBadInput("design " + seed + " --fc-hz 500 --max-spillover-db lots --json " + Path("x.json"),
+                 "--max-spillover-db");
+  EXPECT_FALSE(fs::exists(Path("x.json")));
+}
+
+}  // namespace

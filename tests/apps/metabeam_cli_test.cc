@@ -288,8 +288,9 @@ TEST_F(CliTest, AMeshTooFineForTrustworthyModesIsRefusedNamingTheKey) {
 }
 
 TEST_F(CliTest, DesignWritesTheDocumentedMetrics) {
-  const Result r = Run(std::string("design ") + METABEAM_SOURCE_DIR +
-                       "/examples/seed.toml --fc-hz 500 --json " + Path("d.json"));
+  const Result r =
+      Run(std::string("design ") + METABEAM_SOURCE_DIR +
+          "/examples/seed.toml --fc-hz 500 --max-spillover-db none --json " + Path("d.json"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("6.0 dB band"), std::string::npos) << r.out;
   const auto j = nlohmann::json::parse(Slurp(Path("d.json")));

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -418,6 +419,36 @@ TEST(ProjectTest, ControllerListsAndAnalysisTargets) {
             "empty array.");
   EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[analysis]\nthresholds_db = [3, -6]\n"),
             "dir/p.toml:4: analysis.thresholds_db[1] must be > 0 dB; got -6.");
+}
+
+TEST(ProjectTest, TheDesignTableSetsWhatItGivesAndKeepsTheDefaultsOfTheRest) {
+  const Project p = ParseProject(
+      "[plant]\nfile = \"x.json\"\n[design]\nmax_spillover_db = 10.0\n"
+      "spillover_range = [0.25, \"inf\"]\nzeta_range = [0.01, 0.8]\n",
+      "dir/p.toml");
+  const analysis::DesignGoal g = ApplyDesignConfig(p.design, {});
+  EXPECT_EQ(g.max_spillover_db, 10.0);
+  EXPECT_EQ(g.spillover_lo, 0.25);
+  EXPECT_TRUE(std::isinf(g.spillover_hi));
+  EXPECT_EQ(g.zeta_min, 0.01);
+  EXPECT_EQ(g.zeta_max, 0.8);
+  EXPECT_EQ(g.margin, analysis::DesignGoal{}.margin);
+  const Project none =
+      ParseProject("[plant]\nfile = \"x.json\"\n[design]\nmax_spillover_db = \"none\"\n", "p");
+  EXPECT_TRUE(std::isinf(ApplyDesignConfig(none.design, {}).max_spillover_db));
+  const Project bare = ParseProject("[plant]\nfile = \"x.json\"\n", "p");
+  EXPECT_EQ(ApplyDesignConfig(bare.design, {}).max_spillover_db, 6.0);
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[design]\nmax_spillover_db = -3\n"),
+            "dir/p.toml:4: design.max_spillover_db must be > 0 dB (or \"none\"); got -3.");
+  EXPECT_EQ(
+      ProjectErrorOf("[plant]\nfile = \"x\"\n[design]\nmax_spillover_db = \"off\"\n"),
+      "dir/p.toml:4: design.max_spillover_db must be a number (dB) or \"none\"; got \"off\".");
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[design]\nspillover_range = [2, 1]\n"),
+            "dir/p.toml:4: design.spillover_range must satisfy 0 <= lo < hi (× f_c); got [2, 1].");
+  EXPECT_EQ(ProjectErrorOf("[plant]\nfile = \"x\"\n[design]\nmargin = 1.5\n"),
+            "dir/p.toml:4: design.margin must be in (0, 1); got 1.5.");
+  EXPECT_NE(ProjectErrorOf("[plant]\nfile = \"x\"\n[design]\nspill = 1\n").find("design.spill"),
+            std::string::npos);
 }
 
 // ---- the sampled-data experiment -----------------------------------------------------------

@@ -42,7 +42,7 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   // No experiment in this study: no experiment figure.
   // A plant file: no beam model, so no high-pass dip and no trend (they move the high-pass).
   EXPECT_EQ(keys, (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells",
-                                            "poles", "mechanism", "gain_study"}));
+                                            "poles", "mechanism", "gain_study", "trade_off"}));
   const int n = 7;
   EXPECT_EQ(f.figures[0].traces(), 2 * n * n);  // open and closed per entry
   EXPECT_EQ(f.figures[1].traces(), 4 * n);      // magnitude and phase, open and closed
@@ -54,6 +54,8 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   // Two targets (120 Hz below the project's 500 Hz) × three configurations × three metrics (no
   // tip without a beam model).
   EXPECT_EQ(f.figures[7].traces(), 2 * 3 * 3);
+  // One line per ζ, and the design at the project's 500 Hz, one of the targets.
+  EXPECT_EQ(f.figures[8].traces(), 7 + 1);
   EXPECT_EQ(f.arrays["f"].size(), static_cast<size_t>(s.grid.size()));
 }
 

@@ -61,7 +61,12 @@ TEST(DesignStudyTest, EveryProjectTargetIsDesignedWithTheProjectsSigns) {
     EXPECT_FALSE(t.limits.true_limit_without_high_pass.has_value());  // a plant file
     const nlohmann::json j = DesignJson(t, QuickSetup().signs);
     EXPECT_EQ(j["status"], "designed");
-    EXPECT_DOUBLE_EQ(j["margin"].get<double>(), analysis::DesignGoal{}.margin);
+    // At the margin, or below it where the spillover limit lowered the gains.
+    if (t.choice.spillover_limited)
+      EXPECT_LT(j["margin"].get<double>(), analysis::DesignGoal{}.margin);
+    else
+      EXPECT_DOUBLE_EQ(j["margin"].get<double>(), analysis::DesignGoal{}.margin);
+    EXPECT_LE(j["spillover_db"].get<double>(), analysis::DesignGoal{}.max_spillover_db);
   }
 }
 

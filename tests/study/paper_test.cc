@@ -7,10 +7,12 @@
 
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <numbers>
 
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/io/project.h"
+#include "metabeam/study/design.h"
 #include "metabeam/study/run.h"
 
 namespace metabeam::study {
@@ -131,6 +133,52 @@ TEST(PaperStudyTest, AttenuationDiminishesTowardLowFrequencies) {
     EXPECT_GT(raised.points[i].mean_db, model.points[i].mean_db) << model.points[i].fc_hz;
     EXPECT_LT(ideal.points[i].mean_db, model.points[i].mean_db) << model.points[i].fc_hz;
   }
+}
+
+}  // namespace
+}  // namespace metabeam::study
+
+namespace metabeam::study {
+namespace {
+
+// The seed's designs at every default target for three spillover limits.
+TEST(DesignSpilloverTest, TheDefaultDesignMeetsTheLimitAndRelaxingItNeverCosts) {
+  io::Project p = io::ReadProject(METABEAM_SOURCE_DIR "/examples/seed.toml");
+  p.analysis.points = 1500;
+  const DesignSetup setup(std::move(p));
+  std::vector<std::vector<TargetDesign>> by_limit;
+  for (double limit : {6.0, 10.0, std::numeric_limits<double>::infinity()}) {
+    DesignOptions o;
+    o.goal.max_spillover_db = limit;
+    by_limit.push_back(DesignTargets(setup, o));
+  }
+  ASSERT_EQ(analysis::DesignGoal{}.max_spillover_db, 6.0);  // the documented default
+  const std::vector<TargetDesign>& strict = by_limit[0];
+  ASSERT_EQ(strict.size(), 4u);
+  for (size_t t = 0; t < strict.size(); ++t) {
+    const analysis::DesignChoice& d = strict[t].choice;
+    ASSERT_TRUE(d.designed()) << strict[t].fc_hz << ": " << d.message;
+    EXPECT_LE(d.spillover_db, 6.0) << strict[t].fc_hz;
+    // The reported spillover is the curve's own, over the range outside the band.
+    const auto [worst, where] =
+        analysis::SpilloverDb(setup.evaluator->grid(), d.result.attenuation_db, d.band_lo_hz,
+                              d.band_hi_hz, 0.5 * strict[t].fc_hz, 2.0 * strict[t].fc_hz);
+    EXPECT_EQ(worst, d.spillover_db);
+    EXPECT_EQ(where, d.f_spillover_hz);
+    EXPECT_LE(d.margin, analysis::DesignGoal{}.margin + 1e-12);
+    for (size_t k = 1; k < by_limit.size(); ++k) {
+      const analysis::DesignChoice& looser = by_limit[k][t].choice;
+      ASSERT_TRUE(looser.designed());
+      EXPECT_LE(looser.mean_db, by_limit[k - 1][t].choice.mean_db + 1e-9)
+          << strict[t].fc_hz << " Hz, limit " << k;
+    }
+  }
+  // Without a limit the design is the one at the margin; with it, the gains are lowered or ζ
+  // raised somewhere, and the spillover limited designs say so.
+  bool limited = false;
+  for (const TargetDesign& t : strict) limited = limited || t.choice.spillover_limited;
+  for (const TargetDesign& t : by_limit[2]) EXPECT_FALSE(t.choice.spillover_limited);
+  EXPECT_TRUE(limited);
 }
 
 }  // namespace

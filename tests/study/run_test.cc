@@ -65,7 +65,11 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   EXPECT_EQ(s.targets[1].fc_hz, 120.0);
   for (const TargetStudy& t : s.targets) {
     ASSERT_TRUE(t.stable) << t.message;
-    EXPECT_NEAR(t.design.margin, analysis::DesignGoal{}.margin, kMarginResolution);
+    // At the margin, or below it where the spillover limit lowered the gains.
+    if (t.design.spillover_limited)
+      EXPECT_LT(t.design.margin, analysis::DesignGoal{}.margin);
+    else
+      EXPECT_NEAR(t.design.margin, analysis::DesignGoal{}.margin, kMarginResolution);
     // The design's gains are at half the limit: the loop is stable, with poles left of 0.
     EXPECT_TRUE(t.stability.stable);
     EXPECT_LT(t.design.result.strain.depth_db, -3.0) << t.fc_hz;

@@ -3,7 +3,9 @@
 /// Controller design for a targeted bandgap, and which cells matter (seed paper §3).
 
 #include <array>
+#include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "metabeam/analysis/sweep.h"
@@ -38,7 +40,15 @@ double MeanAttenuationDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& 
 /// | zeta_points    | 9                | assumption: log grid before the golden section  |
 /// | band_lo/hi_hz  | BandWindow × f_c | bandgap.h                                       |
 /// | bandgap        | BandgapOptions{} | thresholds and light damping (bandgap.h)        |
+/// | max_spillover_db | +6 dB          | assumption: at most twice the open-loop amplitude (docs/theory.md §6.5) |
+/// | spillover_lo/hi  | 0.5, 2 (× f_c) | assumption: an octave either side of f_c, where the controllers' resonance acts (§6.5) |
 // clang-format on
+///
+/// The spillover limit: a candidate's spillover, the largest A(ω) of the end-to-end ratio over
+/// [spillover_lo f_c, spillover_hi f_c] outside [band_lo_hz, band_hi_hz] (SpilloverDb), must not
+/// exceed max_spillover_db. Where the gains at the margin exceed it, the gains are lowered
+/// along their direction (bisection on the fraction of the limit, assuming the spillover grows
+/// with the gain) to the largest fraction that meets it; +∞ turns the limit off.
 struct DesignGoal {
   double fc_hz = 500.0;     ///< the controllers' f_c
   double band_lo_hz = 0.0;  ///< 0: BandWindow{}.band_lo × f_c
@@ -49,9 +59,17 @@ struct DesignGoal {
   bool per_cell = false;
   Eigen::VectorXd signs;   ///< σ_i (one per cell)
   BandgapOptions bandgap;  ///< thresholds and window; fc_hz is set from fc_hz
+  double max_spillover_db = 6.0;
+  double spillover_lo = 0.5, spillover_hi = 2.0;
   /// @throws std::invalid_argument naming the field.
   void Validate(int cells) const;
 };
+
+/// The spillover of A(ω): its largest value over the grid points in [range_lo_hz, range_hi_hz]
+/// outside [band_lo_hz, band_hi_hz], and where (dB, Hz); (0, 0) if no point is there.
+std::pair<double, double> SpilloverDb(const lti::FrequencyGrid& grid, const Eigen::VectorXd& a_db,
+                                      double band_lo_hz, double band_hi_hz, double range_lo_hz,
+                                      double range_hi_hz);
 
 /// Whether the design helper found a design. Only kDesigned carries laws and metrics.
 enum class DesignStatus {
@@ -76,6 +94,10 @@ struct DesignChoice {
   double scale_limit = 0.0;
   double margin = 0.0;   ///< 1/scale_limit: the gains as a fraction of the limit
   double mean_db = 0.0;  ///< the objective: mean A over the band
+  /// The spillover (DesignGoal's range) and where it lies; whether the limit lowered the gains
+  /// below the margin.
+  double spillover_db = 0.0, f_spillover_hz = 0.0;
+  bool spillover_limited = false;
   double band_lo_hz = 0.0, band_hi_hz = 0.0;
   int evaluations = 0;  ///< designs evaluated
   DesignEvaluator::Result result;

@@ -126,6 +126,19 @@ struct CalibrationSource {
 };
 
 /// A parsed project.
+/// [design]: what `run` and `design` design for, beyond [analysis]. Unset keys keep
+/// analysis::DesignGoal's defaults (its table names their sources).
+struct DesignConfig {
+  std::optional<double> margin;                              ///< fraction of the true gain limit
+  std::optional<std::pair<double, double>> zeta_range;       ///< [ζ_min, ζ_max]
+  std::optional<double> max_spillover_db;                    ///< +inf: no limit
+  std::optional<std::pair<double, double>> spillover_range;  ///< × f_c
+  bool operator==(const DesignConfig&) const = default;
+};
+
+/// `base` with the keys `design` sets.
+analysis::DesignGoal ApplyDesignConfig(const DesignConfig& design, analysis::DesignGoal base);
+
 struct Project {
   std::string path;  ///< the project file as given
   /// plant.file resolved against the project's folder; empty when the project has a [beam]
@@ -141,6 +154,7 @@ struct Project {
   std::optional<beam::BeamSpec> beam;
   ControllerConfig controller;
   AnalysisConfig analysis;
+  DesignConfig design;
   /// [digital], [excitation] and [estimation]: the sampled-data experiment. Defaults: the
   /// seed's implementation (docs/theory.md §7, §10) and a 10 s log chirp at actuator 1; with a
   /// [beam], the amplifier limits of electrical.actuator_amplifier (output within the patch

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/analysis/design.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/controller_bank.h"
@@ -89,6 +90,24 @@ struct TrendCurve {
   std::vector<TrendPoint> points;
 };
 
+/// One point of the design trade-off: identical laws at ζ with the gain rule's gains at
+/// `fraction` of their true limit, and what they achieve.
+struct TradeOffPoint {
+  double zeta = 0.0, fraction = 0.0;
+  bool stable = false;
+  double mean_db = 0.0;       ///< mean A of the ratio over the design band
+  double spillover_db = 0.0;  ///< over the design goal's spillover range (analysis::SpilloverDb)
+};
+
+/// The trade-off at the project's f_c: mean attenuation against spillover over ζ and gain.
+struct TradeOff {
+  double fc_hz = 0.0;
+  double max_spillover_db = 0.0;  ///< the design goal's limit
+  double spillover_lo_hz = 0.0, spillover_hi_hz = 0.0;
+  std::vector<double> zetas, fractions;
+  std::vector<TradeOffPoint> points;  ///< ζ-major: points[z · fractions.size() + g]
+};
+
 /// Everything of this header a report shows; parts that cannot exist for the project (no beam
 /// model, an unstable controller) are left empty and `notes` says why.
 struct PaperStudy {
@@ -96,7 +115,8 @@ struct PaperStudy {
   std::vector<GainStudyTarget> gain_study;  ///< a low target and the project's
   std::vector<HighPassDip> dips;            ///< the same two targets (beam model only)
   std::vector<TrendCurve> trend;            ///< seed, high-pass raised, no high-pass
-  double threshold_db = 0.0;                ///< the band of the trend's widths
+  std::optional<TradeOff> trade_off;
+  double threshold_db = 0.0;  ///< the band of the trend's widths
   std::vector<std::string> notes;
 };
 
@@ -111,6 +131,8 @@ struct PaperStudyInputs {
   const std::optional<beam::Twin>* twin = nullptr;
   const analysis::DesignEvaluator* evaluator = nullptr;
   double margin = 0.5;
+  /// The design goal (its spillover limit and range) the trade-off refers to.
+  const analysis::DesignGoal* goal = nullptr;
   /// The trend's number of targets (log-spaced from 1.3 × the first mode to 1 kHz; assumption).
   int trend_points = 18;
 };

@@ -14,6 +14,8 @@ Figure GainStudyFigure(const Study& s);
 Figure HighPassDipFigure(const Study& s);
 // Depth, mean and band width against the target frequency (a beam model).
 Figure TrendFigure(const Study& s);
+// Mean attenuation against spillover over ζ and gain, the limit and the design.
+Figure TradeOffFigure(const Study& s);
 
 // The data behind those figures: mechanism.csv, gain_study.csv, highpass_dip.csv, trend.csv
 // (each only where its figure exists).
