@@ -46,9 +46,7 @@ struct RunCommand {
     const std::string plotly = report::LoadPlotlyJs();
     study::StudyOptions options;
     options.experiment = !no_experiment;
-    const bool has_model = !project.measured_plant || project.measured_plant->model == "fit";
-    const int stages = 4 + (options.experiment && has_model ? 1 : 0) +
-                       (project.measured.closed_loop.empty() ? 0 : 1);
+    const int stages = study::StudyStageCount(project, options);
     int stage = 0;
     options.progress = [&](const std::string& what) {
       fmt::print(stderr, "[{}/{}] {} …\n", ++stage, stages + 1, what);

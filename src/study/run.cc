@@ -84,6 +84,13 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
 
 }  // namespace
 
+int StudyStageCount(const io::Project& project, const StudyOptions& options) {
+  const bool has_model = !project.measured_plant || project.measured_plant->model == "fit";
+  // plant, stability, designs, sweeps; then the optional ones.
+  return 4 + (options.paper ? 1 : 0) + (options.experiment && has_model ? 1 : 0) +
+         (project.measured.closed_loop.empty() ? 0 : 1);
+}
+
 void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid) {
   const io::AnalysisConfig& ac = project.analysis;
   const Eigen::VectorXd hz = grid.hz();

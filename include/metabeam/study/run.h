@@ -143,6 +143,11 @@ struct Study {
 ///         on the grid).
 Study RunStudy(const io::Project& project, const StudyOptions& options = {});
 
+/// The number of stages RunStudy announces through StudyOptions::progress for `project` (the
+/// experiment counted when asked for and the plant has a model; it is skipped, uncounted, when
+/// the project's controller turns out unstable).
+int StudyStageCount(const io::Project& project, const StudyOptions& options);
+
 /// Checks that each of the project's targets has grid points in its depth window and band
 /// (else its metrics do not exist). @throws std::invalid_argument naming the target.
 void CheckTargetsOnGrid(const io::Project& project, const lti::FrequencyGrid& grid);
