@@ -30,17 +30,11 @@ control::GainLimit ScaleLimit(const control::LoopPlant& plant,
   return limit;
 }
 
-struct Candidate {
-  // kDesigned when evaluated; else why the candidate does not exist.
-  DesignStatus status = DesignStatus::kDesigned;
-  Eigen::VectorXd gains;
-  double scale_limit = 0.0;
-  double mean_db = 0.0;
-  double spillover_db = 0.0, f_spillover_hz = 0.0;
-  bool spillover_limited = false;
-  DesignEvaluator::Result result;
-  std::string reason;  // kInsufficientData: why the data cannot decide
-};
+Eigen::VectorXd GainsOf(const std::vector<control::ResonantLowPass>& laws) {
+  Eigen::VectorXd g(static_cast<Eigen::Index>(laws.size()));
+  for (size_t i = 0; i < laws.size(); ++i) g(static_cast<Eigen::Index>(i)) = laws[i].gain;
+  return g;
+}
 
 }  // namespace
 
@@ -146,66 +140,59 @@ std::pair<double, double> SpilloverDb(const lti::FrequencyGrid& grid, const Eige
   return std::isfinite(worst) ? std::pair{worst, where} : std::pair{0.0, 0.0};
 }
 
-DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal) {
-  const control::LoopPlant& plant = evaluator.plant();
-  const int n = plant.num_cells();
-  goal.Validate(n);
-  const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : BandWindow{}.band_lo * goal.fc_hz;
-  const double hi = goal.band_hi_hz > 0.0 ? goal.band_hi_hz : BandWindow{}.band_hi * goal.fc_hz;
+MarginCandidate DesignAtMargin(const DesignEvaluator& evaluator,
+                               const std::vector<control::ResonantLowPass>& direction,
+                               const DesignGoal& goal, double band_lo_hz, double band_hi_hz) {
+  MarginCandidate c;
+  const control::GainLimit limit = ScaleLimit(evaluator.plant(), direction);
+  if (limit.status == control::GainLimitStatus::kUnstableAtZero) {
+    c.status = DesignStatus::kUnstableAtZero;
+    return c;
+  }
+  if (limit.status == control::GainLimitStatus::kUnbounded) {
+    c.status = DesignStatus::kUnboundedLimit;
+    return c;
+  }
+  if (limit.status == control::GainLimitStatus::kInsufficientData) {
+    c.status = DesignStatus::kInsufficientData;
+    c.reason = limit.reason;
+    return c;
+  }
   BandgapOptions options = goal.bandgap;
   options.fc_hz = goal.fc_hz;
+  const double kappa = limit.scale_limit;
   int evaluations = 0;
-
-  // The design with gains along `direction`, scaled to the margin, at damping ζ.
-  auto at_margin = [&](const Eigen::VectorXd& direction, double zeta) {
-    Candidate c;
-    c.mean_db = std::numeric_limits<double>::infinity();
-    const control::GainLimit limit =
-        ScaleLimit(plant, Laws(goal.signs, direction, zeta, goal.fc_hz));
-    if (limit.status == control::GainLimitStatus::kUnstableAtZero) {
-      c.status = DesignStatus::kUnstableAtZero;
-      return c;
+  // The candidate at a fraction of the limit: its metrics, the objective (valid bands only),
+  // and its spillover.
+  auto at_fraction = [&](double fraction) {
+    MarginCandidate f;
+    f.laws = direction;
+    for (auto& law : f.laws) law.gain *= fraction * kappa;
+    f.scale_limit = 1.0 / fraction;
+    f.result = evaluator.Evaluate(control::ControllerBank::PerCell(f.laws), options);
+    ++evaluations;
+    bool valid = f.result.stable;
+    for (const Band& b : f.result.strain.bands) valid = valid && (!b.found || b.valid());
+    f.mean_db =
+        valid ? MeanAttenuationDb(evaluator.grid(), f.result.attenuation_db, band_lo_hz, band_hi_hz)
+              : std::numeric_limits<double>::infinity();
+    if (f.result.stable) {
+      std::tie(f.spillover_db, f.f_spillover_hz) =
+          SpilloverDb(evaluator.grid(), f.result.attenuation_db, band_lo_hz, band_hi_hz,
+                      goal.spillover_lo * goal.fc_hz, goal.spillover_hi * goal.fc_hz);
     }
-    if (limit.status == control::GainLimitStatus::kUnbounded) {
-      c.status = DesignStatus::kUnboundedLimit;
-      return c;
-    }
-    if (limit.status == control::GainLimitStatus::kInsufficientData) {
-      c.status = DesignStatus::kInsufficientData;
-      c.reason = limit.reason;
-      return c;
-    }
-    const double kappa = limit.scale_limit;
-    // The candidate at a fraction of the limit: its metrics, the objective (valid bands only),
-    // and its spillover.
-    auto at_fraction = [&](double fraction) {
-      Candidate f;
-      f.gains = direction * (fraction * kappa);
-      f.scale_limit = 1.0 / fraction;
-      f.result = evaluator.Evaluate(
-          control::ControllerBank::PerCell(Laws(goal.signs, f.gains, zeta, goal.fc_hz)), options);
-      ++evaluations;
-      bool valid = f.result.stable;
-      for (const Band& b : f.result.strain.bands) valid = valid && (!b.found || b.valid());
-      f.mean_db = valid ? MeanAttenuationDb(evaluator.grid(), f.result.attenuation_db, lo, hi)
-                        : std::numeric_limits<double>::infinity();
-      if (f.result.stable) {
-        std::tie(f.spillover_db, f.f_spillover_hz) =
-            SpilloverDb(evaluator.grid(), f.result.attenuation_db, lo, hi,
-                        goal.spillover_lo * goal.fc_hz, goal.spillover_hi * goal.fc_hz);
-      }
-      return f;
-    };
-    c = at_fraction(goal.margin);
-    if (!c.result.stable || c.spillover_db <= goal.max_spillover_db) return c;
+    return f;
+  };
+  c = at_fraction(goal.margin);
+  if (c.result.stable && c.spillover_db > goal.max_spillover_db) {
     // Lower the gains to the largest fraction whose spillover meets the limit: 12 bisection
     // steps leave the fraction within 0.03 % of the margin (assumption: spillover grows with
     // the gain, as the closed loop's resonances sharpen).
     double ok = 0.0, bad = goal.margin;
-    Candidate best_ok;
+    MarginCandidate best_ok;
     for (int step = 0; step < 12; ++step) {
       const double mid = 0.5 * (ok + bad);
-      Candidate f = at_fraction(mid);
+      MarginCandidate f = at_fraction(mid);
       if (f.result.stable && f.spillover_db <= goal.max_spillover_db) {
         ok = mid;
         best_ok = std::move(f);
@@ -215,15 +202,34 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
     }
     if (ok == 0.0) {
       c.mean_db = std::numeric_limits<double>::infinity();  // no gain meets the limit
-      return c;
+    } else {
+      c = std::move(best_ok);
+      c.spillover_limited = true;
     }
-    best_ok.spillover_limited = true;
-    return best_ok;
+  }
+  c.evaluations = evaluations;
+  return c;
+}
+
+DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal) {
+  const control::LoopPlant& plant = evaluator.plant();
+  const int n = plant.num_cells();
+  goal.Validate(n);
+  const double lo = goal.band_lo_hz > 0.0 ? goal.band_lo_hz : BandWindow{}.band_lo * goal.fc_hz;
+  const double hi = goal.band_hi_hz > 0.0 ? goal.band_hi_hz : BandWindow{}.band_hi * goal.fc_hz;
+  int evaluations = 0;
+
+  // The design with gains along `direction`, scaled to the margin, at damping ζ.
+  auto at_margin = [&](const Eigen::VectorXd& direction, double zeta) {
+    MarginCandidate c =
+        DesignAtMargin(evaluator, Laws(goal.signs, direction, zeta, goal.fc_hz), goal, lo, hi);
+    evaluations += c.evaluations;
+    return c;
   };
 
   const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
   double best_zeta = goal.zeta_min;
-  Candidate best;
+  MarginCandidate best;
   best.status = DesignStatus::kNoStableDesign;
   best.mean_db = std::numeric_limits<double>::infinity();
   std::string undecided;  // why a measured grid could not decide a limit, if it could not
@@ -231,7 +237,7 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   const int points = goal.zeta_max > goal.zeta_min ? goal.zeta_points : 1;
   for (int k = 0; k < points; ++k) {
     const double zeta = points == 1 ? goal.zeta_min : std::exp(l0 + (l1 - l0) * k / (points - 1));
-    Candidate c = at_margin(ones, zeta);
+    MarginCandidate c = at_margin(ones, zeta);
     // The open loop's stability does not depend on ζ: an unstable open loop ends the search.
     if (c.status == DesignStatus::kUnstableAtZero) {
       DesignChoice out;
@@ -263,7 +269,7 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
     const double r = (std::sqrt(5.0) - 1) / 2;
     for (int it = 0; it < 8; ++it) {
       const double x1 = b - r * (b - a), x2 = a + r * (b - a);
-      Candidate c1 = at_margin(ones, std::exp(x1)), c2 = at_margin(ones, std::exp(x2));
+      MarginCandidate c1 = at_margin(ones, std::exp(x1)), c2 = at_margin(ones, std::exp(x2));
       if (c1.mean_db < c2.mean_db) {
         b = x2;
         if (c1.mean_db < best.mean_db) {
@@ -280,14 +286,14 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
     }
   }
   // Per cell only from a design that exists (its gains are the start).
-  if (goal.per_cell && std::isfinite(best.mean_db) && best.gains.size() == n) {
+  if (goal.per_cell && std::isfinite(best.mean_db) && static_cast<int>(best.laws.size()) == n) {
     for (int pass = 0; pass < 2; ++pass) {
       bool improved = false;
       for (int i = 0; i < n; ++i) {
         for (double factor : {1.25, 0.8}) {
-          Eigen::VectorXd direction = best.gains;
+          Eigen::VectorXd direction = GainsOf(best.laws);
           direction[i] *= factor;
-          Candidate c = at_margin(direction, best_zeta);
+          MarginCandidate c = at_margin(direction, best_zeta);
           if (c.mean_db < best.mean_db - 1e-9) {
             best = std::move(c);
             improved = true;
@@ -315,8 +321,8 @@ DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal
   }
   out.status = DesignStatus::kDesigned;
   out.zeta = best_zeta;
-  out.gains = best.gains;
-  out.laws = Laws(goal.signs, best.gains, best_zeta, goal.fc_hz);
+  out.gains = GainsOf(best.laws);
+  out.laws = best.laws;
   out.scale_limit = best.scale_limit;
   out.margin = 1.0 / best.scale_limit;
   out.mean_db = best.mean_db;

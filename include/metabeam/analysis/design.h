@@ -103,6 +103,28 @@ struct DesignChoice {
   DesignEvaluator::Result result;
 };
 
+/// One candidate of the design helpers: `direction` (its gains give the direction, its ζ and f_c
+/// the law shape of each cell) scaled to goal.margin of its true limit, its gains lowered where
+/// the spillover exceeds goal.max_spillover_db over goal.spillover_lo … _hi × goal.fc_hz
+/// (DesignGoal), and its objective, the mean A over [band_lo_hz, band_hi_hz].
+struct MarginCandidate {
+  DesignStatus status = DesignStatus::kDesigned;  ///< kDesigned when evaluated, else why not
+  std::string reason;                             ///< kInsufficientData: why the data cannot
+  std::vector<control::ResonantLowPass> laws;     ///< at the chosen fraction of the limit
+  double scale_limit = 0.0;                       ///< 1/fraction
+  /// The objective; +∞ where the candidate is unstable, has an invalid band, or no gain meets
+  /// the spillover limit.
+  double mean_db = std::numeric_limits<double>::infinity();
+  double spillover_db = 0.0, f_spillover_hz = 0.0;
+  bool spillover_limited = false;
+  DesignEvaluator::Result result;
+  int evaluations = 0;
+};
+/// @throws std::invalid_argument if the direction's gains are all zero.
+MarginCandidate DesignAtMargin(const DesignEvaluator& evaluator,
+                               const std::vector<control::ResonantLowPass>& direction,
+                               const DesignGoal& goal, double band_lo_hz, double band_hi_hz);
+
 /// Runs the design helper. That no design exists is an outcome (`status`, `message`), not an
 /// error. @throws std::invalid_argument if the goal is invalid.
 DesignChoice DesignController(const DesignEvaluator& evaluator, const DesignGoal& goal);
