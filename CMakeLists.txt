@@ -91,6 +91,7 @@ add_library(metabeam
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
   src/analysis/design.cc
+  src/analysis/graded.cc
   src/analysis/design_analysis.cc
   src/analysis/sweep.cc
   src/io/atomic_file.cc

@@ -16,9 +16,11 @@
 #include "commands.h"
 #include "metabeam/io/atomic_file.h"
 #include "metabeam/io/project.h"
+#include "metabeam/lti/frequency_grid.h"
 #include "metabeam/study/budget.h"
 #include "metabeam/study/design.h"
 #include "metabeam/study/json.h"
+#include "metabeam/study/paper.h"
 
 namespace metabeam::cli {
 namespace {
@@ -43,7 +45,7 @@ study::DesignSetup LoadSetup(io::Project project) {
 struct DesignCommand {
   std::string project_path, json_path, band, fcs, max_spillover = "";
   analysis::DesignGoal goal;  // margin, ζ range, per cell: the library's defaults
-  bool per_cell = false;
+  bool per_cell = false, graded = false;
   CLI::Option *margin_option = nullptr, *zeta_min_option = nullptr, *zeta_max_option = nullptr;
 
   void Add(CLI::App& app, Action& run) {
@@ -68,6 +70,9 @@ struct DesignCommand {
         AddNumberOption(cmd, "--zeta-max", goal.zeta_max, "largest controller damping");
     zeta_max_option->capture_default_str();
     cmd->add_flag("--per-cell", per_cell, "tune one gain per cell (default: identical gains)");
+    cmd->add_flag("--graded", graded,
+                  "with --band LO:HI: a graded array (one f_c per cell, log-spaced) for the wide "
+                  "band, against the best uniform design");
     cmd->add_option("--json", json_path, "also write the results as JSON");
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
   }
@@ -101,6 +106,7 @@ struct DesignCommand {
     }
     options.goal.per_cell = per_cell;
     if (!band.empty()) options.band_hz = ParseBandHz(band, "--band");
+    if (graded) return RunGraded(std::move(project), options);
     const size_t targets =
         fcs.empty() ? project.analysis.targets_hz.size() : options.targets_hz.size();
     CheckResources(study::EstimateDesign(
@@ -130,6 +136,50 @@ struct DesignCommand {
     if (!json_path.empty() && code == kExitOk)
       WriteJsonFile(json_path, docs.size() == 1 ? docs[0] : nlohmann::json{{"designs", docs}});
     return code;
+  }
+
+  int RunGraded(io::Project project, const study::DesignOptions& options) const {
+    if (!options.band_hz)
+      throw std::invalid_argument("--graded needs --band LO:HI, the wide band in Hz.");
+    if (!fcs.empty())
+      throw std::invalid_argument("--graded takes its f_c from --band, not --fc-hz.");
+    if (per_cell) throw std::invalid_argument("--graded and --per-cell cannot be combined.");
+    const auto [lo, hi] = *options.band_hz;
+    if (!(lo > 0.0 && hi > lo))
+      throw std::invalid_argument(fmt::format("--band must satisfy 0 < LO < HI; got {}.", band));
+    CheckResources(study::EstimateDesign(project, ProjectSize(project), 2.0,
+                                         fmt::format("--graded --band {}", band)));
+    const study::DesignSetup setup = LoadSetup(std::move(project));
+    fmt::print(stderr, "designing a graded array for {:g}–{:g} Hz ...\n", lo, hi);
+    const analysis::GradedComparison g = study::DesignGradedBand(setup, options.goal, lo, hi);
+    fmt::print("project     {}\nplant       {}\n", project_path, setup.loaded.description);
+    fmt::print(
+        "objective   mean attenuation over {:g}–{:g} Hz at {:.2f} of the true gain limit, "
+        "spillover within {}\n",
+        lo, hi, options.goal.margin,
+        std::isfinite(options.goal.max_spillover_db)
+            ? fmt::format("{:+g} dB", options.goal.max_spillover_db)
+            : std::string("no limit"));
+    for (const auto* d : {&g.uniform, &g.graded}) {
+      const char* what = d == &g.uniform ? "uniform" : "graded";
+      if (!d->designed()) {
+        fmt::print("{:<11} none ({})\n", what, d->message);
+        continue;
+      }
+      fmt::print("{:<11} f_c", what);
+      for (const auto& law : d->laws) fmt::print(" {:.4g}", law.omega_c / lti::kTwoPi);
+      fmt::print(
+          " Hz, zeta {:.4g}, {:.2f} of the limit; mean {:.2f} dB; spillover {:+.2f} dB at "
+          "{:.1f} Hz\n",
+          d->zeta, d->margin, d->mean_db, d->spillover_db, d->f_spillover_hz);
+    }
+    if (!g.uniform.designed()) {
+      fmt::print(stderr, "metabeam: no design for {:g}–{:g} Hz: {}.\n", lo, hi, g.uniform.message);
+      return g.uniform.status == analysis::DesignStatus::kUnstableAtZero ? kExitUnstable
+                                                                         : kExitFailed;
+    }
+    if (!json_path.empty()) WriteJsonFile(json_path, study::GradedJson(g));
+    return kExitOk;
   }
 
   void Print(const study::DesignSetup& setup, const study::TargetDesign& t) const {

@@ -148,6 +148,24 @@ struct RunCommand {
           t.design.band_hi_hz, t.design.spillover_db, t.design.f_spillover_hz,
           t.design.spillover_limited ? " (gain lowered to meet the limit)" : "");
     }
+    if (s.graded) {
+      const analysis::GradedComparison& g = *s.graded;
+      auto line = [&](const char* what, const analysis::BandDesign& d) {
+        if (!d.designed()) {
+          fmt::print("{:<11} {:g}–{:g} Hz: none ({})\n", what, g.band_lo_hz, g.band_hi_hz,
+                     d.message);
+          return;
+        }
+        fmt::print(
+            "{:<11} {:g}–{:g} Hz: f_c {:.4g}{} Hz, zeta {:.3g} ({:.2f} of the limit); mean "
+            "{:.2f} dB; spillover {:+.2f} dB\n",
+            what, g.band_lo_hz, g.band_hi_hz, d.f_first_hz,
+            d.f_last_hz == d.f_first_hz ? std::string() : fmt::format("…{:.4g}", d.f_last_hz),
+            d.zeta, d.margin, d.mean_db, d.spillover_db);
+      };
+      line("uniform", g.uniform);
+      line("graded", g.graded);
+    }
     if (s.experiment && s.experiment->stable() && s.experiment->end_to_end.coherent_bins == 0) {
       // No coherent bin: the comparison has no result to quote.
       fmt::print("experiment  no bin could be compared (none of {} has coherence > {:g})\n",

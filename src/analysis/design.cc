@@ -185,12 +185,12 @@ MarginCandidate DesignAtMargin(const DesignEvaluator& evaluator,
   };
   c = at_fraction(goal.margin);
   if (c.result.stable && c.spillover_db > goal.max_spillover_db) {
-    // Lower the gains to the largest fraction whose spillover meets the limit: 12 bisection
-    // steps leave the fraction within 0.03 % of the margin (assumption: spillover grows with
+    // Lower the gains to the largest fraction whose spillover meets the limit: 8 bisection
+    // steps leave the fraction within 0.4 % of the margin (assumption: spillover grows with
     // the gain, as the closed loop's resonances sharpen).
     double ok = 0.0, bad = goal.margin;
     MarginCandidate best_ok;
-    for (int step = 0; step < 12; ++step) {
+    for (int step = 0; step < 8; ++step) {
       const double mid = 0.5 * (ok + bad);
       MarginCandidate f = at_fraction(mid);
       if (f.result.stable && f.spillover_db <= goal.max_spillover_db) {

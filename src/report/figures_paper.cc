@@ -328,4 +328,52 @@ Figure TradeOffFigure(const Study& s) {
   return f;
 }
 
+Figure GradedFigure(const Study& s) {
+  const analysis::GradedComparison& g = *s.graded;
+  Figure f = NewFigure("graded", "A graded array against the best uniform design for a wide band");
+  const std::string ratio = RatioName(s);
+  const Eigen::VectorXd open_db = OpenRatioDb(s);
+  f.data.push_back(Line(ratio + " open loop", Array(open_db, 1e-3), "#444444"));
+  std::string facts;
+  const analysis::BandDesign* designs[] = {&g.uniform, &g.graded};
+  const char* names[] = {"uniform", "graded"};
+  for (int k = 0; k < 2; ++k) {
+    const analysis::BandDesign& d = *designs[k];
+    if (!d.designed()) continue;
+    f.data.push_back(Line(fmt::format("{} closed", names[k]),
+                          Array(open_db + d.result.attenuation_db, 1e-3), Colour(k + 1)));
+    facts += fmt::format(
+        "{}{}: f_c {}, ζ = {:.3g} at {:.2f} of the limit, mean {:+.2f} dB, spillover {:+.2f} dB",
+        facts.empty() ? "" : "; ", names[k],
+        d.f_first_hz == d.f_last_hz ? fmt::format("{:.4g} Hz in every cell", d.f_first_hz)
+                                    : fmt::format("{:.4g} Hz (cell 1) to {:.4g} Hz (cell {})",
+                                                  d.f_first_hz, d.f_last_hz, d.laws.size()),
+        d.zeta, d.margin, d.mean_db, d.spillover_db);
+  }
+  json shapes = json::array({{{"type", "rect"},
+                              {"xref", "x"},
+                              {"yref", "paper"},
+                              {"x0", g.band_lo_hz},
+                              {"x1", g.band_hi_hz},
+                              {"y0", 0},
+                              {"y1", 1},
+                              {"fillcolor", "#999999"},
+                              {"opacity", 0.12},
+                              {"line", {{"width", 0}}},
+                              {"layer", "below"}}});
+  json x = LogAxis("frequency (Hz)");
+  x["range"] = RangeAround(std::sqrt(g.band_lo_hz * g.band_hi_hz), s.grid);
+  f.layout = {{"xaxis", x},
+              {"yaxis", LinearAxis("|" + ratio + "| (dB)")},
+              {"shapes", shapes},
+              {"height", 520}};
+  f.caption = fmt::format(
+      "The seed paper's outlook (grading): for the wide band {:.0f}–{:.0f} Hz (shaded), the best "
+      "uniform design of a search over f_c and ζ, and a graded array whose f_c,i are log-spaced "
+      "from cell 1 to cell n, searched from the uniform design (improvements only, so never "
+      "worse on the band); both at the design margin with the spillover limit. {}.",
+      g.band_lo_hz, g.band_hi_hz, facts);
+  return f;
+}
+
 }  // namespace metabeam::report::internal

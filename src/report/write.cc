@@ -125,6 +125,7 @@ const std::set<std::string>& NamesAReportWrites() {
                                               "gain_study.csv",
                                               "highpass_dip.csv",
                                               "trend.csv",
+                                              "graded.csv",
                                               kMarker};
   return names;
 }
@@ -296,6 +297,7 @@ json SummaryJson(const Study& s, const Figures& figures) {
                                     {"sensors", sensors},
                                     {"note", c.note}};
   }
+  if (s.graded) j["graded"] = study::GradedJson(*s.graded);
   j["paper"] = study::PaperStudyJson(
       s.paper, s.project, s.grid,
       analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)

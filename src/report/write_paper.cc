@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/analysis/closed_loop.h"
 #include "report/internal/figure_kit.h"
 #include "report/internal/figures_paper.h"
 
@@ -64,6 +65,20 @@ void PutPaperData(const Study& s, ReportFolder& folder) {
     std::vector<const Eigen::VectorXd*> cols = {&f};
     for (const auto& k : keep) cols.push_back(&k);
     folder.Put("highpass_dip.csv", Columns(names, cols));
+  }
+  if (s.graded && s.graded->uniform.designed()) {
+    const Eigen::VectorXd open_db =
+        DbOf(analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
+                 .EndToEnd());
+    std::vector<std::string> names = {"f_hz", "open_db", "uniform_closed_db"};
+    std::vector<Eigen::VectorXd> keep = {open_db + s.graded->uniform.result.attenuation_db};
+    if (s.graded->graded.designed()) {
+      names.push_back("graded_closed_db");
+      keep.push_back(open_db + s.graded->graded.result.attenuation_db);
+    }
+    std::vector<const Eigen::VectorXd*> cols = {&f, &open_db};
+    for (const auto& k : keep) cols.push_back(&k);
+    folder.Put("graded.csv", Columns(names, cols));
   }
   if (!p.trend.empty()) {
     std::string csv = "sensor,high_pass_hz,fc_hz,stable,depth_db,mean_db,width_hz\n";

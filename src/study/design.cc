@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/study/json.h"
 
@@ -279,6 +280,36 @@ json SweepJson(const DesignSetup& setup, const SweepResult& sweep) {
   doc["thresholds_db"] = sweep.spec.bandgap.thresholds_db;
   doc["points"] = table;
   return doc;
+}
+
+// ---- graded arrays --------------------------------------------------------------------------
+
+analysis::GradedComparison DesignGradedBand(const DesignSetup& setup, analysis::DesignGoal goal,
+                                            double lo, double hi) {
+  if (!(lo > 0.0 && hi > lo) || !std::isfinite(hi)) {
+    throw std::invalid_argument(
+        fmt::format("the graded band must satisfy 0 < LO < HI; got {}:{} Hz.", lo, hi));
+  }
+  const Eigen::VectorXd hz = setup.evaluator->grid().hz();
+  if (lo < hz(0) || hi > hz(hz.size() - 1)) {
+    throw std::invalid_argument(
+        fmt::format("the graded band {}–{} Hz must lie inside the analysis grid {}–{} Hz.", lo, hi,
+                    hz(0), hz(hz.size() - 1)));
+  }
+  control::ResonantBankSpec spec = setup.project.controller.bank;
+  spec.fc_hz = std::sqrt(lo * hi);
+  spec.fcs_hz.clear();
+  const control::ControllerBank rule = control::MakeResonantBank(setup.loaded.plant, spec);
+  Eigen::VectorXd direction(rule.size());
+  for (int i = 0; i < rule.size(); ++i) direction(i) = rule[i].gain;
+  if (!(direction.array() > 0.0).all()) {
+    throw std::invalid_argument(
+        "a graded design needs a positive gain in every cell; the project's controller has a "
+        "zero gain.");
+  }
+  goal.signs = setup.signs;
+  goal.bandgap = setup.BandgapAt(std::sqrt(lo * hi));
+  return analysis::DesignGraded(*setup.evaluator, goal, lo, hi, direction);
 }
 
 // ---- cells ----------------------------------------------------------------------------------

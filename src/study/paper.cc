@@ -119,14 +119,17 @@ HighPassDip StudyDip(const PaperStudyInputs& in, const lti::Plant& ideal, double
 
 // The trend's designs on one version of the plant: identical laws at the project's ζ along the
 // gain rule, scaled to the margin of their true limit.
-TrendCurve StudyTrend(const PaperStudyInputs& in, const lti::Plant& plant, std::string label,
+// `plant` null: the project's own plant and evaluator.
+TrendCurve StudyTrend(const PaperStudyInputs& in, const lti::Plant* plant, std::string label,
                       double high_pass_hz, const std::vector<double>& targets, int preferred) {
   TrendCurve curve;
   curve.label = std::move(label);
   curve.high_pass_hz = high_pass_hz;
   const io::AnalysisConfig& ac = in.project->analysis;
-  const control::LoopPlant loop(plant);
-  const analysis::DesignEvaluator evaluator(loop, *in.grid, ac.excitation - 1);
+  const control::LoopPlant loop = plant ? control::LoopPlant(*plant) : *in.plant;
+  std::optional<analysis::DesignEvaluator> own;
+  if (plant) own.emplace(loop, *in.grid, ac.excitation - 1);
+  const analysis::DesignEvaluator& evaluator = plant ? *own : *in.evaluator;
   const int count = static_cast<int>(targets.size());
   curve.points.resize(targets.size());
   std::vector<std::exception_ptr> failures(targets.size());
@@ -311,6 +314,36 @@ nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& projec
   return j;
 }
 
+nlohmann::json GradedJson(const analysis::GradedComparison& g) {
+  using nlohmann::json;
+  auto design = [](const analysis::BandDesign& d) {
+    json j = {{"status", analysis::ToString(d.status)}};
+    if (!d.designed()) {
+      j["message"] = d.message;
+      return j;
+    }
+    std::vector<double> fc;
+    for (const auto& law : d.laws) fc.push_back(law.omega_c / (2 * M_PI));
+    std::vector<double> gains;
+    for (const auto& law : d.laws) gains.push_back(law.gain);
+    j["f_first_hz"] = d.f_first_hz;
+    j["f_last_hz"] = d.f_last_hz;
+    j["fc_hz"] = fc;
+    j["zeta"] = d.zeta;
+    j["gains"] = gains;
+    j["margin"] = d.margin;
+    j["mean_db"] = d.mean_db;
+    j["spillover_db"] = d.spillover_db;
+    j["f_spillover_hz"] = d.f_spillover_hz;
+    j["spillover_limited"] = d.spillover_limited;
+    return j;
+  };
+  return {{"band_hz", {g.band_lo_hz, g.band_hi_hz}},
+          {"evaluations", g.evaluations},
+          {"uniform", design(g.uniform)},
+          {"graded", design(g.graded)}};
+}
+
 double LowTarget(const io::Project& project) {
   const double fc = project.controller.bank.ReferenceFcHz();
   double low = 0.0;
@@ -365,14 +398,14 @@ PaperStudy RunPaperStudy(const PaperStudyInputs& in) {
   const std::vector<double> trend_targets = TrendTargets(in, twin.frequencies_hz(0));
   const int preferred = analysis::PreferredBandIndex(ac.thresholds_db);
   const double hp = twin.sensor.high_pass_corner_hz();
-  out.trend.push_back(StudyTrend(in, twin.plant, fmt::format("the model (high-pass {:.3g} Hz)", hp),
+  out.trend.push_back(StudyTrend(in, nullptr, fmt::format("the model (high-pass {:.3g} Hz)", hp),
                                  hp, trend_targets, preferred));
   out.trend.push_back(
-      StudyTrend(in, raised.plant,
+      StudyTrend(in, &raised.plant,
                  fmt::format("high-pass raised to {:.3g} Hz", raised.sensor.high_pass_corner_hz()),
                  raised.sensor.high_pass_corner_hz(), trend_targets, preferred));
   out.trend.push_back(
-      StudyTrend(in, ideal.plant, "no high-pass (ideal sensor)", 0.0, trend_targets, preferred));
+      StudyTrend(in, &ideal.plant, "no high-pass (ideal sensor)", 0.0, trend_targets, preferred));
   return out;
 }
 

@@ -86,8 +86,8 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
 
 int StudyStageCount(const io::Project& project, const StudyOptions& options) {
   const bool has_model = !project.measured_plant || project.measured_plant->model == "fit";
-  // plant, stability, designs, sweeps; then the optional ones.
-  return 4 + (options.paper ? 1 : 0) + (options.experiment && has_model ? 1 : 0) +
+  // plant, stability, designs, the graded array, sweeps; then the optional ones.
+  return 5 + (options.paper ? 1 : 0) + (options.experiment && has_model ? 1 : 0) +
          (project.measured.closed_loop.empty() ? 0 : 1);
 }
 
@@ -311,6 +311,29 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
       s.damping_sweep.push_back(curve(control::ControllerBank::PerCell(laws), zeta));
     }
   });
+
+  {
+    const double fc = project.controller.bank.ReferenceFcHz();
+    const double lo = options.graded_band.first * fc, hi = options.graded_band.second * fc;
+    Eigen::VectorXd direction(s.bank.size());
+    for (int i = 0; i < s.bank.size(); ++i) direction(i) = s.bank[i].gain;
+    const Eigen::VectorXd hz = s.grid.hz();
+    // Always announced (StudyStageCount counts it); a project it cannot apply to gets a note.
+    stages.Run(fmt::format("graded and uniform designs for {:g}–{:g} Hz", lo, hi), [&] {
+      if (!(direction.array() > 0.0).all()) {
+        s.notes.push_back(
+            "the graded array is not designed: a controller of the project has gain 0");
+      } else if (lo < hz(0) || hi > hz(hz.size() - 1)) {
+        s.notes.push_back(fmt::format(
+            "the graded array is not designed: its band {:g}–{:g} Hz leaves the grid", lo, hi));
+      } else {
+        analysis::DesignGoal goal = s.design_goal;
+        goal.signs = signs;
+        goal.bandgap = io::BandgapOptionsFor(ac, fc);
+        s.graded = analysis::DesignGraded(evaluator, goal, lo, hi, direction);
+      }
+    });
+  }
 
   if (options.paper) {
     stages.Run("the paper's mechanism, gain study and trends", [&] {

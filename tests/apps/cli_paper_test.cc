@@ -270,3 +270,32 @@ TEST_F(CliTest, DesignHonoursTheSpilloverLimitFromTheProjectAndTheCommandLine) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST_F(CliTest, DesignGradedComparesAGradedArrayWithTheBestUniformDesign) {
+  const std::string seed = METABEAM_SOURCE_DIR "/examples/seed.toml";
+  const Result r = Run("design " + seed + " --graded --band 350:700 --json " + Path("g.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("uniform     f_c"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("graded      f_c"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("g.json")));
+  EXPECT_EQ(j["band_hz"][0], 350.0);
+  EXPECT_EQ(j["band_hz"][1], 700.0);
+  // Never worse on its band than the uniform design it starts from.
+  EXPECT_LE(j["graded"]["mean_db"].get<double>(), j["uniform"]["mean_db"].get<double>());
+  ASSERT_EQ(j["graded"]["fc_hz"].size(), 7u);
+  ASSERT_EQ(j["uniform"]["fc_hz"].size(), 7u);
+  for (const auto& f : j["uniform"]["fc_hz"]) EXPECT_EQ(f, j["uniform"]["fc_hz"][0]);
+  for (const char* bad : {"--graded --json ", "--graded --band 700:350 --json ",
+                          "--graded --band 350:700 --per-cell --json ",
+                          "--graded --band 350:700 --fc-hz 500 --json "}) {
+    const Result b = Run("design " + seed + " " + bad + Path("x.json"));
+    EXPECT_EQ(b.code, 2) << bad << b.err;
+    EXPECT_EQ(std::count(b.err.begin(), b.err.end(), '\n'), 1) << b.err;
+    EXPECT_NE(b.err.find("--"), std::string::npos) << b.err;
+  }
+  EXPECT_FALSE(fs::exists(Path("x.json")));
+}
+
+}  // namespace

@@ -182,9 +182,10 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
   EXPECT_LT(j["experiment"]["rms_db_error"].get<double>(), 0.5);
   EXPECT_NE(r.out.find("target      500 Hz"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("experiment  estimated vs digital prediction"), std::string::npos);
-  // Progress on stderr, one line per stage.
-  EXPECT_NE(r.err.find("[1/6] plant"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("report …"), std::string::npos) << r.err;
+  // Progress on stderr, one line per stage, counted: the report is the last.
+  EXPECT_NE(r.err.find("[1/8] plant"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[8/8] report …"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("[9/"), std::string::npos) << r.err;
   // The seed project builds the beam model: the charge amplifier's high-pass and the plant's
   // feedthrough put the true gain limit below the quasi-static one (1/0.5 = 2× the given gains).
   EXPECT_EQ(j["plant"], "beam model");

@@ -41,8 +41,9 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   }
   // No experiment in this study: no experiment figure.
   // A plant file: no beam model, so no high-pass dip and no trend (they move the high-pass).
-  EXPECT_EQ(keys, (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells",
-                                            "poles", "mechanism", "gain_study", "trade_off"}));
+  EXPECT_EQ(keys,
+            (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells", "poles",
+                                      "mechanism", "gain_study", "trade_off", "graded"}));
   const int n = 7;
   EXPECT_EQ(f.figures[0].traces(), 2 * n * n);  // open and closed per entry
   EXPECT_EQ(f.figures[1].traces(), 4 * n);      // magnitude and phase, open and closed
@@ -56,6 +57,7 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   EXPECT_EQ(f.figures[7].traces(), 2 * 3 * 3);
   // One line per ζ, and the design at the project's 500 Hz, one of the targets.
   EXPECT_EQ(f.figures[8].traces(), 7 + 1);
+  EXPECT_EQ(f.figures[9].traces(), 3);  // the open loop, the uniform and the graded design
   EXPECT_EQ(f.arrays["f"].size(), static_cast<size_t>(s.grid.size()));
 }
 
@@ -97,7 +99,7 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   std::ofstream(dir + "/.metabeam-report") << marker << "file: experiment.csv\n";
   const WrittenReport w = WriteReport(s, dir, plotly);
   // No experiment here: no experiment.csv; a plant file: no highpass_dip.csv, no trend.csv.
-  EXPECT_EQ(w.files.size(), 18u);
+  EXPECT_EQ(w.files.size(), 19u);
   for (const char* name :
        {"report.html", "summary.json", "plant.json", "controllers.json", "controllers.h",
         "data.mat", "plant_open.csv", "plant_closed.csv", "bandgaps.csv", "sweep_gain.csv",

@@ -183,3 +183,39 @@ TEST(DesignSpilloverTest, TheDefaultDesignMeetsTheLimitAndRelaxingItNeverCosts) 
 
 }  // namespace
 }  // namespace metabeam::study
+
+namespace metabeam::study {
+namespace {
+
+TEST(GradedStudyTest, TheGradedArrayIsNeverWorseThanTheBestUniformDesignOnItsBand) {
+  const Study& s = SeedStudy();
+  ASSERT_TRUE(s.graded.has_value());
+  const analysis::GradedComparison& g = *s.graded;
+  EXPECT_DOUBLE_EQ(g.band_lo_hz, 350.0);
+  EXPECT_DOUBLE_EQ(g.band_hi_hz, 700.0);
+  ASSERT_TRUE(g.uniform.designed()) << g.uniform.message;
+  ASSERT_TRUE(g.graded.designed()) << g.graded.message;
+  EXPECT_LE(g.graded.mean_db, g.uniform.mean_db);
+  // Each design's objective is its own curve's mean over the band, and it is stable within the
+  // spillover limit.
+  for (const analysis::BandDesign* d : {&g.uniform, &g.graded}) {
+    EXPECT_TRUE(d->result.stable);
+    EXPECT_NEAR(d->mean_db,
+                analysis::MeanAttenuationDb(s.grid, d->result.attenuation_db, 350.0, 700.0), 1e-12);
+    EXPECT_LE(d->spillover_db, 6.0);
+    EXPECT_LE(d->margin, 0.5 + 1e-12);
+  }
+  // The uniform design has one f_c; the graded one's are log-spaced from cell 1 to cell 7.
+  for (const auto& law : g.uniform.laws) EXPECT_EQ(law.omega_c, g.uniform.laws[0].omega_c);
+  const std::vector<double> fc =
+      analysis::GradedCorners(7, g.graded.f_first_hz, g.graded.f_last_hz);
+  for (size_t i = 0; i < 7; ++i) {
+    EXPECT_NEAR(g.graded.laws[i].omega_c / (2 * std::numbers::pi), fc[i], 1e-9 * fc[i]);
+    if (i > 0) EXPECT_NEAR(fc[i] / fc[i - 1], fc[1] / fc[0], 1e-12);
+  }
+  EXPECT_DOUBLE_EQ(fc.front(), g.graded.f_first_hz);
+  EXPECT_NEAR(fc.back(), g.graded.f_last_hz, 1e-12 * g.graded.f_last_hz);
+}
+
+}  // namespace
+}  // namespace metabeam::study

@@ -83,7 +83,10 @@ TEST(StudyTest, DesignsEveryTargetAndTimesEveryStage) {
   EXPECT_EQ(stages,
             (std::vector<std::string>{"plant", "stability and the project's controller",
                                       "designs at f_c = 500, 120 Hz", "gain and damping sweeps",
+                                      "graded and uniform designs for 350–700 Hz",
                                       "the paper's mechanism, gain study and trends"}));
+  // Every stage RunStudy announced is counted (no experiment asked for here).
+  EXPECT_EQ(static_cast<int>(stages.size()), StudyStageCount(QuickProject(), NoExperiment()));
 }
 
 TEST(StudyTest, DesignsKeepThePerCellSignsOfTheProject) {

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "metabeam/analysis/design.h"
+#include "metabeam/analysis/graded.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/io/project.h"
@@ -38,6 +39,15 @@ struct DesignSetup {
   /// The [analysis] band options at a target f_c.
   analysis::BandgapOptions BandgapAt(double fc_hz) const;
 };
+
+// ---- graded arrays --------------------------------------------------------------------------
+
+/// The graded array for [band_lo_hz, band_hi_hz] against the best uniform design
+/// (analysis::DesignGraded), with `goal`'s margin, ζ range and spillover limit, the project's
+/// signs, and the project's gain rule as the direction (controller.gain_fraction/|G_ii^qs|, or
+/// its gains). @throws std::invalid_argument naming the band or the project's zero gain.
+analysis::GradedComparison DesignGradedBand(const DesignSetup& setup, analysis::DesignGoal goal,
+                                            double band_lo_hz, double band_hi_hz);
 
 // ---- design ---------------------------------------------------------------------------------
 

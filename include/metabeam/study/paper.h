@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "metabeam/analysis/design.h"
+#include "metabeam/analysis/graded.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/controller_bank.h"
@@ -134,7 +135,7 @@ struct PaperStudyInputs {
   /// The design goal (its spillover limit and range) the trade-off refers to.
   const analysis::DesignGoal* goal = nullptr;
   /// The trend's number of targets (log-spaced from 1.3 × the first mode to 1 kHz; assumption).
-  int trend_points = 18;
+  int trend_points = 15;
 };
 
 /// The factor by which the trend raises the sensor's high-pass corner (R_f and R divided by
@@ -155,6 +156,10 @@ Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy& m, const CouplingCas
 /// x_n/x_1 of the open loop on `grid`.
 nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& project,
                               const lti::FrequencyGrid& grid, const Eigen::VectorXcd& open_ratio);
+
+/// The graded-against-uniform comparison for summary.json: the band, and per design its
+/// spread, ζ, margin, mean, spillover and per-cell f_c.
+nlohmann::json GradedJson(const analysis::GradedComparison& graded);
 
 /// The low target of the gain study: the lowest of [analysis] targets_hz below the project's
 /// f_c, else none (0).

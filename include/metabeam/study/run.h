@@ -13,6 +13,7 @@
 
 #include "metabeam/analysis/design.h"
 #include "metabeam/analysis/design_analysis.h"
+#include "metabeam/analysis/graded.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
@@ -40,6 +41,9 @@ struct StudyOptions {
   bool experiment = true;
   /// Run the analyses behind the paper's explanations (study/paper.h).
   bool paper = true;
+  /// The wide band of the graded-against-uniform comparison, × the project's f_c (assumption:
+  /// half an octave below to an octave above... 0.7–1.4, about twice the design band's width).
+  std::pair<double, double> graded_band = {0.7, 1.4};
 };
 
 /// The design at one target of [analysis] targets_hz and what it achieves.
@@ -127,6 +131,9 @@ struct Study {
 
   /// The mechanism, the per-cell gain study, the high-pass dip and the trend (study/paper.h).
   PaperStudy paper;
+  /// A graded array against the best uniform design for StudyOptions::graded_band (unset when
+  /// the project's controller has a zero gain, whose direction grades nothing).
+  std::optional<analysis::GradedComparison> graded;
 
   /// The experiment, if run: with the beam model's modes to modes.cutoff_factor × f_s.
   std::optional<sysid::ExperimentResult> experiment;

@@ -16,6 +16,8 @@ Figure HighPassDipFigure(const Study& s);
 Figure TrendFigure(const Study& s);
 // Mean attenuation against spillover over ζ and gain, the limit and the design.
 Figure TradeOffFigure(const Study& s);
+// The graded array against the best uniform design for Study::graded's band.
+Figure GradedFigure(const Study& s);
 
 // The data behind those figures: mechanism.csv, gain_study.csv, highpass_dip.csv, trend.csv
 // (each only where its figure exists).
