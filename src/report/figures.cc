@@ -469,6 +469,7 @@ Figures BuildFigures(const Study& s) {
   if (!s.paper.trend.empty()) out.figures.push_back(TrendFigure(s));
   if (s.paper.trade_off) out.figures.push_back(TradeOffFigure(s));
   if (s.graded && s.graded->uniform.designed()) out.figures.push_back(GradedFigure(s));
+  if (s.paper.two_bands) out.figures.push_back(TwoBandsFigure(s));
   for (Figure& f : out.figures) {
     f.layout["title"] = {{"text", f.title}};
     f.layout["hovermode"] = "closest";

@@ -328,6 +328,48 @@ Figure TradeOffFigure(const Study& s) {
   return f;
 }
 
+Figure TwoBandsFigure(const Study& s) {
+  const study::TwoBandStudy& t = *s.paper.two_bands;
+  Figure f = NewFigure("two_bands", "Two bands at once, as their targets approach");
+  const std::string ratio = RatioName(s);
+  const int n = s.plant.num_cells();
+  std::string edges;
+  auto band_text = [](const analysis::Band& b) {
+    return b.found ? fmt::format("{:.0f}–{:.0f} Hz", b.f_lo_hz, b.f_hi_hz) : std::string("none");
+  };
+  for (size_t k = 0; k < t.cases.size(); ++k) {
+    const study::TwoBandCase& c = t.cases[k];
+    if (!c.stable) continue;
+    f.data.push_back(Line(fmt::format("f_low = {:.0f} Hz", c.f_low_hz),
+                          Array(c.attenuation_db, 1e-3), Colour(k)));
+    edges += fmt::format("{}{:.0f} Hz: {} and {}", edges.empty() ? "" : "; ", c.f_low_hz,
+                         band_text(c.low), band_text(c.high));
+  }
+  const study::TwoBandCase* alone[] = {&t.low_alone, &t.high_alone};
+  const std::string names[] = {fmt::format("cells {}–{} alone (f_low)", t.split + 1, n),
+                               fmt::format("cells 1–{} alone (f_high)", t.split)};
+  for (int k = 0; k < 2; ++k) {
+    if (!alone[k]->stable) continue;
+    f.data.push_back(Line(names[k], Array(alone[k]->attenuation_db, 1e-3), "#444444", "@f",
+                          k == 0 ? "dash" : "dot"));
+  }
+  json x = LogAxis("frequency (Hz)");
+  const Eigen::VectorXd hz = s.grid.hz();
+  const double f_high = t.cases.empty() ? 1.0 : t.cases.front().f_high_hz;
+  x["range"] = json::array({std::log10(std::max(hz(0), 0.15 * f_high)),
+                            std::log10(std::min(hz(hz.size() - 1), 2.0 * f_high))});
+  f.layout = {{"xaxis", x}, {"yaxis", LinearAxis("A of " + ratio + " (dB)")}, {"height", 520}};
+  f.caption = fmt::format(
+      "Cells 1–{0} tuned to f_high = {3:g} Hz, cells {1}–{2} to f_low (the gain rule at each "
+      "cell's own f_c, at {4:g} of the true limit of the whole bank; no spillover limit), for "
+      "f_low from {5:.0f} Hz up to {6:.0f} Hz. Grey: each group alone with the gains of the most "
+      "separated pair. The {7:g} dB bands found at f_low and at f_high: {8}.",
+      t.split, t.split + 1, n, f_high, s.design_goal.margin,
+      t.cases.empty() ? 0.0 : t.cases.front().f_low_hz,
+      t.cases.empty() ? 0.0 : t.cases.back().f_low_hz, s.paper.threshold_db, edges);
+  return f;
+}
+
 Figure GradedFigure(const Study& s) {
   const analysis::GradedComparison& g = *s.graded;
   Figure f = NewFigure("graded", "A graded array against the best uniform design for a wide band");

@@ -126,6 +126,7 @@ const std::set<std::string>& NamesAReportWrites() {
                                               "highpass_dip.csv",
                                               "trend.csv",
                                               "graded.csv",
+                                              "two_bands.csv",
                                               kMarker};
   return names;
 }

@@ -80,6 +80,24 @@ void PutPaperData(const Study& s, ReportFolder& folder) {
     for (const auto& k : keep) cols.push_back(&k);
     folder.Put("graded.csv", Columns(names, cols));
   }
+  if (p.two_bands) {
+    std::vector<std::string> names = {"f_hz"};
+    std::vector<const Eigen::VectorXd*> cols = {&f};
+    for (const study::TwoBandCase& c : p.two_bands->cases) {
+      if (!c.stable) continue;
+      names.push_back(fmt::format("a_db_flow{:.6g}", c.f_low_hz));
+      cols.push_back(&c.attenuation_db);
+    }
+    if (p.two_bands->low_alone.stable) {
+      names.push_back("a_db_low_group_alone");
+      cols.push_back(&p.two_bands->low_alone.attenuation_db);
+    }
+    if (p.two_bands->high_alone.stable) {
+      names.push_back("a_db_high_group_alone");
+      cols.push_back(&p.two_bands->high_alone.attenuation_db);
+    }
+    folder.Put("two_bands.csv", Columns(names, cols));
+  }
   if (!p.trend.empty()) {
     std::string csv = "sensor,high_pass_hz,fc_hz,stable,depth_db,mean_db,width_hz\n";
     for (const study::TrendCurve& c : p.trend) {

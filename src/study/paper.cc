@@ -226,6 +226,78 @@ TradeOff StudyTradeOff(const PaperStudyInputs& in) {
   return t;
 }
 
+// The two-band configuration: cells 1 … split at f_high, the rest (the tip side) at f_low, the
+// gain rule at each cell's own f_c; `on` says which cells' controllers are on (empty: all); `scale`
+// < 0: the margin of the limit of these gains, else that scale.
+TwoBandCase TwoBandsAt(const PaperStudyInputs& in, int split, double f_low, double f_high,
+                       const std::vector<bool>& on, double scale) {
+  const io::Project& project = *in.project;
+  const int n = in.plant->num_cells();
+  control::ResonantBankSpec spec = project.controller.bank;
+  spec.fcs_hz.assign(static_cast<size_t>(n), f_low);
+  for (int i = 0; i < split; ++i) spec.fcs_hz[static_cast<size_t>(i)] = f_high;
+  std::vector<control::ResonantLowPass> laws = control::MakeResonantBank(*in.plant, spec).laws();
+  TwoBandCase c;
+  c.f_low_hz = f_low;
+  c.f_high_hz = f_high;
+  if (scale < 0.0) {
+    const control::GainLimit limit =
+        control::FindGainLimit(*in.plant, control::ControllerBank::PerCell(laws));
+    if (limit.status != control::GainLimitStatus::kFound) return c;
+    scale = in.margin * limit.scale_limit;
+  }
+  c.scale = scale;
+  for (int i = 0; i < n; ++i) {
+    laws[static_cast<size_t>(i)].gain *= scale;
+    if (!on.empty() && !on[static_cast<size_t>(i)]) laws[static_cast<size_t>(i)].gain = 0.0;
+  }
+  const io::AnalysisConfig& ac = project.analysis;
+  const analysis::DesignEvaluator::Result r = in.evaluator->Evaluate(
+      control::ControllerBank::PerCell(laws), io::BandgapOptionsFor(ac, f_high), true);
+  c.stable = r.stable;
+  if (!r.stable) return c;
+  c.attenuation_db = r.attenuation_db;
+  const int preferred = analysis::PreferredBandIndex(ac.thresholds_db);
+  const Eigen::VectorXd hz = in.grid->hz();
+  c.high = r.strain.bands[static_cast<size_t>(preferred)];
+  c.low = analysis::ComputeBandgapMetrics(hz, r.attenuation_db, io::BandgapOptionsFor(ac, f_low))
+              .bands[static_cast<size_t>(preferred)];
+  return c;
+}
+
+TwoBandStudy StudyTwoBands(const PaperStudyInputs& in) {
+  TwoBandStudy t;
+  const int n = in.plant->num_cells();
+  t.split = (n + 1) / 2;
+  const double f_high = in.project->controller.bank.ReferenceFcHz();
+  t.cases.resize(kTwoBandRatios.size());
+  std::vector<std::exception_ptr> failures(kTwoBandRatios.size());
+  const int count = static_cast<int>(kTwoBandRatios.size());
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int k = 0; k < count; ++k) {
+    try {
+      t.cases[static_cast<size_t>(k)] = TwoBandsAt(
+          in, t.split, kTwoBandRatios[static_cast<size_t>(k)] * f_high, f_high, {}, -1.0);
+    } catch (...) {
+      failures[static_cast<size_t>(k)] = std::current_exception();
+    }
+  }
+  for (const auto& failure : failures)
+    if (failure) std::rethrow_exception(failure);
+  // Each group alone, with the gains of the most separated pair.
+  const TwoBandCase& apart = t.cases.front();
+  if (apart.scale > 0.0) {
+    std::vector<bool> low(static_cast<size_t>(n), true), high(static_cast<size_t>(n), false);
+    for (int i = 0; i < t.split; ++i) {
+      low[static_cast<size_t>(i)] = false;
+      high[static_cast<size_t>(i)] = true;
+    }
+    t.low_alone = TwoBandsAt(in, t.split, apart.f_low_hz, f_high, low, apart.scale);
+    t.high_alone = TwoBandsAt(in, t.split, apart.f_low_hz, f_high, high, apart.scale);
+  }
+  return t;
+}
+
 }  // namespace
 
 Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy&, const CouplingCase& c,
@@ -295,6 +367,26 @@ nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& projec
     trend.push_back({{"label", c.label}, {"high_pass_hz", c.high_pass_hz}, {"points", points}});
   }
   j["trend"] = trend;
+  if (paper.two_bands) {
+    auto band = [&](const analysis::Band& b) {
+      return b.found ? json{{"f_lo_hz", b.f_lo_hz}, {"f_hi_hz", b.f_hi_hz}, {"mean_db", b.mean_db}}
+                     : json(nullptr);
+    };
+    auto one = [&](const TwoBandCase& c) {
+      return json{{"f_low_hz", c.f_low_hz},
+                  {"f_high_hz", c.f_high_hz},
+                  {"stable", c.stable},
+                  {"scale", c.scale},
+                  {"low_band", c.stable ? band(c.low) : json(nullptr)},
+                  {"high_band", c.stable ? band(c.high) : json(nullptr)}};
+    };
+    json cases = json::array();
+    for (const TwoBandCase& c : paper.two_bands->cases) cases.push_back(one(c));
+    j["two_bands"] = {{"split", paper.two_bands->split},
+                      {"cases", cases},
+                      {"low_alone", one(paper.two_bands->low_alone)},
+                      {"high_alone", one(paper.two_bands->high_alone)}};
+  }
   if (paper.trade_off) {
     const TradeOff& t = *paper.trade_off;
     json points = json::array();
@@ -379,6 +471,7 @@ PaperStudy RunPaperStudy(const PaperStudyInputs& in) {
   targets.push_back(project.controller.bank.ReferenceFcHz());
   for (double fc : targets) out.gain_study.push_back(StudyGains(in, fc));
   if (in.goal) out.trade_off = StudyTradeOff(in);
+  if (n >= 2) out.two_bands = StudyTwoBands(in);
 
   // The high-pass dip and the trend need the beam model, to remove or move the high-pass.
   if (!in.twin->has_value()) {

@@ -57,7 +57,8 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   EXPECT_EQ(f.figures[7].traces(), 2 * 3 * 3);
   // One line per ζ, and the design at the project's 500 Hz, one of the targets.
   EXPECT_EQ(f.figures[8].traces(), 7 + 1);
-  EXPECT_EQ(f.figures[9].traces(), 3);  // the open loop, the uniform and the graded design
+  EXPECT_EQ(f.figures[9].traces(), 3);       // the open loop, the uniform and the graded design
+  EXPECT_EQ(f.figures[10].traces(), 5 + 2);  // one per pair of targets, each group alone
   EXPECT_EQ(f.arrays["f"].size(), static_cast<size_t>(s.grid.size()));
 }
 
@@ -99,7 +100,7 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   std::ofstream(dir + "/.metabeam-report") << marker << "file: experiment.csv\n";
   const WrittenReport w = WriteReport(s, dir, plotly);
   // No experiment here: no experiment.csv; a plant file: no highpass_dip.csv, no trend.csv.
-  EXPECT_EQ(w.files.size(), 19u);
+  EXPECT_EQ(w.files.size(), 20u);
   for (const char* name :
        {"report.html", "summary.json", "plant.json", "controllers.json", "controllers.h",
         "data.mat", "plant_open.csv", "plant_closed.csv", "bandgaps.csv", "sweep_gain.csv",

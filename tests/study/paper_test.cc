@@ -211,10 +211,46 @@ TEST(GradedStudyTest, TheGradedArrayIsNeverWorseThanTheBestUniformDesignOnItsBan
       analysis::GradedCorners(7, g.graded.f_first_hz, g.graded.f_last_hz);
   for (size_t i = 0; i < 7; ++i) {
     EXPECT_NEAR(g.graded.laws[i].omega_c / (2 * std::numbers::pi), fc[i], 1e-9 * fc[i]);
-    if (i > 0) EXPECT_NEAR(fc[i] / fc[i - 1], fc[1] / fc[0], 1e-12);
+    if (i > 0) {
+      EXPECT_NEAR(fc[i] / fc[i - 1], fc[1] / fc[0], 1e-12);
+    }
   }
   EXPECT_DOUBLE_EQ(fc.front(), g.graded.f_first_hz);
   EXPECT_NEAR(fc.back(), g.graded.f_last_hz, 1e-12 * g.graded.f_last_hz);
+}
+
+}  // namespace
+}  // namespace metabeam::study
+
+namespace metabeam::study {
+namespace {
+
+TEST(TwoBandStudyTest, WellSeparatedGroupsOpenTheBandsEachGroupOpensAlone) {
+  const Study& s = SeedStudy();
+  ASSERT_TRUE(s.paper.two_bands.has_value());
+  const TwoBandStudy& t = *s.paper.two_bands;
+  EXPECT_EQ(t.split, 4);
+  ASSERT_EQ(t.cases.size(), kTwoBandRatios.size());
+  for (size_t k = 0; k < t.cases.size(); ++k) {
+    EXPECT_NEAR(t.cases[k].f_low_hz, kTwoBandRatios[k] * 500.0, 1e-9);
+    EXPECT_TRUE(t.cases[k].stable) << t.cases[k].f_low_hz;
+  }
+  // Two octaves apart (125 and 500 Hz) the two bands are each group's own: their edges lie
+  // within 5 % of those of the group alone with the same gains.
+  const TwoBandCase& apart = t.cases.front();
+  ASSERT_TRUE(t.low_alone.stable);
+  ASSERT_TRUE(t.high_alone.stable);
+  ASSERT_TRUE(apart.low.found && t.low_alone.low.found);
+  ASSERT_TRUE(apart.high.found && t.high_alone.high.found);
+  auto close = [](double a, double b) { return std::abs(a - b) <= 0.05 * b; };
+  EXPECT_TRUE(close(apart.low.f_lo_hz, t.low_alone.low.f_lo_hz))
+      << apart.low.f_lo_hz << " vs " << t.low_alone.low.f_lo_hz;
+  EXPECT_TRUE(close(apart.low.f_hi_hz, t.low_alone.low.f_hi_hz))
+      << apart.low.f_hi_hz << " vs " << t.low_alone.low.f_hi_hz;
+  EXPECT_TRUE(close(apart.high.f_lo_hz, t.high_alone.high.f_lo_hz))
+      << apart.high.f_lo_hz << " vs " << t.high_alone.high.f_lo_hz;
+  EXPECT_TRUE(close(apart.high.f_hi_hz, t.high_alone.high.f_hi_hz))
+      << apart.high.f_hi_hz << " vs " << t.high_alone.high.f_hi_hz;
 }
 
 }  // namespace

@@ -109,6 +109,33 @@ struct TradeOff {
   std::vector<TradeOffPoint> points;  ///< ζ-major: points[z · fractions.size() + g]
 };
 
+/// One configuration of the two-band study: cells 1 … split tuned to f_high, the tip side
+/// split+1 … n to f_low, gains along the gain rule at each cell's own f_c scaled to the design
+/// margin of their true limit together.
+struct TwoBandCase {
+  double f_low_hz = 0.0, f_high_hz = 0.0;
+  bool stable = false;
+  double scale = 0.0;              ///< the margin × κ* applied to the gain rule's gains
+  Eigen::VectorXd attenuation_db;  ///< A(ω) of x_n/x_e
+  /// The preferred threshold's band found in each target's depth window (BandgapOptions at
+  /// f_low and at f_high).
+  analysis::Band low, high;
+};
+
+/// Two bands at once (the paper's outlook: "damping overlap blurs distinct bandgaps"): cells
+/// 1 … split at f_high (the project's f_c), split+1 … n at f_low, for f_low approaching f_high;
+/// and, for the most separated pair, each group alone with the same gains (the others off).
+/// (Assumption: the tip-side cells take the low target; on the seed the root-side cells 1–4
+/// alone open no 6 dB band of x_7/x_1 at 125 Hz.)
+struct TwoBandStudy {
+  int split = 0;                   ///< the last cell of the high group, 1-based
+  std::vector<TwoBandCase> cases;  ///< f_low ascending
+  TwoBandCase low_alone, high_alone;
+};
+
+/// f_low / f_high of the two-band study (assumption: from two octaves apart to 0.85).
+inline constexpr std::array<double, 5> kTwoBandRatios = {0.25, 0.4, 0.55, 0.7, 0.85};
+
 /// Everything of this header a report shows; parts that cannot exist for the project (no beam
 /// model, an unstable controller) are left empty and `notes` says why.
 struct PaperStudy {
@@ -117,6 +144,7 @@ struct PaperStudy {
   std::vector<HighPassDip> dips;            ///< the same two targets (beam model only)
   std::vector<TrendCurve> trend;            ///< seed, high-pass raised, no high-pass
   std::optional<TradeOff> trade_off;
+  std::optional<TwoBandStudy> two_bands;
   double threshold_db = 0.0;  ///< the band of the trend's widths
   std::vector<std::string> notes;
 };

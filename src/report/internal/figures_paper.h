@@ -16,6 +16,8 @@ Figure HighPassDipFigure(const Study& s);
 Figure TrendFigure(const Study& s);
 // Mean attenuation against spillover over ζ and gain, the limit and the design.
 Figure TradeOffFigure(const Study& s);
+// Two groups of cells at two targets, as the targets approach (Study::paper.two_bands).
+Figure TwoBandsFigure(const Study& s);
 // The graded array against the best uniform design for Study::graded's band.
 Figure GradedFigure(const Study& s);
 
