@@ -41,9 +41,9 @@ TEST(FiguresTest, TraceCountsFollowTheStudy) {
   }
   // No experiment in this study: no experiment figure.
   // A plant file: no beam model, so no high-pass dip and no trend (they move the high-pass).
-  EXPECT_EQ(keys,
-            (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells", "poles",
-                                      "mechanism", "gain_study", "trade_off", "graded"}));
+  EXPECT_EQ(keys, (std::vector<std::string>{"plant", "collocated", "bandgaps", "sweeps", "cells",
+                                            "poles", "mechanism", "gain_study", "trade_off",
+                                            "graded", "two_bands"}));
   const int n = 7;
   EXPECT_EQ(f.figures[0].traces(), 2 * n * n);  // open and closed per entry
   EXPECT_EQ(f.figures[1].traces(), 4 * n);      // magnitude and phase, open and closed
@@ -102,10 +102,11 @@ TEST(ReportTest, WritesEveryFileAndReplacesAnOldReportWhole) {
   // No experiment here: no experiment.csv; a plant file: no highpass_dip.csv, no trend.csv.
   EXPECT_EQ(w.files.size(), 20u);
   for (const char* name :
-       {"report.html", "summary.json", "plant.json", "controllers.json", "controllers.h",
-        "data.mat", "plant_open.csv", "plant_closed.csv", "bandgaps.csv", "sweep_gain.csv",
-        "sweep_damping.csv", "cells.csv", "poles.csv", "modes.csv", "transmissibility.csv",
-        "mechanism.csv", "gain_study.csv", ".metabeam-report"})
+       {"report.html",    "summary.json",   "plant.json",           "controllers.json",
+        "controllers.h",  "data.mat",       "plant_open.csv",       "plant_closed.csv",
+        "bandgaps.csv",   "sweep_gain.csv", "sweep_damping.csv",    "cells.csv",
+        "poles.csv",      "modes.csv",      "transmissibility.csv", "mechanism.csv",
+        "gain_study.csv", "graded.csv",     "two_bands.csv",        ".metabeam-report"})
     EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
   EXPECT_FALSE(fs::exists(dir + "/experiment.csv"));  // the report was replaced, not merged
   EXPECT_EQ(tmp.Entries(), 1);                        // no temporary or old folder left beside it
