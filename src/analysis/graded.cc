@@ -4,8 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
 #include <stdexcept>
+
+#include "internal/parallel.h"
 
 namespace metabeam::analysis {
 namespace {
@@ -55,19 +56,11 @@ std::vector<BandDesign> EvaluateSpreads(const DesignEvaluator& evaluator, const 
                                         const std::vector<SpreadTrial>& trials) {
   const int count = static_cast<int>(trials.size());
   std::vector<BandDesign> out(trials.size());
-  std::vector<std::exception_ptr> failures(trials.size());
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int t = 0; t < count; ++t) {
-    try {
-      const SpreadTrial& x = trials[static_cast<size_t>(t)];
-      out[static_cast<size_t>(t)] =
-          EvaluateSpread(evaluator, goal, direction, lo, hi, x.f_first, x.f_last, x.zeta);
-    } catch (...) {
-      failures[static_cast<size_t>(t)] = std::current_exception();
-    }
-  }
-  for (const auto& failure : failures)
-    if (failure) std::rethrow_exception(failure);
+  internal::ParallelFor(count, [&](int t) {
+    const SpreadTrial& x = trials[static_cast<size_t>(t)];
+    out[static_cast<size_t>(t)] =
+        EvaluateSpread(evaluator, goal, direction, lo, hi, x.f_first, x.f_last, x.zeta);
+  });
   return out;
 }
 

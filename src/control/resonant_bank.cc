@@ -67,15 +67,6 @@ double ResonantBankSpec::ReferenceZeta() const {
   return sum / static_cast<double>(zetas.size());
 }
 
-bool ResonantBankSpec::CommonLaw() const {
-  auto same = [](const std::vector<double>& v) {
-    for (double x : v)
-      if (x != v.front()) return false;
-    return true;
-  };
-  return same(fcs_hz) && same(zetas);
-}
-
 Eigen::VectorXd ResolveSigns(const LoopPlant& plant, const ResonantBankSpec& spec) {
   const int n = plant.num_cells();
   if (!spec.signs.empty()) {

@@ -100,7 +100,7 @@ Figure MechanismFigure(const Study& s) {
                 2);
     t["legendgroup"] = factor;
     f.data.push_back(t);
-    const Eigen::VectorXd a = study::CouplingAttenuationDb(m, k, open);
+    const Eigen::VectorXd a = study::CouplingAttenuationDb(k, open);
     means +=
         fmt::format("{}×{:g}: {:+.2f} dB", means.empty() ? "" : ", ", k.factor,
                     analysis::MeanAttenuationDb(s.grid, a, s.project.analysis.band_lo * m.fc_hz,

@@ -4,10 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <exception>
+#include <optional>
 #include <stdexcept>
 #include <utility>
 
+#include "internal/parallel.h"
 #include "metabeam/analysis/bandgap.h"
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/design.h"
@@ -18,12 +19,17 @@
 namespace metabeam::study {
 namespace {
 
-// The project's law shape and gain rule at `fc_hz` for every cell (one f_c, the project's ζ).
+// The project's gain rule and signs at `fc_hz` for every cell (one f_c), with the project's ζ
+// or, if given, one ζ for every cell.
 control::ControllerBank RuleBankAt(const io::Project& project, const control::LoopPlant& plant,
-                                   double fc_hz) {
+                                   double fc_hz, std::optional<double> zeta = std::nullopt) {
   control::ResonantBankSpec spec = project.controller.bank;
   spec.fc_hz = fc_hz;
   spec.fcs_hz.clear();
+  if (zeta) {
+    spec.zeta = *zeta;
+    spec.zetas.clear();
+  }
   return control::MakeResonantBank(plant, spec);
 }
 
@@ -132,30 +138,22 @@ TrendCurve StudyTrend(const PaperStudyInputs& in, const lti::Plant* plant, std::
   const analysis::DesignEvaluator& evaluator = plant ? *own : *in.evaluator;
   const int count = static_cast<int>(targets.size());
   curve.points.resize(targets.size());
-  std::vector<std::exception_ptr> failures(targets.size());
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int t = 0; t < count; ++t) {
-    try {
-      TrendPoint& p = curve.points[static_cast<size_t>(t)];
-      p.fc_hz = targets[static_cast<size_t>(t)];
-      const control::ControllerBank rule = RuleBankAt(*in.project, loop, p.fc_hz);
-      const control::GainLimit limit = control::FindGainLimit(loop, rule);
-      if (limit.status != control::GainLimitStatus::kFound) continue;
-      const analysis::DesignEvaluator::Result r = evaluator.Evaluate(
-          rule.WithGainScaled(in.margin * limit.scale_limit), io::BandgapOptionsFor(ac, p.fc_hz));
-      p.stable = r.stable;
-      if (!r.stable) continue;
-      p.depth_db = r.strain.depth_db;
-      p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, ac.band_lo * p.fc_hz,
-                                              ac.band_hi * p.fc_hz);
-      const analysis::Band& b = r.strain.bands[static_cast<size_t>(preferred)];
-      p.width_hz = b.found ? b.f_hi_hz - b.f_lo_hz : 0.0;
-    } catch (...) {
-      failures[static_cast<size_t>(t)] = std::current_exception();
-    }
-  }
-  for (const auto& failure : failures)
-    if (failure) std::rethrow_exception(failure);
+  internal::ParallelFor(count, [&](int t) {
+    TrendPoint& p = curve.points[static_cast<size_t>(t)];
+    p.fc_hz = targets[static_cast<size_t>(t)];
+    const control::ControllerBank rule = RuleBankAt(*in.project, loop, p.fc_hz);
+    const control::GainLimit limit = control::FindGainLimit(loop, rule);
+    if (limit.status != control::GainLimitStatus::kFound) return;
+    const analysis::DesignEvaluator::Result r = evaluator.Evaluate(
+        rule.WithGainScaled(in.margin * limit.scale_limit), io::BandgapOptionsFor(ac, p.fc_hz));
+    p.stable = r.stable;
+    if (!r.stable) return;
+    p.depth_db = r.strain.depth_db;
+    p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, ac.band_lo * p.fc_hz,
+                                            ac.band_hi * p.fc_hz);
+    const analysis::Band& b = r.strain.bands[static_cast<size_t>(preferred)];
+    p.width_hz = b.found ? b.f_hi_hz - b.f_lo_hz : 0.0;
+  });
   return curve;
 }
 
@@ -192,37 +190,25 @@ TradeOff StudyTradeOff(const PaperStudyInputs& in) {
   const analysis::BandgapOptions options = io::BandgapOptionsFor(ac, t.fc_hz);
   const int Z = static_cast<int>(t.zetas.size()), G = static_cast<int>(t.fractions.size());
   t.points.resize(static_cast<size_t>(Z * G));
-  std::vector<std::exception_ptr> failures(static_cast<size_t>(Z));
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int z = 0; z < Z; ++z) {
-    try {
-      control::ResonantBankSpec spec = project.controller.bank;
-      spec.fc_hz = t.fc_hz;
-      spec.fcs_hz.clear();
-      spec.zetas.clear();
-      spec.zeta = t.zetas[static_cast<size_t>(z)];
-      const control::ControllerBank rule = control::MakeResonantBank(*in.plant, spec);
-      const control::GainLimit limit = control::FindGainLimit(*in.plant, rule);
-      for (int g = 0; g < G; ++g) {
-        TradeOffPoint& p = t.points[static_cast<size_t>(z * G + g)];
-        p.zeta = spec.zeta;
-        p.fraction = t.fractions[static_cast<size_t>(g)];
-        if (limit.status != control::GainLimitStatus::kFound) continue;
-        const analysis::DesignEvaluator::Result r =
-            in.evaluator->Evaluate(rule.WithGainScaled(p.fraction * limit.scale_limit), options);
-        p.stable = r.stable;
-        if (!r.stable) continue;
-        p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, lo, hi);
-        p.spillover_db = analysis::SpilloverDb(*in.grid, r.attenuation_db, lo, hi,
-                                               t.spillover_lo_hz, t.spillover_hi_hz)
-                             .first;
-      }
-    } catch (...) {
-      failures[static_cast<size_t>(z)] = std::current_exception();
+  internal::ParallelFor(Z, [&](int z) {
+    const double zeta = t.zetas[static_cast<size_t>(z)];
+    const control::ControllerBank rule = RuleBankAt(project, *in.plant, t.fc_hz, zeta);
+    const control::GainLimit limit = control::FindGainLimit(*in.plant, rule);
+    for (int g = 0; g < G; ++g) {
+      TradeOffPoint& p = t.points[static_cast<size_t>(z * G + g)];
+      p.zeta = zeta;
+      p.fraction = t.fractions[static_cast<size_t>(g)];
+      if (limit.status != control::GainLimitStatus::kFound) continue;
+      const analysis::DesignEvaluator::Result r =
+          in.evaluator->Evaluate(rule.WithGainScaled(p.fraction * limit.scale_limit), options);
+      p.stable = r.stable;
+      if (!r.stable) continue;
+      p.mean_db = analysis::MeanAttenuationDb(*in.grid, r.attenuation_db, lo, hi);
+      p.spillover_db = analysis::SpilloverDb(*in.grid, r.attenuation_db, lo, hi, t.spillover_lo_hz,
+                                             t.spillover_hi_hz)
+                           .first;
     }
-  }
-  for (const auto& failure : failures)
-    if (failure) std::rethrow_exception(failure);
+  });
   return t;
 }
 
@@ -271,19 +257,10 @@ TwoBandStudy StudyTwoBands(const PaperStudyInputs& in) {
   t.split = (n + 1) / 2;
   const double f_high = in.project->controller.bank.ReferenceFcHz();
   t.cases.resize(kTwoBandRatios.size());
-  std::vector<std::exception_ptr> failures(kTwoBandRatios.size());
-  const int count = static_cast<int>(kTwoBandRatios.size());
-#pragma omp parallel for schedule(dynamic, 1)
-  for (int k = 0; k < count; ++k) {
-    try {
-      t.cases[static_cast<size_t>(k)] = TwoBandsAt(
-          in, t.split, kTwoBandRatios[static_cast<size_t>(k)] * f_high, f_high, {}, -1.0);
-    } catch (...) {
-      failures[static_cast<size_t>(k)] = std::current_exception();
-    }
-  }
-  for (const auto& failure : failures)
-    if (failure) std::rethrow_exception(failure);
+  internal::ParallelFor(static_cast<int>(kTwoBandRatios.size()), [&](int k) {
+    t.cases[static_cast<size_t>(k)] =
+        TwoBandsAt(in, t.split, kTwoBandRatios[static_cast<size_t>(k)] * f_high, f_high, {}, -1.0);
+  });
   // Each group alone, with the gains of the most separated pair.
   const TwoBandCase& apart = t.cases.front();
   if (apart.scale > 0.0) {
@@ -300,8 +277,7 @@ TwoBandStudy StudyTwoBands(const PaperStudyInputs& in) {
 
 }  // namespace
 
-Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy&, const CouplingCase& c,
-                                      const Eigen::VectorXcd& open_ratio) {
+Eigen::VectorXd CouplingAttenuationDb(const CouplingCase& c, const Eigen::VectorXcd& open_ratio) {
   // 20 log10 |1/D| − 20 log10 |open| = −20 log10 |D · open|.
   return -20.0 * (c.D.array() * open_ratio.array()).abs().log10();
 }
@@ -320,7 +296,7 @@ nlohmann::json PaperStudyJson(const PaperStudy& paper, const io::Project& projec
     (hz.array() - m.fc_hz).abs().minCoeff(&at);
     json cases = json::array();
     for (const CouplingCase& c : m.cases) {
-      const Eigen::VectorXd a = CouplingAttenuationDb(m, c, open_ratio);
+      const Eigen::VectorXd a = CouplingAttenuationDb(c, open_ratio);
       cases.push_back({{"factor", c.factor},
                        {"mean_db", nullable(analysis::MeanAttenuationDb(grid, a, lo, hi))},
                        {"alpha_db_at_fc", 20.0 * std::log10(std::abs(c.alpha(at)))},

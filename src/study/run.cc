@@ -5,11 +5,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <functional>
 #include <stdexcept>
 #include <utility>
 
+#include "internal/parallel.h"
 #include "metabeam/analysis/attenuation.h"
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/sweep.h"
@@ -271,18 +271,10 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
   stages.Run(fmt::format("designs at f_c = {} Hz", list), [&] {
     const int count = static_cast<int>(targets_hz.size());
     s.targets.resize(static_cast<size_t>(count));
-    std::vector<std::exception_ptr> failures(static_cast<size_t>(count));
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int t = 0; t < count; ++t) {
-      try {
-        s.targets[static_cast<size_t>(t)] = StudyTarget(
-            evaluator, project, signs, targets_hz[static_cast<size_t>(t)], options, s.twin);
-      } catch (...) {
-        failures[static_cast<size_t>(t)] = std::current_exception();
-      }
-    }
-    for (const auto& failure : failures)
-      if (failure) std::rethrow_exception(failure);
+    internal::ParallelFor(count, [&](int t) {
+      s.targets[static_cast<size_t>(t)] = StudyTarget(
+          evaluator, project, signs, targets_hz[static_cast<size_t>(t)], options, s.twin);
+    });
   });
 
   stages.Run("gain and damping sweeps", [&] {

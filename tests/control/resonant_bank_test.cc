@@ -98,7 +98,6 @@ TEST(ResonantBankTest, PerCellCornerFrequenciesOverrideTheCommonOne) {
   const lti::Plant plant = testing::IdealCollocatedPlant(3, 6, 0.01, 0.25);
   ResonantBankSpec spec;
   spec.fcs_hz = {100.0, 400.0, 1600.0};
-  EXPECT_FALSE(spec.CommonLaw());
   // The geometric mean: (100 · 400 · 1600)^(1/3) = 400.
   EXPECT_NEAR(spec.ReferenceFcHz(), 400.0, 1e-12);
   const ControllerBank bank = MakeResonantBank(plant, spec);
@@ -114,9 +113,7 @@ TEST(ResonantBankTest, PerCellCornerFrequenciesOverrideTheCommonOne) {
   }
   spec.fcs_hz = {100.0, -1.0, 5.0};
   EXPECT_THROW(MakeResonantBank(plant, spec), std::invalid_argument);
-  spec.fcs_hz = {250.0, 250.0, 250.0};
   spec.zetas = {0.1, 0.1, 0.1};
-  EXPECT_TRUE(spec.CommonLaw());
   EXPECT_NEAR(spec.ReferenceZeta(), 0.1, 1e-15);
 }
 

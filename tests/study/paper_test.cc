@@ -56,7 +56,7 @@ TEST(PaperStudyTest, TheUnscaledCouplingInvertsToTheFullSolve) {
   // band grows from ×0 to ×1 (docs/theory.md §5.6).
   const Eigen::VectorXcd open = analysis::OpenLoopTransmissibility(s.loop_open, 0).EndToEnd();
   auto mean = [&](const CouplingCase& c) {
-    return analysis::MeanAttenuationDb(s.grid, CouplingAttenuationDb(m, c, open), 450.0, 625.0);
+    return analysis::MeanAttenuationDb(s.grid, CouplingAttenuationDb(c, open), 450.0, 625.0);
   };
   EXPECT_LT(mean(m.cases[2]), mean(m.cases[1]));
   EXPECT_LT(mean(m.cases[1]), mean(m.cases[0]));

@@ -40,8 +40,6 @@ struct ResonantBankSpec {
   double ReferenceFcHz() const;
   /// zeta, or with one ζ per cell their mean (what a summary line shows).
   double ReferenceZeta() const;
-  /// Whether every cell has the same law shape (one ζ and one f_c).
-  bool CommonLaw() const;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
   bool operator==(const ResonantBankSpec&) const = default;

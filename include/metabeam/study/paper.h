@@ -176,8 +176,7 @@ PaperStudy RunPaperStudy(const PaperStudyInputs& in);
 
 /// The attenuation of 1/D_n against the open loop's G_n1/G_11 (which coupling does not
 /// change: g21 is kept), A(ω) in dB, for one case.
-Eigen::VectorXd CouplingAttenuationDb(const MechanismStudy& m, const CouplingCase& c,
-                                      const Eigen::VectorXcd& open_ratio);
+Eigen::VectorXd CouplingAttenuationDb(const CouplingCase& c, const Eigen::VectorXcd& open_ratio);
 
 /// The study's numbers for summary.json: the mechanism's mean attenuation per coupling factor,
 /// the gain study's means per configuration and metric, the trend's points. `open_ratio` is

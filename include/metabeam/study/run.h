@@ -42,7 +42,7 @@ struct StudyOptions {
   /// Run the analyses behind the paper's explanations (study/paper.h).
   bool paper = true;
   /// The wide band of the graded-against-uniform comparison, × the project's f_c (assumption:
-  /// half an octave below to an octave above... 0.7–1.4, about twice the design band's width).
+  /// 0.7–1.4, about twice the width of [analysis] band; docs/theory.md §6.9).
   std::pair<double, double> graded_band = {0.7, 1.4};
 };
 
