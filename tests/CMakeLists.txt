@@ -70,6 +70,7 @@ metabeam_module_test(digital
 
 metabeam_module_test(sysid
   sysid/auto_order_test.cc
+  sysid/base_experiment_test.cc
   sysid/calibration_test.cc
   sysid/experiment_test.cc
   sysid/quasi_static_test.cc

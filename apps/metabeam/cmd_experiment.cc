@@ -9,6 +9,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli_options.h"
@@ -36,15 +37,20 @@ struct SimulateCommand {
     CLI::App* cmd = app.add_subcommand(
         "simulate",
         "the experiment on the twin: the controllers at the sample rate, a signal at one "
-        "actuator, the estimated transmissibility against the prediction");
+        "actuator or a shaker at the base, the estimated transmissibility against the "
+        "prediction");
     cmd->add_option("project", project_path, "project file (TOML)")->required();
     AddNumberOption(cmd, "--duration", duration_s, "record length, s (default: [excitation])");
     cmd->add_option("--excitation", excitation,
-                    "log_chirp (chirp), linear_chirp, multisine or noise (default: [excitation])");
+                    "log_chirp (chirp), linear_chirp, multisine or noise at an actuator; "
+                    "base_log_chirp (base_chirp), base_linear_chirp, base_multisine or base_noise "
+                    "at the base (default: [excitation])");
     AddNumberOption(cmd, "--amplitude", amplitude_v,
-                    "excitation amplitude, V (default: [excitation])");
+                    "excitation amplitude, V at an actuator, m/s² at the base (default: "
+                    "[excitation])");
     cmd->add_option("--out", out_dir,
-                    "folder for estimated.csv, predicted.csv and the time series");
+                    "folder for estimated.csv, predicted.csv, tip.csv (base excitation) and the "
+                    "time series");
     cmd->add_flag("--time-series", time_series, "also write time_series.csv (needs --out)");
     cmd->add_option("--json", json_path, "also write the comparison as JSON");
     cmd->callback([this, &run] { run = [this] { return Run(); }; });
@@ -61,15 +67,21 @@ struct SimulateCommand {
     }
     if (!std::isnan(amplitude_v)) {
       if (!(amplitude_v > 0.0) || !std::isfinite(amplitude_v))
-        throw std::invalid_argument(fmt::format("--amplitude must be > 0 V; got {}.", amplitude_v));
+        throw std::invalid_argument(fmt::format("--amplitude must be > 0; got {}.", amplitude_v));
       options.amplitude_v = amplitude_v;
     }
-    if (!excitation.empty()) options.kind = digital::ExcitationKindFromString(excitation);
+    if (!excitation.empty()) {
+      try {
+        std::tie(options.kind, options.input) = digital::ParseKindName(excitation);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(fmt::format("--excitation: {}", e.what()));
+      }
+    }
     options.record_commands = time_series;
     const io::Project read = io::ReadProject(project_path);
     // Before any work: every output, checked against every input.
     const std::vector<std::string> inputs = ProjectInputs(project_path, read);
-    std::vector<std::string> files = {"estimated.csv", "predicted.csv"};
+    std::vector<std::string> files = {"estimated.csv", "predicted.csv", "tip.csv"};
     if (time_series) files.push_back("time_series.csv");
     CheckOutputs({json_path}, inputs, out_dir, files);
     {
@@ -99,9 +111,23 @@ struct SimulateCommand {
     fmt::print("controllers resonant low-pass at f_c = {:.6g} Hz, zeta {:.3g}, g_1 = {:.6g}\n",
                bank[0].omega_c / lti::kTwoPi, bank[0].zeta, bank[0].gain);
     PrintDigital(spec.digital);
-    fmt::print("excitation  {} at actuator {}, {:g} V, {:g}–{:g} Hz, {:g} s\n",
-               digital::ToString(e.kind), spec.excitation_cell + 1, e.amplitude_v, e.f_lo_hz,
-               e.f_hi_hz, e.duration_s);
+    const bool base = e.input == digital::ExcitationInput::kBase;
+    if (base) {
+      const digital::AccelerometerSpec& a = spec.accelerometers;
+      fmt::print("excitation  {} at the base, {:g} m/s², {:g}–{:g} Hz, {:g} s\n",
+                 digital::ToString(e.kind), e.amplitude_v, e.f_lo_hz, e.f_hi_hz, e.duration_s);
+      fmt::print(
+          "accel.      {:g} kS/s ({}× f_s), {} bit over {:g}…{:g} V, {:g} mV/(m/s²), {}\n",
+          a.fs_hz(spec.digital.fs_hz) / 1e3, a.rate_multiple, a.adc.bits, a.adc.min_v,
+          a.adc.max_v, 1e3 * a.sensitivity_v_per_ms2,
+          a.oversample > 1 ? fmt::format("anti-aliasing filter, plant stepped at {:g} kHz",
+                                         a.steps_per_loop_sample() * spec.digital.fs_hz / 1e3)
+                           : std::string("no anti-aliasing filter"));
+    } else {
+      fmt::print("excitation  {} at actuator {}, {:g} V, {:g}–{:g} Hz, {:g} s\n",
+                 digital::ToString(e.kind), spec.excitation_cell + 1, e.amplitude_v, e.f_lo_hz,
+                 e.f_hi_hz, e.duration_s);
+    }
     fmt::print(stderr, "simulating {:g} s of the loop at {:g} Hz …\n", e.duration_s,
                spec.digital.fs_hz);
     const auto start = std::chrono::steady_clock::now();
@@ -123,8 +149,8 @@ struct SimulateCommand {
         "with estimation and prediction\n",
         r.record.injected.size(), r.record.wall_seconds, r.record.real_time_factor, wall);
     const auto& s = r.record.saturation;
-    fmt::print("saturation  {} (ADC {}, controller {}, DAC {}, amplifier {})\n", s.total(), s.adc,
-               s.controller, s.dac, s.amplifier);
+    fmt::print("saturation  {} (ADC {}, controller {}, DAC {}, amplifier {}, accelerometers {})\n",
+               s.total(), s.adc, s.controller, s.dac, s.amplifier, s.accelerometer);
     if (s.total() > 0) {
       fmt::print(stderr,
                  "warning: {} samples clipped; the loop is not linear there and the estimate "
@@ -165,6 +191,22 @@ struct SimulateCommand {
           r.cost.digital_bandgap.depth_db, r.cost.digital_bandgap.f_depth_hz,
           r.cost.continuous_bandgap.depth_db, r.cost.continuous_bandgap.f_depth_hz);
     }
+    if (r.tip) {
+      const sysid::TipResult& t = *r.tip;
+      fmt::print(
+          "tip/base    estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over {} of "
+          "{} bins ({:.0f} %); vs continuous RMS {:.3f} dB\n",
+          t.end_to_end.rms_db_error, t.end_to_end.max_db_error, t.end_to_end.coherent_bins,
+          t.end_to_end.band_bins, 100 * t.end_to_end.coherent_fraction(),
+          t.against_continuous.rms_db_error);
+      if (!t.digital_bandgap.bands.empty()) {
+        fmt::print(
+            "tip depth   {:.2f} dB at {:.1f} Hz (digital) vs {:.2f} dB at {:.1f} Hz "
+            "(continuous)\n",
+            t.digital_bandgap.depth_db, t.digital_bandgap.f_depth_hz,
+            t.continuous_bandgap.depth_db, t.continuous_bandgap.f_depth_hz);
+      }
+    }
     fmt::print("gain limit  {} the design gains (digital) vs {} (continuous)\n",
                ScaleLimitText(r.cost.digital_gain_scale_limit, r.cost.digital_limit_status),
                ScaleLimitText(r.cost.continuous_gain_scale_limit, r.cost.continuous_limit_status));
@@ -176,8 +218,11 @@ struct SimulateCommand {
       const std::filesystem::path dir = out_dir;
       io::WriteFileAtomically((dir / "estimated.csv").string(), study::EstimatedCsv(r));
       io::WriteFileAtomically((dir / "predicted.csv").string(), study::PredictedCsv(r));
-      if (time_series)
-        io::WriteFileAtomically((dir / "time_series.csv").string(), study::TimeSeriesCsv(r.record));
+      if (r.tip) io::WriteFileAtomically((dir / "tip.csv").string(), study::TipCsv(r));
+      if (time_series) {
+        io::WriteFileAtomically((dir / "time_series.csv").string(),
+                                study::TimeSeriesCsv(r.record, base));
+      }
       fmt::print("wrote       {}\n", dir.string());
     }
     if (!json_path.empty()) WriteJsonFile(json_path, study::ExperimentJson(r, spec));

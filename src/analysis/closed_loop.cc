@@ -141,6 +141,36 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
   return ClosedLoopTransmissibility(G, bank.Evaluate(G.grid()), excitation, method);
 }
 
+BaseResponse ClosedLoopBaseResponse(const lti::FrequencyResponse& W, const Eigen::MatrixXcd& c) {
+  const int m = W.num_inputs(), n = m - 1, F = W.num_frequencies();
+  if (W.num_outputs() != m || n < 1) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopBaseResponse(): the widened loop must be (n+1)×(n+1) with n >= 1; got {}×{}.",
+        W.num_outputs(), m));
+  }
+  if (c.rows() != F || c.cols() != n) {
+    throw std::invalid_argument(
+        fmt::format("ClosedLoopBaseResponse(): the controller response must be {}×{} "
+                    "(frequencies × cells); got {}×{}.",
+                    F, n, c.rows(), c.cols()));
+  }
+  BaseResponse r{W.grid(), Eigen::MatrixXcd(F, n), Eigen::VectorXcd(F)};
+  Eigen::MatrixXcd M(n, n);
+  Eigen::VectorXcd y(n);
+  Eigen::PartialPivLU<Eigen::MatrixXcd> lu(n);
+  for (int k = 0; k < F; ++k) {
+    const auto Wk = W.Matrix(k);
+    M.noalias() = Wk.topLeftCorner(n, n) * c.row(k).transpose().asDiagonal();
+    M.diagonal().array() += 1.0;
+    lu.compute(M);
+    if (internal::HasUnusablePivot(lu)) ThrowSingular(W.grid(), k);
+    y = lu.solve(Wk.col(n).head(n));
+    r.sensors.row(k) = y.transpose();
+    r.tip(k) = Wk(n, n) - (Wk.row(n).head(n) * c.row(k).transpose().asDiagonal() * y)(0);
+  }
+  return r;
+}
+
 lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
                                           const control::ControllerBank& bank) {
   const int n = G.num_outputs();

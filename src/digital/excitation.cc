@@ -9,6 +9,7 @@
 #include <memory>
 #include <numbers>
 #include <stdexcept>
+#include <string_view>
 #include <type_traits>
 
 #include "internal/fftw.h"
@@ -148,6 +149,25 @@ ExcitationKind ExcitationKindFromString(const std::string& name) {
       "an excitation kind must be \"log_chirp\" (or \"chirp\"), \"linear_chirp\", \"multisine\" "
       "or \"noise\"; got \"{}\".",
       name));
+}
+
+std::string KindName(ExcitationKind kind, ExcitationInput input) {
+  return (input == ExcitationInput::kBase ? std::string("base_") : std::string()) + ToString(kind);
+}
+
+std::pair<ExcitationKind, ExcitationInput> ParseKindName(const std::string& name) {
+  constexpr std::string_view kBase = "base_";
+  const bool base = name.starts_with(kBase);
+  try {
+    return {ExcitationKindFromString(base ? name.substr(kBase.size()) : name),
+            base ? ExcitationInput::kBase : ExcitationInput::kActuator};
+  } catch (const std::invalid_argument&) {
+    throw std::invalid_argument(fmt::format(
+        "an excitation kind must be \"log_chirp\" (or \"chirp\"), \"linear_chirp\", "
+        "\"multisine\" or \"noise\" at an actuator, or one of these with \"base_\" in front at "
+        "the base; got \"{}\".",
+        name));
+  }
 }
 
 void ExcitationSpec::Validate(double fs_hz) const {

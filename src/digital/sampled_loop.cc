@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -59,11 +60,21 @@ struct LoopContext {
   std::vector<BiquadFixed> fix;
   std::vector<BiquadDouble> dbl;
   std::vector<double*> sensors, commands;
+  // Base excitation: the widened kernel steps M times per loop sample with a[j] held over step j;
+  // lane `tip` of its output is the tip acceleration. The accelerations are stored as they are,
+  // before the input module.
+  int M = 1, tip = 0;
+  const double* a = nullptr;
+  double* base_raw = nullptr;
+  double* tip_raw = nullptr;
+  double* injected = nullptr;
 };
 
 // The sample loop, specialized on what the implementation models so that its body has no
-// tests of the configuration. Lanes n…P−1 are padding that stays at zero volts.
-template <bool kFixed, bool kQuantize, bool kAmp>
+// tests of the configuration. Lanes n…P−1 are padding that stays at zero volts; with base
+// excitation (kBase) the kernel is the widened one and lane n carries the tip acceleration out
+// and the base acceleration in.
+template <bool kFixed, bool kQuantize, bool kAmp, bool kBase>
 void RunLoop(LoopContext& ctx, SaturationCounts* sat) {
   const LoopKernel& kernel = *ctx.kernel;
   const int n = ctx.n, P = ctx.P, delay = ctx.delay;
@@ -71,8 +82,14 @@ void RunLoop(LoopContext& ctx, SaturationCounts* sat) {
       y(P, 0.0), u(P, 0.0), line(static_cast<size_t>(P) * std::max(delay, 1), 0.0);
   int head = 0;
   int64_t fixed_input = 0;
+  double a_prev = 0.0, tip_now = 0.0;
   for (size_t k = 0; k < ctx.K; ++k) {
     kernel.Output(x.data(), held.data(), y.data());
+    if constexpr (kBase) {
+      // The tip lane stays out of the loop's converters.
+      tip_now = y[ctx.tip];
+      y[ctx.tip] = 0.0;
+    }
     if (ctx.noise > 0.0) {
       for (int i = 0; i < n; ++i) y[i] += ctx.noise * ctx.gauss->Next();
     }
@@ -95,7 +112,7 @@ void RunLoop(LoopContext& ctx, SaturationCounts* sat) {
       }
       u[i] = -out;
     }
-    u[ctx.e] += ctx.d[k];
+    if constexpr (!kBase) u[ctx.e] += ctx.d[k];
     if (delay > 0) {
       double* slot = &line[static_cast<size_t>(head) * P];
       for (int i = 0; i < P; ++i) std::swap(u[i], slot[i]);
@@ -114,9 +131,98 @@ void RunLoop(LoopContext& ctx, SaturationCounts* sat) {
     } else {
       for (int i = 0; i < P; ++i) held[i] = u[i];
     }
-    kernel.Advance(x.data(), held.data(), work.data());
+    if constexpr (kBase) {
+      // M steps of 1/(M f_s): the commands held, a[j] held over step j; the accelerations
+      // are taken before each step's input is applied.
+      const size_t j0 = k * static_cast<size_t>(ctx.M);
+      for (int s = 0; s < ctx.M; ++s) {
+        const size_t j = j0 + static_cast<size_t>(s);
+        if (s > 0) {
+          kernel.Output(x.data(), held.data(), y.data());
+          tip_now = y[ctx.tip];
+        }
+        ctx.base_raw[j] = a_prev;
+        ctx.tip_raw[j] = tip_now;
+        if (s == 0) ctx.injected[k] = a_prev;
+        held[ctx.tip] = a_prev = ctx.a[j];
+        kernel.Advance(x.data(), held.data(), work.data());
+      }
+    } else {
+      kernel.Advance(x.data(), held.data(), work.data());
+    }
   }
   sat->controller += fixed_input;
+}
+
+// The eight specializations of the configuration flags, for one value of kBase.
+template <bool kBase>
+void Dispatch(const DigitalSpec& spec, LoopContext& ctx, SaturationCounts* sat) {
+  const bool q = spec.quantize, a = spec.amplifier.has_value();
+  if (spec.fixed_point) {
+    if (q)
+      a ? RunLoop<true, true, true, kBase>(ctx, sat) : RunLoop<true, true, false, kBase>(ctx, sat);
+    else
+      a ? RunLoop<true, false, true, kBase>(ctx, sat)
+        : RunLoop<true, false, false, kBase>(ctx, sat);
+  } else {
+    if (q)
+      a ? RunLoop<false, true, true, kBase>(ctx, sat)
+        : RunLoop<false, true, false, kBase>(ctx, sat);
+    else
+      a ? RunLoop<false, false, true, kBase>(ctx, sat)
+        : RunLoop<false, false, false, kBase>(ctx, sat);
+  }
+}
+
+// The input module's anti-aliasing filter at the simulation's rate, `oversample` × its own: a
+// linear-phase FIR low-pass with a Kaiser window, flat to 0.45 and stopped from 0.55 of the
+// module's rate (the NI 9234's specification), about 100 dB down (β = 10). Its taps sum to 1.
+std::vector<double> AntiAliasingTaps(int oversample) {
+  // Transition 0.1 f_a = 0.1/oversample of the simulation's rate; Kaiser's estimate of the
+  // length for 100 dB, N ≈ (100 − 8) / (2.285 · 2π · 0.1/oversample), made odd.
+  const int half = static_cast<int>(std::ceil(92.0 * oversample / (2.285 * 2 * std::numbers::pi *
+                                                                    0.1) / 2.0));
+  const int N = 2 * half + 1;
+  constexpr double kBeta = 10.0;
+  const double cutoff = 0.5 / oversample;  // of the simulation's rate: f_a / 2
+  std::vector<double> h(N);
+  double sum = 0.0;
+  for (int k = 0; k < N; ++k) {
+    const double t = k - half;
+    const double sinc = t == 0 ? 2 * cutoff
+                               : std::sin(2 * std::numbers::pi * cutoff * t) / (std::numbers::pi * t);
+    const double r = t / half;
+    const double w = std::cyl_bessel_i(0.0, kBeta * std::sqrt(std::max(0.0, 1.0 - r * r))) /
+                     std::cyl_bessel_i(0.0, kBeta);
+    h[k] = sinc * w;
+    sum += h[k];
+  }
+  for (double& v : h) v /= sum;
+  return h;
+}
+
+// One accelerometer channel read by the input module: through the sensitivity to volts, the
+// anti-aliasing filter and the decimation to the module's rate (oversample > 1), the module's
+// noise and its converter, back to m/s². Returns the saturated samples.
+int64_t ReadAccelerometer(const AccelerometerSpec& acc, bool quantize,
+                          const std::vector<double>& raw, GaussianNoise* noise,
+                          std::vector<double>* out) {
+  const int q = acc.oversample;
+  const size_t count = raw.size() / static_cast<size_t>(q);
+  out->resize(count);
+  std::vector<double> taps = q > 1 ? AntiAliasingTaps(q) : std::vector<double>{1.0};
+  const ConverterLanes lanes = Lanes(acc.adc);
+  int64_t saturated = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const size_t j = i * static_cast<size_t>(q);
+    double v = 0.0;
+    for (size_t k = 0; k < taps.size() && k <= j; ++k) v += taps[k] * raw[j - k];
+    v *= acc.sensitivity_v_per_ms2;
+    if (acc.noise_rms_v > 0.0) v += acc.noise_rms_v * noise->Next();
+    if (quantize) saturated += Convert(lanes, &v, 1);
+    (*out)[i] = v / acc.sensitivity_v_per_ms2;
+  }
+  return saturated;
 }
 
 void CheckBiquads(const LoopKernel& kernel, const std::vector<Biquad>& biquads) {
@@ -194,6 +300,19 @@ SampledLoop::SampledLoop(const lti::Plant& plant, const control::ControllerBank&
   kernel_ = LoopKernel::Build(plant, spec_.fs_hz);
 }
 
+SampledLoop::SampledLoop(const lti::Plant& plant, const control::ControllerBank& bank,
+                         DigitalSpec spec, int base_rate_multiple)
+    : SampledLoop(plant, bank, std::move(spec)) {
+  constexpr int kMaxSteps = AccelerometerSpec::kMaxRateMultiple * AccelerometerSpec::kMaxOversample;
+  if (base_rate_multiple < 1 || base_rate_multiple > kMaxSteps) {
+    throw std::invalid_argument(
+        fmt::format("SampledLoop: the base's steps per loop sample must be in 1…{}; got {}.",
+                    kMaxSteps, base_rate_multiple));
+  }
+  base_kernel_ = LoopKernel::Build(WidenedBasePlant(plant), base_rate_multiple * spec_.fs_hz);
+  base_multiple_ = base_rate_multiple;
+}
+
 std::vector<Biquad> SampledLoop::implemented_biquads() const {
   if (!spec_.fixed_point) return biquads_;
   std::vector<Biquad> q;
@@ -210,6 +329,36 @@ SimulationRecord SampledLoop::Run(const std::vector<double>& d,
 
 void SampledLoop::Run(const std::vector<double>& d, const SimulationOptions& options,
                       SimulationRecord* record) const {
+  Simulate(d, nullptr, options, record, nullptr);
+}
+
+void SampledLoop::RunBase(const std::vector<double>& a, const AccelerometerSpec& accelerometers,
+                          const SimulationOptions& options, SimulationRecord* record,
+                          AccelerometerRecord* readings) const {
+  if (!has_base()) {
+    throw std::invalid_argument(
+        "SampledLoop::RunBase(): the loop was built without base excitation (construct it with "
+        "the accelerometers' rate multiple).");
+  }
+  accelerometers.Validate();
+  if (accelerometers.steps_per_loop_sample() != base_multiple_) {
+    throw std::invalid_argument(fmt::format(
+        "SampledLoop::RunBase(): the accelerometers need {} steps per loop sample "
+        "(rate_multiple {} × oversample {}); the loop was built for {}.",
+        accelerometers.steps_per_loop_sample(), accelerometers.rate_multiple,
+        accelerometers.oversample, base_multiple_));
+  }
+  if (a.size() % static_cast<size_t>(base_multiple_) != 0) {
+    throw std::invalid_argument(fmt::format(
+        "SampledLoop::RunBase(): the base signal has {} samples, not a multiple of {}.", a.size(),
+        base_multiple_));
+  }
+  Simulate(a, &accelerometers, options, record, readings);
+}
+
+void SampledLoop::Simulate(const std::vector<double>& signal, const AccelerometerSpec* base,
+                           const SimulationOptions& options, SimulationRecord* record,
+                           AccelerometerRecord* readings) const {
   const int n = num_cells();
   if (options.excitation_cell < 0 || options.excitation_cell >= n) {
     throw std::invalid_argument(
@@ -219,31 +368,27 @@ void SampledLoop::Run(const std::vector<double>& d, const SimulationOptions& opt
     throw std::invalid_argument(
         fmt::format("sensor noise RMS must be >= 0 V; got {}.", options.sensor_noise_rms_v));
   }
-  const size_t K = d.size();
+  const int M = base ? base_multiple_ : 1;
+  const size_t K = signal.size() / static_cast<size_t>(M);
   SimulationRecord& rec = *record;
   rec.fs_hz = spec_.fs_hz;
   rec.excitation_cell = options.excitation_cell;
-  rec.injected.assign(d.begin(), d.end());
+  if (base)
+    rec.injected.resize(K);
+  else
+    rec.injected.assign(signal.begin(), signal.end());
   // Every entry below is written by the loop; resize keeps the buffers of an earlier run.
   rec.sensors.resize(n);
   for (std::vector<double>& v : rec.sensors) v.resize(K);
   rec.commands.resize(options.record_commands ? n : 0);
   for (std::vector<double>& v : rec.commands) v.resize(K);
 
-  std::vector<BiquadDouble> dbl;
-  std::vector<BiquadFixed> fix;
-  for (int i = 0; i < n; ++i) {
-    if (spec_.fixed_point)
-      fix.emplace_back(biquads_[i], spec_.fixed);
-    else
-      dbl.emplace_back(biquads_[i]);
-  }
   LoopContext ctx;
-  ctx.kernel = &kernel_;
+  ctx.kernel = base ? &base_kernel_ : &kernel_;
   ctx.n = n;
-  ctx.P = kernel_.output_size();
+  ctx.P = ctx.kernel->output_size();
   ctx.K = K;
-  ctx.d = d.data();
+  ctx.d = signal.data();
   ctx.e = options.excitation_cell;
   ctx.delay = spec_.delay_samples;
   ctx.adc = Lanes(spec_.adc);
@@ -269,20 +414,33 @@ void SampledLoop::Run(const std::vector<double>& d, const SimulationOptions& opt
     ctx.sensors.push_back(rec.sensors[i].data());
     if (options.record_commands) ctx.commands.push_back(rec.commands[i].data());
   }
+  std::vector<double> base_raw, tip_raw;
+  if (base) {
+    base_raw.resize(signal.size());
+    tip_raw.resize(signal.size());
+    ctx.M = M;
+    ctx.tip = n;
+    ctx.a = signal.data();
+    ctx.base_raw = base_raw.data();
+    ctx.tip_raw = tip_raw.data();
+    ctx.injected = rec.injected.data();
+  }
   SaturationCounts sat;
 
   const auto start = std::chrono::steady_clock::now();
-  const bool q = spec_.quantize, a = spec_.amplifier.has_value();
-  if (spec_.fixed_point) {
-    if (q)
-      a ? RunLoop<true, true, true>(ctx, &sat) : RunLoop<true, true, false>(ctx, &sat);
-    else
-      a ? RunLoop<true, false, true>(ctx, &sat) : RunLoop<true, false, false>(ctx, &sat);
-  } else {
-    if (q)
-      a ? RunLoop<false, true, true>(ctx, &sat) : RunLoop<false, true, false>(ctx, &sat);
-    else
-      a ? RunLoop<false, false, true>(ctx, &sat) : RunLoop<false, false, false>(ctx, &sat);
+  if (base)
+    Dispatch<true>(spec_, ctx, &sat);
+  else
+    Dispatch<false>(spec_, ctx, &sat);
+  if (base) {
+    // The accelerometers' inputs read the accelerations at their own rate. The module's own
+    // noise stream leaves the sensors' noise as it is.
+    GaussianNoise module_noise(options.noise_seed ^ 0x9e3779b97f4a7c15ULL);
+    readings->fs_hz = base->fs_hz(spec_.fs_hz);
+    sat.accelerometer += ReadAccelerometer(*base, spec_.quantize, base_raw, &module_noise,
+                                           &readings->base);
+    sat.accelerometer +=
+        ReadAccelerometer(*base, spec_.quantize, tip_raw, &module_noise, &readings->tip);
   }
   const auto stop = std::chrono::steady_clock::now();
   for (const BiquadFixed& f : ctx.fix) sat.controller += f.saturations();
@@ -291,6 +449,58 @@ void SampledLoop::Run(const std::vector<double>& d, const SimulationOptions& opt
   const double simulated = static_cast<double>(K) / spec_.fs_hz;
   rec.real_time_factor = rec.wall_seconds > 0.0 ? simulated / rec.wall_seconds
                                                 : std::numeric_limits<double>::infinity();
+}
+
+const LoopKernel& SampledLoop::base_kernel() const {
+  if (!has_base())
+    throw std::logic_error("SampledLoop::base_kernel(): the loop has no base excitation.");
+  return base_kernel_;
+}
+
+void AccelerometerSpec::Validate() const {
+  if (rate_multiple < 1 || rate_multiple > kMaxRateMultiple) {
+    throw std::invalid_argument(fmt::format("accelerometers.rate_multiple must be in 1…{}; got {}.",
+                                            kMaxRateMultiple, rate_multiple));
+  }
+  if (!(sensitivity_v_per_ms2 > 0.0) || !std::isfinite(sensitivity_v_per_ms2)) {
+    throw std::invalid_argument(fmt::format(
+        "accelerometers.sensitivity_v_per_ms2 must be > 0; got {}.", sensitivity_v_per_ms2));
+  }
+  if (!(noise_rms_v >= 0.0) || !std::isfinite(noise_rms_v)) {
+    throw std::invalid_argument(
+        fmt::format("accelerometers.noise_rms_v must be >= 0; got {}.", noise_rms_v));
+  }
+  if (oversample < 1 || oversample > kMaxOversample) {
+    throw std::invalid_argument(fmt::format("accelerometers.oversample must be in 1…{}; got {}.",
+                                            kMaxOversample, oversample));
+  }
+  adc.Validate("accelerometers.adc");
+}
+
+BaseChannels FindBaseChannels(const lti::Plant& plant) {
+  const lti::ChannelRoles& roles = plant.roles();
+  BaseChannels c;
+  if (!roles.disturbances.empty()) c.base_input = roles.disturbances.front();
+  for (int o : roles.performance)
+    if (plant.state_space().output_names()[o] == "a_tip") c.tip_output = o;
+  if (c.base_input < 0 || c.tip_output < 0) {
+    throw std::invalid_argument(
+        "base excitation needs a plant with a base-acceleration input (a disturbance channel) "
+        "and a tip-acceleration output (a performance channel named a_tip), as the beam model "
+        "has; this plant has " +
+        std::string(c.base_input < 0 ? "no disturbance input" : "no a_tip output") + ".");
+  }
+  return c;
+}
+
+lti::Plant WidenedBasePlant(const lti::Plant& plant) {
+  const BaseChannels c = FindBaseChannels(plant);
+  lti::ChannelRoles roles;
+  roles.actuators = plant.roles().actuators;
+  roles.actuators.push_back(c.base_input);
+  roles.sensors = plant.roles().sensors;
+  roles.sensors.push_back(c.tip_output);
+  return plant.WithRoles(std::move(roles));
 }
 
 analysis::Transmissibility PredictDigitalTransmissibility(const LoopKernel& kernel,
@@ -310,15 +520,63 @@ analysis::Transmissibility PredictDigitalTransmissibility(const LoopKernel& kern
     }
   }
   lti::FrequencyResponse G(grid, n, n);
+#pragma omp parallel for schedule(static)
+  for (int f = 0; f < F; ++f) G.Matrix(f) = kernel.Response(grid.omega()(f));
+  return analysis::ClosedLoopTransmissibility(
+      G, DigitalLoopGains(biquads, kernel.fs_hz(), delay_samples, grid), excitation);
+}
+
+Eigen::MatrixXcd DigitalLoopGains(const std::vector<Biquad>& biquads, double fs_hz,
+                                  int delay_samples, const lti::FrequencyGrid& grid) {
+  const int n = static_cast<int>(biquads.size()), F = grid.size();
   Eigen::MatrixXcd c(F, n);
+  for (int f = 0; f < F; ++f) {
+    const double w = grid.omega()(f);
+    const std::complex<double> lag = std::polar(1.0, -w * delay_samples / fs_hz);
+    for (int i = 0; i < n; ++i) c(f, i) = biquads[i].Response(w, fs_hz) * lag;
+  }
+  return c;
+}
+
+analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
+                                                  const lti::FrequencyGrid& grid,
+                                                  const Eigen::MatrixXcd& gains) {
+  const LoopKernel& fine = loop.base_kernel();
+  const LoopKernel& coarse = loop.kernel();
+  const int n = loop.num_cells(), F = grid.size(), M = loop.base_rate_multiple();
+  const double fs = coarse.fs_hz(), h = 1.0 / fine.fs_hz();
+  if (gains.rows() != F || gains.cols() != n) {
+    throw std::invalid_argument(
+        fmt::format("PredictDigitalBaseResponse(): the loop gains must be {}×{}; got {}×{}.", F,
+                    n, gains.rows(), gains.cols()));
+  }
+  for (int f = 0; f < F; ++f) {
+    if (!(std::abs(grid.omega()(f)) < std::numbers::pi * fs)) {
+      throw std::invalid_argument(fmt::format(
+          "the digital prediction needs frequencies below the Nyquist frequency {} Hz; the grid "
+          "has {} Hz.",
+          fs / 2, grid.omega()(f) / (2 * std::numbers::pi)));
+    }
+  }
+  lti::FrequencyResponse W(grid, n + 1, n + 1);
 #pragma omp parallel for schedule(static)
   for (int f = 0; f < F; ++f) {
     const double w = grid.omega()(f);
-    G.Matrix(f) = kernel.Response(w);
-    const std::complex<double> lag = std::polar(1.0, -w * delay_samples / kernel.fs_hz());
-    for (int i = 0; i < n; ++i) c(f, i) = biquads[i].Response(w, kernel.fs_hz()) * lag;
+    const Eigen::MatrixXcd Ff = fine.Response(w);
+    std::complex<double> hold = 0.0;
+    for (int s = 0; s < M; ++s) hold += std::polar(1.0 / M, -w * h * s);
+    auto Wf = W.Matrix(f);
+    Wf.topLeftCorner(n, n) = coarse.Response(w);
+    Wf.col(n) = Ff.col(n);
+    Wf.row(n).head(n) = Ff.row(n).head(n) * hold;
   }
-  return analysis::ClosedLoopTransmissibility(G, c, excitation);
+  analysis::BaseResponse r = analysis::ClosedLoopBaseResponse(W, gains);
+  for (int f = 0; f < F; ++f) {
+    const std::complex<double> lead = std::polar(1.0, grid.omega()(f) * h);
+    r.sensors.row(f) *= lead;
+    r.tip(f) *= lead;
+  }
+  return r;
 }
 
 DiscreteClosedLoop CloseDigitalLoop(const LoopKernel& kernel, const std::vector<Biquad>& biquads,

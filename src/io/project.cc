@@ -64,7 +64,8 @@ Project ParseProject(const std::string& text, const std::string& source) {
   read.CheckKeys(
       root, "",
       {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes", "controller",
-       "analysis", "design", "digital", "excitation", "estimation", "measured", "calibration"});
+       "analysis", "design", "digital", "excitation", "accelerometers", "estimation", "measured",
+       "calibration"});
   Project project;
   project.path = source;
   RecordKeyLines(root, "", project.key_lines);

@@ -1,10 +1,11 @@
-// The sampled-data experiment's tables of a project file: [digital], [excitation] and
-// [estimation] (docs/project-file.md).
+// The sampled-data experiment's tables of a project file: [digital], [excitation],
+// [accelerometers] and [estimation] (docs/project-file.md).
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "io/internal/project_toml.h"
@@ -109,14 +110,26 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
   }
   if (const toml::table* t =
           read.Table(root, "excitation",
-                     {"kind", "cell", "amplitude_v", "f_lo_hz", "f_hi_hz", "duration_s", "fade_s",
-                      "period_samples", "seed", "sensor_noise_rms_v"})) {
+                     {"kind", "cell", "amplitude_v", "amplitude_ms2", "f_lo_hz", "f_hi_hz",
+                      "duration_s", "fade_s", "period_samples", "seed", "sensor_noise_rms_v"})) {
     digital::ExcitationSpec& e = x.excitation;
     if (const toml::node* n = t->get("kind")) {
-      const std::vector<std::string> names = {"log_chirp", "linear_chirp", "multisine", "noise",
-                                              "chirp"};
-      e.kind = digital::ExcitationKindFromString(names[read.Choice(*n, "excitation.kind", names)]);
+      const std::vector<std::string> names = {
+          "log_chirp",      "linear_chirp",      "multisine",      "noise",      "chirp",
+          "base_log_chirp", "base_linear_chirp", "base_multisine", "base_noise", "base_chirp"};
+      std::tie(e.kind, e.input) =
+          digital::ParseKindName(names[read.Choice(*n, "excitation.kind", names)]);
     }
+    // The amplitude's key carries its unit: volts at an actuator, m/s² at the base.
+    const bool base = e.input == digital::ExcitationInput::kBase;
+    const char* wrong = base ? "amplitude_v" : "amplitude_ms2";
+    if (const toml::node* n = t->get(wrong)) {
+      read.Fail(n, base ? "excitation.amplitude_v is an actuator's amplitude in V; a base "
+                          "excitation takes excitation.amplitude_ms2 (m/s²)."
+                        : "excitation.amplitude_ms2 is the base's amplitude in m/s²; an actuator "
+                          "excitation takes excitation.amplitude_v (V).");
+    }
+    if (base) e.amplitude_v = digital::ExcitationSpec::kDefaultBaseAmplitude;
     if (const toml::node* n = t->get("cell"))
       x.excitation_cell = static_cast<int>(read.Integer(*n, "excitation.cell", 1, 100000)) - 1;
     auto positive = [&](const char* key, double& out) {
@@ -125,7 +138,7 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
         read.Positive(*n, k, out = read.Number(*n, k));
       }
     };
-    positive("amplitude_v", e.amplitude_v);
+    positive(base ? "amplitude_ms2" : "amplitude_v", e.amplitude_v);
     positive("f_lo_hz", e.f_lo_hz);
     positive("f_hi_hz", e.f_hi_hz);
     positive("duration_s", e.duration_s);
@@ -161,6 +174,36 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
     if (project.beam && x.excitation_cell >= project.beam->num_cells()) {
       read.Fail(t->get("cell"), fmt::format("excitation.cell must be a cell in 1…{}; got {}.",
                                             project.beam->num_cells(), x.excitation_cell + 1));
+    }
+  }
+  if (const toml::table* t = read.Table(root, "accelerometers",
+                                       {"rate_multiple", "oversample", "sensitivity_v_per_ms2",
+                                        "min_v", "max_v", "bits", "noise_rms_v"})) {
+    digital::AccelerometerSpec& a = x.accelerometers;
+    if (const toml::node* n = t->get("rate_multiple"))
+      a.rate_multiple = static_cast<int>(read.Integer(
+          *n, "accelerometers.rate_multiple", 1, digital::AccelerometerSpec::kMaxRateMultiple));
+    if (const toml::node* n = t->get("oversample"))
+      a.oversample = static_cast<int>(read.Integer(*n, "accelerometers.oversample", 1,
+                                                   digital::AccelerometerSpec::kMaxOversample));
+    if (const toml::node* n = t->get("sensitivity_v_per_ms2"))
+      read.Positive(*n, "accelerometers.sensitivity_v_per_ms2",
+                    a.sensitivity_v_per_ms2 = read.Number(*n, "accelerometers.sensitivity_v_per_ms2"));
+    read.Read(t, "accelerometers.", "min_v", a.adc.min_v);
+    read.Read(t, "accelerometers.", "max_v", a.adc.max_v);
+    if (const toml::node* n = t->get("bits"))
+      a.adc.bits = static_cast<int>(read.Integer(*n, "accelerometers.bits", 1, 32));
+    if (!(a.adc.min_v < a.adc.max_v)) {
+      read.Fail(t->get("max_v") ? t->get("max_v") : t->get("min_v"),
+                fmt::format("accelerometers.max_v must be > accelerometers.min_v ({}); got {}.",
+                            a.adc.min_v, a.adc.max_v));
+    }
+    if (const toml::node* n = t->get("noise_rms_v")) {
+      a.noise_rms_v = read.Number(*n, "accelerometers.noise_rms_v");
+      if (!(a.noise_rms_v >= 0.0)) {
+        read.Fail(n,
+                  fmt::format("accelerometers.noise_rms_v must be >= 0; got {}.", a.noise_rms_v));
+      }
     }
   }
   if (const toml::table* t = read.Table(

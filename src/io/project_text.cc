@@ -246,9 +246,10 @@ void WriteExperiment(Writer& w, const sysid::ExperimentSpec& x) {
 
   const digital::ExcitationSpec& e = x.excitation;
   w.Table("excitation");
-  w.String("kind", digital::ToString(e.kind));
+  const bool base = e.input == digital::ExcitationInput::kBase;
+  w.String("kind", digital::KindName(e.kind, e.input));
   w.Integer("cell", x.excitation_cell + 1);
-  w.Number("amplitude_v", e.amplitude_v);
+  w.Number(base ? "amplitude_ms2" : "amplitude_v", e.amplitude_v);
   w.Number("f_lo_hz", e.f_lo_hz);
   w.Number("f_hi_hz", e.f_hi_hz);
   w.Number("duration_s", e.duration_s);
@@ -256,6 +257,19 @@ void WriteExperiment(Writer& w, const sysid::ExperimentSpec& x) {
   w.Integer("period_samples", e.multisine_period);
   w.Integer("seed", static_cast<long long>(e.seed));
   w.Number("sensor_noise_rms_v", e.sensor_noise_rms_v);
+
+  // The accelerometers only matter to a base excitation; other files leave them out unless set.
+  const digital::AccelerometerSpec& a = x.accelerometers;
+  if (base || !(a == digital::AccelerometerSpec{})) {
+    w.Table("accelerometers");
+    w.Integer("rate_multiple", a.rate_multiple);
+    w.Integer("oversample", a.oversample);
+    w.Number("sensitivity_v_per_ms2", a.sensitivity_v_per_ms2);
+    w.Number("min_v", a.adc.min_v);
+    w.Number("max_v", a.adc.max_v);
+    w.Integer("bits", a.adc.bits);
+    w.Number("noise_rms_v", a.noise_rms_v);
+  }
 
   w.Table("estimation");
   w.Integer("segment_length", x.welch.segment_length);

@@ -141,6 +141,14 @@ Plant Plant::WithQuasiStaticGain(Eigen::MatrixXd qs) const {
   return out;
 }
 
+Plant Plant::WithRoles(ChannelRoles roles) const {
+  Plant out = *this;
+  out.roles_ = std::move(roles);
+  out.Validate();
+  if (out.qs_ && out.qs_->rows() != out.num_cells()) out.qs_.reset();
+  return out;
+}
+
 void Plant::Validate() const {
   if (roles_.actuators.empty()) {
     throw std::invalid_argument("Plant(): actuators must list at least one input index.");

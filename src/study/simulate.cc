@@ -19,7 +19,7 @@ void SimulateOptions::Validate() const {
   }
   if (amplitude_v && (!(*amplitude_v > 0.0) || !std::isfinite(*amplitude_v))) {
     throw std::invalid_argument(
-        fmt::format("SimulateOptions: amplitude_v must be > 0 V; got {}.", *amplitude_v));
+        fmt::format("SimulateOptions: amplitude_v must be > 0; got {}.", *amplitude_v));
   }
 }
 
@@ -29,6 +29,12 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
   sysid::ExperimentSpec spec = project.experiment;
   if (options.duration_s) spec.excitation.duration_s = *options.duration_s;
   if (options.kind) spec.excitation.kind = *options.kind;
+  if (options.input && *options.input != spec.excitation.input) {
+    spec.excitation.input = *options.input;
+    spec.excitation.amplitude_v = *options.input == digital::ExcitationInput::kBase
+                                      ? digital::ExcitationSpec::kDefaultBaseAmplitude
+                                      : digital::ExcitationSpec{}.amplitude_v;
+  }
   if (options.amplitude_v) spec.excitation.amplitude_v = *options.amplitude_v;
   spec.record_commands = options.record_commands;
   spec.Validate();
@@ -98,9 +104,24 @@ std::string ExperimentCsv(const sysid::ExperimentResult& r, bool predicted) {
 std::string EstimatedCsv(const sysid::ExperimentResult& r) { return ExperimentCsv(r, false); }
 std::string PredictedCsv(const sysid::ExperimentResult& r) { return ExperimentCsv(r, true); }
 
-std::string TimeSeriesCsv(const digital::SimulationRecord& rec) {
+std::string TipCsv(const sysid::ExperimentResult& r) {
+  if (!r.tip) throw std::invalid_argument("TipCsv(): the experiment did not excite the base.");
+  const sysid::TipResult& t = *r.tip;
+  std::string out =
+      "f_hz,re,im,coherence,digital_re,digital_im,continuous_re,continuous_im,open_re,open_im\n";
+  for (Eigen::Index f = 0; f < r.f_hz.size(); ++f) {
+    out += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
+                       "{:.17g}\n",
+                       r.f_hz(f), t.estimated(f).real(), t.estimated(f).imag(), t.coherence(f),
+                       t.digital(f).real(), t.digital(f).imag(), t.continuous(f).real(),
+                       t.continuous(f).imag(), t.open_loop(f).real(), t.open_loop(f).imag());
+  }
+  return out;
+}
+
+std::string TimeSeriesCsv(const digital::SimulationRecord& rec, bool base) {
   const int n = static_cast<int>(rec.sensors.size());
-  std::string out = "t_s,d_v";
+  std::string out = base ? "t_s,a_base_ms2" : "t_s,d_v";
   for (int i = 0; i < n; ++i) out += fmt::format(",y{}_v", i + 1);
   for (int i = 0; i < static_cast<int>(rec.commands.size()); ++i)
     out += fmt::format(",u{}_v", i + 1);
@@ -129,18 +150,23 @@ json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpe
   j["rms_db_error_against_continuous"] = r.against_continuous.rms_db_error;
   const auto& s = r.record.saturation;
   j["saturation_count"] = s.total();
-  j["saturation"] = {
-      {"adc", s.adc}, {"controller", s.controller}, {"dac", s.dac}, {"amplifier", s.amplifier}};
+  j["saturation"] = {{"adc", s.adc},
+                     {"controller", s.controller},
+                     {"dac", s.dac},
+                     {"amplifier", s.amplifier},
+                     {"accelerometer", s.accelerometer}};
   j["real_time_factor"] = r.record.real_time_factor;
   j["samples"] = r.record.injected.size();
   j["fs_hz"] = spec.digital.fs_hz;
   j["delay_samples"] = spec.digital.delay_samples;
   j["stable"] = r.stable();
   j["spectral_radius"] = r.stability.spectral_radius;
+  const bool base = spec.excitation.input == digital::ExcitationInput::kBase;
   j["excitation"] = {
-      {"kind", digital::ToString(spec.excitation.kind)},
+      {"kind", digital::KindName(spec.excitation.kind, spec.excitation.input)},
+      {"input", base ? "base" : "actuator"},
       {"cell", spec.excitation_cell + 1},
-      {"amplitude_v", spec.excitation.amplitude_v},
+      {base ? "amplitude_ms2" : "amplitude_v", spec.excitation.amplitude_v},
       {"f_lo_hz", spec.excitation.f_lo_hz},
       {"f_hi_hz", spec.excitation.f_hi_hz},
       {"duration_s", static_cast<double>(r.record.injected.size()) / spec.digital.fs_hz}};
@@ -166,6 +192,23 @@ json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpe
           std::isfinite(x.output_error_bound) ? json(x.output_error_bound) : json(nullptr)}});
   }
   j["quantization"] = q;
+  if (r.tip) {
+    // The tip/base transmissibility from the accelerometers.
+    const sysid::TipResult& t = *r.tip;
+    j["tip"] = {
+        {"rms_db_error", t.end_to_end.rms_db_error},
+        {"max_db_error", t.end_to_end.max_db_error},
+        {"coherent_fraction", t.end_to_end.coherent_fraction()},
+        {"coherent_bins", t.end_to_end.coherent_bins},
+        {"band_bins", t.end_to_end.band_bins},
+        {"rms_db_error_against_continuous", t.against_continuous.rms_db_error},
+        {"digital_vs_continuous_db", t.digital_vs_continuous_db},
+        {"digital_depth_db", t.digital_bandgap.depth_db},
+        {"continuous_depth_db", t.continuous_bandgap.depth_db},
+        {"accelerometer_fs_hz", t.readings.fs_hz},
+        {"accelerometer_samples", t.readings.tip.size()},
+    };
+  }
   return j;
 }
 

@@ -74,6 +74,30 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
 lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
                                           const control::ControllerBank& bank);
 
+/// Base excitation (docs/theory.md §5.4, §8.6): the loop widened by one input, the base acceleration
+/// a_b, and one output, the tip acceleration a_tip. `W` is (n+1)×(n+1) per frequency, rows the
+/// n sensors then the tip, columns the n actuators then the base:
+///
+///     W = [ G    g_yb ]      y = (I + G C)⁻¹ g_yb,   tip = g_zb − g_zu C y   (u = −C y),
+///         [ g_zu g_zb ]
+///
+/// per unit base acceleration; without control (c = 0) y = g_yb and tip = g_zb.
+///
+/// | member  | shape | meaning                                           |
+/// |---------|-------|---------------------------------------------------|
+/// | sensors | F×n   | the sensors' response to a_b                      |
+/// | tip     | F     | a_tip/a_b, the tip/base transmissibility          |
+struct BaseResponse {
+  lti::FrequencyGrid grid;
+  Eigen::MatrixXcd sensors;
+  Eigen::VectorXcd tip;
+};
+
+/// @param c the controllers on W's grid, F×n (zeros for the open loop).
+/// @throws std::invalid_argument if W is not square with n >= 1 cells or c is not F×n;
+///         std::runtime_error if I + G C is singular at a frequency.
+BaseResponse ClosedLoopBaseResponse(const lti::FrequencyResponse& W, const Eigen::MatrixXcd& c);
+
 /// The α/β/D decomposition of docs/theory.md §5 (paper §4), excitation at cell 1:
 ///
 ///     x_k/x_1 = 1/D_k,   D_k = α_k − (Cβ)_k,   η = (I + G22 C2)⁻¹ g21,

@@ -1,8 +1,9 @@
 #pragma once
 /// @file
-/// The excitation injected at actuator 1 of the sampled-data loop (docs/theory.md §8): swept
-/// sines, a periodic multisine and band-limited noise, generated at the loop's sample rate, and
-/// the deterministic Gaussian generator the loop simulation uses for sensor noise.
+/// The excitation of the sampled-data loop (docs/theory.md §8), injected at an actuator or
+/// imposed on the base by a shaker: swept sines, a periodic multisine and band-limited noise,
+/// generated at a given sample rate, and the deterministic Gaussian generator the loop
+/// simulation uses for sensor noise.
 ///
 /// Every signal is sampled at t_k = k / f_s, k = 0 … N − 1. All generators are deterministic:
 /// the same spec and sample rate give the same samples on every platform (up to the last bits
@@ -15,6 +16,7 @@
 #include <numbers>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace metabeam::digital {
@@ -26,8 +28,19 @@ enum class ExcitationKind {
   kMultisine,    ///< periodic sum of cosines on the DFT lines in the band, Schroeder phases
   kNoise,        ///< Gaussian white noise with the DFT bins outside the band set to zero
 };
+/// Where the excitation enters.
+enum class ExcitationInput {
+  kActuator,  ///< a voltage added to one actuator's command (paper §3, default)
+  kBase,      ///< the clamp's acceleration, imposed by a shaker
+};
+
 /// "log_chirp", "linear_chirp", "multisine", "noise".
 const char* ToString(ExcitationKind kind);
+/// A project's `kind`: the shape's name, with "base_" in front for the base.
+std::string KindName(ExcitationKind kind, ExcitationInput input);
+/// The inverse of KindName; also accepts "chirp" and "base_chirp" for the log chirps.
+/// @throws std::invalid_argument naming the accepted values.
+std::pair<ExcitationKind, ExcitationInput> ParseKindName(const std::string& name);
 /// The inverse of ToString; also accepts "chirp" for "log_chirp".
 /// @throws std::invalid_argument naming the accepted values.
 ExcitationKind ExcitationKindFromString(const std::string& name);
@@ -39,7 +52,8 @@ ExcitationKind ExcitationKindFromString(const std::string& name);
 /// | field              | meaning                                                | unit | constraint        |
 /// |--------------------|--------------------------------------------------------|------|-------------------|
 /// | kind               | the shape                                              |      |                   |
-/// | amplitude_v        | chirp, multisine: the peak; noise: the RMS value       | V    | > 0               |
+/// | input              | the actuator, or the base (a shaker)                   |      |                   |
+/// | amplitude_v        | chirp, multisine: the peak; noise: the RMS value       | V; m/s² at the base | > 0 |
 /// | f_lo_hz, f_hi_hz   | the band [f_lo, f_hi]                                  | Hz   | 0 < f_lo < f_hi < f_s/2 |
 /// | duration_s         | T; N = round(T f_s) samples (multisine: see below)     | s    | 2 ≤ T f_s ≤ 2³⁰   |
 /// | fade_s             | raised-cosine fade in and out (chirp, noise); 0 = none | s    | ≥ 0, 2 fade < T   |
@@ -62,7 +76,11 @@ ExcitationKind ExcitationKindFromString(const std::string& name);
 /// (MultisineLines), all of equal amplitude, with Schroeder phases φ_i = −π i (i − 1) / K for the
 /// i-th of the K lines. The record is whole periods: N = P ⌈round(T f_s) / P⌉.
 struct ExcitationSpec {
+  /// The default amplitude of a base excitation, m/s² (about 0.2 g; assumption, chosen so that
+  /// on the seed the amplifier and the tip accelerometer stay linear, docs/theory.md §10).
+  static constexpr double kDefaultBaseAmplitude = 2.0;
   ExcitationKind kind = ExcitationKind::kLogChirp;
+  ExcitationInput input = ExcitationInput::kActuator;
   double amplitude_v = 0.5;
   double f_lo_hz = 20.0;
   double f_hi_hz = 2000.0;

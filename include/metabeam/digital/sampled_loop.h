@@ -95,7 +95,8 @@ struct SaturationCounts {
   int64_t controller = 0;  ///< a fixed-point input, state or output clipped
   int64_t dac = 0;         ///< command outside the DAC range
   int64_t amplifier = 0;   ///< amplifier output clipped
-  int64_t total() const { return adc + controller + dac + amplifier; }
+  int64_t accelerometer = 0;  ///< an accelerometer's voltage outside its input's range
+  int64_t total() const { return adc + controller + dac + amplifier + accelerometer; }
 };
 
 /// Per-run options.
@@ -119,6 +120,70 @@ struct SimulationRecord {
   double real_time_factor = 0.0;
 };
 
+/// The accelerometers of a base-excitation run (project section `[accelerometers]`,
+/// docs/theory.md §8): one on the clamp (the base) and one at the tip, read by their own input
+/// module at their own rate f_a = rate_multiple × f_s, synchronous with the loop's clock.
+///
+// clang-format off
+/// | field                 | meaning                                         | default (source)              |
+/// |-----------------------|-------------------------------------------------|-------------------------------|
+/// | rate_multiple         | f_a / f_s, an integer                           | 5: 50 kS/s (NI 9234: ≤ 51.2 kS/s; A) |
+/// | oversample            | simulation steps per module sample (1: no filter) | 2                           |
+/// | sensitivity_v_per_ms2 | accelerometer sensitivity                       | 0.0102 V/(m/s²), 100 mV/g (A) |
+/// | adc                   | the input module's converter                    | ±5 V, 24 bit (NI 9234)        |
+/// | noise_rms_v           | white noise at each input, before the converter | 0 V                           |
+// clang-format on
+///
+/// The plant is stepped at oversample × f_a. With oversample > 1 the module's anti-aliasing
+/// filter is simulated (linear phase, flat to 0.45 f_a, stopped by about 100 dB from 0.55 f_a,
+/// the NI 9234's specification) before it keeps every oversample-th value; it is the same on both
+/// channels and cancels from the tip/base ratio, but removes what lies above f_a/2 (the beam's
+/// modes up to 49 kHz, which sampling at 50 kS/s would fold onto the band). The converters
+/// quantize and saturate when DigitalSpec::quantize is set.
+struct AccelerometerSpec {
+  static constexpr int kMaxRateMultiple = 64;
+  static constexpr int kMaxOversample = 8;
+  int rate_multiple = 5;
+  int oversample = 2;
+  double sensitivity_v_per_ms2 = 0.0102;
+  ConverterSpec adc{-5.0, 5.0, 24};
+  double noise_rms_v = 0.0;
+  /// The accelerometers' sample rate for a loop at loop_fs_hz.
+  double fs_hz(double loop_fs_hz) const { return rate_multiple * loop_fs_hz; }
+  /// The plant's steps per loop sample: rate_multiple × oversample.
+  int steps_per_loop_sample() const { return rate_multiple * oversample; }
+  /// @throws std::invalid_argument naming the field: 1 <= rate_multiple <= kMaxRateMultiple,
+  ///         1 <= oversample <= kMaxOversample, sensitivity > 0, noise >= 0, the converter as
+  ///         ConverterSpec::Validate.
+  void Validate() const;
+
+  /// Field-by-field equality.
+  bool operator==(const AccelerometerSpec&) const = default;
+};
+
+/// The accelerometers' readings of one base-excitation run, at fs_hz = rate_multiple × f_s.
+/// Without the filter (oversample 1) sample j is the acceleration at t_j = j / fs_hz, just
+/// before the inputs of step j are applied (as the loop's sensors read); with it, the filter's
+/// output there (delayed by its half length, the same on both channels).
+struct AccelerometerRecord {
+  double fs_hz = 0.0;
+  std::vector<double> base;  ///< the clamp's acceleration, m/s², as read
+  std::vector<double> tip;   ///< the tip's absolute acceleration, m/s², as read
+};
+
+/// The base-acceleration input and the tip-acceleration output of a plant: its first
+/// disturbance input and its performance output named `a_tip` (the twin's, docs/theory.md §1).
+struct BaseChannels {
+  int base_input = -1;
+  int tip_output = -1;
+};
+/// @throws std::invalid_argument if the plant has no disturbance input or no performance output
+///         named a_tip (a plant measured or read from a file without them cannot be base-excited).
+BaseChannels FindBaseChannels(const lti::Plant& plant);
+/// The plant with its loop widened by the base and the tip: actuators then a_base, sensors then
+/// a_tip (the layout of analysis::ClosedLoopBaseResponse). @throws as FindBaseChannels.
+lti::Plant WidenedBasePlant(const lti::Plant& plant);
+
 /// The sampled-data loop. At each sample k:
 ///
 /// 1. the ADC reads y[k] = C x[k] + D u[k−1] (+ sensor noise), before the DAC updates;
@@ -134,6 +199,13 @@ class SampledLoop {
   ///         cell, a law cannot be discretized at fs_hz, or a coefficient does not fit the
   ///         fixed-point format.
   SampledLoop(const lti::Plant& plant, const control::ControllerBank& bank, DigitalSpec spec);
+  /// The loop able to run base excitation too: besides the loop block it steps the widened
+  /// plant (WidenedBasePlant) at base_rate_multiple × f_s (AccelerometerSpec::
+  /// steps_per_loop_sample()).
+  /// @throws std::invalid_argument as above, as FindBaseChannels, or if the multiple is out of
+  ///         1…kMaxRateMultiple × kMaxOversample.
+  SampledLoop(const lti::Plant& plant, const control::ControllerBank& bank, DigitalSpec spec,
+              int base_rate_multiple);
 
   /// Runs the loop from rest on the injected signal `d`.
   /// @throws std::invalid_argument if the excitation cell is out of range or the noise < 0.
@@ -143,8 +215,27 @@ class SampledLoop {
   void Run(const std::vector<double>& d, const SimulationOptions& options,
            SimulationRecord* record) const;
 
+  /// Runs the loop from rest with the base driven by the acceleration `a` (m/s²), given at
+  /// M f_s: a.size() = M K for K loop samples, M = base_rate_multiple(). Within each loop
+  /// interval the plant advances in M steps with the commands held and a[j] held over step j
+  /// (docs/theory.md §8); the accelerometers read as AccelerometerSpec says. The record's
+  /// `injected` holds the base acceleration at the loop's samples (the value held over the
+  /// step before); no signal is injected at the actuators.
+  /// @throws std::invalid_argument if the loop was built without base excitation, the
+  ///         accelerometer spec differs in rate_multiple or is invalid, a.size() is not a
+  ///         multiple of M, or the options are invalid (as Run).
+  void RunBase(const std::vector<double>& a, const AccelerometerSpec& accelerometers,
+               const SimulationOptions& options, SimulationRecord* record,
+               AccelerometerRecord* readings) const;
+
   const DigitalSpec& spec() const { return spec_; }
   const LoopKernel& kernel() const { return kernel_; }
+  /// Whether the loop can run base excitation, and at which multiple of f_s.
+  bool has_base() const { return base_multiple_ > 0; }
+  int base_rate_multiple() const { return base_multiple_; }
+  /// The widened plant stepped at the accelerometers' rate (inputs: actuators then a_base;
+  /// outputs: sensors then a_tip). @throws std::logic_error without base excitation.
+  const LoopKernel& base_kernel() const;
   int num_cells() const { return kernel_.num_cells(); }
   /// The double-precision biquads, one per cell.
   const std::vector<Biquad>& biquads() const { return biquads_; }
@@ -154,8 +245,14 @@ class SampledLoop {
   const std::vector<QuantizationReport>& quantization() const { return quantization_; }
 
  private:
+  // Run and RunBase: `signal` is d at f_s, or with `base` the base acceleration at M f_s.
+  void Simulate(const std::vector<double>& signal, const AccelerometerSpec* base,
+                const SimulationOptions& options, SimulationRecord* record,
+                AccelerometerRecord* readings) const;
   DigitalSpec spec_;
   LoopKernel kernel_;
+  LoopKernel base_kernel_;
+  int base_multiple_ = 0;
   std::vector<Biquad> biquads_;
   std::vector<QuantizationReport> quantization_;
 };
@@ -170,6 +267,27 @@ analysis::Transmissibility PredictDigitalTransmissibility(const LoopKernel& kern
                                                           int delay_samples,
                                                           const lti::FrequencyGrid& grid,
                                                           int excitation = 0);
+
+/// The loop gains the digital loop applies, per bin and cell: C_d,i(e^{jωT}) e^{−jωT·delay}
+/// (F×n), with u = −(gains) y at the loop's samples.
+Eigen::MatrixXcd DigitalLoopGains(const std::vector<Biquad>& biquads, double fs_hz,
+                                  int delay_samples, const lti::FrequencyGrid& grid);
+
+/// The digital loop's response to base excitation (docs/theory.md §8), per unit base
+/// acceleration as the base accelerometer reads it: the sensors at the loop's samples and the
+/// tip as its accelerometer reads it, for the loop gains `gains` (F×n; DigitalLoopGains for the
+/// loop as built, zeros for the open loop, C(jω) for the continuous laws on the sampled plant).
+/// Exact for a base signal without content above f_s/2: with h = T/M,
+///
+///     W_d = [ G_d(e^{jωT})              F_yb(e^{jωh}) ]     F = the widened plant at rate M f_s,
+///           [ F_zu(e^{jωh}) H_M(ω)      F_zb(e^{jωh}) ]     H_M = (1/M) Σ_{s<M} e^{−jωhs},
+///
+/// closed as analysis::ClosedLoopBaseResponse, then multiplied by e^{jωh} (the base reading lags
+/// the applied acceleration by one step). @throws std::invalid_argument if the loop has no base
+/// excitation, gains is not F×n, or a frequency is at or above the loop's Nyquist frequency.
+analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
+                                                  const lti::FrequencyGrid& grid,
+                                                  const Eigen::MatrixXcd& gains);
 
 /// The linear discrete closed loop of a sampled-data loop (converters and saturation left
 /// out), w[k+1] = A w[k] + B d[k], y[k] = C w[k]; states: plant (kernel order), two per

@@ -58,6 +58,11 @@ class Plant {
   /// (docs/theory.md §3).
   /// @throws std::invalid_argument if `qs` is not n×n or not finite.
   Plant WithQuasiStaticGain(Eigen::MatrixXd qs) const;
+  /// This plant with other channel roles (same model and filters), e.g. the loop widened by a
+  /// disturbance input and a performance output. A declared G^qs is kept when the number of
+  /// cells is unchanged and dropped otherwise (it belongs to the old loop).
+  /// @throws std::invalid_argument as the constructors.
+  Plant WithRoles(ChannelRoles roles) const;
   /// The declared G^qs, if any.
   const std::optional<Eigen::MatrixXd>& declared_quasi_static_gain() const { return qs_; }
 

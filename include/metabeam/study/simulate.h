@@ -21,8 +21,11 @@ namespace metabeam::study {
 /// What `simulate` may change of the project's [excitation] (unset: the project's value).
 struct SimulateOptions {
   std::optional<double> duration_s;
-  std::optional<double> amplitude_v;
+  std::optional<double> amplitude_v;  ///< V at an actuator, m/s² at the base
   std::optional<digital::ExcitationKind> kind;
+  /// Where the excitation enters. A change of input without an amplitude takes that input's
+  /// default amplitude (the project's is in the other unit).
+  std::optional<digital::ExcitationInput> input;
   bool record_commands = false;  ///< keep every command (for a time series)
   /// @throws std::invalid_argument naming the field unless duration_s and amplitude_v, where
   ///         given, are finite and > 0.
@@ -59,8 +62,13 @@ QuantizationSummary SummarizeQuantization(const sysid::ExperimentResult& r);
 std::string EstimatedCsv(const sysid::ExperimentResult& r);
 /// `predicted.csv`: f_hz, then per cell the digital and the continuous predictions (re, im).
 std::string PredictedCsv(const sysid::ExperimentResult& r);
-/// `time_series.csv`: t_s, the injected signal, the sensors and the commands.
-std::string TimeSeriesCsv(const digital::SimulationRecord& rec);
+/// `time_series.csv`: t_s, the injected signal (d_v, or with the base excited the base
+/// acceleration a_base_ms2), the sensors and the commands.
+std::string TimeSeriesCsv(const digital::SimulationRecord& rec, bool base = false);
+/// `tip.csv` (base excitation only): f_hz, the estimated a_tip/a_base (re, im, coherence), the
+/// digital and the continuous predictions and the continuous open loop (re, im each).
+/// @throws std::invalid_argument if the experiment did not excite the base.
+std::string TipCsv(const sysid::ExperimentResult& r);
 /// The JSON `simulate --json` writes.
 nlohmann::json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpec& spec);
 

@@ -6,6 +6,7 @@
 /// digital loop's prediction and with the ideal continuous one.
 
 #include <Eigen/Dense>
+#include <optional>
 #include <string>
 
 #include "metabeam/analysis/bandgap.h"
@@ -25,8 +26,9 @@ namespace metabeam::sysid {
 /// | field               | meaning                                                  | default              |
 /// |---------------------|----------------------------------------------------------|----------------------|
 /// | digital             | the implementation (rate, delay, converters, formats)    | DigitalSpec{}        |
-/// | excitation          | the injected signal                                      | log chirp 20–2000 Hz |
-/// | excitation_cell     | where it enters (0-based)                                | 0 (paper: actuator 1)|
+/// | excitation          | the signal, at an actuator or at the base                | log chirp 20–2000 Hz |
+/// | excitation_cell     | the actuator (0-based); the base: the reference sensor    | 0 (paper: actuator 1)|
+/// | accelerometers      | the base's and the tip's (base excitation only)          | AccelerometerSpec{}  |
 /// | welch               | the estimator's segment, overlap and window              | 8192, 50 %, Hann     |
 /// | coherence_threshold | bins compared are those with γ² above this               | 0.98                 |
 /// | fc_hz               | target of the bandgap metrics of both predictions        | 500                  |
@@ -35,6 +37,7 @@ struct ExperimentSpec {
   digital::DigitalSpec digital;
   digital::ExcitationSpec excitation;
   int excitation_cell = 0;
+  digital::AccelerometerSpec accelerometers;
   WelchOptions welch;
   double coherence_threshold = 0.98;
   double fc_hz = 500.0;
@@ -84,8 +87,28 @@ struct DigitalCost {
   control::GainLimitStatus continuous_limit_status = control::GainLimitStatus::kFound;
 };
 
+/// The tip/base transmissibility of a base-excitation experiment, a_tip/a_base, on the bins
+/// ExperimentResult::f_hz (docs/theory.md §8).
+struct TipResult {
+  digital::AccelerometerRecord readings;
+  FrfEstimate estimate;        ///< H1 of the tip reading, the base reading as reference
+  Eigen::VectorXcd estimated;  ///< a_tip/a_base estimated
+  Eigen::VectorXd coherence;   ///< γ² of the estimate
+  Eigen::VectorXcd digital;    ///< predicted for the digital loop as the accelerometers read it
+  Eigen::VectorXcd continuous;         ///< of the ideal continuous loop
+  Eigen::VectorXcd open_loop;          ///< without control (continuous)
+  Eigen::VectorXcd open_loop_digital;  ///< without control, as the accelerometers read it
+  FrfComparison end_to_end;            ///< estimated against the digital prediction
+  FrfComparison against_continuous;    ///< estimated against the continuous one
+  double digital_vs_continuous_db = 0.0;  ///< largest |dB| of digital over continuous
+  /// Attenuation metrics of a_tip/a_base at fc_hz, each loop against its own open loop.
+  analysis::BandgapMetrics digital_bandgap;
+  analysis::BandgapMetrics continuous_bandgap;
+};
+
 /// The outcome of one experiment. Rows of the matrices are the estimate's bins inside the
-/// excitation band (f_hz); columns are cells; x_k/x_e with e the excited cell.
+/// excitation band (f_hz); columns are cells; x_k/x_e with e the excited cell, or with the base
+/// excited the sensors' ratios to sensor e (ExperimentSpec::excitation_cell).
 struct ExperimentResult {
   /// The digital loop's stability, with the coefficients it runs (quantized in fixed point).
   /// An unstable loop is reported with nothing else: no simulation, estimate or comparison.
@@ -104,6 +127,9 @@ struct ExperimentResult {
   FrfComparison against_continuous;    ///< x_n/x_e estimated against the continuous one
   DigitalCost cost;
   std::vector<digital::QuantizationReport> quantization;
+  /// With the base excited: the tip/base transmissibility.
+  std::optional<TipResult> tip;
+  bool base_excited() const { return tip.has_value(); }
 };
 
 /// The beam model as the sampled-data experiment needs it. Under the zero-order hold the
@@ -116,8 +142,14 @@ beam::BeamSpec ExperimentBeamSpec(beam::BeamSpec spec, double fs_hz);
 
 /// Runs the experiment: checks the digital loop's stability, generates the excitation,
 /// simulates the sampled-data loop, estimates H1 with the injected signal as reference, forms
-/// x_k/x_e, and compares. An unstable digital loop is a result (stable() false), not an error.
-/// @throws std::invalid_argument if the spec is invalid or does not fit the plant.
+/// x_k/x_e, and compares. With the base excited (excitation.input kBase) the shaker's
+/// acceleration is generated at the accelerometers' rate, the sensors' ratios take the base
+/// reading as reference, and the tip/base transmissibility is estimated from the two
+/// accelerometers with Welch segments of rate_multiple × segment_length samples (the same bins)
+/// and compared with PredictDigitalBaseResponse. An unstable digital loop is a result (stable()
+/// false), not an error.
+/// @throws std::invalid_argument if the spec is invalid or does not fit the plant (base
+///         excitation needs the plant's a_base input and a_tip output).
 ExperimentResult RunExperiment(const lti::Plant& plant, const control::ControllerBank& bank,
                                const ExperimentSpec& spec);
 
