@@ -135,6 +135,7 @@ add_library(metabeam
   src/report/html.cc
   src/report/write.cc
   src/report/write_paper.cc
+  src/report/write_tip.cc
   src/sysid/calibration.cc
   src/sysid/calibration_parameters.cc
   src/sysid/calibration_peaks.cc

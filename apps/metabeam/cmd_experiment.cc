@@ -86,7 +86,8 @@ struct SimulateCommand {
     CheckOutputs({json_path}, inputs, out_dir, files);
     {
       const double duration = options.duration_s.value_or(read.experiment.excitation.duration_s);
-      const io::Project experiment = study::ExperimentProject(read);
+      io::Project experiment = study::ExperimentProject(read);
+      if (options.input) experiment.experiment.excitation.input = *options.input;
       CheckResources(study::EstimateSimulation(
           experiment, ProjectSize(experiment), duration, time_series, time_series,
           options.duration_s ? fmt::format("--duration {:g}", duration)
@@ -116,13 +117,13 @@ struct SimulateCommand {
       const digital::AccelerometerSpec& a = spec.accelerometers;
       fmt::print("excitation  {} at the base, {:g} m/s², {:g}–{:g} Hz, {:g} s\n",
                  digital::ToString(e.kind), e.amplitude_v, e.f_lo_hz, e.f_hi_hz, e.duration_s);
-      fmt::print(
-          "accel.      {:g} kS/s ({}× f_s), {} bit over {:g}…{:g} V, {:g} mV/(m/s²), {}\n",
-          a.fs_hz(spec.digital.fs_hz) / 1e3, a.rate_multiple, a.adc.bits, a.adc.min_v,
-          a.adc.max_v, 1e3 * a.sensitivity_v_per_ms2,
-          a.oversample > 1 ? fmt::format("anti-aliasing filter, plant stepped at {:g} kHz",
-                                         a.steps_per_loop_sample() * spec.digital.fs_hz / 1e3)
-                           : std::string("no anti-aliasing filter"));
+      fmt::print("accel.      {:g} kS/s ({}× f_s), {} bit over {:g}…{:g} V, {:g} mV/(m/s²), {}\n",
+                 a.fs_hz(spec.digital.fs_hz) / 1e3, a.rate_multiple, a.adc.bits, a.adc.min_v,
+                 a.adc.max_v, 1e3 * a.sensitivity_v_per_ms2,
+                 a.oversample > 1
+                     ? fmt::format("anti-aliasing filter, plant stepped at {:g} kHz",
+                                   a.steps_per_loop_sample() * spec.digital.fs_hz / 1e3)
+                     : std::string("no anti-aliasing filter"));
     } else {
       fmt::print("excitation  {} at actuator {}, {:g} V, {:g}–{:g} Hz, {:g} s\n",
                  digital::ToString(e.kind), spec.excitation_cell + 1, e.amplitude_v, e.f_lo_hz,
@@ -203,8 +204,8 @@ struct SimulateCommand {
         fmt::print(
             "tip depth   {:.2f} dB at {:.1f} Hz (digital) vs {:.2f} dB at {:.1f} Hz "
             "(continuous)\n",
-            t.digital_bandgap.depth_db, t.digital_bandgap.f_depth_hz,
-            t.continuous_bandgap.depth_db, t.continuous_bandgap.f_depth_hz);
+            t.digital_bandgap.depth_db, t.digital_bandgap.f_depth_hz, t.continuous_bandgap.depth_db,
+            t.continuous_bandgap.f_depth_hz);
       }
     }
     fmt::print("gain limit  {} the design gains (digital) vs {} (continuous)\n",

@@ -181,6 +181,17 @@ struct RunCommand {
     } else {
       fmt::print("experiment  {}\n", s.experiment_message);
     }
+    if (const sysid::ExperimentResult* b = study::BaseExcitedExperiment(s)) {
+      const sysid::TipResult& t = *b->tip;
+      fmt::print(
+          "base        tip/base estimated vs digital prediction: RMS {:.3f} dB, max {:.3f} dB over "
+          "{:.0f} % of bins; digital depth {:.2f} dB vs continuous {:.2f} dB\n",
+          t.end_to_end.rms_db_error, t.end_to_end.max_db_error,
+          100.0 * t.end_to_end.coherent_fraction(), t.digital_bandgap.depth_db,
+          t.continuous_bandgap.depth_db);
+    } else if (!s.base_experiment_message.empty()) {
+      fmt::print("base        {}\n", s.base_experiment_message);
+    }
     if (s.measured_closed_loop) {
       const study::ClosedLoopComparison& c = *s.measured_closed_loop;
       fmt::print(

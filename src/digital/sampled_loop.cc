@@ -180,8 +180,8 @@ void Dispatch(const DigitalSpec& spec, LoopContext& ctx, SaturationCounts* sat) 
 std::vector<double> AntiAliasingTaps(int oversample) {
   // Transition 0.1 f_a = 0.1/oversample of the simulation's rate; Kaiser's estimate of the
   // length for 100 dB, N ≈ (100 − 8) / (2.285 · 2π · 0.1/oversample), made odd.
-  const int half = static_cast<int>(std::ceil(92.0 * oversample / (2.285 * 2 * std::numbers::pi *
-                                                                    0.1) / 2.0));
+  const int half =
+      static_cast<int>(std::ceil(92.0 * oversample / (2.285 * 2 * std::numbers::pi * 0.1) / 2.0));
   const int N = 2 * half + 1;
   constexpr double kBeta = 10.0;
   const double cutoff = 0.5 / oversample;  // of the simulation's rate: f_a / 2
@@ -189,8 +189,8 @@ std::vector<double> AntiAliasingTaps(int oversample) {
   double sum = 0.0;
   for (int k = 0; k < N; ++k) {
     const double t = k - half;
-    const double sinc = t == 0 ? 2 * cutoff
-                               : std::sin(2 * std::numbers::pi * cutoff * t) / (std::numbers::pi * t);
+    const double sinc =
+        t == 0 ? 2 * cutoff : std::sin(2 * std::numbers::pi * cutoff * t) / (std::numbers::pi * t);
     const double r = t / half;
     const double w = std::cyl_bessel_i(0.0, kBeta * std::sqrt(std::max(0.0, 1.0 - r * r))) /
                      std::cyl_bessel_i(0.0, kBeta);
@@ -342,16 +342,16 @@ void SampledLoop::RunBase(const std::vector<double>& a, const AccelerometerSpec&
   }
   accelerometers.Validate();
   if (accelerometers.steps_per_loop_sample() != base_multiple_) {
-    throw std::invalid_argument(fmt::format(
-        "SampledLoop::RunBase(): the accelerometers need {} steps per loop sample "
-        "(rate_multiple {} × oversample {}); the loop was built for {}.",
-        accelerometers.steps_per_loop_sample(), accelerometers.rate_multiple,
-        accelerometers.oversample, base_multiple_));
+    throw std::invalid_argument(
+        fmt::format("SampledLoop::RunBase(): the accelerometers need {} steps per loop sample "
+                    "(rate_multiple {} × oversample {}); the loop was built for {}.",
+                    accelerometers.steps_per_loop_sample(), accelerometers.rate_multiple,
+                    accelerometers.oversample, base_multiple_));
   }
   if (a.size() % static_cast<size_t>(base_multiple_) != 0) {
-    throw std::invalid_argument(fmt::format(
-        "SampledLoop::RunBase(): the base signal has {} samples, not a multiple of {}.", a.size(),
-        base_multiple_));
+    throw std::invalid_argument(
+        fmt::format("SampledLoop::RunBase(): the base signal has {} samples, not a multiple of {}.",
+                    a.size(), base_multiple_));
   }
   Simulate(a, &accelerometers, options, record, readings);
 }
@@ -437,8 +437,8 @@ void SampledLoop::Simulate(const std::vector<double>& signal, const Acceleromete
     // noise stream leaves the sensors' noise as it is.
     GaussianNoise module_noise(options.noise_seed ^ 0x9e3779b97f4a7c15ULL);
     readings->fs_hz = base->fs_hz(spec_.fs_hz);
-    sat.accelerometer += ReadAccelerometer(*base, spec_.quantize, base_raw, &module_noise,
-                                           &readings->base);
+    sat.accelerometer +=
+        ReadAccelerometer(*base, spec_.quantize, base_raw, &module_noise, &readings->base);
     sat.accelerometer +=
         ReadAccelerometer(*base, spec_.quantize, tip_raw, &module_noise, &readings->tip);
   }
@@ -491,6 +491,13 @@ BaseChannels FindBaseChannels(const lti::Plant& plant) {
         std::string(c.base_input < 0 ? "no disturbance input" : "no a_tip output") + ".");
   }
   return c;
+}
+
+bool HasBaseChannels(const lti::Plant& plant) {
+  if (plant.roles().disturbances.empty()) return false;
+  for (int o : plant.roles().performance)
+    if (plant.state_space().output_names()[o] == "a_tip") return true;
+  return false;
 }
 
 lti::Plant WidenedBasePlant(const lti::Plant& plant) {
@@ -547,8 +554,8 @@ analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
   const double fs = coarse.fs_hz(), h = 1.0 / fine.fs_hz();
   if (gains.rows() != F || gains.cols() != n) {
     throw std::invalid_argument(
-        fmt::format("PredictDigitalBaseResponse(): the loop gains must be {}×{}; got {}×{}.", F,
-                    n, gains.rows(), gains.cols()));
+        fmt::format("PredictDigitalBaseResponse(): the loop gains must be {}×{}; got {}×{}.", F, n,
+                    gains.rows(), gains.cols()));
   }
   for (int f = 0; f < F; ++f) {
     if (!(std::abs(grid.omega()(f)) < std::numbers::pi * fs)) {

@@ -61,11 +61,10 @@ Project ParseProject(const std::string& text, const std::string& source) {
         fmt::format("{}:{}: not valid TOML: {}", source, e.source().begin.line, e.description()));
   }
   TomlReader read(source);
-  read.CheckKeys(
-      root, "",
-      {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes", "controller",
-       "analysis", "design", "digital", "excitation", "accelerometers", "estimation", "measured",
-       "calibration"});
+  read.CheckKeys(root, "",
+                 {"plant", "beam", "cells", "patch", "damping", "electrical", "mesh", "modes",
+                  "controller", "analysis", "design", "digital", "excitation", "accelerometers",
+                  "estimation", "measured", "calibration"});
   Project project;
   project.path = source;
   RecordKeyLines(root, "", project.key_lines);

@@ -177,8 +177,8 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
     }
   }
   if (const toml::table* t = read.Table(root, "accelerometers",
-                                       {"rate_multiple", "oversample", "sensitivity_v_per_ms2",
-                                        "min_v", "max_v", "bits", "noise_rms_v"})) {
+                                        {"rate_multiple", "oversample", "sensitivity_v_per_ms2",
+                                         "min_v", "max_v", "bits", "noise_rms_v"})) {
     digital::AccelerometerSpec& a = x.accelerometers;
     if (const toml::node* n = t->get("rate_multiple"))
       a.rate_multiple = static_cast<int>(read.Integer(
@@ -187,8 +187,9 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
       a.oversample = static_cast<int>(read.Integer(*n, "accelerometers.oversample", 1,
                                                    digital::AccelerometerSpec::kMaxOversample));
     if (const toml::node* n = t->get("sensitivity_v_per_ms2"))
-      read.Positive(*n, "accelerometers.sensitivity_v_per_ms2",
-                    a.sensitivity_v_per_ms2 = read.Number(*n, "accelerometers.sensitivity_v_per_ms2"));
+      read.Positive(
+          *n, "accelerometers.sensitivity_v_per_ms2",
+          a.sensitivity_v_per_ms2 = read.Number(*n, "accelerometers.sensitivity_v_per_ms2"));
     read.Read(t, "accelerometers.", "min_v", a.adc.min_v);
     read.Read(t, "accelerometers.", "max_v", a.adc.max_v);
     if (const toml::node* n = t->get("bits"))

@@ -142,4 +142,23 @@ Eigen::VectorXd DbOf(const Eigen::VectorXcd& z) {
   return v;
 }
 
+io::MatArray Real(const std::string& name, const Eigen::MatrixXd& m) {
+  io::MatArray a;
+  a.name = name;
+  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+  a.re.assign(m.data(), m.data() + m.size());
+  return a;
+}
+
+io::MatArray Complex(const std::string& name, const Eigen::MatrixXcd& m) {
+  io::MatArray a;
+  a.name = name;
+  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
+  for (Eigen::Index k = 0; k < m.size(); ++k) {
+    a.re.push_back(m.data()[k].real());
+    a.im.push_back(m.data()[k].imag());
+  }
+  return a;
+}
+
 }  // namespace metabeam::report::internal

@@ -94,6 +94,18 @@ Figure PlantGrid(const Study& s) {
   return f;
 }
 
+// Two panels over one log frequency axis: the top one titled `top`, the bottom one `bottom`
+// (an axis), each on its share of the height.
+json StackedLayout(const std::string& top, std::pair<double, double> top_domain, json bottom,
+                   std::pair<double, double> bottom_domain, int height) {
+  json x = LogAxis("frequency (Hz)");
+  x["anchor"] = "y2";
+  json y = LinearAxis(top);
+  y["domain"] = json::array({top_domain.first, top_domain.second});
+  bottom["domain"] = json::array({bottom_domain.first, bottom_domain.second});
+  return {{"xaxis", x}, {"yaxis", y}, {"yaxis2", bottom}, {"height", height}};
+}
+
 Figure Collocated(const Study& s) {
   Figure f = NewFigure("collocated", "Collocated Bode plots");
   const bool closed = s.loop_closed.num_frequencies() > 0;
@@ -125,13 +137,7 @@ Figure Collocated(const Study& s) {
       f.data.push_back(phase);
     }
   }
-  json x = LogAxis("frequency (Hz)");
-  x["anchor"] = "y2";
-  json y = LinearAxis("|G_ii| (dB)");
-  y["domain"] = json::array({0.42, 1.0});
-  json y2 = LinearAxis("phase (°)");
-  y2["domain"] = json::array({0.0, 0.36});
-  f.layout = {{"xaxis", x}, {"yaxis", y}, {"yaxis2", y2}, {"height", 650}};
+  f.layout = StackedLayout("|G_ii| (dB)", {0.42, 1.0}, LinearAxis("phase (°)"), {0.0, 0.36}, 650);
   return f;
 }
 
@@ -178,6 +184,20 @@ Figure Bandgaps(const Study& s) {
                            b.f_lo_hz, b.f_hi_hz, target.fc_hz);
     }
   }
+  // Below: the tip/base transmissibility, open and with each target's design.
+  const bool tip = s.tip.has_value();
+  if (tip) {
+    json open = Line("a_tip/a_b open loop", DbArray(s.tip->open), "#444444", "@f", "solid", 1.5);
+    open["yaxis"] = "y2";
+    f.data.push_back(open);
+    for (size_t t = 0; t < s.targets.size(); ++t) {
+      if (!s.targets[t].stable) continue;
+      json closed = Line(fmt::format("a_tip/a_b closed, f_c = {:g} Hz", s.targets[t].fc_hz),
+                         DbArray(s.tip->targets[t]), Colour(t + 1), "@f", "dot");
+      closed["yaxis"] = "y2";
+      f.data.push_back(closed);
+    }
+  }
   std::string bound;
   for (const TargetStudy& t : s.targets) {
     if (t.stable && t.zeta_at_bound)
@@ -195,10 +215,20 @@ Figure Bandgaps(const Study& s) {
                     : " At " + bound +
                           " the chosen damping lies on a bound of the search range, so the "
                           "optimum may lie beyond it.");
-  f.layout = {{"xaxis", LogAxis("frequency (Hz)")},
-              {"yaxis", LinearAxis("|" + ratio + "| (dB)")},
-              {"shapes", shapes},
-              {"height", 520}};
+  if (!tip) {
+    f.layout = {{"xaxis", LogAxis("frequency (Hz)")},
+                {"yaxis", LinearAxis("|" + ratio + "| (dB)")},
+                {"shapes", shapes},
+                {"height", 520}};
+    return f;
+  }
+  f.caption +=
+      " Bottom: the tip/base transmissibility a_tip/a_b (absolute tip acceleration per base "
+      "acceleration, a shaker at the clamp) without control (grey) and with the same designs "
+      "(dotted): the quantity the paper's block diagram minimizes.";
+  f.layout = StackedLayout("|" + ratio + "| (dB)", {0.52, 1.0}, LinearAxis("|a_tip/a_b| (dB)"),
+                           {0.0, 0.44}, 760);
+  f.layout["shapes"] = shapes;
   return f;
 }
 
@@ -253,6 +283,28 @@ Figure Sweeps(const Study& s) {
   return f;
 }
 
+// An estimate (points) against the digital and the continuous predictions (and the open loop,
+// if given) above its coherence, on the estimate's bins `x`.
+Figure EstimateFigure(Figure f, const std::string& quantity, const Eigen::VectorXcd& est,
+                      const Eigen::VectorXcd& dig, const Eigen::VectorXcd& con,
+                      const Eigen::VectorXcd* open, const Eigen::VectorXd& coh,
+                      const std::string& x_array) {
+  json estimated = Line("estimated (H1)", DbArray(est), "#000000", x_array);
+  estimated["mode"] = "markers";
+  estimated["marker"] = {{"size", 3}, {"color", "#000000"}};
+  f.data.push_back(estimated);
+  f.data.push_back(Line("digital prediction", DbArray(dig), kClosed, x_array));
+  f.data.push_back(Line("continuous prediction", DbArray(con), kOpen, x_array, "dash"));
+  if (open) f.data.push_back(Line("open loop", DbArray(*open), "#888888", x_array));
+  json coherence = Line("coherence", Array(coh, 1e-4), "#2ca02c", x_array);
+  coherence["yaxis"] = "y2";
+  f.data.push_back(coherence);
+  json y2 = LinearAxis("γ²");
+  y2["range"] = json::array({0.0, 1.05});
+  f.layout = StackedLayout("|" + quantity + "| (dB)", {0.32, 1.0}, y2, {0.0, 0.24}, 600);
+  return f;
+}
+
 Figure Experiment(const Study& s) {
   const sysid::ExperimentResult& e = *s.experiment;
   const int n = s.plant.num_cells();
@@ -260,36 +312,45 @@ Figure Experiment(const Study& s) {
   const std::string ratio =
       fmt::format("x{}/x{}", column + 1, s.project.experiment.excitation_cell + 1);
   Figure f = NewFigure("experiment", "Experiment against prediction");
+  const digital::ExcitationSpec& x = s.project.experiment.excitation;
   f.caption = fmt::format(
       "The sampled-data experiment on the twin ({:g} Hz, {} sample(s) of delay, {} excitation "
-      "at actuator {}): {} estimated by Welch H1 (points), the digital loop's prediction and the "
-      "ideal continuous loop's. Bottom: the coherence. Estimate against the digital prediction: "
+      "{}): {} estimated by Welch H1 (points), the digital loop's prediction and the ideal "
+      "continuous loop's. Bottom: the coherence. Estimate against the digital prediction: "
       "{:.3f} dB RMS, {:.3f} dB max over the {:.0f} % of bins with γ² > {:g}.",
       s.project.experiment.digital.fs_hz, s.project.experiment.digital.delay_samples,
-      digital::ToString(s.project.experiment.excitation.kind),
-      s.project.experiment.excitation_cell + 1, ratio, e.end_to_end.rms_db_error,
-      e.end_to_end.max_db_error, 100.0 * e.end_to_end.coherent_fraction(),
-      s.project.experiment.coherence_threshold);
-  const Eigen::VectorXcd est = e.estimated.col(column), dig = e.digital.col(column),
-                         con = e.continuous.col(column);
-  json estimated = Line("estimated (H1)", DbArray(est), "#000000", "@fe");
-  estimated["mode"] = "markers";
-  estimated["marker"] = {{"size", 3}, {"color", "#000000"}};
-  f.data.push_back(estimated);
-  f.data.push_back(Line("digital prediction", DbArray(dig), kClosed, "@fe"));
-  f.data.push_back(Line("continuous prediction", DbArray(con), kOpen, "@fe", "dash"));
-  json coherence = Line("coherence", Array(e.coherence.col(column), 1e-4), "#2ca02c", "@fe");
-  coherence["yaxis"] = "y2";
-  f.data.push_back(coherence);
-  json x = LogAxis("frequency (Hz)");
-  x["anchor"] = "y2";
-  json y = LinearAxis("|" + ratio + "| (dB)");
-  y["domain"] = json::array({0.32, 1.0});
-  json y2 = LinearAxis("γ²");
-  y2["domain"] = json::array({0.0, 0.24});
-  y2["range"] = json::array({0.0, 1.05});
-  f.layout = {{"xaxis", x}, {"yaxis", y}, {"yaxis2", y2}, {"height", 600}};
-  return f;
+      digital::ToString(x.kind),
+      x.input == digital::ExcitationInput::kBase
+          ? std::string("at the base")
+          : fmt::format("at actuator {}", s.project.experiment.excitation_cell + 1),
+      ratio, e.end_to_end.rms_db_error, e.end_to_end.max_db_error,
+      100.0 * e.end_to_end.coherent_fraction(), s.project.experiment.coherence_threshold);
+  return EstimateFigure(std::move(f), ratio, e.estimated.col(column), e.digital.col(column),
+                        e.continuous.col(column), nullptr, e.coherence.col(column), "@fe");
+}
+
+Figure BaseExperiment(const Study& s, const sysid::ExperimentResult& e, const std::string& x,
+                      double amplitude_ms2) {
+  const sysid::TipResult& t = *e.tip;
+  Figure f = NewFigure("base_experiment", "Base excitation: tip/base against prediction");
+  const digital::AccelerometerSpec& a = s.project.experiment.accelerometers;
+  f.caption = fmt::format(
+      "The sampled-data experiment with a shaker at the clamp ({} at {:g} m/s², the loop at "
+      "{:g} Hz): the tip/base transmissibility a_tip/a_b estimated by Welch H1 from the two "
+      "accelerometers (points; {:g} kS/s, {} bit over {:g}…{:g} V{}), the digital loop's "
+      "prediction, the ideal continuous loop's and the open loop (grey). Bottom: the "
+      "coherence. Estimate against the digital prediction: {:.3f} dB RMS, {:.3f} dB max over "
+      "the {:.0f} % of bins with γ² > {:g}; depth {:.2f} dB at {:.1f} Hz (digital) against "
+      "{:.2f} dB (continuous).",
+      digital::ToString(s.project.experiment.excitation.kind), amplitude_ms2,
+      s.project.experiment.digital.fs_hz, a.fs_hz(s.project.experiment.digital.fs_hz) / 1e3,
+      a.adc.bits, a.adc.min_v, a.adc.max_v,
+      a.oversample > 1 ? ", with its anti-aliasing filter" : ", no anti-aliasing filter",
+      t.end_to_end.rms_db_error, t.end_to_end.max_db_error,
+      100.0 * t.end_to_end.coherent_fraction(), s.project.experiment.coherence_threshold,
+      t.digital_bandgap.depth_db, t.digital_bandgap.f_depth_hz, t.continuous_bandgap.depth_db);
+  return EstimateFigure(std::move(f), "a_tip/a_b", t.estimated, t.digital, t.continuous,
+                        &t.open_loop, t.coherence, x);
 }
 
 Figure MeasuredClosedLoop(const Study& s) {
@@ -456,6 +517,15 @@ Figures BuildFigures(const Study& s) {
   if (s.experiment && s.experiment->stable()) {
     out.arrays["fe"] = Array(s.experiment->f_hz);
     out.figures.push_back(Experiment(s));
+    if (s.experiment->base_excited()) {
+      out.figures.push_back(
+          BaseExperiment(s, *s.experiment, "@fe", s.project.experiment.excitation.amplitude_v));
+    }
+  }
+  if (s.base_experiment && s.base_experiment->stable()) {
+    out.arrays["fb"] = Array(s.base_experiment->f_hz);
+    out.figures.push_back(BaseExperiment(s, *s.base_experiment, "@fb",
+                                         digital::ExcitationSpec::kDefaultBaseAmplitude));
   }
   if (s.measured_closed_loop) {
     out.arrays["fm"] = Array(s.measured_closed_loop->f_hz);

@@ -68,6 +68,33 @@ std::string Num(double v, int digits = 4) {
 
 // The keys a project file sets, with their values and trailing comments: the file's own
 // statement of its assumptions and their sources. Multi-line values keep their first line.
+// A band's cells of a metrics table: edges (with validity when `validity`), mean, relative
+// width and spillover, or "none".
+void AppendBand(const analysis::Band& b, bool validity, std::vector<std::string>* row) {
+  if (!b.found) {
+    row->insert(row->end(), {"none", "–", "–", "–"});
+    return;
+  }
+  row->push_back(fmt::format("{:.1f}–{:.1f}{}", b.f_lo_hz, b.f_hi_hz,
+                             validity && !b.valid() ? " (not valid)" : ""));
+  row->push_back(Num(b.mean_db, 4));
+  row->push_back(Num(b.rel_width, 3));
+  row->push_back(fmt::format("{:+.2f} at {:.1f} Hz", b.spillover_db, b.f_spillover_hz));
+}
+
+// The first rows of an experiment's table: an estimate against the digital and the continuous
+// predictions, and the coherent bins.
+std::vector<std::vector<std::string>> ComparisonRows(const sysid::FrfComparison& c,
+                                                     const sysid::FrfComparison& continuous,
+                                                     const Study& s) {
+  return {{"estimate vs digital prediction, RMS (dB)", Num(c.rms_db_error, 3)},
+          {"estimate vs digital prediction, max (dB)", Num(c.max_db_error, 3)},
+          {"estimate vs continuous prediction, RMS (dB)", Num(continuous.rms_db_error, 3)},
+          {fmt::format("bins with γ² > {:g}", s.project.experiment.coherence_threshold),
+           fmt::format("{} of {} ({:.0f} %)", c.coherent_bins, c.band_bins,
+                       100.0 * c.coherent_fraction())}};
+}
+
 std::vector<std::vector<std::string>> ProjectAssumptions(const std::string& text) {
   std::vector<std::vector<std::string>> rows;
   std::istringstream in(text);
@@ -187,19 +214,37 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
                                       Num(m.depth_db, 4),
                                       Num(m.f_depth_hz, 5),
                                       fmt::format("{:g} dB", b.threshold_db)};
-      if (b.found) {
-        row.push_back(
-            fmt::format("{:.1f}–{:.1f}{}", b.f_lo_hz, b.f_hi_hz, b.valid() ? "" : " (not valid)"));
-        row.push_back(Num(b.mean_db, 4));
-        row.push_back(Num(b.rel_width, 3));
-        row.push_back(fmt::format("{:+.2f} at {:.1f} Hz", b.spillover_db, b.f_spillover_hz));
-      } else {
-        row.insert(row.end(), {"none", "–", "–", "–"});
-      }
+      AppendBand(b, true, &row);
       bandgaps.rows.push_back(row);
     }
   }
   tables.push_back(bandgaps);
+
+  if (s.tip) {
+    Table tip;
+    tip.key = "tip";
+    tip.title = "Tip/base attenuation at each target";
+    tip.note =
+        "a_tip/a_b (absolute tip acceleration per base acceleration) with each target's design "
+        "against the open loop: the same metrics as above on this curve.";
+    tip.columns = {"f_c (Hz)",   "depth (dB)", "at (Hz)",     "band",
+                   "edges (Hz)", "mean (dB)",  "width / f_c", "spillover (dB)"};
+    for (size_t k = 0; k < s.targets.size(); ++k) {
+      const TargetStudy& t = s.targets[k];
+      if (!t.stable) {
+        tip.rows.push_back({Num(t.fc_hz), "–", "–", "–", t.message, "–", "–", "–"});
+        continue;
+      }
+      const analysis::BandgapMetrics& m = s.tip->metrics[k];
+      for (const analysis::Band& b : m.bands) {
+        std::vector<std::string> row = {Num(t.fc_hz), Num(m.depth_db, 4), Num(m.f_depth_hz, 5),
+                                        fmt::format("{:g} dB", b.threshold_db)};
+        AppendBand(b, false, &row);
+        tip.rows.push_back(row);
+      }
+    }
+    tables.push_back(tip);
+  }
 
   if (s.experiment && s.experiment->stable()) {
     const sysid::ExperimentResult& e = *s.experiment;
@@ -207,33 +252,30 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
     x.key = "experiment";
     x.title = "The experiment against its prediction";
     x.columns = {"quantity", "value"};
-    const auto& c = e.end_to_end;
-    x.rows = {
-        {"estimate vs digital prediction, RMS (dB)", Num(c.rms_db_error, 3)},
-        {"estimate vs digital prediction, max (dB)", Num(c.max_db_error, 3)},
-        {"estimate vs continuous prediction, RMS (dB)", Num(e.against_continuous.rms_db_error, 3)},
-        {fmt::format("bins with γ² > {:g}", s.project.experiment.coherence_threshold),
-         fmt::format("{} of {} ({:.0f} %)", c.coherent_bins, c.band_bins,
-                     100.0 * c.coherent_fraction())},
-        {"Welch segments", std::to_string(e.estimate.segments)},
-        {"digital vs continuous x_n/x_e, largest (dB)", Num(e.cost.digital_vs_continuous_db, 3)},
-        {"  of it: plant sampling (dB)", Num(e.cost.plant_sampling_db, 3)},
-        {"  of it: delay (dB)", Num(e.cost.delay_effect_db, 3)},
-        {"  of it: discretization and quantization (dB)", Num(e.cost.digital_vs_delayed_db, 3)},
-        {"depth, digital (dB at Hz)",
-         fmt::format("{:.2f} at {:.1f}", e.cost.digital_bandgap.depth_db,
-                     e.cost.digital_bandgap.f_depth_hz)},
-        {"depth, continuous (dB at Hz)",
-         fmt::format("{:.2f} at {:.1f}", e.cost.continuous_bandgap.depth_db,
-                     e.cost.continuous_bandgap.f_depth_hz)},
-        {"gain limit, digital (× design gains)", Num(e.cost.digital_gain_scale_limit, 4)},
-        {"gain limit, continuous (× design gains)", Num(e.cost.continuous_gain_scale_limit, 4)},
-        {"saturated samples (ADC, controller, DAC, amplifier)",
-         fmt::format("{} ({}, {}, {}, {})", e.record.saturation.total(), e.record.saturation.adc,
-                     e.record.saturation.controller, e.record.saturation.dac,
-                     e.record.saturation.amplifier)},
-        {"loop simulation (× real time)", Num(e.record.real_time_factor, 3)},
-    };
+    x.rows = ComparisonRows(e.end_to_end, e.against_continuous, s);
+    x.rows.insert(
+        x.rows.end(),
+        {
+            {"Welch segments", std::to_string(e.estimate.segments)},
+            {"digital vs continuous x_n/x_e, largest (dB)",
+             Num(e.cost.digital_vs_continuous_db, 3)},
+            {"  of it: plant sampling (dB)", Num(e.cost.plant_sampling_db, 3)},
+            {"  of it: delay (dB)", Num(e.cost.delay_effect_db, 3)},
+            {"  of it: discretization and quantization (dB)", Num(e.cost.digital_vs_delayed_db, 3)},
+            {"depth, digital (dB at Hz)",
+             fmt::format("{:.2f} at {:.1f}", e.cost.digital_bandgap.depth_db,
+                         e.cost.digital_bandgap.f_depth_hz)},
+            {"depth, continuous (dB at Hz)",
+             fmt::format("{:.2f} at {:.1f}", e.cost.continuous_bandgap.depth_db,
+                         e.cost.continuous_bandgap.f_depth_hz)},
+            {"gain limit, digital (× design gains)", Num(e.cost.digital_gain_scale_limit, 4)},
+            {"gain limit, continuous (× design gains)", Num(e.cost.continuous_gain_scale_limit, 4)},
+            {"saturated samples (ADC, controller, DAC, amplifier)",
+             fmt::format("{} ({}, {}, {}, {})", e.record.saturation.total(),
+                         e.record.saturation.adc, e.record.saturation.controller,
+                         e.record.saturation.dac, e.record.saturation.amplifier)},
+            {"loop simulation (× real time)", Num(e.record.real_time_factor, 3)},
+        });
     if (e.estimate.segments < 2)
       x.note = "One Welch segment: the coherence is 1 by construction and does not qualify bins.";
     tables.push_back(x);
@@ -243,6 +285,41 @@ std::vector<Table> BuildTables(const Study& s, const std::string& project_text) 
     x.title = "The experiment";
     x.columns = {"status"};
     x.rows = {{s.experiment_message.empty() ? "not run" : s.experiment_message}};
+    tables.push_back(x);
+  }
+
+  // The tip/base estimate of a base-excited experiment: the project's own, or the run's shaker.
+  const sysid::ExperimentResult* base = study::BaseExcitedExperiment(s);
+  if (base) {
+    const sysid::TipResult& t = *base->tip;
+    Table x;
+    x.key = "base_experiment";
+    x.title = "Base excitation: the tip/base estimate against its prediction";
+    x.columns = {"quantity", "value"};
+    x.rows = ComparisonRows(t.end_to_end, t.against_continuous, s);
+    x.rows.insert(
+        x.rows.end(),
+        {
+            {"digital vs continuous a_tip/a_b, largest (dB)", Num(t.digital_vs_continuous_db, 3)},
+            {"depth, digital (dB at Hz)",
+             fmt::format("{:.2f} at {:.1f}", t.digital_bandgap.depth_db,
+                         t.digital_bandgap.f_depth_hz)},
+            {"depth, continuous (dB at Hz)",
+             fmt::format("{:.2f} at {:.1f}", t.continuous_bandgap.depth_db,
+                         t.continuous_bandgap.f_depth_hz)},
+            {"accelerometers (kS/s)", Num(t.readings.fs_hz / 1e3, 4)},
+            {"saturated samples (loop, accelerometers)",
+             fmt::format("{}, {}",
+                         base->record.saturation.total() - base->record.saturation.accelerometer,
+                         base->record.saturation.accelerometer)},
+        });
+    tables.push_back(x);
+  } else if (!s.base_experiment_message.empty()) {
+    Table x;
+    x.key = "base_experiment";
+    x.title = "Base excitation";
+    x.columns = {"status"};
+    x.rows = {{s.base_experiment_message}};
     tables.push_back(x);
   }
 

@@ -31,6 +31,7 @@
 #include "metabeam/study/json.h"
 #include "report/internal/figure_kit.h"
 #include "report/internal/figures_paper.h"
+#include "report/internal/tip.h"
 
 namespace metabeam::report {
 namespace {
@@ -42,24 +43,8 @@ using internal::Columns;
 using internal::DbOf;
 using study::BandgapJson;
 
-io::MatArray Real(const std::string& name, const Eigen::MatrixXd& m) {
-  io::MatArray a;
-  a.name = name;
-  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
-  a.re.assign(m.data(), m.data() + m.size());
-  return a;
-}
-
-io::MatArray Complex(const std::string& name, const Eigen::MatrixXcd& m) {
-  io::MatArray a;
-  a.name = name;
-  a.dims = {static_cast<size_t>(m.rows()), static_cast<size_t>(m.cols())};
-  for (Eigen::Index k = 0; k < m.size(); ++k) {
-    a.re.push_back(m.data()[k].real());
-    a.im.push_back(m.data()[k].imag());
-  }
-  return a;
-}
+using internal::Complex;
+using internal::Real;
 
 // A cube F×p×m as MATLAB's p×m×F (FrequencyResponse::data() is already in that order).
 io::MatArray Cube(const std::string& name, const lti::FrequencyResponse& G) {
@@ -127,6 +112,8 @@ const std::set<std::string>& NamesAReportWrites() {
                                               "trend.csv",
                                               "graded.csv",
                                               "two_bands.csv",
+                                              "tip.csv",
+                                              "base_experiment.csv",
                                               kMarker};
   return names;
 }
@@ -299,6 +286,7 @@ json SummaryJson(const Study& s, const Figures& figures) {
                                     {"note", c.note}};
   }
   if (s.graded) j["graded"] = study::GradedJson(*s.graded);
+  internal::AddTipJson(s, j);
   j["paper"] = study::PaperStudyJson(
       s.paper, s.project, s.grid,
       analysis::OpenLoopTransmissibility(s.loop_open, s.project.analysis.excitation - 1)
@@ -518,6 +506,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       folder.Put(side == 0 ? "sweep_gain.csv" : "sweep_damping.csv", Columns(names, cols));
     }
     internal::PutPaperData(s, folder);
+    internal::PutTipData(s, folder);
     if (s.measured_closed_loop) {
       const study::ClosedLoopComparison& c = *s.measured_closed_loop;
       std::string csv = "f_hz,measured_re,measured_im,predicted_re,predicted_im\n";
@@ -640,6 +629,7 @@ WrittenReport WriteReport(const Study& s, const std::string& dir, const std::str
       arrays.push_back(Complex("experiment_continuous", e.continuous));
       arrays.push_back(Real("experiment_coherence", e.coherence));
     }
+    internal::AppendTipArrays(s, &arrays);
     io::WriteMatArrays(arrays, folder.Path("data.mat"));
     folder.Add("data.mat");
 

@@ -490,6 +490,22 @@ ResourceEstimate EstimateSimulation(const io::Project& project, const ModelSize&
   t.driver = fmt::format("{} at digital.fs_hz = {:g}", duration_driver, fs);
   t.what = fmt::format("the time series: {} samples × {} B", Count(samples), Count(each));
   e.Add(t);
+  if (project.experiment.excitation.input == digital::ExcitationInput::kBase) {
+    // The shaker: the plant stepped M times per sample with the base and the tip (n + 1 inputs
+    // and outputs), the raw accelerations and the signal at M f_s, the readings and the
+    // estimation's copies at f_a; the anti-aliasing filter's taps per reading.
+    const digital::AccelerometerSpec& a = project.experiment.accelerometers;
+    const double M = a.steps_per_loop_sample(), R = a.rate_multiple;
+    const double taps = a.oversample > 1 ? 65.0 * a.oversample + 1.0 : 1.0;  // AntiAliasingTaps
+    ResourceTerm b;
+    b.bytes = samples * (3.0 * M + 4.0 * R) * kDoubleBytes;
+    const double per_step = size.dofs > 0 ? S * (4.0 * (n + 1) + 4.0) : 2.0 * S * S;
+    b.seconds = samples * (M * per_step + 4.0 * R * taps) / kFlopsPerSecond;
+    b.driver =
+        fmt::format("{} at accelerometers.rate_multiple × oversample = {:g}", duration_driver, M);
+    b.what = fmt::format("the base excitation: {} plant steps", Count(samples * M));
+    e.Add(b);
+  }
   // The prediction on the estimation's frequency bins.
   const double bins = project.experiment.welch.segment_length / 2.0 + 1.0;
   e.Add(
@@ -518,6 +534,17 @@ ResourceEstimate EstimateRun(const io::Project& given, const ModelSize& size,
         ProjectDriver(project, "excitation.duration_s",
                       fmt::format("{:g}", project.experiment.excitation.duration_s)));
     for (const ResourceTerm& t : sim.terms) e.Add(t);
+    // The shaker experiment beside it (a beam model has the base and the tip).
+    if (project.beam &&
+        project.experiment.excitation.input == digital::ExcitationInput::kActuator) {
+      io::Project shaker = project;
+      shaker.experiment.excitation.input = digital::ExcitationInput::kBase;
+      const ResourceEstimate base = EstimateSimulation(
+          shaker, *experiment_size, project.experiment.excitation.duration_s, true, false,
+          ProjectDriver(project, "excitation.duration_s",
+                        fmt::format("{:g}", project.experiment.excitation.duration_s)));
+      for (const ResourceTerm& t : base.terms) e.Add(t);
+    }
   }
   return e;
 }

@@ -14,6 +14,7 @@
 #include "metabeam/analysis/closed_loop.h"
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/control/resonant_bank.h"
+#include "metabeam/digital/sampled_loop.h"
 #include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/lti/frequency_grid.h"
@@ -83,6 +84,12 @@ TargetStudy StudyTarget(const analysis::DesignEvaluator& evaluator, const io::Pr
 }
 
 }  // namespace
+
+const sysid::ExperimentResult* BaseExcitedExperiment(const Study& s) {
+  if (s.experiment && s.experiment->stable() && s.experiment->base_excited()) return &*s.experiment;
+  if (s.base_experiment && s.base_experiment->stable()) return &*s.base_experiment;
+  return nullptr;
+}
 
 int StudyStageCount(const io::Project& project, const StudyOptions& options) {
   const bool has_model = !project.measured_plant || project.measured_plant->model == "fit";
@@ -277,6 +284,29 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
     });
   });
 
+  // a_tip/a_b without and with control, where the plant has the base and the tip.
+  if (s.plant.has_state_space() && digital::HasBaseChannels(s.plant.model())) {
+    const lti::Plant& model = s.plant.model();
+    const lti::FrequencyResponse W = digital::WidenedBasePlant(model).LoopResponse(s.grid);
+    const Eigen::MatrixXcd off = Eigen::MatrixXcd::Zero(s.grid.size(), n);
+    TipStudy tip;
+    tip.open = analysis::ClosedLoopBaseResponse(W, off).tip;
+    if (s.baseline.stability.stable)
+      tip.project = analysis::ClosedLoopBaseResponse(W, s.bank.Evaluate(s.grid)).tip;
+    const Eigen::VectorXd hz = s.grid.hz();
+    for (const TargetStudy& t : s.targets) {
+      tip.targets.emplace_back();
+      tip.metrics.emplace_back();
+      if (!t.stable) continue;
+      const control::ControllerBank bank = control::ControllerBank::PerCell(t.design.laws);
+      tip.targets.back() = analysis::ClosedLoopBaseResponse(W, bank.Evaluate(s.grid)).tip;
+      tip.metrics.back() =
+          analysis::ComputeBandgapMetrics(hz, analysis::AttenuationDb(tip.open, tip.targets.back()),
+                                          io::BandgapOptionsFor(ac, t.fc_hz));
+    }
+    s.tip = std::move(tip);
+  }
+
   stages.Run("gain and damping sweeps", [&] {
     const double fc = project.controller.bank.ReferenceFcHz();
     const analysis::BandgapOptions bandgap = io::BandgapOptionsFor(ac, fc);
@@ -365,13 +395,31 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
             fmt::format("{}: excitation.cell must be a cell in 1…{}; got {}.", project.path, n,
                         project.experiment.excitation_cell + 1));
       }
-      s.experiment = sysid::RunExperiment(plant, bank, project.experiment);
-      if (!s.experiment->stable()) {
-        s.experiment_message = fmt::format(
+      // The project's experiment and, beside it, the same with a shaker at the base.
+      const bool base = options.base_experiment &&
+                        project.experiment.excitation.input == digital::ExcitationInput::kActuator;
+      const bool has_base = digital::HasBaseChannels(plant);
+      sysid::ExperimentSpec shaker = project.experiment;
+      shaker.excitation.input = digital::ExcitationInput::kBase;
+      shaker.excitation.amplitude_v = digital::ExcitationSpec::kDefaultBaseAmplitude;
+      const bool both = base && has_base;
+      if (base && !has_base)
+        s.base_experiment_message = "not run: the plant has no base and tip channels";
+      internal::ParallelFor(both ? 2 : 1, [&](int k) {
+        if (k == 0)
+          s.experiment = sysid::RunExperiment(plant, bank, project.experiment);
+        else
+          s.base_experiment = sysid::RunExperiment(plant, bank, shaker);
+      });
+      auto unstable = [](const sysid::ExperimentResult& r) {
+        return fmt::format(
             "the digital loop is unstable (spectral radius {:.6g}); it is stable only below "
             "{:.4g}× the design gains",
-            s.experiment->stability.spectral_radius, s.experiment->stability.gain_scale_limit);
-      }
+            r.stability.spectral_radius, r.stability.gain_scale_limit);
+      };
+      if (!s.experiment->stable()) s.experiment_message = unstable(*s.experiment);
+      if (s.base_experiment && !s.base_experiment->stable())
+        s.base_experiment_message = unstable(*s.base_experiment);
     });
   }
   return s;

@@ -110,11 +110,12 @@ std::string TipCsv(const sysid::ExperimentResult& r) {
   std::string out =
       "f_hz,re,im,coherence,digital_re,digital_im,continuous_re,continuous_im,open_re,open_im\n";
   for (Eigen::Index f = 0; f < r.f_hz.size(); ++f) {
-    out += fmt::format("{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
-                       "{:.17g}\n",
-                       r.f_hz(f), t.estimated(f).real(), t.estimated(f).imag(), t.coherence(f),
-                       t.digital(f).real(), t.digital(f).imag(), t.continuous(f).real(),
-                       t.continuous(f).imag(), t.open_loop(f).real(), t.open_loop(f).imag());
+    out += fmt::format(
+        "{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},"
+        "{:.17g}\n",
+        r.f_hz(f), t.estimated(f).real(), t.estimated(f).imag(), t.coherence(f),
+        t.digital(f).real(), t.digital(f).imag(), t.continuous(f).real(), t.continuous(f).imag(),
+        t.open_loop(f).real(), t.open_loop(f).imag());
   }
   return out;
 }

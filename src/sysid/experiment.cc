@@ -137,8 +137,7 @@ Predictions PredictBase(const lti::Plant& plant, const control::ControllerBank& 
   for (int f = 0; f < B; ++f) lagged.row(f) *= std::polar(1.0, -grid.omega()(f) * delay / fs);
   const analysis::BaseResponse digital = digital::PredictDigitalBaseResponse(
       loop, grid, digital::DigitalLoopGains(implemented, fs, delay, grid));
-  const analysis::BaseResponse open_digital =
-      digital::PredictDigitalBaseResponse(loop, grid, zero);
+  const analysis::BaseResponse open_digital = digital::PredictDigitalBaseResponse(loop, grid, zero);
   const analysis::BaseResponse held = digital::PredictDigitalBaseResponse(loop, grid, c);
   const analysis::BaseResponse late = digital::PredictDigitalBaseResponse(loop, grid, lagged);
   const lti::FrequencyResponse W = digital::WidenedBasePlant(plant).LoopResponse(grid);

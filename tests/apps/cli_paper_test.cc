@@ -269,6 +269,33 @@ TEST_F(CliTest, DesignHonoursTheSpilloverLimitFromTheProjectAndTheCommandLine) {
   EXPECT_FALSE(fs::exists(Path("x.json")));
 }
 
+TEST_F(CliTest, SimulateExcitesTheBaseAndEstimatesTipOverBase) {
+  const std::string seed = std::string(METABEAM_SOURCE_DIR) + "/examples/seed.toml";
+  const Result r = Run("simulate " + seed + " --excitation base_chirp --duration 5 --out " +
+                       Path("out") + " --json " + Path("s.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("at the base, 2 m/s²"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("tip/base    estimated vs digital prediction"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(Slurp(Path("s.json")));
+  EXPECT_EQ(j["excitation"]["kind"], "base_log_chirp");
+  EXPECT_EQ(j["excitation"]["input"], "base");
+  EXPECT_EQ(j["excitation"]["amplitude_ms2"], 2.0);
+  EXPECT_EQ(j["tip"]["accelerometer_fs_hz"], 50000.0);
+  EXPECT_EQ(j["tip"]["accelerometer_samples"], 250000);
+  EXPECT_LT(j["tip"]["rms_db_error"].get<double>(), 0.5);
+  EXPECT_GT(j["tip"]["coherent_fraction"].get<double>(), 0.5);
+  const std::string tip = Slurp(Path("out/tip.csv"));
+  EXPECT_EQ(tip.substr(0, tip.find('\n')),
+            "f_hz,re,im,coherence,digital_re,digital_im,continuous_re,continuous_im,open_re,"
+            "open_im");
+  // A kind outside the list names the option and the accepted values; a plant without the base
+  // and tip channels is refused by name.
+  const Result bad = Run("simulate " + seed + " --excitation base_sweep");
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.err.find("--excitation"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("base_"), std::string::npos) << bad.err;
+}
+
 }  // namespace
 
 namespace {

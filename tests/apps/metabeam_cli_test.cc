@@ -182,6 +182,13 @@ TEST_F(CliTest, RunOnTheSeedProjectPrintsTheSummaryAndWritesResults) {
   EXPECT_LT(j["experiment"]["rms_db_error"].get<double>(), 0.5);
   EXPECT_NE(r.out.find("target      500 Hz"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("experiment  estimated vs digital prediction"), std::string::npos);
+  // Beside it the shaker's: tip/base from the accelerometers, and a_tip/a_b at every target.
+  EXPECT_LT(j["base_experiment"]["rms_db_error"].get<double>(), 0.5);
+  EXPECT_NE(r.out.find("base        tip/base estimated vs digital prediction"), std::string::npos);
+  ASSERT_EQ(j["tip"]["targets"].size(), 4u);
+  EXPECT_LT(j["tip"]["targets"][0]["tip"]["depth_db"].get<double>(), -3.0);
+  for (const char* name : {"tip.csv", "base_experiment.csv"})
+    EXPECT_TRUE(fs::exists(Path("out/") + name)) << name;
   // Progress on stderr, one line per stage, counted: the report is the last.
   EXPECT_NE(r.err.find("[1/8] plant"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("[8/8] report …"), std::string::npos) << r.err;

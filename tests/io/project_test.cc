@@ -536,6 +536,63 @@ TEST(ProjectTest, TheExperimentDefaultsAreTheSeedsAndABeamGivesTheAmplifier) {
   EXPECT_EQ(seed.experiment.digital.amplifier->bias_v, 150.0);
 }
 
+TEST(ProjectTest, ABaseExcitationTakesItsAmplitudeInMs2AndTheAccelerometers) {
+  const Project p = ParseProject(R"([plant]
+file = "x.json"
+[excitation]
+kind = "base_linear_chirp"
+amplitude_ms2 = 3.5
+[accelerometers]
+rate_multiple = 4
+oversample = 3
+sensitivity_v_per_ms2 = 0.00102
+min_v = -10.0
+max_v = 10.0
+bits = 20
+noise_rms_v = 2e-6
+)",
+                                 "dir/p.toml");
+  const sysid::ExperimentSpec& x = p.experiment;
+  EXPECT_EQ(x.excitation.kind, digital::ExcitationKind::kLinearChirp);
+  EXPECT_EQ(x.excitation.input, digital::ExcitationInput::kBase);
+  EXPECT_EQ(x.excitation.amplitude_v, 3.5);
+  EXPECT_EQ(x.accelerometers.rate_multiple, 4);
+  EXPECT_EQ(x.accelerometers.oversample, 3);
+  EXPECT_EQ(x.accelerometers.sensitivity_v_per_ms2, 0.00102);
+  EXPECT_EQ(x.accelerometers.adc.min_v, -10.0);
+  EXPECT_EQ(x.accelerometers.adc.bits, 20);
+  EXPECT_EQ(x.accelerometers.noise_rms_v, 2e-6);
+  // Without an amplitude, the base's default (not the actuator's volts).
+  const Project d =
+      ParseProject("[plant]\nfile = \"x.json\"\n[excitation]\nkind = \"base_chirp\"\n", "p.toml");
+  EXPECT_EQ(d.experiment.excitation.kind, digital::ExcitationKind::kLogChirp);
+  EXPECT_EQ(d.experiment.excitation.amplitude_v, digital::ExcitationSpec::kDefaultBaseAmplitude);
+  EXPECT_EQ(d.experiment.accelerometers, digital::AccelerometerSpec{});
+
+  const std::string head = "[plant]\nfile = \"x\"\n";
+  EXPECT_NE(ProjectErrorOf(head + "[excitation]\nkind = \"base_chirp\"\namplitude_v = 1.0\n")
+                .find("dir/p.toml:5: excitation.amplitude_v is an actuator's amplitude in V; a "
+                      "base excitation takes excitation.amplitude_ms2"),
+            std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[excitation]\namplitude_ms2 = 1.0\n")
+                .find("excitation.amplitude_ms2 is the base's amplitude"),
+            std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[accelerometers]\nrate_multiple = 0\n")
+                .find("dir/p.toml:4: accelerometers.rate_multiple must be an integer in [1, 64]"),
+            std::string::npos);
+  EXPECT_NE(
+      ProjectErrorOf(head + "[accelerometers]\noversample = 9\n").find("accelerometers.oversample"),
+      std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[accelerometers]\nsensitivity_v_per_ms2 = -1.0\n")
+                .find("accelerometers.sensitivity_v_per_ms2"),
+            std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[accelerometers]\nmin_v = 6.0\n").find("accelerometers.max_v"),
+            std::string::npos);
+  EXPECT_NE(ProjectErrorOf(head + "[accelerometers]\nrange = 5\n")
+                .find("unknown key 'accelerometers.range'"),
+            std::string::npos);
+}
+
 TEST(ProjectTest, ExperimentErrorsNameTheKeyTheLineAndTheValue) {
   const std::string head = "[plant]\nfile = \"x\"\n";
   EXPECT_EQ(ProjectErrorOf(head + "[digital]\ndelay_samples = -1\n"),

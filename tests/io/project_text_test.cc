@@ -76,6 +76,14 @@ TEST(ProjectTextTest, EveryChangedValueReadsBackBitForBit) {
   p.controller.bank.fcs_hz = {300, 300, 300, 612.5, 612.5, 612.5, 612.5};
   p.controller.bank.zetas = {0.1, 0.1, 0.1, 0.2, 0.2, 0.2, 0.3000000000000001};
   p.experiment.fc_hz = p.controller.bank.ReferenceFcHz();  // derived from [controller]
+  p.experiment.excitation.input = digital::ExcitationInput::kBase;
+  p.experiment.excitation.kind = digital::ExcitationKind::kNoise;
+  p.experiment.excitation.amplitude_v = 2.7182818284590451;
+  p.experiment.accelerometers.rate_multiple = 3;
+  p.experiment.accelerometers.oversample = 4;
+  p.experiment.accelerometers.sensitivity_v_per_ms2 = 0.0101971621297793;
+  p.experiment.accelerometers.adc = {-2.5, 2.5, 22};
+  p.experiment.accelerometers.noise_rms_v = 3.3e-6;
   p.calibration = CalibrationSource{
       "rig/open_loop.uff", "2026-12-22", {"beam.youngs_modulus_gpa", "cells.coupling"}, 0.0049944};
   ExpectSameProject(p, ParseProject(ProjectText(p), "copy.toml"));

@@ -144,15 +144,17 @@ function CheckSummary(reportDir) {
   }
   const targets = summary.targets;
   const bandgaps = byKey.get('bandgaps');
-  const bandgapsCheck = 'figure bandgaps has 1 + (stable targets) traces';
+  // With a tip/base study in the summary, a second panel repeats the curves for a_tip/a_b.
+  const panels = summary.tip ? 2 : 1;
+  const bandgapsCheck = `figure bandgaps has ${panels} × (1 + stable targets) traces`;
   if (!Array.isArray(targets)) {
     Check(bandgapsCheck, false, `summary.json targets must be an array; got ${typeof targets}`);
   } else if (!bandgaps) {
     Check(bandgapsCheck, false, 'no figure with key "bandgaps" in report.figures');
   } else {
     const stable = targets.filter((t) => t && t.stable === true).length;
-    Check(bandgapsCheck, bandgaps.traces === 1 + stable,
-      `${stable} of ${targets.length} targets stable, expected ${1 + stable}, ` +
+    Check(bandgapsCheck, bandgaps.traces === panels * (1 + stable),
+      `${stable} of ${targets.length} targets stable, expected ${panels * (1 + stable)}, ` +
       `report.figures says ${bandgaps.traces}`);
   }
   return figures;

@@ -86,9 +86,8 @@ TEST(BaseExperimentTest, ASteadySineMatchesTheDigitalBaseResponseExactly) {
                 std::abs(measured), std::abs(p.tip(0)), error);
     EXPECT_LT(error, kSteadyStateRelative) << f << " Hz";
     // The sensors too, at the loop's samples (ratio to the base reading at those samples).
-    const std::complex<double> y7 =
-        Phasor(rec.sensors[6], f, spec.fs_hz, window / M) /
-        Phasor(rec.injected, f, spec.fs_hz, window / M);
+    const std::complex<double> y7 = Phasor(rec.sensors[6], f, spec.fs_hz, window / M) /
+                                    Phasor(rec.injected, f, spec.fs_hz, window / M);
     EXPECT_LT(std::abs(y7 / p.sensors(0, 6) - 1.0), kSteadyStateRelative) << f << " Hz";
   }
 }
@@ -134,8 +133,8 @@ double OpenTipSamplingDb(int M) {
   const analysis::BaseResponse d = digital::PredictDigitalBaseResponse(
       loop, grid, Eigen::MatrixXcd::Zero(grid.size(), loop.num_cells()));
   const lti::FrequencyResponse W = digital::WidenedBasePlant(SeedTwin().plant).LoopResponse(grid);
-  const analysis::BaseResponse c = analysis::ClosedLoopBaseResponse(
-      W, Eigen::MatrixXcd::Zero(grid.size(), loop.num_cells()));
+  const analysis::BaseResponse c =
+      analysis::ClosedLoopBaseResponse(W, Eigen::MatrixXcd::Zero(grid.size(), loop.num_cells()));
   double worst = 0.0;
   for (int f = 0; f < grid.size(); ++f)
     worst = std::max(worst, std::abs(20 * std::log10(std::abs(d.tip(f) / c.tip(f)))));
@@ -147,9 +146,10 @@ TEST(BaseExperimentTest, TheModulesFilterKeepsTheHighModesOutOfTheBand) {
   // without a filter, fold onto the band. Stepped at 100 kHz (what the module's filter sees)
   // the open-loop tip/base is the continuous one but for the step's hold.
   const double at5 = OpenTipSamplingDb(5), at10 = OpenTipSamplingDb(10);
-  std::printf("open tip/base against the continuous one: %.3f dB at most at 50 kS/s, %.4f dB at "
-              "100 kS/s\n",
-              at5, at10);
+  std::printf(
+      "open tip/base against the continuous one: %.3f dB at most at 50 kS/s, %.4f dB at "
+      "100 kS/s\n",
+      at5, at10);
   EXPECT_GT(at5, 0.1);
   EXPECT_LT(at10, 0.02);
 }
@@ -161,8 +161,7 @@ TEST(BaseExperimentTest, TheFilteredReadingsKeepTheRatio) {
   spec.fixed_point = false;
   spec.quantize = false;
   const digital::AccelerometerSpec acc;  // 50 kS/s, stepped at 100 kHz
-  const digital::SampledLoop loop(SeedTwin().plant, SeedBank(), spec,
-                                  acc.steps_per_loop_sample());
+  const digital::SampledLoop loop(SeedTwin().plant, SeedBank(), spec, acc.steps_per_loop_sample());
   const double fstep = acc.steps_per_loop_sample() * spec.fs_hz, fa = acc.fs_hz(spec.fs_hz);
   const double f = 1600.0;
   std::vector<double> a(static_cast<size_t>(6 * fstep));
@@ -184,8 +183,8 @@ TEST(BaseExperimentTest, TheFilteredReadingsKeepTheRatio) {
 
 TEST(BaseExperimentTest, APlantWithoutBaseChannelsIsRefusedByName) {
   const lti::Plant& p = SeedTwin().plant;
-  const lti::Plant loop_only(p.state_space(), lti::ChannelRoles{p.roles().actuators,
-                                                                p.roles().sensors, {}, {}});
+  const lti::Plant loop_only(p.state_space(),
+                             lti::ChannelRoles{p.roles().actuators, p.roles().sensors, {}, {}});
   try {
     RunExperiment(loop_only, SeedBank(), BaseExperiment());
     FAIL();

@@ -74,9 +74,9 @@ Transmissibility ClosedLoopTransmissibility(const lti::FrequencyResponse& G,
 lti::FrequencyResponse ClosedLoopResponse(const lti::FrequencyResponse& G,
                                           const control::ControllerBank& bank);
 
-/// Base excitation (docs/theory.md §5.4, §8.6): the loop widened by one input, the base acceleration
-/// a_b, and one output, the tip acceleration a_tip. `W` is (n+1)×(n+1) per frequency, rows the
-/// n sensors then the tip, columns the n actuators then the base:
+/// Base excitation (docs/theory.md §5.4, §8.6): the loop widened by one input, the base
+/// acceleration a_b, and one output, the tip acceleration a_tip. `W` is (n+1)×(n+1) per frequency,
+/// rows the n sensors then the tip, columns the n actuators then the base:
 ///
 ///     W = [ G    g_yb ]      y = (I + G C)⁻¹ g_yb,   tip = g_zb − g_zu C y   (u = −C y),
 ///         [ g_zu g_zb ]

@@ -91,10 +91,10 @@ struct DigitalSpec {
 
 /// How often each stage clipped, summed over cells and samples.
 struct SaturationCounts {
-  int64_t adc = 0;         ///< sensor voltage outside the ADC range
-  int64_t controller = 0;  ///< a fixed-point input, state or output clipped
-  int64_t dac = 0;         ///< command outside the DAC range
-  int64_t amplifier = 0;   ///< amplifier output clipped
+  int64_t adc = 0;            ///< sensor voltage outside the ADC range
+  int64_t controller = 0;     ///< a fixed-point input, state or output clipped
+  int64_t dac = 0;            ///< command outside the DAC range
+  int64_t amplifier = 0;      ///< amplifier output clipped
   int64_t accelerometer = 0;  ///< an accelerometer's voltage outside its input's range
   int64_t total() const { return adc + controller + dac + amplifier + accelerometer; }
 };
@@ -180,6 +180,8 @@ struct BaseChannels {
 /// @throws std::invalid_argument if the plant has no disturbance input or no performance output
 ///         named a_tip (a plant measured or read from a file without them cannot be base-excited).
 BaseChannels FindBaseChannels(const lti::Plant& plant);
+/// Whether FindBaseChannels finds them.
+bool HasBaseChannels(const lti::Plant& plant);
 /// The plant with its loop widened by the base and the tip: actuators then a_base, sensors then
 /// a_tip (the layout of analysis::ClosedLoopBaseResponse). @throws as FindBaseChannels.
 lti::Plant WidenedBasePlant(const lti::Plant& plant);

@@ -39,6 +39,10 @@ struct StudyOptions {
   analysis::DesignGoal design;
   /// Run the sampled-data experiment ([digital], [excitation], [estimation]).
   bool experiment = true;
+  /// With the experiment, also run it with the base excited (a shaker at the clamp, the tip/base
+  /// transmissibility from the accelerometers; docs/theory.md §8.6) when [excitation] drives an
+  /// actuator and the plant has the base and tip channels (a beam model).
+  bool base_experiment = true;
   /// Run the analyses behind the paper's explanations (study/paper.h).
   bool paper = true;
   /// The wide band of the graded-against-uniform comparison, × the project's f_c (assumption:
@@ -92,6 +96,18 @@ struct ClosedLoopComparison {
   std::string note;  ///< how the band was chosen
 };
 
+/// The tip/base transmissibility a_tip/a_b on the study's grid (docs/theory.md §5.4), for a
+/// plant with the base and tip channels: without control, with the project's controller and
+/// with each target's design.
+struct TipStudy {
+  Eigen::VectorXcd open;
+  Eigen::VectorXcd project;  ///< empty when the project's controller is unstable
+  /// Per target of Study::targets: a_tip/a_b with its design (empty without a stable design),
+  /// and the attenuation metrics of it against `open` at the target's f_c.
+  std::vector<Eigen::VectorXcd> targets;
+  std::vector<analysis::BandgapMetrics> metrics;
+};
+
 /// Everything a report shows.
 struct Study {
   Study(io::Project project_in, control::LoopPlant plant_in, control::ControllerBank bank_in)
@@ -135,9 +151,16 @@ struct Study {
   /// the project's controller has a zero gain, whose direction grades nothing).
   std::optional<analysis::GradedComparison> graded;
 
+  /// a_tip/a_b without and with control (a plant with the base and tip channels).
+  std::optional<TipStudy> tip;
+
   /// The experiment, if run: with the beam model's modes to modes.cutoff_factor × f_s.
   std::optional<sysid::ExperimentResult> experiment;
   std::string experiment_message;  ///< why it was not run, or was unstable
+  /// The same experiment with the base excited (StudyOptions::base_experiment), at the base's
+  /// default amplitude; unset when [excitation] already drives the base.
+  std::optional<sysid::ExperimentResult> base_experiment;
+  std::string base_experiment_message;  ///< why it was not run, or was unstable
 
   std::vector<StageTime> timings;
 };
@@ -149,6 +172,10 @@ struct Study {
 ///         the field; std::runtime_error for a computation that fails (e.g. a closed-loop pole
 ///         on the grid).
 Study RunStudy(const io::Project& project, const StudyOptions& options = {});
+
+/// The base-excited experiment of a study: the project's own when [excitation] drives the base,
+/// else the run's shaker experiment (Study::base_experiment); null when neither ran stable.
+const sysid::ExperimentResult* BaseExcitedExperiment(const Study& s);
 
 /// The number of stages RunStudy announces through StudyOptions::progress for `project` (the
 /// experiment counted when asked for and the plant has a model; it is skipped, uncounted, when

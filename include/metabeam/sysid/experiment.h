@@ -91,15 +91,15 @@ struct DigitalCost {
 /// ExperimentResult::f_hz (docs/theory.md §8).
 struct TipResult {
   digital::AccelerometerRecord readings;
-  FrfEstimate estimate;        ///< H1 of the tip reading, the base reading as reference
-  Eigen::VectorXcd estimated;  ///< a_tip/a_base estimated
-  Eigen::VectorXd coherence;   ///< γ² of the estimate
-  Eigen::VectorXcd digital;    ///< predicted for the digital loop as the accelerometers read it
-  Eigen::VectorXcd continuous;         ///< of the ideal continuous loop
-  Eigen::VectorXcd open_loop;          ///< without control (continuous)
-  Eigen::VectorXcd open_loop_digital;  ///< without control, as the accelerometers read it
-  FrfComparison end_to_end;            ///< estimated against the digital prediction
-  FrfComparison against_continuous;    ///< estimated against the continuous one
+  FrfEstimate estimate;         ///< H1 of the tip reading, the base reading as reference
+  Eigen::VectorXcd estimated;   ///< a_tip/a_base estimated
+  Eigen::VectorXd coherence;    ///< γ² of the estimate
+  Eigen::VectorXcd digital;     ///< predicted for the digital loop as the accelerometers read it
+  Eigen::VectorXcd continuous;  ///< of the ideal continuous loop
+  Eigen::VectorXcd open_loop;   ///< without control (continuous)
+  Eigen::VectorXcd open_loop_digital;     ///< without control, as the accelerometers read it
+  FrfComparison end_to_end;               ///< estimated against the digital prediction
+  FrfComparison against_continuous;       ///< estimated against the continuous one
   double digital_vs_continuous_db = 0.0;  ///< largest |dB| of digital over continuous
   /// Attenuation metrics of a_tip/a_base at fc_hz, each loop against its own open loop.
   analysis::BandgapMetrics digital_bandgap;

@@ -1,6 +1,6 @@
 #pragma once
-// What the report's figures share: a new figure, the palette, rounded arrays for the page, lines
-// and axes, and the end-to-end ratio of a study.
+// What the report's figures and files share: a new figure, the palette, rounded arrays for the
+// page, lines and axes, the end-to-end ratio of a study, CSV columns and MAT-file arrays.
 
 #include <Eigen/Dense>
 #include <complex>
@@ -8,12 +8,17 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/io/mat_arrays.h"
 #include "metabeam/report/report.h"
 
 namespace metabeam::report::internal {
 
 // A figure with its key and title; the caller adds the caption, traces and layout.
 Figure NewFigure(std::string key, std::string title);
+
+// A real or complex matrix as a MAT-file array of that name (column-major, as MATLAB's).
+io::MatArray Real(const std::string& name, const Eigen::MatrixXd& m);
+io::MatArray Complex(const std::string& name, const Eigen::MatrixXcd& m);
 
 // Plotly's default palette (category10), so that colours match across figures.
 inline constexpr const char* kOpen = "#1f77b4";    // open loop: blue (the paper's plant figure)
