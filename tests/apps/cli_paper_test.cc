@@ -290,10 +290,21 @@ TEST_F(CliTest, SimulateExcitesTheBaseAndEstimatesTipOverBase) {
             "open_im");
   // A kind outside the list names the option and the accepted values; a plant without the base
   // and tip channels is refused by name.
-  const Result bad = Run("simulate " + seed + " --excitation base_sweep");
-  EXPECT_NE(bad.code, 0);
+  const Result bad = Run("simulate " + seed + " --excitation base_sweep --out " + Path("bad") +
+                         " --json " + Path("bad.json"));
+  EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("--excitation"), std::string::npos) << bad.err;
-  EXPECT_NE(bad.err.find("base_"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("\"base_sweep\""), std::string::npos) << bad.err;
+  EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+  EXPECT_FALSE(fs::exists(Path("bad")));
+  EXPECT_FALSE(fs::exists(Path("bad.json")));
+  // A base excitation of a plant file without the base and tip channels is refused by name.
+  const Result plant =
+      Run("simulate " + std::string(METABEAM_SOURCE_DIR) +
+          "/examples/ideal_plant_file.toml --excitation base_chirp --json " + Path("p.json"));
+  EXPECT_NE(plant.code, 0);
+  EXPECT_NE(plant.err.find("a_tip"), std::string::npos) << plant.err;
+  EXPECT_FALSE(fs::exists(Path("p.json")));
 }
 
 }  // namespace
