@@ -170,6 +170,15 @@ std::pair<ExcitationKind, ExcitationInput> ParseKindName(const std::string& name
   }
 }
 
+ExcitationSpec ExcitationSpec::AtInput(ExcitationInput to) const {
+  ExcitationSpec out = *this;
+  if (to == input) return out;
+  out.input = to;
+  out.amplitude_v =
+      to == ExcitationInput::kBase ? kDefaultBaseAmplitude : ExcitationSpec{}.amplitude_v;
+  return out;
+}
+
 void ExcitationSpec::Validate(double fs_hz) const {
   constexpr const char* kWhere = "ExcitationSpec::Validate()";
   if (!(fs_hz > 0.0) || !Finite(fs_hz))

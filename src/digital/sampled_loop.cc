@@ -174,43 +174,15 @@ void Dispatch(const DigitalSpec& spec, LoopContext& ctx, SaturationCounts* sat) 
   }
 }
 
-// The input module's anti-aliasing filter at the simulation's rate, `oversample` × its own: a
-// linear-phase FIR low-pass with a Kaiser window, flat to 0.45 and stopped from 0.55 of the
-// module's rate (the NI 9234's specification), about 100 dB down (β = 10). Its taps sum to 1.
-std::vector<double> AntiAliasingTaps(int oversample) {
-  // Transition 0.1 f_a = 0.1/oversample of the simulation's rate; Kaiser's estimate of the
-  // length for 100 dB, N ≈ (100 − 8) / (2.285 · 2π · 0.1/oversample), made odd.
-  const int half =
-      static_cast<int>(std::ceil(92.0 * oversample / (2.285 * 2 * std::numbers::pi * 0.1) / 2.0));
-  const int N = 2 * half + 1;
-  constexpr double kBeta = 10.0;
-  const double cutoff = 0.5 / oversample;  // of the simulation's rate: f_a / 2
-  std::vector<double> h(N);
-  double sum = 0.0;
-  for (int k = 0; k < N; ++k) {
-    const double t = k - half;
-    const double sinc =
-        t == 0 ? 2 * cutoff : std::sin(2 * std::numbers::pi * cutoff * t) / (std::numbers::pi * t);
-    const double r = t / half;
-    const double w = std::cyl_bessel_i(0.0, kBeta * std::sqrt(std::max(0.0, 1.0 - r * r))) /
-                     std::cyl_bessel_i(0.0, kBeta);
-    h[k] = sinc * w;
-    sum += h[k];
-  }
-  for (double& v : h) v /= sum;
-  return h;
-}
-
 // One accelerometer channel read by the input module: through the sensitivity to volts, the
-// anti-aliasing filter and the decimation to the module's rate (oversample > 1), the module's
-// noise and its converter, back to m/s². Returns the saturated samples.
-int64_t ReadAccelerometer(const AccelerometerSpec& acc, bool quantize,
-                          const std::vector<double>& raw, GaussianNoise* noise,
+// anti-aliasing filter `taps` (AntiAliasingTaps) and the decimation to the module's rate, the
+// module's noise and its converter, back to m/s². Returns the saturated samples.
+int64_t ReadAccelerometer(const AccelerometerSpec& acc, const std::vector<double>& taps,
+                          bool quantize, const std::vector<double>& raw, GaussianNoise* noise,
                           std::vector<double>* out) {
   const int q = acc.oversample;
   const size_t count = raw.size() / static_cast<size_t>(q);
   out->resize(count);
-  std::vector<double> taps = q > 1 ? AntiAliasingTaps(q) : std::vector<double>{1.0};
   const ConverterLanes lanes = Lanes(acc.adc);
   int64_t saturated = 0;
   for (size_t i = 0; i < count; ++i) {
@@ -437,10 +409,11 @@ void SampledLoop::Simulate(const std::vector<double>& signal, const Acceleromete
     // noise stream leaves the sensors' noise as it is.
     GaussianNoise module_noise(options.noise_seed ^ 0x9e3779b97f4a7c15ULL);
     readings->fs_hz = base->fs_hz(spec_.fs_hz);
+    const std::vector<double> taps = AntiAliasingTaps(base->oversample);
     sat.accelerometer +=
-        ReadAccelerometer(*base, spec_.quantize, base_raw, &module_noise, &readings->base);
+        ReadAccelerometer(*base, taps, spec_.quantize, base_raw, &module_noise, &readings->base);
     sat.accelerometer +=
-        ReadAccelerometer(*base, spec_.quantize, tip_raw, &module_noise, &readings->tip);
+        ReadAccelerometer(*base, taps, spec_.quantize, tip_raw, &module_noise, &readings->tip);
   }
   const auto stop = std::chrono::steady_clock::now();
   for (const BiquadFixed& f : ctx.fix) sat.controller += f.saturations();
@@ -477,12 +450,51 @@ void AccelerometerSpec::Validate() const {
   adc.Validate("accelerometers.adc");
 }
 
-BaseChannels FindBaseChannels(const lti::Plant& plant) {
+std::vector<double> AntiAliasingTaps(int oversample) {
+  if (oversample < 1 || oversample > AccelerometerSpec::kMaxOversample) {
+    throw std::invalid_argument(fmt::format("accelerometers.oversample must be in 1…{}; got {}.",
+                                            AccelerometerSpec::kMaxOversample, oversample));
+  }
+  if (oversample == 1) return {1.0};
+  // Transition 0.1 f_a = 0.1/oversample of the simulation's rate; Kaiser's estimate of the
+  // length for 100 dB, N ≈ (100 − 8) / (2.285 · 2π · 0.1/oversample), made odd.
+  const int half =
+      static_cast<int>(std::ceil(92.0 * oversample / (2.285 * 2 * std::numbers::pi * 0.1) / 2.0));
+  const int N = 2 * half + 1;
+  constexpr double kBeta = 10.0;
+  const double cutoff = 0.5 / oversample;  // of the simulation's rate: f_a / 2
+  std::vector<double> h(N);
+  double sum = 0.0;
+  for (int k = 0; k < N; ++k) {
+    const double t = k - half;
+    const double sinc =
+        t == 0 ? 2 * cutoff : std::sin(2 * std::numbers::pi * cutoff * t) / (std::numbers::pi * t);
+    const double r = t / half;
+    const double w = std::cyl_bessel_i(0.0, kBeta * std::sqrt(std::max(0.0, 1.0 - r * r))) /
+                     std::cyl_bessel_i(0.0, kBeta);
+    h[k] = sinc * w;
+    sum += h[k];
+  }
+  for (double& v : h) v /= sum;
+  return h;
+}
+
+namespace {
+
+// The first disturbance input and the performance output named a_tip, -1 where missing.
+BaseChannels LookUpBaseChannels(const lti::Plant& plant) {
   const lti::ChannelRoles& roles = plant.roles();
   BaseChannels c;
   if (!roles.disturbances.empty()) c.base_input = roles.disturbances.front();
   for (int o : roles.performance)
     if (plant.state_space().output_names()[o] == "a_tip") c.tip_output = o;
+  return c;
+}
+
+}  // namespace
+
+BaseChannels FindBaseChannels(const lti::Plant& plant) {
+  const BaseChannels c = LookUpBaseChannels(plant);
   if (c.base_input < 0 || c.tip_output < 0) {
     throw std::invalid_argument(
         "base excitation needs a plant with a base-acceleration input (a disturbance channel) "
@@ -494,10 +506,8 @@ BaseChannels FindBaseChannels(const lti::Plant& plant) {
 }
 
 bool HasBaseChannels(const lti::Plant& plant) {
-  if (plant.roles().disturbances.empty()) return false;
-  for (int o : plant.roles().performance)
-    if (plant.state_space().output_names()[o] == "a_tip") return true;
-  return false;
+  const BaseChannels c = LookUpBaseChannels(plant);
+  return c.base_input >= 0 && c.tip_output >= 0;
 }
 
 lti::Plant WidenedBasePlant(const lti::Plant& plant) {
@@ -548,14 +558,22 @@ Eigen::MatrixXcd DigitalLoopGains(const std::vector<Biquad>& biquads, double fs_
 analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
                                                   const lti::FrequencyGrid& grid,
                                                   const Eigen::MatrixXcd& gains) {
+  return PredictDigitalBaseResponses(loop, grid, {gains}).front();
+}
+
+std::vector<analysis::BaseResponse> PredictDigitalBaseResponses(
+    const SampledLoop& loop, const lti::FrequencyGrid& grid,
+    const std::vector<Eigen::MatrixXcd>& gains) {
   const LoopKernel& fine = loop.base_kernel();
   const LoopKernel& coarse = loop.kernel();
   const int n = loop.num_cells(), F = grid.size(), M = loop.base_rate_multiple();
   const double fs = coarse.fs_hz(), h = 1.0 / fine.fs_hz();
-  if (gains.rows() != F || gains.cols() != n) {
-    throw std::invalid_argument(
-        fmt::format("PredictDigitalBaseResponse(): the loop gains must be {}×{}; got {}×{}.", F, n,
-                    gains.rows(), gains.cols()));
+  for (const Eigen::MatrixXcd& g : gains) {
+    if (g.rows() != F || g.cols() != n) {
+      throw std::invalid_argument(
+          fmt::format("PredictDigitalBaseResponse(): the loop gains must be {}×{}; got {}×{}.", F,
+                      n, g.rows(), g.cols()));
+    }
   }
   for (int f = 0; f < F; ++f) {
     if (!(std::abs(grid.omega()(f)) < std::numbers::pi * fs)) {
@@ -565,6 +583,7 @@ analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
           fs / 2, grid.omega()(f) / (2 * std::numbers::pi)));
     }
   }
+  // The widened digital loop, once for every set of gains.
   lti::FrequencyResponse W(grid, n + 1, n + 1);
 #pragma omp parallel for schedule(static)
   for (int f = 0; f < F; ++f) {
@@ -577,13 +596,18 @@ analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
     Wf.col(n) = Ff.col(n);
     Wf.row(n).head(n) = Ff.row(n).head(n) * hold;
   }
-  analysis::BaseResponse r = analysis::ClosedLoopBaseResponse(W, gains);
-  for (int f = 0; f < F; ++f) {
-    const std::complex<double> lead = std::polar(1.0, grid.omega()(f) * h);
-    r.sensors.row(f) *= lead;
-    r.tip(f) *= lead;
+  std::vector<analysis::BaseResponse> out;
+  for (const Eigen::MatrixXcd& g : gains) {
+    analysis::BaseResponse r = analysis::ClosedLoopBaseResponse(W, g);
+    for (int f = 0; f < F; ++f) {
+      // The base reading lags the applied acceleration by one step.
+      const std::complex<double> lead = std::polar(1.0, grid.omega()(f) * h);
+      r.sensors.row(f) *= lead;
+      r.tip(f) *= lead;
+    }
+    out.push_back(std::move(r));
   }
-  return r;
+  return out;
 }
 
 DiscreteClosedLoop CloseDigitalLoop(const LoopKernel& kernel, const std::vector<Biquad>& biquads,

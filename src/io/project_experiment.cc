@@ -117,8 +117,10 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
       const std::vector<std::string> names = {
           "log_chirp",      "linear_chirp",      "multisine",      "noise",      "chirp",
           "base_log_chirp", "base_linear_chirp", "base_multisine", "base_noise", "base_chirp"};
-      std::tie(e.kind, e.input) =
+      digital::ExcitationInput input = e.input;
+      std::tie(e.kind, input) =
           digital::ParseKindName(names[read.Choice(*n, "excitation.kind", names)]);
+      e = e.AtInput(input);
     }
     // The amplitude's key carries its unit: volts at an actuator, m/s² at the base.
     const bool base = e.input == digital::ExcitationInput::kBase;
@@ -129,7 +131,6 @@ void ReadExperiment(const TomlReader& read, const toml::table& root, Project& pr
                         : "excitation.amplitude_ms2 is the base's amplitude in m/s²; an actuator "
                           "excitation takes excitation.amplitude_v (V).");
     }
-    if (base) e.amplitude_v = digital::ExcitationSpec::kDefaultBaseAmplitude;
     if (const toml::node* n = t->get("cell"))
       x.excitation_cell = static_cast<int>(read.Integer(*n, "excitation.cell", 1, 100000)) - 1;
     auto positive = [&](const char* key, double& out) {

@@ -524,8 +524,9 @@ Figures BuildFigures(const Study& s) {
   }
   if (s.base_experiment && s.base_experiment->stable()) {
     out.arrays["fb"] = Array(s.base_experiment->f_hz);
-    out.figures.push_back(BaseExperiment(s, *s.base_experiment, "@fb",
-                                         digital::ExcitationSpec::kDefaultBaseAmplitude));
+    out.figures.push_back(BaseExperiment(
+        s, *s.base_experiment, "@fb",
+        s.project.experiment.excitation.AtInput(digital::ExcitationInput::kBase).amplitude_v));
   }
   if (s.measured_closed_loop) {
     out.arrays["fm"] = Array(s.measured_closed_loop->f_hz);

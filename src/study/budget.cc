@@ -13,6 +13,7 @@
 #include "metabeam/beam/mesh.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/stability.h"
+#include "metabeam/digital/sampled_loop.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/study/identify.h"
 #include "metabeam/study/loop.h"
@@ -496,7 +497,7 @@ ResourceEstimate EstimateSimulation(const io::Project& project, const ModelSize&
     // estimation's copies at f_a; the anti-aliasing filter's taps per reading.
     const digital::AccelerometerSpec& a = project.experiment.accelerometers;
     const double M = a.steps_per_loop_sample(), R = a.rate_multiple;
-    const double taps = a.oversample > 1 ? 65.0 * a.oversample + 1.0 : 1.0;  // AntiAliasingTaps
+    const double taps = static_cast<double>(digital::AntiAliasingTaps(a.oversample).size());
     ResourceTerm b;
     b.bytes = samples * (3.0 * M + 4.0 * R) * kDoubleBytes;
     const double per_step = size.dofs > 0 ? S * (4.0 * (n + 1) + 4.0) : 2.0 * S * S;

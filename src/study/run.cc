@@ -400,8 +400,7 @@ Study RunStudy(const io::Project& project, const StudyOptions& options) {
                         project.experiment.excitation.input == digital::ExcitationInput::kActuator;
       const bool has_base = digital::HasBaseChannels(plant);
       sysid::ExperimentSpec shaker = project.experiment;
-      shaker.excitation.input = digital::ExcitationInput::kBase;
-      shaker.excitation.amplitude_v = digital::ExcitationSpec::kDefaultBaseAmplitude;
+      shaker.excitation = shaker.excitation.AtInput(digital::ExcitationInput::kBase);
       const bool both = base && has_base;
       if (base && !has_base)
         s.base_experiment_message = "not run: the plant has no base and tip channels";

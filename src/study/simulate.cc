@@ -29,12 +29,7 @@ SimulationSetup PrepareSimulation(const io::Project& given, const SimulateOption
   sysid::ExperimentSpec spec = project.experiment;
   if (options.duration_s) spec.excitation.duration_s = *options.duration_s;
   if (options.kind) spec.excitation.kind = *options.kind;
-  if (options.input && *options.input != spec.excitation.input) {
-    spec.excitation.input = *options.input;
-    spec.excitation.amplitude_v = *options.input == digital::ExcitationInput::kBase
-                                      ? digital::ExcitationSpec::kDefaultBaseAmplitude
-                                      : digital::ExcitationSpec{}.amplitude_v;
-  }
+  if (options.input) spec.excitation = spec.excitation.AtInput(*options.input);
   if (options.amplitude_v) spec.excitation.amplitude_v = *options.amplitude_v;
   spec.record_commands = options.record_commands;
   spec.Validate();

@@ -135,11 +135,9 @@ Predictions PredictBase(const lti::Plant& plant, const control::ControllerBank& 
   const Eigen::MatrixXcd c = bank.Evaluate(grid);
   Eigen::MatrixXcd lagged = c;
   for (int f = 0; f < B; ++f) lagged.row(f) *= std::polar(1.0, -grid.omega()(f) * delay / fs);
-  const analysis::BaseResponse digital = digital::PredictDigitalBaseResponse(
-      loop, grid, digital::DigitalLoopGains(implemented, fs, delay, grid));
-  const analysis::BaseResponse open_digital = digital::PredictDigitalBaseResponse(loop, grid, zero);
-  const analysis::BaseResponse held = digital::PredictDigitalBaseResponse(loop, grid, c);
-  const analysis::BaseResponse late = digital::PredictDigitalBaseResponse(loop, grid, lagged);
+  const std::vector<analysis::BaseResponse> d = digital::PredictDigitalBaseResponses(
+      loop, grid, {digital::DigitalLoopGains(implemented, fs, delay, grid), zero, c, lagged});
+  const analysis::BaseResponse &digital = d[0], &open_digital = d[1], &held = d[2], &late = d[3];
   const lti::FrequencyResponse W = digital::WidenedBasePlant(plant).LoopResponse(grid);
   const analysis::BaseResponse continuous = analysis::ClosedLoopBaseResponse(W, c);
   const analysis::BaseResponse open = analysis::ClosedLoopBaseResponse(W, zero);

@@ -35,8 +35,7 @@ control::ControllerBank SeedBank() { return control::MakeResonantBank(SeedTwin()
 ExperimentSpec BaseExperiment() {
   ExperimentSpec s;
   s.digital.amplifier = digital::AmplifierLimits{};
-  s.excitation.input = digital::ExcitationInput::kBase;
-  s.excitation.amplitude_v = digital::ExcitationSpec::kDefaultBaseAmplitude;
+  s.excitation = s.excitation.AtInput(digital::ExcitationInput::kBase);
   return s;
 }
 
@@ -55,6 +54,32 @@ std::complex<double> Phasor(const std::vector<double>& x, double f, double fs, s
   return 2.0 * sum / static_cast<double>(count);
 }
 
+// A steady sine of f Hz at the base for `seconds`, through `loop` in double precision, read
+// as `acc` says: tip/base and x7/base over the last second, and the prediction at f.
+struct SteadySine {
+  std::complex<double> tip, y7;
+  analysis::BaseResponse predicted;
+};
+
+SteadySine RunSteadySine(const digital::SampledLoop& loop, const digital::AccelerometerSpec& acc,
+                         double f, double seconds) {
+  const double fs = loop.spec().fs_hz, fstep = acc.steps_per_loop_sample() * fs, fa = acc.fs_hz(fs);
+  std::vector<double> a(static_cast<size_t>(seconds * fstep));
+  for (size_t j = 0; j < a.size(); ++j)
+    a[j] = std::sin(2 * std::numbers::pi * f * static_cast<double>(j) / fstep);
+  digital::SimulationRecord rec;
+  digital::AccelerometerRecord read;
+  loop.RunBase(a, acc, {}, &rec, &read);
+  const size_t window = static_cast<size_t>(fa), loop_window = static_cast<size_t>(fs);
+  const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, f));
+  return {Phasor(read.tip, f, fa, window) / Phasor(read.base, f, fa, window),
+          Phasor(rec.sensors[6], f, fs, loop_window) / Phasor(rec.injected, f, fs, loop_window),
+          digital::PredictDigitalBaseResponse(
+              loop, grid,
+              digital::DigitalLoopGains(loop.implemented_biquads(), fs, loop.spec().delay_samples,
+                                        grid))};
+}
+
 TEST(BaseExperimentTest, ASteadySineMatchesTheDigitalBaseResponseExactly) {
   // The stepped loop in double precision, no converters: the prediction should hold to the
   // transient's residue at every frequency, including the hold's factor and the reading's lag.
@@ -66,29 +91,14 @@ TEST(BaseExperimentTest, ASteadySineMatchesTheDigitalBaseResponseExactly) {
   digital::AccelerometerSpec acc;
   acc.rate_multiple = M;
   acc.oversample = 1;  // the readings are the simulated instants
-  const double fa = M * spec.fs_hz;
   for (const double f : {100.0, 500.0, 1250.0}) {
-    const size_t samples = static_cast<size_t>(12 * fa);
-    std::vector<double> a(samples);
-    for (size_t j = 0; j < samples; ++j)
-      a[j] = std::sin(2 * std::numbers::pi * f * static_cast<double>(j) / fa);
-    digital::SimulationRecord rec;
-    digital::AccelerometerRecord read;
-    loop.RunBase(a, acc, {}, &rec, &read);
-    const size_t window = static_cast<size_t>(fa);  // the last second
-    const std::complex<double> measured =
-        Phasor(read.tip, f, fa, window) / Phasor(read.base, f, fa, window);
-    const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, f));
-    const analysis::BaseResponse p = digital::PredictDigitalBaseResponse(
-        loop, grid, digital::DigitalLoopGains(loop.implemented_biquads(), spec.fs_hz, 1, grid));
-    const double error = std::abs(measured / p.tip(0) - 1.0);
+    const SteadySine r = RunSteadySine(loop, acc, f, 12.0);
+    const double error = std::abs(r.tip / r.predicted.tip(0) - 1.0);
     std::printf("%.0f Hz: |tip/base| %.6g measured, %.6g predicted, relative error %.2e\n", f,
-                std::abs(measured), std::abs(p.tip(0)), error);
+                std::abs(r.tip), std::abs(r.predicted.tip(0)), error);
     EXPECT_LT(error, kSteadyStateRelative) << f << " Hz";
     // The sensors too, at the loop's samples (ratio to the base reading at those samples).
-    const std::complex<double> y7 = Phasor(rec.sensors[6], f, spec.fs_hz, window / M) /
-                                    Phasor(rec.injected, f, spec.fs_hz, window / M);
-    EXPECT_LT(std::abs(y7 / p.sensors(0, 6) - 1.0), kSteadyStateRelative) << f << " Hz";
+    EXPECT_LT(std::abs(r.y7 / r.predicted.sensors(0, 6) - 1.0), kSteadyStateRelative) << f << " Hz";
   }
 }
 
@@ -162,21 +172,9 @@ TEST(BaseExperimentTest, TheFilteredReadingsKeepTheRatio) {
   spec.quantize = false;
   const digital::AccelerometerSpec acc;  // 50 kS/s, stepped at 100 kHz
   const digital::SampledLoop loop(SeedTwin().plant, SeedBank(), spec, acc.steps_per_loop_sample());
-  const double fstep = acc.steps_per_loop_sample() * spec.fs_hz, fa = acc.fs_hz(spec.fs_hz);
   const double f = 1600.0;
-  std::vector<double> a(static_cast<size_t>(6 * fstep));
-  for (size_t j = 0; j < a.size(); ++j)
-    a[j] = std::sin(2 * std::numbers::pi * f * static_cast<double>(j) / fstep);
-  digital::SimulationRecord rec;
-  digital::AccelerometerRecord read;
-  loop.RunBase(a, acc, {}, &rec, &read);
-  const size_t window = static_cast<size_t>(fa);
-  const std::complex<double> measured =
-      Phasor(read.tip, f, fa, window) / Phasor(read.base, f, fa, window);
-  const lti::FrequencyGrid grid = lti::FrequencyGrid::FromHz(Eigen::VectorXd::Constant(1, f));
-  const analysis::BaseResponse p = digital::PredictDigitalBaseResponse(
-      loop, grid, digital::DigitalLoopGains(loop.implemented_biquads(), spec.fs_hz, 1, grid));
-  const double error = std::abs(measured / p.tip(0) - 1.0);
+  const SteadySine r = RunSteadySine(loop, acc, f, 6.0);
+  const double error = std::abs(r.tip / r.predicted.tip(0) - 1.0);
   std::printf("%.0f Hz through the module's filter: relative error %.2e\n", f, error);
   EXPECT_LT(error, kFilteredRelative);
 }

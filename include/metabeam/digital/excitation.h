@@ -97,6 +97,11 @@ struct ExcitationSpec {
   /// @throws std::invalid_argument naming the field and its value.
   void Validate(double fs_hz) const;
 
+  /// This excitation entering at `input`. A change of input takes that input's default
+  /// amplitude (0.5 V at an actuator, kDefaultBaseAmplitude at the base), since the amplitude's
+  /// unit changes with it; the same input keeps everything.
+  ExcitationSpec AtInput(ExcitationInput to) const;
+
   /// Field-by-field equality.
   bool operator==(const ExcitationSpec&) const = default;
 };

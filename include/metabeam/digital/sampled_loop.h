@@ -111,7 +111,7 @@ struct SimulationOptions {
 struct SimulationRecord {
   double fs_hz = 0.0;
   int excitation_cell = 0;
-  std::vector<double> injected;               ///< d[k], V
+  std::vector<double> injected;  ///< d[k], V; with the base excited, a_b at the samples, m/s²
   std::vector<std::vector<double>> sensors;   ///< per cell, the ADC readings y_i[k], V
   std::vector<std::vector<double>> commands;  ///< per cell, the DAC commands u_i[k], V
   SaturationCounts saturation;
@@ -160,6 +160,14 @@ struct AccelerometerSpec {
   /// Field-by-field equality.
   bool operator==(const AccelerometerSpec&) const = default;
 };
+
+/// The input module's anti-aliasing filter at the simulation's rate, `oversample` × the
+/// module's (docs/theory.md §8.6): a linear-phase FIR low-pass, sinc windowed by Kaiser
+/// (β = 10, about 100 dB), flat to 0.45 and stopped from 0.55 of the module's rate (the NI 9234's
+/// specification), of odd length 2⌈92 q / (2.285 · 2π · 0.1) / 2⌉ + 1 (Kaiser's estimate for that
+/// attenuation and transition; 131 taps for q = 2). Its taps sum to 1. Oversample 1: {1}.
+/// @throws std::invalid_argument if oversample is outside 1…AccelerometerSpec::kMaxOversample.
+std::vector<double> AntiAliasingTaps(int oversample);
 
 /// The accelerometers' readings of one base-excitation run, at fs_hz = rate_multiple × f_s.
 /// Without the filter (oversample 1) sample j is the acceleration at t_j = j / fs_hz, just
@@ -290,6 +298,10 @@ Eigen::MatrixXcd DigitalLoopGains(const std::vector<Biquad>& biquads, double fs_
 analysis::BaseResponse PredictDigitalBaseResponse(const SampledLoop& loop,
                                                   const lti::FrequencyGrid& grid,
                                                   const Eigen::MatrixXcd& gains);
+/// The same for several sets of loop gains at once (the widened loop W_d is built once).
+std::vector<analysis::BaseResponse> PredictDigitalBaseResponses(
+    const SampledLoop& loop, const lti::FrequencyGrid& grid,
+    const std::vector<Eigen::MatrixXcd>& gains);
 
 /// The linear discrete closed loop of a sampled-data loop (converters and saturation left
 /// out), w[k+1] = A w[k] + B d[k], y[k] = C w[k]; states: plant (kernel order), two per
