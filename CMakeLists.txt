@@ -186,6 +186,20 @@ if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=[^ ]*address")
 endif()
 metabeam_warnings(metabeam)
 
+# The Python package's compiled module (python/, docs/python.md): pybind11 from Debian's
+# pybind11-dev, Debian's own Python 3.
+option(METABEAM_PYTHON "Build the Python module _metabeam (pybind11)" OFF)
+if(METABEAM_PYTHON)
+  set_target_properties(metabeam PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_metabeam python/src/module.cc)
+  target_link_libraries(_metabeam PRIVATE metabeam)
+  set_target_properties(_metabeam PROPERTIES LIBRARY_OUTPUT_DIRECTORY
+                                             ${CMAKE_BINARY_DIR}/python/metabeam)
+endif()
+
 add_executable(metabeam_cli
   apps/metabeam/main.cc
   apps/metabeam/commands.cc
