@@ -6,6 +6,55 @@ raises ValueError with the library's message; a computation that fails raises
 metabeam.ComputationError (a RuntimeError).
 """
 
-from ._metabeam import ComputationError, Plant
+from dataclasses import dataclass
 
-__all__ = ["ComputationError", "Plant"]
+import numpy as np
+
+from ._metabeam import ComputationError, ControllerBank, Plant, ResonantBank
+from ._metabeam import _stability, _transmissibility
+
+__all__ = [
+    "ComputationError",
+    "ControllerBank",
+    "Plant",
+    "ResonantBank",
+    "Transmissibility",
+    "stability",
+    "transmissibility",
+]
+
+
+@dataclass(frozen=True)
+class Transmissibility:
+    """x_k/x_cell without (`open`) and with (`closed`) control, complex arrays (F, n)."""
+
+    f_hz: np.ndarray
+    cell: int
+    open: np.ndarray
+    closed: np.ndarray
+
+    def db(self, k=None):
+        """20 log10 |x_k/x_cell| (closed loop) of sensor k (1-based; default the last), in dB."""
+        column = self.closed.shape[1] - 1 if k is None else k - 1
+        return 20.0 * np.log10(np.abs(self.closed[:, column]))
+
+
+def transmissibility(plant, bank, f_hz, cell=1):
+    """The sensors' ratios x_k/x_cell with the excitation at actuator `cell` (1-based).
+
+    plant: metabeam.Plant; bank: metabeam.ResonantBank or ControllerBank; f_hz: 1-D array (Hz).
+    Returns a Transmissibility with complex arrays shaped (len(f_hz), n).
+    Raises ValueError for bad input, ComputationError if the closed loop is singular on the grid.
+    """
+    f = np.ascontiguousarray(f_hz, dtype=float)
+    open_, closed = _transmissibility(plant, bank, f, int(cell))
+    return Transmissibility(f, int(cell), open_, closed)
+
+
+def stability(plant, bank):
+    """The closed loop's verdict, poles and gain limit, as a dict.
+
+    Keys: stable (bool), poles (complex array), message (str), gain_limit (dict: scale, the
+    multiplier of the given gains at the limit; gains, per cell; status).
+    """
+    return _stability(plant, bank)

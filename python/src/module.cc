@@ -48,6 +48,30 @@ ComplexArray ToArray(const lti::FrequencyResponse& G) {
   return out;
 }
 
+// A scalar or one value per cell into the spec's scalar and list fields.
+void ScalarOrList(const py::object& v, const char* name, double* scalar,
+                  std::vector<double>* list) {
+  if (v.is_none()) return;
+  if (py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v)) {
+    *scalar = v.cast<double>();
+    return;
+  }
+  try {
+    *list = v.cast<std::vector<double>>();
+  } catch (const py::cast_error&) {
+    throw std::invalid_argument(std::string(name) +
+                                " must be a number or a sequence of numbers, one per cell.");
+  }
+}
+
+// The bank for `plant`: a ControllerBank as it is, or a ResonantBank resolved for the plant.
+control::ControllerBank BankFor(const lti::Plant& plant, const py::object& bank) {
+  if (py::isinstance<control::ControllerBank>(bank)) return bank.cast<control::ControllerBank>();
+  if (py::isinstance<control::ResonantBankSpec>(bank))
+    return control::MakeResonantBank(plant, bank.cast<control::ResonantBankSpec>());
+  throw std::invalid_argument("bank must be a metabeam.ResonantBank or a ControllerBank.");
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_metabeam, m) {
@@ -85,4 +109,97 @@ PYBIND11_MODULE(_metabeam, m) {
             return ToArray(G);
           },
           py::arg("f_hz"), "G(jω) of the loop block as a complex array (F, n, n).");
+
+  py::class_<control::ControllerBank>(m, "ControllerBank")
+      .def_property_readonly("num_cells", &control::ControllerBank::size)
+      .def(
+          "frequency_response",
+          [](const control::ControllerBank& b,
+             const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz) {
+            return Eigen::MatrixXcd(b.Evaluate(GridFrom(f_hz, "f_hz")));
+          },
+          py::arg("f_hz"), "C_i(jω) per frequency and cell, a complex array (F, n).");
+
+  py::class_<control::ResonantBankSpec>(m, "ResonantBank")
+      .def(py::init([](const py::object& gain, const py::object& zeta, const py::object& fc_hz,
+                       const py::object& sign, double gain_fraction) {
+             control::ResonantBankSpec s;
+             s.gain_fraction = gain_fraction;
+             if (!gain.is_none()) {
+               double g = 0.0;
+               ScalarOrList(gain, "gain", &g, &s.gains);
+               if (s.gains.empty()) s.gain = g;
+             }
+             ScalarOrList(zeta, "zeta", &s.zeta, &s.zetas);
+             ScalarOrList(fc_hz, "fc_hz", &s.fc_hz, &s.fcs_hz);
+             if (!(py::isinstance<py::str>(sign) && sign.cast<std::string>() == "auto")) {
+               double g = 0.0;
+               ScalarOrList(sign, "sign", &g, &s.signs);
+               if (s.signs.empty()) s.sign = g;
+             }
+             s.Validate();
+             return s;
+           }),
+           py::kw_only(), py::arg("gain") = py::none(), py::arg("zeta") = py::none(),
+           py::arg("fc_hz") = py::none(), py::arg("sign") = "auto",
+           py::arg("gain_fraction") = control::ResonantBankSpec{}.gain_fraction,
+           "Resonant low-pass controllers: scalars or one value per cell. gain None: "
+           "gain_fraction of each cell's quasi-static limit; sign \"auto\": the sign rule.")
+      .def(
+          "for_plant",
+          [](const control::ResonantBankSpec& s, const lti::Plant& p) {
+            return control::MakeResonantBank(p, s);
+          },
+          py::arg("plant"), "The bank resolved for a plant (gains and signs per cell).")
+      .def_readonly("fc_hz", &control::ResonantBankSpec::fc_hz)
+      .def_readonly("zeta", &control::ResonantBankSpec::zeta);
+
+  m.def(
+      "_transmissibility",
+      [](const lti::Plant& plant, const py::object& bank,
+         const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz, int cell) {
+        const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+        const control::ControllerBank b = BankFor(plant, bank);
+        if (cell < 1 || cell > plant.num_cells()) {
+          throw std::invalid_argument("cell must be in 1…" + std::to_string(plant.num_cells()) +
+                                      "; got " + std::to_string(cell) + ".");
+        }
+        Eigen::MatrixXcd open, closed;
+        {
+          py::gil_scoped_release release;
+          const lti::FrequencyResponse G = plant.LoopResponse(grid);
+          open = analysis::OpenLoopTransmissibility(G, cell - 1).ratio;
+          closed = analysis::ClosedLoopTransmissibility(G, b, cell - 1).ratio;
+        }
+        return py::make_tuple(open, closed);
+      },
+      py::arg("plant"), py::arg("bank"), py::arg("f_hz"), py::arg("cell"));
+
+  m.def(
+      "_stability",
+      [](const lti::Plant& plant, const py::object& bank) {
+        const control::ControllerBank b = BankFor(plant, bank);
+        control::StabilityReport r;
+        control::GainLimit limit;
+        {
+          py::gil_scoped_release release;
+          r = control::AnalyzeStability(plant, b);
+          limit = control::FindGainLimit(plant, b);
+        }
+        py::dict out;
+        out["stable"] = r.stable;
+        out["poles"] = Eigen::VectorXcd(r.poles);
+        out["message"] = r.message;
+        py::dict gl;
+        gl["scale"] = limit.scale_limit;
+        gl["gains"] = Eigen::VectorXd(limit.scale_limit * [&] {
+          Eigen::VectorXd g(b.size());
+          for (int i = 0; i < b.size(); ++i) g(i) = b[i].gain;
+          return g;
+        }());
+        gl["status"] = std::string(control::ToString(limit.status));
+        out["gain_limit"] = gl;
+        return out;
+      },
+      py::arg("plant"), py::arg("bank"));
 }
