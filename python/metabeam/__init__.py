@@ -6,17 +6,31 @@ raises ValueError with the library's message; a computation that fails raises
 metabeam.ComputationError (a RuntimeError).
 """
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
 
-from ._metabeam import ComputationError, ControllerBank, Plant, ResonantBank
+from ._metabeam import ComputationError, ControllerBank, Plant, Project, ResonantBank
 from ._metabeam import _stability, _transmissibility
+
+
+def _project_run(self, out=None, experiment=True):
+    """Runs the whole study (what `metabeam run` does) and returns summary.json as a dict.
+
+    out: a folder for the report (report.html, the CSV files, data.mat, ...), written as
+    `metabeam run --out` writes it; None computes the summary without writing anything.
+    """
+    return json.loads(self._run("" if out is None else str(out), bool(experiment)))
+
+
+Project.run = _project_run
 
 __all__ = [
     "ComputationError",
     "ControllerBank",
     "Plant",
+    "Project",
     "ResonantBank",
     "Transmissibility",
     "stability",

@@ -18,8 +18,12 @@
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/plant_json.h"
+#include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
+#include "metabeam/report/report.h"
+#include "metabeam/study/project_plant.h"
+#include "metabeam/study/run.h"
 
 namespace py = pybind11;
 using namespace metabeam;
@@ -153,6 +157,44 @@ PYBIND11_MODULE(_metabeam, m) {
           py::arg("plant"), "The bank resolved for a plant (gains and signs per cell).")
       .def_readonly("fc_hz", &control::ResonantBankSpec::fc_hz)
       .def_readonly("zeta", &control::ResonantBankSpec::zeta);
+
+  py::class_<io::Project>(m, "Project")
+      .def_static("load", &io::ReadProject, py::arg("path"),
+                  "Reads a project file (TOML, docs/project-file.md).")
+      .def_static(
+          "from_text",
+          [](const std::string& text, const std::string& name) {
+            return io::ParseProject(text, name);
+          },
+          py::arg("text"), py::arg("name") = "project.toml",
+          "Parses a project file's text; `name` places relative paths and messages.")
+      .def_property_readonly("path", [](const io::Project& p) { return p.path; })
+      .def(
+          "plant",
+          [](const io::Project& p) {
+            py::gil_scoped_release release;
+            return study::LoadProjectPlant(p).plant.model();
+          },
+          "The project's plant: the beam model's twin, the plant file or a fitted FRF.")
+      .def(
+          "_run",
+          [](const io::Project& p, const std::string& out, bool experiment) {
+            study::StudyOptions options;
+            options.experiment = experiment;
+            std::string summary;
+            {
+              py::gil_scoped_release release;
+              if (!out.empty()) report::CheckReportDestination(out, {p.path}, {});
+              const study::Study s = study::RunStudy(p, options);
+              if (out.empty()) {
+                summary = report::SummaryJson(s, report::BuildFigures(s)).dump();
+              } else {
+                summary = report::WriteReport(s, out, report::LoadPlotlyJs()).summary.dump();
+              }
+            }
+            return summary;
+          },
+          py::arg("out"), py::arg("experiment"));
 
   m.def(
       "_transmissibility",
