@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._metabeam import ComputationError, ControllerBank, Plant, Project, ResonantBank
+from ._metabeam import (ComputationError, ControllerBank, Plant, Project, ResonantBank, Twin,
+                        read_frf, write_frf)
 from ._metabeam import _stability, _transmissibility
 
 
@@ -33,6 +34,9 @@ __all__ = [
     "Project",
     "ResonantBank",
     "Transmissibility",
+    "Twin",
+    "read_frf",
+    "write_frf",
     "stability",
     "transmissibility",
 ]

@@ -15,8 +15,10 @@
 #include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/beam/twin.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
+#include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
@@ -195,6 +197,76 @@ PYBIND11_MODULE(_metabeam, m) {
             return summary;
           },
           py::arg("out"), py::arg("experiment"));
+
+  py::class_<beam::Twin>(m, "Twin")
+      .def(py::init([](const io::Project& p) {
+             if (!p.beam) {
+               throw std::invalid_argument(p.path +
+                                           ": the project has no beam model ([beam]); a Twin "
+                                           "needs one.");
+             }
+             py::gil_scoped_release release;
+             return *study::LoadProjectPlant(p).twin;
+           }),
+           py::arg("project"), "The beam model of a project with a [beam] section.")
+      .def_readonly("frequencies_hz", &beam::Twin::frequencies_hz,
+                    "Natural frequencies of the kept modes (Hz).")
+      .def_readonly("damping", &beam::Twin::damping, "Their damping ratios.")
+      .def_readonly("slope_difference", &beam::Twin::slope_difference,
+                    "modes × cells: each mass-normalized mode's slope difference across each "
+                    "cell's ceramic (rad/√kg).")
+      .def_readonly("quasi_static_gain", &beam::Twin::quasi_static_gain,
+                    "n×n quasi-static loop gain G^qs (V/V).")
+      .def_readonly("plant", &beam::Twin::plant)
+      .def_readonly("notes", &beam::Twin::notes);
+
+  m.def(
+      "read_frf",
+      [](const std::string& path) {
+        std::vector<std::string> notes;
+        const io::FrfMatrix f = io::ReadFrfFile(path, &notes);
+        py::dict out;
+        out["f_hz"] = Eigen::VectorXd(f.response.grid().hz());
+        out["H"] = ToArray(f.response);
+        py::list outputs, inputs;
+        for (const auto& c : f.outputs) outputs.append(c.name);
+        for (const auto& c : f.inputs) inputs.append(c.name);
+        out["outputs"] = outputs;
+        out["inputs"] = inputs;
+        out["function"] = std::string(lti::ToString(f.function));
+        if (f.coherence) out["coherence"] = ToArray(*f.coherence);
+        out["notes"] = notes;
+        return out;
+      },
+      py::arg("path"),
+      "Reads an FRF file (UFF58 .uff/.unv, MATLAB .mat, .csv): a dict with f_hz, H (F, p, m), "
+      "outputs, inputs, function, coherence (if any) and notes.");
+  m.def(
+      "write_frf",
+      [](const std::string& path,
+         const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
+         const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
+         std::vector<std::string> outputs, std::vector<std::string> inputs) {
+        const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+        if (H.ndim() != 3 || H.shape(0) != grid.size()) {
+          throw std::invalid_argument("H must be a complex array (F, p, m) with F = len(f_hz) = " +
+                                      std::to_string(grid.size()) + ".");
+        }
+        const int p = static_cast<int>(H.shape(1)), q = static_cast<int>(H.shape(2));
+        io::FrfMatrix f;
+        f.response = lti::FrequencyResponse(grid, p, q, inputs, outputs);
+        auto r = H.unchecked<3>();
+        for (int k = 0; k < grid.size(); ++k)
+          for (int i = 0; i < p; ++i)
+            for (int j = 0; j < q; ++j) f.response(k, i, j) = r(k, i, j);
+        for (const auto& name : f.response.output_names()) f.outputs.push_back({name});
+        for (const auto& name : f.response.input_names()) f.inputs.push_back({name});
+        io::WriteFrfFile(f, path);
+      },
+      py::arg("path"), py::arg("f_hz"), py::arg("H"),
+      py::arg("outputs") = std::vector<std::string>{},
+      py::arg("inputs") = std::vector<std::string>{},
+      "Writes an FRF file; the format follows the extension (.uff, .mat, .csv).");
 
   m.def(
       "_transmissibility",
