@@ -27,6 +27,16 @@ def _project_run(self, out=None, experiment=True):
 
 Project.run = _project_run
 
+
+def _from_statespace(sys, *, actuators, sensors, **kwargs):
+    """A plant from any object with A, B, C, D attributes (e.g. python-control's StateSpace)."""
+    return Plant(np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float),
+                 np.asarray(sys.C, dtype=float), np.asarray(sys.D, dtype=float),
+                 actuators=list(actuators), sensors=list(sensors), **kwargs)
+
+
+Plant.from_statespace = staticmethod(_from_statespace)
+
 __all__ = [
     "ComputationError",
     "ControllerBank",

@@ -21,6 +21,7 @@
 #include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
+#include "metabeam/lti/eigenvalues.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/report/report.h"
@@ -94,6 +95,39 @@ PYBIND11_MODULE(_metabeam, m) {
   });
 
   py::class_<lti::Plant>(m, "Plant")
+      .def(py::init([](Eigen::MatrixXd A, Eigen::MatrixXd B, Eigen::MatrixXd C, Eigen::MatrixXd D,
+                       std::vector<int> actuators, std::vector<int> sensors,
+                       std::vector<std::string> inputs, std::vector<std::string> outputs,
+                       std::vector<int> disturbances, std::vector<int> performance) {
+             lti::StateSpace ss(std::move(A), std::move(B), std::move(C), std::move(D),
+                                std::move(inputs), std::move(outputs));
+             return lti::Plant(std::move(ss),
+                               lti::ChannelRoles{std::move(actuators), std::move(sensors),
+                                                 std::move(disturbances), std::move(performance)});
+           }),
+           py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::kw_only(),
+           py::arg("actuators"), py::arg("sensors"), py::arg("inputs") = std::vector<std::string>{},
+           py::arg("outputs") = std::vector<std::string>{},
+           py::arg("disturbances") = std::vector<int>{},
+           py::arg("performance") = std::vector<int>{},
+           "A plant from its state space: cell i is actuator input actuators[i] (0-based) and "
+           "sensor output sensors[i].")
+      .def(
+          "poles",
+          [](const lti::Plant& p) {
+            return lti::Eigenvalues(p.state_space().A(), "Plant.poles()");
+          },
+          "The open-loop poles (eigenvalues of A), rad/s.")
+      .def_property_readonly("A", [](const lti::Plant& p) { return p.state_space().A(); })
+      .def_property_readonly("B", [](const lti::Plant& p) { return p.state_space().B(); })
+      .def_property_readonly("C", [](const lti::Plant& p) { return p.state_space().C(); })
+      .def_property_readonly("D", [](const lti::Plant& p) { return p.state_space().D(); })
+      .def_property_readonly("inputs",
+                             [](const lti::Plant& p) { return p.state_space().input_names(); })
+      .def_property_readonly("outputs",
+                             [](const lti::Plant& p) { return p.state_space().output_names(); })
+      .def_property_readonly("actuators", [](const lti::Plant& p) { return p.roles().actuators; })
+      .def_property_readonly("sensors", [](const lti::Plant& p) { return p.roles().sensors; })
       .def_static("load", &io::ReadPlantJson, py::arg("path"),
                   "Reads a plant file (JSON, as `metabeam run` writes plant.json).")
       .def(

@@ -44,3 +44,24 @@ def test_bad_input_raises_value_error_with_the_message():
 
 def test_computation_error_is_a_runtime_error():
     assert issubclass(metabeam.ComputationError, RuntimeError)
+
+
+def test_a_plant_from_arrays_and_from_any_state_space_object():
+    A, B, C, D, act, sen = _state_space(IDEAL)
+    plant = metabeam.Plant(A, B, C, D, actuators=act, sensors=sen)
+    loaded = metabeam.Plant.load(IDEAL)
+    f = np.array([30.0, 300.0])
+    np.testing.assert_array_equal(plant.frequency_response(f), loaded.frequency_response(f))
+
+    class Sys:  # the attributes python-control's StateSpace has
+        pass
+
+    sys = Sys()
+    sys.A, sys.B, sys.C, sys.D = A, B, C, D
+    other = metabeam.Plant.from_statespace(sys, actuators=act, sensors=sen)
+    np.testing.assert_array_equal(other.A, A)
+    poles = other.poles()
+    np.testing.assert_allclose(np.sort_complex(poles), np.sort_complex(np.linalg.eigvals(A)),
+                               rtol=1e-9)
+    with pytest.raises(ValueError):
+        metabeam.Plant(A, B[:-1], C, D, actuators=act, sensors=sen)
