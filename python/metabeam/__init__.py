@@ -13,7 +13,7 @@ import numpy as np
 
 from ._metabeam import (ComputationError, ControllerBank, Plant, Project, ResonantBank, Twin,
                         read_frf, write_frf)
-from ._metabeam import _stability, _transmissibility
+from ._metabeam import _cells, _design, _stability, _sweep, _transmissibility
 
 
 def _project_run(self, out=None, experiment=True):
@@ -45,6 +45,9 @@ __all__ = [
     "ResonantBank",
     "Transmissibility",
     "Twin",
+    "cells",
+    "design",
+    "sweep",
     "read_frf",
     "write_frf",
     "stability",
@@ -86,3 +89,32 @@ def stability(plant, bank):
     multiplier of the given gains at the limit; gains, per cell; status).
     """
     return _stability(plant, bank)
+
+
+
+def design(project, targets_hz=None, band_hz=None):
+    """The design at each target (what `metabeam design --json` gives), a list of dicts.
+
+    targets_hz: sequence of f_c in Hz (default: the project's [analysis] targets_hz);
+    band_hz: (lo, hi) objective band in Hz for every target (default: [analysis] band × f_c).
+    """
+    targets = [] if targets_hz is None else [float(f) for f in targets_hz]
+    band = None if band_hz is None else (float(band_hz[0]), float(band_hz[1]))
+    return json.loads(_design(project, targets, band))
+
+
+def sweep(project, gains, zetas, fcs_hz=None):
+    """Every (gain, ζ, f_c) point with its stability and metrics, as a dict of numpy arrays.
+
+    Points run gain fastest, then ζ, then f_c (default f_c: the project's targets). Keys: gain,
+    zeta, fc_hz, gain_limit, margin, stable, depth_db, mean_db, spillover_db (NaN where
+    unstable or without a band), and seconds (the sweep's wall time).
+    """
+    fcs = [] if fcs_hz is None else [float(f) for f in fcs_hz]
+    return _sweep(project, [float(g) for g in gains], [float(z) for z in zetas], fcs)
+
+
+def cells(project, fc_hz, metric="ratio"):
+    """Each cell's importance at f_c (what `metabeam cells --json` gives), ranked by `metric`
+    (ratio, response, tip or rms)."""
+    return json.loads(_cells(project, float(fc_hz), str(metric)))

@@ -10,6 +10,8 @@
 #include <pybind11/stl.h>
 
 #include <complex>
+#include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -25,6 +27,7 @@
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/report/report.h"
+#include "metabeam/study/design.h"
 #include "metabeam/study/project_plant.h"
 #include "metabeam/study/run.h"
 
@@ -301,6 +304,92 @@ PYBIND11_MODULE(_metabeam, m) {
       py::arg("outputs") = std::vector<std::string>{},
       py::arg("inputs") = std::vector<std::string>{},
       "Writes an FRF file; the format follows the extension (.uff, .mat, .csv).");
+
+  m.def(
+      "_design",
+      [](const io::Project& p, std::vector<double> targets_hz,
+         std::optional<std::pair<double, double>> band_hz) {
+        std::string out;
+        {
+          py::gil_scoped_release release;
+          const study::DesignSetup setup(p);
+          study::DesignOptions options;
+          options.targets_hz = std::move(targets_hz);
+          options.band_hz = band_hz;
+          options.Validate();
+          nlohmann::json all = nlohmann::json::array();
+          for (const study::TargetDesign& d : study::DesignTargets(setup, options))
+            all.push_back(study::DesignJson(d, setup.signs));
+          out = all.dump();
+        }
+        return out;
+      },
+      py::arg("project"), py::arg("targets_hz"), py::arg("band_hz"));
+
+  m.def(
+      "_sweep",
+      [](const io::Project& p, std::vector<double> gains, std::vector<double> zetas,
+         std::vector<double> fcs_hz) {
+        study::SweepResult r;
+        {
+          py::gil_scoped_release release;
+          const study::DesignSetup setup(p);
+          study::SweepOptions options;
+          options.gains = std::move(gains);
+          options.zetas = std::move(zetas);
+          options.fcs_hz = std::move(fcs_hz);
+          r = study::RunProjectSweep(setup, options);
+        }
+        const auto N = static_cast<Eigen::Index>(r.points.size());
+        Eigen::VectorXd gain(N), zeta(N), fc(N), limit(N), margin(N), depth(N), mean(N), spill(N);
+        Eigen::Matrix<bool, Eigen::Dynamic, 1> stable(N);
+        const double nan = std::numeric_limits<double>::quiet_NaN();
+        for (Eigen::Index k = 0; k < N; ++k) {
+          const analysis::SweepPoint& q = r.points[static_cast<size_t>(k)];
+          gain(k) = q.gain;
+          zeta(k) = q.zeta;
+          fc(k) = q.fc_hz;
+          limit(k) = q.gain_limit;
+          margin(k) = q.margin;
+          stable(k) = q.result.stable;
+          depth(k) = q.result.stable ? q.result.strain.depth_db : nan;
+          mean(k) = spill(k) = nan;
+          if (q.result.stable && static_cast<size_t>(r.preferred) < q.result.strain.bands.size()) {
+            const analysis::Band& b = q.result.strain.bands[static_cast<size_t>(r.preferred)];
+            if (b.found) {
+              mean(k) = b.mean_db;
+              spill(k) = b.spillover_db;
+            }
+          }
+        }
+        py::dict out;
+        out["gain"] = gain;
+        out["zeta"] = zeta;
+        out["fc_hz"] = fc;
+        out["gain_limit"] = limit;
+        out["margin"] = margin;
+        out["stable"] = stable;
+        out["depth_db"] = depth;
+        out["mean_db"] = mean;
+        out["spillover_db"] = spill;
+        out["seconds"] = r.seconds;
+        return out;
+      },
+      py::arg("project"), py::arg("gains"), py::arg("zetas"), py::arg("fcs_hz"));
+
+  m.def(
+      "_cells",
+      [](const io::Project& p, double fc_hz, const std::string& metric) {
+        std::string out;
+        const analysis::Metric rank_by = analysis::MetricFromString(metric);
+        {
+          py::gil_scoped_release release;
+          const study::DesignSetup setup(p);
+          out = study::CellsJson(setup, study::AnalyzeCells(setup, fc_hz), rank_by).dump();
+        }
+        return out;
+      },
+      py::arg("project"), py::arg("fc_hz"), py::arg("metric"));
 
   m.def(
       "_transmissibility",
