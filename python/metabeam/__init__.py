@@ -13,7 +13,7 @@ import numpy as np
 
 from ._metabeam import (ComputationError, ControllerBank, Plant, Project, ResonantBank, Twin,
                         read_frf, write_frf)
-from ._metabeam import _cells, _design, _stability, _sweep, _transmissibility
+from ._metabeam import _cells, _design, _simulate, _stability, _sweep, _transmissibility
 
 
 def _project_run(self, out=None, experiment=True):
@@ -47,6 +47,7 @@ __all__ = [
     "Twin",
     "cells",
     "design",
+    "simulate",
     "sweep",
     "read_frf",
     "write_frf",
@@ -118,3 +119,19 @@ def cells(project, fc_hz, metric="ratio"):
     """Each cell's importance at f_c (what `metabeam cells --json` gives), ranked by `metric`
     (ratio, response, tip or rms)."""
     return json.loads(_cells(project, float(fc_hz), str(metric)))
+
+
+def simulate(project, duration_s=None, amplitude=None, excitation=None, time_series=False):
+    """The sampled-data experiment (what `metabeam simulate` runs), as a dict.
+
+    excitation: a kind as in [excitation] (e.g. "log_chirp", "base_chirp"); amplitude in V at an
+    actuator, m/s² at the base. Keys: summary (what `simulate --json` writes); where the digital
+    loop is stable also f_hz and the estimated, digital and continuous x_k/x_e (F, n) with their
+    coherence, tip_* with the base excited, and with time_series fs_hz, injected (K,), sensors
+    and commands (K, n).
+    """
+    out = _simulate(project, None if duration_s is None else float(duration_s),
+                    None if amplitude is None else float(amplitude), excitation,
+                    bool(time_series))
+    out["summary"] = json.loads(out["summary"])
+    return out

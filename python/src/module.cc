@@ -14,6 +14,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
@@ -30,6 +31,7 @@
 #include "metabeam/study/design.h"
 #include "metabeam/study/project_plant.h"
 #include "metabeam/study/run.h"
+#include "metabeam/study/simulate.h"
 
 namespace py = pybind11;
 using namespace metabeam;
@@ -390,6 +392,63 @@ PYBIND11_MODULE(_metabeam, m) {
         return out;
       },
       py::arg("project"), py::arg("fc_hz"), py::arg("metric"));
+
+  m.def(
+      "_simulate",
+      [](const io::Project& p, std::optional<double> duration_s, std::optional<double> amplitude,
+         std::optional<std::string> excitation, bool time_series) {
+        study::SimulateOptions options;
+        options.duration_s = duration_s;
+        options.amplitude_v = amplitude;
+        if (excitation) std::tie(options.kind, options.input) = digital::ParseKindName(*excitation);
+        options.record_commands = time_series;
+        options.Validate();
+        std::string summary;
+        sysid::ExperimentResult r;
+        sysid::ExperimentSpec spec;
+        {
+          py::gil_scoped_release release;
+          const study::SimulationSetup setup = study::PrepareSimulation(p, options);
+          spec = setup.spec;
+          r = study::RunSimulation(setup);
+          summary = study::ExperimentJson(r, spec).dump();
+        }
+        py::dict out;
+        out["summary"] = summary;
+        if (r.stable()) {
+          out["f_hz"] = r.f_hz;
+          out["estimated"] = r.estimated;
+          out["digital"] = r.digital;
+          out["continuous"] = r.continuous;
+          out["coherence"] = r.coherence;
+          if (r.tip) {
+            out["tip_estimated"] = r.tip->estimated;
+            out["tip_digital"] = r.tip->digital;
+            out["tip_continuous"] = r.tip->continuous;
+          }
+          if (time_series) {
+            const auto K = static_cast<py::ssize_t>(r.record.injected.size());
+            const auto n = static_cast<py::ssize_t>(r.record.sensors.size());
+            py::array_t<double> y({K, n}), u({K, n});
+            auto yr = y.mutable_unchecked<2>();
+            auto ur = u.mutable_unchecked<2>();
+            for (py::ssize_t k = 0; k < K; ++k)
+              for (py::ssize_t i = 0; i < n; ++i) {
+                yr(k, i) = r.record.sensors[static_cast<size_t>(i)][static_cast<size_t>(k)];
+                ur(k, i) = r.record.commands.empty()
+                               ? 0.0
+                               : r.record.commands[static_cast<size_t>(i)][static_cast<size_t>(k)];
+              }
+            out["fs_hz"] = r.record.fs_hz;
+            out["injected"] = r.record.injected;
+            out["sensors"] = y;
+            out["commands"] = u;
+          }
+        }
+        return out;
+      },
+      py::arg("project"), py::arg("duration_s"), py::arg("amplitude"), py::arg("excitation"),
+      py::arg("time_series"));
 
   m.def(
       "_transmissibility",
