@@ -198,6 +198,13 @@ if(METABEAM_PYTHON)
   target_link_libraries(_metabeam PRIVATE metabeam)
   set_target_properties(_metabeam PROPERTIES LIBRARY_OUTPUT_DIRECTORY
                                              ${CMAKE_BINARY_DIR}/python/metabeam)
+  # The pure-Python part beside the module, so that PYTHONPATH=<build>/python imports the
+  # package from the build tree (the tests do; pip installs the same files).
+  add_custom_target(metabeam_python_files ALL
+    COMMAND ${CMAKE_COMMAND} -E copy_directory ${CMAKE_CURRENT_SOURCE_DIR}/python/metabeam
+            ${CMAKE_BINARY_DIR}/python/metabeam
+    COMMENT "Copying the Python package's files")
+  add_dependencies(_metabeam metabeam_python_files)
 endif()
 
 add_executable(metabeam_cli

@@ -29,11 +29,14 @@ class CMakeBuild(build_ext):
     """Configures a release build with METABEAM_PYTHON=ON and builds only _metabeam."""
 
     def build_extension(self, ext):
-        build_dir = os.path.join(ROOT, "build", "python")
+        # METABEAM_BUILD_DIR: an already configured tree with METABEAM_PYTHON=ON (the release
+        # preset's, as scripts/quickstart.sh passes it), built rather than configured anew.
+        build_dir = os.environ.get("METABEAM_BUILD_DIR") or os.path.join(ROOT, "build", "python")
         jobs = str(os.cpu_count() or 1)
-        subprocess.run(["cmake", "-S", ROOT, "-B", build_dir, "-DCMAKE_BUILD_TYPE=Release",
-                        "-DMETABEAM_PYTHON=ON", "-DBUILD_TESTING=OFF",
-                        f"-DPython3_EXECUTABLE={sys.executable}"], check=True)
+        if not os.path.exists(os.path.join(build_dir, "CMakeCache.txt")):
+            subprocess.run(["cmake", "-S", ROOT, "-B", build_dir, "-DCMAKE_BUILD_TYPE=Release",
+                            "-DMETABEAM_PYTHON=ON", "-DMETABEAM_BUILD_TESTS=OFF",
+                            f"-DPython3_EXECUTABLE={sys.executable}"], check=True)
         subprocess.run(["cmake", "--build", build_dir, "--target", "_metabeam", "-j", jobs],
                        check=True)
         built = [f for f in os.listdir(os.path.join(build_dir, "python", "metabeam"))

@@ -18,6 +18,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libspectra-dev libfftw3-dev libmatio-dev libhdf5-dev
   zlib1g-dev libceres-dev
   python3-numpy python3-scipy
+  pybind11-dev python3-pybind11 python3-venv python3-setuptools python3-pytest python3-matplotlib
 )
 for arg in "$@"; do
   case "$arg" in

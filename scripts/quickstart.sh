@@ -25,11 +25,14 @@ mkdir -p build
 cmake --preset release -DMETABEAM_WERROR="$werror" > build/configure.log 2>&1 || {
   cat build/configure.log >&2; exit 1; }
 if [ "$mode" = run ]; then
-  cmake --build --preset release -j"$(nproc)" --target metabeam_cli
+  cmake --build --preset release -j"$(nproc)" --target metabeam_cli _metabeam
+  scripts/python-setup.sh
   ./build/release/metabeam run examples/seed.toml --out out/seed
   echo "Open $(pwd)/out/seed/report.html in a browser (it works offline)."
+  echo "From Python: .venv/bin/python examples/python/seed_study.py (docs/python.md)."
 else
   cmake --build --preset release -j"$(nproc)"
+  scripts/python-setup.sh
   ctest --preset release -j"$(nproc)"
   # The whole suite again under AddressSanitizer and UndefinedBehaviorSanitizer, with the
   # fuzzing corpora replayed (docs/reliability.md, "Sanitizers and fuzzing").

@@ -151,3 +151,13 @@ add_test(NAME install.consumer_project
                  -DPKG_CONFIG=${PKG_CONFIG_EXECUTABLE}
                  -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
 set_tests_properties(install.consumer_project PROPERTIES TIMEOUT 1500 RUN_SERIAL TRUE)
+
+# The Python package (python/tests, pytest) against the build tree's module and command line.
+if(METABEAM_PYTHON)
+  add_test(NAME python.pytest
+           COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider
+                   ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(python.pytest PROPERTIES
+    ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;METABEAM_CLI=$<TARGET_FILE:metabeam_cli>"
+    TIMEOUT 600)
+endif()

@@ -8,6 +8,7 @@ metabeam.ComputationError (a RuntimeError).
 
 import json
 from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version as _version
 
 import numpy as np
 
@@ -36,6 +37,11 @@ def _from_statespace(sys, *, actuators, sensors, **kwargs):
 
 
 Plant.from_statespace = staticmethod(_from_statespace)
+
+try:
+    __version__ = _version("metabeam")
+except PackageNotFoundError:  # imported from a build tree, not installed
+    __version__ = "build tree"
 
 __all__ = [
     "ComputationError",
