@@ -175,6 +175,8 @@ target_link_libraries(metabeam PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
 # threads only slow down the small dense products of the model build (about 4× for the seed
 # twin on 2 cores). PUBLIC so that every translation unit sees the same Eigen.
 target_compile_definitions(metabeam PUBLIC EIGEN_DONT_PARALLELIZE)
+# The one version string: `metabeam --version`, the Python package (setup.py reads it here too).
+target_compile_definitions(metabeam PUBLIC METABEAM_VERSION="${PROJECT_VERSION}")
 # Under AddressSanitizer Eigen stops trusting glibc's 16-byte-aligned malloc (it tests
 # __SANITIZE_ADDRESS__) and allocates with its own offset scheme, while the Ceres library, built
 # without the sanitizer, allocates and frees with plain malloc and free. Both instantiate the
@@ -195,7 +197,7 @@ if(METABEAM_PYTHON)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_metabeam python/src/module.cc)
-  target_link_libraries(_metabeam PRIVATE metabeam)
+  target_link_libraries(_metabeam PRIVATE metabeam tomlplusplus::tomlplusplus)
   set_target_properties(_metabeam PROPERTIES LIBRARY_OUTPUT_DIRECTORY
                                              ${CMAKE_BINARY_DIR}/python/metabeam)
   # The pure-Python part beside the module, so that PYTHONPATH=<build>/python imports the

@@ -19,6 +19,7 @@ packages=(
   zlib1g-dev libceres-dev
   python3-numpy python3-scipy
   pybind11-dev python3-pybind11 python3-venv python3-setuptools python3-pytest python3-matplotlib
+  jupyter-nbconvert python3-ipykernel
 )
 for arg in "$@"; do
   case "$arg" in

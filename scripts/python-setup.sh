@@ -10,3 +10,5 @@ fi
 METABEAM_BUILD_DIR="$(pwd)/build/release" \
   .venv/bin/pip install --no-build-isolation --no-index --quiet --force-reinstall --no-deps .
 .venv/bin/python -c 'import metabeam; print("python      .venv has metabeam", metabeam.__version__)'
+echo "python      use it: .venv/bin/python -c 'import metabeam' (docs/python.md; a study:" \
+  ".venv/bin/python examples/python/seed_study.py)"

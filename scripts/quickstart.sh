@@ -29,7 +29,6 @@ if [ "$mode" = run ]; then
   scripts/python-setup.sh
   ./build/release/metabeam run examples/seed.toml --out out/seed
   echo "Open $(pwd)/out/seed/report.html in a browser (it works offline)."
-  echo "From Python: .venv/bin/python examples/python/seed_study.py (docs/python.md)."
 else
   cmake --build --preset release -j"$(nproc)"
   scripts/python-setup.sh

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   metabeam::io::SetInputProtection(true);
   CLI::App app{"metabeam: digitally controlled mechatronic metamaterials"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "metabeam 0.1.0");
+  app.set_version_flag("--version", "metabeam " METABEAM_VERSION);
   // Options of the program (--max-memory) may also follow the subcommand.
   app.fallthrough();
   metabeam::cli::AddBudgetOption(app);

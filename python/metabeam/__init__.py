@@ -7,14 +7,20 @@ metabeam.ComputationError (a RuntimeError).
 """
 
 import json
+import os
+import tomllib
 from dataclasses import dataclass
-from importlib.metadata import PackageNotFoundError, version as _version
 
 import numpy as np
 
-from ._metabeam import (ComputationError, ControllerBank, Plant, Project, ResonantBank, Twin,
-                        read_frf, write_frf)
-from ._metabeam import _cells, _design, _simulate, _stability, _sweep, _transmissibility
+from ._metabeam import (ClosedLoop, ComputationError, ControllerBank, Plant, Project,
+                        ResonantBank, Twin, read_frf, write_frf)
+from . import _metabeam as _core
+from ._metabeam import (_DEFAULT_MAX_ORDER, _cells, _design, _identify, _simulate, _stability,
+                        _sweep, _transmissibility)
+
+# The C++ library's version (CMakeLists.txt), which the installed package's metadata repeats.
+__version__ = _core.__version__
 
 
 def _project_run(self, out=None, experiment=True):
@@ -22,28 +28,207 @@ def _project_run(self, out=None, experiment=True):
 
     out: a folder for the report (report.html, the CSV files, data.mat, ...), written as
     `metabeam run --out` writes it; None computes the summary without writing anything.
+    experiment: False skips the sampled-data experiment (as `metabeam run --no-experiment`).
+    Raises ValueError for a bad project or an unusable folder (e.g. one holding the project).
     """
     return json.loads(self._run("" if out is None else str(out), bool(experiment)))
 
 
+def _project_from_dict(d, name="<dict>"):
+    """A project from a dict shaped as the project file (tables as nested dicts), e.g.
+    ``tomllib.load`` of a project file, edited. `name` stands for the file in messages and
+    places relative paths (plant files, FRF files) like a file in the current folder.
+
+    Raises ValueError naming the key and value (as the file's reader does) or a value that
+    TOML cannot hold.
+    """
+    if not isinstance(d, dict):
+        raise ValueError(f"Project.from_dict needs a dict; got {type(d).__name__}.")
+    return Project._from_toml_of(d, str(name))
+
+
+def _project_to_dict(self):
+    """The project as a dict (every key, defaults included), for Project.from_dict."""
+    return tomllib.loads(self.text())
+
+
 Project.run = _project_run
+Project.from_dict = staticmethod(_project_from_dict)
+Project.to_dict = _project_to_dict
 
 
 def _from_statespace(sys, *, actuators, sensors, **kwargs):
-    """A plant from any object with A, B, C, D attributes (e.g. python-control's StateSpace)."""
+    """A plant from any object with A, B, C, D attributes (e.g. python-control's StateSpace).
+
+    actuators, sensors: 0-based input and output indices, cell i = (actuators[i], sensors[i]).
+    """
     return Plant(np.asarray(sys.A, dtype=float), np.asarray(sys.B, dtype=float),
                  np.asarray(sys.C, dtype=float), np.asarray(sys.D, dtype=float),
                  actuators=list(actuators), sensors=list(sensors), **kwargs)
 
 
-Plant.from_statespace = staticmethod(_from_statespace)
+def _from_frf(f_hz, H, *, outputs=None, inputs=None, model="none", unstable_poles=0,
+              source="measured FRF"):
+    """A plant from a measured loop response, as a project's [plant] frf gives one.
 
-try:
-    __version__ = _version("metabeam")
-except PackageNotFoundError:  # imported from a build tree, not installed
-    __version__ = "build tree"
+    f_hz: (F,) increasing frequencies in Hz; H: complex (F, n, n), sensors × actuators in cell
+    order. model "none": the measured response itself (analysed on its own grid; stability by
+    the generalized Nyquist criterion, assuming `unstable_poles` open-loop unstable poles);
+    "fit": a state-space model fitted by vector fitting (automatic order, weights 1/|H_ij|,
+    symmetric residues). G^qs is read on the measured low-frequency plateau.
+    Raises ValueError for a loop that is not square, values that are not finite, a grid that
+    does not increase, or no plateau; the message names `source`.
+    """
+    return Plant._from_frf(f_hz, H, [] if outputs is None else list(outputs),
+                           [] if inputs is None else list(inputs), str(model), int(unstable_poles),
+                           str(source))
+
+
+def _plant_repr(self):
+    if self.has_state_space:
+        return f"<metabeam.Plant: {self.num_cells} cells, {self.A.shape[0]} states>"
+    f = self.f_hz
+    return (f"<metabeam.Plant: measured, {self.num_cells} cells, {f.size} points "
+            f"({f[0]:.4g}–{f[-1]:.4g} Hz), from {self.source}>")
+
+
+def _bank_repr(self):
+    return (f"<metabeam.ControllerBank: {self.num_cells} cells, gains {np.round(self.gains, 6)}, "
+            f"ζ {np.round(self.zetas, 6)}, f_c {np.round(self.fcs_hz, 6)} Hz>")
+
+
+Plant.__repr__ = _plant_repr
+ControllerBank.__repr__ = _bank_repr
+Project.__repr__ = lambda self: f"<metabeam.Project {self.path!r}>"
+ClosedLoop.__repr__ = lambda self: (f"<metabeam.ClosedLoop: {self.num_cells} cells, "
+                                    f"{self.f_hz.size} frequencies, excitation at cell {self.cell}>")
+Plant.from_statespace = staticmethod(_from_statespace)
+Plant.from_frf = staticmethod(_from_frf)
+
+
+@dataclass(frozen=True)
+class Transmissibility:
+    """The sensors' ratios x_k/x_cell on a grid, without (`open`) and with (`closed`) control.
+
+    f_hz: (F,) Hz; open, closed: complex (F, n), column k-1 = sensor k (column cell-1 is 1);
+    cell: the excited cell (1-based); ratio: the sensor k of x_k/x_cell that db() shows by
+    default (1-based; the last cell unless asked).
+    """
+
+    f_hz: np.ndarray
+    cell: int
+    open: np.ndarray
+    closed: np.ndarray
+    ratio: int
+
+    def db(self, k=None):
+        """20 log10 |x_k/x_cell| with control, in dB, shape (F,); k 1-based (default: ratio)."""
+        return 20.0 * np.log10(np.abs(self.closed[:, self._column(k)]))
+
+    def open_db(self, k=None):
+        """20 log10 |x_k/x_cell| without control, in dB, shape (F,)."""
+        return 20.0 * np.log10(np.abs(self.open[:, self._column(k)]))
+
+    def _column(self, k):
+        k = self.ratio if k is None else int(k)
+        if not 1 <= k <= self.closed.shape[1]:
+            raise ValueError(f"k must be a cell in 1…{self.closed.shape[1]}; got {k}.")
+        return k - 1
+
+
+def _ratio_of(ratio, n):
+    k = n if ratio is None else int(ratio)
+    if not 1 <= k <= n:
+        raise ValueError(f"ratio must be a cell in 1…{n}; got {ratio}.")
+    return k
+
+
+def transmissibility(plant, bank, f_hz=None, cell=1, ratio=None, method="auto",
+                     check_stability=True):
+    """The sensors' ratios x_k/x_cell with the excitation at actuator `cell` (1-based), open
+    and closed loop: what `metabeam transmissibility` computes.
+
+    plant: metabeam.Plant (a model, or a measured plant on its own grid);
+    bank: metabeam.ResonantBank (resolved for the plant) or a ControllerBank;
+    f_hz: 1-D array of frequencies in Hz (float64; default only for a measured plant: its grid);
+    ratio: the sensor k that Transmissibility.db() shows (default: the last cell, x_n/x_cell);
+    method: "auto" (= "full"), "full" (LU solve per frequency, the reference) or "block"
+    (block elimination, the paper's form);
+    check_stability: True (default) refuses an unstable loop, as the command does, since it
+    has no steady-state response; False returns the formal ratio regardless.
+
+    Returns a Transmissibility with complex arrays shaped (len(f_hz), n).
+    Raises ValueError for bad input (the message names the argument and value),
+    ComputationError for an unstable loop (with check_stability) or a singular closed loop.
+    For many settings on one grid, ClosedLoop is much faster.
+    """
+    f, open_, closed = _transmissibility(plant, bank, f_hz, int(cell), str(method),
+                                         bool(check_stability))
+    return Transmissibility(f, int(cell), open_, closed, _ratio_of(ratio, closed.shape[1]))
+
+
+def _closed_loop_evaluate(self, bank, ratio=None):
+    """The closed loop of `bank` on the kept grid, a Transmissibility (no stability check).
+
+    The route follows the bank: identical controllers by the cached eigen-structure, per-cell
+    ones by a vectorized elimination; both agree with the full solve to 1e-11.
+    """
+    closed = self._evaluate(bank)
+    return Transmissibility(self.f_hz, self.cell, self.open, closed,
+                            _ratio_of(ratio, closed.shape[1]))
+
+
+ClosedLoop.evaluate = _closed_loop_evaluate
+
+
+def stability(plant, bank):
+    """The closed loop's verdict, poles and gain limit: what `metabeam stability` computes.
+
+    Returns a dict: stable (bool); poles (complex array, rad/s; empty for a measured plant,
+    judged by the Nyquist criterion); message (str); gain_limit (dict: scale, the multiplier
+    of the given gains at the limit; gains, per cell, V/V; status: "found", "unbounded", ...);
+    summary (what `metabeam stability --json` writes).
+    Raises ValueError for a bank that does not fit the plant.
+    """
+    out = _stability(plant, bank)
+    out["summary"] = json.loads(out.pop("json"))
+    return out
+
+
+def identify(measured, H=None, *, outputs=None, inputs=None, order="auto", max_order=None,
+             weight="uniform", symmetric=False, fit_d=True, reduce=False):
+    """A plant fitted to measured FRFs by vector fitting: what `metabeam identify` computes.
+
+    measured: a path (UFF58 .uff/.unv, MAT, CSV) or the frequencies f_hz (F,) in Hz with H, a
+    complex array (F, p, m); outputs, inputs: the channels to fit (by name, in cell order;
+    default: all); order: the number of poles or "auto" (up to max_order); weight: "uniform"
+    or "inverse_magnitude"; symmetric: reciprocal residues; fit_d: a constant term D;
+    reduce: drop residue components that move no entry by more than 5 % of the fit error.
+
+    Returns a dict: plant (metabeam.Plant), report (what `identify --json` writes), poles_in_band
+    [(f_hz, zeta)], quasi_static (the declared G^qs's note, or None), notes, seconds.
+    Raises ValueError for options that do not fit the data or an unreadable file.
+    """
+    if order == "auto":
+        n_poles = 0
+    else:
+        n_poles = int(order)
+        if n_poles != order or n_poles < 1:
+            raise ValueError(f"order must be a positive integer or \"auto\"; got {order!r}.")
+    if H is None:  # a file
+        path, f_hz = os.fspath(measured), None
+    else:  # arrays
+        path, f_hz = None, measured
+    out = _identify(path, f_hz, H, [] if outputs is None else list(outputs),
+                    [] if inputs is None else list(inputs), n_poles,
+                    _DEFAULT_MAX_ORDER if max_order is None else int(max_order), str(weight),
+                    bool(symmetric), bool(fit_d), bool(reduce))
+    out["report"] = json.loads(out["report"])
+    return out
+
 
 __all__ = [
+    "ClosedLoop",
     "ComputationError",
     "ControllerBank",
     "Plant",
@@ -53,6 +238,7 @@ __all__ = [
     "Twin",
     "cells",
     "design",
+    "identify",
     "simulate",
     "sweep",
     "read_frf",
@@ -60,43 +246,6 @@ __all__ = [
     "stability",
     "transmissibility",
 ]
-
-
-@dataclass(frozen=True)
-class Transmissibility:
-    """x_k/x_cell without (`open`) and with (`closed`) control, complex arrays (F, n)."""
-
-    f_hz: np.ndarray
-    cell: int
-    open: np.ndarray
-    closed: np.ndarray
-
-    def db(self, k=None):
-        """20 log10 |x_k/x_cell| (closed loop) of sensor k (1-based; default the last), in dB."""
-        column = self.closed.shape[1] - 1 if k is None else k - 1
-        return 20.0 * np.log10(np.abs(self.closed[:, column]))
-
-
-def transmissibility(plant, bank, f_hz, cell=1):
-    """The sensors' ratios x_k/x_cell with the excitation at actuator `cell` (1-based).
-
-    plant: metabeam.Plant; bank: metabeam.ResonantBank or ControllerBank; f_hz: 1-D array (Hz).
-    Returns a Transmissibility with complex arrays shaped (len(f_hz), n).
-    Raises ValueError for bad input, ComputationError if the closed loop is singular on the grid.
-    """
-    f = np.ascontiguousarray(f_hz, dtype=float)
-    open_, closed = _transmissibility(plant, bank, f, int(cell))
-    return Transmissibility(f, int(cell), open_, closed)
-
-
-def stability(plant, bank):
-    """The closed loop's verdict, poles and gain limit, as a dict.
-
-    Keys: stable (bool), poles (complex array), message (str), gain_limit (dict: scale, the
-    multiplier of the given gains at the limit; gains, per cell; status).
-    """
-    return _stability(plant, bank)
-
 
 
 def design(project, targets_hz=None, band_hz=None):

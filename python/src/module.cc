@@ -8,27 +8,35 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <toml++/toml.h>
 
 #include <complex>
+#include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <tuple>
 #include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
+#include "metabeam/analysis/closed_loop_engine.h"
 #include "metabeam/beam/twin.h"
 #include "metabeam/control/resonant_bank.h"
 #include "metabeam/control/stability.h"
 #include "metabeam/io/frf_file.h"
 #include "metabeam/io/plant_json.h"
 #include "metabeam/io/project.h"
+#include "metabeam/io/project_text.h"
 #include "metabeam/lti/eigenvalues.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/report/report.h"
 #include "metabeam/study/design.h"
+#include "metabeam/study/identify.h"
+#include "metabeam/study/loop.h"
 #include "metabeam/study/project_plant.h"
 #include "metabeam/study/run.h"
 #include "metabeam/study/simulate.h"
@@ -50,14 +58,130 @@ lti::FrequencyGrid GridFrom(const py::array_t<double, py::array::c_style | py::a
   return lti::FrequencyGrid::FromHz(hz);
 }
 
-// F×p×m complex array of a frequency response (copied into numpy's row-major layout).
-ComplexArray ToArray(const lti::FrequencyResponse& G) {
-  ComplexArray out({G.num_frequencies(), G.num_outputs(), G.num_inputs()});
-  auto r = out.mutable_unchecked<3>();
-  for (int k = 0; k < G.num_frequencies(); ++k)
-    for (int i = 0; i < G.num_outputs(); ++i)
-      for (int j = 0; j < G.num_inputs(); ++j) r(k, i, j) = G(k, i, j);
-  return out;
+// F×p×m complex array of a frequency response, without a copy: the response is moved into
+// the array's owner and viewed with its own strides (each frequency's block column-major).
+ComplexArray ToArray(lti::FrequencyResponse G) {
+  auto* owner = new lti::FrequencyResponse(std::move(G));
+  py::capsule keep(owner, [](void* p) { delete static_cast<lti::FrequencyResponse*>(p); });
+  const py::ssize_t F = owner->num_frequencies(), p = owner->num_outputs(), m = owner->num_inputs();
+  const auto z = static_cast<py::ssize_t>(sizeof(std::complex<double>));
+  std::complex<double>* data = F > 0 && p > 0 && m > 0 ? owner->Matrix(0).data() : nullptr;
+  return ComplexArray({F, p, m}, {p * m * z, z, p * z}, data, keep);
+}
+
+// The state space of a model plant; ValueError naming the data for a measured one.
+const lti::StateSpace& StateSpace(const control::LoopPlant& p) { return p.model().state_space(); }
+
+// The grid asked for, or (None) a measured plant's own.
+lti::FrequencyGrid PlantGrid(const control::LoopPlant& p, const py::object& f_hz) {
+  if (f_hz.is_none()) {
+    if (!p.measured()) {
+      throw std::invalid_argument(
+          "f_hz is needed for a state-space plant (a 1-D array of frequencies in Hz).");
+    }
+    return p.measured()->grid();
+  }
+  return GridFrom(f_hz.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>(),
+                  "f_hz");
+}
+
+// An FRF matrix from numpy arrays: f_hz (F,), H (F, p, m), with channel names (default
+// "out1"…, "in1"…).
+io::FrfMatrix FrfFrom(
+    const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
+    const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
+    std::vector<std::string> outputs, std::vector<std::string> inputs) {
+  const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+  if (H.ndim() != 3 || H.shape(0) != grid.size()) {
+    throw std::invalid_argument(
+        "H must be a complex array (F, p, m) with F = len(f_hz) = " + std::to_string(grid.size()) +
+        "; got " + std::to_string(H.ndim()) + " dimensions" +
+        (H.ndim() > 0 ? " and F = " + std::to_string(H.shape(0)) : "") + ".");
+  }
+  const int p = static_cast<int>(H.shape(1)), q = static_cast<int>(H.shape(2));
+  io::FrfMatrix f;
+  f.response = lti::FrequencyResponse(grid, p, q, std::move(inputs), std::move(outputs));
+  auto r = H.unchecked<3>();
+  for (int k = 0; k < grid.size(); ++k)
+    for (int i = 0; i < p; ++i)
+      for (int j = 0; j < q; ++j) f.response(k, i, j) = r(k, i, j);
+  for (const auto& name : f.response.output_names()) f.outputs.push_back({name});
+  for (const auto& name : f.response.input_names()) f.inputs.push_back({name});
+  f.Validate();
+  return f;
+}
+
+// A plant's response on one grid with the engine's cached eigen-structure (ClosedLoop in
+// Python).
+struct ClosedLoop {
+  ClosedLoop(control::LoopPlant p, analysis::ClosedLoopEngine e, Eigen::MatrixXcd o)
+      : plant(std::move(p)), engine(std::move(e)), open(std::move(o)) {}
+  control::LoopPlant plant;
+  analysis::ClosedLoopEngine engine;
+  Eigen::MatrixXcd open;
+};
+
+toml::array TomlArray(const py::handle& list, const std::string& key);
+
+// A TOML value of a Python scalar, list or dict (the keys of a project file); `key` names it
+// in errors.
+void TomlInsert(toml::table* t, const std::string& name, const py::handle& v,
+                const std::string& key);
+
+toml::table TomlTable(const py::dict& d, const std::string& prefix) {
+  toml::table t;
+  for (const auto& [k, v] : d) {
+    if (!py::isinstance<py::str>(k)) {
+      throw std::invalid_argument("project keys must be strings; got " +
+                                  py::repr(k).cast<std::string>() +
+                                  (prefix.empty() ? "" : " in " + prefix) + ".");
+    }
+    const std::string name = k.cast<std::string>();
+    TomlInsert(&t, name, v, prefix.empty() ? name : prefix + "." + name);
+  }
+  return t;
+}
+
+template <typename Sink>
+void TomlValue(const py::handle& v, const std::string& key, Sink&& sink) {
+  if (py::isinstance<py::bool_>(v)) {
+    sink(v.cast<bool>());
+  } else if (py::isinstance<py::int_>(v)) {
+    sink(v.cast<int64_t>());
+  } else if (py::isinstance<py::float_>(v)) {
+    sink(v.cast<double>());
+  } else if (py::isinstance<py::str>(v)) {
+    sink(v.cast<std::string>());
+  } else if (py::isinstance<py::dict>(v)) {
+    sink(TomlTable(v.cast<py::dict>(), key));
+  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) ||
+             py::isinstance<py::array>(v)) {
+    sink(TomlArray(v, key));
+  } else {
+    throw std::invalid_argument(key +
+                                ": a project value must be a bool, number, string, list "
+                                "or dict; got " +
+                                py::repr(v).cast<std::string>() + ".");
+  }
+}
+
+toml::array TomlArray(const py::handle& list, const std::string& key) {
+  toml::array a;
+  int i = 0;
+  for (const auto& item : py::iter(list)) {
+    // numpy scalars become Python numbers first.
+    const py::object x = py::hasattr(item, "item") && !py::isinstance<py::str>(item)
+                             ? item.attr("item")()
+                             : py::reinterpret_borrow<py::object>(item);
+    TomlValue(x, key + "[" + std::to_string(i++) + "]",
+              [&](auto&& value) { a.push_back(std::forward<decltype(value)>(value)); });
+  }
+  return a;
+}
+
+void TomlInsert(toml::table* t, const std::string& name, const py::handle& v,
+                const std::string& key) {
+  TomlValue(v, key, [&](auto&& value) { t->insert(name, std::forward<decltype(value)>(value)); });
 }
 
 // A scalar or one value per cell into the spec's scalar and list fields.
@@ -77,7 +201,7 @@ void ScalarOrList(const py::object& v, const char* name, double* scalar,
 }
 
 // The bank for `plant`: a ControllerBank as it is, or a ResonantBank resolved for the plant.
-control::ControllerBank BankFor(const lti::Plant& plant, const py::object& bank) {
+control::ControllerBank BankFor(const control::LoopPlant& plant, const py::object& bank) {
   if (py::isinstance<control::ControllerBank>(bank)) return bank.cast<control::ControllerBank>();
   if (py::isinstance<control::ResonantBankSpec>(bank))
     return control::MakeResonantBank(plant, bank.cast<control::ResonantBankSpec>());
@@ -88,7 +212,12 @@ control::ControllerBank BankFor(const lti::Plant& plant, const py::object& bank)
 
 PYBIND11_MODULE(_metabeam, m) {
   m.doc() = "metabeam's C++ core (use the package `metabeam`).";
+  m.attr("_DEFAULT_MAX_ORDER") = sysid::VectorFitOptions{}.max_order;
+  m.attr("__version__") = METABEAM_VERSION;
   static py::exception<std::runtime_error> computation(m, "ComputationError", PyExc_RuntimeError);
+  computation.attr("__doc__") =
+      "A computation that failed on valid input (e.g. a singular closed loop, an unstable loop "
+      "asked for its steady-state response). A RuntimeError.";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -99,64 +228,135 @@ PYBIND11_MODULE(_metabeam, m) {
     }
   });
 
-  py::class_<lti::Plant>(m, "Plant")
-      .def(py::init([](Eigen::MatrixXd A, Eigen::MatrixXd B, Eigen::MatrixXd C, Eigen::MatrixXd D,
-                       std::vector<int> actuators, std::vector<int> sensors,
-                       std::vector<std::string> inputs, std::vector<std::string> outputs,
-                       std::vector<int> disturbances, std::vector<int> performance) {
-             lti::StateSpace ss(std::move(A), std::move(B), std::move(C), std::move(D),
-                                std::move(inputs), std::move(outputs));
-             return lti::Plant(std::move(ss),
-                               lti::ChannelRoles{std::move(actuators), std::move(sensors),
-                                                 std::move(disturbances), std::move(performance)});
-           }),
-           py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::kw_only(),
-           py::arg("actuators"), py::arg("sensors"), py::arg("inputs") = std::vector<std::string>{},
-           py::arg("outputs") = std::vector<std::string>{},
-           py::arg("disturbances") = std::vector<int>{},
-           py::arg("performance") = std::vector<int>{},
-           "A plant from its state space: cell i is actuator input actuators[i] (0-based) and "
-           "sensor output sensors[i].")
+  py::class_<control::LoopPlant>(
+      m, "Plant",
+      "The plant a loop is closed around: a state-space model (from arrays, a plant file, a "
+      "project's twin or a fit) or a measured loop response on its own grid (Plant.from_frf). "
+      "Cell i pairs an actuator input with its collocated sensor output.")
+      .def(
+          py::init([](Eigen::MatrixXd A, Eigen::MatrixXd B, Eigen::MatrixXd C, Eigen::MatrixXd D,
+                      std::vector<int> actuators, std::vector<int> sensors,
+                      std::vector<std::string> inputs, std::vector<std::string> outputs,
+                      std::vector<int> disturbances, std::vector<int> performance) {
+            lti::StateSpace ss(std::move(A), std::move(B), std::move(C), std::move(D),
+                               std::move(inputs), std::move(outputs));
+            return control::LoopPlant(lti::Plant(
+                std::move(ss), lti::ChannelRoles{std::move(actuators), std::move(sensors),
+                                                 std::move(disturbances), std::move(performance)}));
+          }),
+          py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::kw_only(),
+          py::arg("actuators"), py::arg("sensors"), py::arg("inputs") = std::vector<std::string>{},
+          py::arg("outputs") = std::vector<std::string>{},
+          py::arg("disturbances") = std::vector<int>{}, py::arg("performance") = std::vector<int>{},
+          "A plant from its state space (A n_x×n_x, B n_x×m, C p×n_x, D p×m, float64): cell i "
+          "is actuator input actuators[i] and sensor output sensors[i] (0-based indices).\n"
+          "Raises ValueError for inconsistent shapes, indices out of range or values that are "
+          "not finite.")
+      .def_static(
+          "_from_frf",
+          [](const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
+             const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
+             std::vector<std::string> outputs, std::vector<std::string> inputs,
+             const std::string& model, int unstable_poles, const std::string& source) {
+            io::FrfMatrix matrix = FrfFrom(f_hz, H, std::move(outputs), std::move(inputs));
+            py::gil_scoped_release release;
+            if (model == "none") {
+              control::NyquistOptions options;
+              options.open_loop_unstable_poles = unstable_poles;
+              return study::MeasuredLoopFrom(std::move(matrix), source, options).plant;
+            }
+            if (model != "fit") {
+              throw std::invalid_argument(
+                  "model must be \"none\" (the measured response) or "
+                  "\"fit\" (a vector-fitted state space); got \"" +
+                  model + "\".");
+            }
+            study::CheckSquareLoop(matrix, source);
+            return control::LoopPlant(
+                study::IdentifyPlant(matrix, study::MeasuredPlantFitOptions()).plant);
+          },
+          py::arg("f_hz"), py::arg("H"), py::arg("outputs"), py::arg("inputs"), py::arg("model"),
+          py::arg("unstable_poles"), py::arg("source"))
+      .def_property_readonly("has_state_space", &control::LoopPlant::has_state_space,
+                             "True for a state-space model, False for a measured response.")
+      .def_property_readonly("source", &control::LoopPlant::source,
+                             "Where a measured plant's data came from (empty for a model).")
+      .def_property_readonly(
+          "f_hz",
+          [](const control::LoopPlant& p) -> py::object {
+            if (!p.measured()) return py::none();
+            return py::cast(Eigen::VectorXd(p.measured()->grid().hz()));
+          },
+          "A measured plant's own grid (Hz), on which alone it has values; None for a model.")
       .def(
           "poles",
-          [](const lti::Plant& p) {
-            return lti::Eigenvalues(p.state_space().A(), "Plant.poles()");
+          [](const control::LoopPlant& p) {
+            return lti::Eigenvalues(p.model().state_space().A(), "Plant.poles()");
           },
-          "The open-loop poles (eigenvalues of A), rad/s.")
-      .def_property_readonly("A", [](const lti::Plant& p) { return p.state_space().A(); })
-      .def_property_readonly("B", [](const lti::Plant& p) { return p.state_space().B(); })
-      .def_property_readonly("C", [](const lti::Plant& p) { return p.state_space().C(); })
-      .def_property_readonly("D", [](const lti::Plant& p) { return p.state_space().D(); })
-      .def_property_readonly("inputs",
-                             [](const lti::Plant& p) { return p.state_space().input_names(); })
-      .def_property_readonly("outputs",
-                             [](const lti::Plant& p) { return p.state_space().output_names(); })
-      .def_property_readonly("actuators", [](const lti::Plant& p) { return p.roles().actuators; })
-      .def_property_readonly("sensors", [](const lti::Plant& p) { return p.roles().sensors; })
-      .def_static("load", &io::ReadPlantJson, py::arg("path"),
-                  "Reads a plant file (JSON, as `metabeam run` writes plant.json).")
+          "The open-loop poles (eigenvalues of A), rad/s, a complex array.\n"
+          "Raises ValueError for a measured plant (it has no model).")
+      .def_property_readonly("A", [](const control::LoopPlant& p) { return StateSpace(p).A(); })
+      .def_property_readonly("B", [](const control::LoopPlant& p) { return StateSpace(p).B(); })
+      .def_property_readonly("C", [](const control::LoopPlant& p) { return StateSpace(p).C(); })
+      .def_property_readonly("D", [](const control::LoopPlant& p) { return StateSpace(p).D(); })
+      .def_property_readonly(
+          "inputs", [](const control::LoopPlant& p) { return StateSpace(p).input_names(); })
+      .def_property_readonly(
+          "outputs", [](const control::LoopPlant& p) { return StateSpace(p).output_names(); })
+      .def_property_readonly(
+          "actuators", [](const control::LoopPlant& p) { return p.model().roles().actuators; })
+      .def_property_readonly("sensors",
+                             [](const control::LoopPlant& p) { return p.model().roles().sensors; })
+      .def_static(
+          "load",
+          [](const std::string& path) { return control::LoopPlant(io::ReadPlantJson(path)); },
+          py::arg("path"), "Reads a plant file (JSON, as `metabeam run` writes plant.json).")
       .def(
-          "save", [](const lti::Plant& p, const std::string& path) { io::WritePlantJson(p, path); },
-          py::arg("path"))
-      .def_property_readonly("num_cells", &lti::Plant::num_cells)
-      .def_property_readonly("qs_gain", &lti::Plant::QuasiStaticGains,
+          "save",
+          [](const control::LoopPlant& p, const std::string& path) {
+            io::WritePlantJson(p.model(), path);
+          },
+          py::arg("path"),
+          "Writes the plant file (JSON), atomically. Raises ValueError for a measured plant.")
+      .def_property_readonly("num_cells", &control::LoopPlant::num_cells)
+      .def_property_readonly("qs_gain", &control::LoopPlant::QuasiStaticGains,
                              "Quasi-static collocated gains G_ii^qs (V/V), one per cell.")
+      .def_property_readonly("qs_loop_gain", &control::LoopPlant::QuasiStaticLoopGain,
+                             "The quasi-static loop gain G^qs (V/V), n×n.")
       .def(
           "frequency_response",
-          [](const lti::Plant& p,
-             const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz) {
-            const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+          [](const control::LoopPlant& p, const py::object& f_hz) {
+            const lti::FrequencyGrid grid = PlantGrid(p, f_hz);
             lti::FrequencyResponse G;
             {
               py::gil_scoped_release release;
               G = p.LoopResponse(grid);
             }
-            return ToArray(G);
+            return ToArray(std::move(G));
           },
-          py::arg("f_hz"), "G(jω) of the loop block as a complex array (F, n, n).");
+          py::arg("f_hz") = py::none(),
+          "G(jω) of the loop block (sensors × actuators, cell order) as a complex array "
+          "(F, n, n); f_hz: 1-D float array in Hz (default and, for a measured plant, only: "
+          "its own grid).");
 
-  py::class_<control::ControllerBank>(m, "ControllerBank")
+  const auto law_field = [](double control::ResonantLowPass::*field, double scale) {
+    return [field, scale](const control::ControllerBank& b) {
+      Eigen::VectorXd v(b.size());
+      for (int i = 0; i < b.size(); ++i) v(i) = b.laws()[static_cast<size_t>(i)].*field * scale;
+      return v;
+    };
+  };
+  py::class_<control::ControllerBank>(m, "ControllerBank",
+                                      "Resolved controllers, one resonant low-pass per cell: "
+                                      "C_i(s) = σ_i g_i ω_c² / (s² + 2 ζ ω_c s + ω_c²).")
       .def_property_readonly("num_cells", &control::ControllerBank::size)
+      .def_property_readonly("gains", law_field(&control::ResonantLowPass::gain, 1.0), "g_i (V/V)")
+      .def_property_readonly("signs", law_field(&control::ResonantLowPass::sign, 1.0), "σ_i")
+      .def_property_readonly("zetas", law_field(&control::ResonantLowPass::zeta, 1.0), "ζ_i")
+      .def_property_readonly(
+          "fcs_hz", law_field(&control::ResonantLowPass::omega_c, 1.0 / lti::kTwoPi), "f_c,i (Hz)")
+      .def_property_readonly("identical", &control::ControllerBank::IsIdentical,
+                             "Whether every cell has the same law (the fast eigen route).")
       .def(
           "frequency_response",
           [](const control::ControllerBank& b,
@@ -165,7 +365,12 @@ PYBIND11_MODULE(_metabeam, m) {
           },
           py::arg("f_hz"), "C_i(jω) per frequency and cell, a complex array (F, n).");
 
-  py::class_<control::ResonantBankSpec>(m, "ResonantBank")
+  py::class_<control::ResonantBankSpec>(
+      m, "ResonantBank",
+      "A bank of resonant low-pass controllers C_i(s) = σ_i g_i ω_c² / (s² + 2ζω_c s + "
+      "ω_c²), one per cell, not yet resolved for a plant: gain (V/V), zeta, fc_hz (Hz) and "
+      "sign as scalars or one value per cell; gain None takes gain_fraction of each cell's "
+      "quasi-static limit 1/|G_ii^qs|, sign \"auto\" the rule σ_i = −sign(G_ii^qs).")
       .def(py::init([](const py::object& gain, const py::object& zeta, const py::object& fc_hz,
                        const py::object& sign, double gain_fraction) {
              control::ResonantBankSpec s;
@@ -192,14 +397,17 @@ PYBIND11_MODULE(_metabeam, m) {
            "gain_fraction of each cell's quasi-static limit; sign \"auto\": the sign rule.")
       .def(
           "for_plant",
-          [](const control::ResonantBankSpec& s, const lti::Plant& p) {
+          [](const control::ResonantBankSpec& s, const control::LoopPlant& p) {
             return control::MakeResonantBank(p, s);
           },
           py::arg("plant"), "The bank resolved for a plant (gains and signs per cell).")
       .def_readonly("fc_hz", &control::ResonantBankSpec::fc_hz)
       .def_readonly("zeta", &control::ResonantBankSpec::zeta);
 
-  py::class_<io::Project>(m, "Project")
+  py::class_<io::Project>(
+      m, "Project",
+      "A project file (TOML, docs/project-file.md): Project.load(path), "
+      "Project.from_dict(d), Project.from_text(text); plant(), bank(), run(out=DIR).")
       .def_static("load", &io::ReadProject, py::arg("path"),
                   "Reads a project file (TOML, docs/project-file.md).")
       .def_static(
@@ -209,14 +417,38 @@ PYBIND11_MODULE(_metabeam, m) {
           },
           py::arg("text"), py::arg("name") = "project.toml",
           "Parses a project file's text; `name` places relative paths and messages.")
+      .def_static(
+          "_from_toml_of",
+          [](const py::dict& d, const std::string& name) {
+            std::ostringstream text;
+            text << TomlTable(d, "");
+            return io::ParseProject(text.str(), name);
+          },
+          py::arg("d"), py::arg("name"))
+      .def(
+          "text", [](const io::Project& p) { return io::ProjectText(p); },
+          "The project file's text (TOML), every key written (what `metabeam` writes back).")
       .def_property_readonly("path", [](const io::Project& p) { return p.path; })
       .def(
           "plant",
           [](const io::Project& p) {
             py::gil_scoped_release release;
-            return study::LoadProjectPlant(p).plant.model();
+            return study::LoadProjectPlant(p).plant;
           },
-          "The project's plant: the beam model's twin, the plant file or a fitted FRF.")
+          "The project's plant: the beam model's twin, the plant file, or the measured FRF "
+          "([plant] frf; fitted with plant.model = \"fit\").")
+      .def(
+          "bank",
+          [](const io::Project& p, const py::object& plant) {
+            if (plant.is_none()) {
+              py::gil_scoped_release release;
+              return study::MakeProjectBank(p, study::LoadProjectPlant(p).plant);
+            }
+            return study::MakeProjectBank(p, plant.cast<control::LoopPlant>());
+          },
+          py::arg("plant") = py::none(),
+          "The project's controllers ([controller]) resolved for `plant` (default: the "
+          "project's plant), a ControllerBank.")
       .def(
           "_run",
           [](const io::Project& p, const std::string& out, bool experiment) {
@@ -237,7 +469,10 @@ PYBIND11_MODULE(_metabeam, m) {
           },
           py::arg("out"), py::arg("experiment"));
 
-  py::class_<beam::Twin>(m, "Twin")
+  py::class_<beam::Twin>(
+      m, "Twin",
+      "The finite-element digital twin of a project's beam model: modes, damping, slope "
+      "differences across the cells, G^qs and the plant.")
       .def(py::init([](const io::Project& p) {
              if (!p.beam) {
                throw std::invalid_argument(p.path +
@@ -256,24 +491,31 @@ PYBIND11_MODULE(_metabeam, m) {
                     "cell's ceramic (rad/√kg).")
       .def_readonly("quasi_static_gain", &beam::Twin::quasi_static_gain,
                     "n×n quasi-static loop gain G^qs (V/V).")
-      .def_readonly("plant", &beam::Twin::plant)
+      .def_property_readonly(
+          "plant", [](const beam::Twin& t) { return control::LoopPlant(t.plant); },
+          "The twin's plant (a state-space model).")
       .def_readonly("notes", &beam::Twin::notes);
 
   m.def(
       "read_frf",
       [](const std::string& path) {
         std::vector<std::string> notes;
-        const io::FrfMatrix f = io::ReadFrfFile(path, &notes);
+        std::optional<io::FrfMatrix> read;
+        {
+          py::gil_scoped_release release;
+          read = io::ReadFrfFile(path, &notes);
+        }
+        io::FrfMatrix& f = *read;
         py::dict out;
         out["f_hz"] = Eigen::VectorXd(f.response.grid().hz());
-        out["H"] = ToArray(f.response);
+        out["H"] = ToArray(std::move(f.response));
         py::list outputs, inputs;
         for (const auto& c : f.outputs) outputs.append(c.name);
         for (const auto& c : f.inputs) inputs.append(c.name);
         out["outputs"] = outputs;
         out["inputs"] = inputs;
         out["function"] = std::string(lti::ToString(f.function));
-        if (f.coherence) out["coherence"] = ToArray(*f.coherence);
+        if (f.coherence) out["coherence"] = ToArray(std::move(*f.coherence));
         out["notes"] = notes;
         return out;
       },
@@ -286,20 +528,8 @@ PYBIND11_MODULE(_metabeam, m) {
          const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
          const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
          std::vector<std::string> outputs, std::vector<std::string> inputs) {
-        const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
-        if (H.ndim() != 3 || H.shape(0) != grid.size()) {
-          throw std::invalid_argument("H must be a complex array (F, p, m) with F = len(f_hz) = " +
-                                      std::to_string(grid.size()) + ".");
-        }
-        const int p = static_cast<int>(H.shape(1)), q = static_cast<int>(H.shape(2));
-        io::FrfMatrix f;
-        f.response = lti::FrequencyResponse(grid, p, q, inputs, outputs);
-        auto r = H.unchecked<3>();
-        for (int k = 0; k < grid.size(); ++k)
-          for (int i = 0; i < p; ++i)
-            for (int j = 0; j < q; ++j) f.response(k, i, j) = r(k, i, j);
-        for (const auto& name : f.response.output_names()) f.outputs.push_back({name});
-        for (const auto& name : f.response.input_names()) f.inputs.push_back({name});
+        const io::FrfMatrix f = FrfFrom(f_hz, H, std::move(outputs), std::move(inputs));
+        py::gil_scoped_release release;
         io::WriteFrfFile(f, path);
       },
       py::arg("path"), py::arg("f_hz"), py::arg("H"),
@@ -452,50 +682,155 @@ PYBIND11_MODULE(_metabeam, m) {
 
   m.def(
       "_transmissibility",
-      [](const lti::Plant& plant, const py::object& bank,
-         const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz, int cell) {
-        const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+      [](const control::LoopPlant& plant, const py::object& bank, const py::object& f_hz, int cell,
+         const std::string& method, bool check_stability) {
+        const lti::FrequencyGrid grid = PlantGrid(plant, f_hz);
         const control::ControllerBank b = BankFor(plant, bank);
         if (cell < 1 || cell > plant.num_cells()) {
           throw std::invalid_argument("cell must be in 1…" + std::to_string(plant.num_cells()) +
                                       "; got " + std::to_string(cell) + ".");
         }
+        const analysis::ClosedLoopMethod m = analysis::ClosedLoopMethodFromString(
+            method == "auto" ? std::string(analysis::ToString(analysis::ClosedLoopMethod{}))
+                             : method);
         Eigen::MatrixXcd open, closed;
         {
           py::gil_scoped_release release;
-          const lti::FrequencyResponse G = plant.LoopResponse(grid);
-          open = analysis::OpenLoopTransmissibility(G, cell - 1).ratio;
-          closed = analysis::ClosedLoopTransmissibility(G, b, cell - 1).ratio;
+          if (check_stability) {
+            // What `metabeam transmissibility` runs: the verdict first, no curve if unstable.
+            study::TransmissibilityResult r =
+                study::ComputeTransmissibility(plant, b, grid, cell - 1, m);
+            if (r.status != study::TransmissibilityStatus::kComputed) {
+              throw std::runtime_error(
+                  "the closed loop is unstable (" + r.loop.stability.message +
+                  "): it has no steady-state response; pass check_stability=False for the "
+                  "formal ratio.");
+            }
+            open = std::move(r.open_loop.ratio);
+            closed = std::move(r.closed_loop.ratio);
+          } else {
+            const lti::FrequencyResponse G = plant.LoopResponse(grid);
+            open = analysis::OpenLoopTransmissibility(G, cell - 1).ratio;
+            closed = analysis::ClosedLoopTransmissibility(G, b, cell - 1, m).ratio;
+          }
         }
-        return py::make_tuple(open, closed);
+        return py::make_tuple(Eigen::VectorXd(grid.hz()), std::move(open), std::move(closed));
       },
-      py::arg("plant"), py::arg("bank"), py::arg("f_hz"), py::arg("cell"));
+      py::arg("plant"), py::arg("bank"), py::arg("f_hz"), py::arg("cell"), py::arg("method"),
+      py::arg("check_stability"));
 
   m.def(
       "_stability",
-      [](const lti::Plant& plant, const py::object& bank) {
+      [](const control::LoopPlant& plant, const py::object& bank) {
         const control::ControllerBank b = BankFor(plant, bank);
-        control::StabilityReport r;
-        control::GainLimit limit;
+        study::LoopStability r;
+        std::string json;
         {
           py::gil_scoped_release release;
-          r = control::AnalyzeStability(plant, b);
-          limit = control::FindGainLimit(plant, b);
+          r = study::AnalyzeLoop(plant, b);
+          json = study::StabilityJson(r).dump();
         }
         py::dict out;
-        out["stable"] = r.stable;
-        out["poles"] = Eigen::VectorXcd(r.poles);
-        out["message"] = r.message;
+        out["stable"] = r.stability.stable;
+        out["poles"] = Eigen::VectorXcd(r.stability.poles);
+        out["message"] = r.stability.message;
         py::dict gl;
-        gl["scale"] = limit.scale_limit;
-        gl["gains"] = Eigen::VectorXd(limit.scale_limit * [&] {
-          Eigen::VectorXd g(b.size());
-          for (int i = 0; i < b.size(); ++i) g(i) = b[i].gain;
-          return g;
-        }());
-        gl["status"] = std::string(control::ToString(limit.status));
+        gl["scale"] = r.limit.scale_limit;
+        Eigen::VectorXd g(b.size());
+        for (int i = 0; i < b.size(); ++i) g(i) = b[i].gain;
+        gl["gains"] = Eigen::VectorXd(r.limit.scale_limit * g);
+        gl["status"] = std::string(control::ToString(r.limit.status));
         out["gain_limit"] = gl;
+        out["json"] = json;
         return out;
       },
       py::arg("plant"), py::arg("bank"));
+
+  py::class_<ClosedLoop>(
+      m, "ClosedLoop",
+      "A plant's loop response on one grid, kept with its eigen-structure, for many "
+      "closed-loop evaluations: ClosedLoop(plant, f_hz, cell=1).evaluate(bank) -> "
+      "Transmissibility. No stability check (use metabeam.stability).")
+      .def(py::init([](const control::LoopPlant& plant, const py::object& f_hz, int cell) {
+             const lti::FrequencyGrid grid = PlantGrid(plant, f_hz);
+             if (cell < 1 || cell > plant.num_cells()) {
+               throw std::invalid_argument("cell must be in 1…" +
+                                           std::to_string(plant.num_cells()) + "; got " +
+                                           std::to_string(cell) + ".");
+             }
+             py::gil_scoped_release release;
+             const lti::FrequencyResponse G = plant.LoopResponse(grid);
+             return std::make_unique<ClosedLoop>(
+                 plant, analysis::ClosedLoopEngine(G, cell - 1),
+                 analysis::OpenLoopTransmissibility(G, cell - 1).ratio);
+           }),
+           py::arg("plant"), py::arg("f_hz") = py::none(), py::kw_only(), py::arg("cell") = 1,
+           "The plant's response on a grid, evaluated once and kept with its eigen-structure "
+           "for many closed-loop evaluations (the engine of sweeps and designs).")
+      .def_property_readonly(
+          "f_hz", [](const ClosedLoop& c) { return Eigen::VectorXd(c.engine.grid().hz()); })
+      .def_property_readonly("cell", [](const ClosedLoop& c) { return c.engine.excitation() + 1; })
+      .def_property_readonly("num_cells", [](const ClosedLoop& c) { return c.engine.num_cells(); })
+      .def_readonly("open", &ClosedLoop::open, "Open-loop x_k/x_cell, complex (F, n).")
+      .def(
+          "_evaluate",
+          [](const ClosedLoop& c, const py::object& bank) {
+            const control::ControllerBank b = BankFor(c.plant, bank);
+            analysis::Transmissibility t;
+            {
+              py::gil_scoped_release release;
+              c.engine.Evaluate(b, &t);
+            }
+            return std::move(t.ratio);
+          },
+          py::arg("bank"));
+
+  m.def(
+      "_identify",
+      [](const py::object& path, const py::object& f_hz, const py::object& H,
+         std::vector<std::string> outputs, std::vector<std::string> inputs, int order,
+         int max_order, const std::string& weight, bool symmetric, bool fit_d, bool reduce) {
+        sysid::VectorFitOptions o;
+        o.order = order;
+        o.max_order = max_order;
+        o.weight = sysid::FitWeightFromString(weight);
+        if (o.weight == sysid::FitWeight::kUser) {
+          throw std::invalid_argument(
+              "weight must be \"uniform\" or \"inverse_magnitude\"; got \"" + weight + "\".");
+        }
+        o.symmetric = symmetric;
+        o.fit_d = fit_d;
+        if (reduce) o.realization_growth = sysid::VectorFitOptions::kReducedRealizationGrowth;
+        study::Measurement meas;
+        if (!path.is_none()) {
+          meas = study::ReadMeasurement(path.cast<std::string>(), outputs, inputs);
+        } else {
+          meas.matrix = FrfFrom(
+              f_hz.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>(),
+              H.cast<
+                  py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>>(),
+              std::move(outputs), std::move(inputs));
+        }
+        const lti::FrequencyResponse& r = meas.matrix.response;
+        o.Validate(r.num_frequencies(), r.num_outputs(), r.num_inputs());
+        std::optional<study::Identification> fitted;
+        {
+          py::gil_scoped_release release;
+          fitted = study::IdentifyPlant(meas.matrix, o);
+        }
+        const study::Identification& id = *fitted;
+        py::dict out;
+        out["plant"] = control::LoopPlant(id.plant);
+        out["report"] = study::IdentifyJson(id.fit.report).dump();
+        py::list poles;
+        for (const auto& [f, zeta] : id.poles_in_band) poles.append(py::make_tuple(f, zeta));
+        out["poles_in_band"] = poles;
+        out["seconds"] = id.seconds;
+        out["quasi_static"] = id.quasi_static ? py::cast(id.quasi_static->message) : py::none();
+        out["notes"] = meas.notes;
+        return out;
+      },
+      py::arg("path"), py::arg("f_hz"), py::arg("H"), py::arg("outputs"), py::arg("inputs"),
+      py::arg("order"), py::arg("max_order"), py::arg("weight"), py::arg("symmetric"),
+      py::arg("fit_d"), py::arg("reduce"));
 }

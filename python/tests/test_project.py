@@ -34,3 +34,14 @@ def test_plant_and_errors():
     assert plant.num_cells == 7
     with pytest.raises(ValueError, match="controller.zeta"):
         metabeam.Project.from_text('[plant]\nfile = "x.json"\n[controller]\nzeta = -1.0\n')
+
+
+@pytest.mark.skipif(not os.path.exists(CLI), reason="the metabeam command is not built")
+def test_the_version_is_the_command_lines():
+    r = subprocess.run([CLI, "--version"], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == f"metabeam {metabeam.__version__}"
+    from importlib.metadata import PackageNotFoundError, version
+    try:
+        assert version("metabeam") == metabeam.__version__  # installed: the same metadata
+    except PackageNotFoundError:
+        pass  # imported from the build tree

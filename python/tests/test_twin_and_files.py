@@ -1,7 +1,6 @@
 """metabeam.Twin and the FRF readers and writers."""
 
 import os
-import subprocess
 import tempfile
 
 import numpy as np

@@ -79,22 +79,31 @@ MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::st
     if (what.find(path) != std::string::npos) throw;
     throw std::invalid_argument(fmt::format("{}: {}", path, what));
   }
-  const int p = static_cast<int>(m.matrix.outputs.size()),
-            q = static_cast<int>(m.matrix.inputs.size());
-  if (p != q) {
-    throw std::invalid_argument(fmt::format(
-        "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
-        "outputs and {} inputs{}.",
-        path, p, q,
-        sensors.empty() || actuators.empty() ? "; name them in cell order (sensors and actuators)"
-                                             : ""));
-  }
+  CheckSquareLoop(m.matrix, path, !sensors.empty() && !actuators.empty());
+  MeasuredLoop loop = MeasuredLoopFrom(std::move(m.matrix), path, options);
   std::vector<std::string> notes;
   for (const std::string& note : m.notes) notes.push_back(fmt::format("{}: {}", path, note));
+  notes.insert(notes.end(), loop.notes.begin(), loop.notes.end());
+  loop.notes = std::move(notes);
+  return loop;
+}
+
+void CheckSquareLoop(const io::FrfMatrix& matrix, const std::string& source, bool channels_named) {
+  const size_t p = matrix.outputs.size(), q = matrix.inputs.size();
+  if (p == q) return;
+  throw std::invalid_argument(fmt::format(
+      "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
+      "outputs and {} inputs{}.",
+      source, p, q, channels_named ? "" : "; name them in cell order (sensors and actuators)"));
+}
+
+MeasuredLoop MeasuredLoopFrom(io::FrfMatrix matrix, const std::string& source,
+                              const control::NyquistOptions& options) {
+  CheckSquareLoop(matrix, source);
   const sysid::QuasiStaticEstimate qs =
-      sysid::EstimateMeasuredQuasiStaticGain(m.matrix.response, path);
-  notes.push_back(fmt::format("{}: {}", path, qs.message));
-  return {control::LoopPlant::Measured(std::move(m.matrix.response), qs.gain, options, path),
+      sysid::EstimateMeasuredQuasiStaticGain(matrix.response, source);
+  std::vector<std::string> notes{fmt::format("{}: {}", source, qs.message)};
+  return {control::LoopPlant::Measured(std::move(matrix.response), qs.gain, options, source),
           std::move(notes)};
 }
 

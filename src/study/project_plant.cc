@@ -72,12 +72,7 @@ ProjectPlant LoadMeasuredPlant(const io::Project& project, const io::MeasuredPla
       return {std::move(loop.plant), std::nullopt, std::move(description), std::move(loop.notes)};
     }
     Measurement m = ReadMeasurement(config.frf, config.sensors, config.actuators);
-    if (m.matrix.outputs.size() != m.matrix.inputs.size()) {
-      throw std::invalid_argument(fmt::format(
-          "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
-          "outputs and {} inputs.",
-          config.frf, m.matrix.outputs.size(), m.matrix.inputs.size()));
-    }
+    CheckSquareLoop(m.matrix, config.frf);
     std::vector<std::string> notes;
     for (const std::string& note : m.notes)
       notes.push_back(fmt::format("{}: {}", config.frf, note));

@@ -12,6 +12,7 @@
 #include "metabeam/control/controller_bank.h"
 #include "metabeam/control/loop_plant.h"
 #include "metabeam/control/stability.h"
+#include "metabeam/io/frf_data.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
 
@@ -69,6 +70,18 @@ struct MeasuredLoop {
 MeasuredLoop ReadMeasuredLoop(const std::string& path, const std::vector<std::string>& sensors,
                               const std::vector<std::string>& actuators,
                               const control::NyquistOptions& options = {});
+
+/// The measured loop of an FRF matrix already read (e.g. handed over from Python): square, its
+/// G^qs read on the plateau. `source` names the data in messages and notes.
+/// @throws std::invalid_argument naming `source`: a loop that is not square, or as
+///         sysid::EstimateMeasuredQuasiStaticGain and control::LoopPlant::Measured.
+MeasuredLoop MeasuredLoopFrom(io::FrfMatrix matrix, const std::string& source,
+                              const control::NyquistOptions& options = {});
+
+/// @throws std::invalid_argument naming `source` unless `matrix` has one sensor per actuator.
+/// `channels_named`: whether the caller chose the channels (otherwise the message says how).
+void CheckSquareLoop(const io::FrfMatrix& matrix, const std::string& source,
+                     bool channels_named = true);
 
 /// How many frequencies WriteTransmissibilityCsv evaluates and writes at a time.
 inline constexpr int kTransmissibilityPiece = 4096;
