@@ -97,6 +97,19 @@ void BM_EngineIdentical(benchmark::State& state) {
 }
 BENCHMARK(BM_EngineIdentical)->Unit(benchmark::kMicrosecond);
 
+// One curve x_7/x_1 only (EvaluateRatio): two rows of the eigen-structure instead of seven.
+void BM_EngineIdenticalOneRatio(benchmark::State& state) {
+  const Fixture& f = Fixture::Get();
+  Eigen::VectorXcd out;
+  size_t s = 0;
+  for (auto _ : state) {
+    f.engine.EvaluateRatio(f.identical[s++ % kSweepSettings], 6, &out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  SetRate(state, kFrequencies);
+}
+BENCHMARK(BM_EngineIdenticalOneRatio)->Unit(benchmark::kMicrosecond);
+
 void BM_EnginePerCell(benchmark::State& state) {
   const Fixture& f = Fixture::Get();
   analysis::Transmissibility out;

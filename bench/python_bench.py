@@ -2,11 +2,13 @@
 
     python3 bench/python_bench.py [--repeat N] [--build build/release]
 
-1. One closed-loop curve of the ideal 7-cell plant (examples/ideal_plant.json) at 2000
-   log-spaced frequencies, 1–2000 Hz, for identical and per-cell controllers: metabeam's
-   ClosedLoop.evaluate (the plant's response kept), numpy's batched solve on a response kept the
-   same way (bench/peers/numpy_closed_loop.py), and the C++ benchmark bench/closed_loop_bench
-   for the same work (BM_EngineIdentical, BM_EnginePerCell).
+1. Closed-loop curves of the ideal 7-cell plant (examples/ideal_plant.json) at 2000
+   log-spaced frequencies, 1–2000 Hz, on a kept plant response: metabeam's ClosedLoop.curve
+   (one curve, x7/x1) and ClosedLoop.evaluate (all seven x_k/x1), for identical and per-cell
+   controllers; numpy's batched solve with its work arrays kept
+   (bench/peers/numpy_closed_loop.py, which gives all seven); and the C++ benchmark
+   bench/closed_loop_bench for the same work (BM_EngineIdenticalOneRatio, BM_EngineIdentical,
+   BM_EnginePerCell).
 2. A 1000-point gain × damping sweep of the seed project (40 gains × 25 ζ at 500 Hz):
    metabeam.sweep against `metabeam sweep` on the command line, each end to end (the project
    read, the plant built, the sweep).
@@ -56,7 +58,7 @@ def cpp_times(build):
         return {}
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "closed_loop.json")
-        subprocess.run([exe, "--benchmark_filter=BM_Engine(Identical|PerCell)$",
+        subprocess.run([exe, "--benchmark_filter=BM_Engine(Identical|IdenticalOneRatio|PerCell)$",
                         f"--benchmark_out={path}", "--benchmark_out_format=json",
                         "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true",
                         "--peer-settings=0"], capture_output=True, text=True, check=True)
@@ -82,26 +84,35 @@ def curve(args):
     }
     A, B, C, D, act, sen = peer.load_plant(PLANT)
     G = peer.loop_response(A, B, C, D, act, sen, f)
+    kept = peer.ClosedLoopPeer(G)
     cpp = cpp_times(args.build)
-    print(f"1. one closed-loop curve: {n} cells, {FREQUENCIES} frequencies "
+    print(f"1. closed-loop curves: {n} cells, {FREQUENCIES} frequencies, response kept "
           f"(median of {args.repeat})")
-    print(f"   {'controllers':<10} {'metabeam':>12} {'numpy':>12} {'numpy/mb':>9} "
+    print(f"   {'controllers, what':<22} {'metabeam':>12} {'numpy':>12} {'numpy/mb':>9} "
           f"{'C++':>12} {'mb/C++':>7}")
     for name, spec in banks.items():
         bank = spec.for_plant(plant)
         c = bank.frequency_response(f)
         # The same numbers: numpy's solve and metabeam's engine agree to round-off.
+        theirs = kept.ratio(c)
         mine = loop.evaluate(bank).closed
-        theirs = peer.closed_loop_ratio(G, c)
-        assert np.max(np.abs(mine - theirs) / np.abs(theirs).max(axis=1, keepdims=True)) < 1e-9
-        t_mb = best_time(lambda: loop.evaluate(bank), args.repeat, 200)
-        t_np = best_time(lambda: peer.closed_loop_ratio(G, c), args.repeat, 5)
-        key = "BM_EngineIdentical" if name == "identical" else "BM_EnginePerCell"
-        t_cpp = cpp.get(key)
-        cpp_text = (f"{t_cpp * 1e6:>9.1f} µs {t_mb / t_cpp:>6.2f}×" if t_cpp
-                    else f"{'(not built)':>12} {'':>7}")
-        print(f"   {name:<10} {t_mb * 1e6:>9.1f} µs {t_np * 1e6:>9.1f} µs {t_np / t_mb:>8.1f}× "
-              f"{cpp_text}")
+        scale = np.abs(theirs).max(axis=1, keepdims=True)
+        assert np.max(np.abs(mine - theirs) / scale) < 1e-9
+        assert np.max(np.abs(loop.curve(bank) - theirs[:, -1]) / scale[:, 0]) < 1e-9
+        t_np = best_time(lambda: kept.ratio(c), args.repeat, 10)
+        rows = [("one curve x7/x1", lambda: loop.curve(bank),
+                 "BM_EngineIdenticalOneRatio" if name == "identical" else "BM_EnginePerCell"),
+                ("all x_k/x1", lambda: loop.evaluate(bank),
+                 "BM_EngineIdentical" if name == "identical" else "BM_EnginePerCell")]
+        for what, call, key in rows:
+            t_mb = best_time(call, args.repeat, 200)
+            t_cpp = cpp.get(key)
+            cpp_text = (f"{t_cpp * 1e6:>9.1f} µs {t_mb / t_cpp:>6.2f}×" if t_cpp
+                        else f"{'(not built)':>12} {'':>7}")
+            print(f"   {name + ', ' + what:<22} {t_mb * 1e6:>9.1f} µs {t_np * 1e6:>9.1f} µs "
+                  f"{t_np / t_mb:>8.1f}× {cpp_text}")
+    t_alloc = best_time(lambda: peer.closed_loop_ratio(G, c), args.repeat, 10)
+    print(f"   numpy with fresh work arrays per call (closed_loop_ratio): {t_alloc * 1e6:.1f} µs")
     # The peer's response is computed once above; for the record, what that costs.
     t_g = best_time(lambda: peer.loop_response(A, B, C, D, act, sen, f), args.repeat, 3)
     t_gm = best_time(lambda: metabeam.ClosedLoop(plant, f), args.repeat, 3)

@@ -56,11 +56,7 @@ study::ResourceBudget CurrentBudget() {
     return {study::ParseByteSize(MaxMemoryText(), "--max-memory"),
             fmt::format("--max-memory {}", MaxMemoryText())};
   }
-  if (const char* env = std::getenv("METABEAM_MAX_MEMORY"); env && *env) {
-    return {study::ParseByteSize(env, "METABEAM_MAX_MEMORY"),
-            fmt::format("METABEAM_MAX_MEMORY={}", env)};
-  }
-  return study::DefaultResourceBudget();
+  return study::EnvironmentBudget();
 }
 
 void CheckResources(const study::ResourceEstimate& estimate) {

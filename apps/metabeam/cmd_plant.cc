@@ -84,11 +84,7 @@ struct LoopSource {
 
   // The sizes for the resource estimates (a measured loop holds no states).
   study::ModelSize Size(const control::LoopPlant& plant) const {
-    if (plant.has_state_space()) return study::SizeOfPlant(plant.model(), plant_path);
-    study::ModelSize size;
-    size.cells = size.inputs = size.outputs = plant.num_cells();
-    size.driver = fmt::format("measured FRF '{}'", frf_path);
-    return size;
+    return study::SizeOfLoopPlant(plant, plant.has_state_space() ? plant_path : frf_path);
   }
 };
 

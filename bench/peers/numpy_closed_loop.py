@@ -41,8 +41,25 @@ def resonant_low_pass(f_hz, sign, gain, zeta, fc_hz):
 
 
 def closed_loop_ratio(G, c, excitation=0):
-    """x_k/x_j of T = (I + G diag(c)) ⁻¹ G e_j at every frequency (F, n), by a batched solve."""
-    n = G.shape[1]
-    M = np.eye(n)[None, :, :] + G * c[:, None, :]
-    T = np.linalg.solve(M, G[:, :, excitation][:, :, None])[:, :, 0]
-    return T / T[:, excitation:excitation + 1]
+    """x_k/x_j of T = (I + G diag(c))⁻¹ G e_j at every frequency (F, n), by a batched solve."""
+    return ClosedLoopPeer(G, excitation).ratio(c)
+
+
+class ClosedLoopPeer:
+    """closed_loop_ratio for many settings on one kept G, with its work arrays allocated once
+    (fresh arrays of this size cost numpy more in page faults than the solve itself)."""
+
+    def __init__(self, G, excitation=0):
+        self.G = np.ascontiguousarray(G)
+        self.j = excitation
+        F, n, _ = G.shape
+        self.M = np.empty_like(self.G)
+        self.rhs = np.ascontiguousarray(self.G[:, :, excitation:excitation + 1])
+        self.diag = np.arange(n)
+
+    def ratio(self, c):
+        np.multiply(self.G, c[:, None, :], out=self.M)
+        self.M[:, self.diag, self.diag] += 1.0
+        T = np.linalg.solve(self.M, self.rhs)[:, :, 0]
+        T /= T[:, self.j:self.j + 1]
+        return T

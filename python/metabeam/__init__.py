@@ -31,7 +31,7 @@ def _project_run(self, out=None, experiment=True):
     experiment: False skips the sampled-data experiment (as `metabeam run --no-experiment`).
     Raises ValueError for a bad project or an unusable folder (e.g. one holding the project).
     """
-    return json.loads(self._run("" if out is None else str(out), bool(experiment)))
+    return json.loads(self._run("" if out is None else os.fspath(out), bool(experiment)))
 
 
 def _project_from_dict(d, name="<dict>"):
@@ -80,7 +80,7 @@ def _from_frf(f_hz, H, *, outputs=None, inputs=None, model="none", unstable_pole
     does not increase, or no plateau; the message names `source`.
     """
     return Plant._from_frf(f_hz, H, [] if outputs is None else list(outputs),
-                           [] if inputs is None else list(inputs), str(model), int(unstable_poles),
+                           [] if inputs is None else list(inputs), str(model), unstable_poles,
                            str(source))
 
 
@@ -137,10 +137,11 @@ class Transmissibility:
 
 
 def _ratio_of(ratio, n):
-    k = n if ratio is None else int(ratio)
-    if not 1 <= k <= n:
-        raise ValueError(f"ratio must be a cell in 1…{n}; got {ratio}.")
-    return k
+    if ratio is None:
+        return n
+    if isinstance(ratio, bool) or not hasattr(ratio, "__index__") or not 1 <= int(ratio) <= n:
+        raise ValueError(f"ratio must be a cell in 1…{n}; got {ratio!r}.")
+    return int(ratio)
 
 
 def transmissibility(plant, bank, f_hz=None, cell=1, ratio=None, method="auto",
@@ -162,7 +163,7 @@ def transmissibility(plant, bank, f_hz=None, cell=1, ratio=None, method="auto",
     ComputationError for an unstable loop (with check_stability) or a singular closed loop.
     For many settings on one grid, ClosedLoop is much faster.
     """
-    f, open_, closed = _transmissibility(plant, bank, f_hz, int(cell), str(method),
+    f, open_, closed = _transmissibility(plant, bank, f_hz, cell, str(method),
                                          bool(check_stability))
     return Transmissibility(f, int(cell), open_, closed, _ratio_of(ratio, closed.shape[1]))
 
@@ -209,19 +210,19 @@ def identify(measured, H=None, *, outputs=None, inputs=None, order="auto", max_o
     [(f_hz, zeta)], quasi_static (the declared G^qs's note, or None), notes, seconds.
     Raises ValueError for options that do not fit the data or an unreadable file.
     """
-    if order == "auto":
+    if isinstance(order, str) and order == "auto":
         n_poles = 0
+    elif isinstance(order, bool) or not hasattr(order, "__index__") or int(order) < 1:
+        raise ValueError(f"order must be a positive integer or \"auto\"; got {order!r}.")
     else:
-        n_poles = int(order)
-        if n_poles != order or n_poles < 1:
-            raise ValueError(f"order must be a positive integer or \"auto\"; got {order!r}.")
+        n_poles = order
     if H is None:  # a file
         path, f_hz = os.fspath(measured), None
     else:  # arrays
         path, f_hz = None, measured
     out = _identify(path, f_hz, H, [] if outputs is None else list(outputs),
                     [] if inputs is None else list(inputs), n_poles,
-                    _DEFAULT_MAX_ORDER if max_order is None else int(max_order), str(weight),
+                    _DEFAULT_MAX_ORDER if max_order is None else max_order, str(weight),
                     bool(symmetric), bool(fit_d), bool(reduce))
     out["report"] = json.loads(out["report"])
     return out
@@ -253,8 +254,13 @@ def design(project, targets_hz=None, band_hz=None):
 
     targets_hz: sequence of f_c in Hz (default: the project's [analysis] targets_hz);
     band_hz: (lo, hi) objective band in Hz for every target (default: [analysis] band × f_c).
+    Each dict has fc_hz, zeta, gain (V/V), objective_mean_db, spillover_db and the rest of the
+    command's JSON. Raises ValueError for a bad project or target, ComputationError if the
+    plant cannot be built.
     """
     targets = [] if targets_hz is None else [float(f) for f in targets_hz]
+    if targets_hz is not None and not targets:
+        raise ValueError("targets_hz must hold at least one frequency (None: the project's).")
     band = None if band_hz is None else (float(band_hz[0]), float(band_hz[1]))
     return json.loads(_design(project, targets, band))
 
@@ -264,7 +270,9 @@ def sweep(project, gains, zetas, fcs_hz=None):
 
     Points run gain fastest, then ζ, then f_c (default f_c: the project's targets). Keys: gain,
     zeta, fc_hz, gain_limit, margin, stable, depth_db, mean_db, spillover_db (NaN where
-    unstable or without a band), and seconds (the sweep's wall time).
+    unstable or without a band), and seconds (the sweep's wall time); every array has one
+    entry per point (len(gains) × len(zetas) × len(fcs_hz)). Raises ValueError for a bad
+    project or values (e.g. ζ <= 0), ComputationError if the plant cannot be built.
     """
     fcs = [] if fcs_hz is None else [float(f) for f in fcs_hz]
     return _sweep(project, [float(g) for g in gains], [float(z) for z in zetas], fcs)
@@ -272,7 +280,8 @@ def sweep(project, gains, zetas, fcs_hz=None):
 
 def cells(project, fc_hz, metric="ratio"):
     """Each cell's importance at f_c (what `metabeam cells --json` gives), ranked by `metric`
-    (ratio, response, tip or rms)."""
+    (ratio, response, tip or rms), as a dict. Raises ValueError for a bad project, f_c or
+    metric."""
     return json.loads(_cells(project, float(fc_hz), str(metric)))
 
 

@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 #include <toml++/toml.h>
 
+#include <cctype>
 #include <complex>
 #include <cstdint>
 #include <limits>
@@ -34,6 +35,7 @@
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/lti/plant.h"
 #include "metabeam/report/report.h"
+#include "metabeam/study/budget.h"
 #include "metabeam/study/design.h"
 #include "metabeam/study/identify.h"
 #include "metabeam/study/loop.h"
@@ -48,14 +50,112 @@ namespace {
 
 using ComplexArray = py::array_t<std::complex<double>>;
 
-// A 1-D float64 array of frequencies in Hz, checked: finite and > 0.
-lti::FrequencyGrid GridFrom(const py::array_t<double, py::array::c_style | py::array::forcecast>& f,
-                            const char* name) {
+using RealArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using ComplexInput = py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>;
+
+std::string Repr(const py::handle& v) { return py::repr(v).cast<std::string>(); }
+
+// A float64 array of `v`, refusing what would lose information or is not numeric: complex
+// values (their imaginary part), strings, objects.
+RealArray RealFrom(const py::object& v, const std::string& name) {
+  const py::array a = py::array::ensure(v);
+  if (!a)
+    throw std::invalid_argument(name + " must be an array of real numbers; got " + Repr(v) + ".");
+  const char kind = a.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u' && kind != 'b') {
+    throw std::invalid_argument(
+        name + " must hold real numbers; got dtype " + py::str(a.dtype()).cast<std::string>() +
+        (kind == 'c' ? " (complex values would lose their imaginary part)" : "") + ".");
+  }
+  return a.cast<RealArray>();
+}
+
+// A complex128 array of `v`, refusing strings and objects.
+ComplexInput ComplexFrom(const py::object& v, const std::string& name) {
+  const py::array a = py::array::ensure(v);
+  if (!a) throw std::invalid_argument(name + " must be an array of numbers; got " + Repr(v) + ".");
+  const char kind = a.dtype().kind();
+  if (kind != 'c' && kind != 'f' && kind != 'i' && kind != 'u') {
+    throw std::invalid_argument(name + " must hold numbers; got dtype " +
+                                py::str(a.dtype()).cast<std::string>() + ".");
+  }
+  return a.cast<ComplexInput>();
+}
+
+// A 1-D array of frequencies in Hz, checked in Hz: at least one, finite, >= 0.
+lti::FrequencyGrid GridFrom(const py::object& v, const char* name) {
+  const RealArray f = RealFrom(v, name);
   if (f.ndim() != 1)
     throw std::invalid_argument(std::string(name) + " must be a 1-D array of frequencies in Hz.");
+  if (f.shape(0) < 1)
+    throw std::invalid_argument(std::string(name) + " must hold at least one frequency.");
   Eigen::VectorXd hz(f.shape(0));
-  for (py::ssize_t k = 0; k < f.shape(0); ++k) hz(k) = f.at(k);
+  for (py::ssize_t k = 0; k < f.shape(0); ++k) {
+    hz(k) = f.at(k);
+    if (!std::isfinite(hz(k)) || hz(k) < 0.0) {
+      throw std::invalid_argument(std::string(name) + "[" + std::to_string(k) +
+                                  "] must be a finite frequency >= 0 Hz; got " +
+                                  py::repr(py::float_(hz(k))).cast<std::string>() + ".");
+    }
+  }
   return lti::FrequencyGrid::FromHz(hz);
+}
+
+// A real matrix (2-D) of `v`.
+Eigen::MatrixXd MatrixFrom(const py::object& v, const std::string& name) {
+  const RealArray a = RealFrom(v, name);
+  if (a.ndim() != 2) {
+    throw std::invalid_argument(name + " must be a 2-D array; got " + std::to_string(a.ndim()) +
+                                " dimensions.");
+  }
+  Eigen::MatrixXd m(a.shape(0), a.shape(1));
+  auto r = a.unchecked<2>();
+  for (py::ssize_t i = 0; i < a.shape(0); ++i)
+    for (py::ssize_t j = 0; j < a.shape(1); ++j) m(i, j) = r(i, j);
+  return m;
+}
+
+// An integer of `v` in [lo, hi] (bools and non-integral numbers refused).
+int IntFrom(const py::handle& v, const std::string& name, long long lo, long long hi) {
+  const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+  if (py::isinstance<py::bool_>(v) || !py::hasattr(v, "__index__"))
+    throw std::invalid_argument(name + " must be an integer in " + range + "; got " + Repr(v) +
+                                ".");
+  const py::int_ i = py::reinterpret_steal<py::int_>(PyNumber_Index(v.ptr()));
+  int overflow = 0;
+  const long long x = PyLong_AsLongLongAndOverflow(i.ptr(), &overflow);
+  if (overflow != 0 || x < lo || x > hi)
+    throw std::invalid_argument(name + " must be an integer in " + range + "; got " + Repr(v) +
+                                ".");
+  return static_cast<int>(x);
+}
+
+// A 1-based cell index in 1…n.
+int CellIndex(const py::handle& v, const std::string& name, int n) {
+  return IntFrom(v, name, 1, n);
+}
+
+// A list of 0-based channel indices (range-checked against the state space later).
+std::vector<int> IndexList(const py::object& v, const std::string& name) {
+  if (py::isinstance<py::str>(v) || !py::hasattr(v, "__iter__"))
+    throw std::invalid_argument(name + " must be a sequence of 0-based indices; got " + Repr(v) +
+                                ".");
+  std::vector<int> out;
+  int k = 0;
+  for (const auto& item : v)
+    out.push_back(IntFrom(item, name + "[" + std::to_string(k++) + "]", 0, 1 << 30));
+  return out;
+}
+
+// A file system path of a str or os.PathLike.
+std::string PathFrom(const py::object& v, const char* name = "path") {
+  if (!py::isinstance<py::str>(v) && !py::hasattr(v, "__fspath__"))
+    throw std::invalid_argument(std::string(name) + " must be a str or os.PathLike; got " +
+                                Repr(v) + ".");
+  const py::object p = py::module_::import("os").attr("fspath")(v);
+  if (!py::isinstance<py::str>(p))
+    throw std::invalid_argument(std::string(name) + " must be a text path; got " + Repr(p) + ".");
+  return p.cast<std::string>();
 }
 
 // F×p×m complex array of a frequency response, without a copy: the response is moved into
@@ -81,22 +181,26 @@ lti::FrequencyGrid PlantGrid(const control::LoopPlant& p, const py::object& f_hz
     }
     return p.measured()->grid();
   }
-  return GridFrom(f_hz.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>(),
-                  "f_hz");
+  return GridFrom(f_hz, "f_hz");
 }
 
 // An FRF matrix from numpy arrays: f_hz (F,), H (F, p, m), with channel names (default
 // "out1"…, "in1"…).
-io::FrfMatrix FrfFrom(
-    const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
-    const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
-    std::vector<std::string> outputs, std::vector<std::string> inputs) {
+io::FrfMatrix FrfFrom(const py::object& f_hz, const py::object& H_in,
+                      std::vector<std::string> outputs, std::vector<std::string> inputs) {
   const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+  const ComplexInput H = ComplexFrom(H_in, "H");
   if (H.ndim() != 3 || H.shape(0) != grid.size()) {
     throw std::invalid_argument(
         "H must be a complex array (F, p, m) with F = len(f_hz) = " + std::to_string(grid.size()) +
         "; got " + std::to_string(H.ndim()) + " dimensions" +
         (H.ndim() > 0 ? " and F = " + std::to_string(H.shape(0)) : "") + ".");
+  }
+  constexpr py::ssize_t kMaxChannels = 1 << 16;
+  if (H.shape(1) < 1 || H.shape(2) < 1 || H.shape(1) > kMaxChannels || H.shape(2) > kMaxChannels) {
+    throw std::invalid_argument("H must have 1…" + std::to_string(kMaxChannels) +
+                                " outputs and inputs; got " + std::to_string(H.shape(1)) + " × " +
+                                std::to_string(H.shape(2)) + ".");
   }
   const int p = static_cast<int>(H.shape(1)), q = static_cast<int>(H.shape(2));
   io::FrfMatrix f;
@@ -121,83 +225,127 @@ struct ClosedLoop {
   Eigen::MatrixXcd open;
 };
 
-toml::array TomlArray(const py::handle& list, const std::string& key);
+// Project.from_dict: a dict shaped as the project file into TOML. Nesting deeper than this is
+// no project file (it has tables of values and arrays of them), and a value that contains
+// itself would never end.
+constexpr int kMaxTomlDepth = 16;
 
-// A TOML value of a Python scalar, list or dict (the keys of a project file); `key` names it
-// in errors.
-void TomlInsert(toml::table* t, const std::string& name, const py::handle& v,
-                const std::string& key);
+toml::array TomlArray(const py::handle& list, const std::string& key, int depth);
+toml::table TomlTable(const py::dict& d, const std::string& prefix, int depth);
 
-toml::table TomlTable(const py::dict& d, const std::string& prefix) {
-  toml::table t;
-  for (const auto& [k, v] : d) {
-    if (!py::isinstance<py::str>(k)) {
-      throw std::invalid_argument("project keys must be strings; got " +
-                                  py::repr(k).cast<std::string>() +
-                                  (prefix.empty() ? "" : " in " + prefix) + ".");
-    }
-    const std::string name = k.cast<std::string>();
-    TomlInsert(&t, name, v, prefix.empty() ? name : prefix + "." + name);
-  }
-  return t;
-}
-
+// A TOML value of a Python (or numpy) scalar, list, tuple, array or dict; `key` names it in
+// errors.
 template <typename Sink>
-void TomlValue(const py::handle& v, const std::string& key, Sink&& sink) {
+void TomlValue(const py::handle& in, const std::string& key, int depth, Sink&& sink) {
+  if (depth > kMaxTomlDepth) {
+    throw std::invalid_argument(key + ": nested deeper than " + std::to_string(kMaxTomlDepth) +
+                                " levels (a value that contains itself?).");
+  }
+  py::object v = py::reinterpret_borrow<py::object>(in);
+  // numpy values become Python ones: scalars by item(), arrays by tolist().
+  if (py::isinstance<py::array>(v)) {
+    v = v.attr("tolist")();
+  } else if (py::hasattr(v, "dtype") && py::hasattr(v, "item")) {
+    v = v.attr("item")();
+  }
   if (py::isinstance<py::bool_>(v)) {
     sink(v.cast<bool>());
   } else if (py::isinstance<py::int_>(v)) {
-    sink(v.cast<int64_t>());
+    int overflow = 0;
+    const long long x = PyLong_AsLongLongAndOverflow(v.ptr(), &overflow);
+    if (overflow != 0) {
+      throw std::invalid_argument(key + ": an integer beyond 64 bits; got " + Repr(v) + ".");
+    }
+    sink(static_cast<int64_t>(x));
   } else if (py::isinstance<py::float_>(v)) {
     sink(v.cast<double>());
   } else if (py::isinstance<py::str>(v)) {
-    sink(v.cast<std::string>());
+    Py_ssize_t size = 0;
+    const char* utf8 = PyUnicode_AsUTF8AndSize(v.ptr(), &size);
+    if (utf8 == nullptr) {
+      PyErr_Clear();
+      throw std::invalid_argument(key + ": a string that is not valid Unicode; got " + Repr(v) +
+                                  ".");
+    }
+    sink(std::string(utf8, static_cast<size_t>(size)));
   } else if (py::isinstance<py::dict>(v)) {
-    sink(TomlTable(v.cast<py::dict>(), key));
-  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) ||
-             py::isinstance<py::array>(v)) {
-    sink(TomlArray(v, key));
+    sink(TomlTable(v.cast<py::dict>(), key, depth + 1));
+  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+    sink(TomlArray(v, key, depth + 1));
   } else {
     throw std::invalid_argument(key +
                                 ": a project value must be a bool, number, string, list "
                                 "or dict; got " +
-                                py::repr(v).cast<std::string>() + ".");
+                                Repr(v) + ".");
   }
 }
 
-toml::array TomlArray(const py::handle& list, const std::string& key) {
+toml::table TomlTable(const py::dict& d, const std::string& prefix, int depth) {
+  toml::table t;
+  for (const auto& [k, v] : d) {
+    if (!py::isinstance<py::str>(k)) {
+      throw std::invalid_argument("project keys must be strings; got " + Repr(k) +
+                                  (prefix.empty() ? "" : " in " + prefix) + ".");
+    }
+    const std::string name = k.cast<std::string>();
+    TomlValue(v, prefix.empty() ? name : prefix + "." + name, depth,
+              [&](auto&& value) { t.insert(name, std::forward<decltype(value)>(value)); });
+  }
+  return t;
+}
+
+toml::array TomlArray(const py::handle& list, const std::string& key, int depth) {
   toml::array a;
   int i = 0;
   for (const auto& item : py::iter(list)) {
-    // numpy scalars become Python numbers first.
-    const py::object x = py::hasattr(item, "item") && !py::isinstance<py::str>(item)
-                             ? item.attr("item")()
-                             : py::reinterpret_borrow<py::object>(item);
-    TomlValue(x, key + "[" + std::to_string(i++) + "]",
+    TomlValue(item, key + "[" + std::to_string(i++) + "]", depth,
               [&](auto&& value) { a.push_back(std::forward<decltype(value)>(value)); });
   }
   return a;
-}
-
-void TomlInsert(toml::table* t, const std::string& name, const py::handle& v,
-                const std::string& key) {
-  TomlValue(v, key, [&](auto&& value) { t->insert(name, std::forward<decltype(value)>(value)); });
 }
 
 // A scalar or one value per cell into the spec's scalar and list fields.
 void ScalarOrList(const py::object& v, const char* name, double* scalar,
                   std::vector<double>* list) {
   if (v.is_none()) return;
-  if (py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v)) {
-    *scalar = v.cast<double>();
-    return;
+  const py::array a = py::array::ensure(v);
+  const bool text = py::isinstance<py::str>(v) || py::isinstance<py::bytes>(v);
+  if (!text && a && a.ndim() <= 1) {
+    const char kind = a.dtype().kind();
+    if (kind == 'f' || kind == 'i' || kind == 'u') {
+      const RealArray x = a.cast<RealArray>();
+      if (x.ndim() == 0) {  // a Python or numpy scalar
+        *scalar = x.at();
+      } else {
+        list->assign(x.data(), x.data() + x.shape(0));
+      }
+      return;
+    }
   }
-  try {
-    *list = v.cast<std::vector<double>>();
-  } catch (const py::cast_error&) {
-    throw std::invalid_argument(std::string(name) +
-                                " must be a number or a sequence of numbers, one per cell.");
-  }
+  throw std::invalid_argument(std::string(name) +
+                              " must be a number or a sequence of numbers, one per cell; got " +
+                              Repr(v) + ".");
+}
+
+// The memory budget of a call (METABEAM_MAX_MEMORY or half the physical memory), checked
+// before the work as the command line checks its own.
+study::ResourceBudget Budget() {
+  study::ResourceBudget b = study::EnvironmentBudget();
+  b.raise_with = "METABEAM_MAX_MEMORY=SIZE in the environment";
+  return b;
+}
+void CheckResources(const study::ResourceEstimate& estimate) {
+  study::CheckBudget(estimate, Budget());
+}
+study::ModelSize ProjectSize(const io::Project& project) {
+  const study::ResourceBudget budget = Budget();
+  return study::SizeOfProjectPlant(project, &budget);
+}
+// A loop on `grid`: G, the engine's cache and the outputs.
+void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGrid& grid) {
+  CheckResources(
+      study::EstimateTransmissibility(study::SizeOfLoopPlant(plant, "the plant"), grid.size(),
+                                      "f_hz (" + std::to_string(grid.size()) + " frequencies)"));
 }
 
 // The bank for `plant`: a ControllerBank as it is, or a ResonantBank resolved for the plant.
@@ -221,6 +369,11 @@ PYBIND11_MODULE(_metabeam, m) {
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
+    } catch (const py::cast_error& e) {
+      // A Python value that has no C++ counterpart (e.g. an object where a number belongs).
+      PyErr_SetString(PyExc_TypeError, e.what());
+    } catch (const py::builtin_exception& e) {
+      e.set_error();  // pybind11's own (value_error, index_error, ...), with their types
     } catch (const std::invalid_argument& e) {
       PyErr_SetString(PyExc_ValueError, e.what());
     } catch (const std::runtime_error& e) {
@@ -233,31 +386,32 @@ PYBIND11_MODULE(_metabeam, m) {
       "The plant a loop is closed around: a state-space model (from arrays, a plant file, a "
       "project's twin or a fit) or a measured loop response on its own grid (Plant.from_frf). "
       "Cell i pairs an actuator input with its collocated sensor output.")
-      .def(
-          py::init([](Eigen::MatrixXd A, Eigen::MatrixXd B, Eigen::MatrixXd C, Eigen::MatrixXd D,
-                      std::vector<int> actuators, std::vector<int> sensors,
-                      std::vector<std::string> inputs, std::vector<std::string> outputs,
-                      std::vector<int> disturbances, std::vector<int> performance) {
-            lti::StateSpace ss(std::move(A), std::move(B), std::move(C), std::move(D),
-                               std::move(inputs), std::move(outputs));
-            return control::LoopPlant(lti::Plant(
-                std::move(ss), lti::ChannelRoles{std::move(actuators), std::move(sensors),
-                                                 std::move(disturbances), std::move(performance)}));
-          }),
-          py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::kw_only(),
-          py::arg("actuators"), py::arg("sensors"), py::arg("inputs") = std::vector<std::string>{},
-          py::arg("outputs") = std::vector<std::string>{},
-          py::arg("disturbances") = std::vector<int>{}, py::arg("performance") = std::vector<int>{},
-          "A plant from its state space (A n_x×n_x, B n_x×m, C p×n_x, D p×m, float64): cell i "
-          "is actuator input actuators[i] and sensor output sensors[i] (0-based indices).\n"
-          "Raises ValueError for inconsistent shapes, indices out of range or values that are "
-          "not finite.")
+      .def(py::init([](const py::object& A, const py::object& B, const py::object& C,
+                       const py::object& D, const py::object& actuators, const py::object& sensors,
+                       std::vector<std::string> inputs, std::vector<std::string> outputs,
+                       const py::object& disturbances, const py::object& performance) {
+             lti::StateSpace ss(MatrixFrom(A, "A"), MatrixFrom(B, "B"), MatrixFrom(C, "C"),
+                                MatrixFrom(D, "D"), std::move(inputs), std::move(outputs));
+             return control::LoopPlant(lti::Plant(
+                 std::move(ss),
+                 lti::ChannelRoles{IndexList(actuators, "actuators"), IndexList(sensors, "sensors"),
+                                   IndexList(disturbances, "disturbances"),
+                                   IndexList(performance, "performance")}));
+           }),
+           py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::kw_only(),
+           py::arg("actuators"), py::arg("sensors"), py::arg("inputs") = std::vector<std::string>{},
+           py::arg("outputs") = std::vector<std::string>{}, py::arg("disturbances") = py::list(),
+           py::arg("performance") = py::list(),
+           "A plant from its state space (A n_x×n_x, B n_x×m, C p×n_x, D p×m, float64): cell i "
+           "is actuator input actuators[i] and sensor output sensors[i] (0-based indices).\n"
+           "Raises ValueError for inconsistent shapes, indices out of range or values that are "
+           "not finite.")
       .def_static(
           "_from_frf",
-          [](const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
-             const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
-             std::vector<std::string> outputs, std::vector<std::string> inputs,
-             const std::string& model, int unstable_poles, const std::string& source) {
+          [](const py::object& f_hz, const py::object& H, std::vector<std::string> outputs,
+             std::vector<std::string> inputs, const std::string& model, const py::object& unstable,
+             const std::string& source) {
+            const int unstable_poles = IntFrom(unstable, "unstable_poles", 0, 1 << 20);
             io::FrfMatrix matrix = FrfFrom(f_hz, H, std::move(outputs), std::move(inputs));
             py::gil_scoped_release release;
             if (model == "none") {
@@ -291,34 +445,56 @@ PYBIND11_MODULE(_metabeam, m) {
       .def(
           "poles",
           [](const control::LoopPlant& p) {
-            return lti::Eigenvalues(p.model().state_space().A(), "Plant.poles()");
+            const lti::Plant& model = p.model();
+            py::gil_scoped_release release;
+            return lti::Eigenvalues(model.state_space().A(), "Plant.poles()");
           },
           "The open-loop poles (eigenvalues of A), rad/s, a complex array.\n"
           "Raises ValueError for a measured plant (it has no model).")
-      .def_property_readonly("A", [](const control::LoopPlant& p) { return StateSpace(p).A(); })
-      .def_property_readonly("B", [](const control::LoopPlant& p) { return StateSpace(p).B(); })
-      .def_property_readonly("C", [](const control::LoopPlant& p) { return StateSpace(p).C(); })
-      .def_property_readonly("D", [](const control::LoopPlant& p) { return StateSpace(p).D(); })
       .def_property_readonly(
-          "inputs", [](const control::LoopPlant& p) { return StateSpace(p).input_names(); })
+          "A", [](const control::LoopPlant& p) { return StateSpace(p).A(); },
+          "the state matrix (n_x×n_x); ValueError for a measured plant.")
       .def_property_readonly(
-          "outputs", [](const control::LoopPlant& p) { return StateSpace(p).output_names(); })
+          "B", [](const control::LoopPlant& p) { return StateSpace(p).B(); },
+          "the input matrix (n_x×m); ValueError for a measured plant.")
       .def_property_readonly(
-          "actuators", [](const control::LoopPlant& p) { return p.model().roles().actuators; })
-      .def_property_readonly("sensors",
-                             [](const control::LoopPlant& p) { return p.model().roles().sensors; })
+          "C", [](const control::LoopPlant& p) { return StateSpace(p).C(); },
+          "the output matrix (p×n_x); ValueError for a measured plant.")
+      .def_property_readonly(
+          "D", [](const control::LoopPlant& p) { return StateSpace(p).D(); },
+          "the feedthrough (p×m); ValueError for a measured plant.")
+      .def_property_readonly(
+          "inputs", [](const control::LoopPlant& p) { return StateSpace(p).input_names(); },
+          "The state space's input names.")
+      .def_property_readonly(
+          "outputs", [](const control::LoopPlant& p) { return StateSpace(p).output_names(); },
+          "The state space's output names.")
+      .def_property_readonly(
+          "actuators", [](const control::LoopPlant& p) { return p.model().roles().actuators; },
+          "Each cell's actuator input (0-based), in cell order.")
+      .def_property_readonly(
+          "sensors", [](const control::LoopPlant& p) { return p.model().roles().sensors; },
+          "Each cell's sensor output (0-based), in cell order.")
       .def_static(
           "load",
-          [](const std::string& path) { return control::LoopPlant(io::ReadPlantJson(path)); },
+          [](const py::object& path) {
+            const std::string file = PathFrom(path);
+            py::gil_scoped_release release;
+            return control::LoopPlant(io::ReadPlantJson(file));
+          },
           py::arg("path"), "Reads a plant file (JSON, as `metabeam run` writes plant.json).")
       .def(
           "save",
-          [](const control::LoopPlant& p, const std::string& path) {
-            io::WritePlantJson(p.model(), path);
+          [](const control::LoopPlant& p, const py::object& path) {
+            const std::string file = PathFrom(path);
+            const lti::Plant& model = p.model();
+            py::gil_scoped_release release;
+            io::WritePlantJson(model, file);
           },
           py::arg("path"),
           "Writes the plant file (JSON), atomically. Raises ValueError for a measured plant.")
-      .def_property_readonly("num_cells", &control::LoopPlant::num_cells)
+      .def_property_readonly("num_cells", &control::LoopPlant::num_cells,
+                             "n, the number of cells (sensor–actuator pairs).")
       .def_property_readonly("qs_gain", &control::LoopPlant::QuasiStaticGains,
                              "Quasi-static collocated gains G_ii^qs (V/V), one per cell.")
       .def_property_readonly("qs_loop_gain", &control::LoopPlant::QuasiStaticLoopGain,
@@ -327,6 +503,7 @@ PYBIND11_MODULE(_metabeam, m) {
           "frequency_response",
           [](const control::LoopPlant& p, const py::object& f_hz) {
             const lti::FrequencyGrid grid = PlantGrid(p, f_hz);
+            CheckLoopResources(p, grid);
             lti::FrequencyResponse G;
             {
               py::gil_scoped_release release;
@@ -359,8 +536,7 @@ PYBIND11_MODULE(_metabeam, m) {
                              "Whether every cell has the same law (the fast eigen route).")
       .def(
           "frequency_response",
-          [](const control::ControllerBank& b,
-             const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz) {
+          [](const control::ControllerBank& b, const py::object& f_hz) {
             return Eigen::MatrixXcd(b.Evaluate(GridFrom(f_hz, "f_hz")));
           },
           py::arg("f_hz"), "C_i(jω) per frequency and cell, a complex array (F, n).");
@@ -401,15 +577,57 @@ PYBIND11_MODULE(_metabeam, m) {
             return control::MakeResonantBank(p, s);
           },
           py::arg("plant"), "The bank resolved for a plant (gains and signs per cell).")
-      .def_readonly("fc_hz", &control::ResonantBankSpec::fc_hz)
-      .def_readonly("zeta", &control::ResonantBankSpec::zeta);
+      .def_property_readonly(
+          "fc_hz",
+          [](const control::ResonantBankSpec& s) {
+            return s.fcs_hz.empty() ? py::cast(s.fc_hz) : py::cast(s.fcs_hz);
+          },
+          "f_c in Hz: the one value, or the list of one per cell.")
+      .def_property_readonly(
+          "zeta",
+          [](const control::ResonantBankSpec& s) {
+            return s.zetas.empty() ? py::cast(s.zeta) : py::cast(s.zetas);
+          },
+          "ζ: the one value, or the list of one per cell.")
+      .def_property_readonly(
+          "gain",
+          [](const control::ResonantBankSpec& s) -> py::object {
+            if (!s.gains.empty()) return py::cast(s.gains);
+            return s.gain ? py::cast(*s.gain) : py::none();
+          },
+          "g in V/V: the one value, the list of one per cell, or None (gain_fraction of each "
+          "cell's quasi-static limit).")
+      .def_readonly("gain_fraction", &control::ResonantBankSpec::gain_fraction)
+      .def_property_readonly(
+          "sign",
+          [](const control::ResonantBankSpec& s) -> py::object {
+            if (!s.signs.empty()) return py::cast(s.signs);
+            return s.sign ? py::cast(*s.sign) : py::str("auto");
+          },
+          "σ: the one value, the list of one per cell, or \"auto\" (σ_i = −sign(G_ii^qs)).")
+      .def("__repr__", [](const control::ResonantBankSpec& s) {
+        const py::object self = py::cast(s);
+        return "metabeam.ResonantBank(gain=" + Repr(self.attr("gain")) +
+               ", zeta=" + Repr(self.attr("zeta")) + ", fc_hz=" + Repr(self.attr("fc_hz")) +
+               ", sign=" + Repr(self.attr("sign")) +
+               (s.gain || !s.gains.empty()
+                    ? ""
+                    : ", gain_fraction=" + Repr(py::float_(s.gain_fraction))) +
+               ")";
+      });
 
   py::class_<io::Project>(
       m, "Project",
       "A project file (TOML, docs/project-file.md): Project.load(path), "
       "Project.from_dict(d), Project.from_text(text); plant(), bank(), run(out=DIR).")
-      .def_static("load", &io::ReadProject, py::arg("path"),
-                  "Reads a project file (TOML, docs/project-file.md).")
+      .def_static(
+          "load",
+          [](const py::object& path) {
+            const std::string file = PathFrom(path);
+            py::gil_scoped_release release;
+            return io::ReadProject(file);
+          },
+          py::arg("path"), "Reads a project file (TOML, docs/project-file.md).")
       .def_static(
           "from_text",
           [](const std::string& text, const std::string& name) {
@@ -421,8 +639,24 @@ PYBIND11_MODULE(_metabeam, m) {
           "_from_toml_of",
           [](const py::dict& d, const std::string& name) {
             std::ostringstream text;
-            text << TomlTable(d, "");
-            return io::ParseProject(text.str(), name);
+            text << TomlTable(d, "", 0);
+            try {
+              return io::ParseProject(text.str(), name);
+            } catch (const std::invalid_argument& e) {
+              // The reader places its messages at a line of the text written here, which
+              // the caller never saw: "name:30: controller.zeta ..." → "name: controller.zeta
+              // ...". The key is named in the message itself.
+              std::string what = e.what();
+              const std::string head = name + ":";
+              if (what.rfind(head, 0) == 0) {
+                size_t end = head.size();
+                while (end < what.size() && std::isdigit(static_cast<unsigned char>(what[end])))
+                  ++end;
+                if (end > head.size() && end < what.size() && what[end] == ':')
+                  what.erase(head.size(), end - head.size() + 1);
+              }
+              throw std::invalid_argument(what);
+            }
           },
           py::arg("d"), py::arg("name"))
       .def(
@@ -458,6 +692,11 @@ PYBIND11_MODULE(_metabeam, m) {
             {
               py::gil_scoped_release release;
               if (!out.empty()) report::CheckReportDestination(out, {p.path}, {});
+              const study::ModelSize size = ProjectSize(p);
+              std::optional<study::ModelSize> experiment_size;
+              if (options.experiment)
+                experiment_size = p.beam ? ProjectSize(study::ExperimentProject(p)) : size;
+              CheckResources(study::EstimateRun(p, size, experiment_size));
               const study::Study s = study::RunStudy(p, options);
               if (out.empty()) {
                 summary = report::SummaryJson(s, report::BuildFigures(s)).dump();
@@ -498,12 +737,13 @@ PYBIND11_MODULE(_metabeam, m) {
 
   m.def(
       "read_frf",
-      [](const std::string& path) {
+      [](const py::object& path) {
+        const std::string file = PathFrom(path);
         std::vector<std::string> notes;
         std::optional<io::FrfMatrix> read;
         {
           py::gil_scoped_release release;
-          read = io::ReadFrfFile(path, &notes);
+          read = io::ReadFrfFile(file, &notes);
         }
         io::FrfMatrix& f = *read;
         py::dict out;
@@ -520,22 +760,28 @@ PYBIND11_MODULE(_metabeam, m) {
         return out;
       },
       py::arg("path"),
-      "Reads an FRF file (UFF58 .uff/.unv, MATLAB .mat, .csv): a dict with f_hz, H (F, p, m), "
-      "outputs, inputs, function, coherence (if any) and notes.");
+      "Reads an FRF file (UFF58 .uff/.unv, MATLAB .mat, .csv): a dict with f_hz (F,) in Hz, H "
+      "complex (F, p, m) outputs × inputs, outputs and inputs (channel names), function "
+      "(\"frf\", ...), coherence (F, p, m) if the file has it, and notes (what the reader "
+      "assumed).\nRaises ValueError naming the file and the record for a file that is missing, "
+      "unreadable or malformed.");
   m.def(
       "write_frf",
-      [](const std::string& path,
-         const py::array_t<double, py::array::c_style | py::array::forcecast>& f_hz,
-         const py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>& H,
+      [](const py::object& path, const py::object& f_hz, const py::object& H,
          std::vector<std::string> outputs, std::vector<std::string> inputs) {
+        const std::string file = PathFrom(path);
         const io::FrfMatrix f = FrfFrom(f_hz, H, std::move(outputs), std::move(inputs));
         py::gil_scoped_release release;
-        io::WriteFrfFile(f, path);
+        io::WriteFrfFile(f, file);
       },
       py::arg("path"), py::arg("f_hz"), py::arg("H"),
       py::arg("outputs") = std::vector<std::string>{},
       py::arg("inputs") = std::vector<std::string>{},
-      "Writes an FRF file; the format follows the extension (.uff, .mat, .csv).");
+      "Writes an FRF file, atomically; the format follows the extension (.uff/.unv, .mat, "
+      ".csv). f_hz: (F,) increasing frequencies in Hz; H: complex (F, p, m), outputs × inputs; "
+      "outputs, inputs: channel names (default out1…, in1…).\n"
+      "Raises ValueError for arrays of the wrong shape or dtype, values that are not finite, "
+      "an unknown extension or a folder that cannot be written.");
 
   m.def(
       "_design",
@@ -544,11 +790,16 @@ PYBIND11_MODULE(_metabeam, m) {
         std::string out;
         {
           py::gil_scoped_release release;
-          const study::DesignSetup setup(p);
           study::DesignOptions options;
           options.targets_hz = std::move(targets_hz);
           options.band_hz = band_hz;
           options.Validate();
+          const size_t targets =
+              options.targets_hz.empty() ? p.analysis.targets_hz.size() : options.targets_hz.size();
+          CheckResources(
+              study::EstimateDesign(p, ProjectSize(p), static_cast<double>(targets),
+                                    "targets_hz (" + std::to_string(targets) + " values)"));
+          const study::DesignSetup setup(p);
           nlohmann::json all = nlohmann::json::array();
           for (const study::TargetDesign& d : study::DesignTargets(setup, options))
             all.push_back(study::DesignJson(d, setup.signs));
@@ -565,11 +816,18 @@ PYBIND11_MODULE(_metabeam, m) {
         study::SweepResult r;
         {
           py::gil_scoped_release release;
-          const study::DesignSetup setup(p);
           study::SweepOptions options;
           options.gains = std::move(gains);
           options.zetas = std::move(zetas);
           options.fcs_hz = std::move(fcs_hz);
+          const size_t targets =
+              options.fcs_hz.empty() ? p.analysis.targets_hz.size() : options.fcs_hz.size();
+          const size_t points = options.gains.size() * options.zetas.size() * targets;
+          CheckResources(study::EstimateSweep(
+              p, ProjectSize(p), static_cast<double>(options.gains.size()),
+              static_cast<double>(options.zetas.size()), static_cast<double>(targets), false,
+              "gains × zetas × fcs_hz (" + std::to_string(points) + " points)"));
+          const study::DesignSetup setup(p);
           r = study::RunProjectSweep(setup, options);
         }
         const auto N = static_cast<Eigen::Index>(r.points.size());
@@ -616,6 +874,9 @@ PYBIND11_MODULE(_metabeam, m) {
         const analysis::Metric rank_by = analysis::MetricFromString(metric);
         {
           py::gil_scoped_release release;
+          const study::ModelSize size = ProjectSize(p);
+          CheckResources(study::EstimateDesign(p, size, 1.0 + size.cells,
+                                               "cells (" + std::to_string(size.cells) + ")"));
           const study::DesignSetup setup(p);
           out = study::CellsJson(setup, study::AnalyzeCells(setup, fc_hz), rank_by).dump();
         }
@@ -638,6 +899,14 @@ PYBIND11_MODULE(_metabeam, m) {
         sysid::ExperimentSpec spec;
         {
           py::gil_scoped_release release;
+          {
+            const double duration = options.duration_s.value_or(p.experiment.excitation.duration_s);
+            io::Project experiment = study::ExperimentProject(p);
+            if (options.input) experiment.experiment.excitation.input = *options.input;
+            CheckResources(study::EstimateSimulation(
+                experiment, ProjectSize(experiment), duration, time_series, false,
+                "duration_s (" + std::to_string(duration) + " s)"));
+          }
           const study::SimulationSetup setup = study::PrepareSimulation(p, options);
           spec = setup.spec;
           r = study::RunSimulation(setup);
@@ -682,14 +951,12 @@ PYBIND11_MODULE(_metabeam, m) {
 
   m.def(
       "_transmissibility",
-      [](const control::LoopPlant& plant, const py::object& bank, const py::object& f_hz, int cell,
-         const std::string& method, bool check_stability) {
+      [](const control::LoopPlant& plant, const py::object& bank, const py::object& f_hz,
+         const py::object& cell_in, const std::string& method, bool check_stability) {
         const lti::FrequencyGrid grid = PlantGrid(plant, f_hz);
         const control::ControllerBank b = BankFor(plant, bank);
-        if (cell < 1 || cell > plant.num_cells()) {
-          throw std::invalid_argument("cell must be in 1…" + std::to_string(plant.num_cells()) +
-                                      "; got " + std::to_string(cell) + ".");
-        }
+        const int cell = CellIndex(cell_in, "cell", plant.num_cells());
+        CheckLoopResources(plant, grid);
         const analysis::ClosedLoopMethod m = analysis::ClosedLoopMethodFromString(
             method == "auto" ? std::string(analysis::ToString(analysis::ClosedLoopMethod{}))
                              : method);
@@ -751,13 +1018,11 @@ PYBIND11_MODULE(_metabeam, m) {
       "A plant's loop response on one grid, kept with its eigen-structure, for many "
       "closed-loop evaluations: ClosedLoop(plant, f_hz, cell=1).evaluate(bank) -> "
       "Transmissibility. No stability check (use metabeam.stability).")
-      .def(py::init([](const control::LoopPlant& plant, const py::object& f_hz, int cell) {
+      .def(py::init([](const control::LoopPlant& plant, const py::object& f_hz,
+                       const py::object& cell_in) {
              const lti::FrequencyGrid grid = PlantGrid(plant, f_hz);
-             if (cell < 1 || cell > plant.num_cells()) {
-               throw std::invalid_argument("cell must be in 1…" +
-                                           std::to_string(plant.num_cells()) + "; got " +
-                                           std::to_string(cell) + ".");
-             }
+             const int cell = CellIndex(cell_in, "cell", plant.num_cells());
+             CheckLoopResources(plant, grid);
              py::gil_scoped_release release;
              const lti::FrequencyResponse G = plant.LoopResponse(grid);
              return std::make_unique<ClosedLoop>(
@@ -772,6 +1037,24 @@ PYBIND11_MODULE(_metabeam, m) {
       .def_property_readonly("cell", [](const ClosedLoop& c) { return c.engine.excitation() + 1; })
       .def_property_readonly("num_cells", [](const ClosedLoop& c) { return c.engine.num_cells(); })
       .def_readonly("open", &ClosedLoop::open, "Open-loop x_k/x_cell, complex (F, n).")
+      .def(
+          "curve",
+          [](const ClosedLoop& c, const py::object& bank, const py::object& k) {
+            const control::ControllerBank b = BankFor(c.plant, bank);
+            const int n = c.engine.num_cells();
+            const int sensor = k.is_none() ? n : CellIndex(k, "k", n);
+            Eigen::VectorXcd ratio;
+            {
+              py::gil_scoped_release release;
+              c.engine.EvaluateRatio(b, sensor - 1, &ratio);
+            }
+            return ratio;
+          },
+          py::arg("bank"), py::arg("k") = py::none(),
+          "x_k/x_cell alone with `bank`'s controllers, a complex array (F,); k 1-based "
+          "(default: the last cell). For identical controllers about 3× faster than "
+          "evaluate(), which computes every sensor. Raises ValueError for a bank that does not "
+          "fit the plant or a k that is not a cell.")
       .def(
           "_evaluate",
           [](const ClosedLoop& c, const py::object& bank) {
@@ -788,11 +1071,12 @@ PYBIND11_MODULE(_metabeam, m) {
   m.def(
       "_identify",
       [](const py::object& path, const py::object& f_hz, const py::object& H,
-         std::vector<std::string> outputs, std::vector<std::string> inputs, int order,
-         int max_order, const std::string& weight, bool symmetric, bool fit_d, bool reduce) {
+         std::vector<std::string> outputs, std::vector<std::string> inputs, const py::object& order,
+         const py::object& max_order, const std::string& weight, bool symmetric, bool fit_d,
+         bool reduce) {
         sysid::VectorFitOptions o;
-        o.order = order;
-        o.max_order = max_order;
+        o.order = IntFrom(order, "order", 0, 1 << 20);
+        o.max_order = IntFrom(max_order, "max_order", 1, 1 << 20);
         o.weight = sysid::FitWeightFromString(weight);
         if (o.weight == sysid::FitWeight::kUser) {
           throw std::invalid_argument(
@@ -803,16 +1087,17 @@ PYBIND11_MODULE(_metabeam, m) {
         if (reduce) o.realization_growth = sysid::VectorFitOptions::kReducedRealizationGrowth;
         study::Measurement meas;
         if (!path.is_none()) {
-          meas = study::ReadMeasurement(path.cast<std::string>(), outputs, inputs);
+          meas = study::ReadMeasurement(PathFrom(path), outputs, inputs);
         } else {
-          meas.matrix = FrfFrom(
-              f_hz.cast<py::array_t<double, py::array::c_style | py::array::forcecast>>(),
-              H.cast<
-                  py::array_t<std::complex<double>, py::array::c_style | py::array::forcecast>>(),
-              std::move(outputs), std::move(inputs));
+          meas.matrix = FrfFrom(f_hz, H, std::move(outputs), std::move(inputs));
         }
         const lti::FrequencyResponse& r = meas.matrix.response;
         o.Validate(r.num_frequencies(), r.num_outputs(), r.num_inputs());
+        CheckResources(study::EstimateIdentify(r.num_frequencies(), r.num_outputs(), r.num_inputs(),
+                                               o.order > 0 ? o.order : o.max_order,
+                                               o.order > 0
+                                                   ? "order " + std::to_string(o.order)
+                                                   : "max_order " + std::to_string(o.max_order)));
         std::optional<study::Identification> fitted;
         {
           py::gil_scoped_release release;

@@ -63,7 +63,7 @@ def test_per_cell_values_and_bad_input():
     f = np.geomspace(50, 1500, 30)
     np.testing.assert_array_equal(metabeam.transmissibility(plant, bank, f).closed,
                                   metabeam.transmissibility(plant, same, f).closed)
-    with pytest.raises(ValueError, match="cell must be in 1"):
+    with pytest.raises(ValueError, match=r"cell must be an integer in \[1, 7\]; got 0"):
         metabeam.transmissibility(plant, same, f, cell=0)
     with pytest.raises(ValueError, match="zeta"):
         metabeam.ResonantBank(zeta="high")

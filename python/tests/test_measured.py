@@ -113,9 +113,11 @@ def test_a_project_from_a_dict_is_the_file():
     d["controller"]["zeta"] = 0.2
     edited = metabeam.Project.from_dict(d, name=SEED)
     assert edited.to_dict()["controller"]["zeta"] == 0.2
-    with pytest.raises(ValueError, match=r"controller\.zeta"):
-        d["controller"]["zeta"] = -1.0
-        metabeam.Project.from_dict(d, name=SEED)
+    d["controller"]["zeta"] = -1.0
+    with pytest.raises(ValueError) as bad:
+        metabeam.Project.from_dict(d, name="edited.toml")
+    # The key and value, without a line number of a text the caller never saw.
+    assert str(bad.value) == "edited.toml: controller.zeta must be > 0; got -1."
     with pytest.raises(ValueError, match="beam.length_m"):
         metabeam.Project.from_dict({"beam": {"length_m": 1.0}})
     with pytest.raises(ValueError, match=r"controller\.zeta: a project value"):
@@ -144,11 +146,20 @@ def test_the_closed_loop_engine_equals_the_full_solve():
                  metabeam.ResonantBank(zeta=[0.1, 0.2, 0.1, 0.2, 0.1, 0.2, 0.1], fc_hz=300.0)):
         fast = loop.evaluate(bank)
         ref = metabeam.transmissibility(plant, bank, f, method="full")
+        # One ratio alone (two rows of the eigen-structure for identical controllers) is the
+        # same column to round-off.
+        for k in (1, 4, 7):
+            one = loop.curve(bank, k)
+            assert one.shape == (f.size,)
+            np.testing.assert_allclose(one, fast.closed[:, k - 1], rtol=1e-13, atol=0)
+        np.testing.assert_array_equal(loop.curve(bank), loop.curve(bank, 7))
         np.testing.assert_array_equal(fast.open, ref.open)
         scale = np.abs(ref.closed).max(axis=1, keepdims=True)
         assert (np.abs(fast.closed - ref.closed) / scale).max() < 1e-11
     with pytest.raises(ValueError, match="cell must be"):
         metabeam.ClosedLoop(plant, f, cell=8)
+    with pytest.raises(ValueError, match="k must be"):
+        loop.curve(metabeam.ResonantBank(zeta=0.1, fc_hz=500.0), 0)
     with pytest.raises(ValueError, match="f_hz is needed"):
         metabeam.ClosedLoop(plant)
 

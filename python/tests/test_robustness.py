@@ -8,6 +8,7 @@ import pytest
 import metabeam
 
 IDEAL = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "ideal_plant.json")
+SEED = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "seed.toml")
 
 
 def _rss_kib():
@@ -77,3 +78,60 @@ def test_large_arrays_come_without_a_copy():
                                   f, check_stability=False)
     assert not t.closed.flags.owndata and t.closed.flags.f_contiguous
     assert repr(plant) == "<metabeam.Plant: 7 cells, 40 states>"
+
+
+def test_hostile_input_is_refused_with_a_value_error():
+    plant = metabeam.Plant.load(IDEAL)
+    bank = metabeam.ResonantBank(gain=4.0, zeta=0.1, fc_hz=500.0)
+    f = np.geomspace(10.0, 2000.0, 20)
+    bad = [
+        # complex where real values belong would lose the imaginary part
+        (lambda: plant.frequency_response(f + 1j), "complex values"),
+        (lambda: metabeam.Plant(plant.A + 1j, plant.B, plant.C, plant.D,
+                                actuators=plant.actuators, sensors=plant.sensors), "complex"),
+        (lambda: plant.frequency_response(np.array([])), "at least one frequency"),
+        (lambda: plant.frequency_response(np.array([-1.0])), r"f_hz\[0\] must be .*>= 0 Hz"),
+        (lambda: plant.frequency_response(np.array([100.0, np.inf])), r"f_hz\[1\]"),
+        (lambda: metabeam.transmissibility(plant, bank, f, cell=2**40), "cell must be an integer"),
+        (lambda: metabeam.transmissibility(plant, bank, f, cell=1.5), "cell must be an integer"),
+        (lambda: metabeam.transmissibility(plant, bank, f, cell=True), "cell must be an integer"),
+        (lambda: metabeam.Plant(plant.A, plant.B, plant.C, plant.D, actuators=[2**40],
+                                sensors=[0]), r"actuators\[0\]"),
+        (lambda: metabeam.Plant.from_frf(f, np.ones((20, 1, 1)), unstable_poles=2**40),
+         "unstable_poles"),
+        (lambda: metabeam.identify(f, np.ones((20, 1, 1)), order=2**40), "order"),
+        (lambda: metabeam.write_frf("x.uff", f, np.zeros((20, 0, 1))), "outputs and inputs"),
+        (lambda: metabeam.Project.from_dict({"controller": {"zeta": 2**70}}), "64 bits"),
+        (lambda: metabeam.design(metabeam.Project.load(SEED), targets_hz=[]), "targets_hz"),
+        (lambda: metabeam.sweep(metabeam.Project.load(SEED), np.linspace(1, 2, 100_000),
+                                np.linspace(0.1, 0.2, 100_000)), "more than the budget"),
+    ]
+    for call, message in bad:
+        with pytest.raises(ValueError, match=message):
+            call()
+    # A value that contains itself, or nests deeper than any project, ends with an error.
+    x = []
+    x.append(x)
+    with pytest.raises(ValueError, match="nested deeper"):
+        metabeam.Project.from_dict({"controller": {"zeta": x}})
+    d = {}
+    d["a"] = d
+    with pytest.raises(ValueError, match="nested deeper"):
+        metabeam.Project.from_dict(d)
+
+
+def test_numpy_scalars_paths_and_per_cell_values_are_taken_as_given():
+    import pathlib
+    b = metabeam.ResonantBank(gain=np.float32(4.0), zeta=np.float64(0.1), fc_hz=np.int64(500))
+    assert (b.gain, b.zeta, b.fc_hz, b.sign) == (4.0, 0.1, 500.0, "auto")
+    per = metabeam.ResonantBank(zeta=[0.3] * 7, fc_hz=np.full(7, 100.0))
+    assert per.zeta == [0.3] * 7 and per.fc_hz == [100.0] * 7 and per.gain is None
+    plant = metabeam.Plant.load(pathlib.Path(IDEAL))
+    assert plant.num_cells == 7
+    project = metabeam.Project.from_dict({"plant": {"file": np.str_(IDEAL)},
+                                          "controller": {"zeta": np.float64(0.2),
+                                                         "fc_hz": np.array(400.0)}})
+    assert project.to_dict()["controller"]["zeta"] == 0.2
+    assert project.to_dict()["controller"]["fc_hz"] == 400.0
+    with pytest.raises(TypeError):
+        metabeam.Project.load(SEED).bank(plant=5)

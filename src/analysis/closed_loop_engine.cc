@@ -152,6 +152,44 @@ void IdenticalKernel(int n, int F, int j, int k0, int k1, const double* __restri
   StoreTransmissibility(n, F, j, k0, K, acc_re, acc_im, mu_re, mu_im, t, ratio);
 }
 
+// Identical controllers, one ratio: x_q/x_j = Σ_r P_qr μ_r / Σ_r P_jr μ_r over frequencies
+// k0 ≤ k < k1, written as interleaved complex values into ratio (length F).
+METABEAM_MULTIVERSION
+void IdenticalRatioKernel(int n, int F, int j, int q, int k0, int k1,
+                          const double* __restrict lam_re, const double* __restrict lam_im,
+                          const double* __restrict p_re, const double* __restrict p_im,
+                          const double* __restrict c, double* __restrict ratio) {
+  const int K = k1 - k0;
+  alignas(64) double num_re[kChunk], num_im[kChunk], den_re[kChunk], den_im[kChunk];
+  for (int k = 0; k < K; ++k) num_re[k] = num_im[k] = den_re[k] = den_im[k] = 0.0;
+  for (int r = 0; r < n; ++r) {
+    const double* lr = lam_re + static_cast<size_t>(r) * F + k0;
+    const double* li = lam_im + static_cast<size_t>(r) * F + k0;
+    const double* qr = p_re + (static_cast<size_t>(q) * n + r) * F + k0;
+    const double* qi = p_im + (static_cast<size_t>(q) * n + r) * F + k0;
+    const double* jr = p_re + (static_cast<size_t>(j) * n + r) * F + k0;
+    const double* ji = p_im + (static_cast<size_t>(j) * n + r) * F + k0;
+    for (int k = 0; k < K; ++k) {
+      const double cr = c[2 * (k0 + k)], ci = c[2 * (k0 + k) + 1];
+      const double dr = 1.0 + cr * lr[k] - ci * li[k];
+      const double di = cr * li[k] + ci * lr[k];
+      const double inv = 1.0 / (dr * dr + di * di);
+      const double mr = (lr[k] * dr + li[k] * di) * inv;
+      const double mi = (li[k] * dr - lr[k] * di) * inv;
+      num_re[k] += qr[k] * mr - qi[k] * mi;
+      num_im[k] += qr[k] * mi + qi[k] * mr;
+      den_re[k] += jr[k] * mr - ji[k] * mi;
+      den_im[k] += jr[k] * mi + ji[k] * mr;
+    }
+  }
+  double* out = ratio + 2 * static_cast<size_t>(k0);
+  for (int k = 0; k < K; ++k) {
+    const double inv = 1.0 / (den_re[k] * den_re[k] + den_im[k] * den_im[k]);
+    out[2 * k] = (num_re[k] * den_re[k] + num_im[k] * den_im[k]) * inv;
+    out[2 * k + 1] = (num_im[k] * den_re[k] - num_re[k] * den_im[k]) * inv;
+  }
+}
+
 // Per-cell controllers: unpivoted elimination of (I + G C) x = G e_j over frequencies
 // k0 ≤ k < k1. Frequencies whose pivots fail the ratio check are flagged in `bad`.
 // Work arrays: m_* n·n·kChunk, x_* n·kChunk, inv_* n·kChunk.
@@ -324,6 +362,7 @@ struct Workspace {
   std::vector<int> bad;
   Eigen::MatrixXcd controller;
   std::vector<Eigen::MatrixXcd> block_controllers;
+  Transmissibility transmissibility;  // EvaluateRatio's full evaluation of a per-cell bank
   void Reserve(int n) {
     const size_t nn = static_cast<size_t>(n) * n * kChunk, nk = static_cast<size_t>(n) * kChunk;
     if (a.size() < nn) {
@@ -446,24 +485,30 @@ void ClosedLoopEngine::PrepareOutput(Transmissibility* out) const {
   if (out->ratio.rows() != F_ || out->ratio.cols() != n_) out->ratio.resize(F_, n_);
 }
 
-void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
-  Transmissibility* out = setting.out;
+Eigen::VectorXcd ClosedLoopEngine::SolveAt(int k, const std::complex<double>* c,
+                                           bool identical) const {
   const auto Gk = G_.Matrix(k);
   Eigen::MatrixXcd M(n_, n_);
   for (int b = 0; b < n_; ++b)
-    M.col(b) = Gk.col(b) * setting.c[k + static_cast<size_t>(setting.identical ? 0 : b) * F_];
+    M.col(b) = Gk.col(b) * c[k + static_cast<size_t>(identical ? 0 : b) * F_];
   M.diagonal().array() += 1.0;
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
   if (internal::HasUnusablePivot(lu)) {
     throw std::runtime_error(
         fmt::format("ClosedLoopEngine: I + G·C is singular at {:.6g} Hz.", grid_[k] / lti::kTwoPi));
   }
-  const Eigen::VectorXcd T = lu.solve(Gk.col(excitation_));
+  Eigen::VectorXcd T = lu.solve(Gk.col(excitation_));
   if (!(std::abs(T[excitation_]) > 0.0)) {
     throw std::runtime_error(
         fmt::format("ClosedLoopEngine: x_{} is 0 at {:.6g} Hz; the ratios have no value there.",
                     excitation_ + 1, grid_[k] / lti::kTwoPi));
   }
+  return T;
+}
+
+void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
+  Transmissibility* out = setting.out;
+  const Eigen::VectorXcd T = SolveAt(k, setting.c, setting.identical);
   out->response.row(k) = T.transpose();
   out->ratio.row(k) = T.transpose() / T[excitation_];
   out->ratio(k, excitation_) = 1.0;
@@ -551,6 +596,37 @@ void ClosedLoopEngine::Evaluate(const control::ControllerBank& bank, Transmissib
   ControllerResponse(bank, &ws.controller);
   const Setting setting{bank.IsIdentical(), ws.controller.data(), out};
   EvaluateBlock(&setting, 1);
+}
+
+void ClosedLoopEngine::EvaluateRatio(const control::ControllerBank& bank, int k,
+                                     Eigen::VectorXcd* ratio) const {
+  if (k < 0 || k >= n_) {
+    throw std::invalid_argument(
+        fmt::format("ClosedLoopEngine::EvaluateRatio(): the sensor must be a cell in 1…{}; got {}.",
+                    n_, k + 1));
+  }
+  if (ratio->size() != F_) ratio->resize(F_);
+  Workspace& ws = ThreadWorkspace();
+  if (!bank.IsIdentical()) {
+    Evaluate(bank, &ws.transmissibility);
+    *ratio = ws.transmissibility.ratio.col(k);
+    return;
+  }
+  ControllerResponse(bank, &ws.controller);
+  if (k == excitation_) {
+    ratio->setOnes();
+    return;
+  }
+  const double* c = reinterpret_cast<const double*>(ws.controller.data());
+  double* out = reinterpret_cast<double*>(ratio->data());
+  for (int k0 = 0; k0 < F_; k0 += kChunk) {
+    IdenticalRatioKernel(n_, F_, excitation_, k, k0, std::min(F_, k0 + kChunk), lam_re_.data(),
+                         lam_im_.data(), p_re_.data(), p_im_.data(), c, out);
+  }
+  for (int f : fallback_) {
+    const Eigen::VectorXcd T = SolveAt(f, ws.controller.data(), true);
+    (*ratio)(f) = T[k] / T[excitation_];
+  }
 }
 
 void ClosedLoopEngine::EvaluateMany(const std::vector<control::ControllerBank>& banks,

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <stdexcept>
 
 #include "metabeam/analysis/sweep.h"
@@ -138,6 +139,13 @@ double PhysicalMemoryBytes() {
   return static_cast<double>(pages) * static_cast<double>(page);
 }
 
+ResourceBudget EnvironmentBudget() {
+  if (const char* env = std::getenv("METABEAM_MAX_MEMORY"); env && *env) {
+    return {ParseByteSize(env, "METABEAM_MAX_MEMORY"), fmt::format("METABEAM_MAX_MEMORY={}", env)};
+  }
+  return DefaultResourceBudget();
+}
+
 ResourceBudget DefaultResourceBudget() {
   const double physical = PhysicalMemoryBytes();
   if (!(physical > 0.0)) {
@@ -219,11 +227,11 @@ void CheckBudget(const ResourceEstimate& estimate, const ResourceBudget& budget)
   const ResourceTerm& t = estimate.Largest();
   throw std::invalid_argument(fmt::format(
       "{} needs about {} for {} ({} = {}{}), more than the budget of {} ({}); lower the value, "
-      "or raise the budget with --max-memory SIZE or METABEAM_MAX_MEMORY.",
+      "or raise the budget with {}.",
       t.driver, FormatBytes(bytes), estimate.command, t.what, FormatBytes(t.bytes),
       bytes - t.bytes >= 0.01 * bytes ? fmt::format("; the rest {}", FormatBytes(bytes - t.bytes))
                                       : "",
-      FormatBytes(budget.bytes), budget.source));
+      FormatBytes(budget.bytes), budget.source, budget.raise_with));
 }
 
 std::optional<std::string> TimeNote(const ResourceEstimate& estimate, double threshold_s) {
@@ -301,6 +309,15 @@ ModelSize SizeOfPlant(const lti::Plant& plant, const std::string& file) {
   size.outputs = plant.state_space().num_outputs();
   size.states = plant.state_space().num_states();
   size.driver = fmt::format("plant file '{}' ({} states, {} cells)", file, size.states, size.cells);
+  return size;
+}
+
+ModelSize SizeOfLoopPlant(const control::LoopPlant& plant, const std::string& name) {
+  if (plant.has_state_space()) return SizeOfPlant(plant.model(), name);
+  ModelSize size;
+  size.cells = size.inputs = size.outputs = plant.num_cells();
+  size.grid_points = plant.measured()->num_frequencies();
+  size.driver = fmt::format("measured FRF '{}'", name);
   return size;
 }
 

@@ -87,6 +87,39 @@ TEST(ClosedLoopEngineTest, FallbacksGiveTheSameAnswer) {
   EXPECT_LT(ClosedLoopEngine(G).num_eigen_fallbacks(), G.num_frequencies() / 10);
 }
 
+TEST(ClosedLoopEngineTest, OneRatioIsEvaluatesColumn) {
+  // The one-ratio route reads two rows of the eigen-structure; it must give Evaluate's column
+  // to round-off for every sensor, excitation and bank, and through the LU fallback too.
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions strict;
+  strict.max_eigenvector_condition = 1.0;
+  for (const ClosedLoopEngineOptions& options : {ClosedLoopEngineOptions{}, strict}) {
+    for (int j : {0, 4}) {
+      const ClosedLoopEngine engine(G, j, options);
+      Transmissibility all;
+      Eigen::VectorXcd one;
+      for (const auto& bank : Banks()) {
+        engine.Evaluate(bank, &all);
+        for (int k = 0; k < 7; ++k) {
+          engine.EvaluateRatio(bank, k, &one);
+          ASSERT_EQ(one.size(), G.num_frequencies());
+          EXPECT_LT(testing::EntrywiseRelative(one, all.ratio.col(k)), 1e-13)
+              << "j " << j << " k " << k << " identical " << bank.IsIdentical();
+          const Transmissibility ref = ClosedLoopTransmissibility(G, bank, j);
+          EXPECT_LT(testing::EntrywiseRelative(one, ref.ratio.col(k)), kAgreeEntrywise);
+        }
+      }
+    }
+  }
+  const ClosedLoopEngine engine(G);
+  Eigen::VectorXcd one;
+  EXPECT_THROW(engine.EvaluateRatio(Banks()[0], 7, &one), std::invalid_argument);
+  EXPECT_THROW(engine.EvaluateRatio(Banks()[0], -1, &one), std::invalid_argument);
+  EXPECT_THROW(engine.EvaluateRatio(control::ControllerBank::Identical(3, {-1.0, 1.0, 0.1, 3000.0}),
+                                    1, &one),
+               std::invalid_argument);
+}
+
 TEST(ClosedLoopEngineTest, KernelsAloneGiveTheAnswer) {
   // With the fallbacks switched off (no condition or pivot limit), the answer must come from the
   // vectorized kernels themselves: a kernel that only flagged frequencies would fail here.

@@ -70,6 +70,13 @@ class ClosedLoopEngine {
   /// when its shape differs, so reusing one output allocates nothing.
   /// @throws std::invalid_argument if the bank size differs from n.
   void Evaluate(const control::ControllerBank& bank, Transmissibility* out) const;
+  /// One ratio x_k/x_j (sensor k, 0-based) of `bank`'s closed loop, F values into `ratio`
+  /// (resized only when its size differs). Identical controllers read only rows k and j of the
+  /// cached eigen-structure: x_k/x_j = Σ_r P_kr μ_r / Σ_r P_jr μ_r, μ_r = λ_r/(1 + c λ_r),
+  /// about 2n complex products and n complex divisions per frequency instead of n² + n; per-cell
+  /// banks take Evaluate's route. Agrees with Evaluate's column k to round-off (tested).
+  /// @throws std::invalid_argument if the bank size differs from n or k is not a cell.
+  void EvaluateRatio(const control::ControllerBank& bank, int k, Eigen::VectorXcd* ratio) const;
   /// Identical controllers given by their response c (length F).
   void EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibility* out) const;
   /// Per-cell controllers given by their response (F×n).
@@ -101,6 +108,9 @@ class ClosedLoopEngine {
   void PrepareOutput(Transmissibility* out) const;
   // Solves frequency k by partial-pivoting LU; c as in Setting.
   void SolveByLu(int k, const Setting& setting) const;
+  // T = (I + G C)⁻¹ G e_j at frequency k by partial-pivoting LU, with the checks SolveByLu
+  // makes; c as in Setting.
+  Eigen::VectorXcd SolveAt(int k, const std::complex<double>* c, bool identical) const;
 
   int n_ = 0, F_ = 0, excitation_ = 0;
   ClosedLoopEngineOptions options_;

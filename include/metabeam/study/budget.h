@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "metabeam/control/loop_plant.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/plant.h"
 
@@ -58,6 +59,8 @@ struct ResourceBudget {
   /// Where it came from, for messages: "--max-memory 8G", "METABEAM_MAX_MEMORY=8G", or "half of
   /// the 16 GB of physical memory".
   std::string source;
+  /// How a user raises it, for the message of a refused estimate.
+  std::string raise_with = "--max-memory SIZE or METABEAM_MAX_MEMORY";
 };
 
 /// The machine's physical memory, B (sysconf), or 0 if it cannot be read.
@@ -67,6 +70,9 @@ double PhysicalMemoryBytes();
 /// where that cannot be read.
 ResourceBudget DefaultResourceBudget();
 inline constexpr double kDefaultMemoryFraction = 0.5;
+/// The budget METABEAM_MAX_MEMORY sets ("8G", as ParseByteSize reads it), or the default.
+/// @throws std::invalid_argument naming the variable for a value ParseByteSize refuses.
+ResourceBudget EnvironmentBudget();
 inline constexpr double kFallbackBudgetBytes = 4e9;
 
 /// A size such as "8G", "500M", "1.5G", "64K", "2T" or "1000000" (bytes), with an optional "B"
@@ -120,6 +126,9 @@ ModelSize SizeOfBeamModel(const io::Project& project, const beam::BeamSpec& spec
                           const ResourceBudget* budget = nullptr);
 /// The sizes of a plant read from `file` (for the driver text).
 ModelSize SizeOfPlant(const lti::Plant& plant, const std::string& file);
+/// The sizes of a loop plant: SizeOfPlant for a model, the cells and the measured grid for a
+/// measured response. `name` stands for the plant in the driver text.
+ModelSize SizeOfLoopPlant(const control::LoopPlant& plant, const std::string& name);
 
 // ---- per command ----------------------------------------------------------------------------
 
