@@ -10,6 +10,7 @@
 #include <pybind11/stl.h>
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cctype>
 #include <complex>
 #include <cstdint>
@@ -348,6 +349,43 @@ void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGri
                                       "f_hz (" + std::to_string(grid.size()) + " frequencies)"));
 }
 
+// A bank given by its own values alone: gains and signs explicit (scalars or per cell), n the
+// length of the lists (1 if none).
+control::ControllerBank ExplicitBank(const control::ResonantBankSpec& s) {
+  if (!s.gain && s.gains.empty()) {
+    throw std::invalid_argument(
+        "the bank's gains are a fraction of each cell's quasi-static limit: give gain= (V/V) or "
+        "a plant.");
+  }
+  if (!s.sign && s.signs.empty()) {
+    throw std::invalid_argument(
+        "the bank's signs follow the sign rule (sign=\"auto\"): give sign= (+1 or -1) or a "
+        "plant.");
+  }
+  size_t n = 0;
+  for (const std::vector<double>* list : {&s.gains, &s.signs, &s.zetas, &s.fcs_hz}) {
+    if (list->empty()) continue;
+    if (n != 0 && list->size() != n) {
+      throw std::invalid_argument("the per-cell lists must have the same length; got " +
+                                  std::to_string(n) + " and " + std::to_string(list->size()) + ".");
+    }
+    n = list->size();
+  }
+  n = std::max<size_t>(n, 1);
+  auto at = [](const std::vector<double>& list, double scalar, size_t i) {
+    return list.empty() ? scalar : list[i];
+  };
+  std::vector<control::ResonantLowPass> laws;
+  for (size_t i = 0; i < n; ++i) {
+    control::ResonantLowPass law{at(s.signs, s.sign.value_or(0.0), i),
+                                 at(s.gains, s.gain.value_or(0.0), i), at(s.zetas, s.zeta, i),
+                                 lti::kTwoPi * at(s.fcs_hz, s.fc_hz, i)};
+    law.Validate();
+    laws.push_back(law);
+  }
+  return control::ControllerBank::PerCell(std::move(laws));
+}
+
 // The bank for `plant`: a ControllerBank as it is, or a ResonantBank resolved for the plant.
 control::ControllerBank BankFor(const control::LoopPlant& plant, const py::object& bank) {
   if (py::isinstance<control::ControllerBank>(bank)) return bank.cast<control::ControllerBank>();
@@ -501,20 +539,29 @@ PYBIND11_MODULE(_metabeam, m) {
                              "The quasi-static loop gain G^qs (V/V), n×n.")
       .def(
           "frequency_response",
-          [](const control::LoopPlant& p, const py::object& f_hz) {
+          [](const control::LoopPlant& p, const py::object& f_hz, bool full) {
             const lti::FrequencyGrid grid = PlantGrid(p, f_hz);
-            CheckLoopResources(p, grid);
             lti::FrequencyResponse G;
-            {
+            if (full) {
+              const lti::Plant& model = p.model();
+              CheckResources(study::EstimateFullResponse(
+                  study::SizeOfPlant(model, "the plant"), grid.size(),
+                  "f_hz (" + std::to_string(grid.size()) + " frequencies)"));
+              py::gil_scoped_release release;
+              G = model.FullResponse(grid);
+            } else {
+              CheckLoopResources(p, grid);
               py::gil_scoped_release release;
               G = p.LoopResponse(grid);
             }
             return ToArray(std::move(G));
           },
-          py::arg("f_hz") = py::none(),
-          "G(jω) of the loop block (sensors × actuators, cell order) as a complex array "
-          "(F, n, n); f_hz: 1-D float array in Hz (default and, for a measured plant, only: "
-          "its own grid).");
+          py::arg("f_hz") = py::none(), py::kw_only(), py::arg("full") = false,
+          "G(jω) as a complex array: the loop block (sensors × actuators, cell order), "
+          "(F, n, n); with full=True every output × every input of the state space, (F, p, m), "
+          "in the order of .outputs and .inputs (a model only). f_hz: 1-D float array in Hz "
+          "(default and, for a measured plant, only: its own grid). Raises ValueError for a "
+          "bad grid, ComputationError for a pole on it.");
 
   const auto law_field = [](double control::ResonantLowPass::*field, double scale) {
     return [field, scale](const control::ControllerBank& b) {
@@ -571,6 +618,19 @@ PYBIND11_MODULE(_metabeam, m) {
            py::arg("gain_fraction") = control::ResonantBankSpec{}.gain_fraction,
            "Resonant low-pass controllers: scalars or one value per cell. gain None: "
            "gain_fraction of each cell's quasi-static limit; sign \"auto\": the sign rule.")
+      .def(
+          "frequency_response",
+          [](const control::ResonantBankSpec& s, const py::object& f_hz, const py::object& plant) {
+            const lti::FrequencyGrid grid = GridFrom(f_hz, "f_hz");
+            if (!plant.is_none())
+              return Eigen::MatrixXcd(
+                  control::MakeResonantBank(plant.cast<control::LoopPlant>(), s).Evaluate(grid));
+            return Eigen::MatrixXcd(ExplicitBank(s).Evaluate(grid));
+          },
+          py::arg("f_hz"), py::arg("plant") = py::none(),
+          "C_i(jω) per frequency and cell, a complex array (F, n). Without a plant the gains and "
+          "signs must be given (not gain_fraction or \"auto\", which need G^qs); n is the "
+          "length of the per-cell lists, or 1 when every value is a scalar.")
       .def(
           "for_plant",
           [](const control::ResonantBankSpec& s, const control::LoopPlant& p) {
@@ -730,6 +790,11 @@ PYBIND11_MODULE(_metabeam, m) {
                     "cell's ceramic (rad/√kg).")
       .def_readonly("quasi_static_gain", &beam::Twin::quasi_static_gain,
                     "n×n quasi-static loop gain G^qs (V/V).")
+      .def_readonly("node_x", &beam::Twin::node_x,
+                    "The mesh's node positions along the beam from the clamp (m).")
+      .def_readonly("mode_shapes", &beam::Twin::mode_shapes,
+                    "nodes × modes: each mass-normalized mode's transverse displacement at each "
+                    "node (m/√kg; 0 at the clamp).")
       .def_property_readonly(
           "plant", [](const beam::Twin& t) { return control::LoopPlant(t.plant); },
           "The twin's plant (a state-space model).")

@@ -135,3 +135,30 @@ def test_numpy_scalars_paths_and_per_cell_values_are_taken_as_given():
     assert project.to_dict()["controller"]["fc_hz"] == 400.0
     with pytest.raises(TypeError):
         metabeam.Project.load(SEED).bank(plant=5)
+
+
+def test_a_bank_of_explicit_values_has_its_own_response():
+    f = np.geomspace(10.0, 2000.0, 50)
+    b = metabeam.ResonantBank(gain=[1.0, 2.0], zeta=0.1, fc_hz=500.0, sign=-1.0)
+    c = b.frequency_response(f)
+    w, wc = 2 * np.pi * f, 2 * np.pi * 500.0
+    law = wc**2 / (wc**2 - w**2 + 2j * 0.1 * wc * w)  # C(jω) = σ g ω_c²/(…), the closed form
+    np.testing.assert_allclose(c, -np.outer(law, [1.0, 2.0]), rtol=1e-14)
+    plant = metabeam.Plant.load(IDEAL)
+    auto = metabeam.ResonantBank(zeta=0.1, fc_hz=500.0)
+    np.testing.assert_array_equal(auto.frequency_response(f, plant),
+                                  auto.for_plant(plant).frequency_response(f))
+    with pytest.raises(ValueError, match="give gain="):
+        auto.frequency_response(f)
+    with pytest.raises(ValueError, match="same length"):
+        metabeam.ResonantBank(gain=[1.0, 2.0], zeta=[0.1] * 3, sign=1.0).frequency_response(f)
+
+
+def test_the_full_response_holds_every_channel():
+    plant = metabeam.Plant.load(IDEAL)
+    f = np.geomspace(10.0, 2000.0, 30)
+    full = plant.frequency_response(f, full=True)
+    assert full.shape == (30, len(plant.outputs), len(plant.inputs))
+    loop = plant.frequency_response(f)
+    picked = full[:, plant.sensors, :][:, :, plant.actuators]
+    np.testing.assert_allclose(picked, loop, rtol=1e-12, atol=0)

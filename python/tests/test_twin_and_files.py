@@ -20,6 +20,11 @@ def test_the_twin_has_the_summarys_modes():
     assert list(twin.frequencies_hz) == summary["frequencies_hz"]
     assert twin.slope_difference.shape == (twin.frequencies_hz.size, 7)
     assert twin.plant.num_cells == 7
+    # Mode shapes along the beam: clamped at x = 0, the first mode without a zero crossing.
+    assert twin.mode_shapes.shape == (twin.node_x.size, twin.frequencies_hz.size)
+    assert twin.node_x[0] == 0.0 and np.all(np.abs(twin.mode_shapes[0]) == 0.0)
+    first = twin.mode_shapes[1:, 0]
+    assert np.all(first > 0) or np.all(first < 0)
     with pytest.raises(ValueError, match="no beam model"):
         metabeam.Twin(metabeam.Project.from_text('[plant]\nfile = "x.json"\n'))
 

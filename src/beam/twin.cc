@@ -174,6 +174,14 @@ Twin BuildTwin(const BeamSpec& spec) {
                  std::move(filters), std::move(roles))
           .WithQuasiStaticGain(qs);
 
+  const int nodes = fe.mesh.num_nodes();
+  Eigen::VectorXd node_x(nodes);
+  Eigen::MatrixXd shapes = Eigen::MatrixXd::Zero(nodes, modes);  // node 0 is clamped
+  for (int k = 0; k < nodes; ++k) {
+    node_x(k) = fe.mesh.x[static_cast<size_t>(k)];
+    if (k > 0) shapes.row(k) = Phi.row(FeModel::WDof(k));
+  }
+
   Eigen::MatrixXd slope(modes, n);
   for (int i = 0; i < n; ++i) {
     const int a = fe.mesh.ceramic_start[i], e = fe.mesh.ceramic_end[i];
@@ -198,7 +206,9 @@ Twin BuildTwin(const BeamSpec& spec) {
               std::move(slope),
               mech_static,
               qs,
-              std::move(notes)};
+              std::move(notes),
+              std::move(node_x),
+              std::move(shapes)};
 }
 
 }  // namespace metabeam::beam

@@ -92,7 +92,7 @@ void CheckSquareLoop(const io::FrfMatrix& matrix, const std::string& source, boo
   const size_t p = matrix.outputs.size(), q = matrix.inputs.size();
   if (p == q) return;
   throw std::invalid_argument(fmt::format(
-      "{}: the loop needs one sensor per actuator (one pair per cell); the file gives {} "
+      "{}: the loop needs one sensor per actuator (one pair per cell); the data have {} "
       "outputs and {} inputs{}.",
       source, p, q, channels_named ? "" : "; name them in cell order (sensors and actuators)"));
 }

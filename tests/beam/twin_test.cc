@@ -145,6 +145,30 @@ TEST(TwinTest, TipAccelerationIsTheSecondDerivativeOfTheTipDisplacementPlusTheBa
   }
 }
 
+TEST(TwinTest, ModeShapesAreTheModesDisplacementsAlongTheBeam) {
+  const Twin& t = Seed();
+  const int nodes = t.num_nodes, modes = static_cast<int>(t.frequencies_hz.size());
+  ASSERT_EQ(t.node_x.size(), nodes);
+  ASSERT_EQ(t.mode_shapes.rows(), nodes);
+  ASSERT_EQ(t.mode_shapes.cols(), modes);
+  EXPECT_EQ(t.node_x(0), 0.0);
+  for (int k = 1; k < nodes; ++k) EXPECT_GT(t.node_x(k), t.node_x(k - 1));
+  // Clamped at x = 0; the tip's row is the model's w_tip output row (the same mode vectors).
+  EXPECT_EQ(t.mode_shapes.row(0).norm(), 0.0);
+  const int n = t.spec.num_cells();
+  for (int r = 0; r < modes; ++r)
+    EXPECT_EQ(t.mode_shapes(nodes - 1, r), t.mechanical.c()(n, r)) << r;
+  // A cantilever's r-th bending mode crosses zero r − 1 times between the clamp and the tip
+  // (the oscillation property of the beam's fourth-order problem with positive stiffness and
+  // mass, piecewise as here).
+  for (int r = 0; r < 4; ++r) {
+    int crossings = 0;
+    for (int k = 2; k < nodes; ++k)
+      crossings += (t.mode_shapes(k, r) > 0.0) != (t.mode_shapes(k - 1, r) > 0.0) ? 1 : 0;
+    EXPECT_EQ(crossings, r) << "mode " << r + 1;
+  }
+}
+
 TEST(TwinTest, PatchStiffnessRaisesAndPatchMassLowersTheFrequencies) {
   BeamSpec massless = BeamSpec::Seed(), soft = BeamSpec::Seed();
   massless.patch.laminate.density = 0.0;

@@ -50,6 +50,11 @@ struct Twin {
   Eigen::MatrixXd quasi_static_gain;
   /// Things the user may not expect, e.g. a damping override for a mode that is not kept.
   std::vector<std::string> notes;
+  /// The mesh's node positions x along the beam from the clamp (m), node 0 at the clamp.
+  Eigen::VectorXd node_x;
+  /// nodes × modes: each mass-normalized mode's transverse displacement w at each node
+  /// (m/√kg; 0 at the clamp). The sign of a mode is the eigensolver's.
+  Eigen::MatrixXd mode_shapes;
 };
 
 /// How many modes `spec` keeps (ModeSelection): modes.count if set, else the number of
