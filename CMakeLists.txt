@@ -78,6 +78,7 @@ add_library(metabeam
   src/control/loop_plant.cc
   src/control/nyquist.cc
   src/digital/biquad.cc
+  src/digital/digital_prediction.cc
   src/digital/discrete_plant.cc
   src/digital/excitation.cc
   src/digital/export.cc
@@ -196,7 +197,8 @@ if(METABEAM_PYTHON)
   find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
   set(PYBIND11_FINDPYTHON ON)
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_metabeam python/src/module.cc)
+  pybind11_add_module(_metabeam python/src/module.cc python/src/convert.cc python/src/bind_plant.cc
+                      python/src/bind_project.cc python/src/bind_study.cc)
   target_link_libraries(_metabeam PRIVATE metabeam tomlplusplus::tomlplusplus)
   set_target_properties(_metabeam PROPERTIES LIBRARY_OUTPUT_DIRECTORY
                                              ${CMAKE_BINARY_DIR}/python/metabeam)

@@ -16,7 +16,6 @@ namespace metabeam::io {
 namespace {
 
 using internal::MatVar;
-using Writer = internal::MatWriter;
 
 }  // namespace
 
@@ -49,10 +48,10 @@ void WriteMatArrays(const std::vector<MatArray>& arrays, const std::string& path
     }
   }
   internal::WriteMat5Atomically(path, "WriteMatArrays()", "WriteMatArrays", [&](mat_t* mat) {
-    Writer w(mat, path);
+    internal::MatWriter w(mat, path);
     for (const MatArray& a : arrays) {
       if (!a.text.empty()) {
-        w.Put(Writer::Text(a.name.c_str(), a.text), a.name.c_str());
+        w.Put(internal::MatWriter::Text(a.name.c_str(), a.text), a.name.c_str());
         continue;
       }
       std::vector<size_t> dims = a.dims;
