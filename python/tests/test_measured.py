@@ -130,7 +130,9 @@ def test_the_projects_bank_is_the_commands():
     project = metabeam.Project.load(SEED)
     plant = project.plant()
     bank = project.bank(plant)
-    assert bank.num_cells == 7 and bank.identical in (True, False)
+    assert bank.num_cells == 7
+    # The seed's cells are alike: one gain fraction of nearly equal limits, equal to 1e-12.
+    np.testing.assert_allclose(bank.gains, bank.gains[0], rtol=1e-12)
     np.testing.assert_array_equal(bank.gains, project.bank().gains)
     spec = project.to_dict()["controller"]
     np.testing.assert_allclose(bank.fcs_hz, spec["fc_hz"], rtol=1e-15)
