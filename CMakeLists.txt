@@ -91,6 +91,7 @@ add_library(metabeam
   src/analysis/bandgap.cc
   src/analysis/closed_loop.cc
   src/analysis/closed_loop_engine.cc
+  src/analysis/engine_kernels.cc
   src/analysis/design.cc
   src/analysis/graded.cc
   src/analysis/design_analysis.cc

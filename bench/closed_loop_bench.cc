@@ -31,7 +31,9 @@ const char* kPlantPath = METABEAM_SOURCE_DIR "/examples/ideal_plant.json";
 struct Fixture {
   lti::FrequencyResponse G;
   analysis::ClosedLoopEngine engine;
-  std::vector<control::ControllerBank> identical, per_cell;
+  // identical: one controller; common_law: per-cell gains, one ζ and f_c (the common-law eigen
+  // route); per_cell: per-cell gains and ζ (the LU route).
+  std::vector<control::ControllerBank> identical, common_law, per_cell;
 
   static const Fixture& Get() {
     static const Fixture f = Make();
@@ -43,16 +45,24 @@ struct Fixture {
     lti::FrequencyResponse G =
         plant.LoopResponse(lti::FrequencyGrid::LogarithmicHz(1.0, 2000.0, kFrequencies));
     analysis::ClosedLoopEngine engine(G);
-    std::vector<control::ControllerBank> identical, per_cell;
+    std::vector<control::ControllerBank> identical, common_law, per_cell;
     const double wc = 2.0 * M_PI * 500.0;
     for (int s = 0; s < kSweepSettings; ++s) {
       const double g = 0.5 + 7.5 * s / (kSweepSettings - 1);
       identical.push_back(control::ControllerBank::Identical(7, {-1.0, g, 0.1, wc}));
-      std::vector<control::ResonantLowPass> laws;
-      for (int i = 0; i < 7; ++i) laws.push_back({-1.0, g * (1.0 + 0.02 * i), 0.1, wc});
-      per_cell.push_back(control::ControllerBank::PerCell(laws));
+      std::vector<control::ResonantLowPass> laws, own;
+      for (int i = 0; i < 7; ++i) {
+        laws.push_back({-1.0, g * (1.0 + 0.02 * i), 0.1, wc});
+        own.push_back({-1.0, g * (1.0 + 0.02 * i), 0.1 * (1.0 + 0.02 * i), wc});
+      }
+      common_law.push_back(control::ControllerBank::PerCell(laws));
+      per_cell.push_back(control::ControllerBank::PerCell(own));
     }
-    return {std::move(G), std::move(engine), std::move(identical), std::move(per_cell)};
+    // The common-law direction is cached on its 64th use: here, before any timing.
+    analysis::Transmissibility warm;
+    for (const control::ControllerBank& bank : common_law) engine.Evaluate(bank, &warm);
+    return {std::move(G), std::move(engine), std::move(identical), std::move(common_law),
+            std::move(per_cell)};
   }
 };
 
@@ -60,6 +70,49 @@ void SetRate(benchmark::State& state, double evaluations_per_iteration) {
   state.counters["evals_per_s"] =
       benchmark::Counter(evaluations_per_iteration * static_cast<double>(state.iterations()),
                          benchmark::Counter::kIsRate);
+}
+
+// Evaluates the banks in turn on `engine`, one per iteration.
+void RunEvaluate(benchmark::State& state, const analysis::ClosedLoopEngine& engine,
+                 const std::vector<control::ControllerBank>& banks) {
+  analysis::Transmissibility out;
+  size_t s = 0;
+  for (auto _ : state) {
+    engine.Evaluate(banks[s++ % banks.size()], &out);
+    benchmark::DoNotOptimize(out.ratio.data());
+  }
+  SetRate(state, kFrequencies);
+}
+
+// One curve x_7/x_1 of each bank in turn (EvaluateRatio), one per iteration.
+void RunOneRatio(benchmark::State& state, const std::vector<control::ControllerBank>& banks) {
+  const Fixture& f = Fixture::Get();
+  Eigen::VectorXcd out;
+  size_t s = 0;
+  for (auto _ : state) {
+    f.engine.EvaluateRatio(banks[s++ % banks.size()], 6, &out);
+    benchmark::DoNotOptimize(out.data());
+  }
+  SetRate(state, kFrequencies);
+}
+
+// Every bank at once by EvaluateMany with state.range(0) threads, one sweep per iteration.
+void RunSweep(benchmark::State& state, const std::vector<control::ControllerBank>& banks) {
+  const Fixture& f = Fixture::Get();
+  std::vector<analysis::Transmissibility> all;
+  for (auto _ : state) {
+    f.engine.EvaluateMany(banks, &all, static_cast<int>(state.range(0)));
+    benchmark::DoNotOptimize(all.data());
+  }
+  SetRate(state, double(kFrequencies) * static_cast<double>(banks.size()));
+}
+
+// An engine with the common-law and symmetric routes on or off as given.
+analysis::ClosedLoopEngine EngineWith(bool common_law, bool symmetric) {
+  analysis::ClosedLoopEngineOptions options;
+  options.use_common_law_route = common_law;
+  options.use_symmetric_route = symmetric;
+  return analysis::ClosedLoopEngine(Fixture::Get().G, 0, options);
 }
 
 void BM_ReferenceFullSolve(benchmark::State& state) {
@@ -87,79 +140,74 @@ BENCHMARK(BM_ReferenceBlockElimination)->Unit(benchmark::kMillisecond);
 
 void BM_EngineIdentical(benchmark::State& state) {
   const Fixture& f = Fixture::Get();
-  analysis::Transmissibility out;
-  size_t s = 0;
-  for (auto _ : state) {
-    f.engine.Evaluate(f.identical[s++ % kSweepSettings], &out);
-    benchmark::DoNotOptimize(out.ratio.data());
-  }
-  SetRate(state, kFrequencies);
+  RunEvaluate(state, f.engine, f.identical);
 }
 BENCHMARK(BM_EngineIdentical)->Unit(benchmark::kMicrosecond);
 
 // One curve x_7/x_1 only (EvaluateRatio): two rows of the eigen-structure instead of seven.
 void BM_EngineIdenticalOneRatio(benchmark::State& state) {
-  const Fixture& f = Fixture::Get();
-  Eigen::VectorXcd out;
-  size_t s = 0;
-  for (auto _ : state) {
-    f.engine.EvaluateRatio(f.identical[s++ % kSweepSettings], 6, &out);
-    benchmark::DoNotOptimize(out.data());
-  }
-  SetRate(state, kFrequencies);
+  RunOneRatio(state, Fixture::Get().identical);
 }
 BENCHMARK(BM_EngineIdenticalOneRatio)->Unit(benchmark::kMicrosecond);
 
-void BM_EnginePerCell(benchmark::State& state) {
+// Per-cell gains with one law: the eigen route of the gains' direction (cached by the engine
+// on its 64th use, in the fixture before any timing).
+void BM_EngineCommonLaw(benchmark::State& state) {
   const Fixture& f = Fixture::Get();
+  RunEvaluate(state, f.engine, f.common_law);
+}
+BENCHMARK(BM_EngineCommonLaw)->Unit(benchmark::kMicrosecond);
+
+void BM_EngineCommonLawOneRatio(benchmark::State& state) {
+  RunOneRatio(state, Fixture::Get().common_law);
+}
+BENCHMARK(BM_EngineCommonLawOneRatio)->Unit(benchmark::kMicrosecond);
+
+// The same banks by the per-cell route (the common-law route switched off): its baseline.
+void BM_EngineCommonLawByLu(benchmark::State& state) {
+  RunEvaluate(state, EngineWith(false, true), Fixture::Get().common_law);
+}
+BENCHMARK(BM_EngineCommonLawByLu)->Unit(benchmark::kMicrosecond);
+
+// The eigendecomposition of one new direction (paid once per direction), with one evaluation.
+void BM_EngineCommonLawBuild(benchmark::State& state) {
+  const Fixture& f = Fixture::Get();
+  analysis::ClosedLoopEngineOptions options;
+  options.common_law_after = 1;
   analysis::Transmissibility out;
-  size_t s = 0;
   for (auto _ : state) {
-    f.engine.Evaluate(f.per_cell[s++ % kSweepSettings], &out);
+    state.PauseTiming();
+    const analysis::ClosedLoopEngine engine(f.G, 0, options);
+    state.ResumeTiming();
+    engine.Evaluate(f.common_law[0], &out);
     benchmark::DoNotOptimize(out.ratio.data());
   }
-  SetRate(state, kFrequencies);
+}
+BENCHMARK(BM_EngineCommonLawBuild)->Unit(benchmark::kMillisecond);
+
+void BM_EnginePerCell(benchmark::State& state) {
+  const Fixture& f = Fixture::Get();
+  RunEvaluate(state, f.engine, f.per_cell);
 }
 BENCHMARK(BM_EnginePerCell)->Unit(benchmark::kMicrosecond);
 
 // The per-cell route without the symmetric shortcut, as a plant whose G is not symmetric gets.
 void BM_EnginePerCellGeneral(benchmark::State& state) {
-  const Fixture& f = Fixture::Get();
-  analysis::ClosedLoopEngineOptions options;
-  options.use_symmetric_route = false;
-  const analysis::ClosedLoopEngine engine(f.G, 0, options);
-  analysis::Transmissibility out;
-  size_t s = 0;
-  for (auto _ : state) {
-    engine.Evaluate(f.per_cell[s++ % kSweepSettings], &out);
-    benchmark::DoNotOptimize(out.ratio.data());
-  }
-  SetRate(state, kFrequencies);
+  RunEvaluate(state, EngineWith(true, false), Fixture::Get().per_cell);
 }
 BENCHMARK(BM_EnginePerCellGeneral)->Unit(benchmark::kMicrosecond);
 
 // A sweep of 64 settings, parallel over settings; Arg = threads. Wall-clock time, so that the
 // rate shows the scaling.
-void BM_EngineSweepIdentical(benchmark::State& state) {
-  const Fixture& f = Fixture::Get();
-  std::vector<analysis::Transmissibility> all;
-  for (auto _ : state) {
-    f.engine.EvaluateMany(f.identical, &all, static_cast<int>(state.range(0)));
-    benchmark::DoNotOptimize(all.data());
-  }
-  SetRate(state, double(kFrequencies) * kSweepSettings);
-}
+void BM_EngineSweepIdentical(benchmark::State& state) { RunSweep(state, Fixture::Get().identical); }
 BENCHMARK(BM_EngineSweepIdentical)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-void BM_EngineSweepPerCell(benchmark::State& state) {
-  const Fixture& f = Fixture::Get();
-  std::vector<analysis::Transmissibility> all;
-  for (auto _ : state) {
-    f.engine.EvaluateMany(f.per_cell, &all, static_cast<int>(state.range(0)));
-    benchmark::DoNotOptimize(all.data());
-  }
-  SetRate(state, double(kFrequencies) * kSweepSettings);
+void BM_EngineSweepCommonLaw(benchmark::State& state) {
+  RunSweep(state, Fixture::Get().common_law);
 }
+BENCHMARK(BM_EngineSweepCommonLaw)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
+
+void BM_EngineSweepPerCell(benchmark::State& state) { RunSweep(state, Fixture::Get().per_cell); }
 BENCHMARK(BM_EngineSweepPerCell)->Arg(1)->Arg(2)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // Keeps each run's evals_per_s so that the peer comparison can quote ratios from this run.
@@ -240,6 +288,10 @@ int main(int argc, char** argv) {
   if (pone > 0 && ptwo > 0)
     fmt::print("  sweep scaling 2 threads / 1 thread (per-cell):  {:.2f}x\n", ptwo / pone);
 
+  const double common = rate("BM_EngineCommonLaw"), by_lu = rate("BM_EngineCommonLawByLu");
+  if (common > 0 && by_lu > 0)
+    fmt::print("  common law, eigen route / per-cell route: {:.2f}x\n", common / by_lu);
+
   if (peer_settings <= 0) return 0;
   PeerResult peer;
   if (!RunOctavePeer(peer_settings, &peer)) {
@@ -250,8 +302,8 @@ int main(int argc, char** argv) {
   }
   fmt::print("\nOctave control feedback + freqresp ({} settings): {:.4g} evaluations/s\n",
              peer_settings, peer.rate);
-  for (const char* name : {"BM_EngineIdentical", "BM_EnginePerCell", "BM_EnginePerCellGeneral",
-                           "BM_ReferenceFullSolve"}) {
+  for (const char* name : {"BM_EngineIdentical", "BM_EngineCommonLaw", "BM_EnginePerCell",
+                           "BM_EnginePerCellGeneral", "BM_ReferenceFullSolve"}) {
     if (rate(name) > 0)
       fmt::print("  metabeam {} / Octave: {:.0f}x\n", name, rate(name) / peer.rate);
   }

@@ -4,11 +4,12 @@
 
 1. Closed-loop curves of the ideal 7-cell plant (examples/ideal_plant.json) at 2000
    log-spaced frequencies, 1–2000 Hz, on a kept plant response: metabeam's ClosedLoop.curve
-   (one curve, x7/x1) and ClosedLoop.evaluate (all seven x_k/x1), for identical and per-cell
-   controllers; numpy's batched solve with its work arrays kept
-   (bench/peers/numpy_closed_loop.py, which gives all seven); and the C++ benchmark
-   bench/closed_loop_bench for the same work (BM_EngineIdenticalOneRatio, BM_EngineIdentical,
-   BM_EnginePerCell).
+   (one curve, x7/x1) and ClosedLoop.evaluate (all seven x_k/x1), for identical controllers,
+   per-cell gains with one law (the common-law route) and per-cell gains and ζ (the per-cell
+   route); numpy's batched solve with its work arrays kept (bench/peers/numpy_closed_loop.py,
+   which gives all seven); and the C++ benchmark bench/closed_loop_bench for the same work
+   (BM_Engine{Identical,CommonLaw}{OneRatio,}, BM_EnginePerCell). Then the same for the seed
+   project's own plant and bank (examples/seed.toml: the twin, gains from gain_fraction).
 2. A 1000-point gain × damping sweep of the seed project (40 gains × 25 ζ at 500 Hz):
    metabeam.sweep against `metabeam sweep` on the command line, each end to end (the project
    read, the plant built, the sweep).
@@ -58,7 +59,8 @@ def cpp_times(build):
         return {}
     with tempfile.TemporaryDirectory() as d:
         path = os.path.join(d, "closed_loop.json")
-        subprocess.run([exe, "--benchmark_filter=BM_Engine(Identical|IdenticalOneRatio|PerCell)$",
+        subprocess.run([exe, "--benchmark_filter=BM_Engine(Identical|CommonLaw)(OneRatio)?$|"
+                        "BM_EnginePerCell$",
                         f"--benchmark_out={path}", "--benchmark_out_format=json",
                         "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true",
                         "--peer-settings=0"], capture_output=True, text=True, check=True)
@@ -72,45 +74,57 @@ def cpp_times(build):
     return out
 
 
+def compare(loop, plant, banks, G, cpp, repeat, f):
+    """Times one curve and all ratios of each bank against numpy's kept solve and the C++ run."""
+    kept = peer.ClosedLoopPeer(G)
+    print(f"   {'controllers, what':<28} {'metabeam':>12} {'numpy':>12} {'numpy/mb':>9} "
+          f"{'C++':>12} {'mb/C++':>7}")
+    for name, (spec, keys) in banks.items():
+        bank = spec.for_plant(plant) if hasattr(spec, "for_plant") else spec
+        c = bank.frequency_response(f)
+        # The same numbers: numpy's solve and metabeam's engine agree to round-off, before and
+        # after the common-law route's eigen-structure is built (on a direction's 64th use).
+        theirs = kept.ratio(c)
+        scale = np.abs(theirs).max(axis=1, keepdims=True)
+        for _ in range(70):
+            assert np.max(np.abs(loop.curve(bank) - theirs[:, -1]) / scale[:, 0]) < 1e-9
+        assert np.max(np.abs(loop.evaluate(bank).closed - theirs) / scale) < 1e-9
+        t_np = best_time(lambda: kept.ratio(c), repeat, 10)
+        rows = [("one curve x7/x1", lambda: loop.curve(bank), keys[0]),
+                ("all x_k/x1", lambda: loop.evaluate(bank), keys[1])]
+        for what, call, key in rows:
+            t_mb = best_time(call, repeat, 200)
+            t_cpp = cpp.get(key) if key else None
+            cpp_text = (f"{t_cpp * 1e6:>9.1f} µs {t_mb / t_cpp:>6.2f}×" if t_cpp
+                        else f"{'(not built)' if key else '(no peer)':>12} {'':>7}")
+            print(f"   {name + ', ' + what:<28} {t_mb * 1e6:>9.1f} µs {t_np * 1e6:>9.1f} µs "
+                  f"{t_np / t_mb:>8.1f}× {cpp_text}")
+
+
 def curve(args):
     plant = metabeam.Plant.load(PLANT)
     f = np.geomspace(1.0, 2000.0, FREQUENCIES)
     loop = metabeam.ClosedLoop(plant, f)
     n = plant.num_cells
+    shape = [1 + 0.02 * i for i in range(n)]
     banks = {
-        "identical": metabeam.ResonantBank(gain=4.0, zeta=0.1, fc_hz=FC_HZ, sign=-1.0),
-        "per_cell": metabeam.ResonantBank(gain=[4.0 * (1 + 0.02 * i) for i in range(n)],
-                                          zeta=0.1, fc_hz=FC_HZ, sign=-1.0),
+        "identical": (metabeam.ResonantBank(gain=4.0, zeta=0.1, fc_hz=FC_HZ, sign=-1.0),
+                      ("BM_EngineIdenticalOneRatio", "BM_EngineIdentical")),
+        "common law": (metabeam.ResonantBank(gain=[4.0 * s for s in shape], zeta=0.1,
+                                             fc_hz=FC_HZ, sign=-1.0),
+                       ("BM_EngineCommonLawOneRatio", "BM_EngineCommonLaw")),
+        "per-cell law": (metabeam.ResonantBank(gain=[4.0 * s for s in shape],
+                                               zeta=[0.1 * s for s in shape], fc_hz=FC_HZ,
+                                               sign=-1.0),
+                         ("BM_EnginePerCell", "BM_EnginePerCell")),
     }
     A, B, C, D, act, sen = peer.load_plant(PLANT)
     G = peer.loop_response(A, B, C, D, act, sen, f)
-    kept = peer.ClosedLoopPeer(G)
     cpp = cpp_times(args.build)
     print(f"1. closed-loop curves: {n} cells, {FREQUENCIES} frequencies, response kept "
           f"(median of {args.repeat})")
-    print(f"   {'controllers, what':<22} {'metabeam':>12} {'numpy':>12} {'numpy/mb':>9} "
-          f"{'C++':>12} {'mb/C++':>7}")
-    for name, spec in banks.items():
-        bank = spec.for_plant(plant)
-        c = bank.frequency_response(f)
-        # The same numbers: numpy's solve and metabeam's engine agree to round-off.
-        theirs = kept.ratio(c)
-        mine = loop.evaluate(bank).closed
-        scale = np.abs(theirs).max(axis=1, keepdims=True)
-        assert np.max(np.abs(mine - theirs) / scale) < 1e-9
-        assert np.max(np.abs(loop.curve(bank) - theirs[:, -1]) / scale[:, 0]) < 1e-9
-        t_np = best_time(lambda: kept.ratio(c), args.repeat, 10)
-        rows = [("one curve x7/x1", lambda: loop.curve(bank),
-                 "BM_EngineIdenticalOneRatio" if name == "identical" else "BM_EnginePerCell"),
-                ("all x_k/x1", lambda: loop.evaluate(bank),
-                 "BM_EngineIdentical" if name == "identical" else "BM_EnginePerCell")]
-        for what, call, key in rows:
-            t_mb = best_time(call, args.repeat, 200)
-            t_cpp = cpp.get(key)
-            cpp_text = (f"{t_cpp * 1e6:>9.1f} µs {t_mb / t_cpp:>6.2f}×" if t_cpp
-                        else f"{'(not built)':>12} {'':>7}")
-            print(f"   {name + ', ' + what:<22} {t_mb * 1e6:>9.1f} µs {t_np * 1e6:>9.1f} µs "
-                  f"{t_np / t_mb:>8.1f}× {cpp_text}")
+    compare(loop, plant, banks, G, cpp, args.repeat, f)
+    c = banks["identical"][0].for_plant(plant).frequency_response(f)
     t_alloc = best_time(lambda: peer.closed_loop_ratio(G, c), args.repeat, 10)
     print(f"   numpy with fresh work arrays per call (closed_loop_ratio): {t_alloc * 1e6:.1f} µs")
     # The peer's response is computed once above; for the record, what that costs.
@@ -118,6 +132,17 @@ def curve(args):
     t_gm = best_time(lambda: metabeam.ClosedLoop(plant, f), args.repeat, 3)
     print(f"   kept response: numpy modal sum {t_g * 1e3:.2f} ms; metabeam.ClosedLoop "
           f"(response and eigen-structure) {t_gm * 1e3:.2f} ms")
+
+    project = metabeam.Project.load(SEED)
+    seed = project.plant()
+    own = project.bank()
+    seed_loop = metabeam.ClosedLoop(seed, f)
+    G_seed = peer.loop_response(seed.A, seed.B, seed.C, seed.D, list(seed.actuators),
+                                list(seed.sensors), f)
+    spread = own.gains.max() / own.gains.min() - 1.0
+    print(f"   the seed project's twin and bank ({own.gains.mean():.6g} V/V, gains differing by "
+          f"{spread:.1e} relative, one law):")
+    compare(seed_loop, seed, {"seed bank": (own, (None, None))}, G_seed, cpp, args.repeat, f)
 
 
 def sweep(args):

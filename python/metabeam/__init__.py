@@ -172,7 +172,9 @@ def _closed_loop_evaluate(self, bank, ratio=None):
     """The closed loop of `bank` on the kept grid, a Transmissibility (no stability check).
 
     The route follows the bank: identical controllers by the cached eigen-structure, per-cell
-    ones by a vectorized elimination; both agree with the full solve to 1e-11.
+    gains with one ζ and f_c by the eigen-structure of their direction (built on its 64th use),
+    per-cell laws by a vectorized elimination; all agree with the full solve to 1e-11 of each
+    frequency's largest ratio.
     """
     closed = self._evaluate(bank)
     return Transmissibility(self.f_hz, self.cell, self.open, closed,

@@ -166,7 +166,10 @@ void BindPlants(py::module_& m) {
       .def_property_readonly(
           "fcs_hz", law_field(&control::ResonantLowPass::omega_c, 1.0 / lti::kTwoPi), "f_c,i (Hz)")
       .def_property_readonly("identical", &control::ControllerBank::IsIdentical,
-                             "Whether every cell has the same law (the fast eigen route).")
+                             "Whether every cell has the same controller (the eigen route).")
+      .def_property_readonly("common_law", &control::ControllerBank::HasCommonLaw,
+                             "Whether every cell has the same ζ and f_c, whatever its gain and "
+                             "sign (the eigen route of the gains' direction, when gains > 0).")
       .def(
           "frequency_response",
           [](const control::ControllerBank& b, const py::object& f_hz) {
@@ -365,8 +368,9 @@ void BindPlants(py::module_& m) {
           },
           py::arg("bank"), py::arg("k") = py::none(),
           "x_k/x_cell alone with `bank`'s controllers, a complex array (F,); k 1-based "
-          "(default: the last cell). For identical controllers about 3× faster than "
-          "evaluate(), which computes every sensor. Raises ValueError for a bank that does not "
+          "(default: the last cell). On the eigen routes (identical controllers, or gains "
+          "with one ζ and f_c) about 3× faster than evaluate(), which computes every sensor. "
+          "Raises ValueError for a bank that does not "
           "fit the plant or a k that is not a cell.")
       .def(
           "_evaluate",

@@ -158,6 +158,16 @@ def test_the_closed_loop_engine_equals_the_full_solve():
         np.testing.assert_array_equal(fast.open, ref.open)
         scale = np.abs(ref.closed).max(axis=1, keepdims=True)
         assert (np.abs(fast.closed - ref.closed) / scale).max() < 1e-11
+    # Per-cell gains with one law take the eigen route of their direction from its 64th use
+    # (the earlier ones the per-cell route): the same answer on both.
+    bank = metabeam.ResonantBank(gain=[1, 2, 3, 4, 5, 6, 7], zeta=0.2, fc_hz=250.0)
+    resolved = bank.for_plant(plant)
+    assert resolved.common_law and not resolved.identical
+    ref = metabeam.transmissibility(plant, bank, f, method="full").closed
+    scale = np.abs(ref).max(axis=1)
+    for _ in range(70):
+        assert (np.abs(loop.curve(bank) - ref[:, -1]) / scale).max() < 1e-11
+    assert (np.abs(loop.evaluate(bank).closed - ref) / scale[:, None]).max() < 1e-11
     with pytest.raises(ValueError, match="cell must be"):
         metabeam.ClosedLoop(plant, f, cell=8)
     with pytest.raises(ValueError, match="k must be"):

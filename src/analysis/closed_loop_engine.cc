@@ -5,10 +5,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <mutex>
 #include <stdexcept>
 
+#include "analysis/internal/engine_kernels.h"
 #include "internal/lu.h"
 
 namespace metabeam::analysis {
@@ -16,345 +18,9 @@ namespace {
 
 using Complex = std::complex<double>;
 
-// Frequencies are processed in chunks so that the per-chunk work arrays stay in L1/L2 cache.
-constexpr int kChunk = 64;
+using kernels::kChunk;
 // EvaluateMany hands settings to threads in blocks of this many, evaluated chunk by chunk.
 constexpr int kSettingsPerBlock = 8;
-
-// The hot kernels are compiled twice, for AVX2+FMA and for the baseline ISA; the loader picks
-// the best one the CPU supports, so the binary stays portable.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
-    !defined(__SANITIZE_ADDRESS__)
-#define METABEAM_MULTIVERSION __attribute__((target_clones("arch=haswell", "default")))
-#else
-#define METABEAM_MULTIVERSION
-#endif
-
-// Writes T (rows of x, stride kChunk) as interleaved complex values into t (F×n column-major)
-// and T_i/T_j into ratio, for frequencies k0…k0+K−1; inv_re/inv_im receive 1/T_j. Inlined into
-// each kernel so that it is compiled for the kernel's instruction set.
-[[gnu::always_inline]] inline void StoreTransmissibility(
-    int n, int F, int j, int k0, int K, const double* __restrict x_re,
-    const double* __restrict x_im, double* __restrict inv_re, double* __restrict inv_im,
-    double* __restrict t, double* __restrict ratio) {
-  const double* jr = x_re + static_cast<size_t>(j) * kChunk;
-  const double* ji = x_im + static_cast<size_t>(j) * kChunk;
-  for (int k = 0; k < K; ++k) {
-    const double inv = 1.0 / (jr[k] * jr[k] + ji[k] * ji[k]);
-    inv_re[k] = jr[k] * inv;
-    inv_im[k] = -ji[k] * inv;
-  }
-  for (int i = 0; i < n; ++i) {
-    const double* xr = x_re + static_cast<size_t>(i) * kChunk;
-    const double* xi = x_im + static_cast<size_t>(i) * kChunk;
-    double* ti = t + 2 * (static_cast<size_t>(i) * F + k0);
-    double* qi = ratio + 2 * (static_cast<size_t>(i) * F + k0);
-    for (int k = 0; k < K; ++k) {
-      ti[2 * k] = xr[k];
-      ti[2 * k + 1] = xi[k];
-      qi[2 * k] = xr[k] * inv_re[k] - xi[k] * inv_im[k];
-      qi[2 * k + 1] = xr[k] * inv_im[k] + xi[k] * inv_re[k];
-    }
-  }
-}
-
-// m[k] −= l[k]·u[k] for k < K, complex numbers in split storage.
-[[gnu::always_inline]] inline void SubtractProduct(int K, const double* __restrict lr,
-                                                   const double* __restrict li,
-                                                   const double* __restrict ur,
-                                                   const double* __restrict ui,
-                                                   double* __restrict mr, double* __restrict mi) {
-  for (int k = 0; k < K; ++k) {
-    mr[k] -= lr[k] * ur[k] - li[k] * ui[k];
-    mi[k] -= lr[k] * ui[k] + li[k] * ur[k];
-  }
-}
-
-// x[k] ·= f[k] for k < K, complex numbers in split storage.
-[[gnu::always_inline]] inline void MultiplyInPlace(int K, const double* __restrict fr,
-                                                   const double* __restrict fi,
-                                                   double* __restrict xr, double* __restrict xi) {
-  for (int k = 0; k < K; ++k) {
-    const double r = xr[k] * fr[k] - xi[k] * fi[k];
-    xi[k] = xr[k] * fi[k] + xi[k] * fr[k];
-    xr[k] = r;
-  }
-}
-
-// Step p of an unpivoted elimination of the work matrix m (entry (a, b) at (a·n + b)·kChunk):
-// writes 1/M_pp into (ir, ii) and flags in `bad` the frequencies whose pivot is zero or smaller
-// than √tau2 times the largest |M_ip| below it, which partial pivoting would have swapped.
-[[gnu::always_inline]] inline void PivotStep(int n, int p, int K, double tau2,
-                                             const double* __restrict m_re,
-                                             const double* __restrict m_im, double* __restrict ir,
-                                             double* __restrict ii, int* __restrict bad) {
-  const size_t nn = static_cast<size_t>(n);
-  const double* pr = m_re + (p * nn + p) * kChunk;
-  const double* pi = m_im + (p * nn + p) * kChunk;
-  double* below = ii;  // the largest |M_ip|² first; overwritten by Im(1/M_pp) as it is read
-  for (int k = 0; k < K; ++k) below[k] = 0.0;
-  for (int i = p + 1; i < n; ++i) {
-    const double* br = m_re + (i * nn + p) * kChunk;
-    const double* bi = m_im + (i * nn + p) * kChunk;
-    for (int k = 0; k < K; ++k) {
-      const double e = br[k] * br[k] + bi[k] * bi[k];
-      below[k] = e > below[k] ? e : below[k];
-    }
-  }
-  for (int k = 0; k < K; ++k) {
-    const double piv = pr[k] * pr[k] + pi[k] * pi[k];
-    bad[k] |= (!(piv > 0.0) || piv < tau2 * below[k]) ? 1 : 0;
-    const double inv = 1.0 / piv;
-    ir[k] = pr[k] * inv;
-    ii[k] = -pi[k] * inv;
-  }
-}
-
-// Identical controllers: T_i = Σ_r P_ir λ_r/(1 + c λ_r) over frequencies k0 ≤ k < k1.
-// Writes T as interleaved complex values into t (F×n column-major) and the ratios into ratio.
-METABEAM_MULTIVERSION
-void IdenticalKernel(int n, int F, int j, int k0, int k1, const double* __restrict lam_re,
-                     const double* __restrict lam_im, const double* __restrict p_re,
-                     const double* __restrict p_im, const double* __restrict c,
-                     double* __restrict mu_re, double* __restrict mu_im, double* __restrict acc_re,
-                     double* __restrict acc_im, double* __restrict t, double* __restrict ratio) {
-  const int K = k1 - k0;
-  for (int r = 0; r < n; ++r) {
-    const double* lr = lam_re + static_cast<size_t>(r) * F + k0;
-    const double* li = lam_im + static_cast<size_t>(r) * F + k0;
-    double* mr = mu_re + static_cast<size_t>(r) * kChunk;
-    double* mi = mu_im + static_cast<size_t>(r) * kChunk;
-    for (int k = 0; k < K; ++k) {
-      const double cr = c[2 * (k0 + k)], ci = c[2 * (k0 + k) + 1];
-      const double dr = 1.0 + cr * lr[k] - ci * li[k];
-      const double di = cr * li[k] + ci * lr[k];
-      const double inv = 1.0 / (dr * dr + di * di);
-      mr[k] = (lr[k] * dr + li[k] * di) * inv;
-      mi[k] = (li[k] * dr - lr[k] * di) * inv;
-    }
-  }
-  for (int i = 0; i < n; ++i) {
-    double* ar = acc_re + static_cast<size_t>(i) * kChunk;
-    double* ai = acc_im + static_cast<size_t>(i) * kChunk;
-    for (int k = 0; k < K; ++k) ar[k] = ai[k] = 0.0;
-    for (int r = 0; r < n; ++r) {
-      const double* pr = p_re + (static_cast<size_t>(i) * n + r) * F + k0;
-      const double* pi = p_im + (static_cast<size_t>(i) * n + r) * F + k0;
-      const double* mr = mu_re + static_cast<size_t>(r) * kChunk;
-      const double* mi = mu_im + static_cast<size_t>(r) * kChunk;
-      for (int k = 0; k < K; ++k) {
-        ar[k] += pr[k] * mr[k] - pi[k] * mi[k];
-        ai[k] += pr[k] * mi[k] + pi[k] * mr[k];
-      }
-    }
-  }
-  // Row 0 of mu is free now: it receives 1/T_j.
-  StoreTransmissibility(n, F, j, k0, K, acc_re, acc_im, mu_re, mu_im, t, ratio);
-}
-
-// Identical controllers, one ratio: x_q/x_j = Σ_r P_qr μ_r / Σ_r P_jr μ_r over frequencies
-// k0 ≤ k < k1, written as interleaved complex values into ratio (length F).
-METABEAM_MULTIVERSION
-void IdenticalRatioKernel(int n, int F, int j, int q, int k0, int k1,
-                          const double* __restrict lam_re, const double* __restrict lam_im,
-                          const double* __restrict p_re, const double* __restrict p_im,
-                          const double* __restrict c, double* __restrict ratio) {
-  const int K = k1 - k0;
-  alignas(64) double num_re[kChunk], num_im[kChunk], den_re[kChunk], den_im[kChunk];
-  for (int k = 0; k < K; ++k) num_re[k] = num_im[k] = den_re[k] = den_im[k] = 0.0;
-  for (int r = 0; r < n; ++r) {
-    const double* lr = lam_re + static_cast<size_t>(r) * F + k0;
-    const double* li = lam_im + static_cast<size_t>(r) * F + k0;
-    const double* qr = p_re + (static_cast<size_t>(q) * n + r) * F + k0;
-    const double* qi = p_im + (static_cast<size_t>(q) * n + r) * F + k0;
-    const double* jr = p_re + (static_cast<size_t>(j) * n + r) * F + k0;
-    const double* ji = p_im + (static_cast<size_t>(j) * n + r) * F + k0;
-    for (int k = 0; k < K; ++k) {
-      const double cr = c[2 * (k0 + k)], ci = c[2 * (k0 + k) + 1];
-      const double dr = 1.0 + cr * lr[k] - ci * li[k];
-      const double di = cr * li[k] + ci * lr[k];
-      const double inv = 1.0 / (dr * dr + di * di);
-      const double mr = (lr[k] * dr + li[k] * di) * inv;
-      const double mi = (li[k] * dr - lr[k] * di) * inv;
-      num_re[k] += qr[k] * mr - qi[k] * mi;
-      num_im[k] += qr[k] * mi + qi[k] * mr;
-      den_re[k] += jr[k] * mr - ji[k] * mi;
-      den_im[k] += jr[k] * mi + ji[k] * mr;
-    }
-  }
-  double* out = ratio + 2 * static_cast<size_t>(k0);
-  for (int k = 0; k < K; ++k) {
-    const double inv = 1.0 / (den_re[k] * den_re[k] + den_im[k] * den_im[k]);
-    out[2 * k] = (num_re[k] * den_re[k] + num_im[k] * den_im[k]) * inv;
-    out[2 * k + 1] = (num_im[k] * den_re[k] - num_re[k] * den_im[k]) * inv;
-  }
-}
-
-// Per-cell controllers: unpivoted elimination of (I + G C) x = G e_j over frequencies
-// k0 ≤ k < k1. Frequencies whose pivots fail the ratio check are flagged in `bad`.
-// Work arrays: m_* n·n·kChunk, x_* n·kChunk, inv_* n·kChunk.
-METABEAM_MULTIVERSION
-void PerCellKernel(int n, int F, int j, int k0, int k1, double tau2, const double* __restrict g_re,
-                   const double* __restrict g_im, const double* __restrict c,
-                   double* __restrict m_re, double* __restrict m_im, double* __restrict x_re,
-                   double* __restrict x_im, double* __restrict inv_re, double* __restrict inv_im,
-                   int* __restrict bad, double* __restrict t, double* __restrict ratio) {
-  const int K = k1 - k0;
-  const size_t nn = static_cast<size_t>(n);
-  auto M = [&](double* base, int a, int b) {
-    return base + (static_cast<size_t>(a) * nn + b) * kChunk;
-  };
-  for (int a = 0; a < n; ++a) {
-    for (int b = 0; b < n; ++b) {
-      const double* gr = g_re + (a * nn + b) * F + k0;
-      const double* gi = g_im + (a * nn + b) * F + k0;
-      const double* cb = c + 2 * (static_cast<size_t>(b) * F + k0);
-      double* mr = M(m_re, a, b);
-      double* mi = M(m_im, a, b);
-      const double diag = a == b ? 1.0 : 0.0;
-      for (int k = 0; k < K; ++k) {
-        mr[k] = diag + gr[k] * cb[2 * k] - gi[k] * cb[2 * k + 1];
-        mi[k] = gr[k] * cb[2 * k + 1] + gi[k] * cb[2 * k];
-      }
-    }
-    const double* gr = g_re + (a * nn + j) * F + k0;
-    const double* gi = g_im + (a * nn + j) * F + k0;
-    for (int k = 0; k < K; ++k) {
-      x_re[a * kChunk + k] = gr[k];
-      x_im[a * kChunk + k] = gi[k];
-    }
-  }
-  for (int k = 0; k < K; ++k) bad[k] = 0;
-  for (int p = 0; p < n; ++p) {
-    double* ir = inv_re + p * kChunk;
-    double* ii = inv_im + p * kChunk;
-    PivotStep(n, p, K, tau2, m_re, m_im, ir, ii, bad);
-    for (int i = p + 1; i < n; ++i) {
-      double* lr_row = M(m_re, i, p);
-      double* li_row = M(m_im, i, p);
-      for (int k = 0; k < K; ++k) {  // l = M_ip / M_pp, kept in place of M_ip
-        const double lr = lr_row[k] * ir[k] - li_row[k] * ii[k];
-        const double li = lr_row[k] * ii[k] + li_row[k] * ir[k];
-        lr_row[k] = lr;
-        li_row[k] = li;
-      }
-      for (int b = p + 1; b < n; ++b)
-        SubtractProduct(K, lr_row, li_row, M(m_re, p, b), M(m_im, p, b), M(m_re, i, b),
-                        M(m_im, i, b));
-      SubtractProduct(K, lr_row, li_row, x_re + p * kChunk, x_im + p * kChunk, x_re + i * kChunk,
-                      x_im + i * kChunk);
-    }
-  }
-  for (int p = n - 1; p >= 0; --p) {
-    double* xr = x_re + p * kChunk;
-    double* xi = x_im + p * kChunk;
-    for (int b = p + 1; b < n; ++b)
-      SubtractProduct(K, M(m_re, p, b), M(m_im, p, b), x_re + b * kChunk, x_im + b * kChunk, xr,
-                      xi);
-    MultiplyInPlace(K, inv_re + p * kChunk, inv_im + p * kChunk, xr, xi);
-  }
-  // Row 0 of inv is free now: it receives 1/T_j.
-  StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
-}
-
-// Per-cell controllers on a complex-symmetric G (reciprocal plants): since
-// I + G C = (C⁻¹ + G) C, T = C⁻¹ (C⁻¹ + G)⁻¹ G e_j, and C⁻¹ + G is complex symmetric, so an
-// unpivoted LDLᵀ over the lower triangle does the work of the LU with about half the flops.
-// Frequencies with a zero controller value or a failed pivot check are flagged in `bad`.
-// Work arrays as PerCellKernel; only the lower triangle of m_* is used.
-METABEAM_MULTIVERSION
-void SymmetricKernel(int n, int F, int j, int k0, int k1, double tau2,
-                     const double* __restrict g_re, const double* __restrict g_im,
-                     const double* __restrict c, double* __restrict m_re, double* __restrict m_im,
-                     double* __restrict x_re, double* __restrict x_im, double* __restrict inv_re,
-                     double* __restrict inv_im, int* __restrict bad, double* __restrict t,
-                     double* __restrict ratio) {
-  const int K = k1 - k0;
-  const size_t nn = static_cast<size_t>(n);
-  auto M = [&](double* base, int a, int b) {
-    return base + (static_cast<size_t>(a) * nn + b) * kChunk;
-  };
-  for (int k = 0; k < K; ++k) bad[k] = 0;
-  // 1/c_a into the diagonal of M, the lower triangle of G below it, and x = G e_j.
-  for (int a = 0; a < n; ++a) {
-    const double* ca = c + 2 * (static_cast<size_t>(a) * F + k0);
-    double* dr = M(m_re, a, a);
-    double* di = M(m_im, a, a);
-    const double* gr = g_re + (a * nn + a) * F + k0;
-    const double* gi = g_im + (a * nn + a) * F + k0;
-    for (int k = 0; k < K; ++k) {
-      const double cr = ca[2 * k], ci = ca[2 * k + 1];
-      const double inv = 1.0 / (cr * cr + ci * ci);
-      // C_a = 0 (a cell switched off) or so small that 1/|C_a|² overflows: no C⁻¹ here.
-      bad[k] |= inv <= std::numeric_limits<double>::max() ? 0 : 1;
-      dr[k] = gr[k] + cr * inv;
-      di[k] = gi[k] - ci * inv;
-    }
-    for (int b = 0; b < a; ++b) {
-      const double* sr = g_re + (a * nn + b) * F + k0;
-      const double* si = g_im + (a * nn + b) * F + k0;
-      double* mr = M(m_re, a, b);
-      double* mi = M(m_im, a, b);
-      for (int k = 0; k < K; ++k) {
-        mr[k] = sr[k];
-        mi[k] = si[k];
-      }
-    }
-    const double* xr = g_re + (a * nn + j) * F + k0;
-    const double* xi = g_im + (a * nn + j) * F + k0;
-    for (int k = 0; k < K; ++k) {
-      x_re[a * kChunk + k] = xr[k];
-      x_im[a * kChunk + k] = xi[k];
-    }
-  }
-  for (int p = 0; p < n; ++p) {
-    double* ir = inv_re + p * kChunk;
-    double* ii = inv_im + p * kChunk;
-    PivotStep(n, p, K, tau2, m_re, m_im, ir, ii, bad);
-    // Rows from the bottom up: row i needs the unscaled u_bp = M_bp of the rows b ≤ i, which
-    // are replaced by l_bp = u_bp/d_p only once row b itself is done.
-    double l_re[kChunk], l_im[kChunk];
-    for (int i = n - 1; i > p; --i) {
-      double* ur_i = M(m_re, i, p);
-      double* ui_i = M(m_im, i, p);
-      for (int k = 0; k < K; ++k) {
-        l_re[k] = ur_i[k] * ir[k] - ui_i[k] * ii[k];
-        l_im[k] = ur_i[k] * ii[k] + ui_i[k] * ir[k];
-      }
-      for (int b = p + 1; b <= i; ++b)
-        SubtractProduct(K, l_re, l_im, M(m_re, b, p), M(m_im, b, p), M(m_re, i, b), M(m_im, i, b));
-      SubtractProduct(K, l_re, l_im, x_re + p * kChunk, x_im + p * kChunk, x_re + i * kChunk,
-                      x_im + i * kChunk);
-      for (int k = 0; k < K; ++k) {
-        ur_i[k] = l_re[k];
-        ui_i[k] = l_im[k];
-      }
-    }
-  }
-  // z = L⁻ᵀ D⁻¹ y, then T = C⁻¹ z.
-  for (int p = n - 1; p >= 0; --p) {
-    double* xr = x_re + p * kChunk;
-    double* xi = x_im + p * kChunk;
-    MultiplyInPlace(K, inv_re + p * kChunk, inv_im + p * kChunk, xr, xi);
-    for (int i = p + 1; i < n; ++i)
-      SubtractProduct(K, M(m_re, i, p), M(m_im, i, p), x_re + i * kChunk, x_im + i * kChunk, xr,
-                      xi);
-  }
-  for (int a = 0; a < n; ++a) {
-    const double* ca = c + 2 * (static_cast<size_t>(a) * F + k0);
-    double* xr = x_re + a * kChunk;
-    double* xi = x_im + a * kChunk;
-    for (int k = 0; k < K; ++k) {  // z_a / c_a
-      const double cr = ca[2 * k], ci = ca[2 * k + 1];
-      const double inv = 1.0 / (cr * cr + ci * ci);
-      const double r = (xr[k] * cr + xi[k] * ci) * inv;
-      xi[k] = (xi[k] * cr - xr[k] * ci) * inv;
-      xr[k] = r;
-    }
-  }
-  // Row 0 of inv is free now: it receives 1/T_j.
-  StoreTransmissibility(n, F, j, k0, K, x_re, x_im, inv_re, inv_im, t, ratio);
-}
 
 // Per-thread scratch, grown once and reused so that evaluations do not allocate.
 struct Workspace {
@@ -404,7 +70,43 @@ void ClosedLoopEngineOptions::Validate() const {
     throw std::invalid_argument(fmt::format(
         "ClosedLoopEngineOptions: min_pivot_ratio must be in (0, 1]; got {}.", min_pivot_ratio));
   }
+  if (common_law_after < 1) {
+    throw std::invalid_argument(fmt::format(
+        "ClosedLoopEngineOptions: common_law_after must be >= 1; got {}.", common_law_after));
+  }
 }
+
+// The common-law route's cache: the last kSlots gain-ratio directions seen, each with how often
+// it was asked for and, once built, its eigen-structure.
+struct ClosedLoopEngine::DirectionCache {
+  static constexpr int kSlots = 2;
+  struct Slot {
+    std::vector<double> d;
+    int requests = 0;
+    bool building = false;
+    std::uint64_t used = 0;
+    std::shared_ptr<const Direction> direction;
+  };
+  std::mutex mutex;
+  std::vector<Slot> slots;
+  std::uint64_t clock = 0;
+  int builds = 0;
+};
+
+namespace {
+
+// Whether two directions are the same up to the rounding of scaling a gain vector: a bank
+// κ·g normalized by its largest entry differs from g's direction by a few ulps per entry.
+// Using the cached one perturbs the gains by < 1e-15 relative (signs must agree).
+bool SameDirection(const std::vector<double>& a, const std::vector<double>& b) {
+  constexpr double kTolerance = 4.0 * std::numeric_limits<double>::epsilon();
+  for (size_t i = 0; i < a.size(); ++i)
+    if (!(std::abs(a[i] - b[i]) <= kTolerance * std::max(std::abs(a[i]), std::abs(b[i]))))
+      return false;
+  return true;
+}
+
+}  // namespace
 
 ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitation,
                                    ClosedLoopEngineOptions options)
@@ -413,7 +115,8 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
       excitation_(excitation),
       options_(options),
       grid_(G.grid()),
-      G_(G) {
+      G_(G),
+      directions_(std::make_shared<DirectionCache>()) {
   options_.Validate();
   if (G.num_outputs() != G.num_inputs() || n_ < 1) {
     throw std::invalid_argument(fmt::format("ClosedLoopEngine(): G must be square n×n; got {}×{}.",
@@ -426,11 +129,6 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
   const size_t n = n_, F = F_;
   g_re_.resize(n * n * F);
   g_im_.resize(n * n * F);
-  lam_re_.resize(n * F);
-  lam_im_.resize(n * F);
-  p_re_.assign(n * n * F, 0.0);
-  p_im_.assign(n * n * F, 0.0);
-  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n_);
   // G is taken as symmetric when its asymmetry is below this fraction of its largest entry at
   // every frequency: using the lower triangle is then a backward perturbation of that normwise
   // size, the same kind and order as the backward error of the LU reference itself (measured
@@ -449,33 +147,140 @@ ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitati
         g_re_[(a * n + b) * F + k] = Gk(a, b).real();
         g_im_[(a * n + b) * F + k] = Gk(a, b).imag();
       }
-    es.compute(Gk);
+  }
+  identical_ = Diagonalize(nullptr);
+}
+
+ClosedLoopEngine::Eigenstructure ClosedLoopEngine::Diagonalize(const double* d) const {
+  const size_t n = n_, F = F_;
+  Eigenstructure e;
+  e.lam_re.assign(n * F, 0.0);
+  e.lam_im.assign(n * F, 0.0);
+  e.p_re.assign(n * n * F, 0.0);
+  e.p_im.assign(n * n * F, 0.0);
+  // With C = c·diag(d): G·diag(d) = W Λ W⁻¹ and G e_j = G diag(d) e_j / d_j give
+  // T = W diag(λ/(1 + cλ)) W⁻¹ e_j / d_j, so P_ir = W_ir (W⁻¹)_rj / d_j, for any signs of d.
+  // The error bound is cond(W)'s, as cond(V)'s for identical controllers (d = 1).
+  Eigen::ComplexEigenSolver<Eigen::MatrixXcd> es(n_);
+  Eigen::MatrixXcd M(n_, n_), Vinv;
+  const double d_j = d ? d[excitation_] : 1.0;
+  for (int k = 0; k < F_; ++k) {
+    M = G_.Matrix(k);
+    if (d)
+      for (int b = 0; b < n_; ++b) M.col(b) *= d[b];
+    es.compute(M);
     bool ok = es.info() == Eigen::Success;
-    Eigen::MatrixXcd Vinv;
     if (ok) {
-      const Eigen::MatrixXcd& V = es.eigenvectors();
-      Eigen::PartialPivLU<Eigen::MatrixXcd> lu(V);
-      Vinv = lu.inverse();
-      ok = EigenvectorCondition(V, Vinv) <= options_.max_eigenvector_condition;
+      Vinv = Eigen::PartialPivLU<Eigen::MatrixXcd>(es.eigenvectors()).inverse();
+      ok = EigenvectorCondition(es.eigenvectors(), Vinv) <= options_.max_eigenvector_condition;
     }
     if (!ok) {
-      fallback_.push_back(k);
-      for (size_t r = 0; r < n; ++r) lam_re_[r * F + k] = lam_im_[r * F + k] = 0.0;
+      e.fallback.push_back(k);
       continue;
     }
     const Eigen::MatrixXcd& V = es.eigenvectors();
-    const Eigen::VectorXcd w = Vinv.col(excitation_);
     for (size_t r = 0; r < n; ++r) {
-      lam_re_[r * F + k] = es.eigenvalues()[r].real();
-      lam_im_[r * F + k] = es.eigenvalues()[r].imag();
+      e.lam_re[r * F + k] = es.eigenvalues()[r].real();
+      e.lam_im[r * F + k] = es.eigenvalues()[r].imag();
+      const Complex w = Vinv(r, excitation_) / d_j;
       for (size_t i = 0; i < n; ++i) {
-        const Complex p = V(i, r) * w[r];
-        p_re_[(i * n + r) * F + k] = p.real();
-        p_im_[(i * n + r) * F + k] = p.imag();
+        const Complex p = V(i, r) * w;
+        e.p_re[(i * n + r) * F + k] = p.real();
+        e.p_im[(i * n + r) * F + k] = p.imag();
       }
     }
   }
-  num_fallbacks_ = static_cast<int>(fallback_.size());
+  return e;
+}
+
+int ClosedLoopEngine::num_common_law_builds() const {
+  const std::lock_guard<std::mutex> lock(directions_->mutex);
+  return directions_->builds;
+}
+
+std::shared_ptr<const ClosedLoopEngine::Direction> ClosedLoopEngine::CommonLawDirection(
+    const control::ControllerBank& bank, double* kappa) const {
+  std::vector<double> d(n_);
+  double largest = 0.0;
+  for (int i = 0; i < n_; ++i) {
+    d[i] = bank[i].DcGain();
+    largest = std::max(largest, std::abs(d[i]));
+  }
+  *kappa = largest;
+  for (double& x : d) x /= largest;
+  DirectionCache& cache = *directions_;
+  std::unique_lock<std::mutex> lock(cache.mutex);
+  DirectionCache::Slot* slot = nullptr;
+  for (DirectionCache::Slot& s : cache.slots)
+    if (SameDirection(s.d, d)) slot = &s;
+  if (!slot) {
+    if (static_cast<int>(cache.slots.size()) < DirectionCache::kSlots) {
+      slot = &cache.slots.emplace_back();
+    } else {
+      for (DirectionCache::Slot& s : cache.slots)
+        if (!s.building && (!slot || s.used < slot->used)) slot = &s;
+      if (!slot) return nullptr;  // every slot is being built by another thread
+    }
+    *slot = DirectionCache::Slot{d, 0, false, 0, nullptr};
+  }
+  slot->used = ++cache.clock;
+  ++slot->requests;
+  if (slot->direction || slot->building || slot->requests < options_.common_law_after)
+    return slot->direction;
+  slot->building = true;
+  const std::vector<double> key = slot->d;
+  lock.unlock();
+  std::shared_ptr<Direction> built;
+  try {
+    built = std::make_shared<Direction>(Direction{key, Diagonalize(key.data())});
+  } catch (...) {
+    lock.lock();
+    for (DirectionCache::Slot& s : cache.slots)
+      if (s.building && s.d == key) s.building = false;
+    throw;
+  }
+  lock.lock();
+  ++cache.builds;
+  // The slot may have been reused meanwhile only if it was not building, so it is still ours.
+  for (DirectionCache::Slot& s : cache.slots) {
+    if (s.building && s.d == key) {
+      s.building = false;
+      s.direction = built;
+    }
+  }
+  return built;
+}
+
+void ClosedLoopEngine::Route(const control::ControllerBank& bank, Eigen::MatrixXcd* c,
+                             Setting* setting, std::shared_ptr<const Direction>* keep) const {
+  if (bank.size() != n_) {
+    throw std::invalid_argument(
+        fmt::format("ClosedLoopEngine: the bank must have one controller per cell ({}); got {}.",
+                    n_, bank.size()));
+  }
+  keep->reset();
+  const auto common = [&](const control::ResonantLowPass& law) {
+    if (c->rows() != F_ || c->cols() != 1) c->resize(F_, 1);
+    for (int k = 0; k < F_; ++k) (*c)(k, 0) = law.EvaluateAt(grid_[k]);
+  };
+  if (bank.IsIdentical()) {
+    common(bank[0]);
+    *setting = {&identical_, nullptr, c->data(), nullptr};
+    return;
+  }
+  bool positive = true;
+  for (int i = 0; i < n_; ++i) positive = positive && bank[i].gain > 0.0;
+  if (options_.use_common_law_route && positive && bank.HasCommonLaw()) {
+    double kappa = 0.0;
+    *keep = CommonLawDirection(bank, &kappa);
+    if (*keep) {
+      common({1.0, kappa, bank[0].zeta, bank[0].omega_c});
+      *setting = {&(*keep)->eigen, (*keep)->d.data(), c->data(), nullptr};
+      return;
+    }
+  }
+  bank.Evaluate(grid_, c);
+  *setting = {nullptr, nullptr, c->data(), nullptr};
 }
 
 void ClosedLoopEngine::PrepareOutput(Transmissibility* out) const {
@@ -485,12 +290,14 @@ void ClosedLoopEngine::PrepareOutput(Transmissibility* out) const {
   if (out->ratio.rows() != F_ || out->ratio.cols() != n_) out->ratio.resize(F_, n_);
 }
 
-Eigen::VectorXcd ClosedLoopEngine::SolveAt(int k, const std::complex<double>* c,
-                                           bool identical) const {
+Eigen::VectorXcd ClosedLoopEngine::SolveAt(int k, const Setting& setting) const {
   const auto Gk = G_.Matrix(k);
   Eigen::MatrixXcd M(n_, n_);
-  for (int b = 0; b < n_; ++b)
-    M.col(b) = Gk.col(b) * c[k + static_cast<size_t>(identical ? 0 : b) * F_];
+  for (int b = 0; b < n_; ++b) {
+    const Complex cb = setting.eigen ? setting.c[k] * (setting.scale ? setting.scale[b] : 1.0)
+                                     : setting.c[k + static_cast<size_t>(b) * F_];
+    M.col(b) = Gk.col(b) * cb;
+  }
   M.diagonal().array() += 1.0;
   Eigen::PartialPivLU<Eigen::MatrixXcd> lu(M);
   if (internal::HasUnusablePivot(lu)) {
@@ -508,7 +315,7 @@ Eigen::VectorXcd ClosedLoopEngine::SolveAt(int k, const std::complex<double>* c,
 
 void ClosedLoopEngine::SolveByLu(int k, const Setting& setting) const {
   Transmissibility* out = setting.out;
-  const Eigen::VectorXcd T = SolveAt(k, setting.c, setting.identical);
+  const Eigen::VectorXcd T = SolveAt(k, setting);
   out->response.row(k) = T.transpose();
   out->ratio.row(k) = T.transpose() / T[excitation_];
   out->ratio(k, excitation_) = 1.0;
@@ -535,11 +342,12 @@ void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
       const double* c = reinterpret_cast<const double*>(set.c);
       double* t = reinterpret_cast<double*>(set.out->response.data());
       double* q = reinterpret_cast<double*>(set.out->ratio.data());
-      if (set.identical) {
-        IdenticalKernel(n_, F_, excitation_, k0, k1, lam_re_.data(), lam_im_.data(), p_re_.data(),
-                        p_im_.data(), c, ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), t, q);
+      if (const Eigenstructure* e = set.eigen) {
+        kernels::IdenticalKernel(n_, F_, excitation_, k0, k1, e->lam_re.data(), e->lam_im.data(),
+                                 e->p_re.data(), e->p_im.data(), c, ws.c.data(), ws.d.data(),
+                                 ws.e.data(), ws.f.data(), t, q);
       } else {
-        (symmetric_ && !HasZero(set.c, k0, k1) ? SymmetricKernel : PerCellKernel)(
+        (symmetric_ && !HasZero(set.c, k0, k1) ? kernels::SymmetricKernel : kernels::PerCellKernel)(
             n_, F_, excitation_, k0, k1, tau2, g_re_.data(), g_im_.data(), c, ws.a.data(),
             ws.b.data(), ws.c.data(), ws.d.data(), ws.e.data(), ws.f.data(), ws.bad.data(), t, q);
         for (int k = 0; k < k1 - k0; ++k)
@@ -549,8 +357,8 @@ void ClosedLoopEngine::EvaluateBlock(const Setting* settings, int count) const {
   }
   for (int s = 0; s < count; ++s) {
     const Setting& set = settings[s];
-    if (set.identical)
-      for (int k : fallback_) SolveByLu(k, set);
+    if (set.eigen)
+      for (int k : set.eigen->fallback) SolveByLu(k, set);
     for (int k = 0; k < F_; ++k) set.out->ratio(k, excitation_) = 1.0;
   }
 }
@@ -562,7 +370,7 @@ void ClosedLoopEngine::EvaluateIdentical(const Eigen::VectorXcd& c, Transmissibi
         "{}.",
         F_, c.size()));
   }
-  const Setting setting{true, c.data(), out};
+  const Setting setting{&identical_, nullptr, c.data(), out};
   EvaluateBlock(&setting, 1);
 }
 
@@ -572,29 +380,16 @@ void ClosedLoopEngine::EvaluatePerCell(const Eigen::MatrixXcd& c, Transmissibili
         "ClosedLoopEngine::EvaluatePerCell(): c must be {}×{} (frequencies × cells); got {}×{}.",
         F_, n_, c.rows(), c.cols()));
   }
-  const Setting setting{false, c.data(), out};
+  const Setting setting{nullptr, nullptr, c.data(), out};
   EvaluateBlock(&setting, 1);
-}
-
-void ClosedLoopEngine::ControllerResponse(const control::ControllerBank& bank,
-                                          Eigen::MatrixXcd* c) const {
-  if (bank.size() != n_) {
-    throw std::invalid_argument(
-        fmt::format("ClosedLoopEngine: the bank must have one controller per cell ({}); got {}.",
-                    n_, bank.size()));
-  }
-  if (bank.IsIdentical()) {
-    if (c->rows() != F_ || c->cols() != 1) c->resize(F_, 1);
-    for (int k = 0; k < F_; ++k) (*c)(k, 0) = bank[0].EvaluateAt(grid_[k]);
-  } else {
-    bank.Evaluate(grid_, c);
-  }
 }
 
 void ClosedLoopEngine::Evaluate(const control::ControllerBank& bank, Transmissibility* out) const {
   Workspace& ws = ThreadWorkspace();
-  ControllerResponse(bank, &ws.controller);
-  const Setting setting{bank.IsIdentical(), ws.controller.data(), out};
+  Setting setting;
+  std::shared_ptr<const Direction> keep;
+  Route(bank, &ws.controller, &setting, &keep);
+  setting.out = out;
   EvaluateBlock(&setting, 1);
 }
 
@@ -607,24 +402,29 @@ void ClosedLoopEngine::EvaluateRatio(const control::ControllerBank& bank, int k,
   }
   if (ratio->size() != F_) ratio->resize(F_);
   Workspace& ws = ThreadWorkspace();
-  if (!bank.IsIdentical()) {
-    Evaluate(bank, &ws.transmissibility);
+  Setting setting;
+  std::shared_ptr<const Direction> keep;
+  Route(bank, &ws.controller, &setting, &keep);
+  if (!setting.eigen) {
+    setting.out = &ws.transmissibility;
+    EvaluateBlock(&setting, 1);
     *ratio = ws.transmissibility.ratio.col(k);
     return;
   }
-  ControllerResponse(bank, &ws.controller);
   if (k == excitation_) {
     ratio->setOnes();
     return;
   }
+  const Eigenstructure& e = *setting.eigen;
   const double* c = reinterpret_cast<const double*>(ws.controller.data());
   double* out = reinterpret_cast<double*>(ratio->data());
   for (int k0 = 0; k0 < F_; k0 += kChunk) {
-    IdenticalRatioKernel(n_, F_, excitation_, k, k0, std::min(F_, k0 + kChunk), lam_re_.data(),
-                         lam_im_.data(), p_re_.data(), p_im_.data(), c, out);
+    kernels::IdenticalRatioKernel(n_, F_, excitation_, k, k0, std::min(F_, k0 + kChunk),
+                                  e.lam_re.data(), e.lam_im.data(), e.p_re.data(), e.p_im.data(), c,
+                                  out);
   }
-  for (int f : fallback_) {
-    const Eigen::VectorXcd T = SolveAt(f, ws.controller.data(), true);
+  for (int f : e.fallback) {
+    const Eigen::VectorXcd T = SolveAt(f, setting);
     (*ratio)(f) = T[k] / T[excitation_];
   }
 }
@@ -646,10 +446,10 @@ void ClosedLoopEngine::EvaluateMany(const std::vector<control::ControllerBank>& 
       const int size = std::min(kSettingsPerBlock, count - first);
       if (static_cast<int>(ws.block_controllers.size()) < size) ws.block_controllers.resize(size);
       Setting settings[kSettingsPerBlock];
+      std::shared_ptr<const Direction> keep[kSettingsPerBlock];
       for (int s = 0; s < size; ++s) {
-        const control::ControllerBank& bank = banks[first + s];
-        ControllerResponse(bank, &ws.block_controllers[s]);
-        settings[s] = {bank.IsIdentical(), ws.block_controllers[s].data(), &(*out)[first + s]};
+        Route(banks[first + s], &ws.block_controllers[s], &settings[s], &keep[s]);
+        settings[s].out = &(*out)[first + s];
       }
       EvaluateBlock(settings, size);
     } catch (...) {

@@ -44,6 +44,12 @@ bool ControllerBank::IsIdenticalFrom(int first) const {
   return true;
 }
 
+bool ControllerBank::HasCommonLaw() const {
+  for (const ResonantLowPass& law : laws_)
+    if (law.zeta != laws_[0].zeta || law.omega_c != laws_[0].omega_c) return false;
+  return true;
+}
+
 Eigen::MatrixXcd ControllerBank::Evaluate(const lti::FrequencyGrid& grid) const {
   Eigen::MatrixXcd c;
   Evaluate(grid, &c);

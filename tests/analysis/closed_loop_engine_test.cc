@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <complex>
+#include <vector>
 
 #include "testing/test_plants.h"
 
@@ -231,6 +232,168 @@ TEST(EigenvectorConditionTest, IsTheProductOfTheOneNormsOfVAndItsInverse) {
   EXPECT_DOUBLE_EQ(EigenvectorCondition(U, Uinv), 16.0);
   Uinv(1, 1) = std::nan("");
   EXPECT_TRUE(std::isinf(EigenvectorCondition(U, Uinv)));
+}
+
+// The common-law route: per-cell gains (and signs) with one ζ and ω_c, on the eigen-structure
+// of the gains' direction.
+
+// Cell i's gain scale·shape_i and sign sign_i, one law (ζ, f_c).
+control::ControllerBank Bank(const std::vector<double>& shape, const std::vector<double>& sign,
+                             double scale, double zeta = 0.1, double fc_hz = 500.0) {
+  std::vector<control::ResonantLowPass> laws;
+  for (size_t i = 0; i < shape.size(); ++i)
+    laws.push_back({sign[i], scale * shape[i], zeta, 2.0 * M_PI * fc_hz});
+  return control::ControllerBank::PerCell(laws);
+}
+
+const std::vector<double> kGraded = {1.0, 1.3, 0.7, 2.5, 0.4, 1.1, 3.0};
+const std::vector<double> kNegative(7, -1.0);
+const std::vector<double> kMixed = {-1.0, -1.0, 1.0, -1.0, 1.0, -1.0, -1.0};
+
+ClosedLoopEngineOptions FirstUse() {
+  ClosedLoopEngineOptions o;
+  o.common_law_after = 1;
+  return o;
+}
+
+TEST(CommonLawRouteTest, AgreesWithTheFullSolveForGradedGainsAndMixedSigns) {
+  const lti::FrequencyResponse G = Plant7();
+  for (int j : {0, 3}) {
+    const ClosedLoopEngine engine(G, j, FirstUse());
+    Transmissibility out;
+    int banks = 0;
+    for (const auto& sign : {kNegative, kMixed})
+      for (double scale : {0.2, 1.0, 2.5})
+        for (double fc : {120.0, 500.0}) {
+          const control::ControllerBank bank = Bank(kGraded, sign, scale, 0.15, fc);
+          ASSERT_TRUE(bank.HasCommonLaw());
+          ASSERT_FALSE(bank.IsIdentical());
+          engine.Evaluate(bank, &out);
+          const Transmissibility ref = ClosedLoopTransmissibility(G, bank, j);
+          EXPECT_LT(WorstRowRelative(out.response, ref.response), kAgree) << scale << " " << fc;
+          // Relative to each frequency's largest ratio, measured ≤ 3.6e-14.
+          EXPECT_LT(WorstRowRelative(out.ratio, ref.ratio), 1e-13) << scale << " " << fc;
+          // Entry by entry, measured ≤ 9e-11 (small entries near DC with j = 3, as for
+          // identical controllers).
+          EXPECT_LT(testing::EntrywiseRelative(out.ratio, ref.ratio), kAgreeEntrywise)
+              << "j " << j << " sign " << sign[2] << " scale " << scale << " fc " << fc;
+          ++banks;
+        }
+    // One direction per sign pattern: every scale and f_c reuses it.
+    EXPECT_EQ(engine.num_common_law_builds(), 2) << banks;
+  }
+}
+
+TEST(CommonLawRouteTest, EqualsThePerCellRouteItReplaces) {
+  // The same engine with the route switched off is the reference for it.
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions off;
+  off.use_common_law_route = false;
+  const ClosedLoopEngine fast(G, 0, FirstUse()), reference(G, 0, off);
+  Transmissibility a, b;
+  const control::ControllerBank bank = Bank(kGraded, kMixed, 1.7);
+  fast.Evaluate(bank, &a);
+  reference.Evaluate(bank, &b);
+  EXPECT_EQ(fast.num_common_law_builds(), 1);
+  EXPECT_EQ(reference.num_common_law_builds(), 0);
+  EXPECT_LT(WorstRowRelative(a.response, b.response), kAgree);
+  EXPECT_LT(testing::EntrywiseRelative(a.ratio, b.ratio), kAgreeEntrywise);
+}
+
+TEST(CommonLawRouteTest, ADirectionIsBuiltOnItsThirdUseAndThenReused) {
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions third_use;
+  third_use.common_law_after = 3;
+  const ClosedLoopEngine engine(G, 0, third_use);
+  Transmissibility out;
+  engine.Evaluate(Bank(kGraded, kNegative, 1.0), &out);
+  engine.Evaluate(Bank(kGraded, kNegative, 2.0), &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 0);
+  // The gains scaled by 3/7: the direction differs from the first by rounding only.
+  const control::ControllerBank third = Bank(kGraded, kNegative, 3.0 / 7.0);
+  engine.Evaluate(third, &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 1);
+  EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, third).ratio),
+            kAgreeEntrywise);
+  for (double s : {0.1, 0.9, 4.0}) engine.Evaluate(Bank(kGraded, kNegative, s), &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 1);
+  // Another direction is counted apart; the first stays cached while only two are in use.
+  std::vector<double> other = kGraded;
+  other[6] = 0.5;
+  for (int i = 0; i < 3; ++i) engine.Evaluate(Bank(other, kNegative, 1.0 + i), &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 2);
+  engine.Evaluate(Bank(kGraded, kNegative, 5.0), &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 2);
+}
+
+TEST(CommonLawRouteTest, BanksOutsideTheRouteTakeThePerCellRoute) {
+  // A cell switched off (gain 0) or a law that differs per cell: no direction is built, and the
+  // answer is the full solve's.
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G, 0, FirstUse());
+  std::vector<double> off = kGraded;
+  off[2] = 0.0;
+  std::vector<control::ResonantLowPass> laws = Bank(kGraded, kNegative, 1.0).laws();
+  laws[4].zeta = 0.2;
+  Transmissibility out;
+  for (const control::ControllerBank& bank :
+       {Bank(off, kNegative, 1.0), control::ControllerBank::PerCell(laws)}) {
+    engine.Evaluate(bank, &out);
+    EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+              kAgree);
+  }
+  EXPECT_EQ(engine.num_common_law_builds(), 0);
+  EXPECT_FALSE(control::ControllerBank::PerCell(laws).HasCommonLaw());
+}
+
+TEST(CommonLawRouteTest, OneRatioAndTheFallbackGiveTheSameAnswer) {
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions strict = FirstUse();
+  strict.max_eigenvector_condition = 1.0;  // every frequency falls back to LU
+  for (const ClosedLoopEngineOptions& options : {FirstUse(), strict}) {
+    const ClosedLoopEngine engine(G, 2, options);
+    const control::ControllerBank bank = Bank(kGraded, kMixed, 0.8);
+    const Transmissibility ref = ClosedLoopTransmissibility(G, bank, 2);
+    Transmissibility all;
+    engine.Evaluate(bank, &all);
+    // Relative to each frequency's largest ratio. Entry by entry this mixed-sign bank with j = 3
+    // reaches 2.8e-10 on ratios 1e-5 below x_j near DC: the eigen route's error is that of its
+    // largest terms (~10ε of the row), as the header says.
+    EXPECT_LT(WorstRowRelative(all.ratio, ref.ratio), 1e-13);
+    Eigen::VectorXcd one;
+    for (int k = 0; k < 7; ++k) {
+      engine.EvaluateRatio(bank, k, &one);
+      EXPECT_LT(testing::EntrywiseRelative(one, all.ratio.col(k)), 1e-13) << k;
+    }
+  }
+}
+
+TEST(CommonLawRouteTest, ManyBanksInParallelShareOneDirection) {
+  // A gain line of 64 settings on 2 threads: each result equals the sequential evaluation of
+  // a fresh engine, whichever route (per-cell before the build, eigen after) it took.
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions options;
+  options.common_law_after = 8;
+  const ClosedLoopEngine engine(G, 0, options);
+  std::vector<control::ControllerBank> banks;
+  for (int s = 0; s < 64; ++s) banks.push_back(Bank(kGraded, kNegative, 0.1 + 0.05 * s));
+  const std::vector<Transmissibility> many = engine.EvaluateMany(banks, 2);
+  EXPECT_EQ(engine.num_common_law_builds(), 1);
+  for (size_t s = 0; s < banks.size(); s += 7) {
+    const Transmissibility ref = ClosedLoopTransmissibility(G, banks[s]);
+    EXPECT_LT(testing::EntrywiseRelative(many[s].ratio, ref.ratio), kAgreeEntrywise) << s;
+  }
+  // Copies share the cache (they have the same G).
+  const ClosedLoopEngine copy = engine;
+  Transmissibility out;
+  copy.Evaluate(banks[5], &out);
+  EXPECT_EQ(copy.num_common_law_builds(), 1);
+}
+
+TEST(CommonLawRouteTest, RejectsAnInvalidOption) {
+  ClosedLoopEngineOptions o;
+  o.common_law_after = 0;
+  EXPECT_THROW(o.Validate(), std::invalid_argument);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 /// Fast closed-loop evaluation of many controller settings on one plant response.
 
 #include <Eigen/Dense>
+#include <memory>
 #include <vector>
 
 #include "metabeam/analysis/closed_loop.h"
@@ -26,6 +27,19 @@ struct ClosedLoopEngineOptions {
   /// collocated, reciprocal plants are): T = C⁻¹ (C⁻¹ + G)⁻¹ G e_j by an LDLᵀ of about half the
   /// cost. Off: always the general elimination (kept as the reference for the fast route).
   bool use_symmetric_route = true;
+  /// Use the eigen route for per-cell gains with a common law (every cell the same ζ and ω_c,
+  /// gains > 0, signs free): with C = h(jω) diag(d), d_i = σ_i g_i, the loop is that of
+  /// identical controllers h on the plant G·diag(d/‖d‖∞), whose eigen-structure depends on the
+  /// gains only through their ratios.
+  /// Off: such banks take the per-cell route (kept as the reference for this one).
+  bool use_common_law_route = true;
+  /// The eigen-structure of a gain-ratio direction is computed on its `common_law_after`-th
+  /// evaluation; the earlier ones take the per-cell route. Computing it costs about as much as
+  /// 90 per-cell evaluations and saves about 2/3 of each later one (7 cells; measured by
+  /// bench/closed_loop_bench, BM_EngineCommonLawBuild against BM_EngineCommonLawByLu), so
+  /// waiting for 64 uses keeps the cost of any number of uses within about 2.4 times that of
+  /// the best choice made in hindsight. 1: on the first. Must be ≥ 1.
+  int common_law_after = 64;
   /// @throws std::invalid_argument naming the field.
   void Validate() const;
 };
@@ -46,10 +60,16 @@ double EigenvectorCondition(const Eigen::MatrixXcd& V, const Eigen::MatrixXcd& V
 ///   when G is complex symmetric, the LDLᵀ of C⁻¹ + G instead (half the flops), with the same
 ///   checks and a fallback also where some C_i(jω) = 0.
 ///
-/// Both routes agree with kFullSolve to 1e-11 relative to the largest entry at each frequency,
-/// and entry by entry to 1e-11 (per-cell route) and 1e-10 (eigen route, whose small entries
-/// keep an error of the size of the largest); tested. Evaluate() is const and thread-safe;
-/// EvaluateMany() runs settings in parallel (OpenMP).
+/// - per-cell gains with a common law (ClosedLoopEngineOptions::use_common_law_route): the
+///   eigen route on the scaled plant of the gains' direction d/‖d‖∞, diagonalized once per
+///   direction and cached (the two most recent directions), so a gain scaled by any κ costs what
+///   identical controllers cost.
+///
+/// The routes agree with kFullSolve to 1e-11 relative to the largest entry at each frequency
+/// (the ratios of the eigen routes to 1e-13), and entry by entry to 1e-11 (per-cell route) and
+/// 1e-10 (eigen routes on the tested plants; their small entries keep an error of the size of
+/// the largest, so a ratio 1e-5 below x_j reaches 3e-10 with graded gains of mixed signs).
+/// Evaluate() is const and thread-safe; EvaluateMany() runs settings in parallel (OpenMP).
 class ClosedLoopEngine {
  public:
   /// Caches G (n×n) and its per-frequency eigendecompositions.
@@ -62,19 +82,22 @@ class ClosedLoopEngine {
   int excitation() const { return excitation_; }
   const lti::FrequencyGrid& grid() const { return grid_; }
   /// Frequencies at which the eigen route falls back to LU (ill-conditioned eigenvectors).
-  int num_eigen_fallbacks() const { return num_fallbacks_; }
+  int num_eigen_fallbacks() const { return static_cast<int>(identical_.fallback.size()); }
   /// Whether per-cell settings take the symmetric route (G symmetric at every frequency).
   bool symmetric() const { return symmetric_; }
+  /// How many gain-ratio directions have been diagonalized for the common-law route so far.
+  int num_common_law_builds() const;
 
-  /// Closed loop of `bank` (the route is chosen by bank.IsIdentical()). `out` is resized only
-  /// when its shape differs, so reusing one output allocates nothing.
+  /// Closed loop of `bank` (the route is chosen by bank.IsIdentical() and HasCommonLaw()). `out` is
+  /// resized only when its shape differs, so reusing one output allocates nothing.
   /// @throws std::invalid_argument if the bank size differs from n.
   void Evaluate(const control::ControllerBank& bank, Transmissibility* out) const;
   /// One ratio x_k/x_j (sensor k, 0-based) of `bank`'s closed loop, F values into `ratio`
   /// (resized only when its size differs). Identical controllers read only rows k and j of the
   /// cached eigen-structure: x_k/x_j = Σ_r P_kr μ_r / Σ_r P_jr μ_r, μ_r = λ_r/(1 + c λ_r),
-  /// about 2n complex products and n complex divisions per frequency instead of n² + n; per-cell
-  /// banks take Evaluate's route. Agrees with Evaluate's column k to round-off (tested).
+  /// about 2n complex products and n complex divisions per frequency instead of n² + n; so do
+  /// common-law banks whose direction is cached; other banks take Evaluate's route. Agrees with
+  /// Evaluate's column k to round-off (tested).
   /// @throws std::invalid_argument if the bank size differs from n or k is not a cell.
   void EvaluateRatio(const control::ControllerBank& bank, int k, Eigen::VectorXcd* ratio) const;
   /// Identical controllers given by their response c (length F).
@@ -94,23 +117,47 @@ class ClosedLoopEngine {
                                              int threads = 0) const;
 
  private:
-  // One controller setting of a block: its response, column-major F×1 if identical, else F×n,
-  // and its output.
+  // An eigen route's data: λ_r at r*F + k; P_ir at (i*n + r)*F + k, such that
+  // T_i = Σ_r P_ir λ_r/(1 + c λ_r); the frequencies solved by LU instead.
+  struct Eigenstructure {
+    std::vector<double> lam_re, lam_im, p_re, p_im;
+    std::vector<int> fallback;
+  };
+  // A gain-ratio direction d/‖d‖∞ and its eigen-structure (common-law route).
+  struct Direction {
+    std::vector<double> d;
+    Eigenstructure eigen;
+  };
+  struct DirectionCache;  // closed_loop_engine.cc
+  // One controller setting of a block: its response, column-major F×1 on an eigen route, else
+  // F×n, and its output. On an eigen route, `eigen` is its data and `scale` the direction
+  // (nullptr: identical controllers), cell i's controller being c·scale_i.
   struct Setting {
-    bool identical = false;
+    const Eigenstructure* eigen = nullptr;
+    const double* scale = nullptr;
     const std::complex<double>* c = nullptr;
     Transmissibility* out = nullptr;
   };
+  // The eigen-structure of G·diag(d) at every frequency, as
+  // Eigenstructure describes for C = c·diag(d); d == nullptr: G itself.
+  Eigenstructure Diagonalize(const double* d) const;
+  // For a common-law bank (gains > 0): its cached direction, or nullptr while it is not (yet)
+  // cached; *kappa receives ‖d‖∞.
+  std::shared_ptr<const Direction> CommonLawDirection(const control::ControllerBank& bank,
+                                                      double* kappa) const;
+  // The route of `bank`: fills c (F×1 on an eigen route, else F×n) and *setting (its output
+  // left unset); `keep` holds the direction alive while the setting is used.
+  void Route(const control::ControllerBank& bank, Eigen::MatrixXcd* c, Setting* setting,
+             std::shared_ptr<const Direction>* keep) const;
   void EvaluateBlock(const Setting* settings, int count) const;
   // Whether some C_i(jω_k) = 0 for k0 ≤ k < k1 (the symmetric route needs C⁻¹).
   bool HasZero(const std::complex<double>* c, int k0, int k1) const;
-  void ControllerResponse(const control::ControllerBank& bank, Eigen::MatrixXcd* c) const;
   void PrepareOutput(Transmissibility* out) const;
-  // Solves frequency k by partial-pivoting LU; c as in Setting.
+  // Solves frequency k by partial-pivoting LU.
   void SolveByLu(int k, const Setting& setting) const;
   // T = (I + G C)⁻¹ G e_j at frequency k by partial-pivoting LU, with the checks SolveByLu
-  // makes; c as in Setting.
-  Eigen::VectorXcd SolveAt(int k, const std::complex<double>* c, bool identical) const;
+  // makes; C as `setting` gives it.
+  Eigen::VectorXcd SolveAt(int k, const Setting& setting) const;
 
   int n_ = 0, F_ = 0, excitation_ = 0;
   ClosedLoopEngineOptions options_;
@@ -118,11 +165,11 @@ class ClosedLoopEngine {
   lti::FrequencyResponse G_;
   // Structure of arrays over frequencies: entry (i, j) of G at frequency k is at (i*n + j)*F + k.
   std::vector<double> g_re_, g_im_;
-  // Eigen route: λ_r at r*F + k; P_ir = V_ir (V⁻¹ e_j)_r at (i*n + r)*F + k.
-  std::vector<double> lam_re_, lam_im_, p_re_, p_im_;
-  std::vector<int> fallback_;  // frequencies solved by LU on the eigen route
-  int num_fallbacks_ = 0;
+  // Identical controllers: P_ir = V_ir (V⁻¹ e_j)_r for G = V Λ V⁻¹.
+  Eigenstructure identical_;
   bool symmetric_ = false;
+  // Shared by copies (which have the same G); guarded by its own mutex.
+  std::shared_ptr<DirectionCache> directions_;
 };
 
 }  // namespace metabeam::analysis

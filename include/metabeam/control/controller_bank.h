@@ -31,6 +31,9 @@ class ControllerBank {
   bool IsIdentical() const;
   /// True when cells `first`…n−1 have exactly the same parameters.
   bool IsIdenticalFrom(int first) const;
+  /// True when every cell has the same law (exactly the same ζ and ω_c), whatever its gain and
+  /// sign: C(s) = h(s)·diag(σ_i g_i) with one h.
+  bool HasCommonLaw() const;
 
   /// C_i(jω_k) as an F×n matrix: column i is cell i over the grid.
   Eigen::MatrixXcd Evaluate(const lti::FrequencyGrid& grid) const;
