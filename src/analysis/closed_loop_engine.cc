@@ -77,9 +77,10 @@ void ClosedLoopEngineOptions::Validate() const {
 }
 
 // The common-law route's cache: the last kSlots gain-ratio directions seen, each with how often
-// it was asked for and, once built, its eigen-structure.
+// it was asked for and, once built, its eigen-structure (at most kBuilt of them at a time).
 struct ClosedLoopEngine::DirectionCache {
-  static constexpr int kSlots = 2;
+  static constexpr int kSlots = 4;
+  static constexpr int kBuilt = 2;
   struct Slot {
     std::vector<double> d;
     int requests = 0;
@@ -87,11 +88,29 @@ struct ClosedLoopEngine::DirectionCache {
     std::uint64_t used = 0;
     std::shared_ptr<const Direction> direction;
   };
+  // The least recently used slot that is not being built, preferring one without a structure;
+  // nullptr if every slot is being built.
+  Slot* Victim() {
+    Slot* best = nullptr;
+    for (Slot& s : slots) {
+      if (s.building) continue;
+      if (!best || (!s.direction && best->direction) ||
+          (!s.direction == !best->direction && s.used < best->used))
+        best = &s;
+    }
+    return best;
+  }
   std::mutex mutex;
   std::vector<Slot> slots;
   std::uint64_t clock = 0;
   int builds = 0;
 };
+
+// The common-law route divides by the excited cell's share d_j/‖d‖∞ of the gains; its error
+// grows as ε over that share, so a bank whose excited cell has less than this share of the
+// largest gain takes the per-cell route (at 1e-2 the route keeps 1e-13 of each frequency's
+// largest ratio; at 1e-4, 1e-11; measured on the 7-cell test plant).
+constexpr double kMinExcitedShare = 1e-2;
 
 namespace {
 
@@ -194,6 +213,7 @@ ClosedLoopEngine::Eigenstructure ClosedLoopEngine::Diagonalize(const double* d) 
 }
 
 int ClosedLoopEngine::num_common_law_builds() const {
+  if (!directions_) return 0;  // a moved-from engine
   const std::lock_guard<std::mutex> lock(directions_->mutex);
   return directions_->builds;
 }
@@ -208,6 +228,7 @@ std::shared_ptr<const ClosedLoopEngine::Direction> ClosedLoopEngine::CommonLawDi
   }
   *kappa = largest;
   for (double& x : d) x /= largest;
+  if (!(std::abs(d[excitation_]) >= kMinExcitedShare)) return nullptr;
   DirectionCache& cache = *directions_;
   std::unique_lock<std::mutex> lock(cache.mutex);
   DirectionCache::Slot* slot = nullptr;
@@ -216,19 +237,17 @@ std::shared_ptr<const ClosedLoopEngine::Direction> ClosedLoopEngine::CommonLawDi
   if (!slot) {
     if (static_cast<int>(cache.slots.size()) < DirectionCache::kSlots) {
       slot = &cache.slots.emplace_back();
-    } else {
-      for (DirectionCache::Slot& s : cache.slots)
-        if (!s.building && (!slot || s.used < slot->used)) slot = &s;
-      if (!slot) return nullptr;  // every slot is being built by another thread
+    } else if (!(slot = cache.Victim())) {
+      return nullptr;  // every slot is being built by another thread
     }
-    *slot = DirectionCache::Slot{d, 0, false, 0, nullptr};
+    *slot = DirectionCache::Slot{std::move(d), 0, false, 0, nullptr};
   }
   slot->used = ++cache.clock;
   ++slot->requests;
   if (slot->direction || slot->building || slot->requests < options_.common_law_after)
     return slot->direction;
+  std::vector<double> key = slot->d;  // copied before the flag, so a failed copy leaves none
   slot->building = true;
-  const std::vector<double> key = slot->d;
   lock.unlock();
   std::shared_ptr<Direction> built;
   try {
@@ -241,12 +260,26 @@ std::shared_ptr<const ClosedLoopEngine::Direction> ClosedLoopEngine::CommonLawDi
   }
   lock.lock();
   ++cache.builds;
-  // The slot may have been reused meanwhile only if it was not building, so it is still ours.
+  // A slot being built is never a victim, so ours is still there.
   for (DirectionCache::Slot& s : cache.slots) {
     if (s.building && s.d == key) {
       s.building = false;
       s.direction = built;
+      s.used = ++cache.clock;
     }
+  }
+  // At most kBuilt structures are kept: the least recently used others are dropped.
+  while (true) {
+    int count = 0;
+    DirectionCache::Slot* oldest = nullptr;
+    for (DirectionCache::Slot& s : cache.slots) {
+      if (!s.direction) continue;
+      ++count;
+      if (!oldest || s.used < oldest->used) oldest = &s;
+    }
+    if (count <= DirectionCache::kBuilt) break;
+    oldest->direction.reset();
+    oldest->requests = 0;
   }
   return built;
 }

@@ -369,8 +369,9 @@ TEST(CommonLawRouteTest, OneRatioAndTheFallbackGiveTheSameAnswer) {
 }
 
 TEST(CommonLawRouteTest, ManyBanksInParallelShareOneDirection) {
-  // A gain line of 64 settings on 2 threads: each result equals the sequential evaluation of
-  // a fresh engine, whichever route (per-cell before the build, eigen after) it took.
+  // A gain line of 64 settings on 2 threads, the first few by the per-cell route and the rest
+  // by the direction built on its 8th use: every result agrees with the full solve, and the
+  // direction is built once.
   const lti::FrequencyResponse G = Plant7();
   ClosedLoopEngineOptions options;
   options.common_law_after = 8;
@@ -388,6 +389,60 @@ TEST(CommonLawRouteTest, ManyBanksInParallelShareOneDirection) {
   Transmissibility out;
   copy.Evaluate(banks[5], &out);
   EXPECT_EQ(copy.num_common_law_builds(), 1);
+}
+
+TEST(CommonLawRouteTest, ASmallGainOnTheExcitedCellTakesThePerCellRoute) {
+  // The route divides by the excited cell's share of the gains: below 1% the bank is solved by
+  // the per-cell route, to its own accuracy, and no direction is built.
+  const lti::FrequencyResponse G = Plant7();
+  const ClosedLoopEngine engine(G, 0, FirstUse());
+  std::vector<double> shape = kGraded;
+  shape[0] = 1e-6;
+  const control::ControllerBank bank = Bank(shape, kNegative, 2.0);
+  Transmissibility out;
+  engine.Evaluate(bank, &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 0);
+  EXPECT_LT(testing::EntrywiseRelative(out.ratio, ClosedLoopTransmissibility(G, bank).ratio),
+            kAgree);
+  // A small gain elsewhere is harmless: the route is taken.
+  shape = kGraded;
+  shape[3] = 1e-6;
+  const control::ControllerBank elsewhere = Bank(shape, kNegative, 2.0);
+  engine.Evaluate(elsewhere, &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 1);
+  EXPECT_LT(WorstRowRelative(out.ratio, ClosedLoopTransmissibility(G, elsewhere).ratio), 1e-13);
+}
+
+TEST(CommonLawRouteTest, OneOffBanksDoNotEvictABuiltDirection) {
+  // A search that alternates a nominal direction with perturbed ones used once each keeps the
+  // nominal one's structure: a new direction replaces a slot without one first.
+  const lti::FrequencyResponse G = Plant7();
+  ClosedLoopEngineOptions options;
+  options.common_law_after = 3;
+  const ClosedLoopEngine engine(G, 0, options);
+  Transmissibility out;
+  for (int i = 0; i < 3; ++i) engine.Evaluate(Bank(kGraded, kNegative, 1.0 + i), &out);
+  ASSERT_EQ(engine.num_common_law_builds(), 1);
+  for (int round = 0; round < 10; ++round) {
+    std::vector<double> perturbed = kGraded;
+    perturbed[round % 7] *= 1.1 + 0.01 * round;
+    engine.Evaluate(Bank(perturbed, kNegative, 1.0), &out);
+    engine.Evaluate(Bank(kGraded, kNegative, 0.5), &out);
+  }
+  EXPECT_EQ(engine.num_common_law_builds(), 1);
+  // Three directions in heavy use: each is built once it is used often enough, and the two
+  // most recently used stay built.
+  std::vector<double> second = kGraded, third = kGraded;
+  second[1] = 2.0;
+  third[2] = 2.0;
+  for (int i = 0; i < 3; ++i) {
+    engine.Evaluate(Bank(second, kNegative, 1.0), &out);
+    engine.Evaluate(Bank(third, kNegative, 1.0), &out);
+  }
+  EXPECT_EQ(engine.num_common_law_builds(), 3);
+  engine.Evaluate(Bank(second, kNegative, 2.0), &out);
+  engine.Evaluate(Bank(third, kNegative, 2.0), &out);
+  EXPECT_EQ(engine.num_common_law_builds(), 3);
 }
 
 TEST(CommonLawRouteTest, RejectsAnInvalidOption) {

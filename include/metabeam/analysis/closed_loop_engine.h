@@ -62,8 +62,10 @@ double EigenvectorCondition(const Eigen::MatrixXcd& V, const Eigen::MatrixXcd& V
 ///
 /// - per-cell gains with a common law (ClosedLoopEngineOptions::use_common_law_route): the
 ///   eigen route on the scaled plant of the gains' direction d/‖d‖∞, diagonalized once per
-///   direction and cached (the two most recent directions), so a gain scaled by any κ costs what
-///   identical controllers cost.
+///   direction and cached (the last four directions are counted, the two most recently used
+///   kept diagonalized), so a gain scaled by any κ costs what identical controllers cost. A
+///   bank whose excited cell has less than 1% of the largest gain takes the per-cell route,
+///   whose accuracy does not depend on it.
 ///
 /// The routes agree with kFullSolve to 1e-11 relative to the largest entry at each frequency
 /// (the ratios of the eigen routes to 1e-13), and entry by entry to 1e-11 (per-cell route) and
