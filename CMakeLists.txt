@@ -130,6 +130,7 @@ add_library(metabeam
   src/study/project_plant.cc
   src/study/run.cc
   src/study/simulate.cc
+  src/study/tuner.cc
   src/report/calibration.cc
   src/report/figure_kit.cc
   src/report/figures.cc

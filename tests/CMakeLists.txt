@@ -107,6 +107,7 @@ metabeam_module_test(study
   study/identify_test.cc
   study/loop_test.cc
   study/run_test.cc
+  study/tuner_test.cc
   study/paper_test.cc)
 
 metabeam_module_test(report report/report_test.cc)

@@ -267,6 +267,14 @@ DesignEvaluator::Result DesignEvaluator::Evaluate(const control::ControllerBank&
   return r;
 }
 
+Eigen::VectorXcd DesignEvaluator::ClosedLoopTip(const control::ControllerBank& bank) const {
+  if (!has_tip_) {
+    throw std::invalid_argument(
+        "DesignEvaluator::ClosedLoopTip(): the plant has no w_tip and a_base channels.");
+  }
+  return TipClosedLoop(bank, bank.Evaluate(grid_));
+}
+
 void SweepSpec::Validate(int cells) const {
   auto check = [](const std::vector<double>& values, const char* name, bool allow_zero) {
     if (values.empty()) throw std::invalid_argument(fmt::format("SweepSpec: {} is empty.", name));

@@ -210,7 +210,11 @@ json ExperimentJson(const sysid::ExperimentResult& r, const sysid::ExperimentSpe
 
 digital::ControllerExport ExportProjectBank(const io::Project& project,
                                             const ProjectPlant& loaded) {
-  const control::ControllerBank bank = MakeProjectBank(project, loaded.plant);
+  return ExportBank(project, MakeProjectBank(project, loaded.plant));
+}
+
+digital::ControllerExport ExportBank(const io::Project& project,
+                                     const control::ControllerBank& bank) {
   const digital::DigitalSpec& d = project.experiment.digital;
   return digital::MakeControllerExport(bank.laws(), d.fs_hz, d.method, d.delay_samples, d.fixed,
                                        project.path);

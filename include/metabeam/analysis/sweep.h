@@ -72,6 +72,11 @@ class DesignEvaluator {
   const lti::FrequencyGrid& grid() const { return grid_; }
   const Eigen::VectorXcd& open_loop_ratio() const { return open_loop_ratio_; }
   bool has_tip() const { return has_tip_; }
+  /// The open-loop tip response w_tip/a_base on the grid (empty without those channels).
+  const Eigen::VectorXcd& open_loop_tip() const { return P_zw_; }
+  /// The closed-loop tip response w_tip/a_base of `bank` on the grid, without a stability
+  /// check. @throws std::invalid_argument if the plant has no tip channels (has_tip()).
+  Eigen::VectorXcd ClosedLoopTip(const control::ControllerBank& bank) const;
   int excitation() const { return excitation_; }
   const control::LoopPlant& plant() const { return plant_; }
 

@@ -74,5 +74,10 @@ nlohmann::json ExperimentJson(const sysid::ExperimentResult& r, const sysid::Exp
 
 /// The project's controller bank exported at [digital]'s rate, method, delay and formats.
 digital::ControllerExport ExportProjectBank(const io::Project& project, const ProjectPlant& loaded);
+/// The export of any bank with the project's [digital] settings (sampling rate, discretization,
+/// delay, fixed-point formats), its source the project file.
+/// @throws std::invalid_argument as digital::MakeControllerExport.
+digital::ControllerExport ExportBank(const io::Project& project,
+                                     const control::ControllerBank& bank);
 
 }  // namespace metabeam::study

@@ -1,0 +1,97 @@
+#pragma once
+/// @file
+/// What `metabeam serve` computes (docs/tuner.md): the project's plant loaded once, and for each
+/// setting of the controllers the verdict, the gain limit, x_n/x_j open and closed, the tip
+/// response, the collocated G_ii and the closed-loop poles, in the layout of its JSON API.
+/// The HTTP front end only parses requests, calls this and writes the answers.
+
+#include <Eigen/Dense>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "metabeam/analysis/sweep.h"
+#include "metabeam/control/controller_bank.h"
+#include "metabeam/io/project.h"
+#include "metabeam/lti/frequency_grid.h"
+#include "metabeam/study/design.h"
+
+namespace metabeam::study {
+
+/// One setting of the controllers, as POST /api/evaluate gives it.
+struct TunerSetting {
+  double fc_hz = 0.0;     ///< f_c, Hz (every cell)
+  double zeta = 0.0;      ///< ζ (every cell)
+  Eigen::VectorXd gains;  ///< g_i, V/V, one per cell
+  Eigen::VectorXd signs;  ///< σ_i, one per cell
+  std::vector<char> on;   ///< whether cell i's controller is on, one per cell
+  /// A grid of its own (start Hz, stop Hz, count; log-spaced); unset: the project's.
+  std::optional<lti::FrequencyGrid> grid;
+};
+
+/// The largest grid a request may ask for (a request of 10⁹ points is refused, not allocated).
+inline constexpr int kTunerMaxPoints = 100000;
+
+/// The tuner's state: the project's plant and its cached evaluation on the project's grid.
+/// Thread-safe: Evaluate may run on several threads at once.
+class Tuner {
+ public:
+  /// Loads the project's plant and evaluates it on the [analysis] grid.
+  /// @throws std::invalid_argument as DesignSetup does.
+  explicit Tuner(io::Project project);
+
+  /// GET /api/project: the plant (description, cells, states or measured points), the grid,
+  /// the excitation, the project's controller (fc_hz, zeta, gains, signs), the gain limit of
+  /// the project's controller direction, [analysis] targets_hz and the number of cells.
+  const nlohmann::json& ProjectJson() const { return project_json_; }
+
+  /// The setting of a JSON body: {"fc_hz": F, "zeta": Z, "gain": G or [g1..gn], "sign": S or
+  /// [..] or "auto", "cells_on": [..] (optional), "f_hz": [start, stop, count] (optional)}.
+  /// @throws std::invalid_argument naming the field and the value: a missing or wrong-typed
+  ///         field, a value that is not finite or out of range, a list of the wrong length, an
+  ///         unknown field, a grid of more than kTunerMaxPoints points.
+  TunerSetting Parse(const nlohmann::json& body) const;
+
+  /// POST /api/evaluate: {"stable", "gain_limit" (the scale of the given gains at the limit,
+  /// null if none), "gain_limit_status", "f_hz", "open_db", "closed_db" (null if unstable),
+  /// "tip_db" (null if unstable or the plant has no tip), "tip_open_db", "collocated_db"
+  /// (n arrays, |G_ii| in dB), "metrics" (BandgapJson of x_n/x_j, null if unstable), "poles"
+  /// ([re, im] pairs, all closed-loop poles), "unstable_poles", "message"}.
+  nlohmann::json Evaluate(const TunerSetting& setting) const;
+
+  /// POST /api/export: the bank of `setting` as the controller export of [digital] ("json" or
+  /// "c-header"), what `metabeam export` writes for the same controllers.
+  /// @throws std::invalid_argument for another format or a law that cannot be exported.
+  std::string Export(const TunerSetting& setting, const std::string& format) const;
+
+  /// The bank of a setting (cells off have gain 0).
+  control::ControllerBank Bank(const TunerSetting& setting) const;
+
+  int num_cells() const { return n_; }
+  const DesignSetup& setup() const { return setup_; }
+
+ private:
+  // A grid with what every request on it reuses: the plant's response G, the open-loop
+  // x_n/x_j, |G_ii| in dB, and the evaluator of the tip response.
+  struct GridData {
+    std::shared_ptr<const analysis::DesignEvaluator> evaluator;
+    lti::FrequencyResponse G;
+    Eigen::VectorXcd open;          // x_n/x_j without control
+    Eigen::MatrixXd collocated_db;  // F×n
+  };
+  GridData MakeGridData(std::shared_ptr<const analysis::DesignEvaluator> evaluator) const;
+  std::shared_ptr<const GridData> DataFor(const std::optional<lti::FrequencyGrid>& grid) const;
+
+  DesignSetup setup_;
+  int n_ = 0;
+  nlohmann::json project_json_;
+  std::shared_ptr<const GridData> project_grid_;
+  // The last request's own grid (a slider drag repeats the same grid).
+  mutable std::mutex custom_mutex_;
+  mutable std::shared_ptr<const GridData> custom_;
+};
+
+}  // namespace metabeam::study

@@ -1,0 +1,296 @@
+#include "metabeam/study/tuner.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+#include "metabeam/analysis/bandgap.h"
+#include "metabeam/analysis/closed_loop.h"
+#include "metabeam/control/loop_plant.h"
+#include "metabeam/control/stability.h"
+#include "metabeam/digital/export.h"
+#include "metabeam/study/json.h"
+#include "metabeam/study/simulate.h"
+
+namespace metabeam::study {
+namespace {
+
+// 20 log10 |z| of every entry, as JSON numbers (−∞ where z = 0 becomes null).
+nlohmann::json DbJson(const Eigen::VectorXcd& z) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index k = 0; k < z.size(); ++k) {
+    const double db = 20.0 * std::log10(std::abs(z(k)));
+    out.push_back(std::isfinite(db) ? nlohmann::json(db) : nlohmann::json(nullptr));
+  }
+  return out;
+}
+
+nlohmann::json RealJson(const Eigen::VectorXd& v) {
+  nlohmann::json out = nlohmann::json::array();
+  for (Eigen::Index k = 0; k < v.size(); ++k)
+    out.push_back(std::isfinite(v(k)) ? nlohmann::json(v(k)) : nlohmann::json(nullptr));
+  return out;
+}
+
+// The JSON value at `key` as a finite number, or throws naming the field and what it holds.
+double Number(const nlohmann::json& v, const std::string& field) {
+  if (!v.is_number()) {
+    throw std::invalid_argument(
+        fmt::format("{} must be a number; got {}.", field,
+                    v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
+  }
+  const double x = v.get<double>();
+  if (!std::isfinite(x))
+    throw std::invalid_argument(fmt::format("{} must be finite; got {}.", field, x));
+  return x;
+}
+
+std::string Shown(const nlohmann::json& v) {
+  std::string s = v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (s.size() > 80) s = s.substr(0, 77) + "...";
+  return s;
+}
+
+// A number or one per cell, into n values.
+Eigen::VectorXd PerCell(const nlohmann::json& v, const std::string& field, int n) {
+  Eigen::VectorXd out(n);
+  if (v.is_array()) {
+    if (static_cast<int>(v.size()) != n) {
+      throw std::invalid_argument(
+          fmt::format("{} must be a number or a list of one per cell ({}); got a list of {}.",
+                      field, n, v.size()));
+    }
+    for (int i = 0; i < n; ++i)
+      out(i) = Number(v[static_cast<size_t>(i)], fmt::format("{}[{}]", field, i));
+    return out;
+  }
+  if (!v.is_number()) {
+    throw std::invalid_argument(fmt::format(
+        "{} must be a number or a list of one per cell ({}); got {}.", field, n, Shown(v)));
+  }
+  out.setConstant(Number(v, field));
+  return out;
+}
+
+}  // namespace
+
+Tuner::GridData Tuner::MakeGridData(
+    std::shared_ptr<const analysis::DesignEvaluator> evaluator) const {
+  GridData d;
+  const lti::FrequencyGrid& grid = evaluator->grid();
+  d.G = setup_.loaded.plant.LoopResponse(grid);
+  d.open = analysis::OpenLoopTransmissibility(d.G, evaluator->excitation()).EndToEnd();
+  d.collocated_db.resize(grid.size(), n_);
+  for (int k = 0; k < grid.size(); ++k)
+    for (int i = 0; i < n_; ++i) d.collocated_db(k, i) = 20.0 * std::log10(std::abs(d.G(k, i, i)));
+  d.evaluator = std::move(evaluator);
+  return d;
+}
+
+Tuner::Tuner(io::Project project) : setup_(std::move(project)) {
+  const control::LoopPlant& plant = setup_.loaded.plant;
+  n_ = plant.num_cells();
+  const lti::FrequencyGrid& grid = setup_.evaluator->grid();
+  project_grid_ = std::make_shared<const GridData>(MakeGridData(setup_.evaluator));
+
+  const control::ControllerBank bank = MakeProjectBank(setup_.project, plant);
+  const control::GainLimit limit = control::FindGainLimit(plant, bank);
+  const Eigen::VectorXd hz = grid.hz();
+  nlohmann::json j;
+  j["project"] = setup_.project.path;
+  j["plant"] = {{"description", setup_.loaded.description},
+                {"cells", n_},
+                {"has_state_space", plant.has_state_space()},
+                {"states", plant.has_state_space() ? plant.model().state_space().num_states() : 0},
+                {"qs_gain", VectorJson(plant.QuasiStaticGains())},
+                {"notes", setup_.loaded.notes},
+                {"has_tip", setup_.evaluator->has_tip()}};
+  j["grid"] = {{"f_start_hz", hz(0)},
+               {"f_stop_hz", hz(hz.size() - 1)},
+               {"points", grid.size()},
+               {"measured", !plant.has_state_space()}};
+  j["excitation"] = setup_.evaluator->excitation() + 1;
+  const auto& laws = bank.laws();
+  Eigen::VectorXd gains(n_), signs(n_);
+  for (int i = 0; i < n_; ++i) {
+    gains(i) = laws[static_cast<size_t>(i)].gain;
+    signs(i) = laws[static_cast<size_t>(i)].sign;
+  }
+  j["controller"] = {{"fc_hz", laws.front().omega_c / lti::kTwoPi},
+                     {"zeta", laws.front().zeta},
+                     {"gains", VectorJson(gains)},
+                     {"signs", VectorJson(signs)},
+                     {"gain_limit", GainScaleJson(limit)},
+                     {"gain_limit_status", control::ToString(limit.status)}};
+  j["targets_hz"] = setup_.project.analysis.targets_hz;
+  j["max_points"] = kTunerMaxPoints;
+  project_json_ = std::move(j);
+}
+
+TunerSetting Tuner::Parse(const nlohmann::json& body) const {
+  if (!body.is_object()) {
+    throw std::invalid_argument(
+        fmt::format("the request must be a JSON object; got {}.", Shown(body)));
+  }
+  static const std::vector<std::string> kFields = {"fc_hz", "zeta",     "gain",
+                                                   "sign",  "cells_on", "f_hz"};
+  for (const auto& [key, value] : body.items()) {
+    if (std::find(kFields.begin(), kFields.end(), key) == kFields.end()) {
+      throw std::invalid_argument(fmt::format(
+          "unknown field '{}' (expected fc_hz, zeta, gain, sign, cells_on, f_hz).", key));
+    }
+  }
+  for (const char* required : {"fc_hz", "zeta", "gain"}) {
+    if (!body.contains(required))
+      throw std::invalid_argument(fmt::format("{} is missing.", required));
+  }
+  TunerSetting s;
+  s.fc_hz = Number(body["fc_hz"], "fc_hz");
+  if (!(s.fc_hz > 0.0))
+    throw std::invalid_argument(fmt::format("fc_hz must be > 0 Hz; got {}.", s.fc_hz));
+  s.zeta = Number(body["zeta"], "zeta");
+  if (!(s.zeta > 0.0))
+    throw std::invalid_argument(fmt::format("zeta must be > 0; got {}.", s.zeta));
+  s.gains = PerCell(body["gain"], "gain", n_);
+  for (int i = 0; i < n_; ++i) {
+    if (!(s.gains(i) >= 0.0)) {
+      throw std::invalid_argument(n_ > 1 && body["gain"].is_array()
+                                      ? fmt::format("gain[{}] must be >= 0; got {}.", i, s.gains(i))
+                                      : fmt::format("gain must be >= 0; got {}.", s.gains(i)));
+    }
+  }
+  const nlohmann::json sign = body.contains("sign") ? body["sign"] : nlohmann::json("auto");
+  if (sign.is_string() && sign.get<std::string>() == "auto") {
+    s.signs = setup_.signs;
+  } else {
+    s.signs = PerCell(sign, "sign", n_);
+    for (int i = 0; i < n_; ++i) {
+      if (s.signs(i) != 1.0 && s.signs(i) != -1.0) {
+        throw std::invalid_argument(fmt::format(
+            "sign must be 1, -1 or \"auto\" (a list: one per cell); got {}.", Shown(sign)));
+      }
+    }
+  }
+  s.on.assign(static_cast<size_t>(n_), 1);
+  if (body.contains("cells_on")) {
+    const nlohmann::json& on = body["cells_on"];
+    if (!on.is_array() || static_cast<int>(on.size()) != n_) {
+      throw std::invalid_argument(fmt::format(
+          "cells_on must be a list of one true or false per cell ({}); got {}.", n_, Shown(on)));
+    }
+    for (int i = 0; i < n_; ++i) {
+      if (!on[static_cast<size_t>(i)].is_boolean()) {
+        throw std::invalid_argument(fmt::format("cells_on[{}] must be true or false; got {}.", i,
+                                                Shown(on[static_cast<size_t>(i)])));
+      }
+      s.on[static_cast<size_t>(i)] = on[static_cast<size_t>(i)].get<bool>() ? 1 : 0;
+    }
+  }
+  if (body.contains("f_hz")) {
+    const nlohmann::json& f = body["f_hz"];
+    if (!f.is_array() || f.size() != 3) {
+      throw std::invalid_argument(
+          fmt::format("f_hz must be [start, stop, count]; got {}.", Shown(f)));
+    }
+    if (!setup_.loaded.plant.has_state_space()) {
+      throw std::invalid_argument(
+          "f_hz: the plant is a measured response, known on its own grid only.");
+    }
+    const double lo = Number(f[0], "f_hz[0]"), hi = Number(f[1], "f_hz[1]");
+    const double count = Number(f[2], "f_hz[2]");
+    if (!(lo > 0.0 && hi > lo)) {
+      throw std::invalid_argument(
+          fmt::format("f_hz must satisfy 0 < start < stop; got [{}, {}].", lo, hi));
+    }
+    if (count != std::floor(count) || count < 2 || count > kTunerMaxPoints) {
+      throw std::invalid_argument(
+          fmt::format("f_hz[2], the number of points, must be an integer in 2…{}; got {}.",
+                      kTunerMaxPoints, count));
+    }
+    s.grid = lti::FrequencyGrid::LogarithmicHz(lo, hi, static_cast<int>(count));
+  }
+  return s;
+}
+
+control::ControllerBank Tuner::Bank(const TunerSetting& s) const {
+  std::vector<control::ResonantLowPass> laws;
+  for (int i = 0; i < n_; ++i) {
+    control::ResonantLowPass law{s.signs(i), s.on[static_cast<size_t>(i)] ? s.gains(i) : 0.0,
+                                 s.zeta, lti::kTwoPi * s.fc_hz};
+    law.Validate();
+    laws.push_back(law);
+  }
+  return control::ControllerBank::PerCell(std::move(laws));
+}
+
+std::shared_ptr<const Tuner::GridData> Tuner::DataFor(
+    const std::optional<lti::FrequencyGrid>& grid) const {
+  if (!grid || grid->omega() == setup_.evaluator->grid().omega()) return project_grid_;
+  std::lock_guard<std::mutex> lock(custom_mutex_);
+  if (!custom_ || custom_->evaluator->grid().omega() != grid->omega()) {
+    custom_ = std::make_shared<const GridData>(
+        MakeGridData(std::make_shared<const analysis::DesignEvaluator>(
+            setup_.loaded.plant, *grid, setup_.evaluator->excitation())));
+  }
+  return custom_;
+}
+
+nlohmann::json Tuner::Evaluate(const TunerSetting& s) const {
+  const control::LoopPlant& plant = setup_.loaded.plant;
+  const control::ControllerBank bank = Bank(s);
+  const std::shared_ptr<const GridData> data = DataFor(s.grid);
+  const analysis::DesignEvaluator& evaluator = *data->evaluator;
+  const lti::FrequencyGrid& grid = evaluator.grid();
+  const control::StabilityReport report = control::AnalyzeStability(plant, bank);
+  const control::GainLimit limit = control::FindGainLimit(plant, bank);
+
+  nlohmann::json j;
+  j["stable"] = report.stable;
+  j["message"] = report.message;
+  j["gain_limit"] = GainScaleJson(limit);
+  j["gain_limit_status"] = control::ToString(limit.status);
+  j["f_hz"] = RealJson(grid.hz());
+  j["open_db"] = DbJson(data->open);
+  j["closed_db"] = nullptr;
+  j["metrics"] = nullptr;
+  j["tip_db"] = nullptr;
+  j["tip_open_db"] =
+      evaluator.has_tip() ? DbJson(evaluator.open_loop_tip()) : nlohmann::json(nullptr);
+  if (report.stable) {
+    // The command's own route (metabeam transmissibility): the full solve on the same G.
+    const Eigen::VectorXcd closed =
+        analysis::ClosedLoopTransmissibility(data->G, bank, evaluator.excitation(),
+                                             analysis::ClosedLoopMethod::kFullSolve)
+            .EndToEnd();
+    Eigen::VectorXd attenuation(closed.size());
+    for (Eigen::Index k = 0; k < closed.size(); ++k)
+      attenuation(k) = 20.0 * std::log10(std::abs(closed(k)) / std::abs(data->open(k)));
+    j["closed_db"] = DbJson(closed);
+    j["metrics"] = BandgapJson(analysis::ComputeBandgapMetrics(
+        grid.hz(), attenuation, setup_.BandgapAt(s.fc_hz), report.poles));
+    if (evaluator.has_tip()) j["tip_db"] = DbJson(evaluator.ClosedLoopTip(bank));
+  }
+  nlohmann::json collocated = nlohmann::json::array();
+  for (int i = 0; i < n_; ++i) collocated.push_back(RealJson(data->collocated_db.col(i)));
+  j["collocated_db"] = std::move(collocated);
+  j["poles"] = PolesJson(report.poles);
+  Eigen::VectorXcd unstable(static_cast<Eigen::Index>(report.unstable_poles.size()));
+  for (size_t i = 0; i < report.unstable_poles.size(); ++i)
+    unstable(static_cast<Eigen::Index>(i)) = report.unstable_poles[i];
+  j["unstable_poles"] = PolesJson(unstable);
+  return j;
+}
+
+std::string Tuner::Export(const TunerSetting& s, const std::string& format) const {
+  if (format != "json" && format != "c-header") {
+    throw std::invalid_argument(
+        fmt::format("format must be \"json\" or \"c-header\"; got \"{}\".", format));
+  }
+  const digital::ControllerExport e = ExportBank(setup_.project, Bank(s));
+  return format == "json" ? digital::ControllerExportJson(e) : digital::ControllerExportCHeader(e);
+}
+
+}  // namespace metabeam::study

@@ -1,0 +1,147 @@
+#include "metabeam/study/tuner.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "metabeam/control/stability.h"
+#include "metabeam/io/project.h"
+#include "metabeam/study/loop.h"
+#include "metabeam/study/simulate.h"
+
+namespace metabeam::study {
+namespace tuner_test {
+
+const char* kIdealProject = R"([plant]
+file = ")" METABEAM_SOURCE_DIR R"(/examples/ideal_plant.json"
+[analysis]
+points = 800
+)";
+
+const Tuner& Ideal() {
+  static const Tuner t(io::ParseProject(kIdealProject, "ideal.toml"));
+  return t;
+}
+
+nlohmann::json Body(double gain) { return {{"fc_hz", 500.0}, {"zeta", 0.1}, {"gain", gain}}; }
+
+std::string ErrorOf(const nlohmann::json& body) {
+  try {
+    Ideal().Parse(body);
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(TunerTest, TheCurveAndVerdictAreTheCommandsOwn) {
+  const Tuner& t = Ideal();
+  const TunerSetting s = t.Parse(Body(4.0));
+  const nlohmann::json j = t.Evaluate(s);
+  const control::ControllerBank bank = t.Bank(s);
+  const control::LoopPlant& plant = t.setup().loaded.plant;
+  const lti::FrequencyGrid& grid = t.setup().evaluator->grid();
+  const int n = t.num_cells();
+  const TransmissibilityResult ref = ComputeTransmissibility(
+      plant, bank, grid, t.setup().evaluator->excitation(), analysis::ClosedLoopMethod::kFullSolve);
+  ASSERT_EQ(ref.status, TransmissibilityStatus::kComputed);
+  ASSERT_TRUE(j["stable"].get<bool>());
+  ASSERT_EQ(j["closed_db"].size(), static_cast<size_t>(grid.size()));
+  for (int k = 0; k < grid.size(); ++k) {
+    const double closed = 20.0 * std::log10(std::abs(ref.closed_loop.ratio(k, n - 1)));
+    const double open = 20.0 * std::log10(std::abs(ref.open_loop.ratio(k, n - 1)));
+    // The command's own route on the same G: the same numbers, bit for bit.
+    EXPECT_EQ(j["closed_db"][k].get<double>(), closed) << k;
+    EXPECT_EQ(j["open_db"][k].get<double>(), open) << k;
+  }
+  const LoopStability loop = AnalyzeLoop(plant, bank);
+  EXPECT_EQ(j["stable"].get<bool>(), loop.stability.stable);
+  EXPECT_EQ(j["gain_limit"].get<double>(), loop.limit.scale_limit);
+  EXPECT_EQ(j["poles"].size(), static_cast<size_t>(loop.stability.poles.size()));
+  EXPECT_EQ(j["collocated_db"].size(), static_cast<size_t>(n));
+  EXPECT_FALSE(j["metrics"].is_null());
+}
+
+TEST(TunerTest, PastTheLimitTheLoopIsUnstableAndHasNoCurve) {
+  const Tuner& t = Ideal();
+  const double limit = t.Evaluate(t.Parse(Body(4.0)))["gain_limit"].get<double>();
+  const nlohmann::json j = t.Evaluate(t.Parse(Body(4.0 * limit * 1.01)));
+  EXPECT_FALSE(j["stable"].get<bool>());
+  EXPECT_TRUE(j["closed_db"].is_null());
+  EXPECT_TRUE(j["metrics"].is_null());
+  EXPECT_GT(j["unstable_poles"].size(), 0u);
+  // Just below it, stable.
+  EXPECT_TRUE(t.Evaluate(t.Parse(Body(4.0 * limit * 0.99)))["stable"].get<bool>());
+}
+
+TEST(TunerTest, CellsOffSignsAndTheGridHaveTheirEffect) {
+  const Tuner& t = Ideal();
+  const int n = t.num_cells();
+  nlohmann::json body = Body(4.0);
+  body["cells_on"] = std::vector<bool>(static_cast<size_t>(n), false);
+  const nlohmann::json off = t.Evaluate(t.Parse(body));
+  // Every controller off: the closed loop is the open loop.
+  for (size_t k = 0; k < off["open_db"].size(); ++k)
+    EXPECT_NEAR(off["closed_db"][k].get<double>(), off["open_db"][k].get<double>(), 1e-11);
+  body = Body(4.0);
+  body["f_hz"] = {100.0, 1000.0, 321};
+  const nlohmann::json own = t.Evaluate(t.Parse(body));
+  ASSERT_EQ(own["f_hz"].size(), 321u);
+  EXPECT_NEAR(own["f_hz"][0].get<double>(), 100.0, 1e-9);
+  EXPECT_NEAR(own["f_hz"][320].get<double>(), 1000.0, 1e-9);
+  body = Body(4.0);
+  body["sign"] = std::vector<double>(static_cast<size_t>(n), 1.0);  // against the sign rule
+  const TunerSetting flipped = t.Parse(body);
+  EXPECT_EQ(flipped.signs(0), 1.0);
+  EXPECT_NE(t.Parse(Body(4.0)).signs(0), 1.0);
+}
+
+TEST(TunerTest, TheExportIsTheCommandsForTheSameControllers) {
+  const Tuner& t = Ideal();
+  const TunerSetting s = t.Parse(Body(4.0));
+  const std::string json = t.Export(s, "json");
+  EXPECT_EQ(json, digital::ControllerExportJson(ExportBank(t.setup().project, t.Bank(s))));
+  EXPECT_NE(t.Export(s, "c-header").find("#define"), std::string::npos);
+  EXPECT_THROW(t.Export(s, "xml"), std::invalid_argument);
+}
+
+TEST(TunerTest, BadRequestsNameTheFieldAndValue) {
+  EXPECT_EQ(ErrorOf(nlohmann::json::array()), "the request must be a JSON object; got [].");
+  EXPECT_EQ(ErrorOf({{"zeta", 0.1}, {"gain", 1.0}}), "fc_hz is missing.");
+  EXPECT_EQ(ErrorOf({{"fc_hz", "500"}, {"zeta", 0.1}, {"gain", 1.0}}),
+            "fc_hz must be a number; got \"500\".");
+  EXPECT_EQ(ErrorOf({{"fc_hz", -5.0}, {"zeta", 0.1}, {"gain", 1.0}}),
+            "fc_hz must be > 0 Hz; got -5.");
+  nlohmann::json body = Body(1.0);
+  body["gain"] = {1.0, 2.0};
+  EXPECT_EQ(ErrorOf(body), "gain must be a number or a list of one per cell (7); got a list of 2.");
+  body = Body(1.0);
+  body["f_hz"] = {1.0, 2000.0, 1e9};
+  EXPECT_EQ(ErrorOf(body),
+            "f_hz[2], the number of points, must be an integer in 2…100000; got 1000000000.");
+  body = Body(1.0);
+  body["sign"] = 0.5;
+  EXPECT_NE(ErrorOf(body).find("sign must be 1, -1 or \"auto\""), std::string::npos);
+  body = Body(1.0);
+  body["cells_on"] = {true};
+  EXPECT_NE(ErrorOf(body).find("cells_on must be a list"), std::string::npos);
+  body = Body(1.0);
+  body["extra"] = 1;
+  EXPECT_EQ(ErrorOf(body),
+            "unknown field 'extra' (expected fc_hz, zeta, gain, sign, cells_on, f_hz).");
+  body = Body(-1.0);
+  EXPECT_EQ(ErrorOf(body), "gain must be >= 0; got -1.");
+}
+
+TEST(TunerTest, TheProjectSummaryHoldsTheProjectsController) {
+  const nlohmann::json& p = Ideal().ProjectJson();
+  EXPECT_EQ(p["plant"]["cells"].get<int>(), 7);
+  EXPECT_EQ(p["grid"]["points"].get<int>(), 800);
+  EXPECT_EQ(p["controller"]["gains"].size(), 7u);
+  EXPECT_GT(p["controller"]["gain_limit"].get<double>(), 1.0);
+  EXPECT_EQ(p["targets_hz"].size(), 4u);
+}
+
+}  // namespace tuner_test
+}  // namespace metabeam::study
