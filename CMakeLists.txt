@@ -44,6 +44,8 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 # The serial HDF5 that matio reads v7.3 files with; metabeam checks those files with it first.
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-serial)
+# HTTP for `metabeam serve` (Debian: libcpp-httplib-dev, a compiled cpp-httplib).
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(ZLIB REQUIRED)
 # Nonlinear least squares and its covariance, for calibrating the beam model (sysid/calibration).
 find_package(Ceres 2.0 REQUIRED)
@@ -223,10 +225,12 @@ add_executable(metabeam_cli
   apps/metabeam/cmd_calibrate.cc
   apps/metabeam/cmd_frf.cc
   apps/metabeam/cmd_plant.cc
-  apps/metabeam/cmd_run.cc)
+  apps/metabeam/cmd_run.cc
+  apps/metabeam/cmd_serve.cc)
 set_target_properties(metabeam_cli PROPERTIES OUTPUT_NAME metabeam
                       UNITY_BUILD ${METABEAM_UNITY_BUILD})
-target_link_libraries(metabeam_cli PRIVATE metabeam CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(metabeam_cli PRIVATE metabeam CLI11::CLI11 fmt::fmt nlohmann_json::nlohmann_json
+                                           PkgConfig::HTTPLIB)
 metabeam_warnings(metabeam_cli)
 
 if(METABEAM_BUILD_TESTS)

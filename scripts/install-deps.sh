@@ -16,7 +16,7 @@ packages=(
   build-essential cmake pkg-config git clang-format python3
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspectra-dev libfftw3-dev libmatio-dev libhdf5-dev
-  zlib1g-dev libceres-dev
+  zlib1g-dev libceres-dev libcpp-httplib-dev
   python3-numpy python3-scipy
   pybind11-dev python3-pybind11 python3-venv python3-setuptools python3-pytest python3-matplotlib
   jupyter-nbconvert python3-ipykernel

@@ -141,6 +141,11 @@ if(Python3_Interpreter_FOUND)
   # on a small tree with one back-edge and one private header used by another module.
   metabeam_script_test(architecture.layering architecture.layering_detects_back_edge
                        ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layering.py)
+  # `metabeam serve` over loopback: bounded servers that stop by themselves.
+  add_test(NAME cli.serve
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/apps/serve_test.py
+                   $<TARGET_FILE:metabeam_cli> ${PROJECT_SOURCE_DIR})
+  set_tests_properties(cli.serve PROPERTIES TIMEOUT 300)
 endif()
 
 # The installed library used by a downstream project, through find_package and pkg-config.

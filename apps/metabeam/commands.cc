@@ -10,6 +10,7 @@ void AddCommands(CLI::App& app, Action& run) {
   AddModelCommands(app, run);
   AddLoopCommands(app, run);
   AddCalibrateCommand(app, run);
+  AddServeCommand(app, run);
 }
 
 }  // namespace metabeam::cli

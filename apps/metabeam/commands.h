@@ -20,5 +20,6 @@ void AddFrfCommands(CLI::App& app, Action& run);         // identify, convert
 void AddModelCommands(CLI::App& app, Action& run);       // modes, model
 void AddLoopCommands(CLI::App& app, Action& run);        // transmissibility, stability, decompose
 void AddCalibrateCommand(CLI::App& app, Action& run);    // calibrate
+void AddServeCommand(CLI::App& app, Action& run);        // serve
 
 }  // namespace metabeam::cli

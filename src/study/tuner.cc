@@ -119,12 +119,11 @@ Tuner::Tuner(io::Project project) : setup_(std::move(project)) {
     gains(i) = laws[static_cast<size_t>(i)].gain;
     signs(i) = laws[static_cast<size_t>(i)].sign;
   }
-  j["controller"] = {{"fc_hz", laws.front().omega_c / lti::kTwoPi},
-                     {"zeta", laws.front().zeta},
-                     {"gains", VectorJson(gains)},
-                     {"signs", VectorJson(signs)},
-                     {"gain_limit", GainScaleJson(limit)},
-                     {"gain_limit_status", control::ToString(limit.status)}};
+  const control::ResonantBankSpec& spec = setup_.project.controller.bank;
+  j["controller"] = {
+      {"fc_hz", spec.ReferenceFcHz()},      {"zeta", spec.ReferenceZeta()},
+      {"gains", VectorJson(gains)},         {"signs", VectorJson(signs)},
+      {"gain_limit", GainScaleJson(limit)}, {"gain_limit_status", control::ToString(limit.status)}};
   j["targets_hz"] = setup_.project.analysis.targets_hz;
   j["max_points"] = kTunerMaxPoints;
   project_json_ = std::move(j);

@@ -1,0 +1,190 @@
+// `serve`: the live tuner's HTTP server (docs/tuner.md). It parses requests, calls study::Tuner
+// and writes its answers; HTTP itself is cpp-httplib's.
+
+#include <fmt/format.h>
+#include <httplib.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "cli_options.h"
+#include "cli_output.h"
+#include "commands.h"
+#include "metabeam/io/project.h"
+#include "metabeam/study/budget.h"
+#include "metabeam/study/tuner.h"
+
+namespace metabeam::cli {
+namespace {
+
+// The largest request body (a setting is a few hundred bytes).
+constexpr size_t kMaxBodyBytes = 1 << 20;
+
+bool IsLoopback(const std::string& host) {
+  return host == "127.0.0.1" || host == "::1" || host == "localhost";
+}
+
+void SendJson(httplib::Response& res, int status, const nlohmann::json& body) {
+  res.status = status;
+  res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
+                  "application/json");
+}
+
+void SendError(httplib::Response& res, const std::string& message) {
+  SendJson(res, 400, {{"error", message}});
+}
+
+// The request's JSON body, or throws std::invalid_argument saying what is wrong with it.
+nlohmann::json BodyOf(const httplib::Request& req) {
+  try {
+    return nlohmann::json::parse(req.body);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::invalid_argument(fmt::format("the body is not valid JSON: {}", e.what()));
+  }
+}
+
+struct ServeCommand {
+  std::string project_path, host = "127.0.0.1";
+  int port = 8080, max_requests = 0;
+  double max_seconds = 0.0;
+  bool verbose = false;
+
+  void Add(CLI::App& app, Action& run) {
+    CLI::App* cmd = app.add_subcommand(
+        "serve", "a live tuner in the browser: the project's plant served with a JSON API");
+    cmd->add_option("project", project_path, "project file (TOML)")->required();
+    cmd->add_option("--host", host, "address to listen on (another than loopback only if asked)")
+        ->capture_default_str();
+    cmd->add_option("--port", port, "port to listen on (0: any free port)")->capture_default_str();
+    cmd->add_flag("--verbose", verbose, "log one line per request on stderr");
+    cmd->add_option("--max-requests", max_requests,
+                    "stop after answering this many requests (0: no limit)")
+        ->capture_default_str();
+    cmd->add_option("--max-seconds", max_seconds, "stop after this long (0: no limit)")
+        ->capture_default_str();
+    cmd->callback([this, &run] { run = [this] { return Run(); }; });
+  }
+
+  int Run() const {
+    if (port < 0 || port > 65535)
+      throw std::invalid_argument(fmt::format("--port must be in 0…65535; got {}.", port));
+    if (max_requests < 0)
+      throw std::invalid_argument(
+          fmt::format("--max-requests must be >= 0; got {}.", max_requests));
+    if (!(max_seconds >= 0.0))
+      throw std::invalid_argument(fmt::format("--max-seconds must be >= 0; got {}.", max_seconds));
+    const io::Project project = io::ReadProject(project_path);
+    CheckResources(study::EstimateModel(ProjectSize(project)));
+    fmt::print(stderr, "loading {} …\n", project_path);
+    const study::Tuner tuner(project);
+
+    httplib::Server server;
+    server.set_payload_max_length(kMaxBodyBytes);
+    std::atomic<int> answered{0};
+    std::mutex stop_mutex;
+    std::condition_variable stop_cv;
+    bool stopping = false;
+    auto count = [&] {
+      if (max_requests > 0 && ++answered >= max_requests) {
+        std::lock_guard<std::mutex> lock(stop_mutex);
+        stopping = true;
+        stop_cv.notify_all();
+      }
+    };
+
+    server.Get("/api/project", [&](const httplib::Request&, httplib::Response& res) {
+      SendJson(res, 200, tuner.ProjectJson());
+    });
+    server.Post("/api/evaluate", [&](const httplib::Request& req, httplib::Response& res) {
+      try {
+        SendJson(res, 200, tuner.Evaluate(tuner.Parse(BodyOf(req))));
+      } catch (const std::invalid_argument& e) {
+        SendError(res, e.what());
+      }
+    });
+    server.Post("/api/export", [&](const httplib::Request& req, httplib::Response& res) {
+      try {
+        nlohmann::json body = BodyOf(req);
+        std::string format = "json";
+        if (body.is_object() && body.contains("format")) {
+          if (!body["format"].is_string())
+            throw std::invalid_argument("format must be \"json\" or \"c-header\".");
+          format = body["format"].get<std::string>();
+          body.erase("format");
+        }
+        const std::string text = tuner.Export(tuner.Parse(body), format);
+        res.status = 200;
+        res.set_content(text, format == "json" ? "application/json" : "text/x-c");
+      } catch (const std::invalid_argument& e) {
+        SendError(res, e.what());
+      }
+    });
+    // What cpp-httplib refuses itself (a body over the limit, a bad request line) and any path
+    // the server does not have also answer in JSON, a body over the limit with 400.
+    server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+      if (!res.body.empty()) return;  // a handler's own answer, e.g. a 400 naming the field
+      if (res.status == 413) {
+        SendError(res, fmt::format("the body is larger than {} bytes.", kMaxBodyBytes));
+      } else if (res.status == 404) {
+        SendJson(res, 404, {{"error", fmt::format("no such path: {}", req.path)}});
+      } else {
+        SendJson(res, res.status, {{"error", fmt::format("HTTP {}", res.status)}});
+      }
+    });
+    server.set_logger([&](const httplib::Request& req, const httplib::Response& res) {
+      if (verbose) fmt::print(stderr, "{} {} {}\n", req.method, req.path, res.status);
+      count();
+    });
+
+    if (!IsLoopback(host)) {
+      fmt::print(stderr,
+                 "warning: listening on {}, reachable from other machines; the tuner has no "
+                 "authentication.\n",
+                 host);
+    }
+    const int bound = port == 0 ? server.bind_to_any_port(host) : port;
+    if (port != 0 && !server.bind_to_port(host, port))
+      throw std::runtime_error(fmt::format("cannot listen on {}:{} (in use?).", host, port));
+    if (bound <= 0) throw std::runtime_error(fmt::format("cannot listen on {}.", host));
+    const std::string shown = host.find(':') != std::string::npos ? "[" + host + "]" : host;
+    fmt::print("serving     http://{}:{}/ ({})\n", shown, bound, project_path);
+    std::fflush(stdout);
+
+    std::thread stopper([&] {
+      std::unique_lock<std::mutex> lock(stop_mutex);
+      if (max_seconds > 0.0) {
+        stop_cv.wait_for(lock, std::chrono::duration<double>(max_seconds),
+                         [&] { return stopping; });
+      } else {
+        stop_cv.wait(lock, [&] { return stopping; });
+      }
+      stopping = true;
+      server.stop();
+    });
+    server.listen_after_bind();
+    {
+      std::lock_guard<std::mutex> lock(stop_mutex);
+      stopping = true;
+      stop_cv.notify_all();
+    }
+    stopper.join();
+    fmt::print("stopped     after {} requests\n", answered.load());
+    return kExitOk;
+  }
+};
+
+}  // namespace
+
+void AddServeCommand(CLI::App& app, Action& run) {
+  static ServeCommand serve;
+  serve.Add(app, run);
+}
+
+}  // namespace metabeam::cli

@@ -1,0 +1,171 @@
+"""`metabeam serve` over loopback: the JSON API against the command line's own results, bad
+requests answered with 400 while the server keeps serving, concurrent clients, and a bounded
+server that stops by itself.
+
+    serve_test.py METABEAM_CLI SOURCE_DIR
+"""
+
+import concurrent.futures
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import unittest
+import urllib.error
+import urllib.request
+
+CLI, ROOT = sys.argv[1], sys.argv[2]
+IDEAL_PROJECT = f"""[plant]
+file = "{os.path.join(ROOT, "examples", "ideal_plant.json")}"
+[analysis]
+points = 600
+"""
+
+
+class Server:
+    """A bounded `metabeam serve` on 127.0.0.1 and a free port."""
+
+    def __init__(self, project, max_requests=200, max_seconds=60):
+        self.proc = subprocess.Popen(
+            [CLI, "serve", project, "--port", "0", "--max-requests", str(max_requests),
+             "--max-seconds", str(max_seconds)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.proc.stdout.readline()
+        if not line.startswith("serving"):
+            raise RuntimeError(f"no URL from metabeam serve: {line!r} {self.proc.stderr.read()}")
+        self.url = line.split()[1]
+
+    def get(self, path):
+        with urllib.request.urlopen(self.url + path.lstrip("/"), timeout=30) as r:
+            return r.status, json.loads(r.read())
+
+    def post(self, path, body, raw=False):
+        data = body if raw else json.dumps(body).encode()
+        req = urllib.request.Request(self.url + path.lstrip("/"), data=data, method="POST")
+        try:
+            with urllib.request.urlopen(req, timeout=30) as r:
+                text = r.read()
+                return r.status, (json.loads(text) if r.headers.get_content_type() ==
+                                  "application/json" else text.decode())
+        except urllib.error.HTTPError as e:
+            return e.code, json.loads(e.read())
+
+    def close(self):
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        self.proc.wait(timeout=30)
+        self.proc.stdout.close()
+        self.proc.stderr.close()
+
+
+class ServeTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.TemporaryDirectory()
+        cls.project = os.path.join(cls.dir.name, "ideal.toml")
+        with open(cls.project, "w", encoding="utf-8") as f:
+            f.write(IDEAL_PROJECT)
+        cls.server = Server(cls.project)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.close()
+        cls.dir.cleanup()
+
+    def test_the_curve_and_verdict_are_the_commands(self):
+        status, j = self.server.post("/api/evaluate", {"fc_hz": 500, "zeta": 0.1, "gain": 4})
+        self.assertEqual(status, 200)
+        out = os.path.join(self.dir.name, "t.csv")
+        r = subprocess.run([CLI, "transmissibility", "--plant",
+                            os.path.join(ROOT, "examples", "ideal_plant.json"), "--f-hz",
+                            "1:2000:600", "--log", "--gain", "4", "--zeta", "0.1", "--fc-hz", "500",
+                            "--out", out], capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(out, encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual(len(rows), len(j["f_hz"]))
+        for row, f_hz, closed in zip(rows, j["f_hz"], j["closed_db"]):
+            self.assertAlmostEqual(float(row["f_hz"]), f_hz, delta=1e-12 * f_hz)
+            ref = 20 * math.log10(abs(complex(float(row["cl_re"]), float(row["cl_im"]))))
+            # The CSV keeps 17 significant digits: equal to 1e-12 relative in the ratio.
+            self.assertLess(abs(closed - ref), 8.7e-12 * max(1.0, abs(ref)))
+        js = os.path.join(self.dir.name, "s.json")
+        r = subprocess.run([CLI, "stability", "--plant", os.path.join(ROOT, "examples",
+                                                                      "ideal_plant.json"),
+                            "--gain", "4", "--zeta", "0.1", "--fc-hz", "500", "--json", js],
+                           capture_output=True, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(js, encoding="utf-8") as f:
+            stability = json.load(f)
+        self.assertEqual(j["stable"], stability["stable"])
+        self.assertEqual(j["gain_limit"], stability["gain_scale_limit"])
+
+    def test_bad_requests_get_400_and_the_server_keeps_serving(self):
+        bad = [
+            (b"{not json", "not valid JSON"),
+            (json.dumps({"zeta": 0.1, "gain": 1}).encode(), "fc_hz is missing"),
+            (json.dumps({"fc_hz": "x", "zeta": 0.1, "gain": 1}).encode(), "fc_hz must be a number"),
+            (json.dumps({"fc_hz": 500, "zeta": 0.1, "gain": [1, 2]}).encode(), "one per cell"),
+            (json.dumps({"fc_hz": 500, "zeta": 0.1, "gain": 1,
+                         "f_hz": [1, 2000, 1e9]}).encode(), "number of points"),
+            (b'{"fc_hz": NaN, "zeta": 0.1, "gain": 1}', "not valid JSON"),
+            (b" " * (2 << 20), "larger than"),
+        ]
+        for body, message in bad:
+            status, j = self.server.post("/api/evaluate", body, raw=True)
+            self.assertEqual(status, 400, body[:40])
+            self.assertIn(message, j["error"])
+            ok, good = self.server.post("/api/evaluate", {"fc_hz": 500, "zeta": 0.1, "gain": 1})
+            self.assertEqual(ok, 200)
+            self.assertTrue(good["stable"])
+
+    def test_concurrent_clients_get_their_own_answers(self):
+        gains = [0.5 + 0.25 * k for k in range(12)]
+        alone = {g: self.server.post("/api/evaluate", {"fc_hz": 300, "zeta": 0.2, "gain": g})[1]
+                 for g in gains}
+        with concurrent.futures.ThreadPoolExecutor(4) as pool:
+            together = list(pool.map(lambda g: self.server.post(
+                "/api/evaluate", {"fc_hz": 300, "zeta": 0.2, "gain": g})[1], gains))
+        for g, j in zip(gains, together):
+            self.assertEqual(j, alone[g])
+
+    def test_the_project_and_the_export(self):
+        status, p = self.server.get("/api/project")
+        self.assertEqual(status, 200)
+        self.assertEqual(p["plant"]["cells"], 7)
+        status, text = self.server.post("/api/export", {"fc_hz": 500, "zeta": 0.1, "gain": 4,
+                                                        "format": "c-header"})
+        self.assertEqual(status, 200)
+        self.assertIn("#define", text)
+        status, j = self.server.post("/api/export", {"fc_hz": 500, "zeta": 0.1, "gain": 4,
+                                                     "format": "xml"})
+        self.assertEqual(status, 400)
+        self.assertIn("format", j["error"])
+
+
+class BoundedServerTest(unittest.TestCase):
+    def test_it_stops_by_itself_after_its_requests_and_binds_to_loopback(self):
+        with tempfile.TemporaryDirectory() as d:
+            project = os.path.join(d, "ideal.toml")
+            with open(project, "w", encoding="utf-8") as f:
+                f.write(IDEAL_PROJECT)
+            s = Server(project, max_requests=2, max_seconds=60)
+            self.assertTrue(s.url.startswith("http://127.0.0.1:"))
+            s.get("/api/project")
+            s.get("/api/project")
+            self.assertEqual(s.proc.wait(timeout=30), 0)
+            self.assertIn("stopped", s.proc.stdout.read())
+            s.close()
+            start = time.monotonic()
+            s = Server(project, max_requests=0, max_seconds=1)
+            self.assertEqual(s.proc.wait(timeout=30), 0)
+            self.assertLess(time.monotonic() - start, 20)
+            s.close()
+
+
+if __name__ == "__main__":
+    unittest.main(argv=sys.argv[:1])
