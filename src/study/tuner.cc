@@ -147,20 +147,21 @@ TunerSetting Tuner::Parse(const nlohmann::json& body) const {
       throw std::invalid_argument(fmt::format("{} is missing.", required));
   }
   TunerSetting s;
-  s.fc_hz = Number(body["fc_hz"], "fc_hz");
-  if (!(s.fc_hz > 0.0))
-    throw std::invalid_argument(fmt::format("fc_hz must be > 0 Hz; got {}.", s.fc_hz));
-  s.zeta = Number(body["zeta"], "zeta");
-  if (!(s.zeta > 0.0))
-    throw std::invalid_argument(fmt::format("zeta must be > 0; got {}.", s.zeta));
-  s.gains = PerCell(body["gain"], "gain", n_);
-  for (int i = 0; i < n_; ++i) {
-    if (!(s.gains(i) >= 0.0)) {
-      throw std::invalid_argument(n_ > 1 && body["gain"].is_array()
-                                      ? fmt::format("gain[{}] must be >= 0; got {}.", i, s.gains(i))
-                                      : fmt::format("gain must be >= 0; got {}.", s.gains(i)));
+  // A positive (or non-negative) value per cell, named with its index when given as a list.
+  const auto per_cell = [&](const char* field, bool zero_ok, const char* unit) {
+    Eigen::VectorXd v = PerCell(body[field], field, n_);
+    for (int i = 0; i < n_; ++i) {
+      if (zero_ok ? v(i) >= 0.0 : v(i) > 0.0) continue;
+      const std::string name =
+          body[field].is_array() ? fmt::format("{}[{}]", field, i) : std::string(field);
+      throw std::invalid_argument(
+          fmt::format("{} must be {} 0{}; got {}.", name, zero_ok ? ">=" : ">", unit, v(i)));
     }
-  }
+    return v;
+  };
+  s.fc_hz = per_cell("fc_hz", false, " Hz");
+  s.zeta = per_cell("zeta", false, "");
+  s.gains = per_cell("gain", true, "");
   const nlohmann::json sign = body.contains("sign") ? body["sign"] : nlohmann::json("auto");
   if (sign.is_string() && sign.get<std::string>() == "auto") {
     s.signs = setup_.signs;
@@ -214,11 +215,23 @@ TunerSetting Tuner::Parse(const nlohmann::json& body) const {
   return s;
 }
 
+double TunerSetting::ReferenceFcHz() const {
+  double log_sum = 0.0;
+  int count = 0;
+  for (Eigen::Index i = 0; i < fc_hz.size(); ++i) {
+    if (!on.empty() && !on[static_cast<size_t>(i)]) continue;
+    log_sum += std::log(fc_hz(i));
+    ++count;
+  }
+  if (count == 0) return std::exp(fc_hz.array().log().mean());
+  return std::exp(log_sum / count);
+}
+
 control::ControllerBank Tuner::Bank(const TunerSetting& s) const {
   std::vector<control::ResonantLowPass> laws;
   for (int i = 0; i < n_; ++i) {
     control::ResonantLowPass law{s.signs(i), s.on[static_cast<size_t>(i)] ? s.gains(i) : 0.0,
-                                 s.zeta, lti::kTwoPi * s.fc_hz};
+                                 s.zeta(i), lti::kTwoPi * s.fc_hz(i)};
     law.Validate();
     laws.push_back(law);
   }
@@ -269,7 +282,7 @@ nlohmann::json Tuner::Evaluate(const TunerSetting& s) const {
       attenuation(k) = 20.0 * std::log10(std::abs(closed(k)) / std::abs(data->open(k)));
     j["closed_db"] = DbJson(closed);
     j["metrics"] = BandgapJson(analysis::ComputeBandgapMetrics(
-        grid.hz(), attenuation, setup_.BandgapAt(s.fc_hz), report.poles));
+        grid.hz(), attenuation, setup_.BandgapAt(s.ReferenceFcHz()), report.poles));
     if (evaluator.has_tip()) j["tip_db"] = DbJson(evaluator.ClosedLoopTip(bank));
   }
   nlohmann::json collocated = nlohmann::json::array();

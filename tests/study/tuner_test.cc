@@ -110,7 +110,7 @@ TEST(TunerTest, BadRequestsNameTheFieldAndValue) {
   EXPECT_EQ(ErrorOf(nlohmann::json::array()), "the request must be a JSON object; got [].");
   EXPECT_EQ(ErrorOf({{"zeta", 0.1}, {"gain", 1.0}}), "fc_hz is missing.");
   EXPECT_EQ(ErrorOf({{"fc_hz", "500"}, {"zeta", 0.1}, {"gain", 1.0}}),
-            "fc_hz must be a number; got \"500\".");
+            "fc_hz must be a number or a list of one per cell (7); got \"500\".");
   EXPECT_EQ(ErrorOf({{"fc_hz", -5.0}, {"zeta", 0.1}, {"gain", 1.0}}),
             "fc_hz must be > 0 Hz; got -5.");
   nlohmann::json body = Body(1.0);
@@ -132,6 +132,37 @@ TEST(TunerTest, BadRequestsNameTheFieldAndValue) {
             "unknown field 'extra' (expected fc_hz, zeta, gain, sign, cells_on, f_hz).");
   body = Body(-1.0);
   EXPECT_EQ(ErrorOf(body), "gain must be >= 0; got -1.");
+  body = Body(1.0);
+  body["zeta"] = {0.1, 0.1, 0.1, 0.0, 0.1, 0.1, 0.1};
+  EXPECT_EQ(ErrorOf(body), "zeta[3] must be > 0; got 0.");
+}
+
+TEST(TunerTest, PerCellLawsAreTheCellsOwn) {
+  // ζ and f_c per cell give each cell its own law, and the curve is the full solve's.
+  const Tuner& t = Ideal();
+  nlohmann::json body = Body(2.0);
+  body["zeta"] = {0.1, 0.12, 0.14, 0.16, 0.18, 0.2, 0.22};
+  body["fc_hz"] = {400, 420, 440, 460, 480, 500, 520};
+  body["cells_on"] = {true, true, false, true, true, true, true};
+  const TunerSetting s = t.Parse(body);
+  const control::ControllerBank bank = t.Bank(s);
+  EXPECT_DOUBLE_EQ(bank[1].zeta, 0.12);
+  EXPECT_DOUBLE_EQ(bank[6].omega_c, lti::kTwoPi * 520.0);
+  EXPECT_EQ(bank[2].gain, 0.0);
+  // The metrics are centred on the geometric mean of the f_c of the cells that are on.
+  double log_sum = 0.0;
+  for (double f : {400.0, 420.0, 460.0, 480.0, 500.0, 520.0}) log_sum += std::log(f);
+  EXPECT_NEAR(s.ReferenceFcHz(), std::exp(log_sum / 6.0), 1e-12 * 460.0);
+  const nlohmann::json j = t.Evaluate(s);
+  ASSERT_TRUE(j["stable"].get<bool>());
+  const TransmissibilityResult ref =
+      ComputeTransmissibility(t.setup().loaded.plant, bank, t.setup().evaluator->grid(),
+                              t.setup().evaluator->excitation(),
+                              analysis::ClosedLoopMethod::kFullSolve);
+  ASSERT_EQ(ref.status, TransmissibilityStatus::kComputed);
+  for (int k = 0; k < t.setup().evaluator->grid().size(); k += 97)
+    EXPECT_EQ(j["closed_db"][static_cast<size_t>(k)].get<double>(),
+              20.0 * std::log10(std::abs(ref.closed_loop.ratio(k, t.num_cells() - 1))));
 }
 
 TEST(TunerTest, TheProjectSummaryHoldsTheProjectsController) {

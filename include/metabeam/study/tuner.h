@@ -23,13 +23,16 @@ namespace metabeam::study {
 
 /// One setting of the controllers, as POST /api/evaluate gives it.
 struct TunerSetting {
-  double fc_hz = 0.0;     ///< f_c, Hz (every cell)
-  double zeta = 0.0;      ///< ζ (every cell)
+  Eigen::VectorXd fc_hz;  ///< f_c,i, Hz, one per cell
+  Eigen::VectorXd zeta;   ///< ζ_i, one per cell
   Eigen::VectorXd gains;  ///< g_i, V/V, one per cell
   Eigen::VectorXd signs;  ///< σ_i, one per cell
   std::vector<char> on;   ///< whether cell i's controller is on, one per cell
   /// A grid of its own (start Hz, stop Hz, count; log-spaced); unset: the project's.
   std::optional<lti::FrequencyGrid> grid;
+  /// The f_c the band metrics are centred on: the geometric mean of the cells that are on (of
+  /// every cell if none is), which is f_c itself when the cells share it.
+  double ReferenceFcHz() const;
 };
 
 /// The largest grid a request may ask for (a request of 10⁹ points is refused, not allocated).
@@ -48,8 +51,9 @@ class Tuner {
   /// the project's controller direction, [analysis] targets_hz and the number of cells.
   const nlohmann::json& ProjectJson() const { return project_json_; }
 
-  /// The setting of a JSON body: {"fc_hz": F, "zeta": Z, "gain": G or [g1..gn], "sign": S or
-  /// [..] or "auto", "cells_on": [..] (optional), "f_hz": [start, stop, count] (optional)}.
+  /// The setting of a JSON body: {"fc_hz": F or [f1..fn], "zeta": Z or [..], "gain": G or
+  /// [g1..gn], "sign": S or [..] or "auto", "cells_on": [..] (optional), "f_hz": [start, stop,
+  /// count] (optional)}.
   /// @throws std::invalid_argument naming the field and the value: a missing or wrong-typed
   ///         field, a value that is not finite or out of range, a list of the wrong length, an
   ///         unknown field, a grid of more than kTunerMaxPoints points.
