@@ -3,6 +3,9 @@
 
 #include <fmt/format.h>
 #include <httplib.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 
 #include <atomic>
 #include <chrono>
@@ -18,14 +21,44 @@
 #include "cli_output.h"
 #include "commands.h"
 #include "metabeam/io/project.h"
+#include "metabeam/report/report.h"
 #include "metabeam/study/budget.h"
 #include "metabeam/study/tuner.h"
 
+extern char** environ;
+
 namespace metabeam::cli {
+
+extern const char* const kTunerPage;  // tuner_page.cc, generated from apps/metabeam/tuner/
+
 namespace {
 
 // The largest request body (a setting is a few hundred bytes).
 constexpr size_t kMaxBodyBytes = 1 << 20;
+// How often the signal waiter looks whether the server has stopped by itself.
+constexpr auto kSignalPoll = std::chrono::milliseconds(200);
+
+// SIGINT and SIGTERM blocked in this thread and in every thread it starts afterwards (they
+// inherit the mask), so that they stay pending until WaitForSignal takes them: the server then
+// stops cleanly instead of the process ending at once.
+sigset_t BlockInterrupts() {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGINT);
+  sigaddset(&set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  return set;
+}
+
+// Opens `url` in the desktop's browser (xdg-open), without waiting for it; false if it cannot.
+bool OpenInBrowser(const std::string& url) {
+  pid_t pid = 0;
+  std::string program = "xdg-open";
+  char* argv[] = {program.data(), const_cast<char*>(url.c_str()), nullptr};
+  if (posix_spawnp(&pid, "xdg-open", nullptr, nullptr, argv, environ) != 0) return false;
+  std::thread([pid] { waitpid(pid, nullptr, 0); }).detach();
+  return true;
+}
 
 bool IsLoopback(const std::string& host) {
   return host == "127.0.0.1" || host == "::1" || host == "localhost";
@@ -54,7 +87,7 @@ struct ServeCommand {
   std::string project_path, host = "127.0.0.1";
   int port = 8080, max_requests = 0;
   double max_seconds = 0.0;
-  bool verbose = false;
+  bool verbose = false, open = false;
 
   void Add(CLI::App& app, Action& run) {
     CLI::App* cmd = app.add_subcommand(
@@ -64,6 +97,7 @@ struct ServeCommand {
         ->capture_default_str();
     cmd->add_option("--port", port, "port to listen on (0: any free port)")->capture_default_str();
     cmd->add_flag("--verbose", verbose, "log one line per request on stderr");
+    cmd->add_flag("--open", open, "open the page in the desktop's browser (xdg-open)");
     cmd->add_option("--max-requests", max_requests,
                     "stop after answering this many requests (0: no limit)")
         ->capture_default_str();
@@ -80,10 +114,18 @@ struct ServeCommand {
           fmt::format("--max-requests must be >= 0; got {}.", max_requests));
     if (!(max_seconds >= 0.0))
       throw std::invalid_argument(fmt::format("--max-seconds must be >= 0; got {}.", max_seconds));
+    const sigset_t interrupts = BlockInterrupts();
     const io::Project project = io::ReadProject(project_path);
     CheckResources(study::EstimateModel(ProjectSize(project)));
     fmt::print(stderr, "loading {} …\n", project_path);
     const study::Tuner tuner(project);
+    // The page draws with Plotly.js, served from the same file the report inlines.
+    std::string plotly;
+    try {
+      plotly = report::LoadPlotlyJs();
+    } catch (const std::runtime_error& e) {
+      fmt::print(stderr, "warning: the page cannot draw: {}\n", e.what());
+    }
 
     httplib::Server server;
     server.set_payload_max_length(kMaxBodyBytes);
@@ -92,13 +134,24 @@ struct ServeCommand {
     std::condition_variable stop_cv;
     bool stopping = false;
     auto count = [&] {
-      if (max_requests > 0 && ++answered >= max_requests) {
+      if (++answered >= max_requests && max_requests > 0) {
         std::lock_guard<std::mutex> lock(stop_mutex);
         stopping = true;
         stop_cv.notify_all();
       }
     };
 
+    server.Get("/", [&](const httplib::Request&, httplib::Response& res) {
+      res.set_content(kTunerPage, "text/html; charset=utf-8");
+    });
+    server.Get("/plotly.min.js", [&](const httplib::Request&, httplib::Response& res) {
+      if (plotly.empty()) {
+        SendJson(res, 404, {{"error", "Plotly.js was not found when the server started."}});
+        return;
+      }
+      res.set_header("Cache-Control", "max-age=3600");
+      res.set_content(plotly, "text/javascript");
+    });
     server.Get("/api/project", [&](const httplib::Request&, httplib::Response& res) {
       SendJson(res, 200, tuner.ProjectJson());
     });
@@ -154,8 +207,11 @@ struct ServeCommand {
       throw std::runtime_error(fmt::format("cannot listen on {}:{} (in use?).", host, port));
     if (bound <= 0) throw std::runtime_error(fmt::format("cannot listen on {}.", host));
     const std::string shown = host.find(':') != std::string::npos ? "[" + host + "]" : host;
-    fmt::print("serving     http://{}:{}/ ({})\n", shown, bound, project_path);
+    const std::string url = fmt::format("http://{}:{}/", shown, bound);
+    fmt::print("serving     {} ({})\n", url, project_path);
     std::fflush(stdout);
+    if (open && !OpenInBrowser(url))
+      fmt::print(stderr, "warning: could not start xdg-open; open {} yourself.\n", url);
 
     std::thread stopper([&] {
       std::unique_lock<std::mutex> lock(stop_mutex);
@@ -168,6 +224,25 @@ struct ServeCommand {
       stopping = true;
       server.stop();
     });
+    // SIGINT or SIGTERM stops the server as the bounds do.
+    int signal_taken = 0;
+    std::thread waiter([&] {
+      const timespec poll{0, std::chrono::nanoseconds(kSignalPoll).count()};
+      while (true) {
+        {
+          std::lock_guard<std::mutex> lock(stop_mutex);
+          if (stopping) return;
+        }
+        const int sig = sigtimedwait(&interrupts, nullptr, &poll);
+        if (sig == SIGINT || sig == SIGTERM) {
+          std::lock_guard<std::mutex> lock(stop_mutex);
+          signal_taken = sig;
+          stopping = true;
+          stop_cv.notify_all();
+          return;
+        }
+      }
+    });
     server.listen_after_bind();
     {
       std::lock_guard<std::mutex> lock(stop_mutex);
@@ -175,7 +250,11 @@ struct ServeCommand {
       stop_cv.notify_all();
     }
     stopper.join();
-    fmt::print("stopped     after {} requests\n", answered.load());
+    waiter.join();
+    fmt::print("stopped     after {} requests{}\n", answered.load(),
+               signal_taken == SIGINT    ? " (SIGINT)"
+               : signal_taken == SIGTERM ? " (SIGTERM)"
+                                         : "");
     return kExitOk;
   }
 };

@@ -53,3 +53,17 @@ set_tests_properties(CalibrationReportBrowserCheck PROPERTIES
   SKIP_RETURN_CODE 77
   TIMEOUT 300
   LABELS browser)
+
+# The tuner's page (`metabeam serve`, tests/apps/check_tuner.mjs): a bounded server on the seed
+# project, driven in the same headless Chromium.
+if(METABEAM_NODE_EXECUTABLE)
+  add_test(NAME TunerBrowserCheck
+    COMMAND "${METABEAM_NODE_EXECUTABLE}" "${PROJECT_SOURCE_DIR}/tests/apps/check_tuner.mjs"
+            "$<TARGET_FILE:metabeam_cli>" "${PROJECT_SOURCE_DIR}/examples/seed.toml")
+else()
+  add_test(NAME TunerBrowserCheck COMMAND sh -c "echo 'SKIPPED: node not found'; exit 77")
+endif()
+set_tests_properties(TunerBrowserCheck PROPERTIES
+  SKIP_RETURN_CODE 77
+  TIMEOUT 300
+  LABELS browser)
