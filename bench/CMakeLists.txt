@@ -12,3 +12,7 @@ target_compile_definitions(closed_loop_bench PRIVATE METABEAM_SOURCE_DIR="${PROJ
 target_compile_definitions(rig_bench PRIVATE METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(calibration_bench PRIVATE METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_compile_definitions(tuner_bench PRIVATE METABEAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The tuner's benchmark also drives `metabeam serve` over loopback, with cpp-httplib's client.
+target_link_libraries(tuner_bench PRIVATE PkgConfig::HTTPLIB)
+target_compile_definitions(tuner_bench PRIVATE METABEAM_CLI_PATH="$<TARGET_FILE:metabeam_cli>")
+add_dependencies(tuner_bench metabeam_cli)

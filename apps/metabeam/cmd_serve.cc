@@ -66,8 +66,7 @@ bool IsLoopback(const std::string& host) {
 
 void SendJson(httplib::Response& res, int status, const nlohmann::json& body) {
   res.status = status;
-  res.set_content(body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace),
-                  "application/json");
+  res.set_content(study::JsonText(body), "application/json");
 }
 
 void SendError(httplib::Response& res, const std::string& message) {
@@ -129,6 +128,9 @@ struct ServeCommand {
 
     httplib::Server server;
     server.set_payload_max_length(kMaxBodyBytes);
+    // Answers go out at once: with Nagle's algorithm a kept-alive connection waits for the
+    // client's delayed ACK (40 ms on Linux) between a response's header and body.
+    server.set_tcp_nodelay(true);
     std::atomic<int> answered{0};
     std::mutex stop_mutex;
     std::condition_variable stop_cv;
@@ -157,7 +159,8 @@ struct ServeCommand {
     });
     server.Post("/api/evaluate", [&](const httplib::Request& req, httplib::Response& res) {
       try {
-        SendJson(res, 200, tuner.Evaluate(tuner.Parse(BodyOf(req))));
+        res.status = 200;
+        res.set_content(tuner.EvaluateText(tuner.Parse(BodyOf(req))), "application/json");
       } catch (const std::invalid_argument& e) {
         SendError(res, e.what());
       }

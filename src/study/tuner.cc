@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 
@@ -48,6 +49,14 @@ double Number(const nlohmann::json& v, const std::string& field) {
   return x;
 }
 
+}  // namespace
+
+std::string JsonText(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+namespace {
+
 std::string Shown(const nlohmann::json& v) {
   std::string s = v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   if (s.size() > 80) s = s.substr(0, 77) + "...";
@@ -86,6 +95,16 @@ Tuner::GridData Tuner::MakeGridData(
   d.collocated_db.resize(grid.size(), n_);
   for (int k = 0; k < grid.size(); ++k)
     for (int i = 0; i < n_; ++i) d.collocated_db(k, i) = 20.0 * std::log10(std::abs(d.G(k, i, i)));
+  // What every answer on this grid holds, as JSON and as its text.
+  d.constant["f_hz"] = RealJson(grid.hz());
+  d.constant["open_db"] = DbJson(d.open);
+  d.constant["tip_open_db"] =
+      evaluator->has_tip() ? DbJson(evaluator->open_loop_tip()) : nlohmann::json(nullptr);
+  nlohmann::json collocated = nlohmann::json::array();
+  for (int i = 0; i < n_; ++i) collocated.push_back(RealJson(d.collocated_db.col(i)));
+  d.constant["collocated_db"] = std::move(collocated);
+  d.constant_text = JsonText(d.constant);
+  d.constant_text = d.constant_text.substr(1, d.constant_text.size() - 2);  // without { }
   d.evaluator = std::move(evaluator);
   return d;
 }
@@ -250,44 +269,93 @@ std::shared_ptr<const Tuner::GridData> Tuner::DataFor(
   return custom_;
 }
 
+control::GainLimit Tuner::LimitOf(const control::ControllerBank& bank) const {
+  constexpr size_t kKnownLimits = 8;
+  // A bank κ·g normalized by its largest gain differs from g's direction by rounding only.
+  constexpr double kSame = 4.0 * std::numeric_limits<double>::epsilon();
+  KnownLimit key;
+  key.direction.resize(n_);
+  key.zeta.resize(n_);
+  key.omega_c.resize(n_);
+  for (int i = 0; i < n_; ++i) {
+    key.direction(i) = bank[i].DcGain();
+    key.zeta(i) = bank[i].zeta;
+    key.omega_c(i) = bank[i].omega_c;
+    key.largest = std::max(key.largest, std::abs(key.direction(i)));
+  }
+  if (!(key.largest > 0.0)) return control::FindGainLimit(setup_.loaded.plant, bank);
+  key.direction /= key.largest;
+  {
+    std::lock_guard<std::mutex> lock(limits_mutex_);
+    for (size_t k = 0; k < limits_.size(); ++k) {
+      const KnownLimit& known = limits_[k];
+      if (known.zeta != key.zeta || known.omega_c != key.omega_c) continue;
+      if (!((known.direction - key.direction).cwiseAbs().array() <=
+            kSame * known.direction.cwiseAbs().cwiseMax(key.direction.cwiseAbs()).array())
+               .all())
+        continue;
+      control::GainLimit limit = known.limit;
+      limit.scale_limit = known.limit.scale_limit * (known.largest / key.largest);
+      limit.identical_gains = bank.IsIdentical();
+      limit.gain_limit = limit.identical_gains ? limit.scale_limit * bank[0].gain : 0.0;
+      limit.message = fmt::format("stable for gain scales below {:.9g}", limit.scale_limit);
+      std::rotate(limits_.begin(), limits_.begin() + static_cast<std::ptrdiff_t>(k),
+                  limits_.begin() + static_cast<std::ptrdiff_t>(k) + 1);
+      return limit;
+    }
+  }
+  key.limit = control::FindGainLimit(setup_.loaded.plant, bank);
+  if (key.limit.status == control::GainLimitStatus::kFound) {
+    std::lock_guard<std::mutex> lock(limits_mutex_);
+    limits_.insert(limits_.begin(), key);
+    if (limits_.size() > kKnownLimits) limits_.pop_back();
+  }
+  return key.limit;
+}
+
 nlohmann::json Tuner::Evaluate(const TunerSetting& s) const {
+  const std::shared_ptr<const GridData> data = DataFor(s.grid);
+  nlohmann::json j = VariablePart(s, *data);
+  for (const auto& [key, value] : data->constant.items()) j[key] = value;
+  return j;
+}
+
+std::string Tuner::EvaluateText(const TunerSetting& s) const {
+  const std::shared_ptr<const GridData> data = DataFor(s.grid);
+  const std::string variable = JsonText(VariablePart(s, *data));
+  return "{" + data->constant_text + "," + variable.substr(1);
+}
+
+nlohmann::json Tuner::VariablePart(const TunerSetting& s, const GridData& data) const {
   const control::LoopPlant& plant = setup_.loaded.plant;
   const control::ControllerBank bank = Bank(s);
-  const std::shared_ptr<const GridData> data = DataFor(s.grid);
-  const analysis::DesignEvaluator& evaluator = *data->evaluator;
+  const analysis::DesignEvaluator& evaluator = *data.evaluator;
   const lti::FrequencyGrid& grid = evaluator.grid();
   const control::StabilityReport report = control::AnalyzeStability(plant, bank);
-  const control::GainLimit limit = control::FindGainLimit(plant, bank);
+  const control::GainLimit limit = LimitOf(bank);
 
   nlohmann::json j;
   j["stable"] = report.stable;
   j["message"] = report.message;
   j["gain_limit"] = GainScaleJson(limit);
   j["gain_limit_status"] = control::ToString(limit.status);
-  j["f_hz"] = RealJson(grid.hz());
-  j["open_db"] = DbJson(data->open);
   j["closed_db"] = nullptr;
   j["metrics"] = nullptr;
   j["tip_db"] = nullptr;
-  j["tip_open_db"] =
-      evaluator.has_tip() ? DbJson(evaluator.open_loop_tip()) : nlohmann::json(nullptr);
   if (report.stable) {
     // The command's own route (metabeam transmissibility): the full solve on the same G.
     const Eigen::VectorXcd closed =
-        analysis::ClosedLoopTransmissibility(data->G, bank, evaluator.excitation(),
+        analysis::ClosedLoopTransmissibility(data.G, bank, evaluator.excitation(),
                                              analysis::ClosedLoopMethod::kFullSolve)
             .EndToEnd();
     Eigen::VectorXd attenuation(closed.size());
     for (Eigen::Index k = 0; k < closed.size(); ++k)
-      attenuation(k) = 20.0 * std::log10(std::abs(closed(k)) / std::abs(data->open(k)));
+      attenuation(k) = 20.0 * std::log10(std::abs(closed(k)) / std::abs(data.open(k)));
     j["closed_db"] = DbJson(closed);
     j["metrics"] = BandgapJson(analysis::ComputeBandgapMetrics(
         grid.hz(), attenuation, setup_.BandgapAt(s.ReferenceFcHz()), report.poles));
     if (evaluator.has_tip()) j["tip_db"] = DbJson(evaluator.ClosedLoopTip(bank));
   }
-  nlohmann::json collocated = nlohmann::json::array();
-  for (int i = 0; i < n_; ++i) collocated.push_back(RealJson(data->collocated_db.col(i)));
-  j["collocated_db"] = std::move(collocated);
   j["poles"] = PolesJson(report.poles);
   Eigen::VectorXcd unstable(static_cast<Eigen::Index>(report.unstable_poles.size()));
   for (size_t i = 0; i < report.unstable_poles.size(); ++i)

@@ -102,7 +102,11 @@ class ServeTest(unittest.TestCase):
         with open(js, encoding="utf-8") as f:
             stability = json.load(f)
         self.assertEqual(j["stable"], stability["stable"])
-        self.assertEqual(j["gain_limit"], stability["gain_scale_limit"])
+        # Equal to the search's tolerance (1e-10 relative at each end): the server reuses a
+        # limit found for these gains' direction by an earlier request (gain 1 in
+        # test_bad_requests_...), scaled, where the command searches afresh.
+        self.assertLess(abs(j["gain_limit"] - stability["gain_scale_limit"]),
+                        2e-10 * stability["gain_scale_limit"])
 
     def test_bad_requests_get_400_and_the_server_keeps_serving(self):
         bad = [
@@ -145,6 +149,51 @@ class ServeTest(unittest.TestCase):
                                                      "format": "xml"})
         self.assertEqual(status, 400)
         self.assertIn("format", j["error"])
+
+
+def rss_kib(pid):
+    """The resident set of a process, KiB (Linux /proc)."""
+    with open(f"/proc/{pid}/status", encoding="utf-8") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise RuntimeError("no VmRSS")
+
+
+class LoadTest(unittest.TestCase):
+    def test_a_thousand_requests_then_stop_without_failures_or_memory_growth(self):
+        # A server bounded to 100 warm-up requests and 1000 more: a gain drag with an f_c change
+        # every 50 requests (so the limit is searched afresh too), from 2 clients. Every answer
+        # must be 200, the resident memory after the load within 10 % of that after the
+        # warm-up, the whole load well inside 60 s, and the server must then stop by itself.
+        warm, load = 100, 1000
+        with tempfile.TemporaryDirectory() as d:
+            project = os.path.join(d, "ideal.toml")
+            with open(project, "w", encoding="utf-8") as f:
+                f.write(IDEAL_PROJECT)
+            s = Server(project, max_requests=warm + load, max_seconds=120)
+
+            def body(i):
+                return {"fc_hz": 400 + 10 * (i // 50 % 10), "zeta": 0.1,
+                        "gain": 1.0 + 0.002 * (i % 50)}
+
+            for i in range(warm):
+                self.assertEqual(s.post("/api/evaluate", body(i))[0], 200)
+            before = rss_kib(s.proc.pid)
+            start = time.monotonic()
+            with concurrent.futures.ThreadPoolExecutor(2) as pool:
+                statuses = list(pool.map(lambda i: s.post("/api/evaluate", body(i))[0],
+                                         range(warm, warm + load - 1)))
+            after = rss_kib(s.proc.pid)
+            # The last request ends the server's life.
+            statuses.append(s.post("/api/evaluate", body(warm + load))[0])
+            seconds = time.monotonic() - start
+            self.assertEqual(statuses.count(200), load)
+            self.assertLess(seconds, 60.0)
+            self.assertLess(after, 1.10 * before, f"RSS {before} KiB then {after} KiB")
+            self.assertEqual(s.proc.wait(timeout=30), 0)
+            self.assertIn(f"stopped     after {warm + load} requests", s.proc.stdout.read())
+            s.close()
 
 
 class BoundedServerTest(unittest.TestCase):

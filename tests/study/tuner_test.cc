@@ -57,7 +57,10 @@ TEST(TunerTest, TheCurveAndVerdictAreTheCommandsOwn) {
   }
   const LoopStability loop = AnalyzeLoop(plant, bank);
   EXPECT_EQ(j["stable"].get<bool>(), loop.stability.stable);
-  EXPECT_EQ(j["gain_limit"].get<double>(), loop.limit.scale_limit);
+  // Exactly the search's when this direction is searched first; another test on the shared
+  // tuner may have found it first at another scale, which is reused (to the search's 1e-10).
+  EXPECT_NEAR(j["gain_limit"].get<double>(), loop.limit.scale_limit,
+              2e-10 * loop.limit.scale_limit);
   EXPECT_EQ(j["poles"].size(), static_cast<size_t>(loop.stability.poles.size()));
   EXPECT_EQ(j["collocated_db"].size(), static_cast<size_t>(n));
   EXPECT_FALSE(j["metrics"].is_null());
@@ -155,14 +158,47 @@ TEST(TunerTest, PerCellLawsAreTheCellsOwn) {
   EXPECT_NEAR(s.ReferenceFcHz(), std::exp(log_sum / 6.0), 1e-12 * 460.0);
   const nlohmann::json j = t.Evaluate(s);
   ASSERT_TRUE(j["stable"].get<bool>());
-  const TransmissibilityResult ref =
-      ComputeTransmissibility(t.setup().loaded.plant, bank, t.setup().evaluator->grid(),
-                              t.setup().evaluator->excitation(),
-                              analysis::ClosedLoopMethod::kFullSolve);
+  const TransmissibilityResult ref = ComputeTransmissibility(
+      t.setup().loaded.plant, bank, t.setup().evaluator->grid(), t.setup().evaluator->excitation(),
+      analysis::ClosedLoopMethod::kFullSolve);
   ASSERT_EQ(ref.status, TransmissibilityStatus::kComputed);
   for (int k = 0; k < t.setup().evaluator->grid().size(); k += 97)
     EXPECT_EQ(j["closed_db"][static_cast<size_t>(k)].get<double>(),
               20.0 * std::log10(std::abs(ref.closed_loop.ratio(k, t.num_cells() - 1))));
+}
+
+TEST(TunerTest, TheAnswersTextIsTheAnswer) {
+  const Tuner& t = Ideal();
+  for (double gain : {2.0, 40.0}) {  // stable, and past the limit
+    const TunerSetting s = t.Parse(Body(gain));
+    EXPECT_EQ(nlohmann::json::parse(t.EvaluateText(s)), t.Evaluate(s)) << gain;
+  }
+}
+
+TEST(TunerTest, ALimitFoundIsReusedAlongTheSameGainDirection) {
+  // A drag of the gain: the limit of κ·g is the limit of g over κ, within the search's own
+  // tolerance (relative 1e-10 at each end) of a search from scratch.
+  const io::Project project = io::ParseProject(kIdealProject, "ideal.toml");
+  const Tuner t(project);
+  const control::LoopPlant& plant = t.setup().loaded.plant;
+  nlohmann::json body = Body(2.0);
+  body["gain"] = {2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6};
+  const double first = t.Evaluate(t.Parse(body))["gain_limit"].get<double>();
+  EXPECT_EQ(first, control::FindGainLimit(plant, t.Bank(t.Parse(body))).scale_limit);
+  for (double scale : {0.5, 1.7, 3.1}) {
+    nlohmann::json scaled = body;
+    for (auto& g : scaled["gain"]) g = g.get<double>() * scale;
+    const TunerSetting s = t.Parse(scaled);
+    const double reused = t.Evaluate(s)["gain_limit"].get<double>();
+    const double fresh = control::FindGainLimit(plant, t.Bank(s)).scale_limit;
+    EXPECT_NEAR(reused, first / scale, 1e-15 * first / scale) << scale;
+    EXPECT_NEAR(reused, fresh, 2e-10 * fresh) << scale;
+  }
+  // Another ζ is another limit, searched again: equal to the search's own.
+  body["zeta"] = 0.2;
+  const TunerSetting other = t.Parse(body);
+  EXPECT_EQ(t.Evaluate(other)["gain_limit"].get<double>(),
+            control::FindGainLimit(plant, t.Bank(other)).scale_limit);
 }
 
 TEST(TunerTest, TheProjectSummaryHoldsTheProjectsController) {

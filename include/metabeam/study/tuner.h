@@ -15,6 +15,7 @@
 
 #include "metabeam/analysis/sweep.h"
 #include "metabeam/control/controller_bank.h"
+#include "metabeam/control/stability.h"
 #include "metabeam/io/project.h"
 #include "metabeam/lti/frequency_grid.h"
 #include "metabeam/study/design.h"
@@ -34,6 +35,9 @@ struct TunerSetting {
   /// every cell if none is), which is f_c itself when the cells share it.
   double ReferenceFcHz() const;
 };
+
+/// JSON as the tuner writes it: compact, invalid UTF-8 replaced.
+std::string JsonText(const nlohmann::json& j);
 
 /// The largest grid a request may ask for (a request of 10⁹ points is refused, not allocated).
 inline constexpr int kTunerMaxPoints = 100000;
@@ -65,6 +69,10 @@ class Tuner {
   /// (n arrays, |G_ii| in dB), "metrics" (BandgapJson of x_n/x_j, null if unstable), "poles"
   /// ([re, im] pairs, all closed-loop poles), "unstable_poles", "message"}.
   nlohmann::json Evaluate(const TunerSetting& setting) const;
+  /// The same answer as JSON text (JsonText), faster: what does not depend on the setting (f_hz,
+  /// open_db, tip_open_db, collocated_db) is written once per grid. Equal to Evaluate's once
+  /// parsed (the keys may come in another order); tested.
+  std::string EvaluateText(const TunerSetting& setting) const;
 
   /// POST /api/export: the bank of `setting` as the controller export of [digital] ("json" or
   /// "c-header"), what `metabeam export` writes for the same controllers.
@@ -85,9 +93,24 @@ class Tuner {
     lti::FrequencyResponse G;
     Eigen::VectorXcd open;          // x_n/x_j without control
     Eigen::MatrixXd collocated_db;  // F×n
+    nlohmann::json constant;        // the answers' fields that do not depend on the setting
+    std::string constant_text;      // their text, without the braces
   };
+  // The answer's fields that depend on the setting.
+  nlohmann::json VariablePart(const TunerSetting& s, const GridData& data) const;
   GridData MakeGridData(std::shared_ptr<const analysis::DesignEvaluator> evaluator) const;
   std::shared_ptr<const GridData> DataFor(const std::optional<lti::FrequencyGrid>& grid) const;
+
+  // The gain limit of `bank`. The limit scale of κ·g is that of g over κ, so a limit found by
+  // the search is reused for later banks along the same gain direction with the same laws (a
+  // drag of the gain slider): scale = L / ‖d‖∞, L the found scale times the gains' ‖d‖∞ then.
+  // Found limits only (status kFound); the most recent few are kept.
+  control::GainLimit LimitOf(const control::ControllerBank& bank) const;
+  struct KnownLimit {
+    Eigen::VectorXd direction, zeta, omega_c;  // d/‖d‖∞ (signed gains), and the laws
+    double largest = 0.0;                      // ‖d‖∞ of the bank searched
+    control::GainLimit limit;
+  };
 
   DesignSetup setup_;
   int n_ = 0;
@@ -96,6 +119,8 @@ class Tuner {
   // The last request's own grid (a slider drag repeats the same grid).
   mutable std::mutex custom_mutex_;
   mutable std::shared_ptr<const GridData> custom_;
+  mutable std::mutex limits_mutex_;
+  mutable std::vector<KnownLimit> limits_;  // the most recently used first
 };
 
 }  // namespace metabeam::study
