@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import socket
 import subprocess
 import sys
 import tempfile
@@ -204,6 +205,26 @@ class BoundedServerTest(unittest.TestCase):
                 f.write(IDEAL_PROJECT)
             s = Server(project, max_requests=2, max_seconds=60)
             self.assertTrue(s.url.startswith("http://127.0.0.1:"))
+            port = int(s.url.rsplit(":", 1)[1].strip("/"))
+            # Bound to 127.0.0.1 alone: another address of this machine does not answer, be it
+            # 127.0.0.2 (loopback too, but not the bound address) or a non-loopback one.
+            others = ["127.0.0.2"]
+            try:
+                with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as u:
+                    u.connect(("192.0.2.1", 9))  # no packet is sent: this only picks a route
+                    if not u.getsockname()[0].startswith("127."):
+                        others.append(u.getsockname()[0])
+            except OSError:
+                pass  # no route off the machine
+            for address in others:
+                with self.assertRaises(OSError, msg=address):
+                    socket.create_connection((address, port), timeout=5).close()
+            # The kernel's table of listening sockets agrees: 127.0.0.1 only.
+            with open("/proc/net/tcp", encoding="utf-8") as f:
+                listening = [line.split()[1] for line in f.readlines()[1:]
+                             if line.split()[3] == "0A" and
+                             int(line.split()[1].split(":")[1], 16) == port]
+            self.assertEqual(listening, [f"0100007F:{port:04X}"])
             s.get("/api/project")
             s.get("/api/project")
             self.assertEqual(s.proc.wait(timeout=30), 0)
