@@ -106,9 +106,14 @@ async function CheckPage(browser, cli, server) {
   Check('and the status strip', s.text !== before.text, s.text);
   Check('the URL holds the new state', s.url !== before.url);
 
-  // Past the limit: the fraction field at 1.3.
-  await page.fill('#fraction', '1.3');
-  await page.dispatchEvent('#fraction', 'change');
+  // Past the limit: the fraction slider dragged from 0.8 to 1.3 of it.
+  await page.evaluate(() => {
+    const slider = document.getElementById('fraction-slider');
+    for (let v = 800; v <= 1300; v += 50) {
+      slider.value = String(v);
+      slider.dispatchEvent(new Event('input'));
+    }
+  });
   s = await Settled(page);
   Check('a gain past the limit shows the unstable state', s.cls === 'unstable' && /UNSTABLE/.test(s.text), s.text);
   Check('with no closed-loop curve', s.traces === 1 && s.sum === 'none', `${s.traces} traces`);

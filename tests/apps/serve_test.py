@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -230,6 +231,14 @@ class BoundedServerTest(unittest.TestCase):
             self.assertEqual(s.proc.wait(timeout=30), 0)
             self.assertIn("stopped", s.proc.stdout.read())
             s.close()
+            # SIGINT and SIGTERM stop it cleanly: exit 0, and the line that says why.
+            for sig, name in ((signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")):
+                s = Server(project, max_requests=0, max_seconds=60)
+                self.assertEqual(s.get("/api/project")[0], 200)
+                s.proc.send_signal(sig)
+                self.assertEqual(s.proc.wait(timeout=30), 0)
+                self.assertIn(f"stopped     after 1 requests ({name})", s.proc.stdout.read())
+                s.close()
             start = time.monotonic()
             s = Server(project, max_requests=0, max_seconds=1)
             self.assertEqual(s.proc.wait(timeout=30), 0)
