@@ -115,7 +115,12 @@ struct ServeCommand {
       throw std::invalid_argument(fmt::format("--max-seconds must be >= 0; got {}.", max_seconds));
     const sigset_t interrupts = BlockInterrupts();
     const io::Project project = io::ReadProject(project_path);
-    CheckResources(study::EstimateModel(ProjectSize(project)));
+    const study::ModelSize size = ProjectSize(project);
+    CheckResources(study::EstimateModel(size));
+    // The response kept on the project's grid, with what every request reuses.
+    const int points = size.grid_points > 0 ? size.grid_points : project.analysis.points;
+    CheckResources(study::EstimateKeptLoop(
+        size, points, fmt::format("analysis.points = {} (the kept response)", points)));
     fmt::print(stderr, "loading {} …\n", project_path);
     const study::Tuner tuner(project);
     // The page draws with Plotly.js, served from the same file the report inlines.

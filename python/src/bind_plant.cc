@@ -338,7 +338,7 @@ void BindPlants(py::module_& m) {
                        const py::object& cell_in) {
              const lti::FrequencyGrid grid = PlantGrid(plant, f_hz);
              const int cell = CellIndex(cell_in, "cell", plant.num_cells());
-             CheckLoopResources(plant, grid);
+             CheckLoopResources(plant, grid, true);
              py::gil_scoped_release release;
              const lti::FrequencyResponse G = plant.LoopResponse(grid);
              return std::make_unique<ClosedLoop>(

@@ -287,10 +287,12 @@ study::ModelSize ProjectSize(const io::Project& project) {
   return study::SizeOfProjectPlant(project, &budget);
 }
 // A loop on `grid`: G, the engine's cache and the outputs.
-void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGrid& grid) {
-  CheckResources(
-      study::EstimateTransmissibility(study::SizeOfLoopPlant(plant, "the plant"), grid.size(),
-                                      "f_hz (" + std::to_string(grid.size()) + " frequencies)"));
+void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGrid& grid,
+                        bool kept) {
+  const study::ModelSize size = study::SizeOfLoopPlant(plant, "the plant");
+  const std::string driver = "f_hz (" + std::to_string(grid.size()) + " frequencies)";
+  CheckResources(kept ? study::EstimateKeptLoop(size, grid.size(), driver)
+                      : study::EstimateTransmissibility(size, grid.size(), driver));
 }
 
 // A bank given by its own values alone: gains and signs explicit (scalars or per cell), n the

@@ -93,8 +93,10 @@ study::ResourceBudget Budget();
 void CheckResources(const study::ResourceEstimate& estimate);
 /// The sizes of a project's plant, its beam model checked against Budget() first.
 study::ModelSize ProjectSize(const io::Project& project);
-/// The budget of a loop on `grid`: G, the engine's cache and the outputs.
-void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGrid& grid);
+/// The budget of a loop on `grid`: G and the outputs, evaluated piecewise, or with `kept` the
+/// response kept whole with the engine's caches (ClosedLoop).
+void CheckLoopResources(const control::LoopPlant& plant, const lti::FrequencyGrid& grid,
+                        bool kept = false);
 /// A bank given by its own values alone (gains and signs explicit; n the lists' length, or 1).
 control::ControllerBank ExplicitBank(const control::ResonantBankSpec& s);
 /// The bank for `plant`: a ControllerBank as it is, or a ResonantBank resolved for the plant.

@@ -59,11 +59,12 @@ io::Project OnPlantGrid(const io::Project& project, const ModelSize& size) {
 }
 
 // The loop response on F frequencies and what DesignEvaluator keeps of it: G (n × n) and the
-// engine's copies of it (complex, split, and its eigen-route weights), and the open-loop and
-// tip paths (about 6 n + 4 columns).
+// engine's copies of it (complex, split, and its eigen-route weights, plus those of the two
+// gain directions its common-law route keeps, 2 (n² + n)), and the open-loop and tip paths
+// (about 6 n + 4 columns).
 ResourceTerm LoopResponseTerm(const ModelSize& size, double F, const std::string& driver) {
   const double n = size.cells;
-  const double columns = 5.0 * n * n + 3.0 * n + 4.0 + 6.0 * n;
+  const double columns = 7.0 * n * n + 5.0 * n + 4.0 + 6.0 * n;
   ResourceTerm t;
   t.bytes = F * kComplexBytes * columns;
   // Each frequency: a modal evaluation of p × m channels over S states.
@@ -71,7 +72,7 @@ ResourceTerm LoopResponseTerm(const ModelSize& size, double F, const std::string
               kFlopsPerSecond;
   t.driver = driver;
   t.what = fmt::format(
-      "G and the closed-loop engine's copies at every frequency: {} × (5 × {}² + 9 × {} + 4) × "
+      "G and the closed-loop engine's copies at every frequency: {} × (7 × {}² + 11 × {} + 4) × "
       "16 B",
       Count(F), size.cells, size.cells);
   return t;
@@ -434,6 +435,14 @@ ResourceEstimate EstimateTransmissibility(const ModelSize& size, double frequenc
   t.what += fmt::format(", {} frequencies at a time, and the grid ({} × 8 B)", Count(piece),
                         Count(frequencies));
   e.Add(t);
+  return e;
+}
+
+ResourceEstimate EstimateKeptLoop(const ModelSize& size, double frequencies,
+                                  const std::string& driver) {
+  ResourceEstimate e = EstimateLoop(size);
+  e.command = "the kept loop response";
+  e.Add(LoopResponseTerm(size, frequencies, driver));
   return e;
 }
 

@@ -147,6 +147,11 @@ ResourceEstimate EstimateLoop(const ModelSize& size);
 ResourceEstimate EstimateTransmissibility(const ModelSize& size, double frequencies,
                                           const std::string& driver);
 
+/// A loop response kept whole on `frequencies` points with the closed-loop engine's caches
+/// (the Python package's ClosedLoop, the tuner): the loop and the response.
+ResourceEstimate EstimateKeptLoop(const ModelSize& size, double frequencies,
+                                  const std::string& driver);
+
 /// `design` (and `cells`, with one target): the plant, the response on the analysis grid, and
 /// per target the design and the gain limits. `targets_driver` names where the targets come
 /// from ("--fc-hz" or the project's analysis.targets_hz).
