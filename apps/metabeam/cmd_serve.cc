@@ -73,12 +73,41 @@ void SendError(httplib::Response& res, const std::string& message) {
   SendJson(res, 400, {{"error", message}});
 }
 
-// The request's JSON body, or throws std::invalid_argument saying what is wrong with it.
+// The deepest nesting a request may have (a setting is two levels deep).
+constexpr int kMaxDepth = 16;
+
+// The request's JSON body, or throws std::invalid_argument saying what is wrong with it: not
+// JSON, a number beyond double, or nested deeper than kMaxDepth (refused while parsing, so that
+// nothing recursive ever walks it).
 nlohmann::json BodyOf(const httplib::Request& req) {
+  const nlohmann::json::parser_callback_t depth = [](int level, nlohmann::json::parse_event_t,
+                                                     nlohmann::json&) {
+    if (level > kMaxDepth) {
+      throw std::invalid_argument(
+          fmt::format("the body nests deeper than {} levels; a setting needs 2.", kMaxDepth));
+    }
+    return true;
+  };
   try {
-    return nlohmann::json::parse(req.body);
-  } catch (const nlohmann::json::parse_error& e) {
+    return nlohmann::json::parse(req.body, depth);
+  } catch (const nlohmann::json::exception& e) {
     throw std::invalid_argument(fmt::format("the body is not valid JSON: {}", e.what()));
+  }
+}
+
+// Runs a handler's work: bad input answers 400, a busy server 503, a failed computation 500,
+// each with {"error": ...}.
+template <typename Work>
+void Answer(httplib::Response& res, Work work) {
+  try {
+    work();
+  } catch (const std::invalid_argument& e) {
+    SendError(res, e.what());
+  } catch (const study::TunerBusy& e) {
+    res.set_header("Retry-After", "1");
+    SendJson(res, 503, {{"error", e.what()}});
+  } catch (const std::exception& e) {
+    SendJson(res, 500, {{"error", fmt::format("the computation failed: {}", e.what())}});
   }
 }
 
@@ -163,36 +192,49 @@ struct ServeCommand {
       SendJson(res, 200, tuner.ProjectJson());
     });
     server.Post("/api/evaluate", [&](const httplib::Request& req, httplib::Response& res) {
-      try {
+      Answer(res, [&] {
+        const std::string text = tuner.EvaluateText(tuner.Parse(BodyOf(req)));
         res.status = 200;
-        res.set_content(tuner.EvaluateText(tuner.Parse(BodyOf(req))), "application/json");
-      } catch (const std::invalid_argument& e) {
-        SendError(res, e.what());
-      }
+        res.set_content(text, "application/json");
+      });
     });
     server.Post("/api/export", [&](const httplib::Request& req, httplib::Response& res) {
-      try {
+      Answer(res, [&] {
         nlohmann::json body = BodyOf(req);
         std::string format = "json";
         if (body.is_object() && body.contains("format")) {
-          if (!body["format"].is_string())
-            throw std::invalid_argument("format must be \"json\" or \"c-header\".");
+          if (!body["format"].is_string()) {
+            throw std::invalid_argument(
+                fmt::format("format must be \"json\" or \"c-header\"; got {}.",
+                            body["format"].is_structured() ? "a list or an object"
+                                                           : study::JsonText(body["format"])));
+          }
           format = body["format"].get<std::string>();
           body.erase("format");
         }
         const std::string text = tuner.Export(tuner.Parse(body), format);
         res.status = 200;
         res.set_content(text, format == "json" ? "application/json" : "text/x-c");
-      } catch (const std::invalid_argument& e) {
-        SendError(res, e.what());
-      }
+      });
     });
     // What cpp-httplib refuses itself (a body over the limit, a bad request line) and any path
     // the server does not have also answer in JSON, a body over the limit with 400.
     server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
       if (!res.body.empty()) return;  // a handler's own answer, e.g. a 400 naming the field
       if (res.status == 413) {
-        SendError(res, fmt::format("the body is larger than {} bytes.", kMaxBodyBytes));
+        // cpp-httplib also caps a body sent as a form (x-www-form-urlencoded, the default of
+        // curl -d and urllib), which it parses, at 8 kB.
+        SendError(res, fmt::format("the body is too large: at most {} bytes as application/json "
+                                   "(8192 as application/x-www-form-urlencoded).",
+                                   kMaxBodyBytes));
+      } else if (res.status == 404 &&
+                 (req.path == "/" || req.path == "/plotly.min.js" || req.path == "/api/project")) {
+        res.set_header("Allow", "GET");
+        SendJson(res, 405, {{"error", fmt::format("{} takes GET; got {}.", req.path, req.method)}});
+      } else if (res.status == 404 && (req.path == "/api/evaluate" || req.path == "/api/export")) {
+        res.set_header("Allow", "POST");
+        SendJson(res, 405,
+                 {{"error", fmt::format("{} takes POST; got {}.", req.path, req.method)}});
       } else if (res.status == 404) {
         SendJson(res, 404, {{"error", fmt::format("no such path: {}", req.path)}});
       } else {

@@ -37,12 +37,11 @@ nlohmann::json RealJson(const Eigen::VectorXd& v) {
 }
 
 // The JSON value at `key` as a finite number, or throws naming the field and what it holds.
+std::string Shown(const nlohmann::json& v);
+
 double Number(const nlohmann::json& v, const std::string& field) {
-  if (!v.is_number()) {
-    throw std::invalid_argument(
-        fmt::format("{} must be a number; got {}.", field,
-                    v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace)));
-  }
+  if (!v.is_number())
+    throw std::invalid_argument(fmt::format("{} must be a number; got {}.", field, Shown(v)));
   const double x = v.get<double>();
   if (!std::isfinite(x))
     throw std::invalid_argument(fmt::format("{} must be finite; got {}.", field, x));
@@ -57,7 +56,11 @@ std::string JsonText(const nlohmann::json& j) {
 
 namespace {
 
+// A value as an error message shows it: a scalar as JSON (cut to 80 characters), a list or an
+// object by its size only, so that a deeply nested value is never written out recursively.
 std::string Shown(const nlohmann::json& v) {
+  if (v.is_array()) return fmt::format("a list of {}", v.size());
+  if (v.is_object()) return fmt::format("an object of {} fields", v.size());
   std::string s = v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   if (s.size() > 80) s = s.substr(0, 77) + "...";
   return s;
@@ -166,21 +169,23 @@ TunerSetting Tuner::Parse(const nlohmann::json& body) const {
       throw std::invalid_argument(fmt::format("{} is missing.", required));
   }
   TunerSetting s;
-  // A positive (or non-negative) value per cell, named with its index when given as a list.
-  const auto per_cell = [&](const char* field, bool zero_ok, const char* unit) {
+  // A value per cell in [lo, hi] (or 0 where zero_ok), named with its index when given as a
+  // list.
+  const auto per_cell = [&](const char* field, double lo, double hi, bool zero_ok,
+                            const char* unit) {
     Eigen::VectorXd v = PerCell(body[field], field, n_);
     for (int i = 0; i < n_; ++i) {
-      if (zero_ok ? v(i) >= 0.0 : v(i) > 0.0) continue;
+      if ((v(i) >= lo && v(i) <= hi) || (zero_ok && v(i) == 0.0)) continue;
       const std::string name =
           body[field].is_array() ? fmt::format("{}[{}]", field, i) : std::string(field);
-      throw std::invalid_argument(
-          fmt::format("{} must be {} 0{}; got {}.", name, zero_ok ? ">=" : ">", unit, v(i)));
+      throw std::invalid_argument(fmt::format("{} must be {}in [{:g}, {:g}]{}; got {}.", name,
+                                              zero_ok ? "0 or " : "", lo, hi, unit, v(i)));
     }
     return v;
   };
-  s.fc_hz = per_cell("fc_hz", false, " Hz");
-  s.zeta = per_cell("zeta", false, "");
-  s.gains = per_cell("gain", true, "");
+  s.fc_hz = per_cell("fc_hz", kTunerFcRangeHz[0], kTunerFcRangeHz[1], false, " Hz");
+  s.zeta = per_cell("zeta", kTunerZetaRange[0], kTunerZetaRange[1], false, "");
+  s.gains = per_cell("gain", kTunerGainRange[0], kTunerGainRange[1], true, " V/V");
   const nlohmann::json sign = body.contains("sign") ? body["sign"] : nlohmann::json("auto");
   if (sign.is_string() && sign.get<std::string>() == "auto") {
     s.signs = setup_.signs;
@@ -220,16 +225,25 @@ TunerSetting Tuner::Parse(const nlohmann::json& body) const {
     }
     const double lo = Number(f[0], "f_hz[0]"), hi = Number(f[1], "f_hz[1]");
     const double count = Number(f[2], "f_hz[2]");
-    if (!(lo > 0.0 && hi > lo)) {
-      throw std::invalid_argument(
-          fmt::format("f_hz must satisfy 0 < start < stop; got [{}, {}].", lo, hi));
+    // Distinct log-spaced points need stop a little above start.
+    if (!(lo >= kTunerFcRangeHz[0] && hi <= kTunerFcRangeHz[1] && hi >= lo * (1.0 + 1e-6))) {
+      throw std::invalid_argument(fmt::format(
+          "f_hz must satisfy {:g} <= start < stop <= {:g} Hz, stop at least start × (1 + 1e-6); "
+          "got [{}, {}].",
+          kTunerFcRangeHz[0], kTunerFcRangeHz[1], lo, hi));
     }
     if (count != std::floor(count) || count < 2 || count > kTunerMaxPoints) {
       throw std::invalid_argument(
           fmt::format("f_hz[2], the number of points, must be an integer in 2…{}; got {}.",
                       kTunerMaxPoints, count));
     }
-    s.grid = lti::FrequencyGrid::LogarithmicHz(lo, hi, static_cast<int>(count));
+    try {
+      s.grid = lti::FrequencyGrid::LogarithmicHz(lo, hi, static_cast<int>(count));
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(
+          fmt::format("f_hz [{}, {}, {}] does not make a grid of distinct points: {}", lo, hi,
+                      count, e.what()));
+    }
   }
   return s;
 }
@@ -260,13 +274,25 @@ control::ControllerBank Tuner::Bank(const TunerSetting& s) const {
 std::shared_ptr<const Tuner::GridData> Tuner::DataFor(
     const std::optional<lti::FrequencyGrid>& grid) const {
   if (!grid || grid->omega() == setup_.evaluator->grid().omega()) return project_grid_;
-  std::lock_guard<std::mutex> lock(custom_mutex_);
-  if (!custom_ || custom_->evaluator->grid().omega() != grid->omega()) {
-    custom_ = std::make_shared<const GridData>(
-        MakeGridData(std::make_shared<const analysis::DesignEvaluator>(
-            setup_.loaded.plant, *grid, setup_.evaluator->excitation())));
+  {
+    std::lock_guard<std::mutex> lock(custom_mutex_);
+    if (custom_ && custom_->evaluator->grid().omega() == grid->omega()) return custom_;
   }
-  return custom_;
+  // One custom grid is prepared at a time, outside the cache's lock, so that requests on the
+  // project's grid (and on the cached custom one) never wait for it; another grid asked for
+  // meanwhile is refused as busy rather than queued.
+  std::unique_lock<std::mutex> building(build_mutex_, std::try_to_lock);
+  if (!building.owns_lock()) {
+    throw TunerBusy(
+        "another frequency grid is being prepared; ask again when it is done (a custom grid "
+        "takes up to about a second)");
+  }
+  auto data = std::make_shared<const GridData>(
+      MakeGridData(std::make_shared<const analysis::DesignEvaluator>(
+          setup_.loaded.plant, *grid, setup_.evaluator->excitation())));
+  std::lock_guard<std::mutex> lock(custom_mutex_);
+  custom_ = data;
+  return data;
 }
 
 control::GainLimit Tuner::LimitOf(const control::ControllerBank& bank) const {
@@ -352,8 +378,18 @@ nlohmann::json Tuner::VariablePart(const TunerSetting& s, const GridData& data) 
     for (Eigen::Index k = 0; k < closed.size(); ++k)
       attenuation(k) = 20.0 * std::log10(std::abs(closed(k)) / std::abs(data.open(k)));
     j["closed_db"] = DbJson(closed);
-    j["metrics"] = BandgapJson(analysis::ComputeBandgapMetrics(
-        grid.hz(), attenuation, setup_.BandgapAt(s.ReferenceFcHz()), report.poles));
+    // An f_c whose search window holds no point of the grid (far off it) has no band to
+    // measure: the answer says so instead of failing.
+    const analysis::BandgapOptions band = setup_.BandgapAt(s.ReferenceFcHz());
+    const Eigen::VectorXd hz = grid.hz();
+    const double lo = band.window_lo * band.fc_hz, hi = band.window_hi * band.fc_hz;
+    if ((hz.array() >= lo && hz.array() <= hi).any()) {
+      j["metrics"] =
+          BandgapJson(analysis::ComputeBandgapMetrics(hz, attenuation, band, report.poles));
+    } else {
+      j["metrics_note"] = fmt::format(
+          "no band: its search window [{:.6g}, {:.6g}] Hz holds no point of the grid", lo, hi);
+    }
     if (evaluator.has_tip()) j["tip_db"] = DbJson(evaluator.ClosedLoopTip(bank));
   }
   j["poles"] = PolesJson(report.poles);

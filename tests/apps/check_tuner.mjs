@@ -177,6 +177,19 @@ async function CheckPage(browser, cli, server) {
   const cell3 = await page.inputValue('#cells tbody tr:nth-child(3) td:nth-child(4) input');
   Check('with the cells\' own values', cell3 === '0.15', `cell 3 ζ "${cell3}"`);
 
+  // A state in the URL that is not valid falls back to the project's values, entry by entry.
+  const hostile = '{"fc":1e400,"zeta":-1,"gain":"4","on":["false",1,0,null,true,true,true],' +
+    '"cell_gain":["1e999",null,null,null,null,null,null],"cell_sign":["x","1","-1","auto",' +
+    '"auto","auto","auto"]}';
+  await page.goto(`${base}?s=${encodeURIComponent(hostile)}`, { waitUntil: 'load', timeout: kTimeoutMs });
+  s = await Settled(page);
+  const restored = await page.evaluate(() => state);
+  // (Cell 2's valid sign +1 makes this loop unstable: the answer is drawn either way.)
+  Check('an invalid state in the URL falls back to valid values', s.cls !== 'error' &&
+    restored.fc > 0 && Number.isFinite(restored.fc) && restored.on[0] === true &&
+    restored.cell_gain[0] === null && restored.cell_sign[0] === 'auto' &&
+    restored.cell_sign[1] === '1', `${s.cls}: ${JSON.stringify(restored).slice(0, 120)}`);
+
   Check('no console error', errors.length === 0, errors.slice(0, 3).join('; '));
   Check('no request outside the server', outside.length === 0, outside.slice(0, 3).join(', '));
   await context.close();

@@ -47,7 +47,8 @@ class Server:
 
     def post(self, path, body, raw=False):
         data = body if raw else json.dumps(body).encode()
-        req = urllib.request.Request(self.url + path.lstrip("/"), data=data, method="POST")
+        req = urllib.request.Request(self.url + path.lstrip("/"), data=data, method="POST",
+                                     headers={"Content-Type": "application/json"})
         try:
             with urllib.request.urlopen(req, timeout=30) as r:
                 text = r.read()
@@ -119,15 +120,34 @@ class ServeTest(unittest.TestCase):
             (json.dumps({"fc_hz": 500, "zeta": 0.1, "gain": 1,
                          "f_hz": [1, 2000, 1e9]}).encode(), "number of points"),
             (b'{"fc_hz": NaN, "zeta": 0.1, "gain": 1}', "not valid JSON"),
-            (b" " * (2 << 20), "larger than"),
+            (b" " * (2 << 20), "too large"),
+            # Nested 60000 deep (120 kB): refused while parsing, never walked recursively.
+            (b"[" * 60000 + b"]" * 60000, "nests deeper than 16 levels"),
+            (b'{"fc_hz": 1e400, "zeta": 0.1, "gain": 1}', "not valid JSON"),
+            (json.dumps({"fc_hz": 1e308, "zeta": 0.1, "gain": 1}).encode(),
+             "fc_hz must be in [0.001, 1e+07] Hz; got 1e+308"),
+            (json.dumps({"fc_hz": 500, "zeta": 1e-300, "gain": 1}).encode(), "zeta must be in"),
         ]
         for body, message in bad:
-            status, j = self.server.post("/api/evaluate", body, raw=True)
-            self.assertEqual(status, 400, body[:40])
-            self.assertIn(message, j["error"])
+            for path in ("/api/evaluate", "/api/export"):
+                status, j = self.server.post(path, body, raw=True)
+                self.assertEqual(status, 400, body[:40])
+                self.assertIn(message, j["error"])
             ok, good = self.server.post("/api/evaluate", {"fc_hz": 500, "zeta": 0.1, "gain": 1})
             self.assertEqual(ok, 200)
             self.assertTrue(good["stable"])
+        # A path with another method: 405, saying which one it takes.
+        req = urllib.request.Request(self.server.url + "api/evaluate", method="GET")
+        with self.assertRaises(urllib.error.HTTPError) as caught:
+            urllib.request.urlopen(req, timeout=30)
+        self.assertEqual(caught.exception.code, 405)
+        self.assertIn("takes POST", json.loads(caught.exception.read())["error"])
+        # An f_c off the grid is a valid setting: evaluated, with no band to measure.
+        status, j = self.server.post("/api/evaluate", {"fc_hz": 3000, "zeta": 0.1, "gain": 1})
+        self.assertEqual(status, 200)
+        self.assertTrue(j["stable"])
+        self.assertIsNone(j["metrics"])
+        self.assertIn("no band", j["metrics_note"])
 
     def test_concurrent_clients_get_their_own_answers(self):
         gains = [0.5 + 0.25 * k for k in range(12)]

@@ -110,19 +110,20 @@ TEST(TunerTest, TheExportIsTheCommandsForTheSameControllers) {
 }
 
 TEST(TunerTest, BadRequestsNameTheFieldAndValue) {
-  EXPECT_EQ(ErrorOf(nlohmann::json::array()), "the request must be a JSON object; got [].");
+  EXPECT_EQ(ErrorOf(nlohmann::json::array()),
+            "the request must be a JSON object; got a list of 0.");
   EXPECT_EQ(ErrorOf({{"zeta", 0.1}, {"gain", 1.0}}), "fc_hz is missing.");
   EXPECT_EQ(ErrorOf({{"fc_hz", "500"}, {"zeta", 0.1}, {"gain", 1.0}}),
             "fc_hz must be a number or a list of one per cell (7); got \"500\".");
   EXPECT_EQ(ErrorOf({{"fc_hz", -5.0}, {"zeta", 0.1}, {"gain", 1.0}}),
-            "fc_hz must be > 0 Hz; got -5.");
+            "fc_hz must be in [0.001, 1e+07] Hz; got -5.");
   nlohmann::json body = Body(1.0);
   body["gain"] = {1.0, 2.0};
   EXPECT_EQ(ErrorOf(body), "gain must be a number or a list of one per cell (7); got a list of 2.");
   body = Body(1.0);
   body["f_hz"] = {1.0, 2000.0, 1e9};
   EXPECT_EQ(ErrorOf(body),
-            "f_hz[2], the number of points, must be an integer in 2…100000; got 1000000000.");
+            "f_hz[2], the number of points, must be an integer in 2…20000; got 1000000000.");
   body = Body(1.0);
   body["sign"] = 0.5;
   EXPECT_NE(ErrorOf(body).find("sign must be 1, -1 or \"auto\""), std::string::npos);
@@ -134,10 +135,38 @@ TEST(TunerTest, BadRequestsNameTheFieldAndValue) {
   EXPECT_EQ(ErrorOf(body),
             "unknown field 'extra' (expected fc_hz, zeta, gain, sign, cells_on, f_hz).");
   body = Body(-1.0);
-  EXPECT_EQ(ErrorOf(body), "gain must be >= 0; got -1.");
+  EXPECT_EQ(ErrorOf(body), "gain must be 0 or in [1e-12, 1e+12] V/V; got -1.");
   body = Body(1.0);
   body["zeta"] = {0.1, 0.1, 0.1, 0.0, 0.1, 0.1, 0.1};
-  EXPECT_EQ(ErrorOf(body), "zeta[3] must be > 0; got 0.");
+  EXPECT_EQ(ErrorOf(body), "zeta[3] must be in [1e-06, 1000]; got 0.");
+  // Values beyond what any controller or double arithmetic needs are refused by name.
+  body = Body(1.0);
+  body["zeta"] = 1e-300;
+  EXPECT_EQ(ErrorOf(body), "zeta must be in [1e-06, 1000]; got 1e-300.");
+  body = Body(1e-320);
+  EXPECT_EQ(ErrorOf(body), "gain must be 0 or in [1e-12, 1e+12] V/V; got 1e-320.");
+  body = Body(1.0);
+  body["f_hz"] = {1.0, 1.0000000000000002, 10};
+  EXPECT_NE(ErrorOf(body).find("stop at least start × (1 + 1e-6)"), std::string::npos);
+  // A list or an object in an error is shown by its size, never written out.
+  nlohmann::json deep = 1.0;
+  for (int k = 0; k < 100; ++k) deep = nlohmann::json::array({deep});
+  body = Body(1.0);
+  body["f_hz"] = deep;
+  EXPECT_EQ(ErrorOf(body), "f_hz must be [start, stop, count]; got a list of 1.");
+}
+
+TEST(TunerTest, AnFcOffTheGridIsAnsweredWithoutABand) {
+  // f_c = 3 kHz on a grid that ends at 2 kHz: the loop is evaluated, the band is not.
+  const Tuner& t = Ideal();
+  nlohmann::json body = Body(2.0);
+  body["fc_hz"] = 3000.0;
+  const nlohmann::json j = t.Evaluate(t.Parse(body));
+  EXPECT_TRUE(j["stable"].get<bool>());
+  EXPECT_TRUE(j["metrics"].is_null());
+  EXPECT_NE(j["metrics_note"].get<std::string>().find("holds no point of the grid"),
+            std::string::npos);
+  EXPECT_EQ(j["closed_db"].size(), 800u);
 }
 
 TEST(TunerTest, PerCellLawsAreTheCellsOwn) {

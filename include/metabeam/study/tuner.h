@@ -10,6 +10,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,12 @@
 #include "metabeam/study/design.h"
 
 namespace metabeam::study {
+
+/// A request that cannot be served now (another custom grid is being prepared); HTTP 503.
+class TunerBusy : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 /// One setting of the controllers, as POST /api/evaluate gives it.
 struct TunerSetting {
@@ -39,8 +46,16 @@ struct TunerSetting {
 /// JSON as the tuner writes it: compact, invalid UTF-8 replaced.
 std::string JsonText(const nlohmann::json& j);
 
-/// The largest grid a request may ask for (a request of 10⁹ points is refused, not allocated).
-inline constexpr int kTunerMaxPoints = 100000;
+/// The largest grid a request may ask for (a request of 10⁹ points is refused, not allocated):
+/// 20000 points of a 7-cell plant keep about 140 MB and take about 1 s to prepare.
+inline constexpr int kTunerMaxPoints = 20000;
+/// The values a request may give (assumption: far beyond any physical controller or rig, and
+/// inside what double arithmetic resolves, so that no setting is refused for being physical and
+/// no answer is built from overflowed or underflowed numbers): f_c and a grid's ends, Hz; ζ;
+/// a gain other than 0, V/V.
+inline constexpr double kTunerFcRangeHz[2] = {1e-3, 1e7};
+inline constexpr double kTunerZetaRange[2] = {1e-6, 1e3};
+inline constexpr double kTunerGainRange[2] = {1e-12, 1e12};
 
 /// The tuner's state: the project's plant and its cached evaluation on the project's grid.
 /// Thread-safe: Evaluate may run on several threads at once.
@@ -117,7 +132,7 @@ class Tuner {
   nlohmann::json project_json_;
   std::shared_ptr<const GridData> project_grid_;
   // The last request's own grid (a slider drag repeats the same grid).
-  mutable std::mutex custom_mutex_;
+  mutable std::mutex custom_mutex_, build_mutex_;
   mutable std::shared_ptr<const GridData> custom_;
   mutable std::mutex limits_mutex_;
   mutable std::vector<KnownLimit> limits_;  // the most recently used first
