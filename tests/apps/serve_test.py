@@ -31,11 +31,11 @@ points = 600
 class Server:
     """A bounded `metabeam serve` on 127.0.0.1 and a free port."""
 
-    def __init__(self, project, max_requests=200, max_seconds=60):
+    def __init__(self, project, max_requests=200, max_seconds=60, env=None):
         self.proc = subprocess.Popen(
             [CLI, "serve", project, "--port", "0", "--max-requests", str(max_requests),
              "--max-seconds", str(max_seconds)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
         line = self.proc.stdout.readline()
         if not line.startswith("serving"):
             raise RuntimeError(f"no URL from metabeam serve: {line!r} {self.proc.stderr.read()}")
@@ -193,7 +193,13 @@ class LoadTest(unittest.TestCase):
             project = os.path.join(d, "ideal.toml")
             with open(project, "w", encoding="utf-8") as f:
                 f.write(IDEAL_PROJECT)
-            s = Server(project, max_requests=warm + load, max_seconds=120)
+            # Under AddressSanitizer freed memory is held in a quarantine (256 MB by default)
+            # that the resident set would measure instead of the server: it is turned off
+            # (the option is ignored by a build without the sanitizer).
+            env = dict(os.environ)
+            env["ASAN_OPTIONS"] = ":".join(
+                o for o in (os.environ.get("ASAN_OPTIONS", ""), "quarantine_size_mb=0") if o)
+            s = Server(project, max_requests=warm + load, max_seconds=120, env=env)
 
             def body(i):
                 return {"fc_hz": 400 + 10 * (i // 50 % 10), "zeta": 0.1,
