@@ -112,21 +112,6 @@ struct ClosedLoopEngine::DirectionCache {
 // largest ratio; at 1e-4, 1e-11; measured on the 7-cell test plant).
 constexpr double kMinExcitedShare = 1e-2;
 
-namespace {
-
-// Whether two directions are the same up to the rounding of scaling a gain vector: a bank
-// κ·g normalized by its largest entry differs from g's direction by a few ulps per entry.
-// Using the cached one perturbs the gains by < 1e-15 relative (signs must agree).
-bool SameDirection(const std::vector<double>& a, const std::vector<double>& b) {
-  constexpr double kTolerance = 4.0 * std::numeric_limits<double>::epsilon();
-  for (size_t i = 0; i < a.size(); ++i)
-    if (!(std::abs(a[i] - b[i]) <= kTolerance * std::max(std::abs(a[i]), std::abs(b[i]))))
-      return false;
-  return true;
-}
-
-}  // namespace
-
 ClosedLoopEngine::ClosedLoopEngine(const lti::FrequencyResponse& G, int excitation,
                                    ClosedLoopEngineOptions options)
     : n_(G.num_inputs()),
@@ -220,20 +205,13 @@ int ClosedLoopEngine::num_common_law_builds() const {
 
 std::shared_ptr<const ClosedLoopEngine::Direction> ClosedLoopEngine::CommonLawDirection(
     const control::ControllerBank& bank, double* kappa) const {
-  std::vector<double> d(n_);
-  double largest = 0.0;
-  for (int i = 0; i < n_; ++i) {
-    d[i] = bank[i].DcGain();
-    largest = std::max(largest, std::abs(d[i]));
-  }
-  *kappa = largest;
-  for (double& x : d) x /= largest;
+  std::vector<double> d = bank.GainDirection(kappa);
   if (!(std::abs(d[excitation_]) >= kMinExcitedShare)) return nullptr;
   DirectionCache& cache = *directions_;
   std::unique_lock<std::mutex> lock(cache.mutex);
   DirectionCache::Slot* slot = nullptr;
   for (DirectionCache::Slot& s : cache.slots)
-    if (SameDirection(s.d, d)) slot = &s;
+    if (control::SameGainDirection(s.d, d)) slot = &s;
   if (!slot) {
     if (static_cast<int>(cache.slots.size()) < DirectionCache::kSlots) {
       slot = &cache.slots.emplace_back();

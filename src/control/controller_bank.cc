@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace metabeam::control {
@@ -41,6 +44,28 @@ bool ControllerBank::IsIdentical() const { return IsIdenticalFrom(0); }
 bool ControllerBank::IsIdenticalFrom(int first) const {
   for (int i = first + 1; i < size(); ++i)
     if (!Same(laws_[i], laws_[first])) return false;
+  return true;
+}
+
+std::vector<double> ControllerBank::GainDirection(double* largest) const {
+  std::vector<double> d(laws_.size());
+  double top = 0.0;
+  for (size_t i = 0; i < laws_.size(); ++i) {
+    d[i] = laws_[i].DcGain();
+    top = std::max(top, std::abs(d[i]));
+  }
+  if (top > 0.0)
+    for (double& x : d) x /= top;
+  *largest = top;
+  return d;
+}
+
+bool SameGainDirection(const std::vector<double>& a, const std::vector<double>& b) {
+  constexpr double kTolerance = 4.0 * std::numeric_limits<double>::epsilon();
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i)
+    if (!(std::abs(a[i] - b[i]) <= kTolerance * std::max(std::abs(a[i]), std::abs(b[i]))))
+      return false;
   return true;
 }
 

@@ -297,28 +297,21 @@ std::shared_ptr<const Tuner::GridData> Tuner::DataFor(
 
 control::GainLimit Tuner::LimitOf(const control::ControllerBank& bank) const {
   constexpr size_t kKnownLimits = 8;
-  // A bank κ·g normalized by its largest gain differs from g's direction by rounding only.
-  constexpr double kSame = 4.0 * std::numeric_limits<double>::epsilon();
   KnownLimit key;
-  key.direction.resize(n_);
+  key.direction = bank.GainDirection(&key.largest);
   key.zeta.resize(n_);
   key.omega_c.resize(n_);
   for (int i = 0; i < n_; ++i) {
-    key.direction(i) = bank[i].DcGain();
     key.zeta(i) = bank[i].zeta;
     key.omega_c(i) = bank[i].omega_c;
-    key.largest = std::max(key.largest, std::abs(key.direction(i)));
   }
   if (!(key.largest > 0.0)) return control::FindGainLimit(setup_.loaded.plant, bank);
-  key.direction /= key.largest;
   {
     std::lock_guard<std::mutex> lock(limits_mutex_);
     for (size_t k = 0; k < limits_.size(); ++k) {
       const KnownLimit& known = limits_[k];
-      if (known.zeta != key.zeta || known.omega_c != key.omega_c) continue;
-      if (!((known.direction - key.direction).cwiseAbs().array() <=
-            kSame * known.direction.cwiseAbs().cwiseMax(key.direction.cwiseAbs()).array())
-               .all())
+      if (known.zeta != key.zeta || known.omega_c != key.omega_c ||
+          !control::SameGainDirection(known.direction, key.direction))
         continue;
       control::GainLimit limit = known.limit;
       limit.scale_limit = known.limit.scale_limit * (known.largest / key.largest);

@@ -60,5 +60,25 @@ TEST(ControllerBankTest, StateSpaceRealizationIsTheDiagonalBank) {
   EXPECT_EQ(bank.WithGainScaled(3.0)[1].gain, 6.0);
 }
 
+TEST(ControllerBankTest, GainDirectionIsSharedByEveryScaleOfTheGains) {
+  const ControllerBank bank = ControllerBank::PerCell(
+      {{-1.0, 2.0, 0.1, 3000.0}, {1.0, 0.5, 0.1, 3000.0}, {-1.0, 4.0, 0.1, 3000.0}});
+  double largest = 0.0;
+  const std::vector<double> d = bank.GainDirection(&largest);
+  EXPECT_EQ(largest, 4.0);
+  EXPECT_EQ(d, (std::vector<double>{-0.5, 0.125, -1.0}));
+  double scaled_largest = 0.0;
+  const std::vector<double> scaled = bank.WithGainScaled(3.0 / 7.0).GainDirection(&scaled_largest);
+  EXPECT_DOUBLE_EQ(scaled_largest, 12.0 / 7.0);
+  EXPECT_TRUE(SameGainDirection(d, scaled));
+  // Another ratio, another sign or another length is another direction.
+  EXPECT_FALSE(SameGainDirection(d, {-0.5, 0.126, -1.0}));
+  EXPECT_FALSE(SameGainDirection(d, {-0.5, -0.125, -1.0}));
+  EXPECT_FALSE(SameGainDirection(d, {-0.5, 0.125}));
+  // Every gain 0: no direction (all zeros) and ‖d‖∞ = 0.
+  EXPECT_EQ(bank.WithGainScaled(0.0).GainDirection(&largest), (std::vector<double>{0.0, 0.0, 0.0}));
+  EXPECT_EQ(largest, 0.0);
+}
+
 }  // namespace
 }  // namespace metabeam::control

@@ -45,10 +45,19 @@ class ControllerBank {
   lti::StateSpace ToStateSpace() const;
   /// A bank with every gain multiplied by `scale`.
   ControllerBank WithGainScaled(double scale) const;
+  /// The gain direction d/‖d‖∞ of the signed gains d_i = σ_i g_i, with ‖d‖∞ in *largest (all
+  /// entries 0 when every gain is 0): the banks with gains κ·g, κ > 0, share it.
+  std::vector<double> GainDirection(double* largest) const;
 
  private:
   explicit ControllerBank(std::vector<ResonantLowPass> laws) : laws_(std::move(laws)) {}
   std::vector<ResonantLowPass> laws_;
 };
+
+/// Whether two gain directions (ControllerBank::GainDirection) are the same up to the rounding
+/// of scaling a bank: a bank κ·g normalized by its largest gain differs from g's direction by a
+/// few ulps per entry, so entries agree within 4ε of the larger magnitude (which also makes
+/// their signs agree). False when the lengths differ.
+bool SameGainDirection(const std::vector<double>& a, const std::vector<double>& b);
 
 }  // namespace metabeam::control

@@ -122,8 +122,9 @@ class Tuner {
   // Found limits only (status kFound); the most recent few are kept.
   control::GainLimit LimitOf(const control::ControllerBank& bank) const;
   struct KnownLimit {
-    Eigen::VectorXd direction, zeta, omega_c;  // d/‖d‖∞ (signed gains), and the laws
-    double largest = 0.0;                      // ‖d‖∞ of the bank searched
+    std::vector<double> direction;  // ControllerBank::GainDirection
+    Eigen::VectorXd zeta, omega_c;  // the laws
+    double largest = 0.0;           // ‖d‖∞ of the bank searched
     control::GainLimit limit;
   };
 
