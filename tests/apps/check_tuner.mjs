@@ -18,22 +18,10 @@ import path from 'node:path';
 import { createRequire } from 'node:module';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
-const kSkipCode = 77;
+import { Check, Finish, Skip } from '../report/checks.mjs';
+
 const kTimeoutMs = 60_000;
 const projectRoot = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
-
-const results = [];
-function Check(name, ok, detail = '') {
-  results.push({ name, ok });
-  console.log(`${ok ? 'PASS' : 'FAIL'}  ${name}${detail ? ` (${detail})` : ''}`);
-  return ok;
-}
-function Finish() {
-  const failed = results.filter((r) => !r.ok);
-  console.log(failed.length === 0 ? `verdict: PASS, all ${results.length} checks`
-    : `verdict: FAIL, ${failed.length} of ${results.length} checks failed`);
-  process.exit(failed.length === 0 ? 0 : 1);
-}
 
 // A bounded server: it stops by itself after 2 minutes or 5000 requests at the latest.
 function StartServer(cli, project) {
@@ -205,8 +193,7 @@ async function Main() {
   try {
     fs.accessSync(executable, fs.constants.X_OK);
   } catch {
-    console.log(`SKIPPED: no Chromium executable at ${executable}`);
-    process.exit(kSkipCode);
+    Skip(`no Chromium executable at ${executable}`);
   }
   const { chromium } = await LoadPlaywright();
   let browser;
@@ -214,8 +201,7 @@ async function Main() {
     browser = await chromium.launch({ executablePath: executable, headless: true,
       args: ['--no-sandbox'], timeout: kTimeoutMs });
   } catch (e) {
-    console.log(`SKIPPED: Chromium at ${executable} cannot be launched: ${String(e).split('\n')[0]}`);
-    process.exit(kSkipCode);
+    Skip(`Chromium at ${executable} cannot be launched: ${String(e).split('\n')[0]}`);
   }
   const server = StartServer(cli, project);
   try {

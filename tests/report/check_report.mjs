@@ -14,7 +14,8 @@ import path from 'node:path';
 import { createRequire } from 'node:module';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
-const kSkipCode = 77;
+import { AnyFailed, Check, Finish, Skip } from './checks.mjs';
+
 const kRenderTimeoutMs = 60_000;
 // Launching Chromium and loading a 5 MB page take a few seconds; these bound a hung browser
 // well inside the test's 300 s so that the failure says what hung.
@@ -25,29 +26,6 @@ const kViewport = { width: 1400, height: 900 };
 const kAllowedSchemes = new Set(['file:', 'data:', 'blob:', 'about:']);
 
 const projectRoot = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
-
-const results = [];
-function Check(name, ok, detail = '') {
-  results.push({ name, ok });
-  console.log(`${ok ? 'PASS' : 'FAIL'}  ${name}${detail ? ` (${detail})` : ''}`);
-  return ok;
-}
-
-function Finish() {
-  const failed = results.filter((r) => !r.ok);
-  if (failed.length === 0) {
-    console.log(`verdict: PASS, all ${results.length} checks`);
-    process.exit(0);
-  }
-  console.log(`verdict: FAIL, ${failed.length} of ${results.length} checks failed:`);
-  for (const r of failed) console.log(`  - ${r.name}`);
-  process.exit(1);
-}
-
-function Skip(reason) {
-  console.log(`SKIPPED: ${reason}`);
-  process.exit(kSkipCode);
-}
 
 function AllowedUrl(url) {
   try {
@@ -315,7 +293,7 @@ async function Main() {
   // A missing browser only skips what needs it: failures already found still fail the check.
   const executable = process.env.METABEAM_CHROMIUM || '/usr/bin/chromium';
   const skipOrFail = (reason) => {
-    if (!results.some((r) => !r.ok)) Skip(reason);
+    if (!AnyFailed()) Skip(reason);
     console.log(`not checked in a browser: ${reason}`);
     Finish();
   };
