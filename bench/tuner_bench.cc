@@ -173,32 +173,24 @@ void SetLatencies(benchmark::State& state, std::vector<double> ms) {
 
 constexpr int kRequests = 1000;
 
-// 1000 requests one after the other, on one kept connection (as a page's fetches are).
-void BM_ServeSequential(benchmark::State& state) {
+// 1000 requests one after the other, on one kept connection (as a page's fetches are): a gain
+// drag, or an f_c drag (the gain limit is then searched for each).
+void RunSequential(benchmark::State& state, bool fc_drag) {
   const int port = ServerProcess::Get().port();
   std::vector<double> ms;
   for (auto _ : state) {
     httplib::Client client("127.0.0.1", port);
     client.set_keep_alive(true);
     client.set_tcp_nodelay(true);  // as browsers do
-    for (int i = 0; i < kRequests; ++i) ms.push_back(TimedRequest(client, i));
+    for (int i = 0; i < kRequests; ++i) ms.push_back(TimedRequest(client, i, fc_drag));
   }
   SetLatencies(state, std::move(ms));
 }
+
+void BM_ServeSequential(benchmark::State& state) { RunSequential(state, false); }
 BENCHMARK(BM_ServeSequential)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
-// 1000 requests of an f_c drag one after the other: the gain limit is searched for each.
-void BM_ServeSequentialFcDrag(benchmark::State& state) {
-  const int port = ServerProcess::Get().port();
-  std::vector<double> ms;
-  for (auto _ : state) {
-    httplib::Client client("127.0.0.1", port);
-    client.set_keep_alive(true);
-    client.set_tcp_nodelay(true);
-    for (int i = 0; i < kRequests; ++i) ms.push_back(TimedRequest(client, i, true));
-  }
-  SetLatencies(state, std::move(ms));
-}
+void BM_ServeSequentialFcDrag(benchmark::State& state) { RunSequential(state, true); }
 BENCHMARK(BM_ServeSequentialFcDrag)->Iterations(1)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 // 1000 requests from 4 clients at once, 250 each.
